@@ -1,0 +1,1 @@
+# CANopen over SocketCAN (issue 5) lives here.

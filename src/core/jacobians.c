@@ -1,0 +1,285 @@
+/* jacobians.c — one configuration of the 3PRS: pose, passive coordinates
+ * (A18-A26), the Jacobians of Section 3.1 and their time derivatives.
+ *
+ * Everything is computed once into a prs_state and read many times by the
+ * dynamics. J_plat follows the paper: J_P pdot = J_S sdot (4, 8, 9), solved
+ * with a 6x6 LU; its derivative reuses the same factors, J_P dJplat = dJ_S -
+ * dJ_P Jplat, so no second derivative of the parasitic motions is needed.
+ * The other Jacobians are built from J_plat by exact chain rules:
+ *   dB_i/ds   = J_plat,T - [PB_i]x J_plat,R
+ *   dl_i0/ds  = (dB_i/ds - s_i0 e_i^T) / L
+ *   J_alpha,i = -s_i0^T dl_i0/ds / sin(alpha_i)              from (A18)
+ *   w_bar,i   = l_i0 x dl_i0/dt                              (bar in its plane)
+ *   J_beta,j  = E_j^-1 R_j0^T (J_plat,R - J_wbar,j)          from (A24-A26)
+ *   J_q       = W^-1 R^T J_plat,R                            (41)
+ * where E is the matrix of (25). Two departures from the printed text, both
+ * forced by its own definitions and checked by finite differences in the
+ * tests: with alpha from (A18) the bar turns by w_i = -alpha_dot m_i0 (the
+ * printed (12) has +), and the relative angular velocity of (25) is expressed
+ * through R_j0 (the bar's frame, the left factor of (A24)), not R_j. */
+#include "prs_model.h"
+#include "small.h"
+
+#include <math.h>
+
+/* O = [a]x B for B 3x3 (columns crossed with a) */
+static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
+  for (int j = 0; j < 3; j++) {
+    double c[3] = {B[0][j], B[1][j], B[2][j]}, r[3];
+    v3_cross(a, c, r);
+    O[0][j] = r[0];
+    O[1][j] = r[1];
+    O[2][j] = r[2];
+  }
+}
+
+static void E_matrix(double bm, double bn, double E[3][3]) {
+  double cm = cos(bm), sm = sin(bm), cn = cos(bn), sn = sin(bn);
+  E[0][0] = 1; E[0][1] = 0;  E[0][2] = sn;
+  E[1][0] = 0; E[1][1] = cm; E[1][2] = -sm * cn;
+  E[2][0] = 0; E[2][1] = sm; E[2][2] = cm * cn;
+}
+
+prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
+                            const prs_pose *guess, prs_error *err) {
+  const double L = m->p.L;
+  prs_pose q;
+  const prs_pose *g = guess ? guess : (st->valid ? &st->pose : NULL);
+  int iters = 0;
+  prs_status rc = prs_fk(m, s, g, &q, &iters, err);
+  if (rc) return rc;
+  if (sd)
+    for (int i = 0; i < 3; i++)
+      if (!isfinite(sd[i]))
+        return prs_fail(err, PRS_EINVAL, "slider velocity sd[%d] = %g is not a finite number", i + 1, sd[i]);
+
+  for (int i = 0; i < 3; i++) {
+    st->s[i] = s[i];
+    st->sd[i] = sd ? sd[i] : 0.0;
+  }
+  st->pose = q;
+  st->fk_iters = iters;
+  prs_rotation(q.psi, q.theta, q.phi, st->R);
+  const double OP[3] = {q.px, q.py, q.pz};
+
+  /* --- position level: points, bar frames, passive coordinates --- */
+  double Ri0[3][3][3]; /* columns m0, n0, l */
+  for (int i = 0; i < 3; i++) {
+    m3_mulv((const double(*)[3])st->R, m->PBm[i], st->PB[i]);
+    v3_add(OP, st->PB[i], st->B[i]);
+    double CB[3];
+    for (int k = 0; k < 3; k++) CB[k] = st->B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
+    v3_scale(CB, 1.0 / L, st->l[i]);
+    v3_cross(st->l[i], m->m0[i], st->n0[i]);
+    st->alpha[i] = acos(fmin(1.0, fmax(-1.0, v3_dot(st->l[i], m->s0[i])))); /* (A18) */
+    st->zG[i] = 0.5 * st->B[i][2];
+    for (int k = 0; k < 3; k++) {
+      Ri0[i][k][0] = m->m0[i][k];
+      Ri0[i][k][1] = st->n0[i][k];
+      Ri0[i][k][2] = st->l[i][k];
+    }
+    /* R_i = R [m_im n_im l_im] (A23); R_rel = R_i0^T R_i (A24) */
+    double Rim[3][3], Ri[3][3], Rrel[3][3];
+    for (int k = 0; k < 3; k++) {
+      Rim[k][0] = m->m0[i][k];
+      Rim[k][1] = m->nm[i][k];
+      Rim[k][2] = m->lm[i][k];
+    }
+    m3_mul((const double(*)[3])st->R, (const double(*)[3])Rim, Ri);
+    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])Ri, Rrel);
+    st->beta[i][0] = atan2(-Rrel[1][2], Rrel[2][2]);             /* (A26) */
+    st->beta[i][1] = asin(fmin(1.0, fmax(-1.0, Rrel[0][2])));
+    st->beta[i][2] = atan2(-Rrel[0][1], Rrel[0][0]);
+  }
+
+  /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
+  double JP[6][6];
+  int piv[6];
+  for (int i = 0; i < 3; i++) {
+    double c1[3], c2[3];
+    v3_cross(st->PB[i], st->l[i], c1);
+    v3_cross(st->PB[i], m->m0[i], c2);
+    for (int k = 0; k < 3; k++) {
+      JP[i][k] = st->l[i][k];
+      JP[i][3 + k] = c1[k];
+      JP[3 + i][k] = m->m0[i][k];
+      JP[3 + i][3 + k] = c2[k];
+    }
+  }
+  double Jp[6][3] = {{0}};
+  for (int i = 0; i < 3; i++) Jp[i][i] = v3_dot(m->s0[i], st->l[i]);
+  if (!m6_lu(JP, piv))
+    return prs_fail(err, PRS_ESINGULAR, "platform Jacobian J_P is singular at s = (%g, %g, %g) mm", s[0] * 1e3,
+                    s[1] * 1e3, s[2] * 1e3);
+  m6_lu_solve3((const double(*)[6])JP, piv, Jp);
+  memcpy(st->Jplat, Jp, sizeof Jp);
+  double JT[3][3], JR[3][3];
+  for (int k = 0; k < 3; k++)
+    for (int j = 0; j < 3; j++) {
+      JT[k][j] = Jp[k][j];
+      JR[k][j] = Jp[3 + k][j];
+    }
+
+  /* --- per bar: dB/ds, dl/ds, J_alpha, J_wbar, J_beta, J_bar --- */
+  double JB[3][3][3], Jl[3][3][3], Jwb[3][3][3], E[3][3][3], Ei[3][3][3], X[3][3][3];
+  for (int i = 0; i < 3; i++) {
+    double t[3][3];
+    cross_mat(st->PB[i], (const double(*)[3])JR, t);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) {
+        JB[i][k][j] = JT[k][j] - t[k][j];
+        Jl[i][k][j] = (JB[i][k][j] - (j == i ? m->s0[i][k] : 0.0)) / L;
+      }
+    double sa = sin(st->alpha[i]);
+    for (int j = 0; j < 3; j++)
+      st->Jalpha[i][j] = -(m->s0[i][0] * Jl[i][0][j] + m->s0[i][1] * Jl[i][1][j] + m->s0[i][2] * Jl[i][2][j]) / sa;
+    cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb[i]);
+    E_matrix(st->beta[i][0], st->beta[i][1], E[i]);
+    if (!m3_inv((const double(*)[3])E[i], Ei[i]))
+      return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
+                      st->beta[i][1] * 180 / PRS_PI);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) X[i][k][j] = JR[k][j] - Jwb[i][k][j];
+    double Y[3][3];
+    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])X[i], Y);
+    m3_mul((const double(*)[3])Ei[i], (const double(*)[3])Y, st->Jbeta[i]);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) st->Jbar[i][k][j] = 0.5 * ((j == i ? m->s0[i][k] : 0.0) + JB[i][k][j]);
+    for (int j = 0; j < 3; j++) st->Jbar[i][3][j] = st->Jalpha[i][j];
+  }
+
+  /* --- J_q = W^-1 R^T J_plat,R (40, 41) --- */
+  double cps = cos(q.psi), sps = sin(q.psi), cph = cos(q.phi), sph = sin(q.phi);
+  double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3], RtJR[3][3];
+  if (!m3_inv((const double(*)[3])W, Wi))
+    return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / PRS_PI);
+  m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, RtJR);
+  m3_mul((const double(*)[3])Wi, (const double(*)[3])RtJR, st->Jq);
+
+  st->valid = 1;
+  st->rates = sd != NULL;
+  if (!sd) {
+    memset(st->dJplat, 0, sizeof st->dJplat);
+    memset(st->dJalpha, 0, sizeof st->dJalpha);
+    memset(st->dJbar, 0, sizeof st->dJbar);
+    memset(st->dJbeta, 0, sizeof st->dJbeta);
+    memset(st->dJq, 0, sizeof st->dJq);
+    memset(st->vp, 0, sizeof st->vp);
+    memset(st->wp, 0, sizeof st->wp);
+    memset(st->wb, 0, sizeof st->wb);
+    memset(st->alphad, 0, sizeof st->alphad);
+    memset(st->betad, 0, sizeof st->betad);
+    return PRS_OK;
+  }
+
+  /* --- rates --- */
+  for (int k = 0; k < 3; k++) {
+    st->vp[k] = Jp[k][0] * sd[0] + Jp[k][1] * sd[1] + Jp[k][2] * sd[2];
+    st->wp[k] = Jp[3 + k][0] * sd[0] + Jp[3 + k][1] * sd[1] + Jp[3 + k][2] * sd[2];
+  }
+  m3_tmulv((const double(*)[3])st->R, st->wp, st->wb);
+  double PBd[3][3], ld[3][3];
+  for (int i = 0; i < 3; i++) {
+    v3_cross(st->wp, st->PB[i], PBd[i]);
+    m3_mulv((const double(*)[3])Jl[i], sd, ld[i]);
+    st->alphad[i] = st->Jalpha[i][0] * sd[0] + st->Jalpha[i][1] * sd[1] + st->Jalpha[i][2] * sd[2];
+    m3_mulv((const double(*)[3])st->Jbeta[i], sd, st->betad[i]);
+  }
+
+  /* dJ_plat = J_P^-1 (dJ_S - dJ_P J_plat) */
+  double dJP[6][6];
+  for (int i = 0; i < 3; i++) {
+    double a1[3], a2[3], c1[3], c2[3];
+    v3_cross(PBd[i], st->l[i], a1);
+    v3_cross(st->PB[i], ld[i], a2);
+    v3_add(a1, a2, c1);
+    v3_cross(PBd[i], m->m0[i], c2);
+    for (int k = 0; k < 3; k++) {
+      dJP[i][k] = ld[i][k];
+      dJP[i][3 + k] = c1[k];
+      dJP[3 + i][k] = 0;
+      dJP[3 + i][3 + k] = c2[k];
+    }
+  }
+  double rhs[6][3];
+  for (int r = 0; r < 6; r++)
+    for (int j = 0; j < 3; j++) {
+      double acc = (r < 3 && r == j) ? v3_dot(m->s0[r], ld[r]) : 0.0;
+      for (int k = 0; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
+      rhs[r][j] = acc;
+    }
+  m6_lu_solve3((const double(*)[6])JP, piv, rhs);
+  memcpy(st->dJplat, rhs, sizeof rhs);
+  double dJT[3][3], dJR[3][3];
+  for (int k = 0; k < 3; k++)
+    for (int j = 0; j < 3; j++) {
+      dJT[k][j] = rhs[k][j];
+      dJR[k][j] = rhs[3 + k][j];
+    }
+
+  for (int i = 0; i < 3; i++) {
+    /* dJB = dJT - [PBd]x JR - [PB]x dJR ; dJl = dJB / L */
+    double t1[3][3], t2[3][3], dJB[3][3], dJl[3][3];
+    cross_mat(PBd[i], (const double(*)[3])JR, t1);
+    cross_mat(st->PB[i], (const double(*)[3])dJR, t2);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) {
+        dJB[k][j] = dJT[k][j] - t1[k][j] - t2[k][j];
+        dJl[k][j] = dJB[k][j] / L;
+      }
+    double sa = sin(st->alpha[i]), ca = cos(st->alpha[i]);
+    for (int j = 0; j < 3; j++) {
+      double sdl = m->s0[i][0] * dJl[0][j] + m->s0[i][1] * dJl[1][j] + m->s0[i][2] * dJl[2][j];
+      st->dJalpha[i][j] = -sdl / sa - st->Jalpha[i][j] * ca * st->alphad[i] / sa;
+    }
+    /* dJ_wbar = [ld]x Jl + [l]x dJl */
+    double dJwb[3][3];
+    cross_mat(ld[i], (const double(*)[3])Jl[i], t1);
+    cross_mat(st->l[i], (const double(*)[3])dJl, t2);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
+    /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX) */
+    double bm = st->beta[i][0], bn = st->beta[i][1], bmd = st->betad[i][0], bnd = st->betad[i][1];
+    double cm = cos(bm), sm = sin(bm), cn = cos(bn), sn = sin(bn);
+    double dE[3][3] = {{0, 0, cn * bnd},
+                       {0, -sm * bmd, -cm * cn * bmd + sm * sn * bnd},
+                       {0, cm * bmd, -sm * cn * bmd - cm * sn * bnd}};
+    double nd[3];
+    v3_cross(ld[i], m->m0[i], nd);
+    double dRi0[3][3];
+    for (int k = 0; k < 3; k++) {
+      dRi0[k][0] = 0;
+      dRi0[k][1] = nd[k];
+      dRi0[k][2] = ld[i][k];
+    }
+    double dX[3][3], A1[3][3], A2[3][3], A3[3][3], S[3][3];
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) dX[k][j] = dJR[k][j] - dJwb[k][j];
+    m3_mul((const double(*)[3])dE, (const double(*)[3])st->Jbeta[i], A1);
+    m3_tmul((const double(*)[3])dRi0, (const double(*)[3])X[i], A2);
+    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])dX, A3);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
+    m3_mul((const double(*)[3])Ei[i], (const double(*)[3])S, st->dJbeta[i]);
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) st->dJbar[i][k][j] = 0.5 * dJB[k][j];
+    for (int j = 0; j < 3; j++) st->dJbar[i][3][j] = st->dJalpha[i][j];
+  }
+
+  /* dJ_q = W^-1 (-dW J_q + dR^T J_R + R^T dJ_R), dR^T = -R^T [w]x */
+  double qd[3];
+  m3_mulv((const double(*)[3])st->Jq, sd, qd);
+  double psd = qd[0], phd = qd[2];
+  double dW[3][3] = {{-sph * phd, cph * cps * phd - sph * sps * psd, 0},
+                     {-cph * phd, -sph * cps * phd - cph * sps * psd, 0},
+                     {0, -cps * psd, 0}};
+  double A1[3][3], wJR[3][3], A2[3][3], A3[3][3], S[3][3];
+  m3_mul((const double(*)[3])dW, (const double(*)[3])st->Jq, A1);
+  cross_mat(st->wp, (const double(*)[3])JR, wJR);
+  m3_tmul((const double(*)[3])st->R, (const double(*)[3])wJR, A2);
+  m3_tmul((const double(*)[3])st->R, (const double(*)[3])dJR, A3);
+  for (int k = 0; k < 3; k++)
+    for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] - A2[k][j] + A3[k][j];
+  m3_mul((const double(*)[3])Wi, (const double(*)[3])S, st->dJq);
+  return PRS_OK;
+}

@@ -1,0 +1,153 @@
+/* params.c — Table 1, the parameter name table, validation, and the
+ * derived constants of a prs_model.
+ *
+ * The name table is the single source for parameter names, units and docs:
+ * the Lua layer, help and serialisation iterate it instead of listing the
+ * fields again. Validation is strict because every later computation trusts
+ * the model: a NaN or a geometry that cannot reach home is refused here,
+ * with the parameter and value in the message. */
+#include "prs_model.h"
+#include "small.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <string.h>
+
+#define P(field, unit, doc) {#field, offsetof(prs_params, field), unit, doc}
+const prs_param_info prs_param_table[] = {
+    P(a, "m", "radius of the actuator origins A_i (OA_i)"),
+    P(b, "m", "radius of the spherical joints B_i on the platform (PB_i)"),
+    P(L, "m", "bar length C_iB_i"),
+    P(Mb, "kg", "mass of a bar"),
+    P(IbG, "kg m^2", "inertia of a bar about its centre, in its plane"),
+    P(Mplat, "kg", "platform mass (centre of mass at P)"),
+    P(alpha0, "rad", "revolute angle at home, undeformed flexure"),
+    P(Iu, "kg m^2", "platform inertia about U"),
+    P(Iv, "kg m^2", "platform inertia about V"),
+    P(Iw, "kg m^2", "platform inertia about W"),
+    P(Mi, "kg", "mass of a slider (coupling)"),
+    P(kr, "N m/rad", "revolute flexure stiffness"),
+    P(ksf, "N m/rad", "spherical flexure bending stiffness (m and n axes)"),
+    P(kst, "N m/rad", "spherical flexure torsional stiffness (l axis)"),
+    P(g, "m/s^2", "gravity"),
+    {NULL, 0, NULL, NULL}};
+#undef P
+
+prs_status prs_fail(prs_error *err, prs_status code, const char *fmt, ...) {
+  if (err) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(err->msg, sizeof err->msg, fmt, ap);
+    va_end(ap);
+    err->code = code;
+  }
+  return code;
+}
+
+const char *prs_version(void) { return "0.1.0"; }
+
+void prs_params_default(prs_params *p) {
+  const double mm = 1e-3;
+  p->a = 125.137 * mm;
+  p->b = 47.61 * mm;
+  p->L = 109.215 * mm;
+  p->Mb = 0.028;
+  p->IbG = 2.36e-5;
+  p->Mplat = 0.153;
+  p->alpha0 = 45.0 * PRS_PI / 180.0;
+  p->Iu = 6.834e-5;
+  p->Iv = 6.834e-5;
+  p->Iw = 1.309e-5;
+  p->Mi = 0.204;
+  p->kr = 98.37;
+  p->ksf = 32.665;
+  p->kst = 24.46;
+  p->g = 9.81;
+  p->elastic = PRS_ELASTIC_ENERGY;
+}
+
+const char *prs_elastic_name(prs_elastic e) {
+  return e == PRS_ELASTIC_PAPER ? "paper" : "energy";
+}
+
+prs_status prs_elastic_parse(const char *name, prs_elastic *out, prs_error *err) {
+  if (!strcmp(name, "energy")) *out = PRS_ELASTIC_ENERGY;
+  else if (!strcmp(name, "paper")) *out = PRS_ELASTIC_PAPER;
+  else
+    return prs_fail(err, PRS_EINVAL, "elastic = '%s': expected 'energy' or 'paper'", name);
+  return PRS_OK;
+}
+
+prs_status prs_params_validate(const prs_params *p, prs_error *err) {
+  for (const prs_param_info *pi = prs_param_table; pi->name; pi++) {
+    double v = *(const double *)((const char *)p + pi->offset);
+    if (!isfinite(v))
+      return prs_fail(err, PRS_EINVAL, "parameter %s = %g is not a finite number", pi->name, v);
+  }
+  static const char *const positive[] = {"a", "b", "L", "Mb", "Mplat", "Mi", NULL};
+  for (const char *const *n = positive; *n; n++)
+    for (const prs_param_info *pi = prs_param_table; pi->name; pi++)
+      if (!strcmp(pi->name, *n)) {
+        double v = *(const double *)((const char *)p + pi->offset);
+        if (!(v > 0))
+          return prs_fail(err, PRS_EINVAL, "parameter %s = %g %s must be positive", pi->name, v, pi->unit);
+      }
+  static const char *const nonneg[] = {"IbG", "Iu", "Iv", "Iw", "kr", "ksf", "kst", "g", NULL};
+  for (const char *const *n = nonneg; *n; n++)
+    for (const prs_param_info *pi = prs_param_table; pi->name; pi++)
+      if (!strcmp(pi->name, *n)) {
+        double v = *(const double *)((const char *)p + pi->offset);
+        if (v < 0)
+          return prs_fail(err, PRS_EINVAL, "parameter %s = %g %s must not be negative", pi->name, v, pi->unit);
+      }
+  if (!(p->Iu > 0 && p->Iv > 0 && p->Iw > 0))
+    return prs_fail(err, PRS_EINVAL, "platform inertias Iu, Iv, Iw = %g, %g, %g kg m^2 must be positive",
+                    p->Iu, p->Iv, p->Iw);
+  if (!(p->alpha0 > 0 && p->alpha0 < PRS_PI / 2))
+    return prs_fail(err, PRS_EINVAL, "parameter alpha0 = %g rad (%g deg) must lie in (0, 90) deg",
+                    p->alpha0, p->alpha0 * 180 / PRS_PI);
+  /* Home: the slider sits at s = a - b - L cos(alpha0), which must be ahead of
+   * A_i (s >= 0 would be the natural stroke origin, but the paper's home is
+   * 0.3 mm; we only demand that C_i stays between A_i and the centre). */
+  double sh = p->a - p->b - p->L * cos(p->alpha0);
+  if (!(sh > -p->a && sh < p->a))
+    return prs_fail(err, PRS_EINVAL,
+                    "geometry cannot reach home: slider at s = a - b - L cos(alpha0) = %g mm "
+                    "puts C_i outside the base (a = %g mm)",
+                    sh * 1e3, p->a * 1e3);
+  if (p->elastic != PRS_ELASTIC_ENERGY && p->elastic != PRS_ELASTIC_PAPER)
+    return prs_fail(err, PRS_EINVAL, "elastic convention %d is unknown", (int)p->elastic);
+  return PRS_OK;
+}
+
+prs_status prs_model_init(prs_model *m, const prs_params *p, prs_error *err) {
+  prs_status st = prs_params_validate(p, err);
+  if (st) return st;
+  memset(m, 0, sizeof *m);
+  m->p = *p;
+  for (int i = 0; i < 3; i++) {
+    double ang = i * 2.0 * PRS_PI / 3.0, c = cos(ang), s = sin(ang);
+    /* Exact values at 0 and +-120 deg (A8), so that symmetry is exact. */
+    if (i == 0) { c = 1; s = 0; }
+    else { c = -0.5; s = (i == 1 ? 1 : -1) * sqrt(3.0) / 2; }
+    double OA[3] = {p->a * c, p->a * s, 0}, s0[3] = {-c, -s, 0};
+    double PB[3] = {p->b * c, p->b * s, 0};
+    double ez[3] = {0, 0, 1}, m0[3];
+    v3_cross(ez, s0, m0); /* (A19): m_i0 = ez x s_i0 reproduces the printed values */
+    v3_copy(OA, m->OA[i]);
+    v3_copy(s0, m->s0[i]);
+    v3_copy(m0, m->m0[i]);
+    v3_copy(PB, m->PBm[i]);
+    /* bar frame at home, platform axes (R = I at home): l along C_i -> B_i */
+    double l[3] = {cos(p->alpha0) * s0[0], cos(p->alpha0) * s0[1], sin(p->alpha0)};
+    double n[3];
+    v3_cross(l, m0, n);
+    v3_copy(l, m->lm[i]);
+    v3_copy(n, m->nm[i]);
+  }
+  m->pz_home = p->L * sin(p->alpha0);
+  m->s_home = p->a - p->b - p->L * cos(p->alpha0);
+  m->elastic_factor = p->elastic == PRS_ELASTIC_PAPER ? 2.0 : 1.0;
+  return PRS_OK;
+}

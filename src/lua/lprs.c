@@ -1,0 +1,158 @@
+/* lprs.c — the prs module: assembles the per-module bindings into one
+ * table, defines the unit constants and the documentation registry.
+ *
+ * A new binding module adds one luaopen_prs_<name> call below and keeps its
+ * own docs next to its functions (see prs_lua.h). */
+#include "prs_lua.h"
+#include "prs_model.h"
+
+#include <math.h>
+#include <string.h>
+
+static void docs_table(lua_State *L) {
+  if (lua_getfield(L, LUA_REGISTRYINDEX, PRS_LUA_DOCS) != LUA_TTABLE) {
+    lua_pop(L, 1);
+    lua_newtable(L);
+    lua_pushvalue(L, -1);
+    lua_setfield(L, LUA_REGISTRYINDEX, PRS_LUA_DOCS);
+  }
+}
+
+void prs_lua_doc_value(lua_State *L, int idx, const char *name, const char *sig, const char *doc) {
+  idx = lua_absindex(L, idx);
+  docs_table(L);
+  lua_pushvalue(L, idx);
+  lua_createtable(L, 0, 3);
+  lua_pushstring(L, name);
+  lua_setfield(L, -2, "name");
+  lua_pushstring(L, sig ? sig : name);
+  lua_setfield(L, -2, "sig");
+  lua_pushstring(L, doc ? doc : "");
+  lua_setfield(L, -2, "doc");
+  lua_settable(L, -3);
+  lua_pop(L, 1);
+}
+
+void prs_lua_register(lua_State *L, int t, const char *prefix, const prs_lua_fn *fns) {
+  t = lua_absindex(L, t);
+  for (; fns->name; fns++) {
+    lua_pushcfunction(L, fns->fn);
+    luaL_Buffer b;
+    luaL_buffinit(L, &b);
+    luaL_addstring(&b, prefix);
+    luaL_addstring(&b, fns->name);
+    luaL_pushresult(&b);
+    prs_lua_doc_value(L, -2, lua_tostring(L, -1), fns->sig, fns->doc);
+    lua_pop(L, 1);
+    lua_setfield(L, t, fns->name);
+  }
+}
+
+/* prs.doc(f | "name") -> name, sig, doc  (nil when undocumented) */
+static int l_doc(lua_State *L) {
+  luaL_checkany(L, 1);
+  docs_table(L);
+  if (lua_type(L, 1) == LUA_TSTRING) {
+    /* search by full name or by the last component ("ik" finds "m:ik") */
+    const char *want = lua_tostring(L, 1);
+    lua_pushnil(L);
+    while (lua_next(L, -2)) {
+      lua_getfield(L, -1, "name");
+      const char *n = lua_tostring(L, -1);
+      const char *tail = n;
+      if (n) {
+        const char *dot = strrchr(n, '.'), *col = strrchr(n, ':');
+        const char *last = dot > col ? dot : col;
+        if (last) tail = last + 1;
+      }
+      if (n && (!strcmp(n, want) || !strcmp(tail, want))) {
+        lua_pop(L, 1);
+        lua_getfield(L, -1, "name");
+        lua_getfield(L, -2, "sig");
+        lua_getfield(L, -3, "doc");
+        return 3;
+      }
+      lua_pop(L, 2);
+    }
+    return 0;
+  }
+  lua_pushvalue(L, 1);
+  if (lua_gettable(L, -2) != LUA_TTABLE) return 0;
+  lua_getfield(L, -1, "name");
+  lua_getfield(L, -2, "sig");
+  lua_getfield(L, -3, "doc");
+  return 3;
+}
+
+/* prs.docs() -> array of {name, sig, doc} sorted by name */
+static int l_docs(lua_State *L) {
+  docs_table(L);
+  int t = lua_gettop(L);
+  lua_newtable(L);
+  int n = 0;
+  lua_pushnil(L);
+  while (lua_next(L, t)) {
+    lua_rawseti(L, -3, ++n);
+    /* key stays for lua_next */
+  }
+  lua_getglobal(L, "table");
+  lua_getfield(L, -1, "sort");
+  lua_pushvalue(L, -3);
+  luaL_dostring(L, "return function(a, b) return a.name < b.name end");
+  lua_call(L, 2, 0);
+  lua_pop(L, 1);
+  return 1;
+}
+
+static const struct {
+  const char *name;
+  double v;
+  const char *doc;
+} units[] = {
+    {"m", 1.0, "metre"},          {"mm", 1e-3, "millimetre: 78*mm == 0.078"},
+    {"um", 1e-6, "micrometre"},   {"rad", 1.0, "radian"},
+    {"deg", M_PI / 180.0, "degree: 2*deg == 0.0349 rad"},
+    {"s", 1.0, "second"},         {"ms", 1e-3, "millisecond"},
+    {"Hz", 1.0, "hertz"},         {"N", 1.0, "newton"},
+    {"Nm", 1.0, "newton metre"},  {"kg", 1.0, "kilogram"},
+};
+
+static const prs_lua_fn prs_fns[] = {
+    {"doc", l_doc, "prs.doc(f | name) -> name, sig, doc",
+     "The documentation of a prsh function, by value or by name (\"ik\" finds m:ik). nil when undocumented."},
+    {"docs", l_docs, "prs.docs() -> {{name=, sig=, doc=}, ...}", "Every documented function, sorted by name."},
+    {NULL, NULL, NULL, NULL}};
+
+int luaopen_prs(lua_State *L) {
+  lua_newtable(L);
+  int t = lua_gettop(L);
+  prs_lua_register(L, t, "prs.", prs_fns);
+  lua_pushstring(L, prs_version());
+  lua_setfield(L, t, "version");
+
+  lua_newtable(L);
+  for (size_t i = 0; i < sizeof units / sizeof units[0]; i++) {
+    lua_pushnumber(L, units[i].v);
+    lua_setfield(L, -2, units[i].name);
+  }
+  prs_lua_doc_value(L, -1, "prs.units", "prs.units.mm, .um, .deg, .ms, .Hz, ...",
+                    "SI scale factors: multiply to enter, divide to read. mm, um, deg, ms and Hz are also globals: "
+                    "m:ik{pz = 78*mm, psi = 0.5*deg}; s[1]/mm");
+  lua_setfield(L, t, "units");
+  static const char *const globals[] = {"mm", "um", "deg", "ms", "Hz", NULL};
+  for (const char *const *g = globals; *g; g++)
+    for (size_t i = 0; i < sizeof units / sizeof units[0]; i++)
+      if (!strcmp(units[i].name, *g)) {
+        lua_pushnumber(L, units[i].v);
+        lua_setglobal(L, *g);
+      }
+
+  luaopen_prs_mat(L);
+  lua_setfield(L, t, "mat");
+  luaopen_prs_model(L);
+  lua_setfield(L, t, "model");
+
+  lua_pushvalue(L, t);
+  lua_setglobal(L, "prs");
+  return 1;
+}

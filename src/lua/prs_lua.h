@@ -1,0 +1,55 @@
+/* prs_lua.h — what the binding files share: the documented-function
+ * registry and the prs.mat conversions.
+ *
+ * Every function a binding exports is registered with its documentation
+ * (signature, units, example) in one prs_lua_fn array next to its C code,
+ * so that help() can show it and a test can refuse a binding without help.
+ * The docs live in the registry table PRS_LUA_DOCS, keyed by the function
+ * value, each entry {name = "prs.model", sig = ..., doc = ...}. */
+#ifndef PRS_LUA_H
+#define PRS_LUA_H
+
+#include <lauxlib.h>
+#include <lua.h>
+
+#define PRS_LUA_DOCS "prs.docs"
+#define PRS_MAT_MT "prs.mat"
+#define PRS_MODEL_MT "prs.model"
+#define PRS_POSE_MT "prs.pose"
+
+typedef struct {
+  const char *name; /* field name in the target table */
+  lua_CFunction fn;
+  const char *sig;  /* "m:ik{pz=, psi=, theta=} -> s" */
+  const char *doc;  /* what it does, units, an example */
+} prs_lua_fn;
+
+/* Set fns into the table at index t (fields), record their docs under
+ * "<prefix><name>" (prefix like "prs." or "m:"). */
+void prs_lua_register(lua_State *L, int t, const char *prefix, const prs_lua_fn *fns);
+/* Document a value already on the stack at idx (e.g. a table). */
+void prs_lua_doc_value(lua_State *L, int idx, const char *name, const char *sig, const char *doc);
+
+/* prs.mat: rows x cols doubles, row-major. */
+typedef struct {
+  int rows, cols;
+  double d[];
+} prs_mat;
+
+prs_mat *prs_mat_push(lua_State *L, int rows, int cols); /* zeroed */
+prs_mat *prs_mat_check(lua_State *L, int idx);
+prs_mat *prs_mat_test(lua_State *L, int idx);
+/* A 3-vector from a prs.mat (3x1 or 1x3) or a table of 3 numbers; errors
+ * name argument arg and what it should be. All entries must be finite. */
+void prs_lua_checkvec3(lua_State *L, int idx, double out[3], const char *what);
+/* Optional 3-vector field of the table at t. Returns 0 when absent. */
+int prs_lua_optfield3(lua_State *L, int t, const char *field, double out[3], const char *what);
+void prs_mat_push3(lua_State *L, const double v[3]);
+void prs_mat_pushrm(lua_State *L, int rows, int cols, const double *rm);
+
+int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
+int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
+/* The whole prs module; also sets the unit globals. */
+int luaopen_prs(lua_State *L);
+
+#endif

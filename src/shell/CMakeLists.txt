@@ -1,0 +1,2 @@
+add_executable(prsh main.c)
+target_link_libraries(prsh PRIVATE prs_lua ${READLINE_LIB})
