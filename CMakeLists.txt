@@ -41,6 +41,7 @@ set(PRSH_LUA_INSTALL_DIR "${CMAKE_INSTALL_FULL_DATADIR}/prsh/lua")
 
 enable_testing()
 add_subdirectory(src/core)
+add_subdirectory(src/sim)
 add_subdirectory(src/can)
 add_subdirectory(src/lua)
 add_subdirectory(src/shell)

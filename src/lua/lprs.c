@@ -123,6 +123,30 @@ static const prs_lua_fn prs_fns[] = {
     {"docs", l_docs, "prs.docs() -> {{name=, sig=, doc=}, ...}", "Every documented function, sorted by name."},
     {NULL, NULL, NULL, NULL}};
 
+/* prs.<name> for a name the C side does not define loads lua/prs/<name>.lua
+ * on first use (then caches it in prs), so the Lua half of the library costs
+ * nothing at start-up and a new Lua module needs no registration. */
+static int l_lazy(lua_State *L) {
+  if (lua_type(L, 2) != LUA_TSTRING) return 0;
+  const char *k = lua_tostring(L, 2);
+  for (const char *c = k; *c; c++)
+    if (!((*c >= 'a' && *c <= 'z') || (*c >= '0' && *c <= '9') || *c == '_')) return 0;
+  lua_getglobal(L, "package");
+  if (!lua_istable(L, -1)) return 0;
+  lua_getfield(L, -1, "searchpath");
+  lua_pushfstring(L, "prs.%s", k);
+  lua_getfield(L, -3, "path");
+  lua_call(L, 2, 1);
+  if (lua_isnil(L, -1)) return 0;
+  lua_getglobal(L, "require");
+  lua_pushfstring(L, "prs.%s", k);
+  lua_call(L, 1, 1);
+  lua_pushvalue(L, 2);
+  lua_pushvalue(L, -2);
+  lua_rawset(L, 1);
+  return 1;
+}
+
 int luaopen_prs(lua_State *L) {
   lua_newtable(L);
   int t = lua_gettop(L);
@@ -151,6 +175,11 @@ int luaopen_prs(lua_State *L) {
   lua_setfield(L, t, "mat");
   luaopen_prs_model(L);
   lua_setfield(L, t, "model");
+
+  lua_newtable(L);
+  lua_pushcfunction(L, l_lazy);
+  lua_setfield(L, -2, "__index");
+  lua_setmetatable(L, t);
 
   lua_pushvalue(L, t);
   lua_setglobal(L, "prs");

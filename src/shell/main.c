@@ -34,6 +34,13 @@ int main(int argc, char **argv) {
   lua_State *L = luaL_newstate();
   if (!L) return 1;
   luaL_openlibs(L);
+  /* the Lua half of prs, from the source tree */
+  lua_getglobal(L, "package");
+  lua_pushfstring(L, "%s/?.lua;%s/?/init.lua;", PRSH_LUA_DIR, PRSH_LUA_DIR);
+  lua_getfield(L, -2, "path");
+  lua_concat(L, 2);
+  lua_setfield(L, -2, "path");
+  lua_pop(L, 1);
   luaopen_prs(L);
   lua_pop(L, 1);
   int rc = 0;

@@ -1,0 +1,1 @@
+# The mechatronic simulation (issue 4) lives here.
