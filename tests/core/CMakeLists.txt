@@ -1,1 +1,6 @@
-
+foreach(t kinematics jacobians dynamics)
+  add_executable(test_core_${t} test_${t}.c)
+  target_link_libraries(test_core_${t} PRIVATE prs_core)
+  add_test(NAME core_${t} COMMAND test_core_${t})
+endforeach()
+add_test(NAME core_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/api.lua)

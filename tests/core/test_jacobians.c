@@ -1,0 +1,173 @@
+/* test_jacobians.c — every Jacobian and every time derivative against
+ * central finite differences of the kinematics.
+ *
+ * The truths are the position-level outputs alone: the FK pose, the
+ * rotation matrix (angular velocity from dR R^T), the bar centres
+ * OG_i = (OC_i + OB_i)/2, alpha (A18), beta (A26) and (psi, theta, phi).
+ * Derivatives: dJ along sd equals (J(s + h sd) - J(s - h sd)) / 2h. */
+#include "../check.h"
+#include "fixtures.h"
+
+#include <string.h>
+
+/* position-level quantities, flattened: P(3) angvel-proxy via R(9) OG(9)
+ * alpha(3) beta(9) angles(3) */
+typedef struct {
+  double P[3], R[3][3], OG[3][3], alpha[3], beta[3][3], ang[3];
+} pos_t;
+
+static pos_t position(const prs_model *m, const double s[3]) {
+  prs_state st = state_at(m, s, NULL);
+  pos_t o;
+  o.P[0] = st.pose.px;
+  o.P[1] = st.pose.py;
+  o.P[2] = st.pose.pz;
+  memcpy(o.R, st.R, sizeof o.R);
+  for (int i = 0; i < 3; i++) {
+    for (int k = 0; k < 3; k++) o.OG[i][k] = 0.5 * (st.B[i][k] + m->OA[i][k] + s[i] * m->s0[i][k]);
+    o.alpha[i] = st.alpha[i];
+    for (int k = 0; k < 3; k++) o.beta[i][k] = st.beta[i][k];
+  }
+  o.ang[0] = st.pose.psi;
+  o.ang[1] = st.pose.theta;
+  o.ang[2] = st.pose.phi;
+  return o;
+}
+
+static double rel_err(const double *a, const double *b, int n) {
+  double num = 0, den = 0;
+  for (int i = 0; i < n; i++) {
+    num = fmax(num, fabs(a[i] - b[i]));
+    den = fmax(den, fabs(b[i]));
+  }
+  return num / fmax(den, 1e-300);
+}
+
+static void test_jacobians_fd(void) {
+  prs_model m = default_model();
+  const double h = 1e-7;
+  double worst = 0;
+  for (int n = 0; n < 50; n++) {
+    double s[3];
+    random_s(&m, s);
+    prs_state st = state_at(&m, s, NULL);
+    double Jplat[6][3], Jal[3][3], Jbar[3][4][3], Jbeta[3][3][3], Jq[3][3];
+    for (int k = 0; k < 3; k++) {
+      double sp[3] = {s[0], s[1], s[2]}, sm[3] = {s[0], s[1], s[2]};
+      sp[k] += h;
+      sm[k] -= h;
+      pos_t a = position(&m, sp), b = position(&m, sm);
+      for (int r = 0; r < 3; r++) Jplat[r][k] = (a.P[r] - b.P[r]) / (2 * h);
+      /* w = vee(dR R^T) */
+      double dR[3][3], W[3][3];
+      for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) dR[r][c] = (a.R[r][c] - b.R[r][c]) / (2 * h);
+      for (int r = 0; r < 3; r++)
+        for (int c = 0; c < 3; c++) W[r][c] = dR[r][0] * st.R[c][0] + dR[r][1] * st.R[c][1] + dR[r][2] * st.R[c][2];
+      Jplat[3][k] = W[2][1];
+      Jplat[4][k] = W[0][2];
+      Jplat[5][k] = W[1][0];
+      CHECK(fabs(W[2][1] + W[1][2]) < 1e-6, "dR R^T is skew");
+      for (int i = 0; i < 3; i++) {
+        Jal[i][k] = (a.alpha[i] - b.alpha[i]) / (2 * h);
+        for (int r = 0; r < 3; r++) Jbar[i][r][k] = (a.OG[i][r] - b.OG[i][r]) / (2 * h);
+        Jbar[i][3][k] = Jal[i][k];
+        for (int r = 0; r < 3; r++) Jbeta[i][r][k] = (a.beta[i][r] - b.beta[i][r]) / (2 * h);
+        Jq[i][k] = (a.ang[i] - b.ang[i]) / (2 * h);
+      }
+    }
+    double e;
+    e = rel_err(&st.Jplat[0][0], &Jplat[0][0], 18);
+    CHECK(e < 1e-6, "Jplat rel err %.3g", e);
+    worst = fmax(worst, e);
+    e = rel_err(&st.Jalpha[0][0], &Jal[0][0], 9);
+    CHECK(e < 1e-6, "Jalpha rel err %.3g", e);
+    worst = fmax(worst, e);
+    e = rel_err(&st.Jbar[0][0][0], &Jbar[0][0][0], 36);
+    CHECK(e < 1e-6, "Jbar rel err %.3g", e);
+    worst = fmax(worst, e);
+    e = rel_err(&st.Jbeta[0][0][0], &Jbeta[0][0][0], 27);
+    CHECK(e < 1e-6, "Jbeta rel err %.3g", e);
+    worst = fmax(worst, e);
+    e = rel_err(&st.Jq[0][0], &Jq[0][0], 9);
+    CHECK(e < 1e-6, "Jq rel err %.3g", e);
+    worst = fmax(worst, e);
+  }
+  fprintf(stderr, "  Jacobians vs finite differences: worst relative error %.2g\n", worst);
+}
+
+static void test_derivatives_fd(void) {
+  prs_model m = default_model();
+  const double h = 1e-7;
+  double worst = 0;
+  for (int n = 0; n < 50; n++) {
+    double s[3], sd[3] = {urand(-1, 1) * 0.05, urand(-1, 1) * 0.05, urand(-1, 1) * 0.05};
+    random_s(&m, s);
+    prs_state st = state_at(&m, s, sd);
+    double sp[3], sm[3];
+    for (int k = 0; k < 3; k++) {
+      sp[k] = s[k] + h * sd[k];
+      sm[k] = s[k] - h * sd[k];
+    }
+    prs_state a = state_at(&m, sp, NULL), b = state_at(&m, sm, NULL);
+#define DFD(field, n_)                                                                 \
+  do {                                                                                 \
+    double fd[n_];                                                                     \
+    const double *pa = (const double *)a.field, *pb = (const double *)b.field;         \
+    for (int q = 0; q < n_; q++) fd[q] = (pa[q] - pb[q]) / (2 * h);                    \
+    double e = rel_err((const double *)st.d##field, fd, n_);                           \
+    CHECK(e < 1e-5, "d" #field " rel err %.3g", e);                                    \
+    worst = fmax(worst, e);                                                            \
+  } while (0)
+    DFD(Jplat, 18);
+    DFD(Jalpha, 9);
+    DFD(Jbar, 36);
+    DFD(Jbeta, 27);
+    DFD(Jq, 9);
+#undef DFD
+    /* rates agree with J sd */
+    for (int i = 0; i < 3; i++) {
+      double ad = 0;
+      for (int j = 0; j < 3; j++) ad += st.Jalpha[i][j] * sd[j];
+      CHECK_NEAR(st.alphad[i], ad, 1e-15);
+    }
+  }
+  fprintf(stderr, "  Jacobian derivatives vs finite differences: worst relative error %.2g\n", worst);
+}
+
+/* the paper's J_P / J_S construction (4, 8, 9) is what Jplat solves:
+ * check the platform constraint equations (3) and (7) directly */
+static void test_constraints(void) {
+  prs_model m = default_model();
+  for (int n = 0; n < 20; n++) {
+    double s[3], sd[3] = {urand(-1, 1), urand(-1, 1), urand(-1, 1)};
+    random_s(&m, s);
+    prs_state st = state_at(&m, s, sd);
+    for (int i = 0; i < 3; i++) {
+      double c1[3], c2[3];
+      double *PB = st.PB[i], *l = st.l[i];
+      c1[0] = PB[1] * l[2] - PB[2] * l[1];
+      c1[1] = PB[2] * l[0] - PB[0] * l[2];
+      c1[2] = PB[0] * l[1] - PB[1] * l[0];
+      const double *mm = m.m0[i];
+      c2[0] = PB[1] * mm[2] - PB[2] * mm[1];
+      c2[1] = PB[2] * mm[0] - PB[0] * mm[2];
+      c2[2] = PB[0] * mm[1] - PB[1] * mm[0];
+      double lhs3 = 0, rhs3 = 0, lhs7 = 0;
+      for (int k = 0; k < 3; k++) {
+        lhs3 += l[k] * st.vp[k] + c1[k] * st.wp[k];
+        lhs7 += mm[k] * st.vp[k] + c2[k] * st.wp[k];
+        rhs3 += m.s0[i][k] * l[k];
+      }
+      CHECK_NEAR(lhs3, rhs3 * sd[i], 1e-14);
+      CHECK_NEAR(lhs7, 0, 1e-14);
+    }
+  }
+}
+
+int main(void) {
+  RUN(test_jacobians_fd);
+  RUN(test_derivatives_fd);
+  RUN(test_constraints);
+  return CHECK_DONE();
+}
