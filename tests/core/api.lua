@@ -1,1 +1,116 @@
-print("api")
+-- api.lua — the Lua API of the model exactly as issue 2 writes it, and its
+-- error paths. Run by ctest through prsh; any failed check raises.
+local failures = 0
+local function check(cond, msg)
+  if not cond then
+    failures = failures + 1
+    io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n")
+  end
+end
+local function near(a, b, tol, msg) check(math.abs(a - b) <= tol, ("%s: %.17g vs %.17g"):format(msg, a, b)) end
+local function fails(pattern, f, ...)
+  local ok, err = pcall(f, ...)
+  check(not ok, "expected an error matching '" .. pattern .. "'")
+  if not ok then check(tostring(err):find(pattern, 1, true) ~= nil, ("error '%s' lacks '%s'"):format(err, pattern)) end
+end
+
+-- units
+near(mm, 1e-3, 0, "mm"); near(um, 1e-6, 0, "um"); near(deg, math.pi / 180, 1e-18, "deg")
+near(ms, 1e-3, 0, "ms"); near(Hz, 1, 0, "Hz"); near(prs.units.mm, mm, 0, "prs.units.mm")
+
+-- model and params
+local m = prs.model()
+near(m.params.L, 0.109215, 1e-15, "Table 1 L")
+near(m.params.alpha0, math.pi / 4, 1e-15, "alpha0 in rad")
+check(m.params.elastic == "energy", "default elastic")
+local mp = prs.model{L = 0.11, elastic = "paper"}
+near(mp.params.L, 0.11, 0, "override L"); check(mp.params.elastic == "paper", "override elastic")
+fails("unknown parameter 'Lx'", prs.model, {Lx = 1})
+fails("must be positive", prs.model, {a = -1})
+fails("parameter L must be a number", prs.model, {L = "long"})
+fails("elastic", prs.model, {elastic = "both"})
+
+-- ik / fk
+local s = m:ik{pz = 78 * mm}
+check(prs.mat.ismat(s) and #s == 3, "ik returns a 3-vector")
+-- independent: pz = 78 mm, flat: s = a - b - sqrt(L^2 - pz^2)
+local p = m.params
+near(s[1], p.a - p.b - math.sqrt(p.L ^ 2 - 0.078 ^ 2), 1e-15, "ik flat")
+local pose = m:fk(s)
+for _, k in ipairs{"px", "py", "pz", "psi", "theta", "phi"} do check(type(pose[k]) == "number", "pose." .. k) end
+near(pose.pz, 0.078, 1e-13, "fk pz")
+local s2 = m:ik{pz = 77 * mm, psi = 0.5 * deg, theta = -0.3 * deg}
+local q2 = m:fk({s2[1], s2[2], s2[3]}, {pz = 77 * mm})
+near(q2.psi, 0.5 * deg, 1e-13, "fk psi from a table s"); near(q2.theta, -0.3 * deg, 1e-13, "fk theta")
+check(tostring(pose):find("mm", 1, true), "pose prints in mm")
+fails("unreachable by actuator", m.ik, m, {pz = 200 * mm})
+fails("unknown pose field 'tehta'", m.ik, m, {pz = 78 * mm, tehta = 1})
+fails("not a finite number", m.ik, m, {pz = 0 / 0})
+fails("expected 3 numbers", m.fk, m, {1, 2})
+fails("expected a number", m.fk, m, {1, "x", 3})
+fails("not a finite number", m.fk, m, {0 / 0, 0, 0})
+fails("expected a pose table", m.ik, m, 5)
+
+-- parasitic, passive
+local phi, px, py = m:parasitic(1 * deg, 1 * deg)
+near(phi, math.atan(math.sin(deg) ^ 2 / (2 * math.cos(deg))), 1e-17, "parasitic phi (A6)")
+check(type(px) == "number" and type(py) == "number", "parasitic px, py")
+local pas = m:passive(m:ik{})
+near(pas.alpha[1], 45 * deg, 1e-12, "alpha at home"); check(#pas.beta == 3 and #pas.beta[2] == 3, "beta shape")
+
+-- jacobians
+local J = m:jacobians(s)
+check(J.plat:rows() == 6 and J.plat:cols() == 3, "plat 6x3")
+check(J.alpha:rows() == 3 and J.q:cols() == 3, "alpha, q 3x3")
+check(#J.beta == 3 and J.beta[1]:rows() == 3, "beta x3")
+check(#J.bar == 3 and J.bar[3]:rows() == 4 and J.bar[3]:cols() == 3, "bar 4x3")
+local Jd = m:jacobians(s, {0.01, 0, 0})
+check(Jd.dplat and Jd.dalpha and Jd.dq and #Jd.dbeta == 3 and #Jd.dbar == 3, "derivatives with sd")
+-- J_plat against a finite difference of fk, through the Lua API
+local h = 1e-7
+local a = m:fk{s[1] + h, s[2], s[3]}
+local b = m:fk{s[1] - h, s[2], s[3]}
+near(J.plat:at(3, 1), (a.pz - b.pz) / (2 * h), 1e-7, "J_plat(3,1) vs finite difference")
+
+-- dynamics
+local z = {0, 0, 0}
+local F, t = m:inverse_dynamics(s, z, z, {terms = true})
+check(#F == 3, "F vector")
+local sum = 0
+for _, k in ipairs{"sliders", "bars", "plat_trans", "plat_rot", "revolute", "spherical", "gravity", "external"} do
+  check(prs.mat.ismat(t[k]), "term " .. k); sum = sum + t[k][1]
+end
+near(sum, F[1], 1e-12, "terms sum to F")
+local Fw = m:inverse_dynamics(s, z, z, {fext = {0, 0, -10}, at = {0, 0, 0}})
+-- a downward 10 N on P is carried by the three sliders: sum of J_plat(z) weighted
+local Jz = J.plat
+near((Fw - F)[1], 10 * Jz:at(3, 1), 1e-9, "fext at P = J_plat,z^T f")
+fails("unknown option 'term'", m.inverse_dynamics, m, s, z, z, {term = true})
+fails("option 'at' given without 'fext'", m.inverse_dynamics, m, s, z, z, {at = {0, 0, 0}})
+local M = m:mass(s)
+check(M:rows() == 3 and M:at(1, 2) == M:at(2, 1), "mass symmetric")
+local T, V = m:energy(s, {0.01, 0.02, 0})
+check(T > 0 and type(V) == "number", "energy")
+local sdd = m:forward_dynamics(s, z, F + prs.mat{1, 0, 0})
+local Mi = M:inv()
+near(sdd[1], Mi:at(1, 1), 1e-9, "forward dynamics = M^-1 dF")
+local f, shapes = m:modes()
+near(f[1], 45.1, 0.2, "Z mode"); check(shapes:rows() == 3, "shapes")
+
+-- prs.mat
+local A = prs.mat{{2, 1}, {1, 3}}
+local x = A:solve(prs.mat{3, 5})
+near(x[1], 0.8, 1e-15, "solve"); near(x[2], 1.4, 1e-15, "solve")
+local I = A * A:inv()
+near(I:at(1, 1), 1, 1e-15, "inv"); near(I:at(1, 2), 0, 1e-15, "inv")
+check((-A):at(2, 2) == -3 and (2 * A):at(1, 2) == 2 and (A * 2):at(1, 2) == 2, "unm, scalar")
+check((A - A):at(1, 1) == 0 and (A + A):at(2, 1) == 2, "+ -")
+check(A:T():at(1, 2) == 1 and #A == 2 and A:totable()[2][2] == 3, "T # totable")
+check(tostring(A):find("prs.mat 2x2", 1, true), "tostring")
+fails("shapes 2x2 and 3x1 differ", function() return A + prs.mat{1, 2, 3} end)
+fails("inner dimensions differ", function() return A * prs.mat{1, 2, 3} end)
+fails("singular", function() return prs.mat{{1, 2}, {2, 4}}:inv() end)
+fails("m:at(i, j)", function() return A[1] end)
+
+if failures > 0 then error(failures .. " API checks failed") end
+print("api.lua: all checks passed")

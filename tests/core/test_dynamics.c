@@ -132,7 +132,7 @@ static void test_lagrange(void) {
       fmax_ = fmax(fmax_, fabs(F[k]));
     }
   }
-  CHECK(worst <= 1e-5 * fmax_, "Euler-Lagrange vs inverse dynamics: %.3g N (max |F| %.3g N)", worst, fmax_);
+  CHECK(worst <= 2e-7 * fmax_, "Euler-Lagrange vs inverse dynamics: %.3g N (max |F| %.3g N)", worst, fmax_);
   fprintf(stderr, "  Euler-Lagrange from T, V: max deviation %.2g N of max |F| %.2g N\n", worst, fmax_);
 }
 
