@@ -1,0 +1,138 @@
+/* prs_actuator.h — the actuator of one axis (paper (60)) and the three
+ * actuators with the manipulator as their load (the plant of Fig. 4).
+ *
+ * One axis: motor inertia J1 with viscous friction c1, joined by a torsional
+ * spring k_t and damper c_t to the transmission inertia J2 (motor side):
+ *
+ *   J1 th1'' = tau_m - c1 th1' - k_t (th1 - th2) - c_t (th1' - th2')
+ *   J2 th2'' =       + k_t (th1 - th2) + c_t (th1' - th2') - tau      (60)
+ *
+ * with tau = F / i_R the manipulator's slider force seen at the motor and
+ * s = th2 / i_R. State x = (th1, w1, th2, w2), inputs u = (tau_m, tau).
+ * The state-space form is written here from (60), not copied from the
+ * printed (61), which has typesetting errors (see prs_actuator_ss).
+ *
+ * k_t is not in Table 1. The default is ASSUMED (see actuator.c and the
+ * table below): the Igus belt's axial stiffness reflected to the motor,
+ * k_t = k_belt / i_R^2 with k_belt = 2e5 N/m. Every parameter can be
+ * overridden, and k_t is meant to be identified from measured torques.
+ *
+ * The plant (prs_plant) is the three actuators driving one manipulator,
+ * in either coupling of Fig. 4:
+ *   PRS_DECOUPLED  as the paper: the manipulator force is a disturbance
+ *                  computed by the inverse dynamics (59) of the previous
+ *                  step's reached motion;
+ *   PRS_COUPLED    the manipulator's M(s) joins the load inertia and all
+ *                  forces are taken at the current state (no lag).
+ *
+ * A simulated CiA 402 drive (src/can/drivesim) embeds this file and
+ * prs_controller.h: the three drives share one prs_plant (one manipulator),
+ * each drive runs its own loops from prs_controller.h on its axis and the
+ * plant is stepped once per fixed period h for all three axes with the
+ * three motor torques. prs_plant and prs_actuator_disc are constants built
+ * once (they may allocate nothing, but discretisation calls the Eigen unit);
+ * prs_plant_ws is the per-run workspace; prs_plant_step allocates nothing
+ * and takes no lock.
+ */
+#ifndef PRS_ACTUATOR_H
+#define PRS_ACTUATOR_H
+
+#include "prs_model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* One axis, SI units. Damping constants act on angular rates (N m s/rad;
+ * Table 1 prints "Ns/m"). */
+typedef struct {
+  double J1;  /* kg m^2: motor rotor + gearbox, motor side          (Table 1) */
+  double J2;  /* kg m^2: transmission, motor side                   (Table 1) */
+  double c1;  /* N m s/rad: motor viscous friction                  (Table 1) */
+  double ct;  /* N m s/rad: transmission damping                    (Table 1) */
+  double kt;  /* N m/rad: transmission stiffness, motor side        (ASSUMED) */
+  double iR;  /* rad/m: motor angle per slider metre, 2 pi 14 / 0.07 (Table 1) */
+} prs_actuator_params;
+
+/* Name, offset, unit, doc — same layout as prs_param_table; NULL-terminated.
+ * The doc of kt says "ASSUMED". */
+extern const prs_param_info prs_actuator_param_table[];
+
+void prs_actuator_params_default(prs_actuator_params *p);
+prs_status prs_actuator_params_validate(const prs_actuator_params *p, prs_error *err);
+
+/* x = (th1, w1, th2, w2) in rad, rad/s */
+enum { PRS_TH1 = 0, PRS_W1 = 1, PRS_TH2 = 2, PRS_W2 = 3 };
+
+/* (60) solved for the accelerations: xd = f(x, tau_m, tau). J2_load (kg m^2,
+ * >= 0) adds a constant load inertia to J2 (0 for (60) as printed). */
+void prs_actuator_deriv(const prs_actuator_params *p, double J2_load, const double x[4], double tau_m,
+                        double tau, double xd[4]);
+
+/* Continuous state space x' = A x + B (tau_m, tau)^T of (60) with J2 + J2_load. */
+void prs_actuator_ss(const prs_actuator_params *p, double J2_load, double A[4][4], double B[4][2]);
+
+/* Stored energy: J1 w1^2/2 + J2 w2^2/2 + k_t (th1 - th2)^2/2 (J). */
+double prs_actuator_energy(const prs_actuator_params *p, const double x[4]);
+
+/* Exact zero-order-hold discretisation of (60) for a fixed step h, built
+ * once with prs_la_expm: x_{k+1} = Ad x_k + Bd u_k. */
+typedef struct {
+  prs_actuator_params p;
+  double J2_load, h;
+  double Ad[4][4], Bd[4][2];
+} prs_actuator_disc;
+
+prs_status prs_actuator_discretise(prs_actuator_disc *d, const prs_actuator_params *p, double J2_load, double h,
+                                   prs_error *err);
+void prs_actuator_step(const prs_actuator_disc *d, double x[4], double tau_m, double tau);
+
+/* ---- the plant: three actuators + the manipulator ---------------------- */
+
+typedef enum { PRS_DECOUPLED = 0, PRS_COUPLED = 1 } prs_coupling;
+const char *prs_coupling_name(prs_coupling c);
+prs_status prs_coupling_parse(const char *name, prs_coupling *out, prs_error *err);
+
+typedef struct {
+  const prs_model *m;          /* not owned; must outlive the plant */
+  prs_actuator_params act[3];
+  prs_coupling coupling;
+  double h;                    /* s: integration step */
+  /* decoupled: the diagonal of M at the reference pose, reflected to the
+   * motor, is part of each axis's linear dynamics (see actuator.c for why)
+   * and discretised exactly; only the rest of (59) is lagged. */
+  double J2_ref[3];
+  prs_actuator_disc disc[3];
+} prs_plant;
+
+typedef struct {
+  double x[3][4];    /* per axis (th1, w1, th2, w2) */
+  double s[3], sd[3], sdd[3]; /* reached slider motion (m, m/s, m/s^2) */
+  double F[3];       /* slider force from the manipulator (N), (59) */
+  double tau_m[3];   /* motor torque applied over the last step (N m) */
+  prs_state st;      /* manipulator workspace at (s, sd) */
+  prs_state st_stage; /* scratch for the coupled integrator's stages */
+} prs_plant_ws;
+
+/* s_ref: the reference slider position (the decoupled coupling's constant
+ * inertia is taken there; NULL = home). */
+prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_params act[3], prs_coupling c,
+                          double h, const double s_ref[3], prs_error *err);
+
+/* At rest at s0 in static equilibrium: the springs k_t are preloaded by the
+ * manipulator's static forces. tau0 (may be NULL) receives the motor torques
+ * that hold this equilibrium. */
+prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0[3], double tau0[3],
+                           prs_error *err);
+
+/* One step h with the motor torques tau_m held (zero-order hold). Fails
+ * (PRS_ENOCONV / PRS_EUNREACHABLE) if the manipulator leaves its workspace. */
+prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err);
+
+/* Total energy: manipulator T + V (prs_energy) + the actuators' energies. */
+double prs_plant_energy(const prs_plant *pl, const prs_plant_ws *w);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
