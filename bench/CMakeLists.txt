@@ -1,2 +1,4 @@
 # Benchmarks (not tests): ns per call, medians of repeated runs.
 # Each layer adds its own bench program here, one line each.
+add_executable(prs_bench prs_bench.c)
+target_link_libraries(prs_bench PRIVATE prs_lua)

@@ -14,40 +14,78 @@
 
 #include <math.h>
 
+/* Trigonometry of one orientation. phi is never needed as an angle inside
+ * the solvers: (A6) gives it as atan(N/D), so cos and sin of phi follow
+ * algebraically as D/r and N/r, which saves an atan2 and a sincos per
+ * evaluation (the IK is dominated by its trigonometry). */
+typedef struct {
+  double cps, sps, cth, sth, cph, sph;
+} trig_t;
+
+static void orient(double psi, double theta, trig_t *t) {
+  t->cps = cos(psi);
+  t->sps = sin(psi);
+  t->cth = cos(theta);
+  t->sth = sin(theta);
+  double N = t->sps * t->sth, D = t->cps + t->cth, r = sqrt(N * N + D * D);
+  if (r > 0) {
+    t->cph = D / r;
+    t->sph = N / r;
+  } else { /* psi = theta = +-90 deg: atan2(0, 0) = 0 */
+    t->cph = 1;
+    t->sph = 0;
+  }
+}
+
+static void rot_from(const trig_t *t, double R[3][3]) {
+  R[0][0] = t->cth * t->cph + t->sps * t->sth * t->sph;
+  R[0][1] = -t->cth * t->sph + t->sps * t->sth * t->cph;
+  R[0][2] = t->cps * t->sth;
+  R[1][0] = t->cps * t->sph;
+  R[1][1] = t->cps * t->cph;
+  R[1][2] = -t->sps;
+  R[2][0] = -t->sth * t->cph + t->sps * t->cth * t->sph;
+  R[2][1] = t->sth * t->sph + t->sps * t->cth * t->cph;
+  R[2][2] = t->cps * t->cth;
+}
+
+/* (A6) px, py */
+static void parasitic_xy(double b, const trig_t *t, double *px, double *py) {
+  *px = 0.5 * b * (t->cth * t->cph + t->sps * t->sth * t->sph - t->cps * t->cph);
+  *py = -b * t->cps * t->sph;
+}
+
 void prs_rotation(double psi, double theta, double phi, double R[3][3]) {
-  double cps = cos(psi), sps = sin(psi), cth = cos(theta), sth = sin(theta), cph = cos(phi), sph = sin(phi);
-  R[0][0] = cth * cph + sps * sth * sph;
-  R[0][1] = -cth * sph + sps * sth * cph;
-  R[0][2] = cps * sth;
-  R[1][0] = cps * sph;
-  R[1][1] = cps * cph;
-  R[1][2] = -sps;
-  R[2][0] = -sth * cph + sps * cth * sph;
-  R[2][1] = sth * sph + sps * cth * cph;
-  R[2][2] = cps * cth;
+  trig_t t = {cos(psi), sin(psi), cos(theta), sin(theta), cos(phi), sin(phi)};
+  rot_from(&t, R);
 }
 
 void prs_parasitic(const prs_model *m, double psi, double theta, double *phi, double *px, double *py) {
-  double b = m->p.b, cps = cos(psi), sps = sin(psi), cth = cos(theta), sth = sin(theta);
-  double ph = atan2(sps * sth, cps + cth); /* (A6); atan2 equals atan for cps + cth > 0 */
-  double cph = cos(ph), sph = sin(ph);
-  if (phi) *phi = ph;
-  if (px) *px = 0.5 * b * (cth * cph + sps * sth * sph - cps * cph);
-  if (py) *py = -b * cps * sph;
+  trig_t t;
+  orient(psi, theta, &t);
+  double x, y;
+  parasitic_xy(m->p.b, &t, &x, &y);
+  if (phi) *phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6); equals atan for cps + cth > 0 */
+  if (px) *px = x;
+  if (py) *py = y;
 }
 
 void prs_pose_complete(const prs_model *m, prs_pose *pose) {
   prs_parasitic(m, pose->psi, pose->theta, &pose->phi, &pose->px, &pose->py);
 }
 
-/* B_i = OP + R PB_im for all i. */
-static void spherical_points(const prs_model *m, const prs_pose *q, double R[3][3], double PB[3][3],
+/* B_i = OP + R PB_im for all i (PB_im has no z component). */
+static void spherical_points(const prs_model *m, double pz, const trig_t *t, double R[3][3], double PB[3][3],
                              double B[3][3]) {
-  prs_rotation(q->psi, q->theta, q->phi, R);
-  double OP[3] = {q->px, q->py, q->pz};
+  double px, py;
+  rot_from(t, R);
+  parasitic_xy(m->p.b, t, &px, &py);
   for (int i = 0; i < 3; i++) {
-    m3_mulv((const double(*)[3])R, m->PBm[i], PB[i]);
-    v3_add(OP, PB[i], B[i]);
+    const double *pm = m->PBm[i];
+    for (int k = 0; k < 3; k++) PB[i][k] = R[k][0] * pm[0] + R[k][1] * pm[1];
+    B[i][0] = px + PB[i][0];
+    B[i][1] = py + PB[i][1];
+    B[i][2] = pz + PB[i][2];
   }
 }
 
@@ -55,10 +93,10 @@ prs_status prs_ik(const prs_model *m, double pz, double psi, double theta, doubl
   if (!isfinite(pz) || !isfinite(psi) || !isfinite(theta))
     return prs_fail(err, PRS_EINVAL, "ik: pose is not finite (pz = %g m, psi = %g rad, theta = %g rad)", pz, psi,
                     theta);
-  prs_pose q = {0, 0, pz, psi, theta, 0};
-  prs_pose_complete(m, &q);
+  trig_t t;
+  orient(psi, theta, &t);
   double R[3][3], PB[3][3], B[3][3], L = m->p.L;
-  spherical_points(m, &q, R, PB, B);
+  spherical_points(m, pz, &t, R, PB, B);
   for (int i = 0; i < 3; i++) {
     double AB[3];
     v3_sub(B[i], m->OA[i], AB);
@@ -75,12 +113,18 @@ prs_status prs_ik(const prs_model *m, double pz, double psi, double theta, doubl
   return PRS_OK;
 }
 
-/* Residual (scaled to metres) and its Jacobian d f / d(pz, psi, theta). */
-static void fk_residual(const prs_model *m, const double s[3], const prs_pose *q, double f[3], double J[3][3]) {
+/* Residual (scaled to metres) and, when J != NULL, its Jacobian
+ * d f / d(pz, psi, theta). CB receives C_i -> B_i. */
+static void fk_residual(const prs_model *m, const double s[3], double pz, const trig_t *t, double f[3],
+                        double J[3][3], double CB[3][3]) {
   double R[3][3], PB[3][3], B[3][3], L = m->p.L;
-  spherical_points(m, q, R, PB, B);
-  double b = m->p.b, cps = cos(q->psi), sps = sin(q->psi), cth = cos(q->theta), sth = sin(q->theta);
-  double cph = cos(q->phi), sph = sin(q->phi);
+  spherical_points(m, pz, t, R, PB, B);
+  for (int i = 0; i < 3; i++) {
+    for (int k = 0; k < 3; k++) CB[i][k] = B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
+    f[i] = (v3_dot(CB[i], CB[i]) - L * L) / (2 * L);
+  }
+  if (!J) return;
+  double b = m->p.b, cps = t->cps, sps = t->sps, cth = t->cth, sth = t->sth, cph = t->cph, sph = t->sph;
   /* d phi / d psi, d phi / d theta from (A6) */
   double N = sps * sth, D = cps + cth, den = D * D + N * N;
   double ph_ps = (D * cps * sth + N * sps) / den;
@@ -97,17 +141,14 @@ static void fk_residual(const prs_model *m, const double s[3], const prs_pose *q
   double wth[3] = {w[0] * ph_th, 1 + w[1] * ph_th, w[2] * ph_th};
   double vps[3] = {px_ps, py_ps, 0}, vth[3] = {px_th, py_th, 0};
   for (int i = 0; i < 3; i++) {
-    double CB[3];
-    for (int k = 0; k < 3; k++) CB[k] = B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
-    f[i] = (v3_dot(CB, CB) - L * L) / (2 * L);
-    double t[3];
-    J[i][0] = CB[2] / L;
-    v3_cross(wps, PB[i], t);
-    v3_add(t, vps, t);
-    J[i][1] = v3_dot(CB, t) / L;
-    v3_cross(wth, PB[i], t);
-    v3_add(t, vth, t);
-    J[i][2] = v3_dot(CB, t) / L;
+    double tt[3];
+    J[i][0] = CB[i][2] / L;
+    v3_cross(wps, PB[i], tt);
+    v3_add(tt, vps, tt);
+    J[i][1] = v3_dot(CB[i], tt) / L;
+    v3_cross(wth, PB[i], tt);
+    v3_add(tt, vth, tt);
+    J[i][2] = v3_dot(CB[i], tt) / L;
   }
 }
 
@@ -116,57 +157,59 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   for (int i = 0; i < 3; i++)
     if (!isfinite(s[i]))
       return prs_fail(err, PRS_EINVAL, "fk: s[%d] = %g is not a finite number", i + 1, s[i]);
-  prs_pose q = {0, 0, m->pz_home, 0, 0, 0};
+  double pz = m->pz_home, psi = 0, theta = 0;
   if (guess) {
     if (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta))
       return prs_fail(err, PRS_EINVAL, "fk: initial guess is not finite");
-    q.pz = guess->pz;
-    q.psi = guess->psi;
-    q.theta = guess->theta;
+    pz = guess->pz;
+    psi = guess->psi;
+    theta = guess->theta;
   }
-  prs_pose_complete(m, &q);
+  /* Stop after a step below 1e-9 (m or rad): convergence is quadratic with
+   * a constant of order 1/L, so the error left is ~1e-17, at rounding. */
   const int maxit = 40;
-  int it = 0, polish = 0;
-  double f[3], J[3][3], Ji[3][3], dq[3];
-  for (;;) {
-    fk_residual(m, s, &q, f, J);
+  int it = 0, done = 0;
+  trig_t t;
+  double f[3], J[3][3], Ji[3][3], dq[3], CB[3][3];
+  while (it < maxit) {
+    orient(psi, theta, &t);
+    fk_residual(m, s, pz, &t, f, J, CB);
     if (!m3_inv((const double(*)[3])J, Ji))
       return prs_fail(err, PRS_ESINGULAR,
                       "fk: loop-closure Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
                       "(s = %g, %g, %g mm)",
-                      q.pz * 1e3, q.psi * 180 / PRS_PI, q.theta * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
+                      pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
     m3_mulv((const double(*)[3])Ji, f, dq);
-    q.pz -= dq[0];
-    q.psi -= dq[1];
-    q.theta -= dq[2];
-    prs_pose_complete(m, &q);
+    pz -= dq[0];
+    psi -= dq[1];
+    theta -= dq[2];
     it++;
     double step = fmax(fabs(dq[0]), fmax(fabs(dq[1]), fabs(dq[2])));
     if (!isfinite(step)) break;
-    if (polish) break;
-    if (step < 1e-13) polish = 1; /* quadratic convergence: one more step reaches rounding level */
-    if (it >= maxit) break;
+    if (step < 1e-9) {
+      done = 1;
+      break;
+    }
   }
-  fk_residual(m, s, &q, f, J);
+  orient(psi, theta, &t);
+  fk_residual(m, s, pz, &t, f, NULL, CB);
   double res = fmax(fabs(f[0]), fmax(fabs(f[1]), fabs(f[2])));
-  if (!polish || !(res < 1e-12))
+  if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
                     "fk: no convergence after %d Newton steps for s = (%g, %g, %g) mm "
                     "(residual %.3g mm); the slider positions may be outside the workspace, "
                     "or try another initial guess",
                     it, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3, res * 1e3);
   /* assembly mode of the IK branch: every bar rises toward the centre */
-  double R[3][3], PB[3][3], B[3][3];
-  spherical_points(m, &q, R, PB, B);
-  for (int i = 0; i < 3; i++) {
-    double CB[3];
-    for (int k = 0; k < 3; k++) CB[k] = B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
-    if (!(CB[2] > 0 && v3_dot(CB, m->s0[i]) > 0))
+  for (int i = 0; i < 3; i++)
+    if (!(CB[i][2] > 0 && v3_dot(CB[i], m->s0[i]) > 0))
       return prs_fail(err, PRS_ENOCONV,
                       "fk: converged to another assembly mode (bar %d points %s) for s = (%g, %g, %g) mm; "
                       "give an initial guess near the expected pose",
-                      i + 1, CB[2] > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
-  }
+                      i + 1, CB[i][2] > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
+  prs_pose q = {0, 0, pz, psi, theta, 0};
+  parasitic_xy(m->p.b, &t, &q.px, &q.py);
+  q.phi = atan2(t.sps * t.sth, t.cps + t.cth);
   *out = q;
   if (iters) *iters = it;
   return PRS_OK;

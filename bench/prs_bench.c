@@ -1,0 +1,206 @@
+/* prs_bench.c — ns per call of the model's hot paths, in C and through Lua.
+ *
+ * Each figure is the median over 31 batches of the mean time per call in a
+ * batch (CLOCK_MONOTONIC), after a warm-up batch. Inputs cycle through 64
+ * precomputed random configurations within +-3 mm / +-2 deg of home, so
+ * that no result is computed on constant data the compiler could hoist.
+ * Usage: prs_bench [filter]   (runs the benchmarks whose name contains it) */
+#include "prs_lua.h"
+#include "prs_model.h"
+
+#include <lualib.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#define NCFG 64
+#define BATCHES 31
+
+static prs_model M;
+static double S[NCFG][3], SD[NCFG][3], SDD[NCFG][3], Q[NCFG][3];
+static volatile double sink;
+
+static double now(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_MONOTONIC, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+static int cmp(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return x < y ? -1 : x > y;
+}
+
+typedef void (*bench_fn)(long n);
+
+static double median_ns(bench_fn f, long n) {
+  double t[BATCHES];
+  f(n / 4);
+  for (int b = 0; b < BATCHES; b++) {
+    double t0 = now();
+    f(n);
+    t[b] = (now() - t0) / n * 1e9;
+  }
+  qsort(t, BATCHES, sizeof t[0], cmp);
+  return t[BATCHES / 2];
+}
+
+static void b_ik(long n) {
+  double s[3], acc = 0;
+  for (long i = 0; i < n; i++) {
+    const double *q = Q[i & (NCFG - 1)];
+    prs_ik(&M, q[0], q[1], q[2], s, NULL);
+    acc += s[0];
+  }
+  sink = acc;
+}
+
+static void b_fk_home(long n) {
+  prs_pose p;
+  double acc = 0;
+  for (long i = 0; i < n; i++) {
+    prs_fk(&M, S[i & (NCFG - 1)], NULL, &p, NULL, NULL);
+    acc += p.pz;
+  }
+  sink = acc;
+}
+
+/* FK warm-started from the previous sample of a smooth trajectory (what a
+ * simulation or the rig does every step): 1 ms apart on a 2 mm, 5 Hz sine */
+static double TRAJ[1024][3];
+static void b_fk_warm(long n) {
+  prs_pose p = {0, 0, M.pz_home, 0, 0, 0};
+  double acc = 0;
+  for (long i = 0; i < n; i++) {
+    prs_fk(&M, TRAJ[i & 1023], &p, &p, NULL, NULL);
+    acc += p.pz;
+  }
+  sink = acc;
+}
+
+static void b_state(long n) {
+  static prs_state st;
+  double acc = 0;
+  for (long i = 0; i < n; i++) {
+    int k = i & (NCFG - 1);
+    prs_state_update(&M, &st, S[k], SD[k], NULL, NULL);
+    acc += st.dJbeta[2][1][1];
+  }
+  sink = acc;
+}
+
+static void b_id(long n) {
+  static prs_state st;
+  double F[3], acc = 0;
+  for (long i = 0; i < n; i++) {
+    int k = i & (NCFG - 1);
+    prs_state_update(&M, &st, S[k], SD[k], NULL, NULL);
+    prs_inverse_dynamics(&M, &st, SDD[k], NULL, F, NULL);
+    acc += F[0];
+  }
+  sink = acc;
+}
+
+static void b_id_warm(long n) {
+  static prs_state st;
+  double F[3], acc = 0;
+  for (long i = 0; i < n; i++) {
+    const double *s = TRAJ[i & 1023];
+    prs_state_update(&M, &st, s, SD[0], NULL, NULL);
+    prs_inverse_dynamics(&M, &st, SDD[0], NULL, F, NULL);
+    acc += F[0];
+  }
+  sink = acc;
+}
+
+static void b_id_only(long n) {
+  static prs_state st;
+  prs_state_update(&M, &st, S[0], SD[0], NULL, NULL);
+  double F[3], acc = 0;
+  for (long i = 0; i < n; i++) {
+    prs_inverse_dynamics(&M, &st, SDD[i & (NCFG - 1)], NULL, F, NULL);
+    acc += F[0];
+  }
+  sink = acc;
+}
+
+static lua_State *L;
+static void lua_run(const char *chunk, long n) {
+  lua_getglobal(L, chunk);
+  lua_pushinteger(L, n);
+  if (lua_pcall(L, 1, 0, 0)) {
+    fprintf(stderr, "lua: %s\n", lua_tostring(L, -1));
+    exit(1);
+  }
+}
+static void b_lua_ik(long n) { lua_run("bench_ik", n); }
+static void b_lua_ik_ctor(long n) { lua_run("bench_ik_ctor", n); }
+static void b_lua_empty(long n) { lua_run("bench_empty", n); }
+
+int main(int argc, char **argv) {
+  const char *filter = argc > 1 ? argv[1] : "";
+  prs_params p;
+  prs_params_default(&p);
+  prs_model_init(&M, &p, NULL);
+  srand(12345);
+  for (int k = 0; k < NCFG; k++) {
+    double r[3];
+    for (int j = 0; j < 3; j++) r[j] = rand() / (double)RAND_MAX * 2 - 1;
+    Q[k][0] = M.pz_home + 3e-3 * r[0];
+    Q[k][1] = 2 * M_PI / 180 * r[1];
+    Q[k][2] = 2 * M_PI / 180 * r[2];
+    prs_ik(&M, Q[k][0], Q[k][1], Q[k][2], S[k], NULL);
+    for (int j = 0; j < 3; j++) {
+      SD[k][j] = 0.02 * (rand() / (double)RAND_MAX * 2 - 1);
+      SDD[k][j] = 2 * (rand() / (double)RAND_MAX * 2 - 1);
+    }
+  }
+  for (int k = 0; k < 1024; k++) {
+    double t = k * 1e-3;
+    prs_ik(&M, M.pz_home + 2e-3 * sin(2 * M_PI * 5 * t), 0.5 * M_PI / 180 * sin(2 * M_PI * 3 * t), 0, TRAJ[k], NULL);
+  }
+
+  L = luaL_newstate();
+  luaL_openlibs(L);
+  luaopen_prs(L);
+  lua_pop(L, 1);
+  if (luaL_dostring(L,
+                    "local m = prs.model()\n"
+                    "local t = {pz = 78*mm, psi = 0.1*deg, theta = 0}\n"
+                    "function bench_ik(n) local ik = m.ik; for i = 1, n do local s = ik(m, t) end end\n"
+                    "function bench_ik_ctor(n) for i = 1, n do local s = m:ik{pz = 78*mm, psi = 0.1*deg} end end\n"
+                    "function bench_empty(n) local f = function() end; for i = 1, n do f() end end\n")) {
+    fprintf(stderr, "lua: %s\n", lua_tostring(L, -1));
+    return 1;
+  }
+
+  static const struct {
+    const char *name;
+    bench_fn f;
+    long n;
+    double target;
+  } B[] = {
+      {"ik", b_ik, 200000, 100},
+      {"fk (from home)", b_fk_home, 20000, 1000},
+      {"fk (warm start, 1 ms steps)", b_fk_warm, 50000, 1000},
+      {"state: fk + all Jacobians + derivatives", b_state, 20000, 0},
+      {"inverse dynamics incl. state (from home)", b_id, 20000, 3000},
+      {"inverse dynamics incl. state (warm)", b_id_warm, 20000, 3000},
+      {"inverse dynamics alone (state given)", b_id_only, 200000, 0},
+      {"lua: m:ik(t)", b_lua_ik, 100000, 1000},
+      {"lua: m:ik{pz=, psi=} (table built per call)", b_lua_ik_ctor, 100000, 1000},
+      {"lua: empty function call (reference)", b_lua_empty, 1000000, 0},
+  };
+  printf("%-46s %12s %10s\n", "benchmark (median of 31 batches)", "ns/call", "target");
+  for (size_t i = 0; i < sizeof B / sizeof B[0]; i++) {
+    if (!strstr(B[i].name, filter)) continue;
+    double ns = median_ns(B[i].f, B[i].n);
+    char tgt[32] = "";
+    if (B[i].target > 0) snprintf(tgt, sizeof tgt, "<= %.0f %s", B[i].target, ns <= B[i].target ? "ok" : "MISSED");
+    printf("%-46s %12.1f %10s\n", B[i].name, ns, tgt);
+  }
+  lua_close(L);
+  return 0;
+}
