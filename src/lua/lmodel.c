@@ -21,7 +21,16 @@ typedef struct {
 
 static lmodel *checkmodel(lua_State *L) { return luaL_checkudata(L, 1, PRS_MODEL_MT); }
 
-static int raise(lua_State *L, const char *fn, const prs_error *e) { return luaL_error(L, "%s: %s", fn, e->msg); }
+/* "m:ik" + core message "ik: ..." -> "m:ik: ..." (the core names itself for
+ * C callers; do not say it twice). */
+static int raise(lua_State *L, const char *fn, const prs_error *e) {
+  const char *tail = strrchr(fn, ':');
+  tail = tail ? tail + 1 : fn;
+  const char *msg = e->msg;
+  size_t n = strlen(tail);
+  if (!strncmp(msg, tail, n) && msg[n] == ':' && msg[n + 1] == ' ') msg += n + 2;
+  return luaL_error(L, "%s: %s", fn, msg);
+}
 
 static double *param_field(prs_params *p, const prs_param_info *pi) { return (double *)((char *)p + pi->offset); }
 
@@ -164,7 +173,7 @@ static int check_wrench(lua_State *L, int idx, prs_wrench *w, int *terms, const 
 static int l_ik(lua_State *L) {
   lmodel *u = checkmodel(L);
   prs_pose q;
-  check_pose(L, 2, &u->m, &q, "ik");
+  check_pose(L, 2, &u->m, &q, "m:ik");
   double s[3];
   prs_error e;
   if (prs_ik(&u->m, q.pz, q.psi, q.theta, s, &e)) return raise(L, "m:ik", &e);
@@ -177,7 +186,7 @@ static int l_fk(lua_State *L) {
   double s[3];
   prs_lua_checkvec3(L, 2, s, "s");
   prs_pose g, q;
-  if (!lua_isnoneornil(L, 3)) check_pose(L, 3, &u->m, &g, "fk (guess)");
+  if (!lua_isnoneornil(L, 3)) check_pose(L, 3, &u->m, &g, "m:fk (guess)");
   int it;
   prs_error e;
   if (prs_fk(&u->m, s, lua_isnoneornil(L, 3) ? NULL : &g, &q, &it, &e)) return raise(L, "m:fk", &e);
@@ -417,7 +426,7 @@ static int l_pose_tostring(lua_State *L) {
   static const char *const k[6] = {"pz", "psi", "theta", "px", "py", "phi"};
   for (int i = 0; i < 6; i++) {
     lua_getfield(L, 1, k[i]);
-    v[i] = lua_tonumber(L, -1);
+    v[i] = lua_tonumber(L, -1) + 0.0; /* no "-0.0000" */
     lua_pop(L, 1);
   }
   char buf[200];
