@@ -98,20 +98,24 @@ typedef struct {
   prs_actuator_params act[3];
   prs_coupling coupling;
   double h;                    /* s: integration step */
-  /* decoupled: the diagonal of M at the reference pose, reflected to the
-   * motor, is part of each axis's linear dynamics (see actuator.c for why)
-   * and discretised exactly; only the rest of (59) is lagged. */
-  double J2_ref[3];
+  double s_ref[3];             /* m: reference pose of the linear part */
+  double Mbar[3][3];           /* kg: M(s_ref) + diag(J2 iR^2) */
+  double Kref[3][3];           /* N/m: prs_stiffness at s_ref */
+  double Mref_diag[3];         /* kg: diagonal of M(s_ref) */
+  /* decoupled: per axis (60) with J2 + M_ii(s_ref)/iR^2, exact ZOH */
   prs_actuator_disc disc[3];
+  /* coupled: the 12-state LTI part (dth1, w1, ds, sd), inputs (tau_m, q) */
+  double Ad[12][12], Bd[12][6];
 } prs_plant;
 
 typedef struct {
-  double x[3][4];    /* per axis (th1, w1, th2, w2) */
+  double x[3][4];    /* per axis (th1, w1, th2, w2), absolute */
   double s[3], sd[3], sdd[3]; /* reached slider motion (m, m/s, m/s^2) */
-  double F[3];       /* slider force from the manipulator (N), (59) */
+  double F[3];       /* slider force the manipulator needs (N), (59) */
   double tau_m[3];   /* motor torque applied over the last step (N m) */
+  double q[3], q_prev[3]; /* coupled: nonlinear remainder (N), last two */
+  int have_prev;
   prs_state st;      /* manipulator workspace at (s, sd) */
-  prs_state st_stage; /* scratch for the coupled integrator's stages */
 } prs_plant_ws;
 
 /* s_ref: the reference slider position (the decoupled coupling's constant

@@ -1,0 +1,390 @@
+/* actuator.c — the actuator (60) of one axis and the plant of Fig. 4: three
+ * actuators driving one manipulator, coupled or decoupled.
+ *
+ * Why the plant is integrated this way. The fast dynamics (motor, belt
+ * spring k_t, transmission, the mechanism's inertia and stiffness about a
+ * reference pose) are linear; only a small remainder of the manipulator's
+ * forces is not. So each coupling splits its equations into an LTI part,
+ * discretised exactly once with prs_la_expm (zero-order hold on the motor
+ * torque, which the velocity loop holds anyway), and a remainder held over
+ * one step. That costs one manipulator evaluation (direct kinematics +
+ * Jacobians) per step, is exact for small motions whatever the step, and
+ * makes the bandwidth of the simulation and of the linearised loop agree.
+ *
+ * coupled: z = (dth1[3], w1[3], ds[3], sd[3]) about s_ref, and
+ *   J1 w1'          = tau_m - c1 w1 - kt (th1 - iR s) - ct (w1 - iR sd)
+ *   Mbar sdd        = iR [kt (th1 - iR s) + ct (w1 - iR sd)] - K_ref ds + q
+ *   Mbar = diag(J2 iR^2) + M(s_ref),
+ * where q, the remainder, is recomputed after every step from the exact
+ * forward dynamics (J2 iR^2 + M(s)) sdd = iR spring - h(s, sd), and held
+ * over the next step by second-order extrapolation (1.5 q_k - 0.5 q_k-1).
+ * Since q is the exact difference, K_ref and M(s_ref) only set accuracy:
+ * with no damping and no control the total energy is conserved to the
+ * integration error (tested).
+ *
+ * decoupled (the paper): each axis is (60) with the slider force as a
+ * disturbance from the inverse dynamics (59) of the previous step's
+ * reached motion. Taken literally this diverges: the mechanism's reflected
+ * inertia M_ii / iR^2 (~1.9e-7 kg m^2) is about four times J2, so the
+ * one-step-lagged inertial force overcompensates with a gain of -4 per step.
+ * We therefore keep the constant diagonal M_ii(s_ref) in each axis's load
+ * inertia (exactly discretised) and lag only the rest of (59): the cross
+ * inertias, the change of M with s, the elastic, gravity and velocity terms
+ * — still the paper's "forces as a disturbance" structure, now stable.
+ *
+ * k_t default (ASSUMED, not in Table 1): the belt's axial stiffness
+ * reflected to the motor, k_belt / iR^2 with k_belt = 2e5 N/m, a typical
+ * figure for a 10 mm toothed belt of ~0.2 m free length. The paper says the
+ * belt is less stiff than the compliant mechanism would need; identify k_t
+ * from measured torques before trusting resonances above ~50 Hz.
+ */
+#include "prs_actuator.h"
+#include "prs_linalg.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <string.h>
+
+#define PI_ 3.14159265358979323846
+#define KBELT_ASSUMED 2e5
+
+#define P(field, unit, doc) {#field, offsetof(prs_actuator_params, field), unit, doc}
+const prs_param_info prs_actuator_param_table[] = {
+    P(J1, "kg m^2", "motor + gearbox inertia, motor side (Table 1)"),
+    P(J2, "kg m^2", "transmission inertia, motor side (Table 1)"),
+    P(c1, "N m s/rad", "motor viscous friction (Table 1, printed Ns/m)"),
+    P(ct, "N m s/rad", "transmission damping (Table 1, printed Ns/m)"),
+    P(kt, "N m/rad",
+      "transmission stiffness, motor side. ASSUMED (not in Table 1): belt 2e5 N/m reflected, 2e5/iR^2 = 0.1267"),
+    P(iR, "rad/m", "motor angle per slider metre: 2 pi 14 / 0.07 (GP-32 14:1, 70 mm/rev belt)"),
+    {NULL, 0, NULL, NULL}};
+#undef P
+
+void prs_actuator_params_default(prs_actuator_params *p) {
+  p->J1 = 1.423e-4;
+  p->J2 = 4.817e-8;
+  p->c1 = 0.003;
+  p->ct = 1.085e-5;
+  p->iR = 2 * PI_ * 14 / 0.07;
+  p->kt = KBELT_ASSUMED / (p->iR * p->iR);
+}
+
+prs_status prs_actuator_params_validate(const prs_actuator_params *p, prs_error *err) {
+  for (const prs_param_info *pi = prs_actuator_param_table; pi->name; pi++) {
+    double v = *(const double *)((const char *)p + pi->offset);
+    int need_pos = !strcmp(pi->name, "J1") || !strcmp(pi->name, "J2") || !strcmp(pi->name, "kt") ||
+                   !strcmp(pi->name, "iR");
+    if (!isfinite(v)) return prs_fail(err, PRS_EINVAL, "actuator parameter %s = %g is not finite", pi->name, v);
+    if (need_pos && !(v > 0)) return prs_fail(err, PRS_EINVAL, "actuator parameter %s = %g must be > 0 (%s)", pi->name, v, pi->unit);
+    if (!need_pos && v < 0) return prs_fail(err, PRS_EINVAL, "actuator parameter %s = %g must be >= 0 (%s)", pi->name, v, pi->unit);
+  }
+  return PRS_OK;
+}
+
+void prs_actuator_deriv(const prs_actuator_params *p, double J2_load, const double x[4], double tau_m, double tau,
+                        double xd[4]) {
+  double spring = p->kt * (x[PRS_TH1] - x[PRS_TH2]) + p->ct * (x[PRS_W1] - x[PRS_W2]);
+  xd[PRS_TH1] = x[PRS_W1];
+  xd[PRS_W1] = (tau_m - p->c1 * x[PRS_W1] - spring) / p->J1;
+  xd[PRS_TH2] = x[PRS_W2];
+  xd[PRS_W2] = (spring - tau) / (p->J2 + J2_load);
+}
+
+void prs_actuator_ss(const prs_actuator_params *p, double J2_load, double A[4][4], double B[4][2]) {
+  double J2 = p->J2 + J2_load;
+  memset(A, 0, 16 * sizeof(double));
+  memset(B, 0, 8 * sizeof(double));
+  A[0][1] = 1;
+  A[1][0] = -p->kt / p->J1;
+  A[1][1] = -(p->c1 + p->ct) / p->J1; /* (61) prints (-c1 + ct) */
+  A[1][2] = p->kt / p->J1;            /* (61) prints -kt/J1 */
+  A[1][3] = p->ct / p->J1;
+  A[2][3] = 1;
+  A[3][0] = p->kt / J2;
+  A[3][1] = p->ct / J2;
+  A[3][2] = -p->kt / J2;
+  A[3][3] = -p->ct / J2;
+  B[1][0] = 1 / p->J1;
+  B[3][1] = -1 / J2;
+}
+
+double prs_actuator_energy(const prs_actuator_params *p, const double x[4]) {
+  double d = x[PRS_TH1] - x[PRS_TH2];
+  return 0.5 * (p->J1 * x[PRS_W1] * x[PRS_W1] + p->J2 * x[PRS_W2] * x[PRS_W2] + p->kt * d * d);
+}
+
+/* Exact ZOH: expm([[A B],[0 0]] h) = [[Ad Bd],[0 I]]. n states, k inputs. */
+static prs_status zoh(int n, int k, const double *A, const double *B, double h, double *Ad, double *Bd,
+                      prs_error *err) {
+  enum { NMAX = 24 };
+  int N = n + k;
+  if (N > NMAX) return prs_fail(err, PRS_EINVAL, "discretisation: %d states + inputs exceeds %d", N, NMAX);
+  double Mx[NMAX * NMAX], E[NMAX * NMAX];
+  memset(Mx, 0, sizeof Mx);
+  for (int i = 0; i < n; i++) {
+    for (int j = 0; j < n; j++) Mx[i * N + j] = A[i * n + j] * h;
+    for (int j = 0; j < k; j++) Mx[i * N + n + j] = B[i * k + j] * h;
+  }
+  char msg[160];
+  if (prs_la_expm(N, Mx, E, msg, sizeof msg)) return prs_fail(err, PRS_ESINGULAR, "discretisation: %s", msg);
+  for (int i = 0; i < n; i++) {
+    for (int j = 0; j < n; j++) Ad[i * n + j] = E[i * N + j];
+    for (int j = 0; j < k; j++) Bd[i * k + j] = E[i * N + n + j];
+  }
+  return PRS_OK;
+}
+
+prs_status prs_actuator_discretise(prs_actuator_disc *d, const prs_actuator_params *p, double J2_load, double h,
+                                   prs_error *err) {
+  prs_status rc = prs_actuator_params_validate(p, err);
+  if (rc) return rc;
+  if (!(h > 0) || !isfinite(h)) return prs_fail(err, PRS_EINVAL, "actuator step h = %g s must be > 0", h);
+  if (!(J2_load >= 0) || !isfinite(J2_load))
+    return prs_fail(err, PRS_EINVAL, "actuator load inertia %g kg m^2 must be >= 0", J2_load);
+  double A[4][4], B[4][2];
+  prs_actuator_ss(p, J2_load, A, B);
+  d->p = *p;
+  d->J2_load = J2_load;
+  d->h = h;
+  return zoh(4, 2, &A[0][0], &B[0][0], h, &d->Ad[0][0], &d->Bd[0][0], err);
+}
+
+void prs_actuator_step(const prs_actuator_disc *d, double x[4], double tau_m, double tau) {
+  double y[4];
+  for (int i = 0; i < 4; i++)
+    y[i] = d->Ad[i][0] * x[0] + d->Ad[i][1] * x[1] + d->Ad[i][2] * x[2] + d->Ad[i][3] * x[3] + d->Bd[i][0] * tau_m +
+           d->Bd[i][1] * tau;
+  memcpy(x, y, sizeof y);
+}
+
+const char *prs_coupling_name(prs_coupling c) { return c == PRS_COUPLED ? "coupled" : "decoupled"; }
+
+prs_status prs_coupling_parse(const char *name, prs_coupling *out, prs_error *err) {
+  if (!strcmp(name, "coupled")) *out = PRS_COUPLED;
+  else if (!strcmp(name, "decoupled")) *out = PRS_DECOUPLED;
+  else return prs_fail(err, PRS_EINVAL, "coupling = '%s': expected 'coupled' or 'decoupled'", name);
+  return PRS_OK;
+}
+
+/* ---- plant ----------------------------------------------------------- */
+
+/* x = A^-1 b for a 3x3 (symmetric positive definite here) by Cramer. */
+static int solve3(const double (*A)[3], const double *b, double *x) {
+  double c00 = A[1][1] * A[2][2] - A[1][2] * A[2][1];
+  double c01 = A[1][2] * A[2][0] - A[1][0] * A[2][2];
+  double c02 = A[1][0] * A[2][1] - A[1][1] * A[2][0];
+  double det = A[0][0] * c00 + A[0][1] * c01 + A[0][2] * c02;
+  if (!(fabs(det) > 0) || !isfinite(det)) return -1;
+  double inv[3][3] = {{c00, A[0][2] * A[2][1] - A[0][1] * A[2][2], A[0][1] * A[1][2] - A[0][2] * A[1][1]},
+                      {c01, A[0][0] * A[2][2] - A[0][2] * A[2][0], A[0][2] * A[1][0] - A[0][0] * A[1][2]},
+                      {c02, A[0][1] * A[2][0] - A[0][0] * A[2][1], A[0][0] * A[1][1] - A[0][1] * A[1][0]}};
+  for (int i = 0; i < 3; i++) x[i] = (inv[i][0] * b[0] + inv[i][1] * b[1] + inv[i][2] * b[2]) / det;
+  return 0;
+}
+
+/* The coupled plant's LTI part, continuous: 12 states, 6 inputs (tau_m, q). */
+static void coupled_ss(const prs_plant *pl, double A[12][12], double B[12][6]) {
+  memset(A, 0, 144 * sizeof(double));
+  memset(B, 0, 72 * sizeof(double));
+  double Mi[3][3]; /* Mbar^-1 */
+  for (int c = 0; c < 3; c++) {
+    double e[3] = {0, 0, 0}, col[3];
+    e[c] = 1;
+    solve3(pl->Mbar, e, col);
+    for (int r = 0; r < 3; r++) Mi[r][c] = col[r];
+  }
+  for (int i = 0; i < 3; i++) {
+    const prs_actuator_params *a = &pl->act[i];
+    A[i][3 + i] = 1;                                  /* dth1' = w1 */
+    A[3 + i][i] = -a->kt / a->J1;                     /* w1' */
+    A[3 + i][3 + i] = -(a->c1 + a->ct) / a->J1;
+    A[3 + i][6 + i] = a->kt * a->iR / a->J1;
+    A[3 + i][9 + i] = a->ct * a->iR / a->J1;
+    B[3 + i][i] = 1 / a->J1;
+    A[6 + i][9 + i] = 1;                              /* ds' = sd */
+  }
+  /* sdd = Mi [ f(spring) - K ds + q ] */
+  for (int r = 0; r < 3; r++)
+    for (int j = 0; j < 3; j++) {
+      const prs_actuator_params *a = &pl->act[j];
+      double mij = Mi[r][j];
+      A[9 + r][j] += mij * a->iR * a->kt;
+      A[9 + r][3 + j] += mij * a->iR * a->ct;
+      A[9 + r][6 + j] += -mij * a->iR * a->iR * a->kt;
+      A[9 + r][9 + j] += -mij * a->iR * a->iR * a->ct;
+      double mk = 0;
+      for (int l = 0; l < 3; l++) mk += Mi[r][l] * pl->Kref[l][j];
+      A[9 + r][6 + j] += -mk;
+      B[9 + r][3 + j] = mij;
+    }
+}
+
+prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_params act[3], prs_coupling c,
+                          double h, const double s_ref[3], prs_error *err) {
+  memset(pl, 0, sizeof *pl);
+  if (!m) return prs_fail(err, PRS_EINVAL, "plant: no model");
+  if (!(h > 0) || !isfinite(h) || h > 0.1) return prs_fail(err, PRS_EINVAL, "plant: step h = %g s must be in (0, 0.1]", h);
+  if (c != PRS_COUPLED && c != PRS_DECOUPLED) return prs_fail(err, PRS_EINVAL, "plant: unknown coupling %d", (int)c);
+  for (int i = 0; i < 3; i++) {
+    prs_status rc = prs_actuator_params_validate(&act[i], err);
+    if (rc) return prs_fail(err, rc, "axis %d: %s", i + 1, err ? err->msg : "");
+    pl->act[i] = act[i];
+  }
+  pl->m = m;
+  pl->coupling = c;
+  pl->h = h;
+  for (int i = 0; i < 3; i++) pl->s_ref[i] = s_ref ? s_ref[i] : m->s_home;
+  prs_state st;
+  memset(&st, 0, sizeof st);
+  prs_status rc = prs_state_update(m, &st, pl->s_ref, NULL, NULL, err);
+  if (rc) return rc;
+  double M[3][3];
+  prs_mass(m, &st, M);
+  rc = prs_stiffness(m, pl->s_ref, pl->Kref, err);
+  if (rc) return rc;
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) pl->Mbar[i][j] = M[i][j];
+    pl->Mbar[i][i] += act[i].J2 * act[i].iR * act[i].iR;
+    pl->Mref_diag[i] = M[i][i];
+  }
+  if (c == PRS_DECOUPLED) {
+    for (int i = 0; i < 3; i++) {
+      rc = prs_actuator_discretise(&pl->disc[i], &act[i], M[i][i] / (act[i].iR * act[i].iR), h, err);
+      if (rc) return rc;
+    }
+  } else {
+    double A[12][12], B[12][6];
+    coupled_ss(pl, A, B);
+    rc = zoh(12, 6, &A[0][0], &B[0][0], h, &pl->Ad[0][0], &pl->Bd[0][0], err);
+    if (rc) return rc;
+  }
+  return PRS_OK;
+}
+
+/* transmission force on slider i (N): iR [kt (th1 - th2) + ct (w1 - w2)] */
+static double trans_force(const prs_actuator_params *a, const double x[4]) {
+  return a->iR * (a->kt * (x[PRS_TH1] - x[PRS_TH2]) + a->ct * (x[PRS_W1] - x[PRS_W2]));
+}
+
+/* Evaluate the manipulator at the axes' (th2, w2): s, sd, the exact sdd of
+ * the coupled equations (or the decoupled finite-difference sdd), F, and the
+ * coupled remainder q. */
+static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
+  const prs_model *m = pl->m;
+  double s[3], sd[3];
+  for (int i = 0; i < 3; i++) {
+    s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
+    sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
+    if (!isfinite(s[i]) || !isfinite(sd[i]))
+      return prs_fail(err, PRS_EINVAL, "plant: axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
+  }
+  prs_status rc = prs_state_update(m, &w->st, s, sd, NULL, err);
+  if (rc) return rc;
+  static const double zero[3] = {0, 0, 0};
+  double hv[3];
+  prs_inverse_dynamics(m, &w->st, zero, NULL, hv, NULL);
+  if (pl->coupling == PRS_COUPLED) {
+    double M[3][3], f[3], rhs[3], sdd[3];
+    prs_mass(m, &w->st, M);
+    for (int i = 0; i < 3; i++) {
+      const prs_actuator_params *a = &pl->act[i];
+      M[i][i] += a->J2 * a->iR * a->iR;
+      f[i] = trans_force(a, w->x[i]);
+      rhs[i] = f[i] - hv[i];
+    }
+    if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "plant: singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
+    for (int i = 0; i < 3; i++) {
+      double lin = f[i];
+      for (int j = 0; j < 3; j++) lin -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
+      double mb = 0;
+      for (int j = 0; j < 3; j++) mb += pl->Mbar[i][j] * sdd[j];
+      w->q_prev[i] = w->q[i];
+      w->q[i] = mb - lin;
+      w->sdd[i] = sdd[i];
+      w->F[i] = f[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
+    }
+  } else {
+    for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
+    prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
+  }
+  for (int i = 0; i < 3; i++) {
+    w->s[i] = s[i];
+    w->sd[i] = sd[i];
+  }
+  w->have_prev = 1;
+  return PRS_OK;
+}
+
+prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0[3], double tau0[3],
+                           prs_error *err) {
+  memset(w, 0, sizeof *w);
+  double s[3];
+  for (int i = 0; i < 3; i++) {
+    s[i] = s0 ? s0[i] : pl->m->s_home;
+    if (!isfinite(s[i])) return prs_fail(err, PRS_EINVAL, "plant reset: s[%d] = %g is not finite", i + 1, s[i]);
+  }
+  static const double zero[3] = {0, 0, 0};
+  prs_status rc = prs_state_update(pl->m, &w->st, s, zero, NULL, err);
+  if (rc) return rc;
+  double F0[3];
+  prs_inverse_dynamics(pl->m, &w->st, zero, NULL, F0, NULL);
+  for (int i = 0; i < 3; i++) {
+    const prs_actuator_params *a = &pl->act[i];
+    w->x[i][PRS_TH2] = a->iR * s[i];
+    w->x[i][PRS_TH1] = a->iR * s[i] + F0[i] / (a->iR * a->kt);
+    w->tau_m[i] = F0[i] / a->iR;
+    if (tau0) tau0[i] = w->tau_m[i];
+  }
+  rc = evaluate(pl, w, err);
+  if (rc) return rc;
+  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i];
+  w->have_prev = 1;
+  return PRS_OK;
+}
+
+prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err) {
+  for (int i = 0; i < 3; i++) {
+    if (!isfinite(tau_m[i])) return prs_fail(err, PRS_EINVAL, "plant: motor torque %d = %g is not finite", i + 1, tau_m[i]);
+    w->tau_m[i] = tau_m[i];
+  }
+  if (pl->coupling == PRS_DECOUPLED) {
+    for (int i = 0; i < 3; i++) {
+      /* the diagonal inertia is in the axis; lag only the rest of (59) */
+      double tau = (w->F[i] - pl->Mref_diag[i] * w->sdd[i]) / pl->act[i].iR;
+      prs_actuator_step(&pl->disc[i], w->x[i], tau_m[i], tau);
+    }
+  } else {
+    double z[12], u[6], zn[12];
+    for (int i = 0; i < 3; i++) {
+      const prs_actuator_params *a = &pl->act[i];
+      z[i] = w->x[i][PRS_TH1] - a->iR * pl->s_ref[i];
+      z[3 + i] = w->x[i][PRS_W1];
+      z[6 + i] = w->x[i][PRS_TH2] / a->iR - pl->s_ref[i];
+      z[9 + i] = w->x[i][PRS_W2] / a->iR;
+      u[i] = tau_m[i];
+      u[3 + i] = 1.5 * w->q[i] - 0.5 * w->q_prev[i];
+    }
+    for (int r = 0; r < 12; r++) {
+      double acc = 0;
+      for (int c = 0; c < 12; c++) acc += pl->Ad[r][c] * z[c];
+      for (int c = 0; c < 6; c++) acc += pl->Bd[r][c] * u[c];
+      zn[r] = acc;
+    }
+    for (int i = 0; i < 3; i++) {
+      const prs_actuator_params *a = &pl->act[i];
+      w->x[i][PRS_TH1] = zn[i] + a->iR * pl->s_ref[i];
+      w->x[i][PRS_W1] = zn[3 + i];
+      w->x[i][PRS_TH2] = a->iR * (zn[6 + i] + pl->s_ref[i]);
+      w->x[i][PRS_W2] = a->iR * zn[9 + i];
+    }
+  }
+  return evaluate(pl, w, err);
+}
+
+double prs_plant_energy(const prs_plant *pl, const prs_plant_ws *w) {
+  double T, V;
+  prs_energy(pl->m, &w->st, &T, &V);
+  double E = T + V;
+  for (int i = 0; i < 3; i++) E += prs_actuator_energy(&pl->act[i], w->x[i]);
+  return E;
+}
