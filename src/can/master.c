@@ -1,0 +1,484 @@
+/* master.c — the CiA 301 master: per-node SDO clients with timeouts and
+ * retries, heartbeat consumer, NMT, SYNC producer, EMCY history, TPDO
+ * slots, PDO remapping.
+ *
+ * prs_co_process() is the whole engine and is safe for a real-time loop:
+ * it drains the transport without blocking, walks fixed arrays, and calls
+ * the event callback; all memory was allocated in prs_co_new(). The
+ * blocking functions below it are thin loops over process + transport
+ * wait, which on the virtual bus advance simulated time instead of
+ * sleeping, so timeouts are exercised faster than real time. */
+#include "prs_canopen.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+  prs_sdo_xfer sdo;
+  double sdo_deadline;
+  int sdo_tries;
+  uint8_t nmt;
+  uint8_t hb_watched, hb_alive;
+  double hb_last, hb_timeout;
+  uint32_t bootups;
+  prs_emcy emcy[PRS_CO_EMCY_HISTORY];
+  int emcy_n, emcy_head; /* head: index of the next write */
+} co_node;
+
+typedef struct {
+  uint32_t cob;
+  uint32_t count;
+  prs_can_frame f;
+} co_slot;
+
+struct prs_co_master {
+  prs_can_transport *t;
+  prs_co_event_fn fn;
+  void *ctx;
+  double sdo_timeout;
+  int sdo_retries;
+  int sync_overflow, sync_counter;
+  int nslots;
+  co_slot slot[PRS_CO_TPDO_SLOTS];
+  uint8_t watched[128];
+  int nwatched;
+  co_node node[128];
+};
+
+const char *prs_nmt_state_name(int s) {
+  switch (s) {
+  case PRS_NMT_S_BOOTUP: return "boot-up";
+  case PRS_NMT_S_STOPPED: return "stopped";
+  case PRS_NMT_S_OPERATIONAL: return "operational";
+  case PRS_NMT_S_PREOP: return "pre-operational";
+  case PRS_NMT_S_UNKNOWN: return "unknown";
+  default: return "invalid";
+  }
+}
+
+int prs_nmt_command_parse(const char *n) {
+  if (!strcmp(n, "start")) return PRS_NMT_START;
+  if (!strcmp(n, "stop")) return PRS_NMT_STOP;
+  if (!strcmp(n, "preop")) return PRS_NMT_PREOP;
+  if (!strcmp(n, "reset")) return PRS_NMT_RESET;
+  if (!strcmp(n, "reset_comm")) return PRS_NMT_RESET_COMM;
+  return -1;
+}
+
+prs_co_master *prs_co_new(prs_can_transport *t, prs_can_err *e) {
+  prs_co_master *m = calloc(1, sizeof *m);
+  if (!m) {
+    prs_can_fail(e, PRS_CAN_EIO, "%s: out of memory for the CANopen master", t->name);
+    return NULL;
+  }
+  m->t = t;
+  m->sdo_timeout = 0.1;
+  m->sdo_retries = 2;
+  for (int i = 0; i < 128; i++) m->node[i].nmt = PRS_NMT_S_UNKNOWN;
+  return m;
+}
+
+void prs_co_free(prs_co_master *m) { free(m); }
+prs_can_transport *prs_co_transport(prs_co_master *m) { return m->t; }
+void prs_co_set_event_fn(prs_co_master *m, prs_co_event_fn fn, void *ctx) {
+  m->fn = fn;
+  m->ctx = ctx;
+}
+void prs_co_set_sdo_timing(prs_co_master *m, double timeout, int retries) {
+  if (timeout > 0 && isfinite(timeout)) m->sdo_timeout = timeout;
+  if (retries >= 0) m->sdo_retries = retries;
+}
+double prs_co_now(prs_co_master *m) { return prs_can_now(m->t); }
+
+static int node_ok(uint8_t node, prs_can_err *e) {
+  if (node < 1 || node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
+  return 0;
+}
+
+static void emit(prs_co_master *m, prs_co_event *ev) {
+  if (m->fn) m->fn(m->ctx, ev);
+}
+
+static void on_heartbeat(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
+  if (f->len < 1) return;
+  co_node *n = &m->node[id];
+  uint8_t st = f->data[0] & 0x7F;
+  prs_co_event ev = {0};
+  ev.node = id;
+  ev.nmt = st;
+  ev.t = f->t;
+  n->hb_last = f->t;
+  if (st == PRS_NMT_S_BOOTUP) {
+    n->bootups++;
+    ev.type = PRS_CO_EV_BOOTUP;
+    emit(m, &ev);
+  } else if (st != n->nmt && n->nmt != PRS_NMT_S_UNKNOWN) {
+    ev.type = PRS_CO_EV_NMT_STATE;
+    n->nmt = st;
+    emit(m, &ev);
+  }
+  n->nmt = st;
+  if (n->hb_watched && !n->hb_alive) {
+    n->hb_alive = 1;
+    ev.type = PRS_CO_EV_HB_BACK;
+    emit(m, &ev);
+  }
+}
+
+static void on_emcy(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
+  prs_emcy em;
+  if (prs_emcy_decode(f, &em, NULL)) {
+    /* a malformed EMCY is still an emergency: keep what is there */
+    memset(&em, 0, sizeof em);
+    em.code = f->len >= 2 ? (uint16_t)(f->data[0] | f->data[1] << 8) : 0x1000;
+    em.reg = f->len >= 3 ? f->data[2] : 0x01;
+    em.t = f->t;
+  }
+  co_node *n = &m->node[id];
+  n->emcy[n->emcy_head] = em;
+  n->emcy_head = (n->emcy_head + 1) % PRS_CO_EMCY_HISTORY;
+  if (n->emcy_n < PRS_CO_EMCY_HISTORY) n->emcy_n++;
+  prs_co_event ev = {0};
+  ev.type = PRS_CO_EV_EMCY;
+  ev.node = id;
+  ev.emcy = em;
+  ev.t = f->t;
+  emit(m, &ev);
+}
+
+static void dispatch(prs_co_master *m, const prs_can_frame *f) {
+  if (f->id & PRS_CAN_ERR) {
+    prs_co_event ev = {0};
+    ev.type = PRS_CO_EV_BUS_ERROR;
+    ev.err_class = f->id & PRS_CAN_EFF_MASK;
+    ev.t = f->t;
+    emit(m, &ev);
+    return;
+  }
+  if (f->id & (PRS_CAN_EFF | PRS_CAN_RTR)) return;
+  uint32_t id = f->id;
+  for (int i = 0; i < m->nslots; i++)
+    if (m->slot[i].cob == id) {
+      m->slot[i].f = *f;
+      m->slot[i].count++;
+      return;
+    }
+  uint8_t node = (uint8_t)(id & 0x7F);
+  uint32_t fn = id & 0x780;
+  if (!node) return;
+  if (fn == PRS_CO_HEARTBEAT) on_heartbeat(m, node, f);
+  else if (fn == PRS_CO_EMCY) on_emcy(m, node, f);
+  else if (fn == PRS_CO_SDO_TX) {
+    co_node *n = &m->node[node];
+    if (n->sdo.state != PRS_SDO_BUSY) return;
+    prs_can_frame out;
+    if (prs_sdo_client_rx(&n->sdo, f, &out)) prs_can_send(m->t, &out, NULL);
+    if (n->sdo.state == PRS_SDO_BUSY) n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
+  }
+}
+
+static void check_deadlines(prs_co_master *m, double now) {
+  for (int id = 1; id < 128; id++) {
+    co_node *n = &m->node[id];
+    if (n->sdo.state != PRS_SDO_BUSY || now < n->sdo_deadline) continue;
+    prs_can_frame ab;
+    prs_sdo_abort_frame(&n->sdo, 0x05040000u, &ab);
+    prs_can_send(m->t, &ab, NULL);
+    if (n->sdo_tries < m->sdo_retries) {
+      /* restart the whole transfer: a segment cannot be safely re-sent */
+      prs_sdo_xfer x = n->sdo;
+      prs_can_frame req;
+      if (x.upload) prs_sdo_upload_begin(&n->sdo, x.node, x.index, x.sub, x.buf, x.cap, &req, NULL);
+      else prs_sdo_download_begin(&n->sdo, x.node, x.index, x.sub, x.buf, x.len, &req, NULL);
+      n->sdo_tries++;
+      n->sdo_deadline = now + m->sdo_timeout;
+      prs_can_send(m->t, &req, NULL);
+    } else {
+      n->sdo.state = PRS_SDO_FAILED;
+      prs_can_fail(&n->sdo.err, PRS_CAN_ETIMEOUT,
+                   "node %d: SDO %s 0x%04X:%02X: no answer within %.0f ms (%d tries); abort 0x05040000 (%s) sent — is the node "
+                   "on the bus and not stopped?",
+                   id, n->sdo.upload ? "read" : "write", n->sdo.index, n->sdo.sub, m->sdo_timeout * 1e3, n->sdo_tries + 1,
+                   prs_sdo_abort_text(0x05040000u));
+    }
+  }
+  for (int k = 0; k < m->nwatched; k++) {
+    co_node *n = &m->node[m->watched[k]];
+    if (n->hb_alive && now - n->hb_last > n->hb_timeout) {
+      n->hb_alive = 0;
+      prs_co_event ev = {0};
+      ev.type = PRS_CO_EV_HB_LOST;
+      ev.node = m->watched[k];
+      ev.nmt = n->nmt;
+      ev.t = now;
+      emit(m, &ev);
+    }
+  }
+}
+
+int prs_co_process(prs_co_master *m, prs_can_err *e) {
+  int handled = 0;
+  prs_can_frame f;
+  for (;;) {
+    int r = prs_can_recv(m->t, &f, e);
+    if (r < 0) return r;
+    if (r == 0) break;
+    dispatch(m, &f);
+    handled++;
+  }
+  check_deadlines(m, prs_can_now(m->t));
+  return handled;
+}
+
+int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e) { return prs_can_send(m->t, f, e); }
+
+int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e) {
+  if (node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "NMT: node %u (0 = all, 1..127)", node);
+  if (cmd != PRS_NMT_START && cmd != PRS_NMT_STOP && cmd != PRS_NMT_PREOP && cmd != PRS_NMT_RESET && cmd != PRS_NMT_RESET_COMM)
+    return prs_can_fail(e, PRS_CAN_EINVAL, "NMT: command 0x%02X is not one of 01 02 80 81 82", cmd);
+  prs_can_frame f = {0};
+  f.id = PRS_CO_NMT;
+  f.len = 2;
+  f.data[0] = cmd;
+  f.data[1] = node;
+  return prs_can_send(m->t, &f, e);
+}
+
+void prs_co_set_sync_overflow(prs_co_master *m, int overflow) {
+  m->sync_overflow = overflow >= 2 && overflow <= 240 ? overflow : 0;
+  m->sync_counter = 0;
+}
+
+int prs_co_sync(prs_co_master *m, prs_can_err *e) {
+  prs_can_frame f = {0};
+  f.id = PRS_CO_SYNC;
+  if (m->sync_overflow) {
+    m->sync_counter = m->sync_counter % m->sync_overflow + 1;
+    f.len = 1;
+    f.data[0] = (uint8_t)m->sync_counter;
+  }
+  return prs_can_send(m->t, &f, e);
+}
+
+int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_can_err *e) {
+  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (!(timeout >= 0) || !isfinite(timeout))
+    return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: heartbeat timeout %g s must be >= 0", node, timeout);
+  co_node *n = &m->node[node];
+  int k = 0;
+  while (k < m->nwatched && m->watched[k] != node) k++;
+  if (timeout == 0) {
+    if (k < m->nwatched) m->watched[k] = m->watched[--m->nwatched];
+    n->hb_watched = n->hb_alive = 0;
+    return 0;
+  }
+  if (k == m->nwatched) m->watched[m->nwatched++] = node;
+  n->hb_watched = 1;
+  n->hb_alive = 1;
+  n->hb_timeout = timeout;
+  n->hb_last = prs_can_now(m->t);
+  return 0;
+}
+
+int prs_co_node_state(const prs_co_master *m, uint8_t node, double *last) {
+  if (node < 1 || node > 127) return PRS_NMT_S_UNKNOWN;
+  if (last) *last = m->node[node].hb_last;
+  return m->node[node].nmt;
+}
+int prs_co_node_alive(const prs_co_master *m, uint8_t node) {
+  return node >= 1 && node <= 127 && m->node[node].hb_watched && m->node[node].hb_alive;
+}
+uint32_t prs_co_bootups(const prs_co_master *m, uint8_t node) { return node <= 127 ? m->node[node].bootups : 0; }
+
+int prs_co_emcy_count(const prs_co_master *m, uint8_t node) { return node >= 1 && node <= 127 ? m->node[node].emcy_n : 0; }
+const prs_emcy *prs_co_emcy_get(const prs_co_master *m, uint8_t node, int k) {
+  if (node < 1 || node > 127 || k < 0 || k >= m->node[node].emcy_n) return NULL;
+  const co_node *n = &m->node[node];
+  return &n->emcy[(n->emcy_head - 1 - k + 2 * PRS_CO_EMCY_HISTORY) % PRS_CO_EMCY_HISTORY];
+}
+void prs_co_emcy_clear(prs_co_master *m, uint8_t node) {
+  if (node >= 1 && node <= 127) m->node[node].emcy_n = m->node[node].emcy_head = 0;
+}
+
+/* ---- SDO -------------------------------------------------------------- */
+static int sdo_idle(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, prs_can_err *e) {
+  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (m->node[node].sdo.state == PRS_SDO_BUSY)
+    return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO 0x%04X:%02X: a transfer to 0x%04X:%02X is still in progress", node, index, sub,
+                        m->node[node].sdo.index, m->node[node].sdo.sub);
+  return 0;
+}
+
+int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
+                            prs_can_err *e) {
+  if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
+  co_node *n = &m->node[node];
+  prs_can_frame req;
+  if (prs_sdo_upload_begin(&n->sdo, node, index, sub, buf, cap, &req, e)) return PRS_CAN_EINVAL;
+  n->sdo_tries = 0;
+  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
+  int r = prs_can_send(m->t, &req, e);
+  if (r) n->sdo.state = PRS_SDO_IDLE;
+  return r;
+}
+
+int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
+                              size_t len, prs_can_err *e) {
+  if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
+  co_node *n = &m->node[node];
+  prs_can_frame req;
+  if (prs_sdo_download_begin(&n->sdo, node, index, sub, data, len, &req, e)) return PRS_CAN_EINVAL;
+  n->sdo_tries = 0;
+  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
+  int r = prs_can_send(m->t, &req, e);
+  if (r) n->sdo.state = PRS_SDO_IDLE;
+  return r;
+}
+
+prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
+  if (node < 1 || node > 127) {
+    prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
+    return PRS_SDO_FAILED;
+  }
+  co_node *n = &m->node[node];
+  prs_sdo_state s = n->sdo.state;
+  if (s == PRS_SDO_DONE) {
+    if (len) *len = n->sdo.len;
+    n->sdo.state = PRS_SDO_IDLE;
+  } else if (s == PRS_SDO_FAILED) {
+    if (e) *e = n->sdo.err;
+    n->sdo.state = PRS_SDO_IDLE;
+  }
+  return s;
+}
+
+static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
+  co_node *n = &m->node[node];
+  for (;;) {
+    int r = prs_co_process(m, e);
+    if (r < 0) {
+      n->sdo.state = PRS_SDO_IDLE;
+      return e ? e->code : PRS_CAN_EIO;
+    }
+    prs_sdo_state s = prs_co_sdo_poll(m, node, len, e);
+    if (s == PRS_SDO_DONE) return 0;
+    if (s == PRS_SDO_FAILED) return e ? e->code : PRS_CAN_EIO;
+    if (s != PRS_SDO_BUSY) return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO transfer vanished", node);
+    prs_can_wait(m->t, n->sdo_deadline);
+  }
+}
+
+int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
+                    size_t *len, prs_can_err *e) {
+  int r = prs_co_sdo_upload_start(m, node, index, sub, buf, cap, e);
+  return r ? r : sdo_finish(m, node, len, e);
+}
+
+int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
+                     prs_can_err *e) {
+  int r = prs_co_sdo_download_start(m, node, index, sub, data, len, e);
+  return r ? r : sdo_finish(m, node, NULL, e);
+}
+
+int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t *v,
+                         prs_can_err *e) {
+  uint8_t b[8];
+  size_t n = 0;
+  int r = prs_co_sdo_read(m, node, index, sub, b, sizeof b, &n, e);
+  if (r) return r;
+  if ((int)n != size)
+    return prs_can_fail(e, PRS_CAN_EPROTO, "node %u: SDO read 0x%04X:%02X: %zu bytes received, expected %d", node, index, sub, n, size);
+  uint32_t x = 0;
+  for (int i = size - 1; i >= 0; i--) x = x << 8 | b[i];
+  *v = x;
+  return 0;
+}
+
+int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t v,
+                          prs_can_err *e) {
+  if (size != 1 && size != 2 && size != 4)
+    return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: SDO write 0x%04X:%02X: size %d (1, 2 or 4)", node, index, sub, size);
+  uint8_t b[4];
+  for (int i = 0; i < size; i++) b[i] = (uint8_t)(v >> (8 * i));
+  return prs_co_sdo_write(m, node, index, sub, b, (size_t)size, e);
+}
+
+int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e) {
+  double end = prs_can_now(m->t) + (dt > 0 ? dt : 0);
+  for (;;) {
+    if (prs_co_process(m, e) < 0) return e ? e->code : PRS_CAN_EIO;
+    if (prs_can_now(m->t) >= end) return 0;
+    prs_can_wait(m->t, end);
+  }
+}
+
+int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e) {
+  uint32_t cnt;
+  *n = 0;
+  int r = prs_co_sdo_read_uint(m, node, 0x1003, 0, 1, &cnt, e);
+  if (r) return r;
+  for (uint32_t i = 1; i <= cnt && (int)i <= cap && i <= 254; i++) {
+    r = prs_co_sdo_read_uint(m, node, 0x1003, (uint8_t)i, 4, &codes[i - 1], e);
+    if (r) return r;
+    *n = (int)i;
+  }
+  return 0;
+}
+
+/* ---- PDO --------------------------------------------------------------- */
+static int step(prs_co_master *m, uint8_t node, const char *pdo, const char *what, uint16_t index, uint8_t sub, int size,
+                uint32_t v, prs_can_err *e) {
+  prs_can_err le;
+  if (!prs_co_sdo_write_uint(m, node, index, sub, size, v, &le)) return 0;
+  int code = le.code;
+  uint32_t ab = le.abort;
+  prs_can_fail(e, (prs_can_code)code, "%s remap, step '%s': %s", pdo, what, le.msg);
+  if (e) e->abort = ab;
+  return code;
+}
+
+int prs_co_pdo_configure(prs_co_master *m, uint8_t node, int tx, int num, const prs_pdo_map *map, prs_can_err *e) {
+  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (num < 1 || num > 4) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: PDO number %d (1..4)", node, num);
+  if (prs_pdo_bits(map, e) < 0) return PRS_CAN_EINVAL;
+  if (map->n && (map->cob < 0x181 || map->cob > 0x57F))
+    return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: PDO COB-ID 0x%03X outside the PDO range 0x181..0x57F", node, (unsigned)map->cob);
+  char pdo[16], w[64];
+  snprintf(pdo, sizeof pdo, "%cPDO%d", tx ? 'T' : 'R', num);
+  uint16_t comm = (uint16_t)((tx ? 0x1800 : 0x1400) + num - 1), mp = (uint16_t)((tx ? 0x1A00 : 0x1600) + num - 1);
+  int r;
+  if ((r = step(m, node, pdo, "COB-ID invalid (bit 31)", comm, 1, 4, 0x80000000u | map->cob, e))) return r;
+  if (!map->n) return step(m, node, pdo, "mapping count = 0", mp, 0, 1, 0, e);
+  if ((r = step(m, node, pdo, "transmission type", comm, 2, 1, map->trans, e))) return r;
+  if (tx && map->event_ms && (r = step(m, node, pdo, "event timer", comm, 5, 2, map->event_ms, e))) return r;
+  if ((r = step(m, node, pdo, "mapping count = 0", mp, 0, 1, 0, e))) return r;
+  for (int i = 0; i < map->n; i++) {
+    snprintf(w, sizeof w, "mapping entry %d = 0x%08X", i + 1, (unsigned)prs_pdo_entry_word(&map->e[i]));
+    if ((r = step(m, node, pdo, w, mp, (uint8_t)(i + 1), 4, prs_pdo_entry_word(&map->e[i]), e))) return r;
+  }
+  snprintf(w, sizeof w, "mapping count = %d", map->n);
+  if ((r = step(m, node, pdo, w, mp, 0, 1, (uint32_t)map->n, e))) return r;
+  return step(m, node, pdo, "COB-ID valid", comm, 1, 4, map->cob, e);
+}
+
+int prs_co_tpdo_watch(prs_co_master *m, uint32_t cob, prs_can_err *e) {
+  int k = prs_co_tpdo_find(m, cob);
+  if (k >= 0) return k;
+  if (m->nslots == PRS_CO_TPDO_SLOTS) return -prs_can_fail(e, PRS_CAN_EINVAL, "TPDO %03X: all %d receive slots in use", (unsigned)cob, PRS_CO_TPDO_SLOTS);
+  m->slot[m->nslots].cob = cob;
+  m->slot[m->nslots].count = 0;
+  return m->nslots++;
+}
+
+int prs_co_tpdo_find(const prs_co_master *m, uint32_t cob) {
+  for (int i = 0; i < m->nslots; i++)
+    if (m->slot[i].cob == cob) return i;
+  return -1;
+}
+
+uint32_t prs_co_tpdo_get(const prs_co_master *m, int slot, prs_can_frame *f) {
+  if (slot < 0 || slot >= m->nslots) return 0;
+  if (f) *f = m->slot[slot].f;
+  return m->slot[slot].count;
+}

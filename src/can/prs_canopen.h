@@ -1,0 +1,234 @@
+/* prs_canopen.h — CiA 301 on top of a prs_can_transport: the master (NMT,
+ * heartbeat consumer, SYNC producer, SDO client, PDO configuration, EMCY
+ * consumer) and the pure frame codecs it is built from.
+ *
+ * Two layers, so that the protocol can be tested byte for byte and driven
+ * by a real-time loop:
+ *   codecs     pure functions from frames to frames (SDO client transfer
+ *              machine, EMCY decode, PDO pack/unpack): no I/O, no clock, no
+ *              allocation; what the unit tests and the fuzzer exercise.
+ *   master     prs_co_master owns per-node state (SDO transfer, heartbeat,
+ *              EMCY history, NMT state) and TPDO receive slots, and is
+ *              driven by prs_co_process() — drain the transport, dispatch,
+ *              check deadlines — which never blocks or allocates. The rig's
+ *              real-time loop calls prs_co_sync / prs_co_process /
+ *              prs_co_tpdo_get / prs_co_send each period.
+ * Blocking conveniences (prs_co_sdo_read/write, prs_co_sleep) loop
+ * process + transport wait with a deadline; they are for the shell and set-
+ * up, never for the cyclic loop. Times are seconds on the transport clock. */
+#ifndef PRS_CANOPEN_H
+#define PRS_CANOPEN_H
+
+#include "prs_can.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ---- COB-IDs and commands (CiA 301) ------------------------------------ */
+#define PRS_CO_NMT 0x000u
+#define PRS_CO_SYNC 0x080u
+#define PRS_CO_EMCY 0x080u /* + node */
+#define PRS_CO_TPDO(n) (0x180u + 0x100u * ((n) - 1)) /* + node, n = 1..4 */
+#define PRS_CO_RPDO(n) (0x200u + 0x100u * ((n) - 1))
+#define PRS_CO_SDO_TX 0x580u /* server -> client, + node */
+#define PRS_CO_SDO_RX 0x600u /* client -> server, + node */
+#define PRS_CO_HEARTBEAT 0x700u
+
+enum { PRS_NMT_START = 0x01, PRS_NMT_STOP = 0x02, PRS_NMT_PREOP = 0x80, PRS_NMT_RESET = 0x81, PRS_NMT_RESET_COMM = 0x82 };
+/* heartbeat states */
+enum { PRS_NMT_S_BOOTUP = 0x00, PRS_NMT_S_STOPPED = 0x04, PRS_NMT_S_OPERATIONAL = 0x05, PRS_NMT_S_PREOP = 0x7F,
+       PRS_NMT_S_UNKNOWN = 0xFF };
+const char *prs_nmt_state_name(int state);
+/* "start" "stop" "preop" "reset" "reset_comm" -> command byte, -1 if unknown */
+int prs_nmt_command_parse(const char *name);
+
+/* ---- SDO --------------------------------------------------------------- */
+/* Abort code -> text from CiA 301 ("object does not exist in the object
+ * dictionary"); "unknown abort code" for anything else. */
+const char *prs_sdo_abort_text(uint32_t code);
+
+typedef enum { PRS_SDO_IDLE = 0, PRS_SDO_BUSY, PRS_SDO_DONE, PRS_SDO_FAILED } prs_sdo_state;
+
+/* One SDO transfer, client side. The caller owns buf (upload: receive
+ * buffer of cap bytes; download: the data, len bytes) until it finishes. */
+typedef struct {
+  uint8_t node;
+  uint16_t index;
+  uint8_t sub;
+  uint8_t upload; /* 1: read from the server, 0: write */
+  uint8_t toggle;
+  uint8_t segmented;
+  prs_sdo_state state;
+  uint8_t *buf;
+  size_t cap, len, pos; /* len: download size / upload bytes received */
+  size_t size_indicated; /* upload: size announced by the server (0 = none) */
+  prs_can_frame req;     /* the request last sent (what a retry re-sends) */
+  prs_can_err err;       /* why it failed */
+} prs_sdo_xfer;
+
+/* Start a transfer: fills *req with the first request frame. */
+int prs_sdo_upload_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
+                         prs_can_frame *req, prs_can_err *e);
+int prs_sdo_download_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
+                           size_t len, prs_can_frame *req, prs_can_err *e);
+/* Feed a frame from the server (0x580 + node). Returns 1 when *out holds a
+ * frame to send (the next request, or an abort when the server broke the
+ * protocol), 0 when nothing is to be sent. x->state tells DONE / FAILED /
+ * still BUSY. Frames that are not this node's SDO responses are ignored. */
+int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *rsp, prs_can_frame *out);
+/* The abort request frame for this transfer with code. */
+void prs_sdo_abort_frame(const prs_sdo_xfer *x, uint32_t code, prs_can_frame *out);
+
+/* ---- EMCY -------------------------------------------------------------- */
+typedef struct {
+  uint16_t code;
+  uint8_t reg;     /* error register 0x1001 */
+  uint8_t msef[5]; /* manufacturer-specific */
+  double t;
+} prs_emcy;
+/* Decodes an EMCY frame (8 bytes). */
+int prs_emcy_decode(const prs_can_frame *f, prs_emcy *out, prs_can_err *e);
+/* "overcurrent", "heartbeat / life guard error", ...; class text for codes
+ * not in the table ("current, device output side (0x2300 class)"). */
+const char *prs_emcy_text(uint16_t code);
+/* "generic, current, device profile" from an error register value. */
+int prs_emcy_register_text(uint8_t reg, char *buf, size_t cap);
+
+/* ---- PDO mapping ------------------------------------------------------- */
+typedef struct {
+  uint16_t index;
+  uint8_t sub;
+  uint8_t bits;      /* 1..64 */
+  uint8_t is_signed; /* sign-extend on unpack */
+} prs_pdo_entry;
+
+#define PRS_PDO_MAX_ENTRIES 8
+typedef struct {
+  uint32_t cob;       /* COB-ID (11-bit) */
+  uint8_t trans;      /* transmission type: 1..240 every n-th SYNC, 254/255 event */
+  uint16_t event_ms;  /* event timer (TPDO, trans 254/255), 0 = none */
+  int n;
+  prs_pdo_entry e[PRS_PDO_MAX_ENTRIES];
+} prs_pdo_map;
+
+/* Total bits of the mapping; fails over 64. */
+int prs_pdo_bits(const prs_pdo_map *m, prs_can_err *e);
+/* Little-endian, entries in order, as CiA 301. Values out of range of their
+ * width are an error naming the entry. */
+int prs_pdo_pack(const prs_pdo_map *m, const int64_t *vals, prs_can_frame *f, prs_can_err *e);
+/* Fails when the frame is shorter than the mapping (CiA 301: PDO length error). */
+int prs_pdo_unpack(const prs_pdo_map *m, const prs_can_frame *f, int64_t *vals, prs_can_err *e);
+/* The mapping entry value index<<16 | sub<<8 | bits. */
+static inline uint32_t prs_pdo_entry_word(const prs_pdo_entry *x) {
+  return (uint32_t)x->index << 16 | (uint32_t)x->sub << 8 | x->bits;
+}
+
+/* ---- the master -------------------------------------------------------- */
+typedef enum {
+  PRS_CO_EV_BOOTUP = 1, /* boot-up message (node reset or powered) */
+  PRS_CO_EV_HB_LOST,    /* no heartbeat within the node's timeout */
+  PRS_CO_EV_HB_BACK,    /* heartbeat seen again after a loss */
+  PRS_CO_EV_NMT_STATE,  /* heartbeat reports a different NMT state */
+  PRS_CO_EV_EMCY,       /* emergency received (ev.emcy) */
+  PRS_CO_EV_BUS_ERROR   /* error frame from the controller (ev.err_class) */
+} prs_co_event_type;
+
+typedef struct {
+  prs_co_event_type type;
+  uint8_t node;
+  uint8_t nmt;        /* current NMT state for heartbeat events */
+  uint32_t err_class; /* error frame class bits */
+  prs_emcy emcy;
+  double t;
+} prs_co_event;
+
+/* Called from prs_co_process (so from whatever thread drives the master);
+ * must not call back into the master. */
+typedef void (*prs_co_event_fn)(void *ctx, const prs_co_event *ev);
+
+typedef struct prs_co_master prs_co_master;
+
+#define PRS_CO_EMCY_HISTORY 16
+#define PRS_CO_TPDO_SLOTS 32
+
+/* The master uses t; it does not own it. */
+prs_co_master *prs_co_new(prs_can_transport *t, prs_can_err *e);
+void prs_co_free(prs_co_master *m);
+prs_can_transport *prs_co_transport(prs_co_master *m);
+void prs_co_set_event_fn(prs_co_master *m, prs_co_event_fn fn, void *ctx);
+/* SDO timing: timeout per request (default 0.1 s) and retries of the whole
+ * transfer after a timeout (default 2). */
+void prs_co_set_sdo_timing(prs_co_master *m, double timeout, int retries);
+
+/* Drain received frames, dispatch them, check SDO and heartbeat deadlines.
+ * Never blocks, never allocates. Returns frames handled, or <0 on a
+ * transport error (e filled). */
+int prs_co_process(prs_co_master *m, prs_can_err *e);
+
+int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e);
+/* SYNC producer: one SYNC frame now. With a counter overflow (0x1019) of
+ * 2..240 set by prs_co_set_sync_overflow, the frame carries the counter. */
+int prs_co_sync(prs_co_master *m, prs_can_err *e);
+void prs_co_set_sync_overflow(prs_co_master *m, int overflow);
+int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e);
+
+/* Heartbeat consumer: expect node's heartbeat at least every timeout s
+ * (0 stops watching). The timer starts now. */
+int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_can_err *e);
+/* Last NMT state seen (PRS_NMT_S_UNKNOWN if never), and heartbeat time. */
+int prs_co_node_state(const prs_co_master *m, uint8_t node, double *last_seen);
+int prs_co_node_alive(const prs_co_master *m, uint8_t node); /* watched and within timeout */
+uint32_t prs_co_bootups(const prs_co_master *m, uint8_t node);
+
+/* EMCY history, newest first: k = 0 .. count-1. */
+int prs_co_emcy_count(const prs_co_master *m, uint8_t node);
+const prs_emcy *prs_co_emcy_get(const prs_co_master *m, uint8_t node, int k);
+void prs_co_emcy_clear(prs_co_master *m, uint8_t node);
+
+/* SDO, non-blocking: start, then poll after prs_co_process. One transfer
+ * per node at a time. */
+int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
+                            prs_can_err *e);
+int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
+                              size_t len, prs_can_err *e);
+/* BUSY, DONE (len = bytes transferred) or FAILED (e says why, naming the
+ * node and object). After DONE/FAILED the node's client is idle again. */
+prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e);
+
+/* Blocking: process + wait until done or failed. */
+int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
+                    size_t *len, prs_can_err *e);
+int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
+                     prs_can_err *e);
+/* Integer helpers: little-endian, size 1, 2 or 4 bytes; reads check that
+ * the server sent exactly size bytes. */
+int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t *v,
+                         prs_can_err *e);
+int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t v,
+                          prs_can_err *e);
+/* Process frames until the transport clock reaches now + dt. */
+int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e);
+double prs_co_now(prs_co_master *m);
+
+/* Reads 0x1003 (pre-defined error field): up to cap entries, newest first. */
+int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e);
+
+/* PDO configuration by SDO with the CiA 301 remap sequence: COB-ID invalid
+ * (bit 31), transmission type, mapping count 0, entries, count n, COB-ID
+ * valid. tx = 1 for a TPDO (drive -> host), 0 for an RPDO; num = 1..4.
+ * map->n == 0 disables the PDO (COB-ID left invalid). */
+int prs_co_pdo_configure(prs_co_master *m, uint8_t node, int tx, int num, const prs_pdo_map *map, prs_can_err *e);
+
+/* TPDO receive slots: the latest frame of a COB-ID with its receive time
+ * and a counter, overwritten by each new frame (the cyclic loop reads the
+ * newest). */
+int prs_co_tpdo_watch(prs_co_master *m, uint32_t cob, prs_can_err *e); /* slot index */
+/* Returns the number of frames received on the slot so far (0 = none yet). */
+uint32_t prs_co_tpdo_get(const prs_co_master *m, int slot, prs_can_frame *f);
+int prs_co_tpdo_find(const prs_co_master *m, uint32_t cob); /* slot or -1 */
+
+#ifdef __cplusplus
+}
+#endif
+#endif

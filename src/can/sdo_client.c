@@ -1,0 +1,257 @@
+/* sdo_client.c — the SDO client transfer machine and the abort-code table.
+ *
+ * Pure: frames in, frames out. The master adds the clock (timeouts,
+ * retries); the tests feed it byte-exact server frames written from CiA
+ * 301. Expedited transfers for up to 4 bytes, segmented otherwise; the
+ * toggle bit is checked on every segment and a wrong one aborts with
+ * 0x05030000, as the standard requires, rather than silently resyncing. */
+#include "prs_canopen.h"
+
+#include <string.h>
+
+static const struct {
+  uint32_t code;
+  const char *text;
+} aborts[] = {
+    {0x05030000u, "toggle bit not alternated"},
+    {0x05040000u, "SDO protocol timed out"},
+    {0x05040001u, "client/server command specifier not valid or unknown"},
+    {0x05040002u, "invalid block size"},
+    {0x05040003u, "invalid sequence number"},
+    {0x05040004u, "CRC error"},
+    {0x05040005u, "out of memory"},
+    {0x06010000u, "unsupported access to an object"},
+    {0x06010001u, "attempt to read a write-only object"},
+    {0x06010002u, "attempt to write a read-only object"},
+    {0x06020000u, "object does not exist in the object dictionary"},
+    {0x06040041u, "object cannot be mapped to the PDO"},
+    {0x06040042u, "number and length of mapped objects would exceed the PDO length"},
+    {0x06040043u, "general parameter incompatibility"},
+    {0x06040047u, "general internal incompatibility in the device"},
+    {0x06060000u, "access failed due to a hardware error"},
+    {0x06070010u, "data type does not match, length of service parameter does not match"},
+    {0x06070012u, "data type does not match, length of service parameter too high"},
+    {0x06070013u, "data type does not match, length of service parameter too low"},
+    {0x06090011u, "sub-index does not exist"},
+    {0x06090030u, "invalid value for parameter"},
+    {0x06090031u, "value of parameter written too high"},
+    {0x06090032u, "value of parameter written too low"},
+    {0x06090036u, "maximum value is less than minimum value"},
+    {0x060A0023u, "resource not available: SDO connection"},
+    {0x08000000u, "general error"},
+    {0x08000020u, "data cannot be transferred or stored to the application"},
+    {0x08000021u, "data cannot be transferred or stored to the application because of local control"},
+    {0x08000022u, "data cannot be transferred or stored to the application because of the present device state"},
+    {0x08000023u, "object dictionary dynamic generation fails or no object dictionary is present"},
+    {0x08000024u, "no data available"},
+};
+
+const char *prs_sdo_abort_text(uint32_t code) {
+  for (size_t i = 0; i < sizeof aborts / sizeof aborts[0]; i++)
+    if (aborts[i].code == code) return aborts[i].text;
+  return "unknown abort code";
+}
+
+static void put_mux(prs_can_frame *f, uint8_t cs, uint16_t index, uint8_t sub) {
+  memset(f, 0, sizeof *f);
+  f->len = 8;
+  f->data[0] = cs;
+  f->data[1] = (uint8_t)(index & 0xFF);
+  f->data[2] = (uint8_t)(index >> 8);
+  f->data[3] = sub;
+}
+
+void prs_sdo_abort_frame(const prs_sdo_xfer *x, uint32_t code, prs_can_frame *out) {
+  put_mux(out, 0x80, x->index, x->sub);
+  out->id = PRS_CO_SDO_RX + x->node;
+  for (int i = 0; i < 4; i++) out->data[4 + i] = (uint8_t)(code >> (8 * i));
+}
+
+static int check_node(uint8_t node, prs_can_err *e) {
+  if (node < 1 || node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
+  return 0;
+}
+
+int prs_sdo_upload_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
+                         prs_can_frame *req, prs_can_err *e) {
+  if (check_node(node, e)) return PRS_CAN_EINVAL;
+  memset(x, 0, sizeof *x);
+  x->node = node;
+  x->index = index;
+  x->sub = sub;
+  x->upload = 1;
+  x->buf = buf;
+  x->cap = cap;
+  x->state = PRS_SDO_BUSY;
+  put_mux(req, 0x40, index, sub);
+  req->id = PRS_CO_SDO_RX + node;
+  x->req = *req;
+  return 0;
+}
+
+int prs_sdo_download_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
+                           size_t len, prs_can_frame *req, prs_can_err *e) {
+  if (check_node(node, e)) return PRS_CAN_EINVAL;
+  if (len > 0xFFFFFFFFu) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: SDO write 0x%04X:%02X of %zu bytes is too long", node, index, sub, len);
+  memset(x, 0, sizeof *x);
+  x->node = node;
+  x->index = index;
+  x->sub = sub;
+  x->upload = 0;
+  x->buf = (uint8_t *)data; /* only read for a download */
+  x->len = len;
+  x->state = PRS_SDO_BUSY;
+  if (len >= 1 && len <= 4) {
+    /* expedited, size indicated: 001 0 nn 1 1, n = 4 - len unused bytes */
+    put_mux(req, (uint8_t)(0x23 | ((4 - len) << 2)), index, sub);
+    memcpy(req->data + 4, data, len);
+    x->pos = len;
+  } else {
+    put_mux(req, 0x21, index, sub); /* segmented, size in bytes 4..7 */
+    for (int i = 0; i < 4; i++) req->data[4 + i] = (uint8_t)(len >> (8 * i));
+    x->segmented = 1;
+  }
+  req->id = PRS_CO_SDO_RX + node;
+  x->req = *req;
+  return 0;
+}
+
+static const char *what(const prs_sdo_xfer *x) { return x->upload ? "read" : "write"; }
+
+/* Fail the transfer; when code != 0 also produce the abort frame to send. */
+static int fail(prs_sdo_xfer *x, uint32_t code, prs_can_frame *out, prs_can_code c, const char *why) {
+  x->state = PRS_SDO_FAILED;
+  prs_can_fail(&x->err, c, "node %u: SDO %s 0x%04X:%02X: %s", x->node, what(x), x->index, x->sub, why);
+  if (code) {
+    prs_sdo_abort_frame(x, code, out);
+    return 1;
+  }
+  return 0;
+}
+
+static int mux_ok(const prs_sdo_xfer *x, const prs_can_frame *f) {
+  return f->data[1] == (x->index & 0xFF) && f->data[2] == (x->index >> 8) && f->data[3] == x->sub;
+}
+
+static uint32_t le32(const uint8_t *p) { return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24; }
+
+/* next download segment (or upload segment request) into out */
+static void next_download_segment(prs_sdo_xfer *x, prs_can_frame *out) {
+  size_t k = x->len - x->pos;
+  if (k > 7) k = 7;
+  memset(out, 0, sizeof *out);
+  out->id = PRS_CO_SDO_RX + x->node;
+  out->len = 8;
+  int last = x->pos + k == x->len;
+  out->data[0] = (uint8_t)((x->toggle << 4) | ((7 - k) << 1) | (last ? 1 : 0));
+  if (k) memcpy(out->data + 1, x->buf + x->pos, k);
+  x->pos += k;
+  x->req = *out;
+}
+
+static void upload_segment_request(prs_sdo_xfer *x, prs_can_frame *out) {
+  memset(out, 0, sizeof *out);
+  out->id = PRS_CO_SDO_RX + x->node;
+  out->len = 8;
+  out->data[0] = (uint8_t)(0x60 | (x->toggle << 4));
+  x->req = *out;
+}
+
+int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *out) {
+  if (x->state != PRS_SDO_BUSY) return 0;
+  if ((f->id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) || f->id != PRS_CO_SDO_TX + x->node) return 0;
+  char why[160];
+  if (f->len < 8) {
+    snprintf(why, sizeof why, "server response of %u bytes (SDO frames have 8)", f->len);
+    return fail(x, 0x05040001u, out, PRS_CAN_EPROTO, why);
+  }
+  uint8_t cs = f->data[0];
+  if (cs == 0x80) {
+    uint32_t code = le32(f->data + 4);
+    x->state = PRS_SDO_FAILED;
+    prs_can_fail(&x->err, PRS_CAN_EABORT, "node %u: SDO %s 0x%04X:%02X aborted by the drive: 0x%08X %s", x->node, what(x),
+                 x->index, x->sub, (unsigned)code, prs_sdo_abort_text(code));
+    x->err.abort = code;
+    return 0;
+  }
+  int initiating = x->pos == 0 && !x->toggle && (x->upload ? x->len == 0 && x->size_indicated == 0 : 1);
+  if (x->upload) {
+    if ((cs & 0xE0) == 0x40 && !(x->segmented)) {
+      /* initiate upload response: 010 0 nn e s */
+      if (!mux_ok(x, f)) return fail(x, 0x08000000u, out, PRS_CAN_EPROTO, "server answered for a different object");
+      if (cs & 0x02) { /* expedited */
+        size_t n = (cs & 0x01) ? 4 - ((cs >> 2) & 3) : 4;
+        if (n > x->cap) {
+          snprintf(why, sizeof why, "%zu bytes do not fit the %zu-byte buffer", n, x->cap);
+          x->state = PRS_SDO_FAILED;
+          prs_can_fail(&x->err, PRS_CAN_EPROTO, "node %u: SDO read 0x%04X:%02X: %s", x->node, x->index, x->sub, why);
+          return 0;
+        }
+        memcpy(x->buf, f->data + 4, n);
+        x->len = n;
+        x->state = PRS_SDO_DONE;
+        return 0;
+      }
+      x->segmented = 1;
+      if (cs & 0x01) {
+        x->size_indicated = le32(f->data + 4);
+        if (x->size_indicated > x->cap) {
+          snprintf(why, sizeof why, "object is %zu bytes, larger than the %zu-byte buffer", x->size_indicated, x->cap);
+          return fail(x, 0x05040005u, out, PRS_CAN_EPROTO, why);
+        }
+      }
+      x->toggle = 0;
+      upload_segment_request(x, out);
+      return 1;
+    }
+    if (x->segmented && (cs & 0xE0) == 0x00) {
+      /* upload segment response: 000 t nnn c */
+      if (((cs >> 4) & 1) != x->toggle) return fail(x, 0x05030000u, out, PRS_CAN_EPROTO, "toggle bit not alternated (server segment out of sequence)");
+      size_t n = 7 - ((cs >> 1) & 7);
+      if (x->len + n > x->cap) {
+        snprintf(why, sizeof why, "data longer than the %zu-byte buffer", x->cap);
+        return fail(x, 0x05040005u, out, PRS_CAN_EPROTO, why);
+      }
+      memcpy(x->buf + x->len, f->data + 1, n);
+      x->len += n;
+      if (cs & 1) {
+        if (x->size_indicated && x->len != x->size_indicated) {
+          snprintf(why, sizeof why, "server announced %zu bytes but sent %zu", x->size_indicated, x->len);
+          x->state = PRS_SDO_FAILED;
+          prs_can_fail(&x->err, PRS_CAN_EPROTO, "node %u: SDO read 0x%04X:%02X: %s", x->node, x->index, x->sub, why);
+          return 0;
+        }
+        x->state = PRS_SDO_DONE;
+        return 0;
+      }
+      x->toggle ^= 1;
+      upload_segment_request(x, out);
+      return 1;
+    }
+  } else {
+    if (cs == 0x60 && (initiating || (!x->segmented && x->pos == x->len))) {
+      /* initiate download response */
+      if (!mux_ok(x, f)) return fail(x, 0x08000000u, out, PRS_CAN_EPROTO, "server answered for a different object");
+      if (!x->segmented) {
+        x->state = PRS_SDO_DONE;
+        return 0;
+      }
+      x->toggle = 0;
+      next_download_segment(x, out);
+      return 1;
+    }
+    if (x->segmented && (cs & 0xEF) == 0x20) {
+      /* download segment response: 001 t 0000 */
+      if (((cs >> 4) & 1) != x->toggle) return fail(x, 0x05030000u, out, PRS_CAN_EPROTO, "toggle bit not alternated (server response out of sequence)");
+      if (x->pos == x->len) {
+        x->state = PRS_SDO_DONE;
+        return 0;
+      }
+      x->toggle ^= 1;
+      next_download_segment(x, out);
+      return 1;
+    }
+  }
+  snprintf(why, sizeof why, "unexpected server command specifier 0x%02X", cs);
+  return fail(x, 0x05040001u, out, PRS_CAN_EPROTO, why);
+}
