@@ -175,6 +175,7 @@ int luaopen_prs(lua_State *L) {
   lua_setfield(L, t, "mat");
   luaopen_prs_model(L);
   lua_setfield(L, t, "model");
+  luaopen_prs_log(L), lua_setfield(L, t, "log"); /* src/lua/llog.c */
 
   lua_newtable(L);
   lua_pushcfunction(L, l_lazy);

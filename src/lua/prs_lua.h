@@ -49,6 +49,7 @@ void prs_mat_pushrm(lua_State *L, int rows, int cols, const double *rm);
 
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
+int luaopen_prs_log(lua_State *L);   /* pushes the prs.log table (src/lua/llog.c) */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);
 

@@ -41,6 +41,69 @@ const char *prs_log_unit(const prs_log *log, int c);
 const double *prs_log_col(const prs_log *log, int c); /* rows values */
 double *prs_log_col_mut(prs_log *log, int c);
 
+
+/* ---- added by the log/compare/plot work (issue 4, items 5-7) ---- */
+
+/* Longest column name, unit or metadata key accepted. */
+#define PRS_LOG_NAME_MAX 64
+/* Column names are identifiers [A-Za-z_][A-Za-z0-9_]* (MATLAB variable
+ * names, pandas and gnuplot column names all agree on them); units hold no
+ * comma or control character and no leading/trailing blank; metadata keys
+ * hold no blank, '=' or control character. 1 if valid. add_column and
+ * set_meta refuse what these refuse. */
+int prs_log_valid_name(const char *name);
+int prs_log_valid_unit(const char *unit);
+int prs_log_valid_meta_key(const char *key);
+/* Replaces the unit of column c (any time). */
+int prs_log_set_unit(prs_log *log, int c, const char *unit);
+
+/* New logs from old (NULL on failure; err, when given, says why).
+ * Metadata is copied. slice keeps rows with t0 <= t <= t1. resample puts
+ * t = t_first + k*dt over the log's span and interpolates every column
+ * linearly in t; resample_at does so at the given non-decreasing times, with
+ * NaN outside the log's time span (no extrapolation). Both need a column "t"
+ * of strictly increasing finite values. select takes the listed columns. */
+prs_log *prs_log_copy(const prs_log *log);
+prs_log *prs_log_select(const prs_log *log, const int *cols, int ncols);
+prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size_t errlen);
+prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errlen);
+prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, char *err, size_t errlen);
+/* Index of "t" when it is strictly increasing and finite, else -1 and err. */
+int prs_log_time_check(const prs_log *log, char *err, size_t errlen);
+
+/* CSV (format in doc/readme-log.md): '#' comment lines with the format,
+ * metadata and units, one row of column names, then rows of %.17g numbers
+ * (NaN, Inf, -Inf spelled so). save then load gives back every double bit
+ * for bit (NaN as a NaN), every name, unit and metadata string. Errors
+ * are "file:line:column: what" in err. */
+int prs_log_save_csv(const prs_log *log, const char *path, char *err, size_t errlen);
+prs_log *prs_log_load_csv(const char *path, char *err, size_t errlen);
+
+/* ---- comparison kernels (log_compare.c) ---- */
+
+/* Scores yhat (e.g. simulated) against y (e.g. measured), n samples; pairs
+ * where either is NaN are skipped. fit = 100 (1 - |y - yhat| / |y - mean y|)
+ * (NaN when y is constant). */
+typedef struct {
+  double rms, max_abs, fit;
+  size_t n; /* pairs used */
+} prs_fit;
+int prs_fit_score(const double *y, const double *yhat, size_t n, prs_fit *out);
+
+/* Delay of y relative to x, both sampled every dt, by normalised
+ * cross-correlation over lags -max_lag..max_lag samples: y(t) ~ x(t - delay)
+ * (positive: y lags x). Means are removed; NaNs count as the mean. */
+typedef struct {
+  double delay;    /* s, with sub-sample parabolic interpolation of the peak */
+  double corr;     /* normalised correlation at the peak, -1..1 */
+  double second;   /* highest correlation outside the peak's main lobe */
+  double distinct; /* (corr - max(second, 0)) / corr, 0..1: 0 = ambiguous */
+  double confidence; /* max(corr, 0) * distinct, 0..1 */
+  int lag;         /* integer lag of the peak, samples */
+  int at_edge;     /* peak on the edge of the lag window: true delay may be larger */
+} prs_delay;
+int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, int max_lag, prs_delay *out);
+
 #ifdef __cplusplus
 }
 #endif

@@ -1,0 +1,363 @@
+/* log.c — the in-memory prs_log: columns, units, metadata, and the
+ * operations that make new logs from old ones (slice, resample, select).
+ *
+ * Why column-major with one capacity for all columns: a writer in a hot
+ * loop reserves once and then every append is a handful of stores with no
+ * allocation; reading a channel (col, plot, compare) is a contiguous array.
+ *
+ * Names are restricted to identifiers ([A-Za-z_][A-Za-z0-9_]*) because the
+ * CSV must mean the same in MATLAB (variable names), pandas, Octave and
+ * gnuplot (column("name")); units may not hold commas or control characters
+ * because they share one comma-separated header line. The checks live here
+ * so that a log made in C, in Lua or loaded from a file obeys the same rules. */
+#include "prs_log.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+  char *name, *unit;
+  double *d;
+} log_col;
+
+struct prs_log {
+  log_col *cols;
+  int ncols, capcols;
+  size_t rows, cap;
+  char **mkey, **mval;
+  size_t nmeta, capmeta;
+};
+
+static char *dupstr(const char *s) {
+  size_t n = strlen(s) + 1;
+  char *d = malloc(n);
+  if (d) memcpy(d, s, n);
+  return d;
+}
+
+prs_log *prs_log_new(void) { return calloc(1, sizeof(prs_log)); }
+
+void prs_log_free(prs_log *log) {
+  if (!log) return;
+  for (int c = 0; c < log->ncols; c++) {
+    free(log->cols[c].name);
+    free(log->cols[c].unit);
+    free(log->cols[c].d);
+  }
+  free(log->cols);
+  for (size_t k = 0; k < log->nmeta; k++) {
+    free(log->mkey[k]);
+    free(log->mval[k]);
+  }
+  free(log->mkey);
+  free(log->mval);
+  free(log);
+}
+
+int prs_log_valid_name(const char *name) {
+  if (!name || !*name || strlen(name) > PRS_LOG_NAME_MAX) return 0;
+  if (!((*name >= 'A' && *name <= 'Z') || (*name >= 'a' && *name <= 'z') || *name == '_')) return 0;
+  for (const char *p = name; *p; p++)
+    if (!((*p >= 'A' && *p <= 'Z') || (*p >= 'a' && *p <= 'z') || (*p >= '0' && *p <= '9') || *p == '_')) return 0;
+  return 1;
+}
+
+int prs_log_valid_unit(const char *unit) {
+  if (!unit) return 1;
+  if (strlen(unit) > PRS_LOG_NAME_MAX) return 0;
+  for (const unsigned char *p = (const unsigned char *)unit; *p; p++)
+    if (*p < 0x20 || *p == 0x7f || *p == ',') return 0;
+  /* leading or trailing blanks would not survive a reader that trims */
+  size_t n = strlen(unit);
+  if (n && (unit[0] == ' ' || unit[n - 1] == ' ')) return 0;
+  return 1;
+}
+
+int prs_log_valid_meta_key(const char *key) {
+  if (!key || !*key || strlen(key) > PRS_LOG_NAME_MAX) return 0;
+  for (const unsigned char *p = (const unsigned char *)key; *p; p++)
+    if (*p <= 0x20 || *p == 0x7f || *p == '=') return 0;
+  return 1;
+}
+
+int prs_log_add_column(prs_log *log, const char *name, const char *unit) {
+  if (!log || log->rows || !prs_log_valid_name(name) || !prs_log_valid_unit(unit) || prs_log_find(log, name) >= 0)
+    return -1;
+  if (log->ncols == log->capcols) {
+    int nc = log->capcols ? 2 * log->capcols : 16;
+    log_col *n = realloc(log->cols, sizeof(log_col) * (size_t)nc);
+    if (!n) return -1;
+    log->cols = n;
+    log->capcols = nc;
+  }
+  log_col col = {dupstr(name), dupstr(unit ? unit : ""), NULL};
+  if (log->cap) col.d = malloc(sizeof(double) * log->cap);
+  if (!col.name || !col.unit || (log->cap && !col.d)) {
+    free(col.name);
+    free(col.unit);
+    free(col.d);
+    return -1;
+  }
+  log->cols[log->ncols] = col;
+  return log->ncols++;
+}
+
+int prs_log_set_unit(prs_log *log, int c, const char *unit) {
+  if (!log || c < 0 || c >= log->ncols || !prs_log_valid_unit(unit)) return -1;
+  char *u = dupstr(unit ? unit : "");
+  if (!u) return -1;
+  free(log->cols[c].unit);
+  log->cols[c].unit = u;
+  return 0;
+}
+
+int prs_log_reserve(prs_log *log, size_t rows) {
+  if (!log) return -1;
+  if (rows <= log->cap) return 0;
+  if (rows > ((size_t)-1) / sizeof(double)) return -1;
+  /* grow every column; a failure leaves the columns already grown larger,
+   * which is harmless because cap is only raised when all succeeded */
+  for (int c = 0; c < log->ncols; c++) {
+    double *n = realloc(log->cols[c].d, sizeof(double) * rows);
+    if (!n) return -1;
+    log->cols[c].d = n;
+  }
+  log->cap = rows;
+  return 0;
+}
+
+int prs_log_append(prs_log *log, const double *row) {
+  if (!log || (log->ncols && !row)) return -1;
+  if (log->rows == log->cap && prs_log_reserve(log, log->cap ? 2 * log->cap : 256)) return -1;
+  size_t r = log->rows;
+  for (int c = 0; c < log->ncols; c++) log->cols[c].d[r] = row[c];
+  log->rows = r + 1;
+  return 0;
+}
+
+int prs_log_set_meta(prs_log *log, const char *key, const char *value) {
+  if (!log || !prs_log_valid_meta_key(key) || !value) return -1;
+  char *v = dupstr(value);
+  if (!v) return -1;
+  for (size_t k = 0; k < log->nmeta; k++)
+    if (!strcmp(log->mkey[k], key)) {
+      free(log->mval[k]);
+      log->mval[k] = v;
+      return 0;
+    }
+  if (log->nmeta == log->capmeta) {
+    size_t nc = log->capmeta ? 2 * log->capmeta : 8;
+    char **nk = realloc(log->mkey, sizeof(char *) * nc);
+    if (!nk) goto fail;
+    log->mkey = nk;
+    char **nv = realloc(log->mval, sizeof(char *) * nc);
+    if (!nv) goto fail;
+    log->mval = nv;
+    log->capmeta = nc;
+  }
+  char *k = dupstr(key);
+  if (!k) goto fail;
+  log->mkey[log->nmeta] = k;
+  log->mval[log->nmeta] = v;
+  log->nmeta++;
+  return 0;
+fail:
+  free(v);
+  return -1;
+}
+
+const char *prs_log_get_meta(const prs_log *log, const char *key) {
+  if (!log || !key) return NULL;
+  for (size_t k = 0; k < log->nmeta; k++)
+    if (!strcmp(log->mkey[k], key)) return log->mval[k];
+  return NULL;
+}
+
+size_t prs_log_meta_count(const prs_log *log) { return log ? log->nmeta : 0; }
+const char *prs_log_meta_key(const prs_log *log, size_t k) { return log && k < log->nmeta ? log->mkey[k] : NULL; }
+
+size_t prs_log_rows(const prs_log *log) { return log ? log->rows : 0; }
+int prs_log_cols(const prs_log *log) { return log ? log->ncols : 0; }
+
+int prs_log_find(const prs_log *log, const char *name) {
+  if (!log || !name) return -1;
+  for (int c = 0; c < log->ncols; c++)
+    if (!strcmp(log->cols[c].name, name)) return c;
+  return -1;
+}
+
+const char *prs_log_name(const prs_log *log, int c) { return log && c >= 0 && c < log->ncols ? log->cols[c].name : NULL; }
+const char *prs_log_unit(const prs_log *log, int c) { return log && c >= 0 && c < log->ncols ? log->cols[c].unit : NULL; }
+
+const double *prs_log_col(const prs_log *log, int c) {
+  return log && c >= 0 && c < log->ncols ? log->cols[c].d : NULL;
+}
+double *prs_log_col_mut(prs_log *log, int c) { return log && c >= 0 && c < log->ncols ? log->cols[c].d : NULL; }
+
+/* ---- derived logs ---- */
+
+/* Same columns and metadata, no rows, room for `rows`. */
+static prs_log *like(const prs_log *src, const int *cols, int ncols, size_t rows) {
+  prs_log *o = prs_log_new();
+  if (!o) return NULL;
+  for (int i = 0; i < ncols; i++)
+    if (prs_log_add_column(o, src->cols[cols[i]].name, src->cols[cols[i]].unit) < 0) goto fail;
+  for (size_t k = 0; k < src->nmeta; k++)
+    if (prs_log_set_meta(o, src->mkey[k], src->mval[k])) goto fail;
+  if (prs_log_reserve(o, rows ? rows : 1)) goto fail;
+  return o;
+fail:
+  prs_log_free(o);
+  return NULL;
+}
+
+static prs_log *like_all(const prs_log *src, size_t rows) {
+  int *all = malloc(sizeof(int) * (src->ncols > 0 ? (size_t)src->ncols : 1));
+  if (!all) return NULL;
+  for (int c = 0; c < src->ncols; c++) all[c] = c;
+  prs_log *o = like(src, all, src->ncols, rows);
+  free(all);
+  return o;
+}
+
+prs_log *prs_log_copy(const prs_log *log) {
+  if (!log) return NULL;
+  prs_log *o = like_all(log, log->rows);
+  if (!o) return NULL;
+  for (int c = 0; c < log->ncols; c++)
+    if (log->rows) memcpy(o->cols[c].d, log->cols[c].d, sizeof(double) * log->rows);
+  o->rows = log->rows;
+  return o;
+}
+
+prs_log *prs_log_select(const prs_log *log, const int *cols, int ncols) {
+  if (!log || ncols < 0 || (ncols && !cols)) return NULL;
+  for (int i = 0; i < ncols; i++)
+    if (cols[i] < 0 || cols[i] >= log->ncols) return NULL;
+  prs_log *o = like(log, cols, ncols, log->rows);
+  if (!o) return NULL; /* also on a repeated column: add_column refuses the duplicate */
+  for (int i = 0; i < ncols; i++)
+    if (log->rows) memcpy(o->cols[i].d, log->cols[cols[i]].d, sizeof(double) * log->rows);
+  o->rows = log->rows;
+  return o;
+}
+
+int prs_log_time_check(const prs_log *log, char *err, size_t errlen) {
+  int tc = prs_log_find(log, "t");
+  if (tc < 0) {
+    if (err) snprintf(err, errlen, "the log has no time column \"t\"");
+    return -1;
+  }
+  const double *t = log->cols[tc].d;
+  for (size_t r = 0; r < log->rows; r++) {
+    if (!isfinite(t[r])) {
+      if (err) snprintf(err, errlen, "t at row %zu is %g, not a finite time", r + 1, t[r]);
+      return -1;
+    }
+    if (r && !(t[r] > t[r - 1])) {
+      if (err)
+        snprintf(err, errlen, "t is not strictly increasing at row %zu (%.17g after %.17g)", r + 1, t[r], t[r - 1]);
+      return -1;
+    }
+  }
+  return tc;
+}
+
+prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size_t errlen) {
+  if (!log) return NULL;
+  if (isnan(t0) || isnan(t1) || t1 < t0) {
+    if (err) snprintf(err, errlen, "slice: need t0 <= t1, got %g, %g", t0, t1);
+    return NULL;
+  }
+  int tc = prs_log_time_check(log, err, errlen);
+  if (tc < 0) return NULL;
+  const double *t = log->cols[tc].d;
+  size_t a = 0, b;
+  while (a < log->rows && t[a] < t0) a++;
+  b = a;
+  while (b < log->rows && t[b] <= t1) b++;
+  prs_log *o = like_all(log, b - a);
+  if (!o) {
+    if (err) snprintf(err, errlen, "out of memory");
+    return NULL;
+  }
+  for (int c = 0; c < log->ncols; c++)
+    if (b > a) memcpy(o->cols[c].d, log->cols[c].d + a, sizeof(double) * (b - a));
+  o->rows = b - a;
+  return o;
+}
+
+prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, char *err, size_t errlen) {
+  if (!log || (n && !times)) return NULL;
+  int tc = prs_log_time_check(log, err, errlen);
+  if (tc < 0) return NULL;
+  for (size_t k = 0; k < n; k++)
+    if (isnan(times[k]) || (k && times[k] < times[k - 1])) {
+      if (err) snprintf(err, errlen, "resample: the new times must be non-decreasing numbers (entry %zu)", k + 1);
+      return NULL;
+    }
+  prs_log *o = like_all(log, n);
+  if (!o) {
+    if (err) snprintf(err, errlen, "out of memory");
+    return NULL;
+  }
+  const double *t = log->cols[tc].d;
+  size_t N = log->rows, j = 0;
+  for (size_t k = 0; k < n; k++) {
+    double tk = times[k];
+    /* times are sorted, so the bracketing interval only moves forward */
+    while (j + 1 < N && t[j + 1] <= tk) j++;
+    for (int c = 0; c < log->ncols; c++) {
+      double v;
+      if (c == tc)
+        v = tk;
+      else if (N == 0 || tk < t[0] || tk > t[N - 1])
+        v = NAN; /* no extrapolation: outside the log is unknown */
+      else if (t[j] == tk || j + 1 >= N)
+        v = log->cols[c].d[j];
+      else {
+        double w = (tk - t[j]) / (t[j + 1] - t[j]);
+        const double *d = log->cols[c].d;
+        v = d[j] + w * (d[j + 1] - d[j]);
+      }
+      o->cols[c].d[k] = v;
+    }
+  }
+  o->rows = n;
+  return o;
+}
+
+prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errlen) {
+  if (!log) return NULL;
+  if (!(dt > 0) || !isfinite(dt)) {
+    if (err) snprintf(err, errlen, "resample: dt must be a positive finite number of seconds, got %g", dt);
+    return NULL;
+  }
+  int tc = prs_log_time_check(log, err, errlen);
+  if (tc < 0) return NULL;
+  size_t n = 0;
+  double t0 = 0;
+  if (log->rows) {
+    const double *t = log->cols[tc].d;
+    t0 = t[0];
+    double span = t[log->rows - 1] - t0, steps = floor(span / dt * (1 + 1e-12) + 1e-9);
+    if (steps > 1e8) {
+      if (err) snprintf(err, errlen, "resample: dt = %g s over %g s gives more than 1e8 rows", dt, span);
+      return NULL;
+    }
+    n = (size_t)steps + 1;
+  }
+  double *times = malloc(sizeof(double) * (n ? n : 1));
+  if (!times) {
+    if (err) snprintf(err, errlen, "out of memory");
+    return NULL;
+  }
+  /* t0 + k*dt, not accumulated: no drift over long logs */
+  for (size_t k = 0; k < n; k++) times[k] = t0 + (double)k * dt;
+  if (n && times[n - 1] > log->cols[tc].d[log->rows - 1]) times[n - 1] = log->cols[tc].d[log->rows - 1];
+  prs_log *o = prs_log_resample_at(log, times, n, err, errlen);
+  free(times);
+  return o;
+}

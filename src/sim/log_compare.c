@@ -1,0 +1,123 @@
+/* log_compare.c — the numerical kernels of prs.compare: fit scores and the
+ * delay between two signals by normalised cross-correlation.
+ *
+ * Why in C: the correlation is O(n * lags) — a 20 s log at 1 kHz over
+ * ±1 s of lag is 4e7 multiply-adds, a blink in C and many seconds in Lua.
+ * The orchestration (channels, common time base, alignment, the printed
+ * table) is in lua/prs/compare.lua where it is easy to read and change.
+ *
+ * Each lag is normalised by the energies of the samples that overlap at
+ * that lag (not by the whole signals), so a large lag with a short overlap
+ * is not penalised toward zero and the peak value is a true correlation
+ * coefficient in -1..1. A peak alone cannot tell "zero delay" from "no
+ * relation": white noise against other noise also has a largest value
+ * somewhere. So the result also carries the best correlation outside the
+ * peak's main lobe; a real delay stands out (distinct near 1), noise and the
+ * periodic peaks of a pure sine do not (distinct near 0). */
+#include "prs_log.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <stdlib.h>
+#include <string.h>
+
+int prs_fit_score(const double *y, const double *yhat, size_t n, prs_fit *out) {
+  if (!out || (n && (!y || !yhat))) return -1;
+  double sy = 0;
+  size_t m = 0;
+  for (size_t i = 0; i < n; i++)
+    if (!isnan(y[i]) && !isnan(yhat[i])) {
+      sy += y[i];
+      m++;
+    }
+  out->n = m;
+  if (!m) {
+    out->rms = out->max_abs = out->fit = NAN;
+    return 0;
+  }
+  double mean = sy / (double)m, se = 0, sd = 0, mx = 0;
+  for (size_t i = 0; i < n; i++)
+    if (!isnan(y[i]) && !isnan(yhat[i])) {
+      double e = y[i] - yhat[i], d = y[i] - mean;
+      se += e * e;
+      sd += d * d;
+      if (fabs(e) > mx) mx = fabs(e);
+    }
+  out->rms = sqrt(se / (double)m);
+  out->max_abs = mx;
+  out->fit = sd > 0 ? 100.0 * (1.0 - sqrt(se) / sqrt(sd)) : NAN;
+  return 0;
+}
+
+static double *demean(const double *x, size_t n) {
+  double *a = malloc(sizeof(double) * (n ? n : 1));
+  if (!a) return NULL;
+  double s = 0;
+  size_t m = 0;
+  for (size_t i = 0; i < n; i++)
+    if (isfinite(x[i])) s += x[i], m++;
+  double mean = m ? s / (double)m : 0;
+  for (size_t i = 0; i < n; i++) a[i] = isfinite(x[i]) ? x[i] - mean : 0;
+  return a;
+}
+
+int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, int max_lag, prs_delay *out) {
+  if (!out || !x || !y || n < 4 || !(dt > 0) || max_lag < 0) return -1;
+  memset(out, 0, sizeof *out);
+  /* keep at least half of the samples overlapping at every lag */
+  if ((size_t)max_lag > n / 2) max_lag = (int)(n / 2);
+  int K = max_lag, nl = 2 * K + 1;
+  double *a = demean(x, n), *b = demean(y, n);
+  double *pa = malloc(sizeof(double) * (n + 1)), *pb = malloc(sizeof(double) * (n + 1));
+  double *r = malloc(sizeof(double) * (size_t)nl);
+  int rc = -1;
+  if (!a || !b || !pa || !pb || !r) goto done;
+  pa[0] = pb[0] = 0;
+  for (size_t i = 0; i < n; i++) {
+    pa[i + 1] = pa[i] + a[i] * a[i];
+    pb[i + 1] = pb[i] + b[i] * b[i];
+  }
+  /* lag k pairs y[i + k] with x[i]: the peak is where y(t) = x(t - k dt) */
+  for (int k = -K; k <= K; k++) {
+    size_t i0 = k < 0 ? (size_t)(-k) : 0, i1 = k > 0 ? n - (size_t)k : n; /* x indices [i0, i1) */
+    size_t m = i1 - i0, j0 = (size_t)((ptrdiff_t)i0 + k); /* y indices [j0, j0 + m) */
+    const double *ak = a + i0, *bk = b + j0;
+    double s = 0;
+    for (size_t i = 0; i < m; i++) s += ak[i] * bk[i];
+    double ea = pa[i1] - pa[i0], eb = pb[j0 + m] - pb[j0];
+    r[k + K] = ea > 0 && eb > 0 ? s / sqrt(ea * eb) : 0;
+  }
+  int p = 0;
+  for (int i = 1; i < nl; i++)
+    if (r[i] > r[p]) p = i;
+  double frac = 0;
+  out->at_edge = K > 0 && (p == 0 || p == nl - 1);
+  if (p > 0 && p < nl - 1) {
+    double rm = r[p - 1], r0 = r[p], rp = r[p + 1], den = rm - 2 * r0 + rp;
+    if (den < 0) frac = 0.5 * (rm - rp) / den;
+    if (frac > 0.5) frac = 0.5;
+    if (frac < -0.5) frac = -0.5;
+  }
+  /* the main lobe: downhill from the peak on both sides */
+  int lo = p, hi = p;
+  while (lo > 0 && r[lo - 1] < r[lo]) lo--;
+  while (hi < nl - 1 && r[hi + 1] < r[hi]) hi++;
+  double second = -1;
+  for (int i = 0; i < nl; i++)
+    if ((i < lo || i > hi) && r[i] > second) second = r[i];
+  out->lag = p - K;
+  out->delay = ((double)(p - K) + frac) * dt;
+  out->corr = r[p];
+  out->second = second;
+  out->distinct = r[p] > 0 ? (r[p] - (second > 0 ? second : 0)) / r[p] : 0;
+  if (out->distinct < 0) out->distinct = 0;
+  out->confidence = (r[p] > 0 ? r[p] : 0) * out->distinct;
+  rc = 0;
+done:
+  free(a);
+  free(b);
+  free(pa);
+  free(pb);
+  free(r);
+  return rc;
+}
