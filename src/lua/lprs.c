@@ -117,7 +117,20 @@ static const struct {
     {"Nm", 1.0, "newton metre"},  {"kg", 1.0, "kilogram"},
 };
 
+/* prs.setdoc(v, name, sig, doc) -> v: how lua/prs/<name>.lua modules document
+ * their exports, so help() and the docs test see them like C bindings. */
+static int l_setdoc(lua_State *L) {
+  luaL_argexpected(L, !lua_isnoneornil(L, 1), 1, "a value to document");
+  const char *name = luaL_checkstring(L, 2), *sig = luaL_checkstring(L, 3), *doc = luaL_checkstring(L, 4);
+  prs_lua_doc_value(L, 1, name, sig, doc);
+  lua_settop(L, 1);
+  return 1;
+}
+
 static const prs_lua_fn prs_fns[] = {
+    {"setdoc", l_setdoc, "prs.setdoc(v, name, sig, doc) -> v",
+     "Documents a value (a Lua module's function or table) for help() and prs.doc.\n"
+     "  M.f = prs.setdoc(function(x) return x end, \"prs.mymod.f\", \"prs.mymod.f(x) -> x\", \"Identity.\")"},
     {"doc", l_doc, "prs.doc(f | name) -> name, sig, doc",
      "The documentation of a prsh function, by value or by name (\"ik\" finds m:ik). nil when undocumented."},
     {"docs", l_docs, "prs.docs() -> {{name=, sig=, doc=}, ...}", "Every documented function, sorted by name."},

@@ -1,0 +1,154 @@
+/* repl.c — the prompt: read, evaluate, print, loop.
+ *
+ * As lua.c 5.4: a line is first tried as `return <line>` so expressions
+ * print their values; an incomplete chunk (the syntax error ends at <eof>)
+ * continues on a ">>" prompt. Unlike lua.c, the `return` form is retried on
+ * every continuation, so a table constructor spread over lines prints too.
+ * Values are shown by prs.pretty (lua/prs/pretty.lua), with a plain
+ * tostring fallback so the prompt works even without the Lua library. No
+ * error ends the loop: only Ctrl-D (end of input) or os.exit(). */
+#include "prs_interrupt.h"
+#include "prsh.h"
+
+#include <lauxlib.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#define EOFMARK "<eof>"
+
+void prsh_print_version(void) {
+  printf("prsh %s  (%s)  help() for the API, Tab completes, Ctrl-D exits\n", PRSH_VERSION, LUA_RELEASE);
+  fflush(stdout);
+}
+
+static const char *prompt(lua_State *L, int first) {
+  lua_getglobal(L, first ? "_PROMPT" : "_PROMPT2");
+  const char *p = lua_tostring(L, -1);
+  lua_pop(L, 1); /* the string stays alive as the global's value */
+  return p ? p : first ? "> " : ">> ";
+}
+
+static int incomplete(lua_State *L, int status) {
+  if (status != LUA_ERRSYNTAX) return 0;
+  size_t lmsg;
+  const char *msg = lua_tolstring(L, -1, &lmsg);
+  size_t lmark = sizeof(EOFMARK) - 1;
+  return lmsg >= lmark && !strcmp(msg + lmsg - lmark, EOFMARK);
+}
+
+/* compiles `return <buf>`, else <buf>; leaves the function or the error */
+static int compile(lua_State *L, const char *buf, size_t len) {
+  const char *b = buf;
+  if (*b == '=') b++, len--; /* Lua 5.1's "=expr" still works */
+  lua_pushfstring(L, "return %s;", b);
+  int st = luaL_loadbuffer(L, lua_tostring(L, -1), strlen(lua_tostring(L, -1)), "=stdin");
+  lua_remove(L, -2);
+  if (st == LUA_OK) return st;
+  lua_pop(L, 1);
+  return luaL_loadbuffer(L, b, len, "=stdin");
+}
+
+/* 1 = a chunk (or its error) is on the stack, 0 = end of input, -1 = cancelled */
+static int read_chunk(lua_State *L, int *status) {
+  char *line;
+  int r = prsh_input_read(prompt(L, 1), &line);
+  if (r != PRSH_IN_LINE) return r == PRSH_IN_EOF ? 0 : -1;
+  prsh_input_history(line);
+  luaL_Buffer b;
+  lua_pushstring(L, line);
+  free(line);
+  for (;;) {
+    size_t len;
+    const char *buf = lua_tolstring(L, -1, &len);
+    *status = compile(L, buf, len);
+    if (!incomplete(L, *status)) {
+      lua_remove(L, -2); /* the source */
+      return 1;
+    }
+    lua_pop(L, 1);
+    r = prsh_input_read(prompt(L, 0), &line);
+    if (r == PRSH_IN_INTR) {
+      lua_pop(L, 1);
+      return -1;
+    }
+    if (r == PRSH_IN_EOF) { /* report the incomplete chunk as lua does */
+      buf = lua_tolstring(L, -1, &len);
+      *status = luaL_loadbuffer(L, buf, len, "=stdin");
+      lua_remove(L, -2);
+      return 1;
+    }
+    prsh_input_history(line);
+    luaL_buffinit(L, &b);
+    lua_pushvalue(L, -2);
+    luaL_addvalue(&b);
+    luaL_addchar(&b, '\n');
+    luaL_addstring(&b, line);
+    free(line);
+    luaL_pushresult(&b);
+    lua_remove(L, -2);
+  }
+}
+
+static void print_plain(lua_State *L, int base, int n) {
+  for (int i = 0; i < n; i++) {
+    size_t l;
+    const char *s = luaL_tolstring(L, base + i, &l);
+    fwrite(s, 1, l, stdout);
+    fputc(i + 1 < n ? '\t' : '\n', stdout);
+    lua_pop(L, 1);
+  }
+}
+
+/* the n values on top of the stack, through prs.pretty.repl(...) */
+static void print_results(lua_State *L, int n) {
+  int base = lua_gettop(L) - n + 1;
+  lua_getglobal(L, "prs");
+  int ok = 0;
+  if (lua_istable(L, -1)) {
+    /* prs.pretty loads lazily and may fail: protect the lookup */
+    luaL_loadstring(L, "local p = ... ; p = p.pretty ; return p and p.repl");
+    lua_pushvalue(L, -2);
+    if (lua_pcall(L, 1, 1, 0) == LUA_OK && lua_isfunction(L, -1)) {
+      for (int i = 0; i < n; i++) lua_pushvalue(L, base + i);
+      if (lua_pcall(L, n, 1, 0) == LUA_OK && lua_type(L, -1) == LUA_TSTRING) {
+        size_t l;
+        const char *s = lua_tolstring(L, -1, &l);
+        fwrite(s, 1, l, stdout);
+        if (l && s[l - 1] != '\n') fputc('\n', stdout);
+        ok = 1;
+      } else if (lua_type(L, -1) == LUA_TSTRING) {
+        fprintf(stderr, "prsh: pretty printer failed: %s\n", lua_tostring(L, -1));
+      }
+    }
+  }
+  lua_settop(L, base - 1 + n);
+  if (!ok) {
+    print_plain(L, base, n);
+  }
+  fflush(stdout);
+  lua_settop(L, base - 1);
+}
+
+void prsh_repl(lua_State *L) {
+  prsh_input_open(L, isatty(0));
+  for (;;) {
+    int status = LUA_OK;
+    int top = lua_gettop(L);
+    int r = read_chunk(L, &status);
+    if (r == 0) break;
+    if (r < 0) continue; /* Ctrl-C at the prompt: start over */
+    if (status == LUA_OK) status = prsh_docall(L, 0, LUA_MULTRET);
+    if (status == LUA_OK) {
+      int n = lua_gettop(L) - top;
+      if (n > 0) print_results(L, n);
+    } else {
+      prsh_report(L, status, 1);
+    }
+    lua_settop(L, top);
+  }
+  prsh_input_close();
+  if (isatty(0)) fputc('\n', stdout);
+  fflush(stdout);
+}
