@@ -302,11 +302,44 @@ static int l_resample(lua_State *L) {
   char err[256] = "";
   if (lua_isnumber(L, 2)) {
     double dt = lua_tonumber(L, 2);
-    return push_derived(L, prs_log_resample(log, dt, err, sizeof err), "log:resample", err);
+    if (lua_isnoneornil(L, 3)) return push_derived(L, prs_log_resample(log, dt, err, sizeof err), "log:resample", err);
+    /* an explicit grid t0 + k dt .. t1, which may reach outside the log */
+    double t0 = checkfinite(L, 3, "t0"), t1 = checkfinite(L, 4, "t1");
+    if (!(dt > 0) || !isfinite(dt)) return luaL_argerror(L, 2, "dt: a positive finite number of seconds");
+    if (!isfinite(t0) || !isfinite(t1) || t1 < t0) return luaL_argerror(L, 4, "need finite t0 <= t1");
+    double steps = floor((t1 - t0) / dt * (1 + 1e-12) + 1e-9);
+    if (steps > 1e8) return luaL_argerror(L, 2, "more than 1e8 rows");
+    size_t n = (size_t)steps + 1;
+    double *t = lua_newuserdatauv(L, sizeof(double) * n, 0);
+    for (size_t k = 0; k < n; k++) t[k] = t0 + (double)k * dt;
+    return push_derived(L, prs_log_resample_at(log, t, n, err, sizeof err), "log:resample", err);
   }
   size_t n;
   const double *t = checkvector(L, 2, &n, "times");
   return push_derived(L, prs_log_resample_at(log, t, n, err, sizeof err), "log:resample", err);
+}
+
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+/* log:dt() -> median step, uniform (steps within 1e-6 of the median) */
+static int l_dt(lua_State *L) {
+  prs_log *log = prs_lua_checklog(L, 1);
+  char err[256];
+  int tc = prs_log_time_check(log, err, sizeof err);
+  if (tc < 0) return luaL_error(L, "log:dt: %s", err);
+  size_t n = prs_log_rows(log);
+  if (n < 2) return luaL_error(L, "log:dt: %d rows, need at least 2 for a time step", (int)n);
+  const double *t = prs_log_col(log, tc);
+  double *d = lua_newuserdatauv(L, sizeof(double) * (n - 1), 0);
+  for (size_t i = 0; i + 1 < n; i++) d[i] = t[i + 1] - t[i];
+  qsort(d, n - 1, sizeof(double), cmp_double);
+  double med = d[(n - 1) / 2], tol = 1e-6 * med;
+  lua_pushnumber(L, med);
+  lua_pushboolean(L, d[0] >= med - tol && d[n - 2] <= med + tol);
+  return 2;
 }
 
 static int l_select(lua_State *L) {
@@ -668,9 +701,11 @@ static const prs_lua_fn log_methods[] = {
      "back bit for bit. Atomic: a failed save leaves any previous file as it was."},
     {"col", l_col, "log:col(name) -> prs.mat (rows x 1)", "One column as a column vector, in the column's unit (SI)."},
     {"slice", l_slice, "log:slice(t0 [, t1]) -> log", "The rows with t0 <= t <= t1 (s), as a new log; t1 defaults to the end."},
-    {"resample", l_resample, "log:resample(dt | times) -> log",
-     "A new log at t = t_first + k*dt (or at the given increasing times), every column interpolated linearly in t; "
-     "NaN outside the log's time span (no extrapolation)."},
+    {"resample", l_resample, "log:resample(dt [, t0, t1] | times) -> log",
+     "A new log at t = t_first + k*dt (or t0 + k*dt up to t1, or at the given increasing times), every column "
+     "interpolated linearly in t; NaN outside the log's time span (no extrapolation)."},
+    {"dt", l_dt, "log:dt() -> dt, uniform",
+     "The median time step (s) and whether every step is within 1e-6 of it."},
     {"select", l_select, "log:select{names} -> log", "A new log with only the named columns (in that order)."},
     {"copy", l_copy, "log:copy() -> log", "An independent copy."},
     {"names", l_names, "log:names() -> {\"t\", ...}", "The column names in order."},

@@ -11,9 +11,11 @@
  * is not penalised toward zero and the peak value is a true correlation
  * coefficient in -1..1. A peak alone cannot tell "zero delay" from "no
  * relation": white noise against other noise also has a largest value
- * somewhere. So the result also carries the best correlation outside the
- * peak's main lobe; a real delay stands out (distinct near 1), noise and the
- * periodic peaks of a pure sine do not (distinct near 0). */
+ * somewhere. So the result also carries the best rival: the highest local
+ * maximum outside the peak's main lobe. distinct compares the variance left
+ * unexplained at the peak (1 - r^2) with that at the rival; a real delay
+ * stands out (distinct near 1), noise and the equal periodic peaks of a
+ * pure sine do not (distinct near 0). */
 #include "prs_log.h"
 
 #include <math.h>
@@ -98,20 +100,34 @@ int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, in
     if (frac > 0.5) frac = 0.5;
     if (frac < -0.5) frac = -0.5;
   }
-  /* the main lobe: downhill from the peak on both sides */
+  /* The main lobe: where r stays above half the peak. Ripples of the
+   * correlation of noisy signals stay inside it, so they never pass for a
+   * competing lag; what is left outside are other local maxima (the edges of
+   * the window count when r still rises toward them). */
   int lo = p, hi = p;
-  while (lo > 0 && r[lo - 1] < r[lo]) lo--;
-  while (hi < nl - 1 && r[hi + 1] < r[hi]) hi++;
+  if (r[p] > 0) {
+    while (lo > 0 && r[lo - 1] > 0.5 * r[p]) lo--;
+    while (hi < nl - 1 && r[hi + 1] > 0.5 * r[p]) hi++;
+  }
   double second = -1;
-  for (int i = 0; i < nl; i++)
-    if ((i < lo || i > hi) && r[i] > second) second = r[i];
+  for (int i = 0; i < nl; i++) {
+    if (i >= lo && i <= hi) continue;
+    int peak = (i == 0 || r[i] >= r[i - 1]) && (i == nl - 1 || r[i] >= r[i + 1]);
+    if (peak && r[i] > second) second = r[i];
+  }
   out->lag = p - K;
   out->delay = ((double)(p - K) + frac) * dt;
   out->corr = r[p];
   out->second = second;
-  out->distinct = r[p] > 0 ? (r[p] - (second > 0 ? second : 0)) / r[p] : 0;
-  if (out->distinct < 0) out->distinct = 0;
-  out->confidence = (r[p] > 0 ? r[p] : 0) * out->distinct;
+  /* distinct = 1 - (unexplained variance at the peak) / (at the best rival):
+   * 1 when the rival leaves much more unexplained, 0 when it fits as well */
+  double s2 = second > 0 ? second * second : 0, u1 = 1 - r[p] * r[p], u2 = 1 - s2;
+  double distinct = 0;
+  if (r[p] > 0 && u2 > 0) distinct = 1 - (u1 > 0 ? u1 : 0) / u2;
+  if (distinct < 0) distinct = 0;
+  if (distinct > 1) distinct = 1;
+  out->distinct = distinct;
+  out->confidence = (r[p] > 0 ? r[p] : 0) * distinct;
   rc = 0;
 done:
   free(a);

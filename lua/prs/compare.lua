@@ -1,0 +1,186 @@
+-- compare.lua — prs.compare(sim, meas, opts): how well a simulated log
+-- matches a measured one, channel by channel, with the time offset between
+-- them found and (optionally) removed automatically.
+--
+-- Why Lua here and C underneath: choosing channels, building a common time
+-- base and printing a table are easy to read and change in Lua; the parts
+-- that scale with the log's length (resampling, cross-correlation, scores)
+-- are C (log:resample, prs.log.delay, prs.log.score in src/lua/llog.c).
+--
+-- The paper (Section 6) names time alignment of simulation and measurement
+-- as its main difficulty. Here the delay is estimated per channel by
+-- normalised cross-correlation; `align = true` shifts the simulation by the
+-- delay of the most confident channel (a clock offset is common to all
+-- channels), but only when that estimate is trustworthy, so that noise or an
+-- unrelated signal is never "aligned" by a meaningless lag.
+
+local M = {}
+
+-- Thresholds of the verdict (documented in doc/readme-log.md).
+M.CORR_MIN = 0.3      -- below: "none", the signals are not related
+M.DISTINCT_MIN = 0.2  -- below: "ambiguous", several lags fit about as well
+M.CONF_OK = 0.5       -- at or above (and not ambiguous, not on the edge): "ok"
+M.CONF_ALIGN = 0.5    -- align = true only shifts by a delay this confident
+
+local function verdict(d)
+  if d.corr < M.CORR_MIN then return "none" end
+  if d.distinct < M.DISTINCT_MIN then return "ambiguous" end
+  if d.at_edge then return "edge" end
+  if d.confidence >= M.CONF_OK then return "ok" end
+  return "weak"
+end
+M.verdict = verdict
+
+local function fail(fmt, ...) error("prs.compare: " .. string.format(fmt, ...), 3) end
+
+local function channels_of(sim, meas, opts)
+  local list = opts.channels
+  if type(list) == "string" then list = { list } end
+  if list == nil then
+    list = {}
+    for _, n in ipairs(sim:names()) do
+      if n ~= "t" and meas:has(n) then list[#list + 1] = n end
+    end
+    if #list == 0 then fail("the two logs share no column besides t; name channels = {...}") end
+  elseif type(list) ~= "table" or #list == 0 then
+    fail("channels: expected a list of column names, got %s", type(list))
+  end
+  for i, n in ipairs(list) do
+    if type(n) ~= "string" then fail("channels[%d] is %s, not a column name", i, type(n)) end
+    if n == "t" then fail("channels[%d]: t is the time base, not a channel", i) end
+    if not sim:has(n) then fail("channel %q is not in the first (simulated) log", n) end
+    if not meas:has(n) then fail("channel %q is not in the second (measured) log", n) end
+  end
+  return list
+end
+
+-- The two logs on one uniform time base over their common span.
+local function common_base(sim, meas, opts)
+  for i, L in ipairs { sim, meas } do
+    if not L:has("t") then fail("log %d has no time column t", i) end
+    if #L < 4 then fail("log %d has %d rows; at least 4 are needed", i, #L) end
+  end
+  local dts, us = sim:dt()
+  local dtm, um = meas:dt()
+  local ts, tm = sim:col("t"), meas:col("t")
+  if opts.dt == nil and us and um and #ts == #tm and ts == tm then
+    return sim, meas, dts, "the logs' own t (identical)"
+  end
+  local dt = opts.dt or math.max(dts, dtm)
+  if type(dt) ~= "number" or not (dt > 0) or dt ~= dt or dt == math.huge then
+    fail("dt: a positive time step in seconds, got %s", tostring(dt))
+  end
+  local lo = math.max(ts[1], tm[1])
+  local hi = math.min(ts[#ts], tm[#tm])
+  if not (hi - lo >= 3 * dt) then
+    fail("the logs do not overlap in time (sim t = %g .. %g s, meas t = %g .. %g s)", ts[1], ts[#ts], tm[1], tm[#tm])
+  end
+  return sim:resample(dt, lo, hi), meas:resample(dt, lo, hi),
+    dt, string.format("resampled (linear) to dt = %g s over the common span", dt)
+end
+
+local function fmt_num(x, w)
+  if x ~= x then return string.format("%" .. w .. "s", "-") end
+  return string.format("%" .. w .. ".4g", x)
+end
+
+local function tostring_result(r)
+  local out = {}
+  out[#out + 1] = string.format("prs.compare: %s vs %s, %d samples, dt = %g ms, t = %g .. %g s; %s",
+    r.labels[1], r.labels[2], r.n, r.dt * 1e3, r.t0, r.t1, r.base)
+  if r.aligned then
+    out[#out + 1] = string.format("aligned: %s shifted later by %+.3f ms (%s)", r.labels[1], r.delay * 1e3, r.align_from)
+  elseif r.note then
+    out[#out + 1] = r.note
+  end
+  out[#out + 1] = string.format("%-14s %-6s %10s %10s %8s %9s %10s %6s %6s  %s",
+    "channel", "unit", "RMS err", "max err", "fit %", "raw fit %", "delay ms", "corr", "dist", "delay verdict")
+  for _, c in ipairs(r.channels) do
+    out[#out + 1] = string.format("%-14s %-6s %10s %10s %8s %9s %+10.3f %6.3f %6.3f  %s",
+      c.channel, c.unit, fmt_num(c.rms, 10), fmt_num(c.max, 10),
+      c.fit == c.fit and string.format("%8.2f", c.fit) or "       -",
+      c.fit_raw == c.fit_raw and string.format("%9.2f", c.fit_raw) or "        -",
+      c.delay * 1e3, c.corr, c.distinct, c.verdict)
+  end
+  return table.concat(out, "\n")
+end
+
+local result_mt = {
+  __tostring = tostring_result,
+  __index = function(r, k) return rawget(r, "by_name")[k] end,
+}
+
+function M.compare(sim, meas, opts)
+  if not prs.log.islog(sim) then fail("argument 1 (simulated) is %s, expected a prs.log", type(sim)) end
+  if not prs.log.islog(meas) then fail("argument 2 (measured) is %s, expected a prs.log", type(meas)) end
+  opts = opts or {}
+  if type(opts) ~= "table" then fail("argument 3: options table expected, got %s", type(opts)) end
+  local chans = channels_of(sim, meas, opts)
+  local S, Mm, dt, base = common_base(sim, meas, opts)
+  local span = S:col("t")
+  local n = #span
+  local max_lag = opts.max_lag or math.min(1.0, 0.25 * (span[n] - span[1]))
+  if type(max_lag) ~= "number" or not (max_lag >= 0) or max_lag == math.huge then
+    fail("max_lag: a non-negative time in seconds, got %s", tostring(max_lag))
+  end
+  local labels = opts.labels or { sim.meta.source or "sim", meas.meta.source or "meas" }
+
+  local r = setmetatable({
+    channels = {}, by_name = {}, n = n, dt = dt, t0 = span[1], t1 = span[n], base = base,
+    max_lag = max_lag, labels = labels, delay = 0, aligned = false,
+  }, result_mt)
+
+  -- delays and unaligned scores
+  for _, ch in ipairs(chans) do
+    local ys, ym = S:col(ch), Mm:col(ch)
+    local d = prs.log.delay(ys, ym, dt, max_lag)
+    local raw = prs.log.score(ym, ys)
+    local c = {
+      channel = ch, unit = meas:unit(ch), delay = d.delay, corr = d.corr, distinct = d.distinct,
+      confidence = d.confidence, second = d.second, at_edge = d.at_edge,
+      rms_raw = raw.rms, max_raw = raw.max, fit_raw = raw.fit,
+      rms = raw.rms, max = raw.max, fit = raw.fit, n = raw.n,
+    }
+    c.verdict = verdict(c)
+    r.channels[#r.channels + 1] = c
+    r.by_name[ch] = c
+  end
+
+  -- alignment: shift the simulation by d (sim evaluated at t - d) and rescore
+  local align = opts.align
+  local function rescore(c, d)
+    local shifted = sim:resample(dt, span[1] - d, span[1] - d + (n - 1) * dt)
+    local sc = prs.log.score(Mm:col(c.channel), shifted:col(c.channel))
+    c.rms, c.max, c.fit, c.n, c.shift = sc.rms, sc.max, sc.fit, sc.n, d
+  end
+  if align == true or align == "common" then
+    local best
+    for _, c in ipairs(r.channels) do
+      if c.verdict == "ok" and (not best or c.confidence > best.confidence) then best = c end
+    end
+    if best and best.confidence >= M.CONF_ALIGN then
+      r.delay, r.aligned = best.delay, true
+      r.align_from = string.format("delay of %s, confidence %.2f", best.channel, best.confidence)
+      for _, c in ipairs(r.channels) do rescore(c, best.delay) end
+    else
+      local bc = 0
+      for _, c in ipairs(r.channels) do bc = math.max(bc, c.confidence) end
+      r.note = string.format("not aligned: no channel's delay is trustworthy (best confidence %.2f < %.2f)", bc,
+        M.CONF_ALIGN)
+    end
+  elseif align == "each" then
+    r.aligned, r.align_from = true, "each channel by its own delay where verdict is ok"
+    for _, c in ipairs(r.channels) do
+      if c.verdict == "ok" then rescore(c, c.delay) end
+    end
+  elseif type(align) == "number" then
+    if align ~= align or math.abs(align) == math.huge then fail("align: a finite delay in seconds, got %s", align) end
+    r.delay, r.aligned, r.align_from = align, true, "delay given by the caller"
+    for _, c in ipairs(r.channels) do rescore(c, align) end
+  elseif align ~= nil and align ~= false then
+    fail("align: true, \"common\", \"each\", a delay in seconds or false; got %s", tostring(align))
+  end
+  return r
+end
+
+return setmetatable(M, { __call = function(_, ...) return M.compare(...) end })
