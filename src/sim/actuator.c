@@ -43,6 +43,7 @@
 
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <string.h>
 
 #define PI_ 3.14159265358979323846
@@ -227,7 +228,11 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
   if (c != PRS_COUPLED && c != PRS_DECOUPLED) return prs_fail(err, PRS_EINVAL, "plant: unknown coupling %d", (int)c);
   for (int i = 0; i < 3; i++) {
     prs_status rc = prs_actuator_params_validate(&act[i], err);
-    if (rc) return prs_fail(err, rc, "axis %d: %s", i + 1, err ? err->msg : "");
+    if (rc) {
+      char msg[sizeof err->msg];
+      snprintf(msg, sizeof msg, "%s", err ? err->msg : "");
+      return prs_fail(err, rc, "axis %d: %s", i + 1, msg);
+    }
     pl->act[i] = act[i];
   }
   pl->m = m;
@@ -278,7 +283,23 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     if (!isfinite(s[i]) || !isfinite(sd[i]))
       return prs_fail(err, PRS_EINVAL, "plant: axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
   }
-  prs_status rc = prs_state_update(m, &w->st, s, sd, NULL, err);
+  /* warm start the direct kinematics from the previous pose moved along
+   * the Jacobians: the Newton iteration then stops after one step */
+  prs_pose guess, *g = NULL;
+  if (w->st.valid) {
+    double ds[3] = {s[0] - w->s[0], s[1] - w->s[1], s[2] - w->s[2]};
+    guess = w->st.pose;
+    for (int j = 0; j < 3; j++) {
+      guess.px += w->st.Jplat[0][j] * ds[j];
+      guess.py += w->st.Jplat[1][j] * ds[j];
+      guess.pz += w->st.Jplat[2][j] * ds[j];
+      guess.psi += w->st.Jq[0][j] * ds[j];
+      guess.theta += w->st.Jq[1][j] * ds[j];
+      guess.phi += w->st.Jq[2][j] * ds[j];
+    }
+    g = &guess;
+  }
+  prs_status rc = prs_state_update(m, &w->st, s, sd, g, err);
   if (rc) return rc;
   static const double zero[3] = {0, 0, 0};
   double hv[3];

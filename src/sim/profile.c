@@ -1,0 +1,732 @@
+/* profile.c — motion profiles (see prs_profile.h).
+ *
+ * One node struct for every kind, because profiles nest (concatenation) and
+ * are shared between Lua values and running simulations: reference counts
+ * instead of copies, immutability instead of locks. Point-to-point moves
+ * share one representation: a scalar path u(t) in [0, 1] made of segments
+ * of constant jerk whose start states are integrated exactly when the move
+ * is built, so that evaluation is a segment lookup and a cubic. */
+#include "prs_profile.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define TWO_PI 6.28318530717958647692
+#define MAXSEG 7
+
+typedef struct {
+  double t0, T, j, u0, v0, a0; /* segment start time, length, jerk, start state */
+} seg;
+
+struct prs_profile {
+  int refs;
+  prs_profile_kind kind;
+  prs_space space;
+  double duration;
+  double amp[3], offset[3], phase[3], freq[3];
+  /* chirp */
+  double f0, f1;
+  int logarithmic;
+  /* multisine */
+  int ncomp;
+  prs_sine_comp *comp;
+  /* move */
+  prs_move_shape shape;
+  double q0[3], dq[3];
+  int nseg;
+  seg segs[MAXSEG];
+  /* dwell */
+  int hold_prev;
+  /* table */
+  int n;
+  double *tt, *tq;
+  /* concat */
+  prs_profile **parts;
+  double *starts;
+  /* func */
+  prs_profile_fn fn;
+  void *ud;
+  void (*free_ud)(void *);
+};
+
+static const char *space_name(prs_space s) { return s == PRS_JOINT ? "joint" : "workspace"; }
+
+static prs_profile *node(prs_profile_kind k, prs_space sp, double duration, prs_error *err) {
+  if (sp != PRS_WORKSPACE && sp != PRS_JOINT) {
+    prs_fail(err, PRS_EINVAL, "profile: unknown space %d", (int)sp);
+    return NULL;
+  }
+  if (!isfinite(duration) || duration < 0) {
+    prs_fail(err, PRS_EINVAL, "profile: duration = %g s must be finite and >= 0", duration);
+    return NULL;
+  }
+  prs_profile *p = calloc(1, sizeof *p);
+  if (!p) {
+    prs_fail(err, PRS_EINVAL, "profile: out of memory");
+    return NULL;
+  }
+  p->refs = 1;
+  p->kind = k;
+  p->space = sp;
+  p->duration = duration;
+  return p;
+}
+
+static int finite3(const double *v, const char *what, prs_error *err) {
+  for (int i = 0; i < 3; i++)
+    if (!isfinite(v[i])) {
+      prs_fail(err, PRS_EINVAL, "profile: %s[%d] = %g is not finite", what, i + 1, v[i]);
+      return 0;
+    }
+  return 1;
+}
+
+prs_profile *prs_profile_sine(prs_space sp, const double amp[3], const double offset[3], const double phase[3],
+                              const double freq[3], double duration, prs_error *err) {
+  if (!finite3(amp, "amp", err) || !finite3(offset, "offset", err) || !finite3(phase, "phase", err) ||
+      !finite3(freq, "freq", err))
+    return NULL;
+  for (int i = 0; i < 3; i++)
+    if (freq[i] < 0) {
+      prs_fail(err, PRS_EINVAL, "sine: freq[%d] = %g Hz must be >= 0", i + 1, freq[i]);
+      return NULL;
+    }
+  prs_profile *p = node(PRS_PROF_SINE, sp, duration, err);
+  if (!p) return NULL;
+  memcpy(p->amp, amp, sizeof p->amp);
+  memcpy(p->offset, offset, sizeof p->offset);
+  memcpy(p->phase, phase, sizeof p->phase);
+  memcpy(p->freq, freq, sizeof p->freq);
+  return p;
+}
+
+prs_profile *prs_profile_multisine(prs_space sp, const double offset[3], int n, const prs_sine_comp *c,
+                                   double duration, prs_error *err) {
+  if (!finite3(offset, "offset", err)) return NULL;
+  if (n < 1 || !c) {
+    prs_fail(err, PRS_EINVAL, "multisine: needs at least one component");
+    return NULL;
+  }
+  for (int k = 0; k < n; k++) {
+    if (c[k].axis < 0 || c[k].axis > 2) {
+      prs_fail(err, PRS_EINVAL, "multisine: component %d has axis %d, expected 1..3", k + 1, c[k].axis + 1);
+      return NULL;
+    }
+    if (!isfinite(c[k].amp) || !isfinite(c[k].freq) || !isfinite(c[k].phase) || c[k].freq < 0) {
+      prs_fail(err, PRS_EINVAL, "multisine: component %d (amp %g, freq %g Hz, phase %g) must be finite, freq >= 0",
+               k + 1, c[k].amp, c[k].freq, c[k].phase);
+      return NULL;
+    }
+  }
+  prs_profile *p = node(PRS_PROF_MULTISINE, sp, duration, err);
+  if (!p) return NULL;
+  p->comp = malloc((size_t)n * sizeof *c);
+  if (!p->comp) {
+    free(p);
+    prs_fail(err, PRS_EINVAL, "multisine: out of memory");
+    return NULL;
+  }
+  memcpy(p->comp, c, (size_t)n * sizeof *c);
+  p->ncomp = n;
+  memcpy(p->offset, offset, sizeof p->offset);
+  return p;
+}
+
+prs_profile *prs_profile_chirp(prs_space sp, const double amp[3], const double offset[3], double f0, double f1,
+                               double duration, int logarithmic, prs_error *err) {
+  if (!finite3(amp, "amp", err) || !finite3(offset, "offset", err)) return NULL;
+  if (!isfinite(f0) || !isfinite(f1) || f0 < 0 || f1 < 0 || (logarithmic && (f0 <= 0 || f1 <= 0))) {
+    prs_fail(err, PRS_EINVAL, "chirp: f0 = %g Hz, f1 = %g Hz must be finite and %s", f0, f1,
+             logarithmic ? "> 0 (logarithmic)" : ">= 0");
+    return NULL;
+  }
+  if (!(duration > 0)) {
+    prs_fail(err, PRS_EINVAL, "chirp: duration = %g s must be > 0", duration);
+    return NULL;
+  }
+  prs_profile *p = node(PRS_PROF_CHIRP, sp, duration, err);
+  if (!p) return NULL;
+  memcpy(p->amp, amp, sizeof p->amp);
+  memcpy(p->offset, offset, sizeof p->offset);
+  p->f0 = f0;
+  p->f1 = f1;
+  p->logarithmic = logarithmic && f0 != f1;
+  return p;
+}
+
+/* Append a constant-jerk segment, integrating the path state exactly. */
+static void add_seg(prs_profile *p, double T, double j, double a_override, int set_a) {
+  double u = 0, v = 0, a = 0, t0 = 0;
+  if (p->nseg) {
+    seg *s = &p->segs[p->nseg - 1];
+    double t = s->T;
+    u = s->u0 + s->v0 * t + s->a0 * t * t / 2 + s->j * t * t * t / 6;
+    v = s->v0 + s->a0 * t + s->j * t * t / 2;
+    a = s->a0 + s->j * t;
+    t0 = s->t0 + s->T;
+  }
+  if (set_a) a = a_override;
+  p->segs[p->nseg++] = (seg){t0, T, j, u, v, a};
+}
+
+static double lim_ratio(const double lim[3], const double dq[3]) {
+  /* the path-parameter limit: the tightest axis */
+  double r = INFINITY;
+  if (!lim) return r;
+  for (int i = 0; i < 3; i++)
+    if (lim[i] > 0 && dq[i] != 0) r = fmin(r, lim[i] / fabs(dq[i]));
+  return r;
+}
+
+prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[3], prs_move_shape shape,
+                              const double vmax[3], const double amax[3], const double jmax[3], double duration,
+                              prs_error *err) {
+  if (!finite3(q0, "from", err) || !finite3(q1, "to", err)) return NULL;
+  const double *lims[3] = {vmax, amax, jmax};
+  static const char *const ln[3] = {"vmax", "amax", "jmax"};
+  for (int k = 0; k < 3; k++)
+    if (lims[k])
+      for (int i = 0; i < 3; i++)
+        if (!isfinite(lims[k][i]) || lims[k][i] < 0) {
+          prs_fail(err, PRS_EINVAL, "move: %s[%d] = %g must be finite and >= 0 (0 = no limit)", ln[k], i + 1, lims[k][i]);
+          return NULL;
+        }
+  if (!isfinite(duration) || duration < 0) {
+    prs_fail(err, PRS_EINVAL, "move: duration = %g s must be >= 0", duration);
+    return NULL;
+  }
+  double dq[3] = {q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]};
+  double V = lim_ratio(vmax, dq), A = lim_ratio(amax, dq), J = lim_ratio(jmax, dq);
+  int still = dq[0] == 0 && dq[1] == 0 && dq[2] == 0;
+  prs_profile *p = node(PRS_PROF_MOVE, sp, 0, err);
+  if (!p) return NULL;
+  p->shape = shape;
+  memcpy(p->q0, q0, sizeof p->q0);
+  memcpy(p->dq, dq, sizeof p->dq);
+  if (still) {
+    p->duration = duration;
+    add_seg(p, duration, 0, 0, 1);
+    return p;
+  }
+  switch (shape) {
+  case PRS_MOVE_TRAPEZOID: {
+    if (!isfinite(V) || !isfinite(A)) {
+      free(p);
+      prs_fail(err, PRS_EINVAL, "move (trapezoid): needs vmax and amax on the moving axes");
+      return NULL;
+    }
+    double Ta = V / A, Tv;
+    if (V * V / A <= 1) Tv = 1 / V - V / A;
+    else {
+      Ta = sqrt(1 / A);
+      Tv = 0;
+    }
+    add_seg(p, Ta, 0, A, 1);
+    add_seg(p, Tv, 0, 0, 1);
+    add_seg(p, Ta, 0, -A, 1);
+    break;
+  }
+  case PRS_MOVE_SCURVE: {
+    if (!isfinite(V) || !isfinite(A) || !isfinite(J)) {
+      free(p);
+      prs_fail(err, PRS_EINVAL, "move (scurve): needs vmax, amax and jmax on the moving axes");
+      return NULL;
+    }
+    /* double-S, rest to rest, unit distance (Biagiotti & Melchiorri 3.4) */
+    double Tj, Ta, Tv;
+    if (V * J >= A * A) {
+      Tj = A / J;
+      Ta = Tj + V / A;
+    } else {
+      Tj = sqrt(V / J);
+      Ta = 2 * Tj;
+    }
+    Tv = 1 / V - Ta;
+    if (Tv < 0) {
+      Tv = 0;
+      Tj = A / J;
+      double D = A * A * A * A / (J * J) + 4 * A;
+      Ta = (A * A / J + sqrt(D)) / (2 * A);
+      if (Ta < 2 * Tj) {
+        Tj = cbrt(1 / (2 * J));
+        Ta = 2 * Tj;
+      }
+    }
+    add_seg(p, Tj, J, 0, 1);
+    add_seg(p, Ta - 2 * Tj, 0, 0, 0);
+    add_seg(p, Tj, -J, 0, 0);
+    add_seg(p, Tv, 0, 0, 1);
+    add_seg(p, Tj, -J, 0, 1);
+    add_seg(p, Ta - 2 * Tj, 0, 0, 0);
+    add_seg(p, Tj, J, 0, 0);
+    break;
+  }
+  case PRS_MOVE_QUINTIC: {
+    double T = duration;
+    if (!(T > 0)) {
+      T = 0;
+      if (isfinite(V)) T = fmax(T, 15.0 / (8 * V));
+      if (isfinite(A)) T = fmax(T, sqrt(10 / (sqrt(3.0) * A)));
+      if (isfinite(J)) T = fmax(T, cbrt(60 / J));
+      if (!(T > 0)) {
+        free(p);
+        prs_fail(err, PRS_EINVAL, "move (quintic): needs a duration or vmax/amax/jmax on the moving axes");
+        return NULL;
+      }
+    }
+    p->duration = T;
+    return p;
+  }
+  default:
+    free(p);
+    prs_fail(err, PRS_EINVAL, "move: unknown shape %d", (int)shape);
+    return NULL;
+  }
+  seg *s = &p->segs[p->nseg - 1];
+  p->duration = s->t0 + s->T;
+  return p;
+}
+
+prs_profile *prs_profile_dwell(prs_space sp, const double q[3], double duration, prs_error *err) {
+  if (q && !finite3(q, "at", err)) return NULL;
+  prs_profile *p = node(PRS_PROF_DWELL, sp, duration, err);
+  if (!p) return NULL;
+  if (q) memcpy(p->offset, q, sizeof p->offset);
+  else p->hold_prev = 1;
+  return p;
+}
+
+prs_profile *prs_profile_table(prs_space sp, int n, const double *t, const double *q, prs_error *err) {
+  if (n < 1) {
+    prs_fail(err, PRS_EINVAL, "table: needs at least one row");
+    return NULL;
+  }
+  for (int k = 0; k < n; k++) {
+    if (!isfinite(t[k])) {
+      prs_fail(err, PRS_EINVAL, "table: row %d: t = %g is not finite", k + 1, t[k]);
+      return NULL;
+    }
+    if (k && !(t[k] > t[k - 1])) {
+      prs_fail(err, PRS_EINVAL, "table: row %d: t = %g s does not increase (previous %g s)", k + 1, t[k], t[k - 1]);
+      return NULL;
+    }
+    for (int i = 0; i < 3; i++)
+      if (!isfinite(q[3 * k + i])) {
+        prs_fail(err, PRS_EINVAL, "table: row %d, axis %d: %g is not finite", k + 1, i + 1, q[3 * k + i]);
+        return NULL;
+      }
+  }
+  if (t[0] != 0) {
+    prs_fail(err, PRS_EINVAL, "table: the first time must be 0, got %g s", t[0]);
+    return NULL;
+  }
+  prs_profile *p = node(PRS_PROF_TABLE, sp, t[n - 1], err);
+  if (!p) return NULL;
+  p->tt = malloc((size_t)n * sizeof(double));
+  p->tq = malloc((size_t)n * 3 * sizeof(double));
+  if (!p->tt || !p->tq) {
+    free(p->tt);
+    free(p->tq);
+    free(p);
+    prs_fail(err, PRS_EINVAL, "table: out of memory");
+    return NULL;
+  }
+  memcpy(p->tt, t, (size_t)n * sizeof(double));
+  memcpy(p->tq, q, (size_t)n * 3 * sizeof(double));
+  p->n = n;
+  return p;
+}
+
+/* ---- CSV ------------------------------------------------------------- */
+
+static int axis_of(const char *name, prs_space *sp) {
+  static const char *const ws[3][2] = {{"pz", "pz_cmd"}, {"psi", "psi_cmd"}, {"theta", "theta_cmd"}};
+  static const char *const js[3][3] = {{"s_1", "s1", "s_cmd_1"}, {"s_2", "s2", "s_cmd_2"}, {"s_3", "s3", "s_cmd_3"}};
+  for (int i = 0; i < 3; i++) {
+    for (int k = 0; k < 2; k++)
+      if (!strcmp(name, ws[i][k])) {
+        *sp = PRS_WORKSPACE;
+        return i;
+      }
+    for (int k = 0; k < 3; k++)
+      if (!strcmp(name, js[i][k])) {
+        *sp = PRS_JOINT;
+        return i;
+      }
+  }
+  return -1;
+}
+
+prs_profile *prs_profile_csv(const char *path, prs_error *err) {
+  FILE *f = fopen(path, "r");
+  if (!f) {
+    prs_fail(err, PRS_EINVAL, "%s: cannot open: %s", path, strerror(errno));
+    return NULL;
+  }
+  char line[4096];
+  int lineno = 0, ncol = 0, tcol = -1, map[64], have[3] = {0, 0, 0}, found_space = -1;
+  size_t cap = 0, n = 0;
+  double *tt = NULL, *tq = NULL;
+  prs_profile *res = NULL;
+  int header = 0;
+  while (fgets(line, sizeof line, f)) {
+    lineno++;
+    size_t len = strlen(line);
+    if (len == sizeof line - 1 && line[len - 1] != '\n') {
+      prs_fail(err, PRS_EINVAL, "%s:%d: line longer than %zu characters", path, lineno, sizeof line - 2);
+      goto done;
+    }
+    while (len && (line[len - 1] == '\n' || line[len - 1] == '\r')) line[--len] = 0;
+    char *c = line;
+    while (isspace((unsigned char)*c)) c++;
+    if (!*c || *c == '#') continue;
+    if (!header) {
+      header = 1;
+      char *save = NULL;
+      for (char *tok = strtok_r(c, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+        while (isspace((unsigned char)*tok) || *tok == '"') tok++;
+        char *e = tok + strlen(tok);
+        while (e > tok && (isspace((unsigned char)e[-1]) || e[-1] == '"')) *--e = 0;
+        char *br = strchr(tok, '['); /* "pz [m]" style units */
+        if (br) {
+          *br = 0;
+          for (e = br; e > tok && isspace((unsigned char)e[-1]);) *--e = 0;
+        }
+        if (ncol >= 64) {
+          prs_fail(err, PRS_EINVAL, "%s:%d: more than 64 columns", path, lineno);
+          goto done;
+        }
+        prs_space sp;
+        int ax = axis_of(tok, &sp);
+        map[ncol] = -1;
+        if (!strcmp(tok, "t")) tcol = ncol;
+        else if (ax >= 0) {
+          if (found_space >= 0 && (int)sp != found_space) {
+            prs_fail(err, PRS_EINVAL, "%s:%d: column '%s' mixes joint and workspace columns", path, lineno, tok);
+            goto done;
+          }
+          found_space = (int)sp;
+          if (have[ax]) {
+            prs_fail(err, PRS_EINVAL, "%s:%d: column '%s' given twice", path, lineno, tok);
+            goto done;
+          }
+          have[ax] = 1;
+          map[ncol] = ax;
+        }
+        ncol++;
+      }
+      if (tcol < 0 || found_space < 0 || !have[0] || !have[1] || !have[2]) {
+        prs_fail(err, PRS_EINVAL,
+                 "%s:%d: header needs t and either pz,psi,theta (workspace) or s_1,s_2,s_3 (joint)", path, lineno);
+        goto done;
+      }
+      continue;
+    }
+    if (n == cap) {
+      cap = cap ? 2 * cap : 256;
+      double *a = realloc(tt, cap * sizeof(double)), *b = a ? realloc(tq, cap * 3 * sizeof(double)) : NULL;
+      if (a) tt = a;
+      if (b) tq = b;
+      if (!a || !b) {
+        prs_fail(err, PRS_EINVAL, "%s:%d: out of memory", path, lineno);
+        goto done;
+      }
+    }
+    char *p = c;
+    for (int col = 0; col < ncol; col++) {
+      char *end;
+      errno = 0;
+      double v = strtod(p, &end);
+      int colpos = (int)(p - line) + 1;
+      if (end == p || errno == ERANGE) {
+        prs_fail(err, PRS_EINVAL, "%s:%d:%d: column %d: expected a number", path, lineno, colpos, col + 1);
+        goto done;
+      }
+      if (!isfinite(v)) {
+        prs_fail(err, PRS_EINVAL, "%s:%d:%d: column %d: %g is not finite", path, lineno, colpos, col + 1, v);
+        goto done;
+      }
+      while (isspace((unsigned char)*end)) end++;
+      if (col < ncol - 1) {
+        if (*end != ',') {
+          prs_fail(err, PRS_EINVAL, "%s:%d:%d: expected ',' after column %d (%d columns in the header)", path, lineno,
+                   (int)(end - line) + 1, col + 1, ncol);
+          goto done;
+        }
+        end++;
+      } else if (*end) {
+        prs_fail(err, PRS_EINVAL, "%s:%d:%d: more columns than the header's %d", path, lineno, (int)(end - line) + 1, ncol);
+        goto done;
+      }
+      if (col == tcol) tt[n] = v;
+      else if (map[col] >= 0) tq[3 * n + map[col]] = v;
+      p = end;
+    }
+    if (n && !(tt[n] > tt[n - 1])) {
+      prs_fail(err, PRS_EINVAL, "%s:%d: t = %g s does not increase (previous %g s)", path, lineno, tt[n], tt[n - 1]);
+      goto done;
+    }
+    n++;
+  }
+  if (ferror(f)) {
+    prs_fail(err, PRS_EINVAL, "%s: read error", path);
+    goto done;
+  }
+  if (!header || n == 0) {
+    prs_fail(err, PRS_EINVAL, "%s: no %s", path, header ? "data rows" : "header");
+    goto done;
+  }
+  if (tt[0] != 0) { /* a log's time may start anywhere: shift it to 0 */
+    double t0 = tt[0];
+    for (size_t k = 0; k < n; k++) tt[k] -= t0;
+  }
+  res = prs_profile_table((prs_space)found_space, (int)n, tt, tq, err);
+  if (!res && err) {
+    char m[sizeof err->msg];
+    snprintf(m, sizeof m, "%s", err->msg);
+    prs_fail(err, PRS_EINVAL, "%s: %s", path, m);
+  }
+done:
+  free(tt);
+  free(tq);
+  fclose(f);
+  return res;
+}
+
+/* ---- concat, func ---------------------------------------------------- */
+
+static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *err);
+
+prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err) {
+  if (n < 1) {
+    prs_fail(err, PRS_EINVAL, "concat: needs at least one part");
+    return NULL;
+  }
+  for (int k = 0; k < n; k++)
+    if (!parts[k] || parts[k]->space != parts[0]->space) {
+      prs_fail(err, PRS_EINVAL, "concat: part %d is %s but part 1 is %s", k + 1,
+               parts[k] ? space_name(parts[k]->space) : "missing", space_name(parts[0]->space));
+      return NULL;
+    }
+  if (parts[0]->kind == PRS_PROF_DWELL && parts[0]->hold_prev) {
+    prs_fail(err, PRS_EINVAL, "concat: part 1 is a dwell without a position (nothing before it to hold)");
+    return NULL;
+  }
+  prs_profile *p = node(PRS_PROF_CONCAT, parts[0]->space, 0, err);
+  if (!p) return NULL;
+  p->parts = calloc((size_t)n, sizeof *p->parts);
+  p->starts = calloc((size_t)n, sizeof *p->starts);
+  if (!p->parts || !p->starts) {
+    free(p->parts);
+    free(p->starts);
+    free(p);
+    prs_fail(err, PRS_EINVAL, "concat: out of memory");
+    return NULL;
+  }
+  p->n = n;
+  double t = 0, prev_end[3];
+  for (int k = 0; k < n; k++) {
+    prs_profile *c = parts[k];
+    if (k && c->kind == PRS_PROF_DWELL && c->hold_prev) {
+      c = prs_profile_dwell(p->space, prev_end, c->duration, err);
+      if (!c) goto fail;
+    } else {
+      prs_profile_ref(c);
+    }
+    p->parts[k] = c;
+    p->starts[k] = t;
+    double q0[3];
+    if (eval(c, 0, q0, err)) goto fail;
+    if (k)
+      for (int i = 0; i < 3; i++)
+        if (fabs(q0[i] - prev_end[i]) > 1e-9 * fmax(1, fabs(prev_end[i]))) {
+          prs_fail(err, PRS_EINVAL,
+                   "concat: part %d starts at axis %d = %.9g but part %d ends at %.9g: a jump is an infinite velocity "
+                   "(insert a move)",
+                   k + 1, i + 1, q0[i], k, prev_end[i]);
+          goto fail;
+        }
+    if (eval(c, c->duration, prev_end, err)) goto fail;
+    t += c->duration;
+  }
+  p->duration = t;
+  return p;
+fail:
+  prs_profile_free(p);
+  return NULL;
+}
+
+prs_profile *prs_profile_func(prs_space sp, double duration, prs_profile_fn fn, void *ud, void (*free_ud)(void *),
+                              prs_error *err) {
+  if (!fn) {
+    prs_fail(err, PRS_EINVAL, "function profile: no function");
+    return NULL;
+  }
+  prs_profile *p = node(PRS_PROF_FUNC, sp, duration, err);
+  if (!p) {
+    if (free_ud) free_ud(ud);
+    return NULL;
+  }
+  p->fn = fn;
+  p->ud = ud;
+  p->free_ud = free_ud;
+  return p;
+}
+
+prs_profile *prs_profile_ref(prs_profile *p) {
+  if (p) p->refs++;
+  return p;
+}
+
+void prs_profile_free(prs_profile *p) {
+  if (!p || --p->refs > 0) return;
+  free(p->comp);
+  free(p->tt);
+  free(p->tq);
+  if (p->parts)
+    for (int k = 0; k < p->n; k++) prs_profile_free(p->parts[k]);
+  free(p->parts);
+  free(p->starts);
+  if (p->free_ud) p->free_ud(p->ud);
+  free(p);
+}
+
+prs_space prs_profile_space(const prs_profile *p) { return p->space; }
+prs_profile_kind prs_profile_kind_of(const prs_profile *p) { return p->kind; }
+double prs_profile_duration(const prs_profile *p) { return p->duration; }
+
+const char *prs_profile_describe(const prs_profile *p, char *buf, size_t n) {
+  static const char *const kinds[] = {"sine", "multisine", "chirp", "move", "dwell", "table", "concat", "function"};
+  static const char *const shapes[] = {"trapezoid", "scurve", "quintic"};
+  const char *ax[3] = {"pz", "psi", "theta"};
+  if (p->space == PRS_JOINT) ax[0] = "s1", ax[1] = "s2", ax[2] = "s3";
+  int k = snprintf(buf, n, "%s %s %.6g s", kinds[p->kind], space_name(p->space), p->duration);
+  size_t u = k > 0 ? (size_t)k : 0;
+  switch (p->kind) {
+  case PRS_PROF_SINE:
+    for (int i = 0; i < 3 && u < n; i++)
+      u += (size_t)snprintf(buf + u, n - u, "; %s = %.6g + %.6g sin(2 pi %.6g t + %.6g)", ax[i], p->offset[i], p->amp[i],
+                            p->freq[i], p->phase[i]);
+    break;
+  case PRS_PROF_CHIRP:
+    if (u < n) u += (size_t)snprintf(buf + u, n - u, ", %s %.6g -> %.6g Hz", p->logarithmic ? "log" : "linear", p->f0, p->f1);
+    for (int i = 0; i < 3 && u < n; i++)
+      u += (size_t)snprintf(buf + u, n - u, "; %s = %.6g + %.6g sin", ax[i], p->offset[i], p->amp[i]);
+    break;
+  case PRS_PROF_MULTISINE:
+    if (u < n) u += (size_t)snprintf(buf + u, n - u, ", %d components", p->ncomp);
+    break;
+  case PRS_PROF_MOVE:
+    if (u < n)
+      u += (size_t)snprintf(buf + u, n - u, ", %s from (%.6g, %.6g, %.6g) by (%.6g, %.6g, %.6g)", shapes[p->shape],
+                            p->q0[0], p->q0[1], p->q0[2], p->dq[0], p->dq[1], p->dq[2]);
+    break;
+  case PRS_PROF_DWELL:
+    if (u < n) u += (size_t)snprintf(buf + u, n - u, " at (%.6g, %.6g, %.6g)", p->offset[0], p->offset[1], p->offset[2]);
+    break;
+  case PRS_PROF_TABLE:
+    if (u < n) u += (size_t)snprintf(buf + u, n - u, ", %d rows", p->n);
+    break;
+  case PRS_PROF_CONCAT:
+    if (u < n) u += (size_t)snprintf(buf + u, n - u, ", %d parts", p->n);
+    break;
+  default:
+    break;
+  }
+  (void)u;
+  return buf;
+}
+
+static double path_u(const prs_profile *p, double t) {
+  if (p->shape == PRS_MOVE_QUINTIC) {
+    if (!(p->duration > 0)) return 1;
+    double x = t / p->duration;
+    return x * x * x * (10 - 15 * x + 6 * x * x);
+  }
+  int lo = 0;
+  while (lo + 1 < p->nseg && t >= p->segs[lo + 1].t0) lo++;
+  const seg *s = &p->segs[lo];
+  double x = fmin(fmax(t - s->t0, 0), s->T);
+  double u = s->u0 + s->v0 * x + s->a0 * x * x / 2 + s->j * x * x * x / 6;
+  /* the final state is exactly 1 by construction up to rounding */
+  return fmin(u, 1.0);
+}
+
+static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *err) {
+  if (!isfinite(t)) return prs_fail(err, PRS_EINVAL, "profile: t = %g is not finite", t);
+  if (t < 0) t = 0;
+  if (t > p->duration) t = p->duration;
+  switch (p->kind) {
+  case PRS_PROF_SINE:
+    for (int i = 0; i < 3; i++) q[i] = p->offset[i] + p->amp[i] * sin(TWO_PI * p->freq[i] * t + p->phase[i]);
+    break;
+  case PRS_PROF_MULTISINE:
+    memcpy(q, p->offset, 3 * sizeof(double));
+    for (int k = 0; k < p->ncomp; k++)
+      q[p->comp[k].axis] += p->comp[k].amp * sin(TWO_PI * p->comp[k].freq * t + p->comp[k].phase);
+    break;
+  case PRS_PROF_CHIRP: {
+    double T = p->duration, ph;
+    if (p->logarithmic) {
+      double k = p->f1 / p->f0, lk = log(k);
+      ph = TWO_PI * p->f0 * T / lk * (exp(lk * t / T) - 1);
+    } else {
+      ph = TWO_PI * (p->f0 * t + (p->f1 - p->f0) * t * t / (2 * T));
+    }
+    double sn = sin(ph);
+    for (int i = 0; i < 3; i++) q[i] = p->offset[i] + p->amp[i] * sn;
+    break;
+  }
+  case PRS_PROF_MOVE: {
+    double u = path_u(p, t);
+    for (int i = 0; i < 3; i++) q[i] = p->q0[i] + u * p->dq[i];
+    break;
+  }
+  case PRS_PROF_DWELL:
+    memcpy(q, p->offset, 3 * sizeof(double));
+    break;
+  case PRS_PROF_TABLE: {
+    int lo = 0, hi = p->n - 1;
+    if (p->n == 1 || t <= p->tt[0]) {
+      memcpy(q, p->tq, 3 * sizeof(double));
+      break;
+    }
+    while (hi - lo > 1) {
+      int mid = (lo + hi) / 2;
+      if (p->tt[mid] <= t) lo = mid;
+      else hi = mid;
+    }
+    double w = (t - p->tt[lo]) / (p->tt[hi] - p->tt[lo]);
+    for (int i = 0; i < 3; i++) q[i] = (1 - w) * p->tq[3 * lo + i] + w * p->tq[3 * hi + i];
+    break;
+  }
+  case PRS_PROF_CONCAT: {
+    int lo = 0, hi = p->n - 1;
+    while (lo < hi) {
+      int mid = (lo + hi + 1) / 2;
+      if (p->starts[mid] <= t) lo = mid;
+      else hi = mid - 1;
+    }
+    return eval(p->parts[lo], t - p->starts[lo], q, err);
+  }
+  case PRS_PROF_FUNC: {
+    char msg[200] = "";
+    if (p->fn(p->ud, t, q, msg, sizeof msg))
+      return prs_fail(err, PRS_EINVAL, "profile function at t = %.6g s: %s", t, msg[0] ? msg : "failed");
+    break;
+  }
+  }
+  for (int i = 0; i < 3; i++)
+    if (!isfinite(q[i]))
+      return prs_fail(err, PRS_EINVAL, "profile at t = %.6g s: axis %d = %g is not finite", t, i + 1, q[i]);
+  return PRS_OK;
+}
+
+prs_status prs_profile_eval(const prs_profile *p, double t, double q[3], prs_error *err) {
+  if (!p) return prs_fail(err, PRS_EINVAL, "profile: none");
+  return eval(p, t, q, err);
+}

@@ -1,0 +1,92 @@
+/* prs_sim.h — the mechatronic simulation of Fig. 4, as one pure function.
+ *
+ *   profile(t) -> [IK] -> s_cmd -> position loop (every T_pos) -> velocity
+ *   loop (every T_vel) -> current limit -> k_T i -> plant (three actuators
+ *   (60) + the manipulator, coupled or decoupled, step h) -> s -> [DK] -> pose
+ *
+ * prs_sim_run is a function of (model, actuators, controller, profile,
+ * options incl. seed) -> log and nothing else: no globals, no clock, no
+ * date (the Lua binding stamps the date into the metadata afterwards), so
+ * the same inputs give the same log bit for bit, and a sweep can be sharded
+ * across processes. The whole time loop runs in C; the log is reserved
+ * before the loop, so the loop allocates nothing (a Lua-function profile
+ * calls back into Lua at every position sample).
+ *
+ * Timing: step k is at t = k h exactly (integer counting). At a position
+ * sample (k % n_pos == 0) the profile is evaluated at t, the IK gives
+ * s_cmd, and w_cmd = k_V (i_R s_cmd - th1) + k_ff i_R (s_cmd - s_cmd,prev) /
+ * T_pos; at a velocity sample the current is updated; both are then held.
+ * Row k of the log is the state at t = k h together with the commands and
+ * current held over [t, t + h). The run starts at rest in static
+ * equilibrium at the profile's first pose (the integrators hold the
+ * static load), as a machine that has settled there.
+ */
+#ifndef PRS_SIM_H
+#define PRS_SIM_H
+
+#include "prs_actuator.h"
+#include "prs_check.h"
+#include "prs_controller.h"
+#include "prs_log.h"
+#include "prs_profile.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+  prs_coupling coupling; /* default PRS_COUPLED */
+  double h;              /* s: step (default 0.5 ms; divides T_vel and T_pos) */
+  double t_end;          /* s: 0 = the profile's duration */
+  double log_dt;         /* s: log period, multiple of h (0 = every step) */
+  int control;           /* 1 = cascaded control; 0 = motor torque zero */
+  int check;             /* 1 = refuse a profile that fails prs_check_profile */
+  prs_limits limits;     /* used when check = 1 */
+  unsigned long long seed;
+  double current_noise;  /* A rms, added to the logged (measured) current */
+  double encoder_counts; /* counts per motor turn quantising th1 (0 = ideal) */
+} prs_sim_opts;
+
+void prs_sim_opts_default(prs_sim_opts *o);
+
+/* Runs the simulation and returns a new log in *out (caller frees with
+ * prs_log_free). When the check refuses the profile, returns PRS_EINVAL
+ * with the first reasons in err and, when viol != NULL, up to max_viol of
+ * them in viol with their count in *nviol. */
+prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                       const prs_profile *p, const prs_sim_opts *o, prs_log **out, prs_violation *viol,
+                       int max_viol, int *nviol, prs_error *err);
+
+/* ---- frequency response and bandwidth (freqresp.c) ------------------ */
+
+/* The closed loop linearised about the pose (pz, psi, theta), coupled
+ * plant, exactly as the simulation samples it (plant step h, velocity loop
+ * T_vel, position loop T_pos, zero-order holds, backward-difference
+ * feed-forward): for each frequency f[k] (Hz) the 3x3 complex response
+ * from commanded to reached (pz, psi, theta), as the fundamental component
+ * of the output sampled every h. H_re/H_im are nf x 3 x 3 (row-major:
+ * [k][out][in]). */
+prs_status prs_freqresp(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                        const double pose[3], double h, int nf, const double *f, double *H_re, double *H_im,
+                        prs_error *err);
+
+/* -3 dB bandwidth (Hz) of pz, psi, theta (the diagonal of H): the first
+ * frequency above 0.1 Hz where |H_jj| < 1/sqrt(2). From the linearised
+ * loop (prs_freqresp) ... */
+prs_status prs_bandwidth_linear(const prs_model *m, const prs_actuator_params act[3],
+                                const prs_controller_params *c, const double pose[3], double h, double bw[3],
+                                prs_error *err);
+/* ... or from simulated sines of amplitude amp[j] on each DOF about pose,
+ * each fitted by least squares over whole periods after settling. */
+prs_status prs_bandwidth_sweep(const prs_model *m, const prs_actuator_params act[3],
+                               const prs_controller_params *c, const double pose[3], const prs_sim_opts *o,
+                               const double amp[3], double bw[3], prs_error *err);
+/* |H_jj| of DOF j at f from a simulated sine (the sweep's kernel). */
+prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                         const double pose[3], const prs_sim_opts *o, int j, double amp, double f, double *gain,
+                         double *phase, prs_error *err);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

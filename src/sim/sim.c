@@ -1,0 +1,254 @@
+/* sim.c — the time loop of the mechatronic simulation (see prs_sim.h).
+ *
+ * Why the loop looks like this: sampling instants come from integer step
+ * counts (k % n == 0), never from accumulated float time, so a 5 ms loop
+ * samples at exactly 0, 5, 10 ms for hours; the log is reserved before the
+ * loop so that the loop allocates nothing; the start is the static
+ * equilibrium a settled machine would be in, so the first seconds of a log
+ * show the profile's response and not a start-up transient. */
+#include "prs_sim.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+void prs_sim_opts_default(prs_sim_opts *o) {
+  memset(o, 0, sizeof *o);
+  o->coupling = PRS_COUPLED;
+  o->h = 0.5e-3;
+  o->control = 1;
+  o->check = 1;
+  prs_limits_default(&o->limits);
+  o->seed = 1;
+}
+
+/* splitmix64 + Box-Muller: a seeded, portable noise source */
+static double gauss(unsigned long long *st) {
+  double u[2];
+  for (int k = 0; k < 2; k++) {
+    unsigned long long z = (*st += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+    z ^= z >> 31;
+    u[k] = ((double)(z >> 11) + 0.5) / 9007199254740992.0;
+  }
+  return sqrt(-2 * log(u[0])) * cos(6.28318530717958647692 * u[1]);
+}
+
+enum { C_T = 0, C_SCMD = 1, C_MCMD = 4, C_S = 7, C_MOT = 10, C_LOAD = 13, C_VEL = 16, C_CUR = 19, C_TQ = 22,
+       C_F = 25, C_POSECMD = 28, C_POSE = 31, C_PAR = 34, C_N = 37 };
+
+static int make_columns(prs_log *lg) {
+  static const struct {
+    const char *name, *unit;
+  } per[] = {{"s_cmd", "m"},    {"motor_cmd", "rad"}, {"s", "m"},     {"motor", "rad"}, {"load", "rad"},
+             {"motor_vel", "rad/s"}, {"current", "A"}, {"torque", "N m"}, {"force", "N"}};
+  if (prs_log_add_column(lg, "t", "s") != C_T) return -1;
+  for (size_t g = 0; g < sizeof per / sizeof per[0]; g++)
+    for (int i = 1; i <= 3; i++) {
+      char n[32];
+      snprintf(n, sizeof n, "%s_%d", per[g].name, i);
+      if (prs_log_add_column(lg, n, per[g].unit) < 0) return -1;
+    }
+  static const char *const pose[9][2] = {{"pz_cmd", "m"}, {"psi_cmd", "rad"}, {"theta_cmd", "rad"},
+                                         {"pz", "m"},     {"psi", "rad"},     {"theta", "rad"},
+                                         {"px", "m"},     {"py", "m"},        {"phi", "rad"}};
+  for (int k = 0; k < 9; k++)
+    if (prs_log_add_column(lg, pose[k][0], pose[k][1]) < 0) return -1;
+  return prs_log_cols(lg) == C_N ? 0 : -1;
+}
+
+static int meta_table(prs_log *lg, const char *prefix, const prs_param_info *t, const void *base) {
+  for (; t->name; t++) {
+    char k[96], v[40];
+    snprintf(k, sizeof k, "%s%s", prefix, t->name);
+    snprintf(v, sizeof v, "%.17g", *(const double *)((const char *)base + t->offset));
+    if (prs_log_set_meta(lg, k, v)) return -1;
+  }
+  return 0;
+}
+
+static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                    const prs_profile *p, const prs_sim_opts *o) {
+  char buf[600];
+  int rc = prs_log_set_meta(lg, "source", "simulation");
+  rc |= prs_log_set_meta(lg, "prsh_version", prs_version());
+  rc |= prs_log_set_meta(lg, "coupling", prs_coupling_name(o->coupling));
+  snprintf(buf, sizeof buf, "%.17g", o->h);
+  rc |= prs_log_set_meta(lg, "sim.h", buf);
+  snprintf(buf, sizeof buf, "%d", o->control);
+  rc |= prs_log_set_meta(lg, "sim.control", buf);
+  snprintf(buf, sizeof buf, "%llu", o->seed);
+  rc |= prs_log_set_meta(lg, "sim.seed", buf);
+  snprintf(buf, sizeof buf, "%.17g", o->current_noise);
+  rc |= prs_log_set_meta(lg, "sim.current_noise", buf);
+  snprintf(buf, sizeof buf, "%.17g", o->encoder_counts);
+  rc |= prs_log_set_meta(lg, "sim.encoder_counts", buf);
+  rc |= prs_log_set_meta(lg, "profile", prs_profile_describe(p, buf, sizeof buf));
+  rc |= prs_log_set_meta(lg, "model.elastic", prs_elastic_name(m->p.elastic));
+  rc |= meta_table(lg, "model.", prs_param_table, &m->p);
+  for (int i = 0; i < 3; i++) {
+    char pre[24];
+    snprintf(pre, sizeof pre, "actuator%d.", i + 1);
+    rc |= meta_table(lg, pre, prs_actuator_param_table, &act[i]);
+  }
+  rc |= meta_table(lg, "controller.", prs_controller_param_table, c);
+  return rc ? -1 : 0;
+}
+
+/* Prefix err's message with the time (copy first: prs_fail formats into
+ * err->msg, which must not also be an argument). */
+static prs_status at_time(prs_error *err, prs_status rc, double t, const char *what) {
+  char m[sizeof err->msg];
+  snprintf(m, sizeof m, "%s", err ? err->msg : "");
+  return prs_fail(err, rc, "t = %.6f s: %s%s", t, what, m);
+}
+
+/* the commanded slider positions for profile value q */
+static prs_status command(const prs_model *m, const prs_profile *p, double t, double s_cmd[3], double pose_cmd[3],
+                          prs_state *st_cmd, prs_error *err) {
+  double q[3];
+  prs_status rc = prs_profile_eval(p, t, q, err);
+  if (rc) return rc;
+  if (prs_profile_space(p) == PRS_WORKSPACE) {
+    rc = prs_ik(m, q[0], q[1], q[2], s_cmd, err);
+    if (rc) return at_time(err, rc, t, "");
+    memcpy(pose_cmd, q, 3 * sizeof(double));
+  } else {
+    memcpy(s_cmd, q, 3 * sizeof(double));
+    rc = prs_state_update(m, st_cmd, s_cmd, NULL, NULL, err);
+    if (rc) return at_time(err, rc, t, "commanded s: ");
+    pose_cmd[0] = st_cmd->pose.pz;
+    pose_cmd[1] = st_cmd->pose.psi;
+    pose_cmd[2] = st_cmd->pose.theta;
+  }
+  return PRS_OK;
+}
+
+prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                       const prs_profile *p, const prs_sim_opts *o, prs_log **out, prs_violation *viol,
+                       int max_viol, int *nviol, prs_error *err) {
+  *out = NULL;
+  if (nviol) *nviol = 0;
+  if (!m || !act || !c || !p || !o) return prs_fail(err, PRS_EINVAL, "sim: missing argument");
+  prs_status rc = prs_controller_params_validate(c, err);
+  if (rc) return rc;
+  long n_pos, n_vel, n_log;
+  if ((rc = prs_ctl_ratio(c->T_pos, o->h, "controller T_pos", &n_pos, err))) return rc;
+  if ((rc = prs_ctl_ratio(c->T_vel, o->h, "controller T_vel", &n_vel, err))) return rc;
+  if ((rc = prs_ctl_ratio(o->log_dt, o->h, "sim log_dt", &n_log, err))) return rc;
+  double t_end = o->t_end > 0 ? o->t_end : prs_profile_duration(p);
+  if (!isfinite(t_end) || !(t_end > 0)) return prs_fail(err, PRS_EINVAL, "sim: t_end = %g s must be > 0", t_end);
+  if (t_end / o->h > 2e9) return prs_fail(err, PRS_EINVAL, "sim: %g s at h = %g s is too many steps", t_end, o->h);
+  if (!isfinite(o->current_noise) || o->current_noise < 0 || !isfinite(o->encoder_counts) || o->encoder_counts < 0)
+    return prs_fail(err, PRS_EINVAL, "sim: current_noise and encoder_counts must be finite and >= 0");
+  if (o->check) {
+    if ((rc = prs_limits_validate(&o->limits, err))) return rc;
+    prs_violation v[16];
+    int nv = prs_check_profile(m, &o->limits, p, 0, v, 16);
+    if (nv < 0) return prs_fail(err, PRS_EINVAL, "sim: profile check: bad arguments");
+    if (nv > 0) {
+      if (nviol) *nviol = nv;
+      if (viol)
+        for (int k = 0; k < nv && k < 16 && k < max_viol; k++) viol[k] = v[k];
+      return prs_fail(err, PRS_EINVAL, "profile refused (%d reason%s): %s%s", nv, nv > 1 ? "s" : "", v[0].msg,
+                      nv > 1 ? " ..." : "");
+    }
+  }
+
+  /* the run's constants and workspace */
+  prs_state st_cmd;
+  memset(&st_cmd, 0, sizeof st_cmd);
+  double s_cmd[3], pose_cmd[3];
+  if ((rc = command(m, p, 0, s_cmd, pose_cmd, &st_cmd, err))) return rc;
+  prs_plant pl;
+  static prs_plant_ws zero_ws;
+  prs_plant_ws w = zero_ws;
+  if ((rc = prs_plant_init(&pl, m, act, o->coupling, o->h, s_cmd, err))) return rc;
+  /* settled under position control on the motor angle: th1 = iR s_cmd and
+   * the belt stretched by the static force, s0 = s_cmd - F0/(kt iR^2) */
+  double s0[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, tau0[3];
+  for (int it = 0; it < 50; it++) {
+    if ((rc = prs_plant_reset(&pl, &w, s0, tau0, err))) return rc;
+    double dmax = 0;
+    for (int i = 0; i < 3; i++) {
+      double sn = s_cmd[i] - tau0[i] / (act[i].kt * act[i].iR);
+      dmax = fmax(dmax, fabs(sn - s0[i]));
+      s0[i] = sn;
+    }
+    if (!o->control || dmax < 1e-13) break;
+  }
+  if ((rc = prs_plant_reset(&pl, &w, o->control ? s0 : s_cmd, tau0, err))) return rc;
+  prs_ctl_state cs[3];
+  double tau[3] = {0, 0, 0};
+  for (int i = 0; i < 3; i++) {
+    prs_ctl_reset(c, &cs[i], o->control ? tau0[i] / c->kT : 0);
+    if (o->control) tau[i] = prs_ctl_torque(c, &cs[i]);
+  }
+
+  prs_log *lg = prs_log_new();
+  long N = lround(t_end / o->h);
+  if (!lg || make_columns(lg) || meta_all(lg, m, act, c, p, o) || prs_log_reserve(lg, (size_t)(N / n_log + 1))) {
+    prs_log_free(lg);
+    return prs_fail(err, PRS_EINVAL, "sim: cannot build the log (out of memory?)");
+  }
+  unsigned long long rng = o->seed;
+  double q_enc = o->encoder_counts > 0 ? 6.28318530717958647692 / o->encoder_counts : 0;
+  double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
+  double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
+  double row[C_N];
+  for (long k = 0; k <= N; k++) {
+    double t = (double)k * o->h;
+    for (int i = 0; i < 3; i++) {
+      double th = w.x[i][PRS_TH1];
+      th_meas[i] = q_enc > 0 ? q_enc * floor(th / q_enc + 0.5) : th;
+    }
+    if (k % n_pos == 0) {
+      if ((rc = command(m, p, t, s_cmd, pose_cmd, &st_cmd, err))) goto fail;
+      for (int i = 0; i < 3; i++) {
+        double iR = act[i].iR;
+        if (o->control) prs_ctl_position(c, &cs[i], iR * s_cmd[i], iR * (s_cmd[i] - s_prev[i]) / c->T_pos, th_meas[i]);
+        s_prev[i] = s_cmd[i];
+      }
+    }
+    if (o->control && k % n_vel == 0)
+      for (int i = 0; i < 3; i++) {
+        prs_ctl_velocity(c, &cs[i], w.x[i][PRS_W1], dt_vel);
+        tau[i] = prs_ctl_torque(c, &cs[i]);
+      }
+    if (k % n_log == 0) {
+      row[C_T] = t;
+      for (int i = 0; i < 3; i++) {
+        row[C_SCMD + i] = s_cmd[i];
+        row[C_MCMD + i] = act[i].iR * s_cmd[i];
+        row[C_S + i] = w.s[i];
+        row[C_MOT + i] = th_meas[i];
+        row[C_LOAD + i] = w.x[i][PRS_TH2];
+        row[C_VEL + i] = w.x[i][PRS_W1];
+        row[C_CUR + i] = tau[i] / c->kT + (o->current_noise > 0 ? o->current_noise * gauss(&rng) : 0);
+        row[C_TQ + i] = tau[i];
+        row[C_F + i] = w.F[i];
+        row[C_POSECMD + i] = pose_cmd[i];
+      }
+      row[C_POSE] = w.st.pose.pz;
+      row[C_POSE + 1] = w.st.pose.psi;
+      row[C_POSE + 2] = w.st.pose.theta;
+      row[C_PAR] = w.st.pose.px;
+      row[C_PAR + 1] = w.st.pose.py;
+      row[C_PAR + 2] = w.st.pose.phi;
+      if (prs_log_append(lg, row)) {
+        rc = prs_fail(err, PRS_EINVAL, "sim: log append failed at t = %g s", t);
+        goto fail;
+      }
+    }
+    if (k < N && (rc = prs_plant_step(&pl, &w, tau, err))) {
+      at_time(err, rc, t, "");
+      goto fail;
+    }
+  }
+  *out = lg;
+  return PRS_OK;
+fail:
+  prs_log_free(lg);
+  return rc;
+}
