@@ -1,0 +1,99 @@
+/* prs_drivesim.h — simulated CiA 402 servo drives (EPOS4-like slaves) for
+ * the three axes of one manipulator.
+ *
+ * One prs_dsim is up to three CANopen nodes sharing one plant: the three
+ * actuators (60) of the simulation layer driving one prs_model, so each
+ * drive feels the coupled load of the others. Each node has its own object
+ * dictionary, NMT state, heartbeat producer, SDO server, PDO mapping,
+ * CiA 402 state machine, modes (PP, PV, HM, CSP, CSV, CST) and the
+ * drive-side loops of prs_controller.h (velocity PI + current limit, and
+ * the position P in CSP/PP/HM). Axes without a node hold their position.
+ *
+ * Time: the simulator integrates its plant lazily, in fixed steps h, up to
+ * the time of each frame it handles and of each call of prs_dsim_step; it
+ * never reads a clock itself. On the virtual bus it is an agent (lockstep:
+ * simulated time jumps from event to event); standalone (prsh-drivesim)
+ * the caller passes the monotonic clock.
+ *
+ * Perturbations (off by default, seeded when on) make the simulated
+ * prototype differ from the nominal model the way the paper's did
+ * (Section 6): Coulomb friction, belt stiffness depending on the direction
+ * of motion, encoder quantisation in the drive's loops, torque noise. */
+#ifndef PRS_DRIVESIM_H
+#define PRS_DRIVESIM_H
+
+#include "prs_actuator.h"
+#include "prs_can.h"
+#include "prs_controller.h"
+#include "prs_model.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef struct {
+  int nodes[3];        /* node id of axis 1..3; 0 = no drive on that axis */
+  const prs_model *model; /* NULL: Table 1 defaults (copied either way) */
+  prs_actuator_params act;
+  prs_controller_params ctl; /* kV used by CSP/PP/HM inside the drive */
+  double h;            /* s: plant step (default 0.25 ms; T_vel must be a multiple) */
+  double counts_per_rev;   /* encoder increments per motor turn (default 4096) */
+  uint32_t rated_torque;   /* 0x6076, mN m (default 177, RE-40) */
+  uint32_t rated_current;  /* 0x6075, mA (default 5860) */
+  double stroke;       /* m: hard stops at s_home -/+ stroke (default 5 mm) */
+  uint16_t heartbeat_ms;   /* 0x1017 at power-on (default 0, as EPOS4) */
+  /* perturbations */
+  double coulomb;      /* N m at the motor, Coulomb friction (0 = off) */
+  double kt_neg;       /* belt stiffness factor when the slider moves in -s (1 = off) */
+  int quantise;        /* drive loops see the encoder in whole increments */
+  double torque_noise; /* N m, standard deviation of the reported torque (0 = off) */
+  uint64_t seed;
+} prs_dsim_config;
+
+void prs_dsim_config_default(prs_dsim_config *c);
+
+typedef struct prs_dsim prs_dsim;
+
+/* t: the endpoint the drives talk on (not owned: close it after freeing
+ * the simulator). */
+prs_dsim *prs_dsim_new(const prs_dsim_config *c, prs_can_transport *t, prs_can_err *e);
+void prs_dsim_free(prs_dsim *s);
+/* Registers the simulator as an agent of t's virtual bus (lockstep). */
+int prs_dsim_attach_vbus(prs_dsim *s, prs_can_err *e);
+/* Handle every received frame and integrate up to now. */
+void prs_dsim_step(prs_dsim *s, double now);
+/* When the simulator next needs to run (heartbeat, timers), >= now. */
+double prs_dsim_next_event(prs_dsim *s, double now);
+
+typedef enum {
+  PRS_DSIM_NO_HEARTBEAT = 1, /* stop producing heartbeats */
+  PRS_DSIM_NO_SDO,           /* ignore SDO requests */
+  PRS_DSIM_SILENT,           /* transmit nothing at all */
+  PRS_DSIM_EMCY,             /* raise EMCY `code` and fault */
+  PRS_DSIM_FOLLOWING_ERROR,  /* following error: EMCY 0x8611 and fault */
+  PRS_DSIM_STUCK_FAULT,      /* fault whose cause stays: fault reset cannot clear it */
+  PRS_DSIM_CLEAR             /* undo every injection (a stuck fault's cause too) */
+} prs_dsim_fault;
+int prs_dsim_inject(prs_dsim *s, int node, prs_dsim_fault f, uint16_t code, prs_can_err *e);
+int prs_dsim_fault_parse(const char *name); /* "no_heartbeat", ... ; -1 unknown */
+
+typedef struct {
+  double s, sd;        /* slider, m, m/s */
+  double th1, w1;      /* motor angle, rad/s */
+  double torque;       /* motor torque applied, N m */
+  double force;        /* slider force from the manipulator, N */
+  int state;           /* prs_402_state */
+  int mode;            /* 0x6061 */
+  uint8_t nmt;
+} prs_dsim_axis;
+/* axis 0..2 */
+int prs_dsim_axis_get(const prs_dsim *s, int axis, prs_dsim_axis *out);
+double prs_dsim_time(const prs_dsim *s); /* plant time */
+const prs_model *prs_dsim_model(const prs_dsim *s);
+/* The last error that stopped the plant (empty if none). */
+const char *prs_dsim_error(const prs_dsim *s);
+
+#ifdef __cplusplus
+}
+#endif
+#endif
