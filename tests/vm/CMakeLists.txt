@@ -1,1 +1,42 @@
-# tests of vm
+# tests of vm — real-kernel SocketCAN tests, each in its own qemu VM booted by
+# run-in-vm (see doc/readme-vm.md). They are slow compared with unit tests
+# (one boot each, ~6-10 s under TCG) and need qemu-system-x86, busybox-static,
+# can-utils and the Debian kernel package (fetched once by the vm_kernel
+# fixture), so they carry the label "vm": `ctest -L vm` / `ctest -LE vm`.
+set(RUN_IN_VM ${CMAKE_CURRENT_SOURCE_DIR}/run-in-vm)
+
+# Fetch (or find in the cache) the kernel once, before any VM test, so that
+# two VM tests starting together on a fresh machine do not both download it
+# and the download's time is not charged to a test's timeout.
+add_test(NAME vm_fetch_kernel COMMAND ${RUN_IN_VM} --fetch)
+set_tests_properties(vm_fetch_kernel PROPERTIES FIXTURES_SETUP vm_kernel TIMEOUT 600 LABELS vm)
+
+# The harness itself: exit status, output and files both ways, quoting,
+# timeouts and its error messages.
+add_test(NAME vm_harness COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_harness.sh
+         ${CMAKE_CURRENT_BINARY_DIR}/vm_harness.out)
+add_test(NAME vm_harness_timeout COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_harness.sh --timeout
+         ${CMAKE_CURRENT_BINARY_DIR}/vm_harness_timeout.out)
+add_test(NAME vm_harness_errors COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_harness.sh --errors
+         ${CMAKE_CURRENT_BINARY_DIR}/vm_harness_errors.out)
+
+# candump -l of cansend/canplayer frames, compared byte-exact on the host.
+add_test(NAME vm_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_smoke.sh ${CMAKE_CURRENT_BINARY_DIR}/vm_smoke.out)
+
+# The kernel's CAN_RAW promises, checked by a program that uses no prsh code.
+add_executable(can_raw_probe can_raw_probe.c)
+target_include_directories(can_raw_probe PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+add_test(NAME vm_can_raw COMMAND ${RUN_IN_VM} --timeout 60 --with $<TARGET_FILE:can_raw_probe>
+         -- $<TARGET_FILE:can_raw_probe> vcan0)
+
+set(vm_tests vm_harness vm_harness_timeout vm_smoke vm_can_raw)
+
+# prsh's own socketcan transport on a real kernel (tests/can builds it).
+if(TARGET test_socketcan)
+  add_test(NAME vm_socketcan COMMAND ${RUN_IN_VM} --timeout 120 --with $<TARGET_FILE:test_socketcan>
+           -- $<TARGET_FILE:test_socketcan> vcan0)
+  list(APPEND vm_tests vm_socketcan)
+endif()
+
+set_tests_properties(${vm_tests} PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 240 LABELS vm)
+set_tests_properties(vm_harness_errors PROPERTIES TIMEOUT 120 LABELS vm)
