@@ -71,16 +71,23 @@ prs_status prs_freqresp(const prs_model *m, const prs_actuator_params act[3], co
                         prs_error *err);
 
 /* -3 dB bandwidth (Hz) of pz, psi, theta (the diagonal of H): the first
- * frequency above 0.1 Hz where |H_jj| < 1/sqrt(2). From the linearised
- * loop (prs_freqresp) ... */
+ * frequency (scanning up from 1 Hz in steps of 15 %, then bisecting)
+ * where |H_jj(f)| < |H_jj(0)| / sqrt(2), relative to the static gain g0
+ * (below 1: the position loop holds the motor angle, and the belt k_t
+ * stretches under the flexures' force). g0s (may be NULL) receives it.
+ * From the linearised loop (prs_freqresp; H(0) exact) ... */
 prs_status prs_bandwidth_linear(const prs_model *m, const prs_actuator_params act[3],
                                 const prs_controller_params *c, const double pose[3], double h, double bw[3],
-                                prs_error *err);
-/* ... or from simulated sines of amplitude amp[j] on each DOF about pose,
+                                double g0s[3], prs_error *err);
+/* ... or from simulations: the static gain from a small settled step
+ * (prs_static_gain), the gains from sines of amplitude amp[j] about pose,
  * each fitted by least squares over whole periods after settling. */
 prs_status prs_bandwidth_sweep(const prs_model *m, const prs_actuator_params act[3],
                                const prs_controller_params *c, const double pose[3], const prs_sim_opts *o,
-                               const double amp[3], double bw[3], prs_error *err);
+                               const double amp[3], double bw[3], double g0s[3], prs_error *err);
+prs_status prs_static_gain(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                           const double pose[3], const prs_sim_opts *o, int j, double amp, double *gain,
+                           prs_error *err);
 /* |H_jj| of DOF j at f from a simulated sine (the sweep's kernel). */
 prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                          const double pose[3], const prs_sim_opts *o, int j, double amp, double f, double *gain,
