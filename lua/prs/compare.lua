@@ -149,7 +149,10 @@ function M.compare(sim, meas, opts)
   -- alignment: shift the simulation by d (sim evaluated at t - d) and rescore
   local align = opts.align
   local function rescore(c, d)
-    local shifted = sim:resample(dt, span[1] - d, span[1] - d + (n - 1) * dt)
+    if d == 0 then c.shift = 0 return end -- the unaligned scores stand, exactly
+    -- the original sim evaluated at the common times minus d (not a whole-
+    -- sample shift: the delay is sub-sample)
+    local shifted = sim:resample(span, -d)
     local sc = prs.log.score(Mm:col(c.channel), shifted:col(c.channel))
     c.rms, c.max, c.fit, c.n, c.shift = sc.rms, sc.max, sc.fit, sc.n, d
   end
@@ -183,4 +186,26 @@ function M.compare(sim, meas, opts)
   return r
 end
 
-return setmetatable(M, { __call = function(_, ...) return M.compare(...) end })
+setmetatable(M, { __call = function(_, ...) return M.compare(...) end })
+
+if prs and prs.setdoc then
+  local sig = "prs.compare(sim, meas [, {channels = {...}, align = true|\"each\"|delay|false, max_lag = s, dt = s, "
+    .. "labels = {a, b}}]) -> result"
+  local doc = "Scores the simulated log against the measured one per channel: RMS and max of meas - sim, NRMSE fit % "
+    .. "= 100(1 - |y - yhat|/|y - mean y|) with y = meas, and the delay of meas behind sim by normalised "
+    .. "cross-correlation over +-max_lag (default min(1 s, span/4)), sub-sample by a parabola through the peak, "
+    .. "with corr (peak correlation), distinct (1 - unexplained variance at the peak / at the best rival lag) and "
+    .. "a verdict: ok, weak, ambiguous, edge (delay may exceed max_lag) or none (unrelated). Different time bases "
+    .. "are resampled (linearly) onto a common one. align = true shifts sim by the delay of the most confident "
+    .. "channel when its confidence >= 0.5 (otherwise result.note says why not); \"each\" aligns channel by channel; "
+    .. "a number shifts by that many seconds. print(result) gives a table; result.motor_1.fit one figure.\n"
+    .. "  r = prs.compare(sim, meas, {channels = {\"motor_1\"}, align = true}); print(r)"
+  prs.setdoc(M, "prs.compare", sig, doc)
+  prs.setdoc(M.compare, "prs.compare.compare", sig, doc)
+  prs.setdoc(M.verdict, "prs.compare.verdict", "prs.compare.verdict{corr=, distinct=, confidence=, at_edge=} -> string",
+    "The verdict of a delay estimate from prs.log.delay: none (corr < prs.compare.CORR_MIN = 0.3), ambiguous "
+      .. "(distinct < DISTINCT_MIN = 0.2), edge (peak on the edge of the lag window), ok (confidence >= CONF_OK = 0.5) "
+      .. "or weak.")
+end
+
+return M

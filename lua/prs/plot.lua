@@ -314,4 +314,25 @@ function M.bode(...)
   return render(logs, panels, o, "f")
 end
 
-return setmetatable(M, { __call = function(_, ...) return M.plot(...) end })
+setmetatable(M, { __call = function(_, ...) return M.plot(...) end })
+
+if prs and prs.setdoc then
+  local sig = "prs.plot{log1 [, log2, ...], channels = {...}, file = \"x.png\"|\"x.svg\"|\"x.pdf\", title =, labels = {...}, "
+    .. "x = \"t\", size = {w, h}, ylabel =, gnuplot = cmd, keep = false, quiet = false} -> file | text"
+  local doc = "Plots channels of one or more logs against t (or x) with gnuplot: one panel per unit (y label "
+    .. "\"names [unit]\"), every log overlaid with its label in the legend (labels, else log.meta.source, else "
+    .. "sim/meas). With a file: PNG (pngcairo, else png), SVG or PDF, returns the file name. Without: a text plot "
+    .. "(gnuplot's dumb terminal, size in characters) printed and returned. Errors name the gnuplot command and "
+    .. "its message; keep = true leaves the script and data files for debugging.\n"
+    .. "  prs.plot{sim, meas, channels = {\"motor_1\", \"torque_1\"}, file = \"fig8.png\", title = \"Fig. 8\"}"
+  prs.setdoc(M, "prs.plot", sig, doc)
+  prs.setdoc(M.plot, "prs.plot.plot", sig, doc)
+  prs.setdoc(M.bode, "prs.plot.bode",
+    "prs.plot.bode{frlog1 [, frlog2, ...], channels = {\"pz\", ...}, file =, title =, labels =, db3 = true} -> file | text",
+    "Bode plot of frequency-response logs (columns f [Hz], mag_<ch> [dB], phase_<ch> [deg], see doc/COLLAB.md): "
+      .. "magnitude over phase, log frequency axis, a dashed -3 dB line (db3 = false removes it); several logs "
+      .. "overlay, e.g. the linearised model against a simulated sweep. channels default to every mag_<ch>.\n"
+      .. "  prs.plot.bode{lin, sweep, labels = {\"linearised\", \"sweep\"}, file = \"bode.png\"}")
+end
+
+return M
