@@ -2,8 +2,8 @@
  * A test file defines static void test_x(void) functions and lists them in
  * main() with RUN(test_x); CHECK* report file:line and the values, and the
  * process exits non-zero if any check failed (ctest reads the exit code). */
-#ifndef PRS_CHECK_H
-#define PRS_CHECK_H
+#ifndef PRS_TEST_CHECK_H
+#define PRS_TEST_CHECK_H
 
 #include <math.h>
 #include <stdio.h>

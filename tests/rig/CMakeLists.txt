@@ -1,3 +1,6 @@
 add_executable(test_rig_parts test_rig_parts.c)
 target_link_libraries(test_rig_parts PRIVATE prs_rig)
 add_test(NAME rig_parts COMMAND test_rig_parts)
+add_executable(test_rig test_rig.c)
+target_link_libraries(test_rig PRIVATE prs_rig)
+add_test(NAME rig_virtual COMMAND test_rig)

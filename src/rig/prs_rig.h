@@ -1,0 +1,150 @@
+/* prs_rig.h — the three-axis machine: CiA 402 drives on a CAN bus, driven
+ * by a real-time loop, guarded by the model, recorded in the shared log.
+ *
+ * Threads. The Lua (main) thread configures the drives by SDO, checks every
+ * profile with the model before anything moves, streams setpoints into a
+ * ring and drains samples out of another. The real-time thread owns the
+ * CANopen master while it runs: every period it sends SYNC, takes the
+ * drives' TPDOs, computes the setpoints (in CSV mode it closes the position
+ * loop k_V on the host, as the paper's NI PXIe did at 5 ms; in CSP it
+ * streams positions; in CST it runs position and velocity loops itself),
+ * sends the RPDOs and records a sample. It allocates nothing, takes no lock
+ * and never calls Lua; the two threads share only the two SPSC rings, a
+ * seqlock'd snapshot of the latest sample and atomic flags.
+ *
+ * Time. On the real bus the loop is paced by clock_nanosleep on absolute
+ * CLOCK_MONOTONIC deadlines, with SCHED_FIFO and locked memory when the
+ * process may have them (a warning otherwise). On the virtual bus the
+ * transport's clock is simulated: the loop advances it in lockstep with
+ * the drive simulator, a cycle happens only when a setpoint is there, and a
+ * whole experiment runs faster than real time and deterministically.
+ *
+ * Safety. Any of: following error beyond the window, a drive's fault or
+ * following-error bit, heartbeat loss, an EMCY, bus-off, setpoint
+ * underruns or missed cycles beyond a limit, an interrupt (Ctrl-C) or an
+ * explicit stop quick-stops all three axes (controlword 0x0002 in the RPDO
+ * and at once by SDO) and ends the run; the samples recorded up to that
+ * moment stay in the log. The drives' own software position limits (0x607D)
+ * and following-error window (0x6065) are written from the model's limits
+ * at enable. */
+#ifndef PRS_RIG_H
+#define PRS_RIG_H
+
+#include "prs_check.h"
+#include "prs_cia402.h"
+#include "prs_controller.h"
+#include "prs_drivesim.h"
+#include "prs_histo.h"
+#include "prs_log.h"
+#include "prs_model.h"
+#include "prs_profile.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+typedef enum { PRS_RIG_CSV = 0, PRS_RIG_CSP = 1, PRS_RIG_CST = 2 } prs_rig_mode;
+const char *prs_rig_mode_name(prs_rig_mode m);
+int prs_rig_mode_parse(const char *name, prs_rig_mode *out);
+
+typedef struct {
+  char bus[80];          /* "virtual" (default: drive simulator attached) or "socketcan:<if>" */
+  int nodes[3];          /* node ids of axes 1..3 */
+  prs_rig_mode mode;
+  double period;         /* s: SYNC period (default 5 ms) */
+  double bitrate;        /* bit/s, for the bus-load check (default 1 Mbit/s) */
+  double busload_max;    /* refused above this fraction (default 0.7) */
+  prs_402_units units[3];/* counts per motor turn, velocity units, rated torque, sign, offset */
+  double gear, pitch;    /* i_R = 2 pi gear / pitch (default 14, 0.07 m) */
+  prs_controller_params ctl; /* k_V and k_ff for the host loop (CSV), all of it in CST */
+  prs_limits limits;     /* the model's limits: checked before motion, written to the drives */
+  double fe_window;      /* rad at the motor: host following-error limit (default 3 rad) */
+  uint16_t hb_ms;        /* heartbeat producer time set on the drives (default 20 ms) */
+  double hb_timeout;     /* s: heartbeat loss after this (default 0.1 s) */
+  int max_missed;        /* consecutive missed TPDOs / underruns / overruns before a stop (default 3) */
+  double tpdo_window;    /* fraction of the period to wait for TPDOs after SYNC (default 0.5) */
+  int rt_priority;       /* SCHED_FIFO priority (default 80) */
+  size_t ring;           /* samples the rings hold (default 65536) */
+  prs_dsim_config sim;   /* the drive simulator on the virtual bus */
+} prs_rig_cfg;
+
+void prs_rig_cfg_default(prs_rig_cfg *c);
+double prs_rig_iR(const prs_rig_cfg *c);
+
+typedef struct prs_rig prs_rig;
+
+/* One cycle's record. Times are s from the start of the run (t: cycle
+ * time, t_rx: the kernel receive time of axis 1's first TPDO). */
+typedef struct {
+  double t, t_rx;
+  double s_cmd[3], motor_cmd[3];  /* commanded slider (m) and motor angle (rad) */
+  double motor[3], motor_vel[3];  /* measured at the motor (rad, rad/s) */
+  double torque[3];               /* measured motor torque (N m) */
+  double target[3];               /* what was sent: rad/s (CSV), rad (CSP), N m (CST) */
+  double q_cmd[3];                /* commanded (pz, psi, theta) when workspace, else NAN */
+  uint16_t status[3];
+  uint32_t flags;
+} prs_rig_sample;
+
+typedef struct {
+  uint64_t cycles, missed_tpdo, underruns, overruns, samples_dropped;
+  prs_histo jitter;   /* wake-up lateness, s */
+  prs_histo compute;  /* from wake-up to RPDOs sent, s */
+  int rt_fifo;        /* SCHED_FIFO obtained */
+  int mem_locked;     /* mlockall obtained */
+} prs_rig_stats;
+
+prs_rig *prs_rig_open(const prs_rig_cfg *c, const prs_model *m, prs_error *err);
+void prs_rig_close(prs_rig *r); /* disables the drives first */
+
+const prs_rig_cfg *prs_rig_config(const prs_rig *r);
+const prs_model *prs_rig_model(const prs_rig *r);
+prs_dsim *prs_rig_sim(prs_rig *r);            /* NULL on a real bus */
+prs_co_master *prs_rig_master(prs_rig *r);
+double prs_rig_busload(const prs_rig *r);
+
+prs_status prs_rig_enable(prs_rig *r, prs_error *err);
+prs_status prs_rig_disable(prs_rig *r, prs_error *err);
+prs_status prs_rig_home(prs_rig *r, const prs_402_homing *h, prs_error *err);
+
+/* The run: checks p with the model (violations listed in err), streams it
+ * and records. Returns PRS_OK when it completed. On a stop, returns
+ * PRS_EINVAL with the reason in err; *out holds the log either way (NULL
+ * only if the run never started). poll(ud) is called from the main thread
+ * between batches (return nonzero to stop the run, e.g. on Ctrl-C). */
+prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), void *ud, prs_log **out,
+                       prs_error *err);
+/* Jerk-limited move from the measured pose to q (pz, psi, theta) in time s. */
+prs_status prs_rig_move_to(prs_rig *r, const double q[3], double time, int (*poll)(void *), void *ud,
+                           prs_log **out, prs_error *err);
+
+/* Virtual rigs: inject a prs_dsim_fault into the simulated drive of node
+ * at run time t (s from the start of the next or current run; the loop
+ * applies it, since it owns the bus while it runs). Immediate when the loop
+ * is not running. */
+prs_status prs_rig_inject_at(prs_rig *r, double t, int node, int fault, uint16_t code, prs_error *err);
+
+/* Async-signal-safe: ask the real-time loop to quick-stop now. */
+void prs_rig_halt(prs_rig *r);
+/* Quick stop from the main thread; waits until the loop has stopped. */
+prs_status prs_rig_stop(prs_rig *r, prs_error *err);
+
+typedef struct {
+  int state;            /* prs_402_state */
+  uint16_t status;
+  int nmt;
+  double s, motor, motor_vel, torque;
+  int emcy_count;
+  prs_emcy last_emcy;
+} prs_rig_axis_status;
+prs_status prs_rig_status(prs_rig *r, prs_rig_axis_status st[3], prs_error *err);
+/* The measured pose through the direct kinematics. */
+prs_status prs_rig_pose(prs_rig *r, prs_pose *pose, prs_error *err);
+void prs_rig_stats_get(prs_rig *r, prs_rig_stats *st);
+int prs_rig_enabled(const prs_rig *r);
+const char *prs_rig_fault(const prs_rig *r); /* "" when none */
+
+#ifdef __cplusplus
+}
+#endif
+#endif
