@@ -29,7 +29,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define NENT 140
+#define NENT 200
 
 typedef struct {
   uint32_t cob;
@@ -342,8 +342,8 @@ static uint32_t hook(void *ctx, const prs_od_entry *en, const uint8_t *d, size_t
   return 0;
 }
 
-#define E(i, s, ty, ac, p) do { en[k].index = (i); en[k].sub = (s); en[k].type = (ty); en[k].access = (ac); en[k].ptr = (p); en[k].size = 0; k++; } while (0)
-#define ES(i, s, cap, p) do { en[k].index = (i); en[k].sub = (s); en[k].type = PRS_OD_STR; en[k].access = PRS_OD_R; en[k].ptr = (p); en[k].size = (cap); k++; } while (0)
+#define E(i, s, ty, ac, p) do { if (k >= NENT) return prs_can_fail(e, PRS_CAN_EINVAL, "drivesim: object dictionary overflow"); en[k].index = (i); en[k].sub = (s); en[k].type = (ty); en[k].access = (ac); en[k].ptr = (p); en[k].size = 0; k++; } while (0)
+#define ES(i, s, cap, p) do { if (k >= NENT) return prs_can_fail(e, PRS_CAN_EINVAL, "drivesim: object dictionary overflow"); en[k].index = (i); en[k].sub = (s); en[k].type = PRS_OD_STR; en[k].access = PRS_OD_R; en[k].ptr = (p); en[k].size = (cap); k++; } while (0)
 
 static int build_od(dnode *n, prs_can_err *e) {
   prs_od_entry *en = n->ent;

@@ -50,6 +50,8 @@ void prs_mat_pushrm(lua_State *L, int rows, int cols, const double *rm);
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
 int luaopen_prs_log(lua_State *L);   /* pushes the prs.log table (src/lua/llog.c) */
+void prs_lua_open_sim(lua_State *L, int prs_table); /* prs.sim, prs.profile, m:check (src/lua/lsim.c) */
+int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);
 
