@@ -84,7 +84,8 @@ static void print_short(const char *msg) {
     int l = e ? (int)(e - p) : (int)strlen(p);
     const char *f = p;
     while (*f == '\t' || *f == ' ') f++, l--;
-    int repl = !strncmp(f, "[C]: in ?", 9) || strstr(f, "in main chunk") != NULL ||
+    int repl = !strncmp(f, "[C]: in ?", 9) || (l >= 13 && !strncmp(f + l - 13, "in main chunk", 13)) ||
+               !strncmp(f, "(...tail calls...)", 18) ||
                (!strncmp(f, "[C]: in function 'error'", 24)) || (!strncmp(f, "[C]: in function 'assert'", 25));
     if (!repl) useful = 1;
     if (n < 12) {

@@ -38,16 +38,24 @@ static int incomplete(lua_State *L, int status) {
   return lmsg >= lmark && !strcmp(msg + lmsg - lmark, EOFMARK);
 }
 
-/* compiles `return <buf>`, else <buf>; leaves the function or the error */
-static int compile(lua_State *L, const char *buf, size_t len) {
+/* compiles `return <buf>`, else <buf>; leaves the function or the error.
+ * *more is set when either form stops at <eof>: "{1," is incomplete only
+ * as an expression, "x =" only as a statement. */
+static int compile(lua_State *L, const char *buf, size_t len, int *more) {
   const char *b = buf;
   if (*b == '=') b++, len--; /* Lua 5.1's "=expr" still works */
-  lua_pushfstring(L, "return %s;", b);
+  lua_pushfstring(L, "return %s", b);
   int st = luaL_loadbuffer(L, lua_tostring(L, -1), strlen(lua_tostring(L, -1)), "=stdin");
   lua_remove(L, -2);
-  if (st == LUA_OK) return st;
+  if (st == LUA_OK) {
+    *more = 0;
+    return st;
+  }
+  int ret_more = incomplete(L, st);
   lua_pop(L, 1);
-  return luaL_loadbuffer(L, b, len, "=stdin");
+  st = luaL_loadbuffer(L, b, len, "=stdin");
+  *more = st != LUA_OK && (ret_more || incomplete(L, st));
+  return st;
 }
 
 /* 1 = a chunk (or its error) is on the stack, 0 = end of input, -1 = cancelled */
@@ -62,8 +70,9 @@ static int read_chunk(lua_State *L, int *status) {
   for (;;) {
     size_t len;
     const char *buf = lua_tolstring(L, -1, &len);
-    *status = compile(L, buf, len);
-    if (!incomplete(L, *status)) {
+    int more;
+    *status = compile(L, buf, len, &more);
+    if (!more) {
       lua_remove(L, -2); /* the source */
       return 1;
     }

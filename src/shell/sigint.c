@@ -73,6 +73,11 @@ void prsh_sigint_arm(int running) {
   if (!running && g_L) lua_sethook(g_L, NULL, 0, 0); /* a press that came as the chunk ended */
   g_pending = 0;
   g_running = running;
+  /* Ctrl-C between Enter and here was meant for this chunk: stop it at once */
+  if (running && g_prompt_hit && g_L) {
+    prsh_sigint_take();
+    lua_sethook(g_L, stop_hook, LUA_MASKCALL | LUA_MASKRET | LUA_MASKCOUNT, 1);
+  }
   if (!running) {
     struct sigaction sa;
     sigaction(SIGINT, NULL, &sa);
