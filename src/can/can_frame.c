@@ -147,6 +147,24 @@ int prs_candump_write(FILE *out, double t, const char *ifname, const prs_can_fra
   return fprintf(out, "(%010ld.%06ld) %s %s\n", sec, usec, ifname, txt) < 0 ? -1 : 0;
 }
 
+/* candump parse errors return -1 (1 means "a frame") */
+static int bad(prs_can_err *e, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
+static int bad(prs_can_err *e, const char *fmt, ...) {
+  if (e) {
+    e->code = PRS_CAN_EINVAL;
+    e->abort = 0;
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(e->msg, sizeof e->msg, fmt, ap);
+    va_end(ap);
+  }
+  return -1;
+}
+
 int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, prs_can_frame *fr, prs_can_err *e) {
   const char *p = line;
   if (*p != '(') return 0;
@@ -154,39 +172,39 @@ int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, p
   long long sec = 0, usec = 0;
   int nd = 0;
   while (isdigit((unsigned char)*p)) {
-    if (++nd > 12) return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: timestamp seconds too long at column %d", (int)(p - line) + 1);
+    if (++nd > 12) return bad(e, "candump line: timestamp seconds too long at column %d", (int)(p - line) + 1);
     sec = sec * 10 + (*p++ - '0');
   }
-  if (!nd || *p != '.') return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: expected '(seconds.micro)' at column %d", (int)(p - line) + 1);
+  if (!nd || *p != '.') return bad(e, "candump line: expected '(seconds.micro)' at column %d", (int)(p - line) + 1);
   p++;
   nd = 0;
   long long scale = 1;
   while (isdigit((unsigned char)*p)) {
-    if (++nd > 9) return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: timestamp fraction too long at column %d", (int)(p - line) + 1);
+    if (++nd > 9) return bad(e, "candump line: timestamp fraction too long at column %d", (int)(p - line) + 1);
     usec = usec * 10 + (*p++ - '0');
     scale *= 10;
   }
-  if (!nd || *p != ')') return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: expected ')' after the timestamp at column %d", (int)(p - line) + 1);
+  if (!nd || *p != ')') return bad(e, "candump line: expected ')' after the timestamp at column %d", (int)(p - line) + 1);
   p++;
   *t = (double)sec + (double)usec / (double)scale;
-  if (*p != ' ') return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: expected a space and the interface name at column %d", (int)(p - line) + 1);
+  if (*p != ' ') return bad(e, "candump line: expected a space and the interface name at column %d", (int)(p - line) + 1);
   while (*p == ' ') p++;
   size_t k = 0;
   while (*p && *p != ' ' && *p != '\n' && *p != '\r') {
-    if (k + 1 >= ifcap || k >= 15) return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: interface name too long at column %d", (int)(p - line) + 1);
+    if (k + 1 >= ifcap || k >= 15) return bad(e, "candump line: interface name too long at column %d", (int)(p - line) + 1);
     ifname[k++] = *p++;
   }
   if (ifcap) ifname[k] = 0;
-  if (!k) return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: missing interface name");
+  if (!k) return bad(e, "candump line: missing interface name");
   while (*p == ' ') p++;
   char frame[64];
   size_t n = 0;
   while (*p && !isspace((unsigned char)*p)) {
-    if (n + 1 >= sizeof frame) return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: frame text too long at column %d", (int)(p - line) + 1);
+    if (n + 1 >= sizeof frame) return bad(e, "candump line: frame text too long at column %d", (int)(p - line) + 1);
     frame[n++] = *p++;
   }
   frame[n] = 0;
-  if (!n) return prs_can_fail(e, PRS_CAN_EINVAL, "candump line: missing frame after interface '%s'", ifname);
+  if (!n) return bad(e, "candump line: missing frame after interface '%s'", ifname);
   /* trailing text (candump -x's direction marks) is ignored, as canplayer does */
   if (prs_can_parse(frame, fr, e)) return -1;
   fr->t = *t;
@@ -199,8 +217,8 @@ prs_can_transport *prs_can_open(const char *spec, prs_can_err *e) {
     prs_vbus *b = prs_vbus_new();
     if (!b) { prs_can_fail(e, PRS_CAN_EIO, "virtual: out of memory"); return NULL; }
     prs_can_transport *t = prs_vbus_endpoint(b, e);
-    if (!t) prs_vbus_free(b);
-    return t; /* the bus is freed with its last endpoint */
+    prs_vbus_free(b); /* the endpoint holds the bus; it is freed with its last endpoint */
+    return t;
   }
   if (!strncmp(spec, "socketcan:", 10)) return prs_socketcan_open(spec + 10, e);
   prs_can_fail(e, PRS_CAN_EINVAL, "bus '%s': unknown transport (expected \"virtual\" or \"socketcan:<ifname>\", e.g. socketcan:can0)", spec);

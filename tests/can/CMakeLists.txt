@@ -1,1 +1,9 @@
-# tests of can
+# tests of can: protocol units against byte-exact frames, the virtual-bus
+# integration with the drive simulator, SocketCAN, the Lua API, the fuzzer.
+foreach(t transport proto master drivesim)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_can_${t}.c)
+    add_executable(test_can_${t} test_can_${t}.c)
+    target_link_libraries(test_can_${t} PRIVATE prs_can)
+    add_test(NAME can_${t} COMMAND test_can_${t})
+  endif()
+endforeach()
