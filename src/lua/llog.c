@@ -739,8 +739,9 @@ static const prs_lua_fn log_fns[] = {
     {"islog", l_islog, "prs.log.islog(x) -> boolean", "Whether x is a prs.log."},
     {"delay", l_delay, "prs.log.delay(x, y, dt [, max_lag]) -> {delay, corr, distinct, confidence, ...}",
      "Delay (s) of y relative to x (y(t) ~ x(t - delay)) by normalised cross-correlation over +-max_lag s (default "
-     "min(1 s, a quarter of the span)), parabolic sub-sample peak. corr = peak correlation, distinct = how much it "
-     "stands above the best correlation outside its main lobe (0 = ambiguous), confidence = corr*distinct."},
+     "min(1 s, a quarter of the span)), parabolic sub-sample peak. corr = peak correlation, second = best rival "
+     "(highest local maximum outside the peak's lobe), distinct = 1 - (1 - corr^2)/(1 - second^2) (0 = another lag "
+     "fits as well: ambiguous), confidence = corr*distinct, at_edge = peak on the window's edge."},
     {"score", l_score, "prs.log.score(y, yhat) -> {rms, max, fit, n}",
      "RMS and max of y - yhat and the NRMSE fit % 100(1 - |y - yhat|/|y - mean y|); NaN pairs skipped."},
     {NULL, NULL, NULL, NULL}};

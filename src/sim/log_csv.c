@@ -12,9 +12,9 @@
  * MATLAB would mangle names), so they go in '#' comment lines before it,
  * which gnuplot skips by default and pandas (comment='#'), MATLAB
  * (CommentStyle) and Octave (a header-line count, which line 1 states) skip
- * when told. Numbers are written with the fewest of 15, 16 or 17 significant
- * digits that read back to the same bits (17 always does), so files stay
- * readable ("0.1", not "0.10000000000000001") and still round-trip exactly.
+ * when told. Numbers are written with 15 significant digits when those read
+ * back to the same bits, else 17 (which always do), so round values stay
+ * readable ("0.1", not "0.10000000000000001") and every value round-trips.
  *
  * Both directions run in the C locale whatever the process locale is, so a
  * decimal comma can never sneak in. Saving goes to a temporary file renamed
@@ -44,22 +44,17 @@ static void seterr(char *err, size_t errlen, const char *fmt, ...) {
 
 /* ---- writing ---- */
 
-static void put_number(FILE *f, double v) {
-  if (isnan(v)) {
-    fputs("NaN", f);
-    return;
-  }
-  if (isinf(v)) {
-    fputs(v > 0 ? "Inf" : "-Inf", f);
-    return;
-  }
-  char buf[40];
-  for (int prec = 15; prec <= 17; prec++) {
-    snprintf(buf, sizeof buf, "%.*g", prec, v);
-    double back = strtod(buf, NULL);
-    if (prec == 17 || memcmp(&back, &v, sizeof v) == 0) break;
-  }
-  fputs(buf, f);
+/* Writes v into buf (at least 32 bytes), returns the length. */
+static int format_number(char *buf, double v) {
+  if (isnan(v)) return (int)(memcpy(buf, "NaN", 4), 3);
+  if (isinf(v)) return v > 0 ? (int)(memcpy(buf, "Inf", 4), 3) : (int)(memcpy(buf, "-Inf", 5), 4);
+  /* 15 digits when they read back to the same bits (round values stay
+   * short), else 17, which always do; 16 is skipped because trying it costs
+   * more than the digit it saves */
+  int n = snprintf(buf, 32, "%.15g", v);
+  double back = strtod(buf, NULL);
+  if (memcmp(&back, &v, sizeof v) == 0) return n;
+  return snprintf(buf, 32, "%.17g", v);
 }
 
 /* Backslash escapes for what a line cannot hold; blanks at either end are
@@ -109,15 +104,25 @@ static int write_all(const prs_log *log, FILE *f) {
   }
   fputc('\n', f);
   const double **cols = malloc(sizeof(double *) * (nc > 0 ? (size_t)nc : 1));
-  if (!cols) return -1;
+  /* one row is built in memory and written at once: per-character stdio
+   * calls (each taking the stream lock) cost more than the formatting */
+  char *line = malloc((size_t)nc * 33 + 2);
+  if (!cols || !line) {
+    free(cols);
+    free(line);
+    return -1;
+  }
   for (int c = 0; c < nc; c++) cols[c] = prs_log_col(log, c);
   for (size_t r = 0; r < rows; r++) {
+    size_t len = 0;
     for (int c = 0; c < nc; c++) {
-      if (c) fputc(',', f);
-      put_number(f, cols[c][r]);
+      if (c) line[len++] = ',';
+      len += (size_t)format_number(line + len, cols[c][r]);
     }
-    fputc('\n', f);
+    line[len++] = '\n';
+    if (fwrite(line, 1, len, f) != len) break;
   }
+  free(line);
   free(cols);
   return ferror(f) ? -1 : 0;
 }
