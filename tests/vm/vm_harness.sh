@@ -116,6 +116,7 @@ errors() {
     env PRSH_VM_CACHE="$out/bad-cache" PRSH_VM_KERNEL_PKG="$pkg" "$vm" -- true
   # A kernel image qemu cannot boot: qemu ends, run-in-vm says so.
   head -c 65536 /dev/urandom >"$out/bad-cache/$pkg/vmlinuz"
+  rm -f "$out/bad-cache/$pkg/vmlinux"
   expect bad-kernel "qemu exited while waiting for the guest to boot" 30 \
     env PRSH_VM_CACHE="$out/bad-cache" PRSH_VM_KERNEL_PKG="$pkg" "$vm" -- true
   # A boot that cannot finish in time is cut off, and qemu with it.
