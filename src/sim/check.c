@@ -27,7 +27,7 @@ const prs_param_info prs_limits_table[] = {
     P(beta_tors_max, "rad", "spherical flexure torsion |beta_l| (default 2 deg, assumed)"),
     P(v_max, "m/s", "slider speed (default 0.5 m/s: ~7000 rpm at the motor)"),
     P(a_max, "m/s^2", "slider acceleration (default 20 m/s^2)"),
-    P(cond_max, "-", "condition number of J_plat, angular rows scaled by b (default 50; about 4.6 at home)"),
+    P(cond_max, "-", "condition number of J_plat, angular rows scaled by b (default 50; 1.41 at home)"),
     {NULL, 0, NULL, NULL}};
 #undef P
 

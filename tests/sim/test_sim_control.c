@@ -1,0 +1,165 @@
+/* test_sim_control.c — the loops of Fig. 6 and the sampling of the
+ * simulation: PI arithmetic against its closed form, anti-windup, the
+ * sampling instants t = k T exactly (a profile callback records when it is
+ * asked), and zero-order holds (logged commands change only at samples). */
+#include "check.h"
+#include "prs_sim.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+static prs_model M;
+static prs_actuator_params A[3];
+
+static void test_pi_closed_form(void) {
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  prs_ctl_state s;
+  prs_ctl_reset(&c, &s, 0);
+  s.w_cmd = 0.5; /* constant error 0.5 rad/s, unsaturated */
+  double dt = 1e-3;
+  for (int n = 1; n <= 100; n++) {
+    double i = prs_ctl_velocity(&c, &s, 0, dt);
+    CHECK_NEAR(i, c.kP * 0.5 + c.kI * n * 0.5 * dt, 1e-12);
+  }
+  CHECK_NEAR(prs_ctl_torque(&c, &s), c.kT * s.i_cmd, 1e-15);
+  /* the position loop: kV e + kff w_ff */
+  c.kff = 0.5;
+  CHECK_NEAR(prs_ctl_position(&c, &s, 1.0, 2.0, 0.25), 65 * 0.75 + 0.5 * 2.0, 1e-12);
+  c.w_max = 10;
+  CHECK_NEAR(prs_ctl_position(&c, &s, 1.0, 2.0, 0.25), 10, 0);
+  /* a held current preset: zero error keeps it */
+  prs_ctl_reset(&c, &s, 1.5);
+  CHECK_NEAR(prs_ctl_velocity(&c, &s, 0, dt), 1.5, 1e-12);
+}
+
+static void test_antiwindup(void) {
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  c.i_max = 2;
+  prs_ctl_state s;
+  prs_ctl_reset(&c, &s, 0);
+  s.w_cmd = 100; /* far beyond the limit */
+  for (int n = 0; n < 1000; n++) CHECK(prs_ctl_velocity(&c, &s, 0, 1e-3) == 2.0, "clamped");
+  CHECK(s.saturated, "saturation flagged");
+  /* conditional integration: the integral never grew while saturated
+   * (without anti-windup it would be 100 rad/s * 1 s = 100 rad) */
+  CHECK(fabs(s.integ) < 1e-12, "integral %g wound up", s.integ);
+  /* reversing the error leaves the limit at once */
+  s.w_cmd = -1;
+  double i = prs_ctl_velocity(&c, &s, 0, 1e-3);
+  CHECK_NEAR(i, c.kP * -1 + c.kI * -1e-3, 1e-12);
+  CHECK(!s.saturated, "out of saturation");
+}
+
+static void test_ratio(void) {
+  long n;
+  prs_error e;
+  CHECK(prs_ctl_ratio(5e-3, 0.5e-3, "T_pos", &n, &e) == PRS_OK && n == 10, "5 ms / 0.5 ms");
+  CHECK(prs_ctl_ratio(0, 0.5e-3, "T_vel", &n, &e) == PRS_OK && n == 1, "0 = every step");
+  CHECK(prs_ctl_ratio(5e-3, 0.3e-3, "T_pos", &n, &e) == PRS_EINVAL && strstr(e.msg, "T_pos"), "%s", e.msg);
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  c.kV = NAN;
+  CHECK(prs_controller_params_validate(&c, &e) == PRS_EINVAL && strstr(e.msg, "kV"), "%s", e.msg);
+}
+
+/* a profile that records the instants it is evaluated at */
+typedef struct {
+  double t[30000];
+  int n;
+} rec_t;
+
+static int rec_fn(void *ud, double t, double q[3], char *msg, size_t len) {
+  rec_t *r = ud;
+  (void)msg, (void)len;
+  if (r->n < 30000) r->t[r->n++] = t;
+  q[0] = M.pz_home + 1e-3 * sin(t);
+  q[1] = q[2] = 0;
+  return 0;
+}
+
+static void test_sampling_instants(void) {
+  rec_t *r = calloc(1, sizeof *r);
+  prs_error e;
+  prs_profile *p = prs_profile_func(PRS_WORKSPACE, 60.0, rec_fn, r, NULL, &e);
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  prs_sim_opts o;
+  prs_sim_opts_default(&o);
+  o.check = 0;
+  o.log_dt = 0.1;
+  prs_log *lg = NULL;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_OK, "%s", e.msg);
+  /* one call for the start state, then one per position sample 0, T, 2T, ... 60 s */
+  CHECK(r->n == 1 + 12001, "calls %d", r->n);
+  double worst = 0;
+  for (int k = 1; k < r->n; k++) worst = fmax(worst, fabs(r->t[k] - (k - 1) * 5e-3));
+  /* integer step counting: no drift after 12000 periods (float accumulation
+   * of 0.5 ms would drift by ~1e-11 s) */
+  CHECK(worst <= 1e-15 * 60, "sampling instants drift by %g s", worst);
+  CHECK(lg && prs_log_rows(lg) == 601, "log every 0.1 s: %zu rows", lg ? prs_log_rows(lg) : 0);
+  prs_log_free(lg);
+  prs_profile_free(p);
+  free(r);
+}
+
+/* held values change only at their loop's sampling instants */
+static void test_holds(void) {
+  prs_error e;
+  double amp[3] = {1e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {2, 2, 2};
+  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 0.5, &e);
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  c.T_vel = 1e-3; /* 10 steps of 0.1 ms */
+  prs_sim_opts o;
+  prs_sim_opts_default(&o);
+  o.h = 1e-4;
+  prs_log *lg = NULL;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_OK, "%s", e.msg);
+  const double *t = prs_log_col(lg, prs_log_find(lg, "t"));
+  const double *sc = prs_log_col(lg, prs_log_find(lg, "s_cmd_1"));
+  const double *cur = prs_log_col(lg, prs_log_find(lg, "current_1"));
+  const double *tq = prs_log_col(lg, prs_log_find(lg, "torque_1"));
+  size_t n = prs_log_rows(lg);
+  CHECK(n == 5001, "rows %zu", n);
+  int bad_cmd = 0, bad_cur = 0, changes_cmd = 0, changes_cur = 0;
+  for (size_t k = 1; k < n; k++) {
+    CHECK_NEAR(t[k], k * 1e-4, 1e-15);
+    int pos_sample = k % 50 == 0, vel_sample = k % 10 == 0;
+    if (sc[k] != sc[k - 1]) {
+      changes_cmd++;
+      if (!pos_sample) bad_cmd++;
+    }
+    if (cur[k] != cur[k - 1]) {
+      changes_cur++;
+      if (!vel_sample) bad_cur++;
+    }
+    CHECK_NEAR(tq[k], c.kT * cur[k], 1e-15);
+  }
+  CHECK(bad_cmd == 0 && changes_cmd > 90, "s_cmd changed %d times, %d off the 5 ms instants", changes_cmd, bad_cmd);
+  CHECK(bad_cur == 0 && changes_cur > 400, "current changed %d times, %d off the 1 ms instants", changes_cur, bad_cur);
+  /* the command held is the profile at the last sample instant */
+  for (size_t k = 0; k < n; k += 37) {
+    double ts = floor(t[k] / 5e-3 + 1e-9) * 5e-3, q[3], s[3];
+    prs_profile_eval(p, ts, q, &e);
+    prs_ik(&M, q[0], q[1], q[2], s, &e);
+    CHECK_NEAR(sc[k], s[0], 1e-15);
+  }
+  prs_log_free(lg);
+  prs_profile_free(p);
+}
+
+int main(void) {
+  prs_params pp;
+  prs_params_default(&pp);
+  prs_error e;
+  prs_model_init(&M, &pp, &e);
+  for (int i = 0; i < 3; i++) prs_actuator_params_default(&A[i]);
+  RUN(test_pi_closed_form);
+  RUN(test_antiwindup);
+  RUN(test_ratio);
+  RUN(test_sampling_instants);
+  RUN(test_holds);
+  return CHECK_DONE();
+}
