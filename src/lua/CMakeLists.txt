@@ -4,7 +4,7 @@
 file(GLOB PRS_LUA_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
 add_library(prs_lua STATIC ${PRS_LUA_SRC})
 target_include_directories(prs_lua PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(prs_lua PUBLIC prs_core PkgConfig::LUA)
+target_link_libraries(prs_lua PUBLIC prs_core PkgConfig::LUA prs_interrupt)
 foreach(lib prs_rig prs_sim prs_can)
   if(TARGET ${lib})
     target_link_libraries(prs_lua PUBLIC ${lib})

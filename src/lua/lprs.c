@@ -191,6 +191,7 @@ int luaopen_prs(lua_State *L) {
   luaopen_prs_log(L), lua_setfield(L, t, "log"); /* src/lua/llog.c */
   prs_lua_open_sim(L, t); /* prs.sim, prs.profile, m:check: src/lua/lsim.c */
   luaopen_prs_can(L), lua_setfield(L, t, "can"); luaopen_prs_drivesim(L), lua_setfield(L, t, "drivesim"); /* src/lua/lcan.c, ldrivesim.c */
+  luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
 
   lua_newtable(L);
   lua_pushcfunction(L, l_lazy);

@@ -52,6 +52,7 @@ int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
 int luaopen_prs_log(lua_State *L);   /* pushes the prs.log table (src/lua/llog.c) */
 void prs_lua_open_sim(lua_State *L, int prs_table); /* prs.sim, prs.profile, m:check (src/lua/lsim.c) */
 int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
+int luaopen_prs_rig(lua_State *L); /* pushes the prs.rig table (src/lua/lrig.c) */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);
 

@@ -65,6 +65,7 @@ typedef struct {
   double tpdo_window;    /* fraction of the period to wait for TPDOs after SYNC (default 0.5) */
   int rt_priority;       /* SCHED_FIFO priority (default 80) */
   size_t ring;           /* samples the rings hold (default 65536) */
+  int realtime;          /* virtual bus paced by the wall clock instead of lockstep (default 0) */
   prs_dsim_config sim;   /* the drive simulator on the virtual bus */
 } prs_rig_cfg;
 

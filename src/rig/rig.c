@@ -75,6 +75,7 @@ struct prs_rig {
   atomic_int emcy_count[3];
   /* a fault injection for the simulated drives, applied by the loop at run
    * time inj_t (the loop owns the bus, so nobody else may touch the sim) */
+  double rt_wall0, rt_bus0; /* realtime pacing of the virtual bus */
   atomic_int inj_pending;
   double inj_t;
   int inj_node, inj_fault;
@@ -329,9 +330,26 @@ static void sleep_until(double t) {
 }
 
 /* Wait on the transport until deadline (the virtual bus advances its clock). */
+static double mono_now(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+/* The loop's clock: the transport's, except on a virtual bus paced in real
+ * time, where it is the wall clock mapped onto bus time. */
+static double loop_clock(prs_rig *r) {
+  if (r->vbus && r->cfg.realtime) return r->rt_bus0 + (mono_now() - r->rt_wall0);
+  return prs_can_now(r->t);
+}
+
 static void wait_until(prs_rig *r, double deadline) {
-  if (r->vbus) prs_vbus_advance_to(r->vbus, deadline);
-  else sleep_until(deadline);
+  if (r->vbus) {
+    if (r->cfg.realtime) sleep_until(r->rt_wall0 + (deadline - r->rt_bus0));
+    prs_vbus_advance_to(r->vbus, deadline);
+  } else {
+    sleep_until(deadline);
+  }
 }
 
 static void send_rpdo(prs_rig *r, int ax, uint16_t cw, int32_t target) {
@@ -372,6 +390,8 @@ static void *rt_main(void *arg) {
   pthread_sigmask(SIG_BLOCK, &ss, NULL); /* Ctrl-C is the main thread's */
   const double T = c->period;
   double t0 = prs_can_now(r->t) + T;
+  r->rt_bus0 = prs_can_now(r->t);
+  r->rt_wall0 = mono_now();
   uint32_t cnt1[3], cnt2[3];
   prs_can_frame f;
   for (int ax = 0; ax < 3; ax++) {
@@ -392,7 +412,7 @@ static void *rt_main(void *arg) {
   double t_run0 = 0;
   while (!atomic_load(&r->stop_req)) {
     int run = atomic_load_explicit(&r->run_active, memory_order_acquire);
-    if (r->vbus) {
+    if (r->vbus && !c->realtime) {
       /* lockstep: no setpoint, no cycle (simulated time stands still) */
       if (!run || prs_ring_count(&r->sp) == 0) {
         if (atomic_load(&r->halt)) goto stop;
@@ -403,8 +423,8 @@ static void *rt_main(void *arg) {
     }
     double tk = t0 + k * T;
     wait_until(r, tk);
-    double wake = prs_can_now(r->t);
-    if (!r->vbus && wake > tk + T) { /* overran a whole period: skip to the next slot */
+    double wake = loop_clock(r);
+    if ((!r->vbus || c->realtime) && wake > tk + T) { /* overran a whole period: skip to the next slot */
       long skip = (long)floor((wake - t0) / T) + 1 - k;
       k += skip;
       r->stats.overruns += (uint64_t)skip;
@@ -565,7 +585,7 @@ static void *rt_main(void *arg) {
       smp.status[ax] = status[ax];
       smp.q_cmd[ax] = sp.q_cmd[ax];
     }
-    double done_t = prs_can_now(r->t);
+    double done_t = loop_clock(r);
     prs_histo_add(&r->stats.compute, done_t - wake);
     r->stats.cycles++;
     smp.t = in_run ? tk - t_run0 : 0;
@@ -613,7 +633,7 @@ static prs_status rt_start(prs_rig *r, prs_error *err) {
   pthread_attr_t at;
   pthread_attr_init(&at);
   int fifo = 0;
-  if (!r->vbus) {
+  if (!r->vbus || r->cfg.realtime) {
     static int warned = 0;
     if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) r->stats.mem_locked = 1;
     struct sched_param sp = {.sched_priority = r->cfg.rt_priority};
@@ -994,15 +1014,15 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
                        prs_error *err) {
   *out = NULL;
   if (!r->enabled || !r->th_running || !atomic_load(&r->loop_alive))
-    return prs_fail(err, PRS_EINVAL, "rig run: the rig is not enabled%s%s", *prs_rig_fault(r) ? " (stopped: " : "",
+    return prs_fail(err, PRS_EINVAL, "the rig is not enabled%s%s", *prs_rig_fault(r) ? " (stopped: " : "",
                     *prs_rig_fault(r) ? prs_rig_fault(r) : "");
-  if (*prs_rig_fault(r)) return prs_fail(err, PRS_EINVAL, "rig run: stopped by a fault: %s", prs_rig_fault(r));
+  if (*prs_rig_fault(r)) return prs_fail(err, PRS_EINVAL, "stopped by a fault: %s (rig:enable() again)", prs_rig_fault(r));
   /* 1. the virtual move: every pose of the profile against the model's limits */
   prs_violation v[8];
   int nv = prs_check_profile(&r->model, &r->cfg.limits, p, 0, v, 8);
   if (nv != 0) {
     char buf[sizeof err->msg];
-    int n = snprintf(buf, sizeof buf, "rig run refused (%d reason%s): ", nv < 0 ? 1 : nv, nv == 1 ? "" : "s");
+    int n = snprintf(buf, sizeof buf, "refused (%d reason%s): ", nv < 0 ? 1 : nv, nv == 1 ? "" : "s");
     for (int i = 0; i < (nv < 8 ? nv : 8) && n < (int)sizeof buf; i++)
       n += snprintf(buf + n, sizeof buf - (size_t)n, "%s%s", i ? "; " : "", v[i].msg);
     if (nv < 0) snprintf(buf + n, sizeof buf - (size_t)n, "invalid profile");
@@ -1015,24 +1035,29 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
   prs_status rc = prs_profile_eval(p, 0, q, err);
   if (rc) return rc;
   if (ws ? prs_ik(&r->model, q[0], q[1], q[2], s0, err) : (memcpy(s0, q, sizeof s0), PRS_OK)) return PRS_EINVAL;
+  /* the command must not jump (compared with the setpoint the loop holds),
+   * and the machine must be within the following-error window of it */
   prs_rig_sample now;
-  if (!snapshot(r, &now)) {
-    for (int i = 0; i < 3; i++) now.motor[i] = r->hold_s[i] * r->iR;
-  }
+  if (!snapshot(r, &now)) return prs_fail(err, PRS_EINVAL, "no measurement from the drives yet");
   for (int ax = 0; ax < 3; ax++) {
-    double d = s0[ax] - now.motor[ax] / r->iR;
-    if (fabs(d) > 50e-6)
+    double d = s0[ax] - now.s_cmd[ax], dm = s0[ax] * r->iR - now.motor[ax];
+    if (fabs(d) > 20e-6)
       return prs_fail(err, PRS_EINVAL,
-                      "rig run refused: the profile starts %.3f mm away from where axis %d stands (s = %.4f mm); "
+                      "refused: the profile starts %.3f mm away from the position axis %d holds (s = %.4f mm); "
                       "rig:move_to the start pose first",
-                      d * 1e3, ax + 1, now.motor[ax] / r->iR * 1e3);
+                      d * 1e3, ax + 1, now.s_cmd[ax] * 1e3);
+    if (fabs(dm) > 0.5 * r->cfg.fe_window)
+      return prs_fail(err, PRS_EINVAL,
+                      "refused: axis %d is %.3f rad (motor) from the profile's start, more than half the "
+                      "following-error window; let it settle or rig:move_to first",
+                      ax + 1, dm);
   }
   /* 3. stream and record */
   long nsp = (long)floor(dur / T + 1e-9) + 1;
   prs_log *lg = new_log(r, p);
   if (!lg || prs_log_reserve(lg, (size_t)nsp + 8)) {
     prs_log_free(lg);
-    return prs_fail(err, PRS_EINVAL, "rig run: out of memory for a log of %ld rows", nsp);
+    return prs_fail(err, PRS_EINVAL, "out of memory for a log of %ld rows", nsp);
   }
   *out = lg;
   prs_rig_sample junk;
@@ -1105,7 +1130,7 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
     prs_rig_disable(r, NULL);
     size_t rows = prs_log_rows(lg);
     const double *tc = prs_log_col(lg, 0);
-    result = prs_fail(err, PRS_EINVAL, "rig run stopped at t = %.3f s: %s%s%s; quick stop on all axes, the log holds the %zu samples up to the stop",
+    result = prs_fail(err, PRS_EINVAL, "stopped at t = %.3f s: %s%s%s; quick stop on all axes, the log holds the %zu samples up to the stop",
                       rows ? tc[rows - 1] : 0.0, stop_msg[0] ? stop_msg : fault, stop_msg[0] && *fault ? " / " : "",
                       stop_msg[0] && *fault ? fault : "", rows);
     prs_log_set_meta(lg, "stopped", err ? err->msg : "yes");

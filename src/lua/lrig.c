@@ -1,0 +1,573 @@
+/* lrig.c — prs.rig: the three-axis machine from Lua.
+ *
+ *   rig = prs.rig.open{bus = "virtual" | "socketcan:can0", nodes = {1,2,3},
+ *                      mode = "csv" | "csp" | "cst", period = 5*ms, model = m, ...}
+ *
+ * With no bus named the rig runs on the virtual bus with the drive
+ * simulator attached, so every script runs on any machine; the real bus is
+ * always named explicitly. Every option is checked by name. A rig registers
+ * with the shell's interrupt registry: Ctrl-C quick-stops the machine from
+ * the signal handler itself (prs_rig_halt is async-signal-safe), before Lua
+ * even sees the interrupt, and a run in progress returns its log so far.
+ * rig:run and rig:move_to return the log first and, when the run was
+ * stopped, the reason second: the samples up to a stop are never lost.
+ * __gc (and so closing the shell) disables the drives. */
+#include "llog.h"
+#include "prs_interrupt.h"
+#include "prs_lua.h"
+#include "prs_rig.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+#define PRS_RIG_MT "prs.rig"
+
+typedef struct {
+  prs_rig *r;
+  int intr; /* interrupt registry handle */
+  unsigned long intr_seen;
+} lrig;
+
+static lrig *checkrig(lua_State *L) {
+  lrig *u = luaL_checkudata(L, 1, PRS_RIG_MT);
+  if (!u->r) luaL_error(L, "rig: already closed");
+  return u;
+}
+
+static int raise(lua_State *L, const char *fn, const prs_error *e) { return luaL_error(L, "%s: %s", fn, e->msg); }
+
+/* The profile inside a "prs.profile" userdata (src/lua/lsim.c lays it out
+ * with the prs_profile pointer as its only member). */
+static prs_profile *checkprofile(lua_State *L, int idx) {
+  prs_profile **pp = luaL_checkudata(L, idx, "prs.profile");
+  if (!*pp) luaL_argerror(L, idx, "prs.profile already freed");
+  return *pp;
+}
+
+static void on_signal(void *ctx) {
+  lrig *u = ctx;
+  if (u->r) prs_rig_halt(u->r);
+}
+
+/* ---- options ----------------------------------------------------------- */
+
+static double num_field(lua_State *L, int t, const char *k, double def, const char *fn) {
+  int ty = lua_getfield(L, t, k);
+  double v = def;
+  if (ty == LUA_TNUMBER) v = lua_tonumber(L, -1);
+  else if (ty != LUA_TNIL) luaL_error(L, "%s: option %s must be a number, got %s", fn, k, luaL_typename(L, -1));
+  lua_pop(L, 1);
+  if (!isfinite(v)) luaL_error(L, "%s: option %s = %f is not finite", fn, k, v);
+  return v;
+}
+
+/* a number or a table of three numbers -> three values */
+static void num3_field(lua_State *L, int t, const char *k, double out[3], const char *fn) {
+  int ty = lua_getfield(L, t, k);
+  if (ty == LUA_TNUMBER) {
+    out[0] = out[1] = out[2] = lua_tonumber(L, -1);
+  } else if (ty == LUA_TTABLE) {
+    prs_lua_checkvec3(L, -1, out, k);
+  } else if (ty != LUA_TNIL) {
+    luaL_error(L, "%s: option %s must be a number or {a1, a2, a3}, got %s", fn, k, luaL_typename(L, -1));
+  }
+  lua_pop(L, 1);
+}
+
+static void check_keys(lua_State *L, int idx, const char *fn, const char *const *allowed) {
+  lua_pushnil(L);
+  while (lua_next(L, idx)) {
+    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : NULL;
+    const char *const *a = allowed;
+    while (k && *a && strcmp(*a, k)) a++;
+    if (!k || !*a) {
+      luaL_Buffer b;
+      luaL_buffinit(L, &b);
+      for (a = allowed; *a; a++) {
+        luaL_addstring(&b, *a);
+        luaL_addchar(&b, ' ');
+      }
+      luaL_pushresult(&b);
+      luaL_error(L, "%s: unknown option '%s' (known: %s)", fn, k ? k : "?", lua_tostring(L, -1));
+    }
+    lua_pop(L, 1);
+  }
+}
+
+/* a sub-table of numbers through a name table (limits, sim perturbations) */
+static void read_table(lua_State *L, int t, const char *k, const prs_param_info *table, void *base, const char *fn) {
+  if (lua_getfield(L, t, k) == LUA_TNIL) {
+    lua_pop(L, 1);
+    return;
+  }
+  if (!lua_istable(L, -1)) luaL_error(L, "%s: option %s must be a table", fn, k);
+  int st = lua_gettop(L);
+  lua_pushnil(L);
+  while (lua_next(L, st)) {
+    const char *name = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
+    const prs_param_info *pi = table;
+    while (pi->name && strcmp(pi->name, name)) pi++;
+    if (!pi->name) luaL_error(L, "%s: unknown %s entry '%s'", fn, k, name);
+    if (lua_type(L, -1) != LUA_TNUMBER) luaL_error(L, "%s: %s.%s must be a number (%s)", fn, k, name, pi->unit);
+    *(double *)((char *)base + pi->offset) = lua_tonumber(L, -1);
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
+}
+
+static const prs_param_info sim_table[] = {
+    {"coulomb", offsetof(prs_dsim_config, coulomb), "N m", "Coulomb friction at the motor"},
+    {"kt_neg", offsetof(prs_dsim_config, kt_neg), "-", "belt stiffness factor moving in -s"},
+    {"torque_noise", offsetof(prs_dsim_config, torque_noise), "N m", "reported torque noise (std)"},
+    {"stroke", offsetof(prs_dsim_config, stroke), "m", "hard stops at s_home -/+ stroke"},
+    {NULL, 0, NULL, NULL}};
+
+static int l_open(lua_State *L) {
+  static const char *const allowed[] = {"bus", "nodes", "mode", "period", "model", "counts_per_rev", "gear", "pitch",
+                                        "sign", "offset", "rated_torque", "kV", "kff", "limits", "fe_window", "hb_ms",
+                                        "hb_timeout", "bitrate", "max_missed", "sim", "quantise", "seed", NULL};
+  const char *fn = "prs.rig.open";
+  prs_rig_cfg c;
+  prs_rig_cfg_default(&c);
+  prs_model model;
+  prs_params pp;
+  prs_params_default(&pp);
+  prs_model_init(&model, &pp, NULL);
+  if (!lua_isnoneornil(L, 1)) {
+    luaL_checktype(L, 1, LUA_TTABLE);
+    check_keys(L, 1, fn, allowed);
+    if (lua_getfield(L, 1, "bus") != LUA_TNIL) {
+      if (lua_type(L, -1) != LUA_TSTRING) luaL_error(L, "%s: bus must be a string", fn);
+      snprintf(c.bus, sizeof c.bus, "%s", lua_tostring(L, -1));
+    }
+    lua_pop(L, 1);
+    if (lua_getfield(L, 1, "nodes") != LUA_TNIL) {
+      double n[3];
+      prs_lua_checkvec3(L, -1, n, "nodes");
+      for (int i = 0; i < 3; i++) {
+        if (n[i] != floor(n[i])) luaL_error(L, "%s: nodes must be integers", fn);
+        c.nodes[i] = (int)n[i];
+      }
+    }
+    lua_pop(L, 1);
+    if (lua_getfield(L, 1, "mode") != LUA_TNIL) {
+      const char *m = lua_tostring(L, -1);
+      if (!m || prs_rig_mode_parse(m, &c.mode)) luaL_error(L, "%s: mode must be \"csv\", \"csp\" or \"cst\"", fn);
+    }
+    lua_pop(L, 1);
+    if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *(const prs_model *)luaL_checkudata(L, -1, PRS_MODEL_MT);
+    lua_pop(L, 1);
+    c.period = num_field(L, 1, "period", c.period, fn);
+    c.bitrate = num_field(L, 1, "bitrate", c.bitrate, fn);
+    c.gear = num_field(L, 1, "gear", c.gear, fn);
+    c.pitch = num_field(L, 1, "pitch", c.pitch, fn);
+    c.fe_window = num_field(L, 1, "fe_window", c.fe_window, fn);
+    c.hb_ms = (uint16_t)num_field(L, 1, "hb_ms", c.hb_ms, fn);
+    c.hb_timeout = num_field(L, 1, "hb_timeout", c.hb_timeout, fn);
+    c.max_missed = (int)num_field(L, 1, "max_missed", c.max_missed, fn);
+    c.ctl.kV = num_field(L, 1, "kV", c.ctl.kV, fn);
+    c.ctl.kff = num_field(L, 1, "kff", c.ctl.kff, fn);
+    double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
+    double sg[3] = {1, 1, 1}, off[3] = {0, 0, 0}, rt[3] = {c.units[0].rated_torque, c.units[1].rated_torque, c.units[2].rated_torque};
+    num3_field(L, 1, "counts_per_rev", cpr, fn);
+    num3_field(L, 1, "sign", sg, fn);
+    num3_field(L, 1, "offset", off, fn);
+    num3_field(L, 1, "rated_torque", rt, fn);
+    for (int i = 0; i < 3; i++) {
+      if (sg[i] != 1 && sg[i] != -1) luaL_error(L, "%s: sign[%d] must be 1 or -1", fn, i + 1);
+      c.units[i].counts_per_rev = cpr[i];
+      c.units[i].sign = (int)sg[i];
+      c.units[i].offset = off[i];
+      c.units[i].rated_torque = rt[i];
+    }
+    read_table(L, 1, "limits", prs_limits_table, &c.limits, fn);
+    read_table(L, 1, "sim", sim_table, &c.sim, fn);
+    c.sim.seed = (uint64_t)num_field(L, 1, "seed", (double)c.sim.seed, fn);
+    if (lua_getfield(L, 1, "quantise") != LUA_TNIL) c.sim.quantise = lua_toboolean(L, -1);
+    lua_pop(L, 1);
+  }
+  lrig *u = lua_newuserdatauv(L, sizeof *u, 0);
+  u->r = NULL;
+  u->intr = -1;
+  luaL_setmetatable(L, PRS_RIG_MT);
+  prs_error e;
+  u->r = prs_rig_open(&c, &model, &e);
+  if (!u->r) return raise(L, fn, &e);
+  prs_interrupt_handler h = {on_signal, NULL, u};
+  u->intr = prs_interrupt_add(&h);
+  return 1;
+}
+
+/* ---- operations -------------------------------------------------------- */
+
+static int l_enable(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_error e;
+  if (prs_rig_enable(u->r, &e)) return raise(L, "rig:enable", &e);
+  lua_settop(L, 1);
+  return 1;
+}
+
+static int l_disable(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_error e;
+  if (prs_rig_disable(u->r, &e)) return raise(L, "rig:disable", &e);
+  lua_settop(L, 1);
+  return 1;
+}
+
+static int l_home(lua_State *L) {
+  lrig *u = checkrig(L);
+  static const char *const allowed[] = {"method", "speed_switch", "speed_zero", "acceleration", "offset",
+                                        "current_threshold", "timeout", NULL};
+  prs_402_homing h = {.method = 0, .speed_switch = 2000, .speed_zero = 500, .timeout = 20};
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    check_keys(L, 2, "rig:home", allowed);
+    h.method = (int)num_field(L, 2, "method", h.method, "rig:home");
+    h.speed_switch = (int32_t)num_field(L, 2, "speed_switch", h.speed_switch, "rig:home");
+    h.speed_zero = (int32_t)num_field(L, 2, "speed_zero", h.speed_zero, "rig:home");
+    h.acceleration = (uint32_t)num_field(L, 2, "acceleration", 0, "rig:home");
+    h.offset = (int32_t)num_field(L, 2, "offset", 0, "rig:home");
+    h.current_threshold_ma = (uint16_t)num_field(L, 2, "current_threshold", 0, "rig:home");
+    h.timeout = num_field(L, 2, "timeout", h.timeout, "rig:home");
+  }
+  prs_error e;
+  if (prs_rig_home(u->r, &h, &e)) return raise(L, "rig:home", &e);
+  lua_settop(L, 1);
+  return 1;
+}
+
+static int poll_interrupt(void *ud) {
+  lrig *u = ud;
+  return prs_interrupt_count() != u->intr_seen;
+}
+
+/* Keeps the columns named in opts.record (and t). */
+static prs_log *select_columns(lua_State *L, prs_log *lg, int opts) {
+  if (!opts || lua_getfield(L, opts, "record") == LUA_TNIL) {
+    if (opts) lua_pop(L, 1);
+    return lg;
+  }
+  int rt = lua_gettop(L);
+  luaL_checktype(L, rt, LUA_TTABLE);
+  int n = (int)luaL_len(L, rt), idx[256], m = 0;
+  idx[m++] = 0;
+  for (int i = 1; i <= n && m < 256; i++) {
+    lua_geti(L, rt, i);
+    const char *name = lua_tostring(L, -1);
+    int c = name ? prs_log_find(lg, name) : -1;
+    if (c < 0) {
+      prs_log_free(lg);
+      luaL_error(L, "rig:run: record: no column '%s' in the rig's log", name ? name : "?");
+    }
+    if (c != 0) idx[m++] = c;
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
+  prs_log *o = prs_log_new();
+  for (int j = 0; j < m; j++) prs_log_add_column(o, prs_log_name(lg, idx[j]), prs_log_unit(lg, idx[j]));
+  for (size_t k = 0; k < prs_log_meta_count(lg); k++)
+    prs_log_set_meta(o, prs_log_meta_key(lg, k), prs_log_get_meta(lg, prs_log_meta_key(lg, k)));
+  size_t rows = prs_log_rows(lg);
+  prs_log_reserve(o, rows);
+  double row[256];
+  for (size_t k = 0; k < rows; k++) {
+    for (int j = 0; j < m; j++) row[j] = prs_log_col(lg, idx[j])[k];
+    prs_log_append(o, row);
+  }
+  prs_log_free(lg);
+  return o;
+}
+
+static void stamp_date(prs_log *lg) {
+  char buf[64];
+  time_t now = time(NULL);
+  struct tm tmv;
+  gmtime_r(&now, &tmv);
+  strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tmv);
+  prs_log_set_meta(lg, "date", buf);
+}
+
+static int finish_run(lua_State *L, prs_status rc, prs_log *lg, const prs_error *e, const char *fn, int opts) {
+  if (!lg) return raise(L, fn, e); /* refused before anything moved */
+  stamp_date(lg);
+  lg = select_columns(L, lg, opts);
+  prs_lua_pushlog(L, lg);
+  if (rc == PRS_OK) return 1;
+  lua_pushfstring(L, "%s: %s", fn, e->msg);
+  return 2;
+}
+
+static int l_run(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_profile *p = checkprofile(L, 2);
+  int opts = 0;
+  if (!lua_isnoneornil(L, 3)) {
+    luaL_checktype(L, 3, LUA_TTABLE);
+    static const char *const allowed[] = {"record", NULL};
+    check_keys(L, 3, "rig:run", allowed);
+    opts = 3;
+  }
+  prs_log *lg = NULL;
+  prs_error e;
+  u->intr_seen = prs_interrupt_count();
+  prs_status rc = prs_rig_run(u->r, p, poll_interrupt, u, &lg, &e);
+  return finish_run(L, rc, lg, &e, "rig:run", opts);
+}
+
+static int l_move_to(lua_State *L) {
+  lrig *u = checkrig(L);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  const prs_model *m = prs_rig_model(u->r);
+  double q[3] = {m->pz_home, 0, 0};
+  lua_pushnil(L);
+  while (lua_next(L, 2)) {
+    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
+    int i = !strcmp(k, "pz") ? 0 : !strcmp(k, "psi") ? 1 : !strcmp(k, "theta") ? 2 : -1;
+    if (i < 0 && strcmp(k, "px") && strcmp(k, "py") && strcmp(k, "phi"))
+      luaL_error(L, "rig:move_to: unknown pose field '%s' (expected pz, psi, theta)", k);
+    if (i >= 0) {
+      if (lua_type(L, -1) != LUA_TNUMBER) luaL_error(L, "rig:move_to: pose field %s must be a number", k);
+      q[i] = lua_tonumber(L, -1);
+    }
+    lua_pop(L, 1);
+  }
+  double time = 1.0;
+  if (!lua_isnoneornil(L, 3)) {
+    luaL_checktype(L, 3, LUA_TTABLE);
+    static const char *const allowed[] = {"time", NULL};
+    check_keys(L, 3, "rig:move_to", allowed);
+    time = num_field(L, 3, "time", time, "rig:move_to");
+  }
+  prs_log *lg = NULL;
+  prs_error e;
+  u->intr_seen = prs_interrupt_count();
+  prs_status rc = prs_rig_move_to(u->r, q, time, poll_interrupt, u, &lg, &e);
+  return finish_run(L, rc, lg, &e, "rig:move_to", 0);
+}
+
+static int l_stop(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_error e;
+  prs_rig_stop(u->r, &e);
+  lua_settop(L, 1);
+  return 1;
+}
+
+static int l_status(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_rig_axis_status st[3];
+  prs_error e;
+  if (prs_rig_status(u->r, st, &e)) return raise(L, "rig:status", &e);
+  const prs_rig_cfg *c = prs_rig_config(u->r);
+  lua_createtable(L, 3, 2);
+  for (int ax = 0; ax < 3; ax++) {
+    lua_createtable(L, 0, 10);
+    lua_pushinteger(L, c->nodes[ax]);
+    lua_setfield(L, -2, "node");
+    lua_pushstring(L, prs_402_state_name((prs_402_state)st[ax].state));
+    lua_setfield(L, -2, "state");
+    lua_pushinteger(L, st[ax].status);
+    lua_setfield(L, -2, "statusword");
+    lua_pushnumber(L, st[ax].s);
+    lua_setfield(L, -2, "s");
+    lua_pushnumber(L, st[ax].motor);
+    lua_setfield(L, -2, "motor");
+    lua_pushnumber(L, st[ax].motor_vel);
+    lua_setfield(L, -2, "motor_vel");
+    lua_pushnumber(L, st[ax].torque);
+    lua_setfield(L, -2, "torque");
+    lua_pushinteger(L, st[ax].emcy_count);
+    lua_setfield(L, -2, "emcy_count");
+    if (st[ax].emcy_count) {
+      char buf[96];
+      snprintf(buf, sizeof buf, "0x%04X %s", st[ax].last_emcy.code, prs_emcy_text(st[ax].last_emcy.code));
+      lua_pushstring(L, buf);
+      lua_setfield(L, -2, "last_emcy");
+    }
+    if (st[ax].nmt >= 0) {
+      lua_pushstring(L, prs_nmt_state_name(st[ax].nmt));
+      lua_setfield(L, -2, "nmt");
+    }
+    lua_rawseti(L, -2, ax + 1);
+  }
+  lua_pushboolean(L, prs_rig_enabled(u->r));
+  lua_setfield(L, -2, "enabled");
+  const char *f = prs_rig_fault(u->r);
+  if (*f) {
+    lua_pushstring(L, f);
+    lua_setfield(L, -2, "fault");
+  }
+  return 1;
+}
+
+static int l_pose(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_pose q;
+  prs_error e;
+  if (prs_rig_pose(u->r, &q, &e)) return raise(L, "rig:pose", &e);
+  lua_createtable(L, 0, 6);
+  lua_pushnumber(L, q.px); lua_setfield(L, -2, "px");
+  lua_pushnumber(L, q.py); lua_setfield(L, -2, "py");
+  lua_pushnumber(L, q.pz); lua_setfield(L, -2, "pz");
+  lua_pushnumber(L, q.psi); lua_setfield(L, -2, "psi");
+  lua_pushnumber(L, q.theta); lua_setfield(L, -2, "theta");
+  lua_pushnumber(L, q.phi); lua_setfield(L, -2, "phi");
+  luaL_setmetatable(L, PRS_POSE_MT);
+  return 1;
+}
+
+static void histo_table(lua_State *L, const prs_histo *h) {
+  lua_createtable(L, 0, 5);
+  lua_pushnumber(L, prs_histo_quantile(h, 0.5));
+  lua_setfield(L, -2, "p50");
+  lua_pushnumber(L, prs_histo_quantile(h, 0.99));
+  lua_setfield(L, -2, "p99");
+  lua_pushnumber(L, h->n ? h->max : NAN);
+  lua_setfield(L, -2, "max");
+  lua_pushnumber(L, h->n ? h->sum / (double)h->n : NAN);
+  lua_setfield(L, -2, "mean");
+  lua_pushinteger(L, (lua_Integer)h->n);
+  lua_setfield(L, -2, "n");
+}
+
+static int l_stats(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_rig_stats s;
+  prs_rig_stats_get(u->r, &s);
+  lua_createtable(L, 0, 10);
+  lua_pushinteger(L, (lua_Integer)s.cycles);
+  lua_setfield(L, -2, "cycles");
+  lua_pushinteger(L, (lua_Integer)s.missed_tpdo);
+  lua_setfield(L, -2, "missed_tpdo");
+  lua_pushinteger(L, (lua_Integer)s.underruns);
+  lua_setfield(L, -2, "underruns");
+  lua_pushinteger(L, (lua_Integer)s.overruns);
+  lua_setfield(L, -2, "missed_cycles");
+  lua_pushinteger(L, (lua_Integer)s.samples_dropped);
+  lua_setfield(L, -2, "samples_dropped");
+  histo_table(L, &s.jitter);
+  lua_setfield(L, -2, "jitter");
+  histo_table(L, &s.compute);
+  lua_setfield(L, -2, "compute");
+  lua_pushboolean(L, s.rt_fifo);
+  lua_setfield(L, -2, "sched_fifo");
+  lua_pushboolean(L, s.mem_locked);
+  lua_setfield(L, -2, "mem_locked");
+  lua_pushnumber(L, prs_rig_busload(u->r));
+  lua_setfield(L, -2, "busload");
+  return 1;
+}
+
+static int l_inject(lua_State *L) {
+  lrig *u = checkrig(L);
+  int node = (int)luaL_checkinteger(L, 2);
+  const char *name = luaL_checkstring(L, 3);
+  int f = prs_dsim_fault_parse(name);
+  if (f < 0) return luaL_error(L, "rig:inject: unknown fault '%s' (no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear)", name);
+  double at = 0, code = 0x1000;
+  if (!lua_isnoneornil(L, 4)) {
+    luaL_checktype(L, 4, LUA_TTABLE);
+    static const char *const allowed[] = {"at", "code", NULL};
+    check_keys(L, 4, "rig:inject", allowed);
+    at = num_field(L, 4, "at", at, "rig:inject");
+    code = num_field(L, 4, "code", code, "rig:inject");
+  }
+  prs_error e;
+  if (prs_rig_inject_at(u->r, at, node, f, (uint16_t)code, &e)) return raise(L, "rig:inject", &e);
+  lua_settop(L, 1);
+  return 1;
+}
+
+static int l_fault(lua_State *L) {
+  lrig *u = checkrig(L);
+  const char *f = prs_rig_fault(u->r);
+  if (*f) lua_pushstring(L, f);
+  else lua_pushnil(L);
+  return 1;
+}
+
+static int l_close(lua_State *L) {
+  lrig *u = luaL_checkudata(L, 1, PRS_RIG_MT);
+  if (u->intr >= 0) prs_interrupt_remove(u->intr);
+  u->intr = -1;
+  if (u->r) prs_rig_close(u->r);
+  u->r = NULL;
+  return 0;
+}
+
+static int l_tostring(lua_State *L) {
+  lrig *u = luaL_checkudata(L, 1, PRS_RIG_MT);
+  if (!u->r) {
+    lua_pushstring(L, "prs.rig (closed)");
+    return 1;
+  }
+  const prs_rig_cfg *c = prs_rig_config(u->r);
+  const char *f = prs_rig_fault(u->r);
+  lua_pushfstring(L, "prs.rig %s, nodes %d %d %d, %s at %f ms, bus load %d%%, %s%s%s", c->bus, c->nodes[0],
+                  c->nodes[1], c->nodes[2], prs_rig_mode_name(c->mode), c->period * 1e3,
+                  (int)lround(prs_rig_busload(u->r) * 100), prs_rig_enabled(u->r) ? "enabled" : "disabled",
+                  *f ? ", stopped: " : "", f);
+  return 1;
+}
+
+static const prs_lua_fn methods[] = {
+    {"enable", l_enable, "rig:enable() -> rig",
+     "Configures the drives by SDO (PDO mapping, mode, the model's limits as software position limits 0x607D and "
+     "following-error window 0x6065, heartbeat), enables them and starts the real-time loop holding position."},
+    {"disable", l_disable, "rig:disable() -> rig", "Stops the loop and takes every drive to switch on disabled."},
+    {"home", l_home, "rig:home{method=, speed_switch=, speed_zero=, offset=, current_threshold=, timeout=} -> rig",
+     "CiA 402 homing (mode 6) on each axis; EPOS4 current-threshold methods -1..-4 allowed. Speeds in drive "
+     "velocity units, offset in increments, current_threshold in mA, timeout in s."},
+    {"move_to", l_move_to, "rig:move_to(pose, {time = 1}) -> log [, err]",
+     "Minimum-jerk (quintic) move from the measured pose to pose {pz=, psi=, theta=} (m, rad) in time s, checked "
+     "with the model first.\n  rig:move_to{pz = 78*mm, psi = 0.2*deg}"},
+    {"run", l_run, "rig:run(profile [, {record = {names}}]) -> log [, err]",
+     "Checks every pose of the profile with the model (stroke, flexures, speed, acceleration, singularity), refuses "
+     "with the reasons, else streams it at the SYNC period and records. A safety stop (following error, EMCY, "
+     "heartbeat loss, bus-off, missed cycles, Ctrl-C) quick-stops all axes; the log up to that moment is returned "
+     "with the reason as a second value."},
+    {"stop", l_stop, "rig:stop() -> rig", "Quick stop on all axes now."},
+    {"status", l_status, "rig:status() -> {{node, state, statusword, s, motor, motor_vel, torque, ...}, x3, enabled, fault}",
+     "Per-axis CiA 402 state, slider position (m, from the motor encoder), motor angle (rad), velocity (rad/s), "
+     "torque (N m), EMCY count and last EMCY."},
+    {"pose", l_pose, "rig:pose() -> pose", "The measured pose through the direct kinematics."},
+    {"stats", l_stats, "rig:stats() -> {cycles, missed_cycles, missed_tpdo, underruns, jitter = {p50, p99, max}, compute = {...}, busload}",
+     "The real-time loop's own measurements: wake-up jitter and compute time (s) as histogram percentiles, cycles "
+     "missed, bus load."},
+    {"inject", l_inject, "rig:inject(node, fault [, {at = t, code = 0x2310}]) -> rig",
+     "Virtual rigs: a fault in a simulated drive at run time t (s): no_heartbeat, no_sdo, silent, emcy, "
+     "following_error, stuck_fault, clear."},
+    {"fault", l_fault, "rig:fault() -> message | nil", "Why the loop last stopped, if it did."},
+    {"close", l_close, "rig:close()", "Disables the drives and closes the bus (also done by the garbage collector)."},
+    {NULL, NULL, NULL, NULL}};
+
+static const prs_lua_fn funcs[] = {
+    {"open", l_open,
+     "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
+     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, sim = {...}} -> rig",
+     "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus; "
+     "the real bus is named explicitly (\"socketcan:can0\"). Refuses a period whose bus load exceeds 70%.\n"
+     "  rig = prs.rig.open{model = prs.model()}; rig:enable()"},
+    {NULL, NULL, NULL, NULL}};
+
+int luaopen_prs_rig(lua_State *L) {
+  luaL_newmetatable(L, PRS_RIG_MT);
+  lua_newtable(L);
+  prs_lua_register(L, -1, "rig:", methods);
+  lua_setfield(L, -2, "__index");
+  lua_pushcfunction(L, l_close);
+  lua_setfield(L, -2, "__gc");
+  lua_pushcfunction(L, l_close);
+  lua_setfield(L, -2, "__close");
+  lua_pushcfunction(L, l_tostring);
+  lua_setfield(L, -2, "__tostring");
+  lua_pop(L, 1);
+  lua_newtable(L);
+  prs_lua_register(L, -1, "prs.rig.", funcs);
+  prs_lua_doc_value(L, -1, "prs.rig", "prs.rig.open{...}", "The three-axis machine over CANopen (or its simulator).");
+  return 1;
+}
