@@ -343,23 +343,22 @@ prs_profile *prs_profile_table(prs_space sp, int n, const double *t, const doubl
 
 /* ---- CSV ------------------------------------------------------------- */
 
-static int axis_of(const char *name, prs_space *sp) {
-  static const char *const ws[3][2] = {{"pz", "pz_cmd"}, {"psi", "psi_cmd"}, {"theta", "theta_cmd"}};
-  static const char *const js[3][3] = {{"s_1", "s1", "s_cmd_1"}, {"s_2", "s2", "s_cmd_2"}, {"s_3", "s3", "s_cmd_3"}};
-  for (int i = 0; i < 3; i++) {
-    for (int k = 0; k < 2; k++)
-      if (!strcmp(name, ws[i][k])) {
-        *sp = PRS_WORKSPACE;
-        return i;
-      }
-    for (int k = 0; k < 3; k++)
-      if (!strcmp(name, js[i][k])) {
-        *sp = PRS_JOINT;
-        return i;
-      }
-  }
-  return -1;
-}
+/* Which profile axis a header name is, in which space, with what
+ * priority: a log's commanded columns (s_cmd_i: exact replay; then pz_cmd,
+ * ...) win over reached ones, so a saved simulation or rig log replays
+ * what was commanded. */
+typedef struct {
+  const char *name;
+  prs_space sp;
+  int axis, prio;
+} colname;
+static const colname known_cols[] = {
+    {"s_cmd_1", PRS_JOINT, 0, 4},     {"s_cmd_2", PRS_JOINT, 1, 4},     {"s_cmd_3", PRS_JOINT, 2, 4},
+    {"pz_cmd", PRS_WORKSPACE, 0, 3},  {"psi_cmd", PRS_WORKSPACE, 1, 3}, {"theta_cmd", PRS_WORKSPACE, 2, 3},
+    {"s_1", PRS_JOINT, 0, 2},         {"s_2", PRS_JOINT, 1, 2},         {"s_3", PRS_JOINT, 2, 2},
+    {"s1", PRS_JOINT, 0, 2},          {"s2", PRS_JOINT, 1, 2},          {"s3", PRS_JOINT, 2, 2},
+    {"pz", PRS_WORKSPACE, 0, 1},      {"psi", PRS_WORKSPACE, 1, 1},     {"theta", PRS_WORKSPACE, 2, 1},
+    {NULL, PRS_WORKSPACE, 0, 0}};
 
 prs_profile *prs_profile_csv(const char *path, prs_error *err) {
   FILE *f = fopen(path, "r");
@@ -368,7 +367,8 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
     return NULL;
   }
   char line[4096];
-  int lineno = 0, ncol = 0, tcol = -1, map[64], have[3] = {0, 0, 0}, found_space = -1;
+  int lineno = 0, ncol = 0, tcol = -1, map[64], found_space = -1;
+  int cand[64]; /* index into known_cols per column, -1 = ignored */
   size_t cap = 0, n = 0;
   double *tt = NULL, *tq = NULL;
   prs_profile *res = NULL;
@@ -400,26 +400,43 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
           prs_fail(err, PRS_EINVAL, "%s:%d: more than 64 columns", path, lineno);
           goto done;
         }
-        prs_space sp;
-        int ax = axis_of(tok, &sp);
+        cand[ncol] = -1;
         map[ncol] = -1;
-        if (!strcmp(tok, "t")) tcol = ncol;
-        else if (ax >= 0) {
-          if (found_space >= 0 && (int)sp != found_space) {
-            prs_fail(err, PRS_EINVAL, "%s:%d: column '%s' mixes joint and workspace columns", path, lineno, tok);
+        if (!strcmp(tok, "t")) {
+          if (tcol >= 0) {
+            prs_fail(err, PRS_EINVAL, "%s:%d: column 't' given twice", path, lineno);
             goto done;
           }
-          found_space = (int)sp;
-          if (have[ax]) {
-            prs_fail(err, PRS_EINVAL, "%s:%d: column '%s' given twice", path, lineno, tok);
-            goto done;
-          }
-          have[ax] = 1;
-          map[ncol] = ax;
+          tcol = ncol;
         }
+        for (int k = 0; known_cols[k].name; k++)
+          if (!strcmp(tok, known_cols[k].name)) cand[ncol] = k;
         ncol++;
       }
-      if (tcol < 0 || found_space < 0 || !have[0] || !have[1] || !have[2]) {
+      /* the complete set of highest priority */
+      int best = 0;
+      for (int prio = 4; prio >= 1 && !best; prio--) {
+        int have[2][3] = {{0}}, dup = 0;
+        for (int col = 0; col < ncol; col++) {
+          if (cand[col] < 0 || known_cols[cand[col]].prio != prio) continue;
+          const colname *k = &known_cols[cand[col]];
+          if (have[k->sp][k->axis]) dup = 1;
+          have[k->sp][k->axis] = 1;
+        }
+        int full[2] = {have[0][0] && have[0][1] && have[0][2], have[1][0] && have[1][1] && have[1][2]};
+        if (!full[0] && !full[1]) continue;
+        if (dup || (full[0] && full[1])) {
+          prs_fail(err, PRS_EINVAL, "%s:%d: ambiguous header: two sets of %s columns", path, lineno,
+                   prio >= 3 ? "commanded" : "position");
+          goto done;
+        }
+        best = prio;
+        found_space = full[1] ? PRS_JOINT : PRS_WORKSPACE;
+        for (int col = 0; col < ncol; col++)
+          if (cand[col] >= 0 && known_cols[cand[col]].prio == prio && (int)known_cols[cand[col]].sp == found_space)
+            map[col] = known_cols[cand[col]].axis;
+      }
+      if (tcol < 0 || !best) {
         prs_fail(err, PRS_EINVAL,
                  "%s:%d: header needs t and either pz,psi,theta (workspace) or s_1,s_2,s_3 (joint)", path, lineno);
         goto done;

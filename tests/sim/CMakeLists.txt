@@ -19,3 +19,4 @@ foreach(t actuator control plant profile check run)
   target_include_directories(test_sim_${t} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
   add_test(NAME sim_${t} COMMAND test_sim_${t})
 endforeach()
+add_test(NAME sim_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/sim_api.lua) # prs.sim, prs.profile, m:check from Lua

@@ -1,0 +1,132 @@
+-- sim_api.lua — prs.sim, prs.profile and m:check from Lua: results against
+-- independent truths (IK amplitudes, a replayed log, a Lua function equal
+-- to a C sine) and every error path naming what is wrong. Run by ctest
+-- through prsh; any failed check makes the script exit non-zero.
+local failures = 0
+local function check(cond, msg)
+  if not cond then
+    failures = failures + 1
+    io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n")
+  end
+end
+local function near(a, b, tol, msg) check(math.abs(a - b) <= tol, ("%s: %.17g vs %.17g"):format(msg, a, b)) end
+local function fails(pattern, f, ...)
+  local ok, err = pcall(f, ...)
+  check(not ok, "expected an error matching '" .. pattern .. "'")
+  if not ok then check(tostring(err):find(pattern, 1, true) ~= nil, ("error '%s' lacks '%s'"):format(err, pattern)) end
+end
+
+local m = prs.model()
+local home = 77.2267 * mm
+
+-- m:check
+check(m:check{pz = m:home().pz} == true, "home passes")
+local ok, why, det = m:check({pz = m:home().pz + 2*mm}, {s_max = 1*mm})
+check(ok == false and #why == 3 and why[1]:find("stroke") and det[1].kind == "stroke" and det[1].axis == 1,
+      "stroke refused with the reason: " .. tostring(why and why[1]))
+near(det[1].limit, 1*mm, 0, "the limit is named")
+ok, why, det = m:check{pz = 0.2}
+check(not ok and det[1].kind == "reach" and why[1]:find("not reachable"), "unreachable: " .. tostring(why and why[1]))
+ok, why, det = m:check({pz = m:home().pz, psi = 1*deg}, {alpha_max = 0.1*deg})
+check(not ok and det[1].kind == "revolute", "revolute refused")
+ok, why, det = m:check({pz = m:home().pz, psi = 1*deg, theta = 1*deg}, {beta_tors_max = 0.01*deg})
+check(not ok and det[1].kind == "spherical_torsion", "torsion refused")
+ok, why, det = m:check({pz = m:home().pz}, {cond_max = 1.2})
+check(not ok and det[1].kind == "singularity" and det[1].value > 1.2, "singularity refused")
+check(m:check(m:ik{pz = m:home().pz}) == true, "joint-space form")
+fails("unknown limits parameter 'smax'", m.check, m, {pz = 0.078}, {smax = 1})
+fails("unknown option 'tehta'", m.check, m, {pz = 0.078, tehta = 0})
+fails("s (slider positions, m)", m.check, m, "home")
+
+-- profiles: construction errors name the argument
+fails("duration (s) is required", prs.profile.sine, {amp = {pz = 1*mm}, freq = 1})
+fails("unknown option 'ampl'", prs.profile.sine, {ampl = 1, duration = 1})
+fails("unknown axis key", prs.profile.sine, {amp = {z = 1}, duration = 1})
+fails("amp.pz is not finite", prs.profile.sine, {amp = {pz = 0/0}, duration = 1})
+fails("space = 'cartesian'", prs.profile.sine, {space = "cartesian", duration = 1})
+fails("shape = 'cubic'", prs.profile.move, {to = {pz = 0.078}, shape = "cubic"})
+fails("a jump is an infinite velocity", function()
+  return prs.profile.dwell{at = {pz = 0.077}, duration = 1} .. prs.profile.dwell{at = {pz = 0.078}, duration = 1}
+end)
+fails("cannot open", prs.profile.csv, "/nonexistent.csv")
+
+-- a profile's check names the time
+local big = prs.profile.sine{amp = {pz = 8*mm}, freq = 0.5, duration = 2}
+ok, why, det = big:check(m)
+check(not ok, "8 mm refused")
+local found
+for i, d in ipairs(det) do if d.kind == "stroke" then found = d end end
+check(found and found.t > 0 and found.t < 0.5 and why[1]:find("^t = "), "stroke reason with its time")
+fails("profile refused", prs.sim, m, big)
+
+-- Fig. 8 through the binding, and determinism
+local p = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 2}
+local L1, L2 = prs.sim(m, p), prs.sim.run(m, p)
+check(#L1 == 4001, "rows at 0.5 ms")
+local lo, hi = m:ik{pz = m:home().pz - 2*mm}, m:ik{pz = m:home().pz + 2*mm}
+local expect = (hi[1] - lo[1]) / 2 * prs.sim.params().actuator.iR
+local mn, mx = math.huge, -math.huge
+for i = 1, #L1 do local v = L1:at(i, "motor_1"); mn = math.min(mn, v); mx = math.max(mx, v) end
+near((mx - mn) / 2, expect, 0.02 * expect, "motor amplitude ~2.5 rad")
+local same = true
+for _, c in ipairs(L1:names()) do
+  local a, b = L1:col(c), L2:col(c)
+  for i = 1, #L1 do if a[i] ~= b[i] then same = false end end
+end
+check(same, "same inputs, same log")
+check(L1.meta.coupling == "coupled" and L1.meta["controller.kV"] == "65", "metadata")
+
+-- a Lua function profile equals the C sine it computes
+local f = prs.profile.fn(function(t) return m:home().pz + 2*mm * math.sin(2 * math.pi * 0.5 * t), 0, 0 end,
+                         {duration = 2})
+local Lf = prs.sim(m, f)
+local worst = 0
+for i = 1, #L1, 7 do worst = math.max(worst, math.abs(Lf:at(i, "motor_2") - L1:at(i, "motor_2"))) end
+check(worst < 1e-9, "function profile = sine profile (" .. worst .. " rad)")
+local bad = prs.profile.fn(function(t) if t > 0.3 then error("no more data") end return m:home().pz, 0, 0 end,
+                           {duration = 1})
+fails("no more data", prs.sim, m, bad, {check = false})
+fails("t = 0.3", prs.sim, m, bad, {check = false})
+
+-- a log replays as a profile: identical commands at the sampling instants
+local tmp = os.tmpname()
+L1:save(tmp)
+local rp = prs.profile.csv(tmp)
+os.remove(tmp)
+-- (the held command is a staircase between log rows, which the check
+-- rightly calls jerky; the loop samples it only at the steps' instants)
+check(not rp:check(m), "a staircase is refused by the acceleration check")
+local Lr = prs.sim(m, rp, {check = false})
+worst = 0
+for i = 1, #L1, 3 do worst = math.max(worst, math.abs(Lr:at(i, "motor_3") - L1:at(i, "motor_3"))) end
+check(worst < 1e-9, "replayed log gives the same motion (" .. worst .. " rad)")
+
+-- options are checked
+fails("unknown option 'controler'", prs.sim, m, p, {controler = {}})
+fails("unknown controller parameter 'kv'", prs.sim, m, p, {controller = {kv = 1}})
+fails("coupling = 'loose'", prs.sim, m, p, {coupling = "loose"})
+fails("not an integer multiple", prs.sim, m, p, {h = 0.3*ms})
+fails("actuator parameter kt", prs.sim, m, p, {actuator = {kt = -1}})
+local Ld = prs.sim(m, p, {coupling = "decoupled", actuators = {{kt = 0.2}, {}, {}}})
+check(Ld.meta["actuator1.kt"] == "0.20000000000000001" and Ld.meta.coupling == "decoupled", "per-axis actuators")
+
+-- bandwidth and frequency response
+local bw = prs.sim.bandwidth(m)
+check(bw.pz > 5 and bw.pz < 50 and bw.gain0.pz < 1, "bandwidth " .. bw.pz)
+local fr = prs.sim.freqresp(m, {f = {1, 10, 50}})
+check(#fr == 3 and fr:has("mag_pz") and fr:has("phase_theta"), "frequency-response log")
+check(fr:at(3, "mag_pz") < fr:at(1, "mag_pz") - 3, "rolls off")
+fails("method must be", prs.sim.bandwidth, m, {method = "guess"})
+
+-- documented
+for _, n in ipairs{"prs.sim.run", "prs.sim.bandwidth", "prs.sim.freqresp", "prs.profile.sine", "m:check", "p:check"} do
+  local name, sig, doc = prs.doc(n)
+  check(name == n and sig and doc and #doc > 20, "documented: " .. n)
+end
+check(prs.sim.describe():find("ASSUMED"), "kt marked assumed in help")
+
+if failures > 0 then
+  io.stderr:write(failures, " failure(s)\n")
+  os.exit(1)
+end
+print("sim_api: all checks passed")
