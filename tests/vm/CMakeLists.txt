@@ -31,6 +31,15 @@ add_test(NAME vm_can_raw COMMAND ${RUN_IN_VM} --timeout 60 --with $<TARGET_FILE:
 
 set(vm_tests vm_harness vm_harness_timeout vm_smoke vm_can_raw)
 
+# prsh itself on socketcan:vcan0: NMT and SDO (expedited upload, abort,
+# timeout with the client's abort) against a scripted SDO server, with the
+# kernel's capture compared to CiA 301 frames written by hand.
+if(TARGET prsh)
+  add_test(NAME vm_prsh_sdo COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_prsh_sdo.sh $<TARGET_FILE:prsh>
+           ${PRSH_LUA_SRC_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm_prsh_sdo.out)
+  list(APPEND vm_tests vm_prsh_sdo)
+endif()
+
 # prsh's own socketcan transport on a real kernel (tests/can builds it).
 if(TARGET test_socketcan)
   add_test(NAME vm_socketcan COMMAND ${RUN_IN_VM} --timeout 120 --with $<TARGET_FILE:test_socketcan>

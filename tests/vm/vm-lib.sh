@@ -1,6 +1,8 @@
 # vm-lib.sh — helpers for guest-side test scripts run by run-in-vm.
 # In the guest: . "$PRSH_VM_LIB"   (busybox ash; also fine under bash)
 #
+# Safe under set -e (every helper returns non-zero only for a real failure).
+#
 # Why: a rig test starts several processes on vcan0 (simulator, capture,
 # the prsh script, a cansend mid-run). Starting them is easy; starting them
 # *reliably* is not: a capture started with `candump &` is not listening yet
@@ -72,12 +74,12 @@ vm_wait_exit() {
 # to exit, then SIGKILL; returns the process's exit status (143 = died of
 # SIGTERM). Only for children of this shell (started with vm_bg or &).
 vm_stop() {
-  kill -TERM "$1" 2>/dev/null
+  kill -TERM "$1" 2>/dev/null || :
   _vm_n=0
   while vm_alive "$1" && [ "$_vm_n" -lt $(( ${2:-5} * 20 )) ]; do
     sleep 0.05
     _vm_n=$((_vm_n + 1))
   done
-  kill -KILL "$1" 2>/dev/null
+  kill -KILL "$1" 2>/dev/null || :
   wait "$1"
 }
