@@ -470,6 +470,7 @@ static void cw_changed(dnode *n) {
     if (n->mode_disp == PRS_402_HM) {
       if (rise4) {
         n->hm_t0 = n->sim->tphys;
+        n->ctl.w_cmd = 0;
         if (n->hm_method == 35 || n->hm_method == 37) {
           n->zero_th1 = n->sim->ws.x[n->axis][PRS_TH1];
           n->th_demand = n->zero_th1;
@@ -575,8 +576,12 @@ static void velocity_sample(prs_dsim *s, int i, double dt) {
     case PRS_402_HM:
       if (n->hm_phase == 1) {
         int dir = (n->hm_method == -1 || n->hm_method == -3) ? 1 : -1;
-        n->ctl.w_cmd = dir * (double)n->hm_speed[0] * r;
-        if (fabs(n->ctl.i_cmd) >= n->cur_threshold * 1e-3) {
+        double target = dir * (double)n->hm_speed[0] * r, acc = (n->hm_acc ? (double)n->hm_acc : 1e5) * r * dt;
+        double dw = target - n->ctl.w_cmd;
+        n->ctl.w_cmd += fabs(dw) <= acc ? dw : (dw > 0 ? acc : -acc); /* homing acceleration 0x609A */
+        /* the stop is found when the motor stalls with the current at the threshold,
+         * not on the current peak of the start */
+        if (fabs(n->ctl.i_cmd) >= n->cur_threshold * 1e-3 && fabs(w) < 0.3 * fabs(target)) {
           n->hm_goal = th - dir * (double)n->home_offset * r;
           n->th_demand = th;
           n->hm_phase = 2;

@@ -301,6 +301,8 @@ void prs_co_emcy_clear(prs_co_master *m, uint8_t node) {
   if (node >= 1 && node <= 127) m->node[node].emcy_n = m->node[node].emcy_head = 0;
 }
 
+static void wait_until(prs_co_master *m, double end);
+
 /* ---- SDO -------------------------------------------------------------- */
 static int sdo_idle(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, prs_can_err *e) {
   if (node_ok(node, e)) return PRS_CAN_EINVAL;
@@ -365,7 +367,7 @@ static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *
     if (s == PRS_SDO_DONE) return 0;
     if (s == PRS_SDO_FAILED) return e ? e->code : PRS_CAN_EIO;
     if (s != PRS_SDO_BUSY) return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO transfer vanished", node);
-    prs_can_wait(m->t, n->sdo_deadline);
+    wait_until(m, n->sdo_deadline);
   }
 }
 
@@ -404,12 +406,33 @@ int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_
   return prs_co_sdo_write(m, node, index, sub, b, (size_t)size, e);
 }
 
+double prs_co_next_deadline(const prs_co_master *m) {
+  double t = INFINITY;
+  for (int k = 0; k < m->nwatched; k++) {
+    const co_node *n = &m->node[m->watched[k]];
+    if (n->hb_alive && n->hb_last + n->hb_timeout < t) t = n->hb_last + n->hb_timeout;
+  }
+  for (int id = 1; id < 128; id++)
+    if (m->node[id].sdo.state == PRS_SDO_BUSY && m->node[id].sdo_deadline < t) t = m->node[id].sdo_deadline;
+  return t;
+}
+
+/* Wait for a frame, the caller's deadline or the master's own next deadline
+ * (a heartbeat expiring), whichever is first: on the virtual bus that makes
+ * the loss of a heartbeat visible at its time, not at the end of a sleep. */
+static void wait_until(prs_co_master *m, double end) {
+  double d = prs_co_next_deadline(m);
+  /* just past the deadline, so that process() sees it expired */
+  if (d + 1e-6 < end) end = d + 1e-6;
+  prs_can_wait(m->t, end);
+}
+
 int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e) {
   double end = prs_can_now(m->t) + (dt > 0 ? dt : 0);
   for (;;) {
     if (prs_co_process(m, e) < 0) return e ? e->code : PRS_CAN_EIO;
     if (prs_can_now(m->t) >= end) return 0;
-    prs_can_wait(m->t, end);
+    wait_until(m, end);
   }
 }
 

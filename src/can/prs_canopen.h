@@ -210,6 +210,9 @@ int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_
 /* Process frames until the transport clock reaches now + dt. */
 int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e);
 double prs_co_now(prs_co_master *m);
+/* The master's next own deadline (heartbeat expiry, SDO timeout), INFINITY
+ * if none: a loop that sleeps should not sleep past it. */
+double prs_co_next_deadline(const prs_co_master *m);
 
 /* Reads 0x1003 (pre-defined error field): up to cap entries, newest first. */
 int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e);
