@@ -126,6 +126,36 @@ static void b_id_only(long n) {
   sink = acc;
 }
 
+/* DESIGN.md: fixed-size algebra in hot paths may stay in plain C if that is
+ * faster. The one 6x6 system of the hot path (J_P Jplat = J_S, 3 right-hand
+ * sides), solved by the plain-C LU of small.h inside prs_state_update, and
+ * the same system through the Eigen unit's extern "C" API. */
+#include "prs_linalg.h"
+static double JP6[6][6], JS6[6][3];
+static void b_solve_eigen(long n) {
+  double x[18], acc = 0;
+  for (long i = 0; i < n; i++) {
+    prs_la_solve(6, 3, &JP6[0][0], &JS6[0][0], x, NULL, 0);
+    acc += x[0];
+  }
+  sink = acc;
+}
+#include "small.h"
+static void b_solve_plain(long n) {
+  double acc = 0;
+  for (long i = 0; i < n; i++) {
+    double A[6][6], B[6][3];
+    int piv[6];
+    memcpy(A, JP6, sizeof A);
+    memcpy(B, JS6, sizeof B);
+    B[i % 3][i % 3] += 1e-12;
+    m6_lu(A, piv);
+    m6_lu_solve3((const double(*)[6])A, piv, B);
+    acc += B[0][0];
+  }
+  sink = acc;
+}
+
 static lua_State *L;
 static void lua_run(const char *chunk, long n) {
   lua_getglobal(L, chunk);
@@ -162,6 +192,26 @@ int main(int argc, char **argv) {
     prs_ik(&M, M.pz_home + 2e-3 * sin(2 * M_PI * 5 * t), 0.5 * M_PI / 180 * sin(2 * M_PI * 3 * t), 0, TRAJ[k], NULL);
   }
 
+  {
+    prs_state st = {0};
+    prs_state_update(&M, &st, S[0], NULL, NULL, NULL);
+    for (int i = 0; i < 3; i++)
+      for (int k = 0; k < 3; k++) {
+        JP6[i][k] = st.l[i][k];
+        JP6[3 + i][k] = M.m0[i][k];
+      }
+    for (int i = 0; i < 3; i++) {
+      double *PB = st.PB[i], *l = st.l[i];
+      const double *m0 = M.m0[i];
+      JP6[i][3] = PB[1] * l[2] - PB[2] * l[1];
+      JP6[i][4] = PB[2] * l[0] - PB[0] * l[2];
+      JP6[i][5] = PB[0] * l[1] - PB[1] * l[0];
+      JP6[3 + i][3] = PB[1] * m0[2] - PB[2] * m0[1];
+      JP6[3 + i][4] = PB[2] * m0[0] - PB[0] * m0[2];
+      JP6[3 + i][5] = PB[0] * m0[1] - PB[1] * m0[0];
+      JS6[i][i] = st.l[i][0] * M.s0[i][0] + st.l[i][1] * M.s0[i][1];
+    }
+  }
   L = luaL_newstate();
   luaL_openlibs(L);
   luaopen_prs(L);
@@ -189,6 +239,8 @@ int main(int argc, char **argv) {
       {"inverse dynamics incl. state (from home)", b_id, 20000, 3000},
       {"inverse dynamics incl. state (warm)", b_id_warm, 20000, 3000},
       {"inverse dynamics alone (state given)", b_id_only, 200000, 0},
+      {"6x6 solve, 3 rhs, plain-C LU (small.h, used)", b_solve_plain, 200000, 0},
+      {"6x6 solve, 3 rhs, via the Eigen unit (prs_la_solve)", b_solve_eigen, 100000, 0},
       {"lua: m:ik(t)", b_lua_ik, 100000, 1000},
       {"lua: m:ik{pz=, psi=} (table built per call)", b_lua_ik_ctor, 100000, 1000},
       {"lua: empty function call (reference)", b_lua_empty, 1000000, 0},
