@@ -2,6 +2,7 @@
 -- the files are checked by their own format (PNG signature and IHDR size,
 -- SVG markup), the text plot by its title, failures by their messages, and
 -- the temporary files by watching os.tmpname.
+-- luacheck: ignore 122 (os.tmpname is wrapped on purpose, and restored)
 
 local function tmp(ext)
   local p = os.tmpname()
@@ -100,6 +101,7 @@ describe("prs.plot", function()
     local txt = prs.plot.bode(fr, { quiet = true })
     assert.matches("Bode: pz", txt, 1, true)
     local ok, e = pcall(prs.plot.bode, prs.log.new { columns = { "t" } })
+    assert.is_false(ok)
     assert.matches("no column f [Hz]", e, 1, true)
   end)
 
@@ -119,10 +121,13 @@ describe("prs.plot", function()
   it("refuses bad requests", function()
     local sim = logs()
     local ok, e = pcall(sim.plot, sim, { channels = { "nope" } })
+    assert.is_false(ok)
     assert.matches("channel \"nope\" is in none of the logs", e, 1, true)
     ok, e = pcall(sim.plot, sim, { channels = { "motor_1" }, file = "x.jpg" })
+    assert.is_false(ok)
     assert.matches("must be .png, .svg or .pdf", e, 1, true)
     ok, e = pcall(prs.plot, 42)
+    assert.is_false(ok)
     assert.matches("prs.plot{log1", e, 1, true)
   end)
 end)
