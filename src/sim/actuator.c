@@ -24,13 +24,20 @@
  *
  * decoupled (the paper): each axis is (60) with the slider force as a
  * disturbance from the inverse dynamics (59) of the previous step's
- * reached motion. Taken literally this diverges: the mechanism's reflected
- * inertia M_ii / iR^2 (~1.9e-7 kg m^2) is about four times J2, so the
- * one-step-lagged inertial force overcompensates with a gain of -4 per step.
- * We therefore keep the constant diagonal M_ii(s_ref) in each axis's load
- * inertia (exactly discretised) and lag only the rest of (59): the cross
- * inertias, the change of M with s, the elastic, gravity and velocity terms
- * — still the paper's "forces as a disturbance" structure, now stable.
+ * reached motion (sdd by finite difference of the reached sd). Taken
+ * literally this diverges: the mechanism's reflected inertia M_ii / iR^2
+ * (~1.9e-7 kg m^2) is about four times J2, so the one-step-lagged inertial
+ * force overcompensates with a gain of about -4 per step, whatever the
+ * step; and the lagged flexure stiffness acts as a negative damping K h
+ * (~12 N s/m at 0.5 ms) against the belt's c_t iR^2 (~17 N s/m). We
+ * therefore keep each axis's own constant inertia M_ii(s_ref) and stiffness
+ * K_ii(s_ref) inside its linear model (exactly discretised), and feed only
+ * the rest of (59) — cross-axis inertia and stiffness, the change of M and
+ * K with s, velocity terms, gravity — as the disturbance, extrapolated
+ * over the step (1.5 d_k - 0.5 d_k-1). The structure is the paper's
+ * (per-axis actuator models disturbed by the manipulator's forces); the
+ * numerics are stable. In the limit h -> 0 both couplings solve the same
+ * equations, so they must agree on slow motions (tested).
  *
  * k_t default (ASSUMED, not in Table 1): the belt's axial stiffness
  * reflected to the motor, k_belt / iR^2 with k_belt = 2e5 N/m, a typical
@@ -254,7 +261,15 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
   }
   if (c == PRS_DECOUPLED) {
     for (int i = 0; i < 3; i++) {
-      rc = prs_actuator_discretise(&pl->disc[i], &act[i], M[i][i] / (act[i].iR * act[i].iR), h, err);
+      /* (60) with J2 + M_ii/iR^2 and a spring K_ii/iR^2 from th2 to ground */
+      const prs_actuator_params *a = &act[i];
+      double J2l = M[i][i] / (a->iR * a->iR), A[4][4], B[4][2];
+      prs_actuator_ss(a, J2l, A, B);
+      A[3][2] -= pl->Kref[i][i] / (a->iR * a->iR) / (a->J2 + J2l);
+      pl->disc[i].p = *a;
+      pl->disc[i].J2_load = J2l;
+      pl->disc[i].h = h;
+      rc = zoh(4, 2, &A[0][0], &B[0][0], h, &pl->disc[i].Ad[0][0], &pl->disc[i].Bd[0][0], err);
       if (rc) return rc;
     }
   } else {
@@ -327,6 +342,10 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
     prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
+    for (int i = 0; i < 3; i++) {
+      w->q_prev[i] = w->q[i];
+      w->q[i] = w->F[i] - pl->Mref_diag[i] * w->sdd[i] - pl->Kref[i][i] * s[i];
+    }
   }
   for (int i = 0; i < 3; i++) {
     w->s[i] = s[i];
@@ -370,8 +389,9 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
   }
   if (pl->coupling == PRS_DECOUPLED) {
     for (int i = 0; i < 3; i++) {
-      /* the diagonal inertia is in the axis; lag only the rest of (59) */
-      double tau = (w->F[i] - pl->Mref_diag[i] * w->sdd[i]) / pl->act[i].iR;
+      /* the axis's own inertia and stiffness are in its model; the rest of
+       * (59) is the disturbance, extrapolated over the step */
+      double tau = (1.5 * w->q[i] - 0.5 * w->q_prev[i]) / pl->act[i].iR;
       prs_actuator_step(&pl->disc[i], w->x[i], tau_m[i], tau);
     }
   } else {

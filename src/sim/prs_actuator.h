@@ -21,7 +21,9 @@
  * in either coupling of Fig. 4:
  *   PRS_DECOUPLED  as the paper: the manipulator force is a disturbance
  *                  computed by the inverse dynamics (59) of the previous
- *                  step's reached motion;
+ *                  step's reached motion (each axis keeping its own
+ *                  constant inertia and stiffness in its model, for
+ *                  stability — see actuator.c);
  *   PRS_COUPLED    the manipulator's M(s) joins the load inertia and all
  *                  forces are taken at the current state (no lag).
  *
@@ -102,7 +104,8 @@ typedef struct {
   double Mbar[3][3];           /* kg: M(s_ref) + diag(J2 iR^2) */
   double Kref[3][3];           /* N/m: prs_stiffness at s_ref */
   double Mref_diag[3];         /* kg: diagonal of M(s_ref) */
-  /* decoupled: per axis (60) with J2 + M_ii(s_ref)/iR^2, exact ZOH */
+  /* decoupled: per axis (60) with J2 + M_ii(s_ref)/iR^2 and a spring
+   * K_ii(s_ref)/iR^2 to ground, exact ZOH (see actuator.c for why) */
   prs_actuator_disc disc[3];
   /* coupled: the 12-state LTI part (dth1, w1, ds, sd), inputs (tau_m, q) */
   double Ad[12][12], Bd[12][6];
@@ -113,7 +116,8 @@ typedef struct {
   double s[3], sd[3], sdd[3]; /* reached slider motion (m, m/s, m/s^2) */
   double F[3];       /* slider force the manipulator needs (N), (59) */
   double tau_m[3];   /* motor torque applied over the last step (N m) */
-  double q[3], q_prev[3]; /* coupled: nonlinear remainder (N), last two */
+  double q[3], q_prev[3]; /* the part of the manipulator force outside the
+                           * LTI model (N), last two (held by extrapolation) */
   int have_prev;
   prs_state st;      /* manipulator workspace at (s, sd) */
 } prs_plant_ws;

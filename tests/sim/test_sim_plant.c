@@ -188,6 +188,44 @@ static void test_couplings_agree_low_frequency(void) {
   prs_profile_free(p);
 }
 
+/* up to 60 Hz, through the mechanism's resonance region: the decoupled
+ * scheme stays stable (a literal one-step lag of (59) diverges here) and
+ * still agrees with the coupled one */
+static void test_decoupled_stable_fast(void) {
+  prs_error e;
+  double amp[3] = {0.2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0};
+  prs_profile *p = prs_profile_chirp(PRS_WORKSPACE, amp, off, 1, 60, 3, 1, &e);
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  double dev[2];
+  for (int r = 0; r < 2; r++) {
+    prs_log *lg[2];
+    for (int k = 0; k < 2; k++) {
+      prs_sim_opts o;
+      prs_sim_opts_default(&o);
+      o.coupling = (prs_coupling)k;
+      o.check = 0;
+      o.h = r ? 0.1e-3 : 0.5e-3;
+      o.log_dt = 0.5e-3;
+      CHECK(prs_sim_run(&M, A, &c, p, &o, &lg[k], NULL, 0, NULL, &e) == PRS_OK, "%s", e.msg);
+    }
+    const double *a = prs_log_col(lg[0], prs_log_find(lg[0], "force_1")), *b = prs_log_col(lg[1], prs_log_find(lg[1], "force_1"));
+    double d = 0, mx = 0;
+    for (size_t q = 0; q < prs_log_rows(lg[0]); q++) {
+      d = fmax(d, fabs(a[q] - b[q]));
+      mx = fmax(mx, fabs(b[q]));
+    }
+    CHECK(mx > 1, "force %g N", mx);
+    dev[r] = d / mx;
+    fprintf(stderr, "  h = %g ms: decoupled vs coupled force, 1-60 Hz chirp: %.3g of max\n", (r ? 0.1 : 0.5), dev[r]);
+    prs_log_free(lg[0]);
+    prs_log_free(lg[1]);
+  }
+  CHECK(dev[0] < 0.1, "stable and within 10 %% at h = 0.5 ms (%g)", dev[0]);
+  CHECK(dev[1] < dev[0] / 3, "the couplings converge as h shrinks (%g -> %g)", dev[0], dev[1]);
+  prs_profile_free(p);
+}
+
 static void test_bad_input(void) {
   prs_plant pl;
   static prs_plant_ws w;
@@ -214,6 +252,7 @@ int main(void) {
   RUN(test_energy_coupled);
   RUN(test_against_rk4);
   RUN(test_couplings_agree_low_frequency);
+  RUN(test_decoupled_stable_fast);
   RUN(test_bad_input);
   return CHECK_DONE();
 }
