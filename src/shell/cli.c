@@ -328,6 +328,7 @@ static int pmain(lua_State *L) {
   if (!runargs(L, argv, script)) return lua_pushinteger(L, PRSH_EXIT_ERROR), 1;
   if (script < argc && runscript(L, argv, script) != LUA_OK) return lua_pushinteger(L, PRSH_EXIT_ERROR), 1;
   if (flags & HAS_I) {
+    if (isatty(0)) prsh_print_version();
     prsh_repl(L);
   } else if (script == argc && !(flags & (HAS_E | HAS_V))) {
     if (isatty(0)) {

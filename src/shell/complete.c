@@ -166,7 +166,10 @@ char **prsh_complete_list(lua_State *L, const char *text) {
   lua_pushcfunction(L, collect);
   lua_pushstring(L, text);
   char **out = NULL;
-  if (lua_pcall(L, 1, 1, 0) == LUA_OK && lua_istable(L, -1)) {
+  prsh_sigint_arm(1); /* an __index that loops must not freeze the prompt */
+  int st = lua_pcall(L, 1, 1, 0);
+  prsh_sigint_arm(0);
+  if (st == LUA_OK && lua_istable(L, -1)) {
     lua_Integer n = luaL_len(L, -1);
     if (n > 0) {
       out = calloc((size_t)n + 1, sizeof *out);

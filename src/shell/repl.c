@@ -100,43 +100,51 @@ static int read_chunk(lua_State *L, int *status) {
   }
 }
 
-static void print_plain(lua_State *L, int base, int n) {
-  for (int i = 0; i < n; i++) {
-    size_t l;
-    const char *s = luaL_tolstring(L, base + i, &l);
-    fwrite(s, 1, l, stdout);
-    fputc(i + 1 < n ? '\t' : '\n', stdout);
-    lua_pop(L, 1);
-  }
-}
-
-/* the n values on top of the stack, through prs.pretty.repl(...) */
-static void print_results(lua_State *L, int n) {
-  int base = lua_gettop(L) - n + 1;
+/* [-n, +0] protected, Ctrl-C armed: a __tostring that loops or fails must
+ * not take the prompt down. prs.pretty.repl when it loads, else tostring. */
+static int print_values(lua_State *L) {
+  int n = lua_gettop(L);
+  const char *s = NULL;
+  size_t l = 0;
   lua_getglobal(L, "prs");
-  int ok = 0;
   if (lua_istable(L, -1)) {
-    /* prs.pretty loads lazily and may fail: protect the lookup */
     luaL_loadstring(L, "local p = ... ; p = p.pretty ; return p and p.repl");
-    lua_pushvalue(L, -2);
+    lua_insert(L, -2);
     if (lua_pcall(L, 1, 1, 0) == LUA_OK && lua_isfunction(L, -1)) {
-      for (int i = 0; i < n; i++) lua_pushvalue(L, base + i);
-      if (lua_pcall(L, n, 1, 0) == LUA_OK && lua_type(L, -1) == LUA_TSTRING) {
-        size_t l;
-        const char *s = lua_tolstring(L, -1, &l);
-        fwrite(s, 1, l, stdout);
-        if (l && s[l - 1] != '\n') fputc('\n', stdout);
-        ok = 1;
-      } else if (lua_type(L, -1) == LUA_TSTRING) {
-        fprintf(stderr, "prsh: pretty printer failed: %s\n", lua_tostring(L, -1));
-      }
+      for (int i = 1; i <= n; i++) lua_pushvalue(L, i);
+      lua_call(L, n, 1); /* its errors are this function's */
+      s = lua_tolstring(L, -1, &l);
     }
   }
-  lua_settop(L, base - 1 + n);
-  if (!ok) {
-    print_plain(L, base, n);
+  if (!s) {
+    luaL_Buffer b;
+    luaL_buffinit(L, &b);
+    for (int i = 1; i <= n; i++) {
+      luaL_tolstring(L, i, NULL);
+      luaL_addvalue(&b);
+      if (i < n) luaL_addchar(&b, '\t');
+    }
+    luaL_pushresult(&b);
+    s = lua_tolstring(L, -1, &l);
   }
+  fwrite(s, 1, l, stdout);
+  if (!l || s[l - 1] != '\n') fputc('\n', stdout);
   fflush(stdout);
+  return 0;
+}
+
+static void print_results(lua_State *L, int n) {
+  int base = lua_gettop(L) - n + 1;
+  lua_pushcfunction(L, print_values);
+  lua_insert(L, base);
+  prsh_sigint_arm(1);
+  int st = lua_pcall(L, n, 0, 0);
+  prsh_sigint_arm(0);
+  if (st != LUA_OK) {
+    const char *msg = lua_tostring(L, -1);
+    fprintf(stderr, "prsh: cannot print the result: %s\n", msg ? msg : "(error object is not a string)");
+    fflush(stderr);
+  }
   lua_settop(L, base - 1);
 }
 

@@ -140,6 +140,13 @@ static void test_errors_and_interrupt(void) {
   CHECK(pty_expect(s, "interrupted"), "Ctrl-C stops it");
   pty_send(s, "2 + 2\r");
   CHECK(pty_expect(s, "\n4\r\n"), "and the shell is intact");
+  /* a result whose __tostring never returns: Ctrl-C, and the prompt lives */
+  pty_send(s, "setmetatable({}, {__tostring = function() io.write('printing\\n') while true do end end})\r");
+  CHECK(pty_expect(s, "printing\r\n"), "the printer runs the __tostring");
+  pty_send(s, "\x03");
+  CHECK(pty_expect(s, "interrupted"), "Ctrl-C stops the printer");
+  pty_send(s, "5 + 5\r");
+  CHECK(pty_expect(s, "\n10\r\n"), "and the shell is intact");
   /* Ctrl-C at the prompt clears the line */
   pty_send(s, "this is not lua");
   pty_send(s, "\x03");
