@@ -270,7 +270,13 @@ int prs_check_profile(const prs_model *m, const prs_limits *l, const prs_profile
       if (k.n <= max && isfinite(v.value) && v.t_worst != v.t) {
         prs_violation *o = &out[k.n - 1];
         size_t len = strlen(o->msg);
-        snprintf(o->msg + len, sizeof o->msg - len, " (worst at t = %.4f s)", v.t_worst);
+        double sc = 1;
+        const char *u = "";
+        if (kind == PRS_LIM_STROKE) sc = 1e3, u = " mm";
+        else if (kind == PRS_LIM_REVOLUTE || kind == PRS_LIM_SPH_BEND || kind == PRS_LIM_SPH_TORSION) sc = 1 / DEG, u = " deg";
+        else if (kind == PRS_LIM_VELOCITY) sc = 1e3, u = " mm/s";
+        else if (kind == PRS_LIM_ACCEL) u = " m/s^2";
+        snprintf(o->msg + len, sizeof o->msg - len, " (worst %.4g%s at t = %.4f s)", fabs(v.value) * sc, u, v.t_worst);
       }
       if (k.n <= max) out[k.n - 1].t_worst = v.t_worst;
     }
