@@ -28,12 +28,16 @@ end
 rel:plot{channels = {"motor_1", "motor_2", "motor_3", "torque_1", "torque_2", "torque_3"},
          file = prefix .. ".png", title = "Fig. 8 (simulated, " .. coupling .. "): pz = 2 mm sin(2 pi 0.5 t)"}
 
+-- ranges after the first 0.5 s: the sine starts with a velocity step, and
+-- the torque spike that costs is not what the flexures need
 local function range(c) local lo, hi = math.huge, -math.huge
-  for i = 1, #rel do local v = rel:at(i, c); lo = math.min(lo, v); hi = math.max(hi, v) end
+  for i = 1, #rel do
+    if rel:at(i, "t") >= 0.5 then local v = rel:at(i, c); lo = math.min(lo, v); hi = math.max(hi, v) end
+  end
   return lo, hi end
 for i = 1, 3 do
   local a0, a1 = range("motor_" .. i)
   local t0, t1 = range("torque_" .. i)
-  print(string.format("motor %d: angle %+.3f .. %+.3f rad, torque %+.4f .. %+.4f N m", i, a0, a1, t0, t1))
+  print(string.format("t > 0.5 s, motor %d: angle %+.3f .. %+.3f rad, torque %+.4f .. %+.4f N m", i, a0, a1, t0, t1))
 end
 print("wrote " .. prefix .. ".csv and " .. prefix .. ".png")

@@ -31,13 +31,16 @@ end
 rel:plot{channels = {"motor_1", "motor_2", "motor_3", "torque_1", "torque_2", "torque_3"},
          file = prefix .. ".png", title = "Fig. 9 (simulated, " .. coupling .. "): sliders 120 deg apart"}
 
+-- ranges after the first 0.5 s (the start is a velocity step)
 local function range(lg, c) local lo2, hi2 = math.huge, -math.huge
-  for i = 1, #lg do local v = lg:at(i, c); lo2 = math.min(lo2, v); hi2 = math.max(hi2, v) end
+  for i = 1, #lg do
+    if lg:at(i, "t") >= 0.5 then local v = lg:at(i, c); lo2 = math.min(lo2, v); hi2 = math.max(hi2, v) end
+  end
   return lo2, hi2 end
 for i = 1, 3 do
   local a0, a1 = range(rel, "motor_" .. i)
   local t0, t1 = range(rel, "torque_" .. i)
-  print(string.format("motor %d: angle %+.3f .. %+.3f rad, torque %+.4f .. %+.4f N m", i, a0, a1, t0, t1))
+  print(string.format("t > 0.5 s, motor %d: angle %+.3f .. %+.3f rad, torque %+.4f .. %+.4f N m", i, a0, a1, t0, t1))
 end
 local p0, p1 = range(L, "psi")
 local th0, th1 = range(L, "theta")
