@@ -1,0 +1,165 @@
+-- test_can_lua.lua — the Lua face of prs.can / prs.drivesim: every error
+-- names the node, the object and the cause; candump record and read back;
+-- callbacks for heartbeat loss and EMCY. Run by ctest through prsh.
+local fails, checks = 0, 0
+local function check(cond, msg)
+  checks = checks + 1
+  if not cond then
+    fails = fails + 1
+    io.stderr:write("FAILED: " .. msg .. "\n")
+  end
+end
+local function err_of(f, ...)
+  local ok, e = pcall(f, ...)
+  return (not ok) and tostring(e) or nil
+end
+local function has(e, ...)
+  if not e then return false end
+  for _, s in ipairs({...}) do if not e:find(s, 1, true) then return false end end
+  return true
+end
+
+local bus = prs.can.open("virtual")
+local log = os.tmpname()
+bus:record(log)
+local sim = prs.drivesim.attach(bus, {nodes = {1, 2, 3}})
+local found = bus:scan()
+check(#found == 3 and found[2].node == 2 and found[2].device_type == 0x00020192 and found[2].name == "prsh drivesim axis 2", "scan")
+
+-- SDO errors: node, object, cause
+local e = err_of(bus.sdo_read, bus, 9, 0x1000, 0)
+check(has(e, "node 9", "0x1000:00", "no answer"), "timeout message: " .. tostring(e))
+e = err_of(bus.sdo_read, bus, 1, 0x2345, 0)
+check(has(e, "node 1", "0x2345:00", "0x06020000", "does not exist"), "abort message: " .. tostring(e))
+e = err_of(bus.sdo_write, bus, 1, 0x6041, 0, 0, "u16")
+check(has(e, "node 1", "0x6041:00", "read-only"), "read-only: " .. tostring(e))
+e = err_of(bus.sdo_write, bus, 1, 0x6060, 0, 300, "i8")
+check(has(e, "300", "i8"), "range: " .. tostring(e))
+e = err_of(bus.sdo_write, bus, 1, 0x6060, 0, 9)
+check(has(e, "type is required"), "type required: " .. tostring(e))
+e = err_of(bus.sdo_read, bus, 200, 0x1000, 0)
+check(has(e, "node 200"), "bad node: " .. tostring(e))
+e = err_of(bus.nmt, bus, 1, "go")
+check(has(e, "unknown command 'go'"), "nmt: " .. tostring(e))
+e = err_of(prs.can.open, "socketcan:prsnocan0")
+check(has(e, "socketcan:prsnocan0"), "socketcan: " .. tostring(e))
+e = err_of(prs.can.open, "bogus")
+check(has(e, "bogus", "virtual"), "spec: " .. tostring(e))
+e = err_of(prs.drivesim.attach, bus, {nodes = {1}, colour = "red"})
+check(has(e, "unknown option 'colour'"), "attach option: " .. tostring(e))
+e = err_of(prs.drivesim.attach, bus, {nodes = {1, 1}})
+check(has(e, "given twice"), "duplicate node: " .. tostring(e))
+
+-- typed reads
+check(bus:sdo_read(1, 0x1008, 0, "str") == "prsh drivesim axis 1", "string read")
+check(bus:sdo_read(1, 0x6041, 0) & 0x4F == 0x40, "statusword")
+bus:sdo_write(1, 0x607C, 0, -5, "i32")
+check(bus:sdo_read(1, 0x607C, 0, "i32") == -5, "signed round trip")
+
+-- the drive object
+local d = bus:drive(1)
+d:mode("csv")
+check(select(2, d:mode()) == 9, "mode csv")
+d:mode("csv") -- the current mode succeeds
+d:to("operation_enabled")
+check(d:state() == "operation_enabled", "enabled")
+e = err_of(d.to, d, "fault")
+check(has(e, "node 1", "cannot be commanded"), "to fault: " .. tostring(e))
+e = err_of(d.mode, d, "xyz")
+check(has(e, "unknown mode 'xyz'"), "mode name: " .. tostring(e))
+e = err_of(d.home, d, {methd = 37})
+check(has(e, "unknown option 'methd'"), "home option: " .. tostring(e))
+d:home{method = 37}
+check(bus:sdo_read(1, 0x6064, 0, "i32") == 0, "homed at 0")
+
+-- EMCY: callback, history, fault reset
+local events = {}
+bus:on(function(ev) events[#events + 1] = ev end)
+sim:inject(1, "emcy", 0x2310)
+bus:process()
+local h = bus:emcy(1)
+check(#h >= 1 and h[1].code == 0x2310 and h[1].text == "overcurrent", "emcy history")
+local sawemcy = false
+for _, ev in ipairs(events) do sawemcy = sawemcy or (ev.event == "emcy" and ev.code == 0x2310) end
+check(sawemcy, "emcy callback")
+check(d:state() == "fault", "fault state")
+check(bus:error_field(1)[1].code == 0x2310, "0x1003")
+d:fault_reset()
+check(d:state() == "switch_on_disabled", "reset")
+sim:inject(1, "stuck_fault", 0x4210)
+e = err_of(d.fault_reset, d)
+check(has(e, "drive:fault_reset", "node 1", "did not clear", "0x4210", "overtemperature"), "stuck: " .. tostring(e))
+sim:inject(1, "clear")
+d:fault_reset()
+
+-- heartbeat loss through the callback
+local lost
+bus:sdo_write(2, 0x1017, 0, 20, "u16")
+bus:heartbeat(2, 0.06, function(ev) lost = ev end)
+bus:sleep(0.1)
+check(lost == nil and bus:alive(2), "alive")
+sim:inject(2, "no_heartbeat")
+bus:sleep(0.1)
+check(lost and lost.event == "heartbeat_lost" and lost.node == 2, "heartbeat lost callback")
+sim:inject(2, "no_sdo")
+e = err_of(bus.sdo_read, bus, 2, 0x6041, 0)
+check(has(e, "node 2", "0x6041:00", "no answer"), "no_sdo: " .. tostring(e))
+sim:inject(2, "clear")
+e = err_of(sim.inject, sim, 7, "silent")
+check(has(e, "node id 7"), "inject unknown node: " .. tostring(e))
+e = err_of(sim.inject, sim, 1, "explode")
+check(has(e, "unknown fault 'explode'"), "inject unknown fault: " .. tostring(e))
+
+-- PDO through Lua
+bus:pdo_map(3, "rpdo", 1, {{0x6040, 0, "u16"}, {0x60FF, 0, "i32"}})
+bus:pdo_map(3, "tpdo", 1, {{0x6041, 0, "u16"}, {0x6064, 0, "i32"}})
+e = err_of(bus.pdo_map, bus, 3, "tpdo", 2, {{0x1000, 0, "u32"}})
+check(has(e, "node 3", "TPDO2 remap", "0x06040041"), "unmappable: " .. tostring(e))
+e = err_of(bus.pdo_write, bus, 3, 2, {1})
+check(has(e, "not mapped"), "unmapped write: " .. tostring(e))
+local d3 = bus:drive(3)
+d3:mode("csv")
+d3:to("operation_enabled")
+bus:nmt(3, "start")
+for _ = 1, 10 do
+  bus:pdo_write(3, 1, {0x0F, 1000})
+  bus:sync()
+  bus:sleep(0.005)
+end
+local v, n = bus:pdo_read(3, 1)
+check(n == 10 and prs.can.state(v[1]) == "operation_enabled", "tpdo stream")
+e = err_of(bus.pdo_write, bus, 3, 1, {0x0F, "fast"})
+check(has(e, "must be a number"), "pdo value type: " .. tostring(e))
+e = err_of(bus.pdo_write, bus, 3, 1, {0x1FFFF, 0})
+check(has(e, "0x6040:00", "does not fit"), "pdo range: " .. tostring(e))
+
+-- candump: what was recorded reads back, and the frames are the protocol's
+bus:record(nil)
+local frames = prs.can.candump_read(log)
+check(#frames > 100, "recorded " .. #frames)
+local boot, sync, sdo = 0, 0, 0
+for _, f in ipairs(frames) do
+  if f.id >= 0x701 and f.id <= 0x703 and f.data == "\0" then boot = boot + 1 end
+  if f.id == 0x080 and #f.data == 0 then sync = sync + 1 end
+  if f.id == 0x601 and f.data:byte(1) == 0x40 and f.data:byte(2) == 0x00 and f.data:byte(3) == 0x10 then sdo = sdo + 1 end
+end
+check(boot == 3, "boot-ups in the log: " .. boot)
+check(sync == 10, "SYNCs in the log: " .. sync)
+check(sdo >= 1, "scan request of node 1 in the log")
+local bad = os.tmpname()
+local f = io.open(bad, "w")
+f:write("(1.000000) vcan0 601#40\n(2.0) vcan0 60G#00\n")
+f:close()
+e = err_of(prs.can.candump_read, bad)
+check(has(e, bad .. ":2", "'G'"), "bad candump: " .. tostring(e))
+os.remove(bad)
+os.remove(log)
+check(prs.can.frame("123#DEADBEEF").data == "\xDE\xAD\xBE\xEF", "frame text")
+check(prs.can.abort_text(0x06020000) == "object does not exist in the object dictionary", "abort text")
+
+sim:detach()
+bus:close()
+e = err_of(bus.sdo_read, bus, 1, 0x1000, 0)
+check(has(e, "closed"), "closed bus: " .. tostring(e))
+io.stderr:write(string.format("%d checks, %d failed\n", checks, fails))
+if fails > 0 then os.exit(1) end
