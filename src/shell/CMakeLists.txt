@@ -15,6 +15,13 @@ target_compile_definitions(prsh_shell PRIVATE
 
 add_executable(prsh main.c)
 target_link_libraries(prsh PRIVATE prsh_shell)
+# Start-up: resolving libstdc++.so's symbols was 40% of `prsh -e ''` (4.2M
+# -> 2.4M instructions under callgrind); the core only needs a little of it
+# (Eigen), so link it statically. Not with the sanitizers, which interpose
+# operator new/delete in the shared one.
+if(NOT PRSH_SANITIZE)
+  target_link_options(prsh PRIVATE -static-libstdc++ -static-libgcc)
+endif()
 
 install(TARGETS prsh RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY ${PRSH_LUA_SRC_DIR}/ DESTINATION ${CMAKE_INSTALL_DATADIR}/prsh/lua
