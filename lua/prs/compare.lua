@@ -102,6 +102,15 @@ local function tostring_result(r)
       c.fit_raw == c.fit_raw and string.format("%9.2f", c.fit_raw) or "        -",
       c.delay * 1e3, c.corr, c.distinct, c.verdict)
   end
+  for _, c in ipairs(r.channels) do
+    if c.verdict == "ambiguous" and c.corr >= M.CORR_MIN then
+      out[#out + 1] = string.format("  %s: a delay of %+.3f ms fits almost as well (corr %.5f vs %.5f)", c.channel,
+        c.rival_delay * 1e3, c.second, c.corr)
+    elseif c.verdict == "edge" then
+      out[#out + 1] = string.format("  %s: the peak is on the edge of max_lag = %g ms: raise max_lag", c.channel,
+        r.max_lag * 1e3)
+    end
+  end
   return table.concat(out, "\n")
 end
 
@@ -137,7 +146,7 @@ function M.compare(sim, meas, opts)
     local raw = prs.log.score(ym, ys)
     local c = {
       channel = ch, unit = meas:unit(ch), delay = d.delay, corr = d.corr, distinct = d.distinct,
-      confidence = d.confidence, second = d.second, at_edge = d.at_edge,
+      confidence = d.confidence, second = d.second, rival_delay = d.rival_delay, at_edge = d.at_edge,
       rms_raw = raw.rms, max_raw = raw.max, fit_raw = raw.fit,
       rms = raw.rms, max = raw.max, fit = raw.fit, n = raw.n,
     }

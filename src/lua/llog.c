@@ -299,6 +299,7 @@ static int l_slice(lua_State *L) {
 
 static int l_resample(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
+  lua_settop(L, 4); /* checkvector may push a copy: keep the arguments where they are */
   char err[256] = "";
   if (lua_isnumber(L, 2)) {
     double dt = lua_tonumber(L, 2);
@@ -647,6 +648,7 @@ static int l_index(lua_State *L) {
 /* ---- numerical kernels for prs.compare ---- */
 
 static int l_delay(lua_State *L) {
+  lua_settop(L, 4);
   size_t nx, ny;
   const double *x = checkvector(L, 1, &nx, "x");
   const double *y = checkvector(L, 2, &ny, "y");
@@ -675,12 +677,15 @@ static int l_delay(lua_State *L) {
   lua_setfield(L, -2, "lag");
   lua_pushboolean(L, d.at_edge);
   lua_setfield(L, -2, "at_edge");
+  lua_pushnumber(L, d.rival_delay);
+  lua_setfield(L, -2, "rival_delay");
   lua_pushnumber(L, kl * dt);
   lua_setfield(L, -2, "max_lag");
   return 1;
 }
 
 static int l_score(lua_State *L) {
+  lua_settop(L, 2);
   size_t ny, nh;
   const double *y = checkvector(L, 1, &ny, "y");
   const double *yh = checkvector(L, 2, &nh, "yhat");
@@ -740,7 +745,7 @@ static const prs_lua_fn log_fns[] = {
     {"delay", l_delay, "prs.log.delay(x, y, dt [, max_lag]) -> {delay, corr, distinct, confidence, ...}",
      "Delay (s) of y relative to x (y(t) ~ x(t - delay)) by normalised cross-correlation over +-max_lag s (default "
      "min(1 s, a quarter of the span)), parabolic sub-sample peak. corr = peak correlation, second = best rival "
-     "(highest local maximum outside the peak's lobe), distinct = 1 - (1 - corr^2)/(1 - second^2) (0 = another lag "
+     "(highest other local maximum, at rival_delay), distinct = 1 - (1 - corr^2)/(1 - second^2) (0 = another lag "
      "fits as well: ambiguous), confidence = corr*distinct, at_edge = peak on the window's edge."},
     {"score", l_score, "prs.log.score(y, yhat) -> {rms, max, fit, n}",
      "RMS and max of y - yhat and the NRMSE fit % 100(1 - |y - yhat|/|y - mean y|); NaN pairs skipped."},

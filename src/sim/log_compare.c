@@ -11,8 +11,8 @@
  * is not penalised toward zero and the peak value is a true correlation
  * coefficient in -1..1. A peak alone cannot tell "zero delay" from "no
  * relation": white noise against other noise also has a largest value
- * somewhere. So the result also carries the best rival: the highest local
- * maximum outside the peak's main lobe. distinct compares the variance left
+ * somewhere. So the result also carries the best rival: the highest other
+ * local maximum of the correlation. distinct compares the variance left
  * unexplained at the peak (1 - r^2) with that at the rival; a real delay
  * stands out (distinct near 1), noise and the equal periodic peaks of a
  * pure sine do not (distinct near 0). */
@@ -100,21 +100,19 @@ int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, in
     if (frac > 0.5) frac = 0.5;
     if (frac < -0.5) frac = -0.5;
   }
-  /* The main lobe: where r stays above half the peak. Ripples of the
-   * correlation of noisy signals stay inside it, so they never pass for a
-   * competing lag; what is left outside are other local maxima (the edges of
-   * the window count when r still rises toward them). */
-  int lo = p, hi = p;
-  if (r[p] > 0) {
-    while (lo > 0 && r[lo - 1] > 0.5 * r[p]) lo--;
-    while (hi < nl - 1 && r[hi + 1] > 0.5 * r[p]) hi++;
-  }
+  /* The best rival: the highest other local maximum (the edges of the
+   * window count when r still rises toward them). Every one counts, also
+   * those close to the peak: the periodic fine structure of a sampled
+   * control signal (a 5 ms staircase in a torque) makes lags 5 ms apart fit
+   * almost equally well, and a verdict of "ok" would then be a lie. */
   double second = -1;
+  int rival = p;
   for (int i = 0; i < nl; i++) {
-    if (i >= lo && i <= hi) continue;
+    if (i == p) continue;
     int peak = (i == 0 || r[i] >= r[i - 1]) && (i == nl - 1 || r[i] >= r[i + 1]);
-    if (peak && r[i] > second) second = r[i];
+    if (peak && r[i] > second) second = r[i], rival = i;
   }
+  out->rival_delay = (double)(rival - K) * dt;
   out->lag = p - K;
   out->delay = ((double)(p - K) + frac) * dt;
   out->corr = r[p];

@@ -96,11 +96,12 @@ int prs_fit_score(const double *y, const double *yhat, size_t n, prs_fit *out);
 typedef struct {
   double delay;    /* s, with sub-sample parabolic interpolation of the peak */
   double corr;     /* normalised correlation at the peak, -1..1 */
-  double second;   /* best rival: highest local maximum outside the main lobe (r > corr/2) */
+  double second;   /* best rival: the highest other local maximum of the correlation */
   double distinct; /* 1 - (1 - corr^2) / (1 - max(second, 0)^2), 0..1: 0 = ambiguous */
   double confidence; /* max(corr, 0) * distinct, 0..1 */
   int lag;         /* integer lag of the peak, samples */
   int at_edge;     /* peak on the edge of the lag window: true delay may be larger */
+  double rival_delay; /* s, the lag of that rival (= delay when there is none) */
 } prs_delay;
 int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, int max_lag, prs_delay *out);
 

@@ -64,6 +64,17 @@ describe("prs.compare", function()
     assert.matches("not aligned", r.note, 1, true)
   end)
 
+  it("takes plain tables in prs.log.delay and prs.log.score", function()
+    local x, y = {}, {}
+    for k = 1, 400 do x[k] = ms(k * 1e-3) y[k] = ms(k * 1e-3 - 0.005) end
+    local d = prs.log.delay(x, y, 1e-3, 0.05)
+    assert.near(0.005, d.delay, 1e-4)
+    assert.near(0.05, d.max_lag, 1e-12)
+    local sc = prs.log.score({ 1, 2, 3, 4 }, { 1, 2, 3, 5 })
+    assert.are.equal(0.5, sc.rms)
+    assert.are.equal(1, sc.max)
+  end)
+
   it("shifts by a given delay", function()
     local sim = log_of(1e-3, 3000, 0, function(t) return ms(t), 0 end)
     local meas = log_of(1e-3, 3000, 0, function(t) return ms(t - 0.01), 0 end)

@@ -142,11 +142,42 @@ static void test_ambiguous_and_edge(void) {
   free(y);
 }
 
+/* A slow sine with small noise: a broad peak, still found to a fraction of
+ * a sample and trusted. The same sine with a 5 ms sawtooth ripple (the
+ * staircase of a 5 ms position loop) has rival lags 5 ms apart: whatever
+ * lag wins, a wrong one must not be reported as trustworthy. */
+static void test_slow_and_ripple(void) {
+  size_t n = 2000;
+  double dt = 2e-3, delay = 0.0123;
+  double *x = malloc(sizeof(double) * n), *y = malloc(sizeof(double) * n);
+  for (size_t i = 0; i < n; i++) {
+    double t = (double)i * dt;
+    x[i] = 2.5 * sin(M_PI * t) + 0.01 * uniform();
+    y[i] = 2.4 * sin(M_PI * (t - delay)) + 0.01 * uniform();
+  }
+  prs_delay d;
+  prs_delay_estimate(x, y, n, dt, 500, &d);
+  CHECK(fabs(d.delay - delay) < 0.25 * dt && d.confidence > 0.9, "slow sine: delay %.4f ms conf %g distinct %g",
+        d.delay * 1e3, d.confidence, d.distinct);
+  for (size_t i = 0; i < n; i++) {
+    double t = (double)i * dt, u = t - delay;
+    x[i] = sin(M_PI * t) + 0.2 * (fmod(t, 0.005) / 0.005 - 0.5);
+    y[i] = sin(M_PI * u) + 0.2 * (fmod(u + 1, 0.005) / 0.005 - 0.5);
+  }
+  prs_delay_estimate(x, y, n, dt, 500, &d);
+  int right = fabs(d.delay - delay) < 0.5 * dt;
+  CHECK(right || d.distinct < 0.2, "ripple: delay %.4f ms reported with distinct %g (rival at %.4f ms)", d.delay * 1e3,
+        d.distinct, d.rival_delay * 1e3);
+  free(x);
+  free(y);
+}
+
 int main(void) {
   RUN(test_known_delay);
   RUN(test_identical);
   RUN(test_fit_analytic);
   RUN(test_unrelated_noise);
   RUN(test_ambiguous_and_edge);
+  RUN(test_slow_and_ripple);
   return CHECK_DONE();
 }
