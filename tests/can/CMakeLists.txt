@@ -11,3 +11,8 @@ if(TARGET prsh)
   add_test(NAME can_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_can_lua.lua)
   add_test(NAME can_demo COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/can_demo.lua)
 endif()
+# the SocketCAN program: full mode runs in the qemu VM (tests/vm) on vcan0;
+# here only the "interface missing" mode can run.
+add_executable(test_socketcan test_socketcan.c)
+target_link_libraries(test_socketcan PRIVATE prs_can)
+add_test(NAME can_socketcan_missing COMMAND test_socketcan --missing prsnocan0)
