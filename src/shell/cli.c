@@ -84,9 +84,10 @@ static void print_short(const char *msg) {
     int l = e ? (int)(e - p) : (int)strlen(p);
     const char *f = p;
     while (*f == '\t' || *f == ' ') f++, l--;
-    int repl = !strncmp(f, "[C]: in ?", 9) || (l >= 13 && !strncmp(f + l - 13, "in main chunk", 13)) ||
-               !strncmp(f, "(...tail calls...)", 18) ||
-               (!strncmp(f, "[C]: in function 'error'", 24)) || (!strncmp(f, "[C]: in function 'assert'", 25));
+    /* a frame worth showing is a Lua function's: C frames and the typed
+     * line itself only repeat what the message says */
+    int repl = !strncmp(f, "[C]:", 4) || (l >= 13 && !strncmp(f + l - 13, "in main chunk", 13)) ||
+               !strncmp(f, "(...tail calls...)", 18);
     if (!repl) useful = 1;
     if (n < 12) {
       frames[n] = f;

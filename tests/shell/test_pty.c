@@ -127,6 +127,9 @@ static void test_errors_and_interrupt(void) {
   pty_send(s, "function g() error('deep') end; local function h() g() end; h()\r");
   CHECK(pty_expect(s, "stdin:1: deep"), "message");
   CHECK(pty_expect(s, "in function 'g'"), "short traceback through the functions");
+  pty_send(s, "prs.model():ik{pz = 1}\r");
+  CHECK(pty_expect(s, "unreachable"), "a binding's error message");
+  CHECK(!strstr(pty_rest(s, 100), "stack traceback"), "no traceback that only repeats the message");
   pty_send(s, "x = = 1\r");
   CHECK(pty_expect(s, "unexpected symbol"), "syntax error reported");
   pty_send(s, "nosuch.field\r");
