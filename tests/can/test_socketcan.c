@@ -109,6 +109,11 @@ static void test_send_receive(void) {
   CHECK((uint64_t)eagain == a->stats.tx_dropped, "ENOBUFS %d, counted %llu", eagain, (unsigned long long)a->stats.tx_dropped);
   int got = 0;
   while (recv_wait(b, &g, 0.2) == 1) got++;
+  /* the kernel reports its drop count (SO_RXQ_OVFL) on the frames queued after
+   * the drops: one more frame carries the total */
+  f.id = 0x556;
+  if (prs_can_send(a, &f, &e) == 0) sent++;
+  while (recv_wait(b, &g, 0.2) == 1) got++;
   fprintf(stderr, "  flood: %d sent, %d ENOBUFS, %d received, %llu dropped by the kernel (SO_RXQ_OVFL)\n", sent, eagain, got,
           (unsigned long long)b->stats.rx_dropped);
   CHECK((uint64_t)got + b->stats.rx_dropped == (uint64_t)sent, "unaccounted frames: sent %d, got %d, dropped %llu", sent, got,
