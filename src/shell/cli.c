@@ -100,7 +100,7 @@ static void print_short(const char *msg) {
   if (!useful) return;
   fprintf(stderr, "stack traceback:\n");
   for (int i = 0; i < n; i++) {
-    if (!strncmp(frames[i], "[C]: in ?", 9)) continue;
+    if (!strncmp(frames[i], "[C]: in ?", 9) || !strncmp(frames[i], "(...tail calls...)", 18)) continue;
     fprintf(stderr, "  %.*s\n", lens[i], frames[i]);
   }
   if (more) fprintf(stderr, "  ... (%d more)\n", more);

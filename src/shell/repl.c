@@ -156,11 +156,13 @@ void prsh_repl(lua_State *L) {
     int r = read_chunk(L, &status);
     if (r == 0) break;
     if (r < 0) continue; /* Ctrl-C at the prompt: start over */
+    prsh_sigint_stopped();
     if (status == LUA_OK) status = prsh_docall(L, 0, LUA_MULTRET);
     if (status == LUA_OK) {
       int n = lua_gettop(L) - top;
       if (n > 0) print_results(L, n);
     } else {
+      if (prsh_sigint_stopped() && isatty(0)) fputc('\n', stderr); /* after the terminal's ^C */
       prsh_report(L, status, 1);
     }
     lua_settop(L, top);

@@ -19,13 +19,14 @@
 #include <unistd.h>
 
 static lua_State *volatile g_L;
-static volatile sig_atomic_t g_running, g_pending, g_prompt_hit;
+static volatile sig_atomic_t g_running, g_pending, g_prompt_hit, g_stopped;
 static int g_pipe[2] = {-1, -1};
 
 static void stop_hook(lua_State *L, lua_Debug *ar) {
   (void)ar;
   lua_sethook(L, NULL, 0, 0);
   g_pending = 0;
+  g_stopped = 1;
   luaL_error(L, "interrupted");
 }
 
@@ -94,4 +95,10 @@ int prsh_sigint_take(void) {
   int hit = g_prompt_hit;
   g_prompt_hit = 0;
   return hit;
+}
+
+int prsh_sigint_stopped(void) {
+  int s = g_stopped;
+  g_stopped = 0;
+  return s;
 }
