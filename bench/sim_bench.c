@@ -27,6 +27,14 @@ static double now(void) {
   return t.tv_sec + 1e-9 * t.tv_nsec;
 }
 
+/* CPU time of this process: on a shared, loaded machine the wall clock
+ * also counts other people's processes; both are reported */
+static double cpu(void) {
+  struct timespec t;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
 static int cmp(const void *a, const void *b) {
   double x = *(const double *)a, y = *(const double *)b;
   return x < y ? -1 : x > y;
@@ -37,27 +45,28 @@ static double median(double *t, int n) {
   return t[n / 2];
 }
 
-static void run_fig8(const char *name, prs_coupling c, int check, const prs_profile *p) {
+static void run_fig8(const char *name, prs_coupling c, int check, double log_dt, const prs_profile *p) {
   prs_sim_opts o;
   prs_sim_opts_default(&o);
   o.coupling = c;
   o.check = check;
-  double t[RUNS];
+  o.log_dt = log_dt;
+  double t[RUNS], tc[RUNS];
   prs_error e;
   for (int r = -1; r < RUNS; r++) {
     prs_log *lg;
-    double t0 = now();
+    double t0 = now(), c0 = cpu();
     if (prs_sim_run(&M, A, &C, p, &o, &lg, NULL, 0, NULL, &e)) {
       fprintf(stderr, "sim_bench: %s\n", e.msg);
       exit(1);
     }
-    double dt = now() - t0;
+    double dt = now() - t0, dc = cpu() - c0;
     prs_log_free(lg);
-    if (r >= 0) t[r] = dt;
+    if (r >= 0) t[r] = dt, tc[r] = dc;
   }
-  double med = median(t, RUNS), simt = prs_profile_duration(p);
-  printf("%-34s %8.2f ms per run  %7.0fx real time  %6.2f us/step\n", name, med * 1e3, simt / med,
-         med / (simt / o.h) * 1e6);
+  double med = median(t, RUNS), medc = median(tc, RUNS), simt = prs_profile_duration(p);
+  printf("%-30s wall %7.2f ms = %5.0fx real time | cpu %7.2f ms = %5.0fx | %5.2f us/step (cpu)\n", name, med * 1e3,
+         simt / med, medc * 1e3, simt / medc, medc / (simt / o.h) * 1e6);
 }
 
 int main(int argc, char **argv) {
@@ -71,9 +80,10 @@ int main(int argc, char **argv) {
   double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
   prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 4.0, &e);
   printf("sim_bench: Fig. 8 (4 s simulated, h = 0.5 ms, log every step, 37 columns), median of %d runs\n", RUNS);
-  if (strstr("fig8 coupled", filter)) run_fig8("fig8 coupled (no pre-run check)", PRS_COUPLED, 0, p);
-  if (strstr("fig8 decoupled", filter)) run_fig8("fig8 decoupled (no pre-run check)", PRS_DECOUPLED, 0, p);
-  if (strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled (with pre-run check)", PRS_COUPLED, 1, p);
+  if (strstr("fig8 coupled", filter) && !strstr(filter, "checked")) run_fig8("fig8 coupled", PRS_COUPLED, 0, 0, p);
+  if (strstr("fig8 decoupled", filter)) run_fig8("fig8 decoupled", PRS_DECOUPLED, 0, 0, p);
+  if (strstr("fig8 coupled log1ms", filter)) run_fig8("fig8 coupled, log every 1 ms", PRS_COUPLED, 0, 1e-3, p);
+  if (strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled + pre-run check", PRS_COUPLED, 1, 0, p);
   if (strstr("check", filter)) {
     prs_limits l;
     prs_limits_default(&l);
