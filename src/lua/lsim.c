@@ -12,6 +12,7 @@
  * m:check reaches the prs_model inside the "prs.model" userdata, which
  * lmodel.c lays out with the prs_model as its first member. */
 #include "llog.h"
+#include "prs_interrupt.h"
 #include "prs_lua.h"
 #include "prs_sim.h"
 
@@ -670,6 +671,9 @@ static void stamp_date(prs_log *lg) {
   if (gmtime_r(&now, &tm) && strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm)) prs_log_set_meta(lg, "date", buf);
 }
 
+/* Ctrl-C: prsh counts interrupts; a run stops when the count moves */
+static int interrupted(void *ud) { return prs_interrupt_count() != *(unsigned long *)ud; }
+
 /* prs.sim.run(m, profile [, opts]) -> log */
 static int l_run(lua_State *L) {
   const char *fn = "prs.sim.run";
@@ -681,6 +685,9 @@ static int l_run(lua_State *L) {
   prs_error e;
   prs_violation v[MAXV];
   int nv = 0;
+  unsigned long seen = prs_interrupt_count();
+  s.o.cancel = interrupted;
+  s.o.cancel_ud = &seen;
   prs_profile_ref(p); /* a Lua callback could drop the last Lua reference */
   prs_status rc = prs_sim_run(m, s.act, &s.c, p, &s.o, &lg, v, MAXV, &nv, &e);
   prs_profile_free(p);
@@ -747,6 +754,9 @@ static int l_bandwidth(lua_State *L) {
     return luaL_error(L, "%s: method must be 'linear' or 'sweep'", fn);
   double bw[3], g0[3];
   prs_error e;
+  unsigned long seen = prs_interrupt_count();
+  s.o.cancel = interrupted;
+  s.o.cancel_ud = &seen;
   prs_status rc = !strcmp(method, "linear") ? prs_bandwidth_linear(m, s.act, &s.c, pose, s.o.h, bw, g0, &e)
                                             : prs_bandwidth_sweep(m, s.act, &s.c, pose, &s.o, amp, bw, g0, &e);
   if (rc) return raise(L, fn, &e);

@@ -45,6 +45,10 @@ typedef struct {
   unsigned long long seed;
   double current_noise;  /* A rms, added to the logged (measured) current */
   double encoder_counts; /* counts per motor turn quantising th1 (0 = ideal) */
+  /* polled at every position sample; nonzero stops the run with an error
+   * naming the time (Ctrl-C at the prompt). NULL = never. */
+  int (*cancel)(void *ud);
+  void *cancel_ud;
 } prs_sim_opts;
 
 void prs_sim_opts_default(prs_sim_opts *o);

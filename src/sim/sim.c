@@ -204,6 +204,10 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       th_meas[i] = q_enc > 0 ? q_enc * floor(th / q_enc + 0.5) : th;
     }
     if (k % n_pos == 0) {
+      if (o->cancel && o->cancel(o->cancel_ud)) {
+        rc = prs_fail(err, PRS_EINVAL, "interrupted at t = %.6f s of %.6g s", t, t_end);
+        goto fail;
+      }
       if ((rc = command(m, p, t, s_cmd, pose_cmd, &st_cmd, err))) goto fail;
       for (int i = 0; i < 3; i++) {
         double iR = act[i].iR;

@@ -150,6 +150,26 @@ static void test_holds(void) {
   prs_profile_free(p);
 }
 
+static int cancel_after(void *ud) { return --*(int *)ud < 0; }
+
+/* a cancel request stops the run at the next position sample, named */
+static void test_cancel(void) {
+  prs_error e;
+  double amp[3] = {1e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {1, 1, 1};
+  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 10, &e);
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  prs_sim_opts o;
+  prs_sim_opts_default(&o);
+  int left = 100; /* 100 position samples = 0.5 s */
+  o.cancel = cancel_after;
+  o.cancel_ud = &left;
+  prs_log *lg = (prs_log *)1;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINVAL, "cancelled");
+  CHECK(lg == NULL && strstr(e.msg, "interrupted at t = 0.500000 s"), "%s", e.msg);
+  prs_profile_free(p);
+}
+
 int main(void) {
   prs_params pp;
   prs_params_default(&pp);
@@ -161,5 +181,6 @@ int main(void) {
   RUN(test_ratio);
   RUN(test_sampling_instants);
   RUN(test_holds);
+  RUN(test_cancel);
   return CHECK_DONE();
 }
