@@ -184,6 +184,12 @@ local function render(logs, panels, opts, x, extra)
     end
     local title = opts.title
     if #panels > 1 then
+      -- fixed margins, so that the time axes of the stacked panels line up
+      -- whatever the widths of tick labels and legends
+      if kind ~= "text" then
+        lines[#lines + 1] = "set lmargin at screen 0.09"
+        lines[#lines + 1] = "set rmargin at screen 0.76"
+      end
       lines[#lines + 1] = string.format("set multiplot layout %d,1 title %s", #panels, gq(title or ""))
     elseif title then
       lines[#lines + 1] = "set title " .. gq(title)

@@ -615,11 +615,18 @@ static int l_tostring(lua_State *L) {
   if (nm) {
     luaL_addstring(&b, "\n  meta:");
     width = 8;
+    int lines = 1;
     for (size_t k = 0; k < nm; k++) {
       snprintf(buf, sizeof buf, " %s", prs_log_meta_key(log, k));
       if (width + strlen(buf) > 78) {
+        if (lines == 4) { /* one screen: the rest is a pairs(log.meta) away */
+          snprintf(buf, sizeof buf, "\n    ... and %zu more (pairs(log.meta))", nm - k);
+          luaL_addstring(&b, buf);
+          break;
+        }
         luaL_addstring(&b, "\n   ");
         width = 3;
+        lines++;
       }
       luaL_addstring(&b, buf);
       width += strlen(buf);
