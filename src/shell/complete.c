@@ -105,7 +105,11 @@ static void add_members(lua_State *L, int v, int set, const char *partial, int c
   int idx = lua_getfield(L, mt, "__index");
   if (idx == LUA_TTABLE) add_members(L, lua_gettop(L), set, partial, colon, depth + 1);
   else if (idx == LUA_TFUNCTION && lua_type(L, v) != LUA_TTABLE) add_keys(L, mt, set, partial, colon);
-  if (lua_getfield(L, mt, "methods") == LUA_TTABLE) add_keys(L, lua_gettop(L), set, partial, colon);
+  if (lua_getfield(L, mt, "methods") == LUA_TTABLE) {
+    add_keys(L, lua_gettop(L), set, partial, colon);
+    lua_pushnil(L); /* the methods table itself is not a field of the object */
+    lua_setfield(L, set, "methods");
+  }
   lua_settop(L, mt - 1);
 }
 
