@@ -31,7 +31,19 @@ local function verdict(d)
 end
 M.verdict = verdict
 
-local function fail(fmt, ...) error("prs.compare: " .. string.format(fmt, ...), 3) end
+-- Errors point at the user's line: the first caller outside this file
+-- (and outside C, such as log:compare).
+local HERE = debug.getinfo(1, "S").source
+local function fail(fmt, ...)
+  local level = 2
+  while true do
+    local info = debug.getinfo(level, "S")
+    if not info then level = 1 break end
+    if info.source ~= HERE and info.what ~= "C" then break end
+    level = level + 1
+  end
+  error("prs.compare: " .. string.format(fmt, ...), level)
+end
 
 local function channels_of(sim, meas, opts)
   local list = opts.channels
