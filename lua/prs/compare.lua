@@ -62,6 +62,11 @@ local function channels_of(sim, meas, opts)
     if n == "t" then fail("channels[%d]: t is the time base, not a channel", i) end
     if not sim:has(n) then fail("channel %q is not in the first (simulated) log", n) end
     if not meas:has(n) then fail("channel %q is not in the second (measured) log", n) end
+    -- rad against deg would score nonsense; an empty unit (a foreign CSV) is not a claim
+    local us, um = sim:unit(n), meas:unit(n)
+    if us ~= "" and um ~= "" and us ~= um then
+      fail("channel %q has unit %q in the simulated log and %q in the measured one; convert first", n, us, um)
+    end
   end
   return list
 end
@@ -157,7 +162,7 @@ function M.compare(sim, meas, opts)
     local d = prs.log.delay(ys, ym, dt, max_lag)
     local raw = prs.log.score(ym, ys)
     local c = {
-      channel = ch, unit = meas:unit(ch), delay = d.delay, corr = d.corr, distinct = d.distinct,
+      channel = ch, unit = meas:unit(ch) ~= "" and meas:unit(ch) or sim:unit(ch), delay = d.delay, corr = d.corr, distinct = d.distinct,
       confidence = d.confidence, second = d.second, rival_delay = d.rival_delay, at_edge = d.at_edge,
       rms_raw = raw.rms, max_raw = raw.max, fit_raw = raw.fit,
       rms = raw.rms, max = raw.max, fit = raw.fit, n = raw.n,

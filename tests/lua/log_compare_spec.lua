@@ -97,6 +97,11 @@ describe("prs.compare", function()
     ok, e = pcall(prs.compare, a, c)
     assert.is_false(ok)
     assert.matches("do not overlap in time", e, 1, true)
+    local deg = prs.log.new { columns = { "t", "motor_1" }, units = { "s", "deg" } }
+    for k = 0, 99 do deg:append { k * 1e-3, 0 } end
+    ok, e = pcall(prs.compare, a, deg)
+    assert.is_false(ok)
+    assert.matches("has unit \"rad\" in the simulated log and \"deg\" in the measured one", e, 1, true)
     ok, e = pcall(prs.compare, a, b, { align = "sometimes" })
     assert.is_false(ok)
     assert.matches("align: true", e, 1, true)
