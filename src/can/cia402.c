@@ -156,7 +156,7 @@ double prs_402_torque_to_si(const prs_402_units *u, int16_t pm) { return sgn(u) 
 
 int prs_402_torque_from_si(const prs_402_units *u, double nm, int16_t *pm, prs_can_err *e) {
   if (!(u->rated_torque > 0)) return prs_can_fail(e, PRS_CAN_EINVAL, "torque conversion: rated torque %g N m must be > 0", u->rated_torque);
-  int32_t v;
+  int32_t v = 0;
   if (to_i32(sgn(u) * nm / u->rated_torque * 1e3, &v, "torque", nm, "N m", e)) return PRS_CAN_EINVAL;
   if (v < -32768 || v > 32767)
     return prs_can_fail(e, PRS_CAN_EINVAL, "torque %g N m is %d per mille of the rated %g N m, outside INT16", nm, (int)v, u->rated_torque);

@@ -385,7 +385,7 @@ int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub
 
 int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t *v,
                          prs_can_err *e) {
-  uint8_t b[8];
+  uint8_t b[8] = {0};
   size_t n = 0;
   int r = prs_co_sdo_read(m, node, index, sub, b, sizeof b, &n, e);
   if (r) return r;
@@ -437,7 +437,7 @@ int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e) {
 }
 
 int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e) {
-  uint32_t cnt;
+  uint32_t cnt = 0;
   *n = 0;
   int r = prs_co_sdo_read_uint(m, node, 0x1003, 0, 1, &cnt, e);
   if (r) return r;

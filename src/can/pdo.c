@@ -41,6 +41,11 @@ int prs_pdo_pack(const prs_pdo_map *m, const int64_t *vals, prs_can_frame *f, pr
       return prs_can_fail(e, PRS_CAN_EINVAL, "PDO %03X entry %d (0x%04X:%02X): value %lld does not fit %s %d bits", (unsigned)m->cob, i + 1,
                           m->e[i].index, m->e[i].sub, (long long)v, m->e[i].is_signed ? "signed" : "unsigned", w);
     uint64_t u = (uint64_t)v;
+    if (!(w & 7) && !(pos & 7)) { /* the usual case: whole bytes on byte boundaries */
+      for (int b = 0; b < w; b += 8) f->data[(pos + b) >> 3] = (uint8_t)(u >> b);
+      pos += w;
+      continue;
+    }
     for (int b = 0; b < w; b++, pos++)
       if ((u >> b) & 1) f->data[pos >> 3] |= (uint8_t)(1u << (pos & 7));
   }
@@ -57,8 +62,12 @@ int prs_pdo_unpack(const prs_pdo_map *m, const prs_can_frame *f, int64_t *vals, 
   for (int i = 0; i < m->n; i++) {
     int w = m->e[i].bits;
     uint64_t u = 0;
-    for (int b = 0; b < w; b++, pos++)
-      if ((f->data[pos >> 3] >> (pos & 7)) & 1) u |= (uint64_t)1 << b;
+    if (!(w & 7) && !(pos & 7)) {
+      for (int b = 0; b < w; b += 8) u |= (uint64_t)f->data[(pos + b) >> 3] << b;
+      pos += w;
+    } else
+      for (int b = 0; b < w; b++, pos++)
+        if ((f->data[pos >> 3] >> (pos & 7)) & 1) u |= (uint64_t)1 << b;
     if (m->e[i].is_signed && w < 64 && ((u >> (w - 1)) & 1)) u |= ~(uint64_t)0 << w;
     vals[i] = (int64_t)u;
   }
