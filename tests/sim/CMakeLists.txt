@@ -25,3 +25,7 @@ foreach(tool gnuplot pandas octave)
   add_test(NAME log_read_${tool} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_log_readers.sh $<TARGET_FILE:prsh> ${tool})
   set_tests_properties(log_read_${tool} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endforeach()
+add_test(NAME sim_identify_kt COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/identify_kt.lua) # recovers a known kt or fails
+foreach(s fig8 fig9 bandwidth)
+  add_test(NAME sim_script_${s} COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/${s}.lua ${CMAKE_CURRENT_BINARY_DIR}/${s}) # the README's scripts run
+endforeach()
