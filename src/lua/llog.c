@@ -92,7 +92,8 @@ static const double *checkvector(lua_State *L, int idx, size_t *n, const char *w
     luaL_argerror(L, idx, lua_pushfstring(L, "%s: expected a prs.mat vector or a table of numbers, got %s", what,
                                           luaL_typename(L, idx)));
   lua_Integer len = luaL_len(L, idx);
-  if (len < 1 || len > 100000000) luaL_argerror(L, idx, lua_pushfstring(L, "%s: empty table", what));
+  if (len < 1 || len > 100000000)
+    luaL_argerror(L, idx, lua_pushfstring(L, "%s: expected 1..1e8 numbers, got a table of %d", what, (int)len));
   prs_mat *o = prs_mat_push(L, (int)len, 1);
   for (lua_Integer i = 1; i <= len; i++) {
     lua_geti(L, idx, i);

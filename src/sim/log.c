@@ -93,7 +93,8 @@ int prs_log_add_column(prs_log *log, const char *name, const char *unit) {
     log->capcols = nc;
   }
   log_col col = {dupstr(name), dupstr(unit ? unit : ""), NULL};
-  if (log->cap) col.d = malloc(sizeof(double) * log->cap);
+  if (log->cap && (col.d = malloc(sizeof(double) * log->cap)))
+    memset(col.d, 0, sizeof(double) * log->cap); /* pre-faulted, as in reserve */
   if (!col.name || !col.unit || (log->cap && !col.d)) {
     free(col.name);
     free(col.unit);

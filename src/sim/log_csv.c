@@ -283,6 +283,10 @@ static prs_log *load(FILE *f, reader *rd) {
     if (n && line[n - 1] == '\r') n--; /* files that went through Windows */
     if (memchr(line, 0, n)) FAIL(rd, (const char *)memchr(line, 0, n) - line + 1, "NUL byte: not a text file");
     line[n] = 0;
+    if (rd->line == 1 && n >= 3 && !memcmp(line, "\xef\xbb\xbf", 3)) { /* UTF-8 byte order mark (Excel) */
+      memmove(line, line + 3, n - 2);
+      n -= 3;
+    }
     if (n && line[0] == '#') {
       if (ncols >= 0) continue; /* comments among the data are skipped, as gnuplot and pandas do */
       if (!strncmp(line, "# meta ", 7)) {
@@ -335,8 +339,8 @@ static prs_log *load(FILE *f, reader *rd) {
         name[nn] = 0;
         if (!nn) FAIL(rd, p - line + 1, "column %d has an empty name", c + 1);
         if (!prs_log_valid_name(name))
-          FAIL(rd, p - line + 1, "column %d: \"%s\" is not a valid column name (letters, digits and _, not starting with a digit)",
-               c + 1, name);
+          FAIL(rd, p - line + 1, "column %d: \"%s\" is not a valid column name (letters, digits and _, not starting with a digit)%s",
+               c + 1, name, strpbrk(name, ";\t") ? "; the file seems to use ';' or tabs, prsh reads comma-separated values" : "");
         if (prs_log_find(log, name) >= 0) FAIL(rd, p - line + 1, "column %d: \"%s\" appears twice in the header", c + 1, name);
         if (prs_log_add_column(log, name, "") < 0) FAIL(rd, 1, "out of memory");
         p = e + 1;

@@ -183,6 +183,7 @@ static void test_malformed(void) {
   EXPECT_ERROR("nul.csv", "t,x\n0,1\x00\n", "/nul.csv:2:4: NUL byte");
   EXPECT_ERROR("meta.csv", "# meta key without value\nt\n0\n", "/meta.csv:1:8: metadata line without");
   EXPECT_ERROR("esc.csv", "# meta k = bad \\q escape\nt\n0\n", "/esc.csv:1:12: bad backslash escape");
+  EXPECT_ERROR("semicolon.csv", "t;x\n0;1\n", "/semicolon.csv:1:1: column 1: \"t;x\" is not a valid column name");
   EXPECT_ERROR("version.csv", "# prsh-log 99, 2 header lines\nt\n0\n", "/version.csv:1:12: prsh-log format 99");
   char err[256] = "";
   CHECK(prs_log_load_csv(tmpfile_path("missing.csv"), err, sizeof err) == NULL && strstr(err, "cannot open"), "%s", err);
@@ -192,7 +193,7 @@ static void test_malformed(void) {
 /* What other tools write loads too: CRLF, quoted names, blank lines, no
  * prsh comments, hex floats, comments among the data. */
 static void test_foreign(void) {
-  const char text[] = "\"t\",\"x\"\r\n0,1.5\r\n\r\n# a comment among the data\r\n0.001, -2 \r\n0x1p-3,nan\r\n";
+  const char text[] = "\xef\xbb\xbf\"t\",\"x\"\r\n0,1.5\r\n\r\n# a comment among the data\r\n0.001, -2 \r\n0x1p-3,nan\r\n";
   const char *path = tmpfile_path("foreign.csv");
   write_file(path, text, sizeof text - 1);
   char err[256] = "";
