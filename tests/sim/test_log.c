@@ -338,6 +338,50 @@ static void test_select_copy(void) {
   prs_log_free(log);
 }
 
+/* 200 random corruptions of a valid file (bytes flipped, inserted, lines cut)
+ * never crash or hang the loader (ASan watches), and every refusal names
+ * the file and a line. */
+static void test_mutations(void) {
+  prs_log *a = awkward_log();
+  char err[512] = "";
+  const char *path = tmpfile_path("mut.csv");
+  CHECK(prs_log_save_csv(a, path, err, sizeof err) == 0, "save: %s", err);
+  prs_log_free(a);
+  FILE *f = fopen(path, "rb");
+  char orig[8192];
+  size_t n = f ? fread(orig, 1, sizeof orig, f) : 0;
+  if (f) fclose(f);
+  CHECK(n > 100 && n < sizeof orig, "file of %zu bytes", n);
+  static const char junk[] = ",\n\r#\\x0-e.NaN \"\t;9";
+  uint64_t s = 12345;
+  int refused = 0, bad_msg = 0;
+  char buf[8200], prefix[300];
+  snprintf(prefix, sizeof prefix, "%s:", path);
+  for (int trial = 0; trial < 200; trial++) {
+    memcpy(buf, orig, n);
+    size_t m = n;
+    for (int k = 0; k < 1 + trial % 4; k++) {
+      s ^= s << 13, s ^= s >> 7, s ^= s << 17;
+      size_t at = (size_t)(s % m);
+      switch ((s >> 32) % 3) {
+        case 0: buf[at] = junk[(s >> 40) % (sizeof junk - 1)]; break;             /* replace */
+        case 1: memmove(buf + at + 1, buf + at, m - at), buf[at] = junk[(s >> 40) % (sizeof junk - 1)], m++; break;
+        case 2: m = at; break;                                                     /* truncate */
+      }
+      if (m == 0) break;
+    }
+    write_file(path, buf, m);
+    prs_log *log = prs_log_load_csv(path, err, sizeof err);
+    if (!log) {
+      refused++;
+      if (strncmp(err, prefix, strlen(prefix)) || !strchr(err + strlen(prefix), ':')) bad_msg++;
+    }
+    prs_log_free(log);
+  }
+  CHECK(refused > 40, "only %d of 200 corrupted files refused", refused);
+  CHECK(bad_msg == 0, "%d refusals without file:line (last: %s)", bad_msg, err);
+}
+
 int main(void) {
   if (!mkdtemp(tmpdir)) {
     perror("mkdtemp");
@@ -353,6 +397,7 @@ int main(void) {
   RUN(test_slice);
   RUN(test_resample);
   RUN(test_select_copy);
+  RUN(test_mutations);
   char cmd[300];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd)) fprintf(stderr, "could not remove %s\n", tmpdir);
