@@ -9,8 +9,8 @@
  * prs.profile.concat and running simulations take their own references.
  * The simulation itself runs entirely in C (prs_sim_run); only a profile
  * made from a Lua function calls back into Lua, at each position sample.
- * m:check reaches the prs_model inside the "prs.model" userdata, which
- * lmodel.c lays out with the prs_model as its first member. */
+ * The prs_model is rebuilt from m.params for each call (see
+ * checkmodel_at), so nothing here depends on lmodel.c's internals. */
 #include "llog.h"
 #include "prs_interrupt.h"
 #include "prs_lua.h"
@@ -23,8 +23,27 @@
 
 #define PRS_PROFILE_MT "prs.profile"
 
-static const prs_model *checkmodel_at(lua_State *L, int idx) {
-  return (const prs_model *)luaL_checkudata(L, idx, PRS_MODEL_MT);
+/* The model behind a "prs.model" userdata, rebuilt from its public
+ * m.params (every parameter and the elastic convention) rather than by
+ * reaching into lmodel.c's private layout: prs_model_init is cheap, and the
+ * result is bit-identical because the parameters are. */
+static const prs_model *checkmodel_at(lua_State *L, int idx, prs_model *out) {
+  luaL_checkudata(L, idx, PRS_MODEL_MT);
+  idx = lua_absindex(L, idx);
+  if (lua_getfield(L, idx, "params") != LUA_TTABLE) luaL_error(L, "prs.model without params");
+  prs_params p;
+  prs_params_default(&p);
+  for (const prs_param_info *pi = prs_param_table; pi->name; pi++) {
+    if (lua_getfield(L, -1, pi->name) != LUA_TNUMBER) luaL_error(L, "model parameter %s missing", pi->name);
+    *(double *)((char *)&p + pi->offset) = lua_tonumber(L, -1);
+    lua_pop(L, 1);
+  }
+  prs_error e;
+  if (lua_getfield(L, -1, "elastic") == LUA_TSTRING && prs_elastic_parse(lua_tostring(L, -1), &p.elastic, &e))
+    luaL_error(L, "%s", e.msg);
+  lua_pop(L, 2);
+  if (prs_model_init(out, &p, &e)) luaL_error(L, "%s", e.msg);
+  return out;
 }
 
 static int raise(lua_State *L, const char *fn, const prs_error *e) { return luaL_error(L, "%s: %s", fn, e->msg); }
@@ -552,7 +571,8 @@ static int push_verdict(lua_State *L, const prs_violation *v, int n, int total) 
 
 static int l_profile_check(lua_State *L) {
   prs_profile *p = checkprofile(L, 1);
-  const prs_model *m = checkmodel_at(L, 2);
+  prs_model mm;
+  const prs_model *m = checkmodel_at(L, 2, &mm);
   prs_limits lim;
   read_limits(L, 3, &lim, "p:check");
   double dt = 0;
@@ -571,7 +591,8 @@ static int l_profile_check(lua_State *L) {
 
 /* m:check(pose | s [, limits]) */
 static int l_model_check(lua_State *L) {
-  const prs_model *m = checkmodel_at(L, 1);
+  prs_model mm;
+  const prs_model *m = checkmodel_at(L, 1, &mm);
   prs_limits lim;
   read_limits(L, 3, &lim, "m:check");
   prs_violation v[MAXV];
@@ -677,7 +698,8 @@ static int interrupted(void *ud) { return prs_interrupt_count() != *(unsigned lo
 /* prs.sim.run(m, profile [, opts]) -> log */
 static int l_run(lua_State *L) {
   const char *fn = "prs.sim.run";
-  const prs_model *m = checkmodel_at(L, 1);
+  prs_model mm;
+  const prs_model *m = checkmodel_at(L, 1, &mm);
   prs_profile *p = checkprofile(L, 2);
   sim_setup s;
   read_setup(L, 3, &s, fn, NULL);
@@ -735,7 +757,8 @@ static void opt_pose(lua_State *L, int t, const prs_model *m, double pose[3], co
 /* prs.sim.bandwidth(m [, opts]) -> {pz, psi, theta, gain0 = {...}, method} */
 static int l_bandwidth(lua_State *L) {
   const char *fn = "prs.sim.bandwidth";
-  const prs_model *m = checkmodel_at(L, 1);
+  prs_model mm;
+  const prs_model *m = checkmodel_at(L, 1, &mm);
   static const char *const extra[] = {"method", "pose", "amp", NULL};
   sim_setup s;
   read_setup(L, 2, &s, fn, extra);
@@ -777,7 +800,8 @@ static int l_bandwidth(lua_State *L) {
 /* prs.sim.freqresp(m [, {f = {...} | fmin=, fmax=, n=, pose=, ...}]) -> log */
 static int l_freqresp(lua_State *L) {
   const char *fn = "prs.sim.freqresp";
-  const prs_model *m = checkmodel_at(L, 1);
+  prs_model mm;
+  const prs_model *m = checkmodel_at(L, 1, &mm);
   static const char *const extra[] = {"pose", "f", "fmin", "fmax", "n", NULL};
   sim_setup s;
   read_setup(L, 2, &s, fn, extra);

@@ -76,6 +76,16 @@ end
 check(same, "same inputs, same log")
 check(L1.meta.coupling == "coupled" and L1.meta["controller.kV"] == "65", "metadata")
 
+-- the model's own parameters reach the simulation (stiffer flexures, more force)
+local m2 = prs.model{kr = 2 * m.params.kr, elastic = "paper"}
+local L3 = prs.sim(m2, p)
+check(L3.meta["model.kr"] == tostring(2 * m.params.kr) or tonumber(L3.meta["model.kr"]) == 2 * m.params.kr, "model.kr in meta")
+check(L3.meta["model.elastic"] == "paper", "elastic convention passed")
+local f1, f3 = 0, 0
+for i = 1, #L1 do f1 = math.max(f1, math.abs(L1:at(i, "force_1"))); f3 = math.max(f3, math.abs(L3:at(i, "force_1"))) end
+check(f3 > 1.5 * f1, ("stiffer model needs more force (%g vs %g N)"):format(f3, f1))
+fails("prs.model expected", prs.sim, {}, p)
+
 -- a Lua function profile equals the C sine it computes
 local f = prs.profile.fn(function(t) return m:home().pz + 2*mm * math.sin(2 * math.pi * 0.5 * t), 0, 0 end,
                          {duration = 2})
