@@ -131,9 +131,28 @@ local function tostring_result(r)
   return table.concat(out, "\n")
 end
 
+local methods = {}
+
+-- The two logs as they were scored: the measurement on the common time
+-- base and the simulation on it, shifted by the common delay when aligned.
+function methods.plot(r, opts)
+  opts = opts or {}
+  if type(opts) ~= "table" then fail("r:plot: options table expected, got %s", type(opts)) end
+  local o = {}
+  for k, v in pairs(opts) do o[k] = v end
+  local shifted = r.aligned and r.aligned_log
+  o[1], o[2] = shifted or r.sim_log, r.meas_log
+  o.channels = o.channels or r.names
+  o.labels = o.labels or { shifted and string.format("%s, shifted %+.3f ms", r.labels[1], r.delay * 1e3) or r.labels[1],
+    r.labels[2] }
+  o.title = o.title or string.format("%s vs %s%s", r.labels[1], r.labels[2],
+    shifted and string.format(", aligned by %+.3f ms", r.delay * 1e3) or "")
+  return prs.plot(o)
+end
+
 local result_mt = {
   __tostring = tostring_result,
-  __index = function(r, k) return rawget(r, "by_name")[k] end,
+  __index = function(r, k) return methods[k] or rawget(r, "by_name")[k] end,
 }
 
 function M.compare(sim, meas, opts)
@@ -152,8 +171,8 @@ function M.compare(sim, meas, opts)
   local labels = opts.labels or { sim.meta.source or "sim", meas.meta.source or "meas" }
 
   local r = setmetatable({
-    channels = {}, by_name = {}, n = n, dt = dt, t0 = span[1], t1 = span[n], base = base,
-    max_lag = max_lag, labels = labels, delay = 0, aligned = false,
+    channels = {}, by_name = {}, names = chans, n = n, dt = dt, t0 = span[1], t1 = span[n], base = base,
+    max_lag = max_lag, labels = labels, delay = 0, aligned = false, sim_log = S, meas_log = Mm,
   }, result_mt)
 
   -- delays and unaligned scores
@@ -174,12 +193,21 @@ function M.compare(sim, meas, opts)
 
   -- alignment: shift the simulation by d (sim evaluated at t - d) and rescore
   local align = opts.align
+  -- the original sim evaluated at the common times minus d (not a whole-
+  -- sample shift: the delay is sub-sample), only the channels compared
+  local sim_sel = sim:select((function()
+    local cols = { "t" }
+    for _, ch in ipairs(chans) do cols[#cols + 1] = ch end
+    return cols
+  end)())
+  local shifted_by = {}
+  local function shifted(d)
+    if not shifted_by[d] then shifted_by[d] = sim_sel:resample(span, -d) end
+    return shifted_by[d]
+  end
   local function rescore(c, d)
     if d == 0 then c.shift = 0 return end -- the unaligned scores stand, exactly
-    -- the original sim evaluated at the common times minus d (not a whole-
-    -- sample shift: the delay is sub-sample)
-    local shifted = sim:resample(span, -d)
-    local sc = prs.log.score(Mm:col(c.channel), shifted:col(c.channel))
+    local sc = prs.log.score(Mm:col(c.channel), shifted(d):col(c.channel))
     c.rms, c.max, c.fit, c.n, c.shift = sc.rms, sc.max, sc.fit, sc.n, d
   end
   if align == true or align == "common" then
@@ -191,6 +219,7 @@ function M.compare(sim, meas, opts)
       r.delay, r.aligned = best.delay, true
       r.align_from = string.format("delay of %s, confidence %.2f", best.channel, best.confidence)
       for _, c in ipairs(r.channels) do rescore(c, best.delay) end
+      r.aligned_log = best.delay == 0 and S or shifted(best.delay)
     else
       local bc = 0
       for _, c in ipairs(r.channels) do bc = math.max(bc, c.confidence) end
@@ -206,6 +235,7 @@ function M.compare(sim, meas, opts)
     if align ~= align or math.abs(align) == math.huge then fail("align: a finite delay in seconds, got %s", align) end
     r.delay, r.aligned, r.align_from = align, true, "delay given by the caller"
     for _, c in ipairs(r.channels) do rescore(c, align) end
+    r.aligned_log = align == 0 and S or shifted(align)
   elseif align ~= nil and align ~= false then
     fail("align: true, \"common\", \"each\", a delay in seconds or false; got %s", tostring(align))
   end
@@ -224,7 +254,8 @@ if prs and prs.setdoc then
     .. "a verdict: ok, weak, ambiguous, edge (delay may exceed max_lag) or none (unrelated). Different time bases "
     .. "are resampled (linearly) onto a common one. align = true shifts sim by the delay of the most confident "
     .. "channel when its confidence >= 0.5 (otherwise result.note says why not); \"each\" aligns channel by channel; "
-    .. "a number shifts by that many seconds. print(result) gives a table; result.motor_1.fit one figure.\n"
+    .. "a number shifts by that many seconds. print(result) gives a table; result.motor_1.fit one figure; "
+    .. "result:plot{file = ...} overlays what was scored (the simulation shifted by the common delay).\n"
     .. "  r = prs.compare(sim, meas, {channels = {\"motor_1\"}, align = true}); print(r)"
   prs.setdoc(M, "prs.compare", sig, doc)
   prs.setdoc(M.compare, "prs.compare.compare", sig, doc)

@@ -318,14 +318,17 @@ static int l_resample(lua_State *L) {
   }
   size_t n;
   const double *t = checkvector(L, 2, &n, "times");
-  if (!lua_isnoneornil(L, 3)) {
-    /* at times + offset: the values a shifted copy of the log would have */
-    double off = checkfinite(L, 3, "offset");
-    double *ts = lua_newuserdatauv(L, sizeof(double) * n, 0);
-    for (size_t k = 0; k < n; k++) ts[k] = t[k] + off;
-    t = ts;
-  }
-  return push_derived(L, prs_log_resample_at(log, t, n, err, sizeof err), "log:resample", err);
+  if (lua_isnoneornil(L, 3))
+    return push_derived(L, prs_log_resample_at(log, t, n, err, sizeof err), "log:resample", err);
+  /* The log shifted later by -offset, sampled at `times`: values at
+   * times + offset, t = times. That is how prs.compare aligns a log by a
+   * sub-sample delay. */
+  double off = checkfinite(L, 3, "offset");
+  double *ts = lua_newuserdatauv(L, sizeof(double) * n, 0);
+  for (size_t k = 0; k < n; k++) ts[k] = t[k] + off;
+  prs_log *o = prs_log_resample_at(log, ts, n, err, sizeof err);
+  if (o) memcpy(prs_log_col_mut(o, prs_log_find(o, "t")), t, sizeof(double) * n);
+  return push_derived(L, o, "log:resample", err);
 }
 
 static int cmp_double(const void *a, const void *b) {
@@ -722,7 +725,8 @@ static const prs_lua_fn log_methods[] = {
     {"col", l_col, "log:col(name) -> prs.mat (rows x 1)", "One column as a column vector, in the column's unit (SI)."},
     {"slice", l_slice, "log:slice(t0 [, t1]) -> log", "The rows with t0 <= t <= t1 (s), as a new log; t1 defaults to the end."},
     {"resample", l_resample, "log:resample(dt [, t0, t1] | times [, offset]) -> log",
-     "A new log at t = t_first + k*dt (or t0 + k*dt up to t1, or at the given increasing times + offset), every column "
+     "A new log at t = t_first + k*dt (or t0 + k*dt up to t1, or at the given increasing times; with an offset, t = "
+     "times and the values are those at times + offset: the log shifted by -offset), every column "
      "interpolated linearly in t; NaN outside the log's time span (no extrapolation)."},
     {"dt", l_dt, "log:dt() -> dt, uniform",
      "The median time step (s) and whether every step is within 1e-6 of it."},

@@ -28,6 +28,17 @@ describe("prs.compare", function()
     assert.truthy(r.motor_1.fit_raw < 90)  -- 37 ms of a 7 Hz component costs a lot unaligned
     assert.truthy(r.motor_1.fit > 99.5)    -- and almost nothing once aligned
     assert.truthy(r.torque_1.fit > 99.5)
+    -- the plot of what was scored: the simulation shifted onto the measurement
+    local path = os.tmpname()
+    os.remove(path)
+    path = path .. ".svg"
+    r:plot { channels = { "motor_1" }, file = path }
+    local f = assert(io.open(path))
+    local svg = f:read("a")
+    f:close()
+    os.remove(path)
+    assert.matches("motor_1 %(sim, shifted %+3[67]%.%d%d%d ms%)", svg)
+    assert.matches("motor_1 (meas)", svg, 1, true)
     local s = tostring(r)
     assert.matches("motor_1", s, 1, true)
     assert.matches("aligned: sim shifted later by %+3[67]%.%d%d%d ms", s)

@@ -109,7 +109,9 @@ describe("prs.log", function()
     end
     local T = L:resample { 0.05, 0.15 } -- at given times (a table), with and without an offset
     assert.near(3 * 0.05 + 1, T:at(1, "y"), 1e-14)
-    assert.near(3 * 0.25 + 1, L:resample({ 0.05, 0.15 }, 0.1):at(2, "y"), 1e-14)
+    local Sh = L:resample({ 0.05, 0.15 }, 0.1) -- L shifted 0.1 s earlier, sampled at 0.05 and 0.15
+    assert.near(3 * 0.25 + 1, Sh:at(2, "y"), 1e-14)
+    assert.are.equal(0.15, Sh:at(2, "t"))
     local G = L:resample(0.5, -0.5, 0.5) -- explicit grid reaching before the log
     assert.is_true(G:at(1, "y") ~= G:at(1, "y"))
     assert.near(2.5, G:at(3, "y"), 1e-15)
