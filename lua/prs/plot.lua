@@ -9,8 +9,8 @@
 --
 -- Layout: one panel per unit (motor angles and torques of a run are two
 -- stacked panels, never one axis mixing rad and N m); every log given is
--- overlaid in each panel, its label in the legend ("motor_1 (sim)",
--- "motor_1 (meas)"). Text is "noenhanced" so that motor_1 is not typeset
+-- overlaid in each panel, its label in the legend below the axes
+-- ("motor_1 (sim)", "motor_1 (meas)"). Text is "noenhanced" so that motor_1 is not typeset
 -- as motor with a subscript 1.
 
 local M = {}
@@ -176,7 +176,9 @@ local function render(logs, panels, opts, x, extra)
   local temps = {}
   local ok, res = pcall(function()
     local term, kind = terminal(opts, gp)
-    local lines = { term, "set datafile separator comma", "set grid", "set key outside right top" }
+    -- legends below the axes: long labels ("motor_1 (sim, shifted +12.064 ms)")
+    -- never cover a curve or squeeze the axes
+    local lines = { term, "set datafile separator comma", "set grid", "set key below" }
     if kind == "text" then lines[#lines] = "set key inside right top" end
     for _, l in ipairs(extra or {}) do lines[#lines + 1] = l end
     -- one data file per log with x and every column it contributes
@@ -200,7 +202,7 @@ local function render(logs, panels, opts, x, extra)
       -- whatever the widths of tick labels and legends
       if kind ~= "text" then
         lines[#lines + 1] = "set lmargin at screen 0.09"
-        lines[#lines + 1] = "set rmargin at screen 0.76"
+        lines[#lines + 1] = "set rmargin at screen 0.97"
       end
       lines[#lines + 1] = string.format("set multiplot layout %d,1 title %s", #panels, gq(title or ""))
     elseif title then
