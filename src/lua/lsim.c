@@ -828,7 +828,7 @@ static int l_freqresp(lua_State *L) {
     }
   }
   if (!f) {
-    if (fmax == 0) fmax = 0.5 / s.c.T_pos;
+    if (fmax == 0) fmax = 0.45 / s.c.T_pos; /* below the position loop's Nyquist */
     if (!(fmin > 0) || !(fmax > fmin) || nn < 2 || nn > 100000 || nn != floor(nn))
       return luaL_error(L, "%s: need 0 < fmin < fmax and an integer n >= 2 (got %f, %f, %f)", fn, fmin, fmax, nn);
     nf = (int)nn;
@@ -982,9 +982,11 @@ static const prs_lua_fn sim_fns[] = {
      "sampled-data loop (exact ZOH, lifted over the position period) or from simulated small sines (amp default "
      "1 um / 10 urad). The two agree within 0.1 % with Table 1's values."},
     {"freqresp", l_freqresp,
-     "prs.sim.freqresp(m [, {f = {...} | fmin = 0.5, fmax = 1/(2 T_pos), n = 200, pose=, actuator=, controller=}]) -> log",
+     "prs.sim.freqresp(m [, {f = {...} | fmin = 0.5, fmax = 0.45/T_pos, n = 200, pose=, actuator=, controller=}]) -> log",
      "Frequency response of the linearised closed loop as a log: f (Hz), mag_pz, mag_psi, mag_theta (dB), "
-     "phase_pz, ... (deg). prs.plot.bode(log) draws it."},
+     "phase_pz, ... (deg): the fundamental of the sampled loop's response, as a sine fit to a simulation "
+     "measures it (meaningless at the position loop's Nyquist 1/(2 T_pos), where aliases coincide). "
+     "prs.plot.bode(log) draws it."},
     {"params", l_params, "prs.sim.params() -> {actuator = {...}, controller = {...}, limits = {...}}",
      "The defaults (SI). Actuator kt is ASSUMED (not in Table 1): belt 2e5 N/m reflected to the motor."},
     {"describe", l_describe, "prs.sim.describe() -> text", "Every simulation parameter with its default, unit and meaning."},
