@@ -164,6 +164,40 @@ static void test_paths(void) {
   CHECK(r.status == 0 && strstr(r.out, "table\tfunction"), "%s %s", r.out, r.err);
 }
 
+/* whatever is typed, the prompt neither crashes nor hangs: 400 lines of
+ * random Lua-ish tokens (a fixed-seed LCG, so a failure reproduces), plus
+ * the classic traps, through -i on a pipe; under ASan this is the crash test */
+static void test_garbage(void) {
+  static const char *const tok[] = {"(", ")", "{", "}", "[", "]", "=", "==", ".", "..", "...", ":", ";", ",", "'",
+                                    "\"", "\\", " ", "x", "m", "prs", "mm", "1", "0", "1e308", "-", "+", "*", "/",
+                                    "//", "%", "^", "#", "<", ">", "~=", "not", "nil", "end", "do", "function",
+                                    "return", "local", "if", "then", "--", "[[", "]]", "--[[", "\t", "goto", "::",
+                                    "m:ik", "m:fk", "help", "prs.mat", "<close>", "<const>", "0x", "..."};
+  static char in[1 << 16];
+  size_t n = 0;
+  n += (size_t)snprintf(in + n, sizeof in - n, "m = prs.model()\n");
+  unsigned long x = 12345;
+  for (int line = 0; line < 400 && n < sizeof in - 256; line++) {
+    int k = 1 + (int)((x >> 16) % 12);
+    for (int i = 0; i < k; i++) {
+      x = x * 6364136223846793005UL + 1442695040888963407UL;
+      n += (size_t)snprintf(in + n, sizeof in - n, "%s", tok[(x >> 33) % (sizeof tok / sizeof tok[0])]);
+    }
+    in[n++] = '\n';
+  }
+  n += (size_t)snprintf(in + n, sizeof in - n,
+                        "]]\nend\nend\n)\n}\nhelp(nil)\nhelp(help)\nhelp{}\nhelp(\"\")\nm:ik{pz = 0/0}\n"
+                        "m:fk{1, 2, 3}\nprs.mat(0, 0)\nprs.pretty.format(setmetatable({}, {__index = error}))\n"
+                        "print('survived')\n");
+  in[n] = 0;
+  RUN_PRSH(in, "-i");
+  CHECK(r.status == 0, "status %d; stderr tail: %s", r.status, r.err + (strlen(r.err) > 2000 ? strlen(r.err) - 2000 : 0));
+  CHECK(strstr(r.out, "survived") != NULL, "reached the end");
+  CHECK(strlen(r.err) > 2000 && strstr(r.err, "stdin:"), "the garbage was evaluated and reported (%zu bytes)",
+        strlen(r.err));
+  CHECK(!strstr(r.err, "Sanitizer") && !strstr(r.err, "runtime error"), "no sanitizer report");
+}
+
 int main(int argc, char **argv) {
   if (argc < 2) {
     fprintf(stderr, "usage: test_runner <prsh>\n");
@@ -181,6 +215,7 @@ int main(int argc, char **argv) {
   RUN(test_init);
   RUN(test_sigint);
   RUN(test_paths);
+  RUN(test_garbage);
   unlink(script);
   char f[300];
   snprintf(f, sizeof f, "%s/init.lua", home);
