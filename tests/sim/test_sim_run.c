@@ -215,6 +215,18 @@ static void test_static_gain_and_bandwidth(void) {
   CHECK(prs_sine_gain(&M, A, &C, pose, &o, 0, 1e-6, f, &g, &ph, &e) == PRS_OK, "%s", e.msg);
   CHECK_NEAR(g, hypot(re[0], im[0]), 1e-3 * g);
   CHECK_NEAR(ph, atan2(im[0], re[0]), 2e-3);
+  /* with velocity feed-forward and a 1 kHz velocity loop the two still
+   * agree (the lifted model's feed-forward and loop-rate paths), and the
+   * feed-forward raises the gain at 10 Hz */
+  prs_controller_params cf = C;
+  cf.kff = 1;
+  cf.T_vel = 1e-3;
+  double ref = hypot(re[0], im[0]);
+  CHECK(prs_freqresp(&M, A, &cf, pose, 0.5e-3, 1, &f, re, im, &e) == PRS_OK, "%s", e.msg);
+  CHECK(prs_sine_gain(&M, A, &cf, pose, &o, 0, 1e-6, f, &g, &ph, &e) == PRS_OK, "%s", e.msg);
+  CHECK_NEAR(g, hypot(re[0], im[0]), 1e-3 * g);
+  CHECK_NEAR(ph, atan2(im[0], re[0]), 2e-3);
+  CHECK(g > ref, "feed-forward: gain %g at 10 Hz vs %g without", g, ref);
 }
 
 int main(void) {
