@@ -40,6 +40,14 @@ if(TARGET prsh)
   list(APPEND vm_tests vm_prsh_sdo)
 endif()
 
+# The standalone drive simulator and prsh's master on vcan0: scan and the
+# CiA 402 enable/disable sequence, checked on the kernel's capture.
+if(TARGET prsh AND TARGET prsh-drivesim)
+  add_test(NAME vm_drivesim COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim.sh $<TARGET_FILE:prsh-drivesim>
+           $<TARGET_FILE:prsh> ${PRSH_LUA_SRC_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm_drivesim.out)
+  list(APPEND vm_tests vm_drivesim)
+endif()
+
 # prsh's own socketcan transport on a real kernel (tests/can builds it).
 if(TARGET test_socketcan)
   add_test(NAME vm_socketcan COMMAND ${RUN_IN_VM} --timeout 120 --with $<TARGET_FILE:test_socketcan>
