@@ -127,7 +127,8 @@ static const prs_param_info sim_table[] = {
 static int l_open(lua_State *L) {
   static const char *const allowed[] = {"bus", "nodes", "mode", "period", "model", "counts_per_rev", "gear", "pitch",
                                         "sign", "offset", "rated_torque", "kV", "kff", "limits", "fe_window", "hb_ms",
-                                        "hb_timeout", "bitrate", "max_missed", "sim", "quantise", "seed", NULL};
+                                        "hb_timeout", "bitrate", "max_missed", "tpdo_window", "sdo_timeout", "sim", "quantise",
+                                        "seed", "realtime", NULL};
   const char *fn = "prs.rig.open";
   prs_rig_cfg c;
   prs_rig_cfg_default(&c);
@@ -167,6 +168,10 @@ static int l_open(lua_State *L) {
     c.hb_ms = (uint16_t)num_field(L, 1, "hb_ms", c.hb_ms, fn);
     c.hb_timeout = num_field(L, 1, "hb_timeout", c.hb_timeout, fn);
     c.max_missed = (int)num_field(L, 1, "max_missed", c.max_missed, fn);
+    c.tpdo_window = num_field(L, 1, "tpdo_window", c.tpdo_window, fn);
+    c.sdo_timeout = num_field(L, 1, "sdo_timeout", c.sdo_timeout, fn);
+    if (lua_getfield(L, 1, "realtime") != LUA_TNIL) c.realtime = lua_toboolean(L, -1);
+    lua_pop(L, 1);
     c.ctl.kV = num_field(L, 1, "kV", c.ctl.kV, fn);
     c.ctl.kff = num_field(L, 1, "kff", c.ctl.kff, fn);
     double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
@@ -548,7 +553,7 @@ static const prs_lua_fn methods[] = {
 static const prs_lua_fn funcs[] = {
     {"open", l_open,
      "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
-     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, sim = {...}} -> rig",
+     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, max_missed=, tpdo_window=, sdo_timeout=, realtime=, sim = {...}} -> rig",
      "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus; "
      "the real bus is named explicitly (\"socketcan:can0\"). Refuses a period whose bus load exceeds 70%.\n"
      "  rig = prs.rig.open{model = prs.model()}; rig:enable()"},

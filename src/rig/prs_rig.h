@@ -63,6 +63,7 @@ typedef struct {
   double hb_timeout;     /* s: heartbeat loss after this (default 0.1 s) */
   int max_missed;        /* consecutive missed TPDOs / underruns / overruns before a stop (default 3) */
   double tpdo_window;    /* fraction of the period to wait for TPDOs after SYNC (default 0.5) */
+  double sdo_timeout;    /* s per SDO request during set-up (default 0.3, as python-canopen) */
   int rt_priority;       /* SCHED_FIFO priority (default 80) */
   size_t ring;           /* samples the rings hold (default 65536) */
   int realtime;          /* virtual bus paced by the wall clock instead of lockstep (default 0) */

@@ -112,6 +112,7 @@ void prs_rig_cfg_default(prs_rig_cfg *c) {
   c->hb_timeout = 0.1;
   c->max_missed = 3;
   c->tpdo_window = 0.5;
+  c->sdo_timeout = 0.3;
   c->rt_priority = 80;
   c->ring = 65536;
   prs_dsim_config_default(&c->sim);
@@ -213,8 +214,8 @@ prs_rig *prs_rig_open(const prs_rig_cfg *c, const prs_model *m, prs_error *err) 
     return NULL;
   }
   if (!(c->gear > 0 && c->pitch > 0) || !(c->fe_window > 0) || !(c->hb_timeout > 0) || c->max_missed < 1 ||
-      !(c->tpdo_window > 0 && c->tpdo_window < 1) || c->ring < 16) {
-    prs_fail(err, PRS_EINVAL, "rig: gear, pitch, fe_window, hb_timeout must be positive, max_missed >= 1, "
+      !(c->tpdo_window > 0 && c->tpdo_window < 1) || c->ring < 16 || !(c->sdo_timeout > 0)) {
+    prs_fail(err, PRS_EINVAL, "rig: gear, pitch, fe_window, hb_timeout, sdo_timeout must be positive, max_missed >= 1, "
                               "0 < tpdo_window < 1, ring >= 16");
     return NULL;
   }
@@ -264,6 +265,7 @@ prs_rig *prs_rig_open(const prs_rig_cfg *c, const prs_model *m, prs_error *err) 
     goto fail;
   }
   prs_co_set_event_fn(r->co, on_event, r);
+  prs_co_set_sdo_timing(r->co, c->sdo_timeout, 2);
   for (int i = 0; i < 3; i++) prs_402_drive_init(&r->drv[i], r->co, (uint8_t)c->nodes[i]);
   atomic_init(&r->fault, FAULT_NONE);
   prs_histo_reset(&r->stats.jitter);
@@ -404,8 +406,15 @@ static void *rt_main(void *arg) {
     sp.s_cmd[ax] = r->hold_s[ax];
     sp.q_cmd[ax] = NAN;
   }
-  double motor[3] = {0}, vel[3] = {0}, torque[3] = {0};
-  uint16_t status[3] = {0};
+  /* until the first TPDOs arrive, what enable measured by SDO */
+  double motor[3], vel[3] = {0}, torque[3] = {0};
+  uint16_t status[3];
+  prs_rig_sample first;
+  snapshot(r, &first);
+  for (int ax = 0; ax < 3; ax++) {
+    motor[ax] = first.motor[ax];
+    status[ax] = first.status[ax];
+  }
   int misses = 0, underruns = 0, overruns = 0;
   long k = 0;
   int in_run = 0;
@@ -465,10 +474,12 @@ static void *rt_main(void *arg) {
     }
     if (atomic_load_explicit(&r->fault, memory_order_acquire) != FAULT_NONE) goto stop; /* EMCY, heartbeat */
     double t_rx = NAN;
+    int fresh[3] = {0, 0, 0};
     for (int ax = 0; ax < 3; ax++) {
       prs_can_frame f1, f2;
       uint32_t n1 = prs_co_tpdo_get(r->co, r->slot1[ax], &f1), n2 = prs_co_tpdo_get(r->co, r->slot2[ax], &f2);
       if (n1 == cnt1[ax] || n2 == cnt2[ax] || f1.len < 6 || f2.len < 6) continue;
+      fresh[ax] = 1;
       cnt1[ax] = n1;
       cnt2[ax] = n2;
       if (ax == 0) t_rx = f1.t;
@@ -497,6 +508,7 @@ static void *rt_main(void *arg) {
       misses = 0;
     }
     for (int ax = 0; ax < 3; ax++) {
+      if (!fresh[ax]) continue; /* judge a drive on what it sent this cycle */
       prs_402_state ds = prs_402_decode(status[ax]);
       if (ds == PRS_402_FAULT || ds == PRS_402_FAULT_REACTION) {
         set_fault(r, "drive %d (axis %d) reports fault (statusword 0x%04X)", c->nodes[ax], ax + 1, status[ax]);

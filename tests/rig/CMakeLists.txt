@@ -5,3 +5,10 @@ add_executable(test_rig test_rig.c)
 target_link_libraries(test_rig PRIVATE prs_rig)
 add_test(NAME rig_virtual COMMAND test_rig)
 add_test(NAME rig_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_api.lua)
+# The rig on a real kernel's SocketCAN: in a qemu VM (tests/vm/run-in-vm),
+# prsh-drivesim on vcan0, Fig. 8 and an EMCY stop, the capture checked.
+if(TARGET prsh-drivesim)
+  add_test(NAME vm_rig COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_rig.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim>
+           ${CMAKE_CURRENT_BINARY_DIR}/vm_rig.out)
+  set_tests_properties(vm_rig PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 300 LABELS vm)
+endif()
