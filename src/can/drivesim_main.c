@@ -34,6 +34,7 @@ static void usage(FILE *f) {
           "  --coulomb Nm         Coulomb friction at the motor (perturbation, default 0)\n"
           "  --kt-neg f           belt stiffness factor when moving in -s (default 1)\n"
           "  --quantise           drive loops see whole encoder increments\n"
+          "  --h s                plant step (default 0.00025; the velocity loop period 0.0005 must be a multiple)\n"
           "  --torque-noise Nm    standard deviation of the reported torque (default 0)\n"
           "  --seed n             seed of the perturbations (default 1)\n"
           "  --inject n:fault[:code][@t]  at t s after start (default 0): no_heartbeat, no_sdo,\n"
@@ -119,6 +120,9 @@ int main(int argc, char **argv) {
     } else if (!strcmp(a, "--kt-neg")) {
       NEED();
       c.kt_neg = atof(v);
+    } else if (!strcmp(a, "--h")) {
+      NEED();
+      c.h = atof(v);
     } else if (!strcmp(a, "--quantise")) {
       c.quantise = 1;
     } else if (!strcmp(a, "--torque-noise")) {
@@ -184,7 +188,7 @@ int main(int argc, char **argv) {
   sigaction(SIGTERM, &sa, NULL);
   fprintf(stderr, "prsh-drivesim: nodes %d,%d,%d on %s\n", c.nodes[0], c.nodes[1], c.nodes[2], t->name);
   double t0 = prs_can_now(t);
-  int fd = prs_socketcan_fd(t), use_stdin = 1;
+  int fd = prs_socketcan_fd(t), use_stdin = 1, warned = 0;
   char line[256];
   size_t ll = 0;
   while (!stop) {
@@ -197,6 +201,11 @@ int main(int argc, char **argv) {
         else fprintf(stderr, "prsh-drivesim: t = %.3f s: injected fault %d on node %d\n", now - t0, inj[k].fault, inj[k].node);
       }
     prs_dsim_step(s, now);
+    double lag = prs_can_now(t) - now;
+    if (lag > 0.05 && !warned) {
+      warned = 1;
+      fprintf(stderr, "prsh-drivesim: warning: one step of the simulation took %.0f ms of wall time: slower than real time on this machine (try --h 0.0005)\n", lag * 1e3);
+    }
     double next = prs_dsim_next_event(s, now);
     for (int k = 0; k < ninj; k++)
       if (!inj[k].done && t0 + inj[k].at < next) next = t0 + inj[k].at;

@@ -90,6 +90,10 @@ void prs_co_set_sdo_timing(prs_co_master *m, double timeout, int retries) {
   if (retries >= 0) m->sdo_retries = retries;
 }
 double prs_co_now(prs_co_master *m) { return prs_can_now(m->t); }
+void prs_co_get_sdo_timing(const prs_co_master *m, double *timeout, int *retries) {
+  *timeout = m->sdo_timeout;
+  *retries = m->sdo_retries;
+}
 
 static int node_ok(uint8_t node, prs_can_err *e) {
   if (node < 1 || node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);

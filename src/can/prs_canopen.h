@@ -160,6 +160,7 @@ void prs_co_set_event_fn(prs_co_master *m, prs_co_event_fn fn, void *ctx);
 /* SDO timing: timeout per request (default 0.1 s) and retries of the whole
  * transfer after a timeout (default 2). */
 void prs_co_set_sdo_timing(prs_co_master *m, double timeout, int retries);
+void prs_co_get_sdo_timing(const prs_co_master *m, double *timeout, int *retries);
 
 /* Drain received frames, dispatch them, check SDO and heartbeat deadlines.
  * Never blocks, never allocates. Returns frames handled, or <0 on a

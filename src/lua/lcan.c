@@ -362,6 +362,9 @@ static int l_scan(lua_State *L) {
     for (int n = 1; n <= 127; n++) want[n] = 1;
   static uint8_t buf[128][8];
   prs_can_err e;
+  double old_timeout;
+  int old_retries;
+  prs_co_get_sdo_timing(b->m, &old_timeout, &old_retries);
   prs_co_set_sdo_timing(b->m, timeout, 0);
   uint8_t busy[128] = {0};
   for (int n = 1; n <= 127; n++)
@@ -371,7 +374,7 @@ static int l_scan(lua_State *L) {
   double end = prs_can_now(b->t) + timeout * 2;
   for (;;) {
     if (prs_co_process(b->m, &e) < 0) {
-      prs_co_set_sdo_timing(b->m, 0.1, 2);
+      prs_co_set_sdo_timing(b->m, old_timeout, old_retries);
       return raise_can(L, 1, "bus:scan", &e);
     }
     int left = 0;
@@ -392,7 +395,7 @@ static int l_scan(lua_State *L) {
     if (!left || prs_can_now(b->t) > end) break;
     prs_can_wait(b->t, end);
   }
-  prs_co_set_sdo_timing(b->m, 0.1, 2);
+  prs_co_set_sdo_timing(b->m, old_timeout, old_retries);
   lua_newtable(L);
   int k = 0;
   for (int n = 1; n <= 127; n++) {
@@ -420,6 +423,7 @@ static int l_scan(lua_State *L) {
 static int l_emcy(lua_State *L) {
   lbus *b = checkbus(L, 1);
   uint8_t node = checknode(L, 2, 0);
+  int clear = lua_toboolean(L, 3); /* before the result table takes index 3 */
   prs_can_err e;
   if (prs_co_process(b->m, &e) < 0) return raise_can(L, 1, "bus:emcy", &e);
   dispatch_events(L, 1);
@@ -429,7 +433,7 @@ static int l_emcy(lua_State *L) {
     push_emcy(L, node, prs_co_emcy_get(b->m, node, k));
     lua_rawseti(L, -2, k + 1);
   }
-  if (lua_toboolean(L, 3)) prs_co_emcy_clear(b->m, node);
+  if (clear) prs_co_emcy_clear(b->m, node);
   return 1;
 }
 

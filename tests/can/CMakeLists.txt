@@ -16,3 +16,12 @@ endif()
 add_executable(test_socketcan test_socketcan.c)
 target_link_libraries(test_socketcan PRIVATE prs_can)
 add_test(NAME can_socketcan_missing COMMAND test_socketcan --missing prsnocan0)
+# prsh against prsh-drivesim over the real kernel's SocketCAN, in the qemu VM
+# of tests/vm (label vm: `ctest -L vm`).
+if(TARGET prsh AND TARGET prsh-drivesim)
+  add_test(NAME can_vm_drivesim COMMAND ${CMAKE_SOURCE_DIR}/tests/vm/run-in-vm --timeout 150 --smp 2 --out ${CMAKE_CURRENT_BINARY_DIR}/vm_drivesim.out
+           --with $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim> ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim.lua
+                  ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim_guest.sh ${PRSH_LUA_SRC_DIR}
+           -- sh ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim_guest.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim> ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(can_vm_drivesim PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 240 LABELS vm)
+endif()

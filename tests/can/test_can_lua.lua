@@ -79,6 +79,8 @@ sim:inject(1, "emcy", 0x2310)
 bus:process()
 local h = bus:emcy(1)
 check(#h >= 1 and h[1].code == 0x2310 and h[1].text == "overcurrent", "emcy history")
+check(#bus:emcy(1) == #h, "reading the history must not clear it")
+check(#bus:emcy(1, true) == #h and #bus:emcy(1) == 0, "clear")
 local sawemcy = false
 for _, ev in ipairs(events) do sawemcy = sawemcy or (ev.event == "emcy" and ev.code == 0x2310) end
 check(sawemcy, "emcy callback")

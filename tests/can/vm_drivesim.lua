@@ -1,0 +1,54 @@
+-- can_vm_drivesim, the prsh side: the CANopen master over a real kernel's
+-- SocketCAN against prsh-drivesim running in real time in the same VM:
+-- scan, heartbeats, PDO remap, enable three drives in CSV, stream at a
+-- 10 ms SYNC, an EMCY raised by the simulator's command line, fault reset.
+local out = assert(os.getenv("VM_OUT"), "VM_OUT not set: run me through run-in-vm")
+local bus = prs.can.open("socketcan:vcan0")
+bus:record(out .. "/prsh-record.log")
+bus:sdo_timing(0.5, 2) -- software emulation: be patient, but not forever
+local found = bus:scan({timeout = 0.5})
+assert(#found == 3, "found " .. #found .. " drives")
+for _, n in ipairs(found) do print(string.format("node %d 0x%08X %s", n.node, n.device_type, n.name)) end
+local lost = {}
+for i = 1, 3 do
+  bus:heartbeat(i, 1.0, function(ev) lost[#lost + 1] = ev.node end)
+  bus:pdo_map(i, "rpdo", 1, {{0x6040, 0, "u16"}, {0x60FF, 0, "i32"}})
+  bus:pdo_map(i, "tpdo", 1, {{0x6041, 0, "u16"}, {0x6064, 0, "i32"}})
+  local d = bus:drive(i, {timeout = 2})
+  d:mode("csv")
+  d:to("operation_enabled")
+end
+bus:nmt(0, "start")
+local p0 = {}
+local n0
+for k = 1, 150 do
+  for i = 1, 3 do bus:pdo_write(i, 1, {0x0F, 2000}) end
+  bus:sync()
+  bus:sleep(0.01)
+  if k == 50 then
+    for i = 1, 3 do p0[i] = bus:pdo_read(i, 1)[2] end
+    n0 = bus:time()
+  end
+end
+local dt = bus:time() - n0
+for i = 1, 3 do
+  local v, n = bus:pdo_read(i, 1)
+  assert(n >= 100, "node " .. i .. ": only " .. n .. " TPDOs for 150 SYNCs")
+  assert(prs.can.state(v[1]) == "operation_enabled" or i == 2, "node " .. i .. " " .. prs.can.state(v[1]))
+  local rate = (v[2] - p0[i]) / dt
+  print(string.format("node %d: %d TPDOs, position rate %.0f counts/s for 2000 commanded", i, n, rate))
+  assert(rate > 1000 and rate < 3000 or i == 2, "node " .. i .. " rate " .. rate)
+end
+-- the simulator raises EMCY 0x2310 on node 2 at 4 s of its run
+local t_end = bus:time() + 20
+while #bus:emcy(2) == 0 and bus:time() < t_end do bus:sleep(0.05) end
+local h = bus:emcy(2)
+assert(#h >= 1 and h[1].code == 0x2310 and h[1].text == "overcurrent", "no EMCY 0x2310 from node 2")
+print("EMCY from node 2: " .. string.format("0x%04X %s", h[1].code, h[1].text))
+local d2 = bus:drive(2, {timeout = 2})
+assert(d2:state() == "fault", "node 2 not in fault: " .. d2:state())
+d2:fault_reset()
+assert(d2:state() == "switch_on_disabled", "node 2 after reset: " .. d2:state())
+assert(#lost == 0, "heartbeat lost from node " .. tostring(lost[1]))
+bus:record(nil)
+print("vm_drivesim: ok")
