@@ -103,6 +103,11 @@ errors() {
     PRSH_VM_APT_OPTS="-o Acquire::http::Proxy=http://127.0.0.1:9 -o Acquire::https::Proxy=http://127.0.0.1:9 -o Acquire::Retries=0" \
     "$vm" --fetch
   check "offline: says how to supply the .deb by hand" has "$out/offline.err" "PRSH_VM_KERNEL_DEB"
+  # A binary whose shared library is missing on the host: named, not shipped broken.
+  echo 'int vmh_x(void) { return 0; }' >"$out/x.c"
+  echo 'int vmh_x(void); int main(void) { return vmh_x(); }' >"$out/m.c"
+  cc -shared -fPIC -o "$out/libvmhx.so" "$out/x.c" && cc -o "$out/needs-lib" "$out/m.c" -L"$out" -lvmhx
+  expect missing-lib "needs libvmhx.so, which ldd cannot find" 5 "$vm" --with "$out/needs-lib" -- true
   expect bad-deb "is not a readable .deb" 5 env PRSH_VM_KERNEL_DEB="$out/nothing.deb" "$vm" --fetch
 
   # A module that the guest kernel refuses: a copy of the cache with a
