@@ -17,9 +17,9 @@ if file then
   meas = prs.log.load(file)
 else
   truth = 0.25
-  local p = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4}
+  local p = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 2}
   meas = prs.sim(m, p, {actuator = {kt = truth}, current_noise = 0.02, seed = 42})
-  print(string.format("synthetic measurement: Fig. 8 with kt = %g N m/rad, 0.02 A current noise", truth))
+  print(string.format("synthetic measurement: 2 s of Fig. 8 with kt = %g N m/rad, 0.02 A current noise", truth))
 end
 -- score on the measured currents (what the drives report), or torques
 local ch = meas:has("current_1") and "current_" or "torque_"

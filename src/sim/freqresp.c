@@ -248,7 +248,7 @@ static prs_status crossing(gain_fn fn, void *ud, int j, double g0, double fmax, 
                     j + 1, glo, g0, flo);
   double fhi = flo;
   for (;;) {
-    fhi = flo * 1.15;
+    fhi = flo * 1.3;
     if (fhi > fmax) return prs_fail(err, PRS_EINVAL, "bandwidth of DOF %d: no -3 dB crossing below %g Hz", j + 1, fmax);
     if ((rc = fn(ud, j, fhi, &g, err))) return rc;
     if (g < lvl) break;

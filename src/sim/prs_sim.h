@@ -75,7 +75,7 @@ prs_status prs_freqresp(const prs_model *m, const prs_actuator_params act[3], co
                         prs_error *err);
 
 /* -3 dB bandwidth (Hz) of pz, psi, theta (the diagonal of H): the first
- * frequency (scanning up from 1 Hz in steps of 15 %, then bisecting)
+ * frequency (scanning up from 1 Hz in steps of 30 %, then bisecting)
  * where |H_jj(f)| < |H_jj(0)| / sqrt(2), relative to the static gain g0
  * (below 1: the position loop holds the motor angle, and the belt k_t
  * stretches under the flexures' force). g0s (may be NULL) receives it.

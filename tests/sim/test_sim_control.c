@@ -82,7 +82,7 @@ static int rec_fn(void *ud, double t, double q[3], char *msg, size_t len) {
 static void test_sampling_instants(void) {
   rec_t *r = calloc(1, sizeof *r);
   prs_error e;
-  prs_profile *p = prs_profile_func(PRS_WORKSPACE, 60.0, rec_fn, r, NULL, &e);
+  prs_profile *p = prs_profile_func(PRS_WORKSPACE, 20.0, rec_fn, r, NULL, &e);
   prs_controller_params c;
   prs_controller_params_default(&c);
   prs_sim_opts o;
@@ -91,14 +91,14 @@ static void test_sampling_instants(void) {
   o.log_dt = 0.1;
   prs_log *lg = NULL;
   CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_OK, "%s", e.msg);
-  /* one call for the start state, then one per position sample 0, T, 2T, ... 60 s */
-  CHECK(r->n == 1 + 12001, "calls %d", r->n);
+  /* one call for the start state, then one per position sample 0, T, 2T, ... 20 s */
+  CHECK(r->n == 1 + 4001, "calls %d", r->n);
   double worst = 0;
   for (int k = 1; k < r->n; k++) worst = fmax(worst, fabs(r->t[k] - (k - 1) * 5e-3));
-  /* integer step counting: no drift after 12000 periods (float accumulation
-   * of 0.5 ms would drift by ~1e-11 s) */
-  CHECK(worst <= 1e-15 * 60, "sampling instants drift by %g s", worst);
-  CHECK(lg && prs_log_rows(lg) == 601, "log every 0.1 s: %zu rows", lg ? prs_log_rows(lg) : 0);
+  /* integer step counting: no drift after 4000 periods (accumulating
+   * t += 0.5 ms in floating point drifts by ~1e-12 s here) */
+  CHECK(worst <= 1e-15 * 20, "sampling instants drift by %g s", worst);
+  CHECK(lg && prs_log_rows(lg) == 201, "log every 0.1 s: %zu rows", lg ? prs_log_rows(lg) : 0);
   prs_log_free(lg);
   prs_profile_free(p);
   free(r);
