@@ -126,8 +126,49 @@ typedef struct {
   int fd;
   pid_t pid;
   size_t len, mark; /* output so far; expect() looks after mark */
+  size_t clean;     /* buf[0, clean) has its escape sequences removed */
   char buf[1 << 18];
 } pty_sess;
+
+/* Terminal control sequences (CSI "ESC [ ... final", OSC "ESC ] ... BEL",
+ * two-byte "ESC x") and carriage returns carry no text: drop them so
+ * expectations are about what the user reads ("\n" ends a line), on any
+ * TERM. An incomplete sequence waits for more output. */
+static inline void pty_strip(pty_sess *s) {
+  size_t r = s->clean, w = s->clean;
+  while (r < s->len) {
+    char c = s->buf[r];
+    if (c == '\r') {
+      r++;
+      continue;
+    }
+    if (c != '\033') {
+      s->buf[w++] = s->buf[r++];
+      continue;
+    }
+    size_t e = r + 1;
+    if (e >= s->len) break;
+    if (s->buf[e] == '[') {
+      e++;
+      while (e < s->len && !(s->buf[e] >= 0x40 && s->buf[e] <= 0x7e)) e++;
+      if (e >= s->len) break;
+      e++;
+    } else if (s->buf[e] == ']') {
+      while (e < s->len && s->buf[e] != '\a') e++;
+      if (e >= s->len) break;
+      e++;
+    } else {
+      e++;
+    }
+    r = e;
+  }
+  size_t keep = s->len - r; /* an unfinished sequence */
+  memmove(s->buf + w, s->buf + r, keep);
+  s->clean = w;
+  s->len = w + keep;
+  s->buf[s->len] = 0;
+  if (s->mark > s->clean) s->mark = s->clean;
+}
 
 static inline int pty_start(pty_sess *s, char *const *argv, char *const *env) {
   memset(s, 0, sizeof *s);
@@ -150,6 +191,7 @@ static inline int pty_pump(pty_sess *s, int ms) {
   if (n <= 0) return 0; /* EIO when the child closed the pty */
   s->len += (size_t)n;
   s->buf[s->len] = 0;
+  pty_strip(s);
   return 1;
 }
 

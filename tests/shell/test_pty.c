@@ -11,11 +11,12 @@
 #include "proc.h"
 
 static char *prsh;
+static char *g_term = "TERM=dumb"; /* the suite runs on dumb and on xterm */
 static char home[256], envhome[300], inputrc[300], envinputrc[320];
 
 static int start(pty_sess *s) {
   char *argv[] = {prsh, NULL};
-  char *env[] = {envhome, envinputrc, "TERM=dumb", NULL};
+  char *env[] = {envhome, envinputrc, g_term, NULL};
   if (pty_start(s, argv, env)) return 0;
   return pty_expect(s, "> ");
 }
@@ -34,11 +35,11 @@ static void test_eval_and_print(void) {
   pty_sess *s = &S;
   CHECK(start(s), "prompt");
   pty_send(s, "1 + 1\r");
-  CHECK(pty_expect(s, "\n2\r\n"), "an expression prints its value");
+  CHECK(pty_expect(s, "\n2\n"), "an expression prints its value");
   pty_send(s, "m = prs.model()\r");
   CHECK(pty_expect(s, "> "), "prompt");
   pty_send(s, "prs.mat{{1, 2.5}, {-3, 4}}\r");
-  CHECK(pty_expect(s, "prs.mat 2x2\r\n    1  2.5\r\n   -3    4\r\n"), "a matrix prints aligned");
+  CHECK(pty_expect(s, "prs.mat 2x2\n    1  2.5\n   -3    4\n"), "a matrix prints aligned");
   pty_send(s, "m:fk(m:ik{pz = 78*mm, psi = 0.5*deg})\r");
   CHECK(pty_expect(s, "pose{pz = 78.000000 mm, psi = 0.500000 deg, theta = 0.000000 deg"), "a pose in mm/deg");
   pty_send(s, "prs.pretty.raw((m:fk(m:ik{pz = 78*mm})))\r");
@@ -50,7 +51,7 @@ static void test_eval_and_print(void) {
   pty_send(s, "t\r");
   CHECK(pty_expect(s, "{me = <cycle: table 0x"), "a cycle is marked");
   pty_send(s, "1, nil, 'two'\r");
-  CHECK(pty_expect(s, "1\tnil\ttwo\r\n"), "several results");
+  CHECK(pty_expect(s, "1\tnil\ttwo\n"), "several results");
   CHECK(quit(s) == 0, "Ctrl-D exits with status 0");
 }
 
@@ -59,7 +60,7 @@ static void test_complete(void) {
   CHECK(start(s), "prompt");
   /* a global: "prin" + Tab must become print */
   pty_send(s, "prin\t(6*7)\r");
-  CHECK(pty_expect(s, "\n42\r\n"), "global completed");
+  CHECK(pty_expect(s, "\n42\n"), "global completed");
   /* a field through dots, then a method through a colon on the userdata */
   pty_send(s, "m = prs.mo\t()\r");
   CHECK(pty_expect(s, "> "), "prompt");
@@ -88,7 +89,7 @@ static void test_complete(void) {
   }
   pty_send(s, "\x15");
   pty_send(s, "string.fo\t('%d', 5)\r");
-  CHECK(pty_expect(s, "\n5\r\n"), "string.fo<Tab> -> string.format");
+  CHECK(pty_expect(s, "\n5\n"), "string.fo<Tab> -> string.format");
   CHECK(quit(s) == 0, "exit");
 }
 
@@ -104,7 +105,7 @@ static void test_multiline(void) {
   pty_send(s, "end\r");
   CHECK(pty_expect(s, "> "), "back to the prompt");
   pty_send(s, "x\r");
-  CHECK(pty_expect(s, "\n6\r\n"), "the loop ran once, completely");
+  CHECK(pty_expect(s, "\n6\n"), "the loop ran once, completely");
   pty_send(s, "{1,\r");
   CHECK(pty_expect(s, ">> "), "an open table continues");
   pty_send(s, "2}\r");
@@ -114,7 +115,7 @@ static void test_multiline(void) {
   pty_send(s, "\x03");
   CHECK(pty_expect(s, "^C"), "Ctrl-C drops the pending chunk");
   pty_send(s, "f\r");
-  CHECK(pty_expect(s, "\nnil\r\n"), "f was never defined");
+  CHECK(pty_expect(s, "\nnil\n"), "f was never defined");
   CHECK(quit(s) == 0, "exit");
 }
 
@@ -122,7 +123,7 @@ static void test_errors_and_interrupt(void) {
   pty_sess *s = &S;
   CHECK(start(s), "prompt");
   pty_send(s, "error('boom')\r");
-  CHECK(pty_expect(s, "stdin:1: boom\r\n"), "message");
+  CHECK(pty_expect(s, "stdin:1: boom\n"), "message");
   CHECK(!strstr(pty_rest(s, 100), "stack traceback"), "no traceback for an error in the line itself");
   pty_send(s, "function g() error('deep') end; local function h() g() end; h()\r");
   CHECK(pty_expect(s, "stdin:1: deep"), "message");
@@ -138,24 +139,24 @@ static void test_errors_and_interrupt(void) {
   CHECK(pty_expect(s, "still here"), "the shell survived");
   /* Ctrl-C while code runs */
   pty_send(s, "print('looping'); while true do end\r");
-  CHECK(pty_expect(s, "looping\r\n"), "the loop started");
+  CHECK(pty_expect(s, "looping\n"), "the loop started");
   pty_send(s, "\x03");
   CHECK(pty_expect(s, "interrupted"), "Ctrl-C stops it");
   pty_send(s, "2 + 2\r");
-  CHECK(pty_expect(s, "\n4\r\n"), "and the shell is intact");
+  CHECK(pty_expect(s, "\n4\n"), "and the shell is intact");
   /* a result whose __tostring never returns: Ctrl-C, and the prompt lives */
   pty_send(s, "setmetatable({}, {__tostring = function() io.write('printing\\n') while true do end end})\r");
-  CHECK(pty_expect(s, "printing\r\n"), "the printer runs the __tostring");
+  CHECK(pty_expect(s, "printing\n"), "the printer runs the __tostring");
   pty_send(s, "\x03");
   CHECK(pty_expect(s, "interrupted"), "Ctrl-C stops the printer");
   pty_send(s, "5 + 5\r");
-  CHECK(pty_expect(s, "\n10\r\n"), "and the shell is intact");
+  CHECK(pty_expect(s, "\n10\n"), "and the shell is intact");
   /* Ctrl-C at the prompt clears the line */
   pty_send(s, "this is not lua");
   pty_send(s, "\x03");
   CHECK(pty_expect(s, "^C"), "^C shown");
   pty_send(s, "3 + 3\r");
-  CHECK(pty_expect(s, "\n6\r\n"), "the half-typed line was dropped");
+  CHECK(pty_expect(s, "\n6\n"), "the half-typed line was dropped");
   CHECK(!strstr(s->buf, "not lua3"), "not kept in front of the next line");
   CHECK(quit(s) == 0, "exit");
 }
@@ -187,7 +188,7 @@ static void test_history(void) {
   pty_send(s, "\033[A\r"); /* Up: the last line of yesterday */
   CHECK(pty_expect(s, "> "), "prompt");
   pty_send(s, "marker\r");
-  CHECK(pty_expect(s, "\n42\r\n"), "Up recalled and ran session 1's last line");
+  CHECK(pty_expect(s, "\n42\n"), "Up recalled and ran session 1's last line");
   pty_send(s, "\033[A\033[A\r"); /* Up Up: "marker", then the line before it */
   CHECK(pty_expect(s, "> "), "prompt");
   pty_send(s, "gone = 'before exit'\r");
@@ -199,7 +200,7 @@ static void test_history(void) {
   /* a size limit */
   char lim[] = "PRSH_HISTSIZE=3";
   char *argv[] = {prsh, NULL};
-  char *env[] = {envhome, envinputrc, "TERM=dumb", lim, NULL};
+  char *env[] = {envhome, envinputrc, g_term, lim, NULL};
   CHECK(pty_start(s, argv, env) == 0 && pty_expect(s, "> "), "session 3");
   for (int i = 0; i < 5; i++) {
     char line[32];
@@ -221,7 +222,7 @@ static void test_inputrc(void) {
   write_file(inputrc, "$if prsh\n\"\\C-t\": \"6*7\"\n$endif\n");
   CHECK(start(s), "prompt");
   pty_send(s, "\x14\r"); /* Ctrl-T: the macro from ~/.inputrc */
-  CHECK(pty_expect(s, "\n42\r\n"), "~/.inputrc macro");
+  CHECK(pty_expect(s, "\n42\n"), "~/.inputrc macro");
   CHECK(quit(s) == 0, "exit");
   write_file(inputrc, "");
 }
@@ -238,12 +239,17 @@ int main(int argc, char **argv) {
   snprintf(inputrc, sizeof inputrc, "%s/.inputrc", home);
   snprintf(envinputrc, sizeof envinputrc, "INPUTRC=%s", inputrc);
   write_file(inputrc, "");
-  RUN(test_eval_and_print);
-  RUN(test_complete);
-  RUN(test_multiline);
-  RUN(test_errors_and_interrupt);
-  RUN(test_history);
-  RUN(test_inputrc);
+  char *terms[] = {"TERM=dumb", "TERM=xterm-256color"};
+  for (int t = 0; t < 2; t++) {
+    g_term = terms[t];
+    fprintf(stderr, "-- %s\n", g_term);
+    RUN(test_eval_and_print);
+    RUN(test_complete);
+    RUN(test_multiline);
+    RUN(test_errors_and_interrupt);
+    RUN(test_history);
+    RUN(test_inputrc);
+  }
   char f[300];
   snprintf(f, sizeof f, "%s/.prsh_history", home);
   unlink(f);
