@@ -370,6 +370,24 @@ static int l_select(lua_State *L) {
   return push_derived(L, prs_log_select(log, cols, (int)n), "log:select", NULL);
 }
 
+/* log:with(name, values [, unit]) -> a new log with one more column */
+static int l_with(lua_State *L) {
+  prs_log *log = prs_lua_checklog(L, 1);
+  const char *name = luaL_checkstring(L, 2);
+  const char *unit = luaL_optstring(L, 4, "");
+  lua_settop(L, 4);
+  if (!prs_log_valid_name(name))
+    return luaL_argerror(L, 2, lua_pushfstring(L, "\"%s\": names are identifiers (letters, digits, _)", name));
+  if (prs_log_find(log, name) >= 0) return luaL_argerror(L, 2, lua_pushfstring(L, "the log already has a column \"%s\"", name));
+  if (!prs_log_valid_unit(unit)) return luaL_argerror(L, 4, "a unit has no commas, control characters or blanks at either end");
+  size_t n = 0;
+  const double *v = NULL;
+  if (prs_log_rows(log) || !lua_isnoneornil(L, 3)) v = checkvector(L, 3, &n, "values");
+  if (n != prs_log_rows(log))
+    return luaL_argerror(L, 3, lua_pushfstring(L, "%d values for a log of %d rows", (int)n, (int)prs_log_rows(log)));
+  return push_derived(L, prs_log_with_column(log, name, unit, v), "log:with", NULL);
+}
+
 static int l_copy(lua_State *L) { return push_derived(L, prs_log_copy(prs_lua_checklog(L, 1)), "log:copy", NULL); }
 
 static int l_names(lua_State *L) {
@@ -732,6 +750,9 @@ static const prs_lua_fn log_methods[] = {
      "The median time step (s) and whether every step is within 1e-6 of it."},
     {"select", l_select, "log:select{names} -> log", "A new log with only the named columns (in that order)."},
     {"copy", l_copy, "log:copy() -> log", "An independent copy."},
+    {"with", l_with, "log:with(name, values [, unit]) -> log",
+     "A new log with one more column (values: a prs.mat vector or a table of #log numbers), e.g. a derived "
+     "signal: L:with(\"motor_1_rel\", rel, \"rad\")."},
     {"names", l_names, "log:names() -> {\"t\", ...}", "The column names in order."},
     {"units", l_units, "log:units() -> {name = unit}", "The unit of every column."},
     {"unit", l_unit, "log:unit(name [, new]) -> unit", "The unit of a column; sets it when new is given."},

@@ -366,3 +366,26 @@ prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errle
   free(times);
   return o;
 }
+
+prs_log *prs_log_with_column(const prs_log *log, const char *name, const char *unit, const double *values) {
+  if (!log || (log->rows && !values) || prs_log_find(log, name) >= 0 || !prs_log_valid_name(name) ||
+      !prs_log_valid_unit(unit))
+    return NULL;
+  /* a new log, because a column cannot join rows already appended */
+  prs_log *o = prs_log_new();
+  if (!o) return NULL;
+  for (int c = 0; c < log->ncols; c++)
+    if (prs_log_add_column(o, log->cols[c].name, log->cols[c].unit) < 0) goto fail;
+  if (prs_log_add_column(o, name, unit) < 0) goto fail;
+  for (size_t k = 0; k < log->nmeta; k++)
+    if (prs_log_set_meta(o, log->mkey[k], log->mval[k])) goto fail;
+  if (prs_log_reserve(o, log->rows ? log->rows : 1)) goto fail;
+  for (int c = 0; c < log->ncols; c++)
+    if (log->rows) memcpy(o->cols[c].d, log->cols[c].d, sizeof(double) * log->rows);
+  if (log->rows) memcpy(o->cols[log->ncols].d, values, sizeof(double) * log->rows);
+  o->rows = log->rows;
+  return o;
+fail:
+  prs_log_free(o);
+  return NULL;
+}

@@ -65,6 +65,8 @@ int prs_log_set_unit(prs_log *log, int c, const char *unit);
  * of strictly increasing finite values. select takes the listed columns. */
 prs_log *prs_log_copy(const prs_log *log);
 prs_log *prs_log_select(const prs_log *log, const int *cols, int ncols);
+/* A copy with one more column (rows values); NULL if the name is taken or invalid. */
+prs_log *prs_log_with_column(const prs_log *log, const char *name, const char *unit, const double *values);
 prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size_t errlen);
 prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errlen);
 prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, char *err, size_t errlen);

@@ -84,6 +84,21 @@ describe("prs.log", function()
     assert.are.equal(prs.version, M.meta.prsh)
   end)
 
+  it("adds a derived column as a new log", function()
+    local L = make()
+    local rel = {}
+    for i = 1, #L do rel[i] = L:at(i, "t") * 2 end
+    local W = L:with("t2", rel, "s")
+    assert.are.equal(4, W:cols())
+    assert.are.equal(3, L:cols())
+    assert.are.equal("s", W:unit("t2"))
+    assert.are.equal(bits(L:at(5, "s_1")), bits(W:at(5, "s_1")))
+    assert.are.equal(rel[7], W:at(7, "t2"))
+    assert.are.equal(L.meta.profile, W.meta.profile)
+    assert.matches("already has a column \"t\"", errmsg(L.with, L, "t", rel), 1, true)
+    assert.matches("3 values for a log of 21 rows", errmsg(L.with, L, "u", { 1, 2, 3 }), 1, true)
+  end)
+
   it("summarises itself on one screen", function()
     local s = tostring(make())
     assert.matches("21 rows x 3 columns", s, 1, true)
