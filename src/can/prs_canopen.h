@@ -80,6 +80,11 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *rsp, prs_can_frame *
 /* The abort request frame for this transfer with code. */
 void prs_sdo_abort_frame(const prs_sdo_xfer *x, uint32_t code, prs_can_frame *out);
 
+/* One frame in words by the predefined connection set: "SDO -> node 1
+ * upload request 0x1000:00", "EMCY node 2 0x2310 overcurrent (register 0x03)".
+ * Returns the length written (truncated to cap). */
+int prs_co_describe(const prs_can_frame *f, char *buf, size_t cap);
+
 /* ---- EMCY -------------------------------------------------------------- */
 typedef struct {
   uint16_t code;

@@ -852,6 +852,10 @@ static void push_frame(lua_State *L, const prs_can_frame *f) {
   prs_can_format(f, txt, sizeof txt);
   lua_pushstring(L, txt);
   lua_setfield(L, -2, "text");
+  char d[200];
+  prs_co_describe(f, d, sizeof d);
+  lua_pushstring(L, d);
+  lua_setfield(L, -2, "canopen");
 }
 
 static int l_candump_read(lua_State *L) {
@@ -958,8 +962,9 @@ static const prs_lua_fn drive_fns[] = {
 static const prs_lua_fn can_fns[] = {
     {"open", l_open, "prs.can.open(\"virtual\" | \"socketcan:<ifname>\") -> bus",
      "Opens a CAN bus with a CANopen master. \"virtual\" is an in-process bus (attach simulated drives with prs.drivesim.attach)."},
-    {"candump_read", l_candump_read, "prs.can.candump_read(path) -> {{t=, ifname=, id=, data=, text=, ...}, ...}",
-     "Reads a candump -l log (lines not starting with '(' are skipped, as canplayer does); errors name file:line and column."},
+    {"candump_read", l_candump_read, "prs.can.candump_read(path) -> {{t=, ifname=, id=, data=, text=, canopen=, ...}, ...}",
+     "Reads a candump -l log (lines not starting with '(' are skipped, as canplayer does); errors name file:line and column. "
+     "canopen is the frame in words (\"SDO -> node 1 upload request 0x1000:00\")."},
     {"frame", l_parse_frame, "prs.can.frame(\"123#DEADBEEF\") -> {id=, data=, ...}", "Parses cansend frame text."},
     {"abort_text", l_abort_text, "prs.can.abort_text(code) -> text", "CiA 301 text of an SDO abort code."},
     {"emcy_text", l_emcy_text, "prs.can.emcy_text(code) -> text", "Text of an EMCY error code."},

@@ -44,6 +44,11 @@ static void fuzz_sdo_client(const uint8_t *p, size_t n) {
   else prs_sdo_download_begin(&x, 1, 0x2000, 0, data, len, &req, NULL);
   while (n && x.state == PRS_SDO_BUSY) {
     prs_can_frame f = take(&p, &n, 0x581);
+    char d[160];
+    prs_co_describe(&f, d, sizeof d);
+    f.id ^= 0x80; /* the same bytes as a request */
+    prs_co_describe(&f, d, sizeof d);
+    f.id ^= 0x80;
     prs_sdo_client_rx(&x, &f, &out);
     if (x.len > (upload ? sizeof buf : len) || x.pos > 300) __builtin_trap();
   }
@@ -140,7 +145,10 @@ static void fuzz_text(const uint8_t *p, size_t n) {
         memcmp(g.data, f.data, f.len))
       __builtin_trap();
   }
-  prs_can_parse(line, &f, &e);
+  if (prs_can_parse(line, &f, &e) == 0) {
+    char d[64]; /* short on purpose: truncation must be safe */
+    prs_co_describe(&f, d, sizeof d);
+  }
 }
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {

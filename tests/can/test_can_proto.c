@@ -556,7 +556,32 @@ static void test_units(void) {
   CHECK(prs_402_pos_from_si(&u, 1e12, &c, &e) == PRS_CAN_EINVAL && strstr(e.msg, "INT32"), "%s", e.msg);
 }
 
+static void test_describe(void) {
+  static const struct { uint32_t id; const char *hex, *want; } t[] = {
+      {0x000, "01 05", "NMT start node 5"},
+      {0x000, "81 00", "NMT reset node all nodes"},
+      {0x080, "", "SYNC"},
+      {0x083, "10 23 03 00 00 00 00 00", "EMCY node 3 0x2310 overcurrent (register 0x03)"},
+      {0x181, "37 16 00 10", "TPDO1 node 1 37 16 00 10"},
+      {0x402, "0F 00", "RPDO3 node 2 0F 00"},
+      {0x601, "40 00 10 00 00 00 00 00", "SDO -> node 1 upload request 0x1000:00"},
+      {0x601, "2B 40 60 00 0F 00 00 00", "SDO -> node 1 download 0x6040:00 = 0F 00"},
+      {0x581, "80 00 20 00 00 00 02 06", "SDO node 1 -> abort 0x2000:00 0x06020000 object does not exist in the object dictionary"},
+      {0x581, "4B 41 60 00 37 16 00 00", "SDO node 1 -> upload 0x6041:00 = 37 16 (5687)"},
+      {0x581, "60 40 60 00 00 00 00 00", "SDO node 1 -> download response 0x6040:00"},
+      {0x705, "00", "boot-up node 5"},
+      {0x705, "05", "heartbeat node 5 operational"},
+  };
+  for (size_t i = 0; i < sizeof t / sizeof t[0]; i++) {
+    prs_can_frame f = fr(t[i].id, t[i].hex);
+    char b[200];
+    prs_co_describe(&f, b, sizeof b);
+    CHECK(!strcmp(b, t[i].want), "'%s', expected '%s'", b, t[i].want);
+  }
+}
+
 int main(void) {
+  RUN(test_describe);
   RUN(test_client_expedited_upload);
   RUN(test_client_expedited_download);
   RUN(test_client_segmented_upload);
