@@ -527,6 +527,37 @@ static int l_profile_space(lua_State *L) {
   return 1;
 }
 
+/* p:sample(dt) -> log of t and the commanded columns (pz_cmd, ... or
+ * s_cmd_i), so a profile can be plotted, saved, and replayed as a CSV */
+static int l_profile_sample(lua_State *L) {
+  prs_profile *p = checkprofile(L, 1);
+  double dt = luaL_optnumber(L, 2, 1e-3);
+  double T = prs_profile_duration(p);
+  if (!(dt > 0) || !isfinite(dt)) return luaL_argerror(L, 2, "dt (s) must be > 0");
+  if (T / dt > 5e7) return luaL_error(L, "p:sample: %f s at dt = %f s is too many rows", T, dt);
+  long n = (long)floor(T / dt + 1e-9) + 1;
+  prs_log *lg = prs_log_new();
+  if (!lg) return luaL_error(L, "p:sample: out of memory");
+  prs_lua_pushlog(L, lg);
+  int ws = prs_profile_space(p) == PRS_WORKSPACE;
+  static const char *const wn[3] = {"pz_cmd", "psi_cmd", "theta_cmd"}, *const wu[3] = {"m", "rad", "rad"};
+  static const char *const jn[3] = {"s_cmd_1", "s_cmd_2", "s_cmd_3"};
+  int ok = prs_log_add_column(lg, "t", "s") >= 0;
+  for (int i = 0; i < 3; i++) ok = ok && prs_log_add_column(lg, ws ? wn[i] : jn[i], ws ? wu[i] : "m") >= 0;
+  ok = ok && !prs_log_reserve(lg, (size_t)n);
+  if (!ok) return luaL_error(L, "p:sample: cannot build the log");
+  char buf[600];
+  prs_log_set_meta(lg, "profile", prs_profile_describe(p, buf, sizeof buf));
+  for (long k = 0; k < n; k++) {
+    double row[4], t = (double)k * dt;
+    prs_error e;
+    if (prs_profile_eval(p, t, row + 1, &e)) return raise(L, "p:sample", &e);
+    row[0] = t;
+    if (prs_log_append(lg, row)) return luaL_error(L, "p:sample: append failed");
+  }
+  return 1;
+}
+
 /* limits: defaults overridden by the table at idx (may be none) */
 static void read_limits(lua_State *L, int idx, prs_limits *lim, const char *fn) {
   prs_limits_default(lim);
@@ -927,6 +958,9 @@ static const prs_lua_fn profile_methods[] = {
      "The commanded coordinates at t (s), held before 0 and after the end."},
     {"duration", l_profile_duration, "p:duration() -> s", "Length of the profile (s)."},
     {"space", l_profile_space, "p:space() -> \"workspace\" | \"joint\"", "The space the profile commands."},
+    {"sample", l_profile_sample, "p:sample([dt = 1*ms]) -> log",
+     "The profile sampled every dt as a log (t, pz_cmd, psi_cmd, theta_cmd or s_cmd_1..3): plot it before "
+     "running, save it, replay it with prs.profile.csv.\n  p:sample():plot{}"},
     {"check", l_profile_check, "p:check(m [, limits] [, {dt = 1*ms}]) -> true | false, reasons, details",
      "The virtual move: samples the profile every dt, runs IK and the pose checks (stroke, revolute and spherical "
      "flexure deflection, closeness to a singularity) and slider speed and acceleration (central differences, "

@@ -111,6 +111,14 @@ worst = 0
 for i = 1, #L1, 3 do worst = math.max(worst, math.abs(Lr:at(i, "motor_3") - L1:at(i, "motor_3"))) end
 check(worst < 1e-9, "replayed log gives the same motion (" .. worst .. " rad)")
 
+-- a profile sampled as a log
+local S = p:sample(1*ms)
+check(#S == 2001 and S:has("pz_cmd") and S.meta.profile:find("sine"), "p:sample rows and columns")
+near(S:at(501, "pz_cmd"), p:eval(0.5).pz, 0, "p:sample values")
+local J = prs.profile.dwell{space = "joint", at = {1*mm, 1*mm, 1*mm}, duration = 0.01}:sample(1*ms)
+check(J:has("s_cmd_3") and #J == 11, "joint profile sample")
+fails("dt (s) must be > 0", p.sample, p, -1)
+
 -- options are checked
 fails("unknown option 'controler'", prs.sim, m, p, {controler = {}})
 fails("unknown controller parameter 'kv'", prs.sim, m, p, {controller = {kv = 1}})
