@@ -140,6 +140,7 @@ static int read_plain(char **out) {
 int prsh_input_read(const char *prompt, char **out) {
   *out = NULL;
   prsh_sigint_take(); /* a press while the last result printed is not for this line */
+  prsh_sigcont_take();
   if (!g_rl) return read_plain(out);
   g_done = 0;
   g_line = NULL;
@@ -147,7 +148,14 @@ int prsh_input_read(const char *prompt, char **out) {
   while (!g_done) {
     struct pollfd p[2] = {{STDIN_FILENO, POLLIN, 0}, {prsh_sigint_fd(), POLLIN, 0}};
     int r = poll(p, p[1].fd >= 0 ? 2 : 1, -1);
-    if (prsh_sigint_take()) {
+    int hit = prsh_sigint_take();
+    if (prsh_sigcont_take() && !hit) { /* back from Ctrl-Z: readline's terminal mode again */
+      rl_deprep_terminal();
+      rl_prep_terminal(1);
+      rl_forced_update_display();
+      continue;
+    }
+    if (hit) {
       /* drop the line, as bash and python do */
       rl_free_line_state();
       rl_callback_sigcleanup();

@@ -48,7 +48,8 @@ void prsh_sigint_install(lua_State *L); /* once, at start */
 void prsh_sigint_arm(int running);      /* 1 while Lua code runs */
 int prsh_sigint_fd(void);               /* readable after a Ctrl-C at the prompt */
 int prsh_sigint_take(void);             /* 1 if a prompt-time Ctrl-C was pending; clears it */
-int prsh_sigint_stopped(void);          /* 1 if Ctrl-C stopped code since the last call */
+int prsh_sigint_stopped(void);
+int prsh_sigcont_take(void);            /* 1 if the process was continued (fg) since the last call */          /* 1 if Ctrl-C stopped code since the last call */
 
 /* paths.c: puts prsh's lua/ first on package.path; returns the directory
  * used, or NULL when none was found. */

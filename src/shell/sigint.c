@@ -19,7 +19,7 @@
 #include <unistd.h>
 
 static lua_State *volatile g_L;
-static volatile sig_atomic_t g_running, g_pending, g_prompt_hit, g_stopped;
+static volatile sig_atomic_t g_running, g_pending, g_prompt_hit, g_stopped, g_cont;
 static int g_pipe[2] = {-1, -1};
 
 static void stop_hook(lua_State *L, lua_Debug *ar) {
@@ -54,6 +54,25 @@ static void on_sigint(int sig) {
   errno = saved;
 }
 
+/* fg after Ctrl-Z: the job control shell has put the terminal back in its
+ * own mode; the line reader re-applies readline's (see input.c) */
+static void on_sigcont(int sig) {
+  int saved = errno;
+  (void)sig;
+  g_cont = 1;
+  if (g_pipe[1] >= 0) {
+    ssize_t r = write(g_pipe[1], "", 1);
+    (void)r;
+  }
+  errno = saved;
+}
+
+int prsh_sigcont_take(void) {
+  int c = g_cont;
+  g_cont = 0;
+  return c;
+}
+
 void prsh_sigint_install(lua_State *L) {
   g_L = L;
   if (g_pipe[0] < 0 && pipe(g_pipe) == 0) {
@@ -68,6 +87,8 @@ void prsh_sigint_install(lua_State *L) {
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = 0; /* no SA_RESTART: a blocking read at the prompt must see EINTR */
   sigaction(SIGINT, &sa, NULL);
+  sa.sa_handler = on_sigcont;
+  sigaction(SIGCONT, &sa, NULL);
 }
 
 void prsh_sigint_arm(int running) {

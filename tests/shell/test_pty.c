@@ -10,6 +10,8 @@
 #include "../check.h"
 #include "proc.h"
 
+#include <termios.h>
+
 static char *prsh;
 static char *g_term = "TERM=dumb"; /* the suite runs on dumb and on xterm */
 static char home[256], envhome[300], inputrc[300], envinputrc[320];
@@ -217,6 +219,29 @@ static void test_history(void) {
         "trimmed to the newest 3: [%s]", h);
 }
 
+/* Ctrl-Z then fg: the job-control shell puts the terminal back in cooked
+ * mode while prsh is stopped; after SIGCONT line editing must work again.
+ * (A pty session of its own is an orphaned process group, where the tty's
+ * Ctrl-Z is ignored, so the test stops and continues it by hand.) */
+static void test_stop_continue(void) {
+  pty_sess *s = &S;
+  CHECK(start(s), "prompt");
+  pty_send(s, "1 + 2");
+  CHECK(pty_expect(s, "1 + 2"), "typed");
+  kill(s->pid, SIGSTOP);
+  int st;
+  CHECK(waitpid(s->pid, &st, WUNTRACED) == s->pid && WIFSTOPPED(st), "stopped");
+  struct termios t;
+  tcgetattr(s->fd, &t);
+  t.c_lflag |= ICANON | ECHO; /* what bash does for itself */
+  tcsetattr(s->fd, TCSANOW, &t);
+  kill(s->pid, SIGCONT);
+  CHECK(pty_expect(s, "1 + 2"), "the line is shown again");
+  pty_send(s, "\x01" "40 + \r"); /* Ctrl-A: needs readline's raw mode back */
+  CHECK(pty_expect(s, "\n43\n"), "editing works after fg");
+  CHECK(quit(s) == 0, "exit");
+}
+
 static void test_inputrc(void) {
   pty_sess *s = &S;
   write_file(inputrc, "$if prsh\n\"\\C-t\": \"6*7\"\n$endif\n");
@@ -248,6 +273,7 @@ int main(int argc, char **argv) {
     RUN(test_multiline);
     RUN(test_errors_and_interrupt);
     RUN(test_history);
+    RUN(test_stop_continue);
     RUN(test_inputrc);
   }
   char f[300];
