@@ -23,11 +23,15 @@ void prsh_print_version(void) {
   fflush(stdout);
 }
 
+/* _PROMPT / _PROMPT2 as in lua.c; copied, since a number converted by
+ * lua_tostring would be a string nobody keeps alive */
 static const char *prompt(lua_State *L, int first) {
+  static char buf[256];
   lua_getglobal(L, first ? "_PROMPT" : "_PROMPT2");
   const char *p = lua_tostring(L, -1);
-  lua_pop(L, 1); /* the string stays alive as the global's value */
-  return p ? p : first ? "> " : ">> ";
+  snprintf(buf, sizeof buf, "%s", p ? p : first ? "> " : ">> ");
+  lua_pop(L, 1);
+  return buf;
 }
 
 static int incomplete(lua_State *L, int status) {
