@@ -403,6 +403,7 @@ static int concat_n(lua_State *L, int first, int n, const char *fn) {
 
 static int l_concat(lua_State *L) {
   if (lua_istable(L, 1) && !luaL_testudata(L, 1, PRS_PROFILE_MT)) {
+    lua_settop(L, 1); /* the parts go to 2..n+1 */
     int n = (int)luaL_len(L, 1);
     for (int k = 1; k <= n; k++) {
       lua_geti(L, 1, k);

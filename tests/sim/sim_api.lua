@@ -49,6 +49,11 @@ fails("a jump is an infinite velocity", function()
   return prs.profile.dwell{at = {pz = 0.077}, duration = 1} .. prs.profile.dwell{at = {pz = 0.078}, duration = 1}
 end)
 fails("cannot open", prs.profile.csv, "/nonexistent.csv")
+local a1 = prs.profile.dwell{at = {pz = 0.077}, duration = 1}
+local cc = prs.profile.concat({a1, prs.profile.move{from = {pz = 0.077}, to = {pz = 0.078}, shape = "quintic", duration = 1}}, "ignored")
+near(cc:duration(), 2, 1e-15, "concat of a table")
+near(cc:eval(2).pz, 0.078, 1e-15, "concat ends at the move's end")
+fails("element 2 is not a profile", prs.profile.concat, {a1, 3})
 
 -- a profile's check names the time
 local big = prs.profile.sine{amp = {pz = 8*mm}, freq = 0.5, duration = 2}
