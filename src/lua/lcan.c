@@ -57,6 +57,7 @@ typedef struct {
 
 typedef struct {
   prs_402_drive d;
+  prs_402_units u;
 } ldrive;
 
 static lbus *checkbus(lua_State *L, int i) {
@@ -701,13 +702,29 @@ static int l_drive(lua_State *L) {
   uint8_t node = checknode(L, 2, 0);
   ldrive *d = lua_newuserdatauv(L, sizeof *d, 1);
   prs_402_drive_init(&d->d, b->m, node);
+  prs_402_units_default(&d->u);
   if (lua_istable(L, 3)) {
-    if (lua_getfield(L, 3, "timeout") != LUA_TNIL) {
-      double t = luaL_checknumber(L, -1);
-      if (!(t > 0 && t < 60)) return lerr(L, "bus:drive: timeout %f s must be in (0, 60)", t);
-      d->d.step_timeout = t;
+    static const char *const keys[] = {"timeout", "counts_per_rev", "rated_torque", "sign", "offset", "vel_per_unit", NULL};
+    lua_pushnil(L);
+    while (lua_next(L, 3)) {
+      const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
+      int i = 0;
+      while (keys[i] && strcmp(keys[i], k)) i++;
+      if (!keys[i]) return lerr(L, "bus:drive: unknown option '%s' (timeout, counts_per_rev, rated_torque, sign, offset, vel_per_unit)", k);
+      if (lua_type(L, -1) != LUA_TNUMBER) return lerr(L, "bus:drive: option %s must be a number", k);
+      double v = lua_tonumber(L, -1);
+      int ok = isfinite(v);
+      switch (i) {
+      case 0: ok = ok && v > 0 && v < 60; d->d.step_timeout = v; break;
+      case 1: ok = ok && v >= 1; d->u.counts_per_rev = v; break;
+      case 2: ok = ok && v > 0; d->u.rated_torque = v; break;
+      case 3: ok = ok && (v == 1 || v == -1); d->u.sign = (int)v; break;
+      case 4: d->u.offset = v; break;
+      case 5: ok = ok && v >= 0; d->u.vel_per_unit = v; break;
+      }
+      if (!ok) return lerr(L, "bus:drive: option %s = %g is out of range", k, v);
+      lua_pop(L, 1);
     }
-    lua_pop(L, 1);
   }
   lua_pushvalue(L, 1);
   lua_setiuservalue(L, -2, 1);
@@ -827,6 +844,40 @@ static int d_controlword(lua_State *L) {
   return 0;
 }
 
+/* SI readings through the drive's units: position rad, velocity rad/s, torque N m */
+static int d_read_si(lua_State *L, uint16_t index, int size, int what, const char *fn) {
+  ldrive *d = checkdrive(L);
+  uint32_t v;
+  prs_can_err e;
+  if (prs_co_sdo_read_uint(d->d.m, d->d.node, index, 0, size, &v, &e)) return drive_fail(L, fn, &e);
+  double x = what == 0 ? prs_402_pos_to_si(&d->u, (int32_t)v) : what == 1 ? prs_402_vel_to_si(&d->u, (int32_t)v)
+                                                                           : prs_402_torque_to_si(&d->u, (int16_t)(uint16_t)v);
+  lua_pushnumber(L, x);
+  lua_pushinteger(L, size == 2 ? (lua_Integer)(int16_t)(uint16_t)v : (lua_Integer)(int32_t)v);
+  return 2;
+}
+static int d_position(lua_State *L) { return d_read_si(L, 0x6064, 4, 0, "position"); }
+static int d_velocity(lua_State *L) { return d_read_si(L, 0x606C, 4, 1, "velocity"); }
+static int d_torque(lua_State *L) { return d_read_si(L, 0x6077, 2, 2, "torque"); }
+
+/* drive:to_drive("position"|"velocity"|"torque", x) -> drive units (range-checked) */
+static int d_to_drive(lua_State *L) {
+  ldrive *d = luaL_checkudata(L, 1, DRIVE_MT);
+  const char *q = luaL_checkstring(L, 2);
+  double x = luaL_checknumber(L, 3);
+  prs_can_err e;
+  int32_t c = 0;
+  int16_t pm = 0;
+  int r;
+  if (!strcmp(q, "position")) r = prs_402_pos_from_si(&d->u, x, &c, &e);
+  else if (!strcmp(q, "velocity")) r = prs_402_vel_from_si(&d->u, x, &c, &e);
+  else if (!strcmp(q, "torque")) r = prs_402_torque_from_si(&d->u, x, &pm, &e), c = pm;
+  else return lerr(L, "drive:to_drive: '%s' is not position, velocity or torque", q);
+  if (r) return lerr(L, "drive:to_drive: node %d: %s", d->d.node, e.msg);
+  lua_pushinteger(L, c);
+  return 1;
+}
+
 static int d_node(lua_State *L) {
   ldrive *d = luaL_checkudata(L, 1, DRIVE_MT);
   lua_pushinteger(L, d->d.node);
@@ -926,7 +977,9 @@ static const prs_lua_fn bus_fns[] = {
     {"emcy", l_emcy, "bus:emcy(node [, clear]) -> {{code=, text=, register=, register_text=, t=}, ...}",
      "EMCY history of the node, newest first (up to 16); clear = true empties it."},
     {"error_field", l_error_field, "bus:error_field(node) -> {{code=, info=, text=}, ...}", "Reads 0x1003, the pre-defined error field, newest first."},
-    {"drive", l_drive, "bus:drive(node [, {timeout = s}]) -> drive", "A CiA 402 drive on this bus; timeout per state transition (default 0.5 s)."},
+    {"drive", l_drive, "bus:drive(node [, {timeout =, counts_per_rev =, rated_torque =, sign =, offset =, vel_per_unit =}]) -> drive",
+     "A CiA 402 drive on this bus; timeout per state transition (default 0.5 s); units for drive:position/velocity/torque "
+     "(defaults 4096 counts/rev, 0.177 N m rated, sign +1, offset 0 rad, velocity in increments/s)."},
     {"sync", l_sync, "bus:sync()", "Sends one SYNC and takes the frames that arrived."},
     {"sleep", l_sleep, "bus:sleep(dt)", "Processes frames while dt seconds pass (simulated seconds on the virtual bus)."},
     {"time", l_time, "bus:time() -> s", "The bus clock (monotonic seconds; simulated on the virtual bus)."},
@@ -957,6 +1010,11 @@ static const prs_lua_fn drive_fns[] = {
     {"quick_stop", d_quick_stop, "drive:quick_stop()", "Quick stop from operation enabled, confirmed in the statusword."},
     {"controlword", d_controlword, "drive:controlword(cw)", "Writes 0x6040 directly."},
     {"node", d_node, "drive:node() -> id", "The node id."},
+    {"position", d_position, "drive:position() -> rad, counts", "0x6064 in SI at the motor (counts_per_rev, sign, offset of bus:drive's options)."},
+    {"velocity", d_velocity, "drive:velocity() -> rad/s, raw", "0x606C in SI (vel_per_unit rad/s per unit; 0 = increments/s)."},
+    {"torque", d_torque, "drive:torque() -> N m, per mille", "0x6077 in SI (per mille of rated_torque, N m)."},
+    {"to_drive", d_to_drive, "drive:to_drive(\"position\"|\"velocity\"|\"torque\", x) -> drive units",
+     "SI to the drive's units, range-checked (INT32 / INT16)."},
     {NULL, NULL, NULL, NULL}};
 
 static const prs_lua_fn can_fns[] = {

@@ -71,6 +71,23 @@ e = err_of(d.home, d, {methd = 37})
 check(has(e, "unknown option 'methd'"), "home option: " .. tostring(e))
 d:home{method = 37}
 check(bus:sdo_read(1, 0x6064, 0, "i32") == 0, "homed at 0")
+-- SI through the drive's units: 4096 counts per turn, rated torque 0.177 N m, reversed sign
+local du = bus:drive(1, {sign = -1, counts_per_rev = 4096, rated_torque = 0.177})
+du:mode("pp") -- profile position, to move a known distance
+bus:sdo_write(1, 0x607A, 0, 2048, "i32")
+bus:sdo_write(1, 0x6040, 0, 0x1F, "u16")
+bus:sleep(2)
+local rad, counts = du:position()
+check(math.abs(counts - 2048) <= 20 and math.abs(rad - (-counts * 2 * math.pi / 4096)) < 1e-12, "position SI " .. rad .. " " .. counts)
+local nm, pm = du:torque()
+check(math.abs(nm - (-pm * 1e-3 * 0.177)) < 1e-12, "torque SI")
+check(du:to_drive("position", -math.pi) == 2048, "to_drive position")
+check(du:to_drive("torque", -0.0177) == 100, "to_drive torque")
+e = err_of(du.to_drive, du, "torque", 100)
+check(has(e, "node 1", "INT16"), "to_drive range: " .. tostring(e))
+e = err_of(bus.drive, bus, 1, {sign = 2})
+check(has(e, "sign"), "drive option: " .. tostring(e))
+d:mode("csv")
 
 -- EMCY: callback, history, fault reset
 local events = {}
