@@ -354,6 +354,22 @@ static int l_move_to(lua_State *L) {
   return finish_run(L, rc, lg, &e, "rig:move_to", 0);
 }
 
+static int l_check(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_profile *p = checkprofile(L, 2);
+  prs_violation v[64];
+  int n = prs_rig_check(u->r, p, v, 64);
+  if (n < 0) return luaL_error(L, "rig:check: the profile cannot be checked");
+  lua_pushboolean(L, n == 0);
+  if (n == 0) return 1;
+  lua_createtable(L, n < 64 ? n : 64, 0);
+  for (int i = 0; i < (n < 64 ? n : 64); i++) {
+    lua_pushstring(L, v[i].msg);
+    lua_rawseti(L, -2, i + 1);
+  }
+  return 2;
+}
+
 static int l_stop(lua_State *L) {
   lrig *u = checkrig(L);
   prs_error e;
@@ -535,6 +551,9 @@ static const prs_lua_fn methods[] = {
      "with the reasons, else streams it at the SYNC period and records. A safety stop (following error, EMCY, "
      "heartbeat loss, bus-off, missed cycles, Ctrl-C) quick-stops all axes; the log up to that moment is returned "
      "with the reason as a second value."},
+    {"check", l_check, "rig:check(profile) -> true | false, reasons",
+     "The virtual move alone: every pose of the profile against the rig's limits (stroke, flexures, speed, "
+     "acceleration, singularity); each reason names the time, the axis, the value and the limit."},
     {"stop", l_stop, "rig:stop() -> rig", "Quick stop on all axes now."},
     {"status", l_status, "rig:status() -> {{node, state, statusword, s, motor, motor_vel, torque, ...}, x3, enabled, fault}",
      "Per-axis CiA 402 state, slider position (m, from the motor encoder), motor angle (rad), velocity (rad/s), "

@@ -116,6 +116,8 @@ prs_status prs_rig_home(prs_rig *r, const prs_402_homing *h, prs_error *err);
  * between batches (return nonzero to stop the run, e.g. on Ctrl-C). */
 prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), void *ud, prs_log **out,
                        prs_error *err);
+/* The pre-run check alone, with the rig's limits (prs_check_profile). */
+int prs_rig_check(prs_rig *r, const prs_profile *p, prs_violation *v, int max);
 /* Jerk-limited move from the measured pose to q (pz, psi, theta) in time s. */
 prs_status prs_rig_move_to(prs_rig *r, const double q[3], double time, int (*poll)(void *), void *ud,
                            prs_log **out, prs_error *err);

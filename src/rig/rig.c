@@ -1030,15 +1030,20 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
                     *prs_rig_fault(r) ? prs_rig_fault(r) : "");
   if (*prs_rig_fault(r)) return prs_fail(err, PRS_EINVAL, "stopped by a fault: %s (rig:enable() again)", prs_rig_fault(r));
   /* 1. the virtual move: every pose of the profile against the model's limits */
-  prs_violation v[8];
-  int nv = prs_check_profile(&r->model, &r->cfg.limits, p, 0, v, 8);
-  if (nv != 0) {
-    char buf[sizeof err->msg];
-    int n = snprintf(buf, sizeof buf, "refused (%d reason%s): ", nv < 0 ? 1 : nv, nv == 1 ? "" : "s");
-    for (int i = 0; i < (nv < 8 ? nv : 8) && n < (int)sizeof buf; i++)
-      n += snprintf(buf + n, sizeof buf - (size_t)n, "%s%s", i ? "; " : "", v[i].msg);
-    if (nv < 0) snprintf(buf + n, sizeof buf - (size_t)n, "invalid profile");
-    return prs_fail(err, PRS_EINVAL, "%s", buf);
+  prs_violation v[16];
+  int nv = prs_check_profile(&r->model, &r->cfg.limits, p, 0, v, 16);
+  if (nv < 0) return prs_fail(err, PRS_EINVAL, "refused: the profile cannot be checked (bad arguments)");
+  if (nv > 0) {
+    /* the first reason in full, then every other kind of limit by name
+     * (rig:check lists them all) */
+    char kinds[80] = "";
+    int n = 0, seen[PRS_LIM_NKINDS] = {0};
+    seen[v[0].kind] = 1;
+    for (int i = 1; i < (nv < 16 ? nv : 16); i++)
+      if (!seen[v[i].kind]++)
+        n += snprintf(kinds + n, sizeof kinds - (size_t)n, "%s%s", n ? ", " : "", prs_limit_names[v[i].kind]);
+    return prs_fail(err, PRS_EINVAL, "refused, nothing moved (%d reason%s): %.110s%s%s%s", nv, nv == 1 ? "" : "s",
+                    v[0].msg, n ? "; also " : "", kinds, n ? " (rig:check lists all)" : "");
   }
   /* 2. it must start where the machine stands */
   const double T = r->cfg.period, dur = prs_profile_duration(p);
@@ -1148,6 +1153,10 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
     prs_log_set_meta(lg, "stopped", err ? err->msg : "yes");
   }
   return result;
+}
+
+int prs_rig_check(prs_rig *r, const prs_profile *p, prs_violation *v, int max) {
+  return prs_check_profile(&r->model, &r->cfg.limits, p, 0, v, max);
 }
 
 prs_status prs_rig_move_to(prs_rig *r, const double q1[3], double time, int (*poll)(void *), void *ud, prs_log **out,
