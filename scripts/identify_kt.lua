@@ -3,8 +3,8 @@
 -- k_t and keep the one whose motor torques match the measured ones best
 -- (motor currents, or torques; RMS over the three motors, golden-section search on log k_t).
 --   prsh scripts/identify_kt.lua measured.csv [coupled|decoupled]
--- Without a file it demonstrates itself on a synthetic measurement (a Fig. 8
--- run with k_t = 0.25 N m/rad and 0.02 A of current noise) and says whether
+-- Without a file it demonstrates itself on a synthetic measurement (a 2 mm,
+-- 1 Hz pz sine with k_t = 0.25 N m/rad and 0.02 A of current noise) and says whether
 -- the value was recovered.
 -- Why torques: with the position loop on the motor encoder, the flexures'
 -- force seen by the motors is K s with s = theta1/i_R - F/(k_t i_R^2), so
@@ -17,9 +17,9 @@ if file then
   meas = prs.log.load(file)
 else
   truth = 0.25
-  local p = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 2}
+  local p = prs.profile.sine{amp = {pz = 2*mm}, freq = 1, duration = 1.5}
   meas = prs.sim(m, p, {actuator = {kt = truth}, current_noise = 0.02, seed = 42})
-  print(string.format("synthetic measurement: 2 s of Fig. 8 with kt = %g N m/rad, 0.02 A current noise", truth))
+  print(string.format("synthetic measurement: 1.5 s of a 2 mm, 1 Hz pz sine with kt = %g N m/rad, 0.02 A current noise", truth))
 end
 -- score on the measured currents (what the drives report), or torques
 local ch = meas:has("current_1") and "current_" or "torque_"

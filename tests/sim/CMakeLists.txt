@@ -26,6 +26,7 @@ foreach(tool gnuplot pandas octave)
   set_tests_properties(log_read_${tool} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)
 endforeach()
 add_test(NAME sim_identify_kt COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/identify_kt.lua) # recovers a known kt or fails
-foreach(s fig8 fig9 bandwidth)
+foreach(s fig8 fig9)
   add_test(NAME sim_script_${s} COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/${s}.lua ${CMAKE_CURRENT_BINARY_DIR}/${s}) # the README's scripts run
 endforeach()
+add_test(NAME sim_script_bandwidth COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/bandwidth.lua ${CMAKE_CURRENT_BINARY_DIR}/bandwidth sweep=0) # sweep itself: sim_run
