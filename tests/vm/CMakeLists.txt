@@ -56,4 +56,5 @@ if(TARGET test_socketcan)
 endif()
 
 set_tests_properties(${vm_tests} PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 240 LABELS vm)
-set_tests_properties(vm_harness_errors PROPERTIES TIMEOUT 120 LABELS vm)
+# (its "bad module" case copies the cached kernel, so it needs the fixture too)
+set_tests_properties(vm_harness_errors PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 180 LABELS vm)

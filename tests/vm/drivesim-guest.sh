@@ -7,7 +7,9 @@ set -e
 vm_bg capture candump -l vcan0
 cap=$VM_BG_PID
 vm_wait_rx vcan0 1 10
-vm_bg drivesim "$1" --bus socketcan:vcan0 --nodes 1,2,3
+# --h 0.0005: a coarser plant step, as prsh-drivesim advises when it cannot
+# keep real time (it cannot, under emulation on a busy machine)
+vm_bg drivesim "$1" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005
 sim=$VM_BG_PID
 vm_wait_rx vcan0 2 20     # the simulator's socket is open
 rc=0

@@ -12,7 +12,9 @@ assert(#found == 3, "scan found " .. #found .. " nodes, want 3 (1, 2, 3)")
 -- confuses the next transfer (reported to the CAN layer). Long timeouts here
 -- keep this test about the wire protocol, not about emulator speed.
 bus:sdo_timing(2.0, 0)
-local d = bus:drive(1, {timeout = 3})
+-- 10 s per CiA 402 step: on a machine loaded with builds the real-time
+-- simulator has been seen to take over 3 s to act on a controlword.
+local d = bus:drive(1, {timeout = 10})
 d:to("operation_enabled")
 print("node 1: " .. d:state())
 d:to("switch_on_disabled")
