@@ -476,7 +476,62 @@ static void test_quick_stop(void) {
   teardown(&x);
 }
 
+static void test_cst_csp_and_event_pdo(void) {
+  bench_t x;
+  if (setup(&x)) return;
+  prs_can_err e;
+  /* CST: the torque the drive applies is the target, per mille of 0x6076 */
+  prs_402_drive *d = &x.d[0];
+  CHECK(prs_402_set_mode(d, PRS_402_CST, &e) == 0 && prs_402_to(d, PRS_402_OPERATION_ENABLED, &e) == 0, "%s", e.msg);
+  prs_co_sdo_write_uint(x.m, 1, 0x6071, 0, 2, (uint16_t)(int16_t)-50, &e);
+  prs_co_sleep(x.m, 0.01, &e);
+  uint32_t v;
+  prs_co_sdo_read_uint(x.m, 1, 0x6077, 0, 2, &v, &e);
+  prs_dsim_axis a;
+  prs_dsim_axis_get(x.s, 0, &a);
+  CHECK((int16_t)v == -50 && fabs(a.torque - (-0.050 * 0.177)) < 1e-12, "CST torque %d per mille, %.6f N m", (int16_t)v, a.torque);
+  /* CSP streamed by RPDO at 5 ms: a ramp of 20 counts per cycle is followed within the P loop's lag */
+  prs_402_drive *d2 = &x.d[1];
+  prs_pdo_map r = {0x202, 1, 0, 2, {{0x6040, 0, 16, 0}, {0x607A, 0, 32, 1}}};
+  prs_pdo_map t = {0x182, 1, 0, 2, {{0x6041, 0, 16, 0}, {0x6064, 0, 32, 1}}};
+  CHECK(prs_co_pdo_configure(x.m, 2, 0, 1, &r, &e) == 0 && prs_co_pdo_configure(x.m, 2, 1, 1, &t, &e) == 0, "%s", e.msg);
+  int slot = prs_co_tpdo_watch(x.m, 0x182, &e);
+  CHECK(prs_402_set_mode(d2, PRS_402_CSP, &e) == 0 && prs_402_to(d2, PRS_402_OPERATION_ENABLED, &e) == 0, "%s", e.msg);
+  prs_co_nmt(x.m, 2, PRS_NMT_START, &e);
+  prs_co_sdo_read_uint(x.m, 2, 0x6064, 0, 4, &v, &e);
+  int32_t p0 = (int32_t)v, last = 0;
+  for (int k = 1; k <= 200; k++) {
+    int64_t val[2] = {0x0F, p0 + 20 * k};
+    prs_can_frame f;
+    prs_pdo_pack(&r, val, &f, &e);
+    prs_co_send(x.m, &f, &e);
+    prs_co_sync(x.m, &e);
+    prs_co_process(x.m, &e);
+    prs_co_sleep(x.m, 0.005, &e);
+  }
+  prs_can_frame f;
+  prs_co_tpdo_get(x.m, slot, &f);
+  int64_t out[2];
+  prs_pdo_unpack(&t, &f, out, &e);
+  last = (int32_t)out[1];
+  /* the target applied at the last SYNC was p0 + 20*199 (one period of transport delay), and a
+   * P loop lags a ramp of 4000 counts/s by 4000 / kV = 62 counts */
+  double lag = (p0 + 20.0 * 199) - last;
+  CHECK(prs_402_decode((uint16_t)out[0]) == PRS_402_OPERATION_ENABLED && lag > 20 && lag < 120, "CSP lag %.0f counts (theory about 62)", lag);
+  /* an event-timer TPDO (transmission type 255, every 10 ms) */
+  prs_pdo_map ev = {0x383, 255, 10, 1, {{0x6041, 0, 16, 0}}};
+  CHECK(prs_co_pdo_configure(x.m, 3, 1, 3, &ev, &e) == 0, "%s", e.msg);
+  int s3 = prs_co_tpdo_watch(x.m, 0x383, &e);
+  prs_co_nmt(x.m, 3, PRS_NMT_START, &e);
+  uint32_t c0 = prs_co_tpdo_get(x.m, s3, NULL);
+  prs_co_sleep(x.m, 0.1, &e);
+  uint32_t c1 = prs_co_tpdo_get(x.m, s3, NULL);
+  CHECK(c1 - c0 >= 9 && c1 - c0 <= 11, "event TPDO: %u frames in 100 ms at 10 ms", c1 - c0);
+  teardown(&x);
+}
+
 int main(void) {
+  RUN(test_cst_csp_and_event_pdo);
   RUN(test_scan_identity);
   RUN(test_enable_and_every_transition);
   RUN(test_modes);
