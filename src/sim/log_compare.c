@@ -84,8 +84,18 @@ int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, in
     size_t i0 = k < 0 ? (size_t)(-k) : 0, i1 = k > 0 ? n - (size_t)k : n; /* x indices [i0, i1) */
     size_t m = i1 - i0, j0 = (size_t)((ptrdiff_t)i0 + k); /* y indices [j0, j0 + m) */
     const double *ak = a + i0, *bk = b + j0;
-    double s = 0;
-    for (size_t i = 0; i < m; i++) s += ak[i] * bk[i];
+    /* four partial sums: without them the compiler must keep one strict
+     * chain of additions and the loop runs at the adder's latency */
+    double s0 = 0, s1 = 0, s2 = 0, s3 = 0;
+    size_t i = 0;
+    for (; i + 4 <= m; i += 4) {
+      s0 += ak[i] * bk[i];
+      s1 += ak[i + 1] * bk[i + 1];
+      s2 += ak[i + 2] * bk[i + 2];
+      s3 += ak[i + 3] * bk[i + 3];
+    }
+    for (; i < m; i++) s0 += ak[i] * bk[i];
+    double s = (s0 + s1) + (s2 + s3);
     double ea = pa[i1] - pa[i0], eb = pb[j0 + m] - pb[j0];
     r[k + K] = ea > 0 && eb > 0 ? s / sqrt(ea * eb) : 0;
   }
