@@ -28,6 +28,8 @@ typedef struct {
   prs_rig *r;
   int intr; /* interrupt registry handle */
   unsigned long intr_seen;
+  volatile int in_run, interrupted; /* for on_return's message */
+  size_t last_rows;
 } lrig;
 
 static lrig *checkrig(lua_State *L) {
@@ -49,6 +51,17 @@ static prs_profile *checkprofile(lua_State *L, int idx) {
 static void on_signal(void *ctx) {
   lrig *u = ctx;
   if (u->r) prs_rig_halt(u->r);
+  if (u->in_run) u->interrupted = 1;
+}
+
+/* After Ctrl-C unwinds the chunk, the values rig:run returned are gone with
+ * it: say where the log is. */
+static void on_return(void *ctx) {
+  lrig *u = ctx;
+  if (!u->interrupted) return;
+  u->interrupted = 0;
+  fprintf(stderr, "rig: quick stop on all axes; the log of the interrupted run (%zu samples) is rig:last_log()\n",
+          u->last_rows);
 }
 
 /* ---- options ----------------------------------------------------------- */
@@ -193,14 +206,14 @@ static int l_open(lua_State *L) {
     if (lua_getfield(L, 1, "quantise") != LUA_TNIL) c.sim.quantise = lua_toboolean(L, -1);
     lua_pop(L, 1);
   }
-  lrig *u = lua_newuserdatauv(L, sizeof *u, 0);
-  u->r = NULL;
+  lrig *u = lua_newuserdatauv(L, sizeof *u, 1); /* user value 1: the last run's log */
+  memset(u, 0, sizeof *u);
   u->intr = -1;
   luaL_setmetatable(L, PRS_RIG_MT);
   prs_error e;
   u->r = prs_rig_open(&c, &model, &e);
   if (!u->r) return raise(L, fn, &e);
-  prs_interrupt_handler h = {on_signal, NULL, u};
+  prs_interrupt_handler h = {on_signal, on_return, u};
   u->intr = prs_interrupt_add(&h);
   return 1;
 }
@@ -297,10 +310,24 @@ static void stamp_date(prs_log *lg) {
 }
 
 static int finish_run(lua_State *L, prs_status rc, prs_log *lg, const prs_error *e, const char *fn, int opts) {
+  lrig *u = luaL_checkudata(L, 1, PRS_RIG_MT);
+  u->in_run = 0;
   if (!lg) return raise(L, fn, e); /* refused before anything moved */
   stamp_date(lg);
+  /* A Ctrl-C during the run has left the shell's stop hook armed; it fires
+   * at the next call, and prs_lua_pushlog calls (a protected push, which
+   * frees the log when it fails). Park the hook until the log is safe in the
+   * rig's user value; it fires again when rig:run returns, and stops the
+   * chunk as the user asked. */
+  lua_Hook hook = lua_gethook(L);
+  int hmask = lua_gethookmask(L), hcount = lua_gethookcount(L);
+  lua_sethook(L, NULL, 0, 0);
   lg = select_columns(L, lg, opts);
   prs_lua_pushlog(L, lg);
+  u->last_rows = prs_log_rows(lg);
+  lua_pushvalue(L, -1);
+  lua_setiuservalue(L, 1, 1); /* kept: an interrupt may unwind before the caller sees it */
+  lua_sethook(L, hook, hmask, hcount);
   if (rc == PRS_OK) return 1;
   lua_pushfstring(L, "%s: %s", fn, e->msg);
   return 2;
@@ -319,6 +346,7 @@ static int l_run(lua_State *L) {
   prs_log *lg = NULL;
   prs_error e;
   u->intr_seen = prs_interrupt_count();
+  u->in_run = 1;
   prs_status rc = prs_rig_run(u->r, p, poll_interrupt, u, &lg, &e);
   return finish_run(L, rc, lg, &e, "rig:run", opts);
 }
@@ -350,6 +378,7 @@ static int l_move_to(lua_State *L) {
   prs_log *lg = NULL;
   prs_error e;
   u->intr_seen = prs_interrupt_count();
+  u->in_run = 1;
   prs_status rc = prs_rig_move_to(u->r, q, time, poll_interrupt, u, &lg, &e);
   return finish_run(L, rc, lg, &e, "rig:move_to", 0);
 }
@@ -503,6 +532,12 @@ static int l_inject(lua_State *L) {
   return 1;
 }
 
+static int l_last_log(lua_State *L) {
+  checkrig(L);
+  lua_getiuservalue(L, 1, 1);
+  return 1;
+}
+
 static int l_fault(lua_State *L) {
   lrig *u = checkrig(L);
   const char *f = prs_rig_fault(u->r);
@@ -565,6 +600,8 @@ static const prs_lua_fn methods[] = {
     {"inject", l_inject, "rig:inject(node, fault [, {at = t, code = 0x2310}]) -> rig",
      "Virtual rigs: a fault in a simulated drive at run time t (s): no_heartbeat, no_sdo, silent, emcy, "
      "following_error, stuck_fault, clear."},
+    {"last_log", l_last_log, "rig:last_log() -> log | nil",
+     "The log of the last run or move, also when Ctrl-C unwound the call that would have returned it."},
     {"fault", l_fault, "rig:fault() -> message | nil", "Why the loop last stopped, if it did."},
     {"close", l_close, "rig:close()", "Disables the drives and closes the bus (also done by the garbage collector)."},
     {NULL, NULL, NULL, NULL}};

@@ -446,7 +446,7 @@ static void *rt_main(void *arg) {
     overruns = 0;
     prs_histo_add(&r->stats.jitter, wake - tk);
     if (atomic_load(&r->halt)) {
-      set_fault(r, "quick stop requested");
+      set_fault(r, "quick stop requested (rig:stop, Ctrl-C or a failing profile)");
       goto stop;
     }
     /* SYNC, then the TPDOs it triggers */

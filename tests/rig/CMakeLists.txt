@@ -12,3 +12,6 @@ if(TARGET prsh-drivesim)
            ${CMAKE_CURRENT_BINARY_DIR}/vm_rig.out)
   set_tests_properties(vm_rig PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 300 LABELS vm)
 endif()
+# Ctrl-C during rig:run at the real prompt (tmux): quick stop, log kept
+add_test(NAME rig_ctrl_c COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ctrl_c.sh $<TARGET_FILE:prsh>)
+set_tests_properties(rig_ctrl_c PROPERTIES TIMEOUT 120)

@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# ctrl_c.sh PRSH — Ctrl-C at the prompt during rig:run, on a real terminal
+# (tmux): the rig quick-stops all axes from the signal handler, the shell
+# stays up, and the log recorded up to that moment is in rig:last_log().
+# Waits poll the pane with deadlines (CI machines are slow and loaded).
+set -euo pipefail
+prsh=${1:?usage: ctrl_c.sh PRSH}
+sock=prsh-ctrlc-$$
+tm() { tmux -L "$sock" "$@"; }
+trap 'tm kill-server 2>/dev/null || :' EXIT
+export HOME=$(mktemp -d) # no history or rc files of the user
+tm new-session -d -x 200 -y 50 "$prsh -E"
+pane() { tm capture-pane -p -J -S -200; }
+wait_for() { # pattern seconds
+  local end=$((SECONDS + $2))
+  until pane | grep -qE "$1"; do
+    ((SECONDS < end)) || { echo "ctrl_c: timed out waiting for /$1/; the screen:" >&2; pane >&2; exit 1; }
+    sleep 0.1
+  done
+}
+wait_for '^> ' 20
+tm send-keys 'm = prs.model(); rig = prs.rig.open{model = m, realtime = true}; rig:enable(); print("ENABLED")' Enter
+wait_for '^ENABLED' 30
+tm send-keys 'p = prs.profile.sine{amp = {2*mm, 0, 0}, offset = {m:home().pz, 0, 0}, freq = {0.5, 0, 0}, duration = 60}' Enter
+tm send-keys 'rig:move_to({pz = m:home().pz}, {time = 0.2}); print("RUNNING"); log, err = rig:run(p); print("NOT INTERRUPTED")' Enter
+wait_for '^RUNNING' 30
+sleep 1.5 # let it record for a while (real time)
+tm send-keys C-c
+wait_for 'the log of the interrupted run \([0-9]+ samples\) is rig:last_log\(\)' 20
+wait_for 'interrupted' 10
+tm send-keys 'print("ROWS", #rig:last_log(), rig:status()[1].state, rig:status()[2].state, rig:status()[3].state)' Enter
+wait_for '^ROWS' 20
+line=$(pane | grep '^ROWS' | tail -1)
+read -r _ rows s1 s2 s3 <<<"$line"
+fail=0
+((rows >= 100 && rows < 12001)) || { echo "ctrl_c: last_log has $rows rows, expected the ~1.5 s recorded before the stop" >&2; fail=1; }
+for s in "$s1" "$s2" "$s3"; do
+  [[ $s == switch_on_disabled || $s == quick_stop ]] || { echo "ctrl_c: an axis is '$s' after Ctrl-C" >&2; fail=1; }
+done
+pane | grep -q '^NOT INTERRUPTED' && { echo "ctrl_c: the chunk went on after Ctrl-C" >&2; fail=1; }
+((fail == 0)) && echo "ctrl_c: ok: quick stop, shell alive, $rows samples kept"
+exit "$fail"
