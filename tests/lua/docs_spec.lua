@@ -71,6 +71,15 @@ describe("documentation", function()
     end
   end)
 
+  -- Examples are asked for but not enforced yet: list who lacks one.
+  local without = {}
+  for _, d in ipairs(prs.docs()) do
+    if not d.doc:find("\n  ", 1, true) then without[#without + 1] = d.name end
+  end
+  if #without > 0 then
+    pending(#without .. " documented functions have no example line: " .. table.concat(without, ", "))
+  end
+
   it("would notice an undocumented function", function()
     local seen, missing = {}, {}
     walk({ f = function() end, g = prs.doc }, "probe", seen, missing)
