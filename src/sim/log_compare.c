@@ -129,9 +129,13 @@ int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, in
   out->second = second;
   /* distinct = 1 - (unexplained variance at the peak) / (at the best rival):
    * 1 when the rival leaves much more unexplained, 0 when it fits as well */
+  /* Unexplained fractions below 1e-8 are rounding, not signal: two lags
+   * that both fit to 1e-8 (a clean periodic signal) are equally good. */
+  const double floor_u = 1e-8;
   double s2 = second > 0 ? second * second : 0, u1 = 1 - r[p] * r[p], u2 = 1 - s2;
-  double distinct = 0;
-  if (r[p] > 0 && u2 > 0) distinct = 1 - (u1 > 0 ? u1 : 0) / u2;
+  if (u1 < floor_u) u1 = floor_u;
+  if (u2 < floor_u) u2 = floor_u;
+  double distinct = r[p] > 0 ? 1 - u1 / u2 : 0;
   if (distinct < 0) distinct = 0;
   if (distinct > 1) distinct = 1;
   out->distinct = distinct;
