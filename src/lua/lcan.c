@@ -937,6 +937,63 @@ static int l_candump_read(lua_State *L) {
   return 1;
 }
 
+/* prs.can.candump_write(path, frames [, ifname]): frames as returned by
+ * candump_read (t, id, data, extended, rtr) or as text "123#DEAD" */
+static int l_candump_write(lua_State *L) {
+  const char *path = luaL_checkstring(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  const char *ifn = luaL_optstring(L, 3, "can0");
+  FILE *f = fopen(path, "w");
+  if (!f) return lerr(L, "prs.can.candump_write: cannot write '%s': %s", path, strerror(errno));
+  lua_Integer n = luaL_len(L, 2);
+  for (lua_Integer i = 1; i <= n; i++) {
+    lua_rawgeti(L, 2, i);
+    prs_can_frame fr;
+    memset(&fr, 0, sizeof fr);
+    double t = 0;
+    const char *lifn = ifn;
+    if (lua_type(L, -1) == LUA_TSTRING) {
+      prs_can_err e;
+      if (prs_can_parse(lua_tostring(L, -1), &fr, &e)) {
+        fclose(f);
+        return lerr(L, "prs.can.candump_write: frame %d: %s", (int)i, e.msg);
+      }
+    } else if (lua_istable(L, -1)) {
+      lua_getfield(L, -1, "id");
+      lua_getfield(L, -2, "data");
+      lua_getfield(L, -3, "t");
+      lua_getfield(L, -4, "extended");
+      lua_getfield(L, -5, "rtr");
+      lua_getfield(L, -6, "ifname");
+      int ok;
+      lua_Integer id = lua_tointegerx(L, -6, &ok);
+      size_t len = 0;
+      const char *d = lua_tolstring(L, -5, &len);
+      int ext = lua_toboolean(L, -3);
+      if (!ok || id < 0 || id > (ext ? 0x1FFFFFFF : 0x7FF) || (lua_type(L, -5) != LUA_TSTRING && !lua_isnil(L, -5)) || len > 8) {
+        fclose(f);
+        return lerr(L, "prs.can.candump_write: frame %d needs id (0..0x%X) and data (a string of at most 8 bytes)", (int)i, ext ? 0x1FFFFFFF : 0x7FF);
+      }
+      fr.id = (uint32_t)id | (ext ? PRS_CAN_EFF : 0) | (lua_toboolean(L, -2) ? PRS_CAN_RTR : 0);
+      fr.len = (uint8_t)len;
+      if (len) memcpy(fr.data, d, len);
+      t = lua_tonumber(L, -4);
+      if (lua_type(L, -1) == LUA_TSTRING) lifn = lua_tostring(L, -1);
+      lua_pop(L, 6);
+    } else {
+      fclose(f);
+      return lerr(L, "prs.can.candump_write: frame %d must be a table or frame text, got %s", (int)i, luaL_typename(L, -1));
+    }
+    if (prs_candump_write(f, t, lifn, &fr)) {
+      fclose(f);
+      return lerr(L, "prs.can.candump_write: writing '%s' failed", path);
+    }
+    lua_pop(L, 1);
+  }
+  if (fclose(f)) return lerr(L, "prs.can.candump_write: closing '%s': %s", path, strerror(errno));
+  return 0;
+}
+
 static int l_parse_frame(lua_State *L) {
   const char *s = luaL_checkstring(L, 1);
   prs_can_frame f;
@@ -1023,6 +1080,8 @@ static const prs_lua_fn can_fns[] = {
     {"candump_read", l_candump_read, "prs.can.candump_read(path) -> {{t=, ifname=, id=, data=, text=, canopen=, ...}, ...}",
      "Reads a candump -l log (lines not starting with '(' are skipped, as canplayer does); errors name file:line and column. "
      "canopen is the frame in words (\"SDO -> node 1 upload request 0x1000:00\")."},
+    {"candump_write", l_candump_write, "prs.can.candump_write(path, frames [, ifname])",
+     "Writes frames (tables as candump_read returns, or \"123#DEAD\" text) as a candump -l log that canplayer replays."},
     {"frame", l_parse_frame, "prs.can.frame(\"123#DEADBEEF\") -> {id=, data=, ...}", "Parses cansend frame text."},
     {"abort_text", l_abort_text, "prs.can.abort_text(code) -> text", "CiA 301 text of an SDO abort code."},
     {"emcy_text", l_emcy_text, "prs.can.emcy_text(code) -> text", "Text of an EMCY error code."},

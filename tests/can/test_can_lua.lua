@@ -165,6 +165,25 @@ end
 check(boot == 3, "boot-ups in the log: " .. boot)
 check(sync == 10, "SYNCs in the log: " .. sync)
 check(sdo >= 1, "scan request of node 1 in the log")
+-- write what was read (dropping the heartbeats), read it back: the same frames
+local keep = {}
+for _, f in ipairs(frames) do if f.id < 0x700 then keep[#keep + 1] = f end end
+local copy = os.tmpname()
+prs.can.candump_write(copy, keep)
+local back = prs.can.candump_read(copy)
+local same = #back == #keep
+for i = 1, math.min(#back, #keep) do
+  same = same and back[i].text == keep[i].text and math.abs(back[i].t - keep[i].t) < 1e-6 and back[i].ifname == keep[i].ifname
+end
+check(same, "candump write/read round trip of " .. #keep .. " frames")
+prs.can.candump_write(copy, {"123#DEADBEEF", "12345678#R"}, "vcan0")
+local fh = io.open(copy)
+local txt = fh:read("a")
+fh:close()
+check(txt == "(0000000000.000000) vcan0 123#DEADBEEF\n(0000000000.000000) vcan0 12345678#R\n", "candump text: " .. txt)
+e = err_of(prs.can.candump_write, copy, {{id = 0x800, data = ""}})
+check(has(e, "frame 1", "0x7FF"), "candump_write bad id: " .. tostring(e))
+os.remove(copy)
 local bad = os.tmpname()
 local f = io.open(bad, "w")
 f:write("(1.000000) vcan0 601#40\n(2.0) vcan0 60G#00\n")
