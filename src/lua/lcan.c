@@ -53,6 +53,7 @@ typedef struct {
   prs_co_event ev[NEV];
   int nev, lost_ev;
   lpdo rpdo[128][4], tpdo[128][4];
+  uint8_t scanbuf[128][8]; /* bus:scan's parallel uploads write here */
 } lbus;
 
 typedef struct {
@@ -361,7 +362,7 @@ static int l_scan(lua_State *L) {
   }
   if (!any)
     for (int n = 1; n <= 127; n++) want[n] = 1;
-  static uint8_t buf[128][8];
+  uint8_t (*buf)[8] = b->scanbuf;
   prs_can_err e;
   double old_timeout;
   int old_retries;
