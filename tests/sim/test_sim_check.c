@@ -4,6 +4,7 @@
  * at a chosen pose (the truth: m:passive), with the limit set between. */
 #include "check.h"
 #include "prs_check.h"
+#include "prs_linalg.h"
 
 #include <string.h>
 
@@ -90,6 +91,24 @@ static void test_each_limit(void) {
   n = prs_check_pose(&M, &l, M.pz_home, 0, 0, v, 16);
   CHECK(n == 1 && v[0].kind == PRS_LIM_SINGULAR && v[0].value > 1.01 && v[0].value < l.cond_max * 50, "cond: %s", v[0].msg);
   fprintf(stderr, "  cond(J_plat) at home = %.4g\n", v[0].value);
+  /* the reported condition number against an SVD (Eigen) at several poses */
+  static const double poses[4][3] = {{0, 0, 0}, {2e-3, 1 * DEG, 0}, {-2e-3, -1 * DEG, 1 * DEG}, {0, 3 * DEG, -3 * DEG}};
+  for (int k = 0; k < 4; k++) {
+    prs_ik(&M, M.pz_home + poses[k][0], poses[k][1], poses[k][2], s, &e);
+    prs_state_update(&M, &st, s, NULL, NULL, &e);
+    double J[18], sv[3];
+    for (int r = 0; r < 6; r++)
+      for (int c = 0; c < 3; c++) J[3 * r + c] = st.Jplat[r][c] * (r >= 3 ? M.p.b : 1.0);
+    prs_la_svd(6, 3, J, sv, NULL, 0);
+    prs_limits l2;
+    prs_limits_default(&l2);
+    l2.cond_max = 1.0;
+    l2.alpha_max = l2.beta_bend_max = l2.beta_tors_max = 1;
+    int n2 = prs_check_joint(&M, &l2, s, v, 16);
+    int j = has(v, n2, PRS_LIM_SINGULAR, -1);
+    CHECK(j && fabs(v[j - 1].value - sv[0] / sv[2]) < 1e-9 * sv[0] / sv[2], "pose %d: cond %g vs SVD %g", k,
+          j ? v[j - 1].value : 0, sv[0] / sv[2]);
+  }
 
   /* reach: far above the workspace */
   prs_limits_default(&l);
