@@ -10,7 +10,8 @@ add_test(NAME rig_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_api.lua)
 if(TARGET prsh-drivesim)
   add_test(NAME vm_rig COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_rig.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim>
            ${CMAKE_CURRENT_BINARY_DIR}/vm_rig.out)
-  set_tests_properties(vm_rig PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 300 LABELS vm)
+  # alone: a second VM on the same two cores would starve the emulated drives
+  set_tests_properties(vm_rig PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 300 LABELS vm RUN_SERIAL TRUE)
 endif()
 # Ctrl-C during rig:run at the real prompt (tmux): quick stop, log kept
 add_test(NAME rig_ctrl_c COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ctrl_c.sh $<TARGET_FILE:prsh>)

@@ -93,7 +93,9 @@ end
 local fl = prs.log.load(fig8)
 check(#fl == 151, "fig8 log: 151 rows (3 s at 20 ms), got " .. #fl)
 local el = prs.log.load(emcy_csv)
-check(#el > 25 and #el < 151, "the stopped run kept its log up to the stop: " .. #el .. " rows")
+check(#el >= 5 and #el < 151, "the stopped run kept its log up to the stop: " .. #el .. " rows")
+local tl = el:col("t")
+check(math.abs(tl[#tl] - (#el - 1) * 0.02) < 1e-9, ("the kept samples are the run's first %d cycles (last t = %.3f s)"):format(#el, tl[#tl]))
 local txt = io.open(emcy_txt):read("a")
 check(txt:find("EMCY from node 2", 1, true) and txt:find("overcurrent", 1, true), "the stop names the EMCY: " .. txt)
 

@@ -6,7 +6,8 @@ set -e
 prsh=$1 sim=$2 dir=$3
 vm_bg capture candump -l vcan0
 cap=$VM_BG_PID
-vm_bg drivesim "$sim" --bus socketcan:vcan0 --nodes 1,2,3
+# a 0.5 ms plant step: half the work of the default, so that the emulated CPU keeps up
+vm_bg drivesim "$sim" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005
 drv=$VM_BG_PID
 vm_wait_rx vcan0 2 20
 # ready when node 3 answers an SDO upload of 0x1000 (candump -l buffers its
