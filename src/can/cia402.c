@@ -9,6 +9,7 @@
 #include "prs_cia402.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 static const char *const names[] = {"not_ready",         "switch_on_disabled", "ready_to_switch_on", "switched_on",
@@ -356,7 +357,12 @@ int prs_402_home(prs_402_drive *d, const prs_402_homing *h, prs_can_err *e) {
       return prs_can_fail(e, PRS_CAN_ETIMEOUT, "node %u: homing method %d not attained within %.1f s (statusword 0x%04X: %s)", d->node,
                           h->method, timeout, d->statusword, hs == 0x0400 ? "interrupted or not started" : hs == 0x1000 ? "attained, target not reached" : "in progress");
     }
-    if ((r = prs_co_sleep(d->m, 0.01, e))) return r;
+    if ((r = prs_co_sleep(d->m, 0.01, e))) {
+      char why[256];
+      snprintf(why, sizeof why, "%s", e ? e->msg : "");
+      prs_402_write_cw(d, PRS_402_CW_ENABLE_OPERATION, NULL); /* bit 4 low: the drive stops homing */
+      return prs_can_fail(e, (prs_can_code)r, "node %u: homing stopped: %.200s", d->node, why);
+    }
   }
   return prs_402_write_cw(d, PRS_402_CW_ENABLE_OPERATION, e);
 }

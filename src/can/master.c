@@ -34,6 +34,8 @@ typedef struct {
 
 struct prs_co_master {
   prs_can_transport *t;
+  int (*cancel)(void *ctx);
+  void *cancel_ctx;
   prs_co_event_fn fn;
   void *ctx;
   double sdo_timeout;
@@ -431,10 +433,16 @@ static void wait_until(prs_co_master *m, double end) {
   prs_can_wait(m->t, end);
 }
 
+void prs_co_set_cancel(prs_co_master *m, int (*cancel)(void *ctx), void *ctx) {
+  m->cancel = cancel;
+  m->cancel_ctx = ctx;
+}
+
 int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e) {
   double end = prs_can_now(m->t) + (dt > 0 ? dt : 0);
   for (;;) {
     if (prs_co_process(m, e) < 0) return e ? e->code : PRS_CAN_EIO;
+    if (m->cancel && m->cancel(m->cancel_ctx)) return prs_can_fail(e, PRS_CAN_EINTR, "%s: interrupted", m->t->name);
     if (prs_can_now(m->t) >= end) return 0;
     wait_until(m, end);
   }

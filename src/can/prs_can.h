@@ -35,7 +35,8 @@ typedef enum {
   PRS_CAN_EABORT,   /* SDO aborted (code in prs_can_err.abort) */
   PRS_CAN_EPROTO,   /* peer broke the protocol (toggle, unexpected frame) */
   PRS_CAN_ESTATE,   /* device in a state that refuses the request */
-  PRS_CAN_EBUSOFF   /* controller went bus-off */
+  PRS_CAN_EBUSOFF,  /* controller went bus-off */
+  PRS_CAN_EINTR     /* the caller's cancel check fired (Ctrl-C) */
 } prs_can_code;
 
 typedef struct {

@@ -213,8 +213,14 @@ int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t
                          prs_can_err *e);
 int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t v,
                           prs_can_err *e);
-/* Process frames until the transport clock reaches now + dt. */
+/* Process frames until the transport clock reaches now + dt. Fails with
+ * PRS_CAN_EINTR when the cancel check (below) says so. */
 int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e);
+/* A check the waiting loops (prs_co_sleep, and so every CiA 402 wait) call
+ * each time round: nonzero cancels the wait (the shell's Ctrl-C). SDO
+ * transfers are not cancelled, they are bounded by their timeouts, so that
+ * clean-up writes after a cancel still work. */
+void prs_co_set_cancel(prs_co_master *m, int (*cancel)(void *ctx), void *ctx);
 double prs_co_now(prs_co_master *m);
 /* The master's next own deadline (heartbeat expiry, SDO timeout), INFINITY
  * if none: a loop that sleeps should not sleep past it. */

@@ -9,6 +9,7 @@
  * Lua error in a callback cannot leave the master half-updated. */
 #include "prs_canopen.h"
 #include "prs_cia402.h"
+#include "prs_interrupt.h"
 #include "prs_lua.h"
 
 #include <errno.h>
@@ -54,6 +55,7 @@ typedef struct {
   int nev, lost_ev;
   lpdo rpdo[128][4], tpdo[128][4];
   uint8_t scanbuf[128][8]; /* bus:scan's parallel uploads write here */
+  unsigned long intr_seen; /* Ctrl-C count when the current call began */
 } lbus;
 
 typedef struct {
@@ -64,7 +66,15 @@ typedef struct {
 static lbus *checkbus(lua_State *L, int i) {
   lbus *b = luaL_checkudata(L, i, BUS_MT);
   if (!b->m) lerr(L, "CAN bus is closed");
+  b->intr_seen = prs_interrupt_count(); /* a Ctrl-C from now on cancels this call's waits */
   return b;
+}
+
+/* Ctrl-C in the shell ends a blocking wait in C (homing, a state change,
+ * bus:sleep) instead of letting it run to its timeout */
+static int cancel_check(void *ctx) {
+  lbus *b = ctx;
+  return prs_interrupt_count() != b->intr_seen;
 }
 
 static uint8_t checknode(lua_State *L, int i, int allow0) {
@@ -190,6 +200,7 @@ static int l_open(lua_State *L) {
     return lerr(L, "prs.can.open: %s", e.msg);
   }
   prs_co_set_event_fn(b->m, on_event, b);
+  prs_co_set_cancel(b->m, cancel_check, b);
   return 1;
 }
 

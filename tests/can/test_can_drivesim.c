@@ -530,7 +530,38 @@ static void test_cst_csp_and_event_pdo(void) {
   teardown(&x);
 }
 
+static int cancel_after(void *ctx) {
+  int *n = ctx;
+  return --*n < 0;
+}
+
+static void test_interrupted_homing(void) {
+  bench_t x;
+  if (setup(&x)) return;
+  prs_can_err e;
+  prs_402_drive *d = &x.d[0];
+  int budget = 50; /* about half a second of homing polls, then "Ctrl-C" */
+  prs_402_homing h = {-2, 3000, 2000, 0, 0, 1500, 20};
+  CHECK(prs_402_set_mode(d, PRS_402_HM, &e) == 0, "%s", e.msg);
+  prs_co_set_cancel(x.m, cancel_after, &budget);
+  double t0 = prs_co_now(x.m);
+  int rc = prs_402_home(d, &h, &e);
+  prs_co_set_cancel(x.m, NULL, NULL);
+  CHECK(rc == PRS_CAN_EINTR && strstr(e.msg, "node 1: homing stopped") && strstr(e.msg, "interrupted"), "rc %d: %s", rc, e.msg);
+  CHECK(prs_co_now(x.m) - t0 < 2, "cancel took %.2f s", prs_co_now(x.m) - t0);
+  prs_co_sleep(x.m, 0.3, &e);
+  prs_dsim_axis a;
+  prs_dsim_axis_get(x.s, 0, &a);
+  prs_402_state s;
+  prs_402_read_state(d, &s, &e);
+  /* the drive stopped searching: it holds where it was, homing not attained */
+  CHECK(fabs(a.w1) < 0.5 && s == PRS_402_OPERATION_ENABLED && (d->statusword & 0x3400) == 0x0400, "after cancel: %.2f rad/s, sw %04X", a.w1,
+        d->statusword);
+  teardown(&x);
+}
+
 int main(void) {
+  RUN(test_interrupted_homing);
   RUN(test_cst_csp_and_event_pdo);
   RUN(test_scan_identity);
   RUN(test_enable_and_every_transition);
