@@ -66,15 +66,6 @@ static void on_return(void *ctx) {
 
 /* ---- options ----------------------------------------------------------- */
 
-static double num_field(lua_State *L, int t, const char *k, double def, const char *fn) {
-  int ty = lua_getfield(L, t, k);
-  double v = def;
-  if (ty == LUA_TNUMBER) v = lua_tonumber(L, -1);
-  else if (ty != LUA_TNIL) luaL_error(L, "%s: option %s must be a number, got %s", fn, k, luaL_typename(L, -1));
-  lua_pop(L, 1);
-  if (!isfinite(v)) luaL_error(L, "%s: option %s = %f is not finite", fn, k, v);
-  return v;
-}
 
 /* a number or a table of three numbers -> three values */
 static void num3_field(lua_State *L, int t, const char *k, double out[3], const char *fn) {
@@ -89,44 +80,11 @@ static void num3_field(lua_State *L, int t, const char *k, double out[3], const 
   lua_pop(L, 1);
 }
 
-static void check_keys(lua_State *L, int idx, const char *fn, const char *const *allowed) {
-  lua_pushnil(L);
-  while (lua_next(L, idx)) {
-    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : NULL;
-    const char *const *a = allowed;
-    while (k && *a && strcmp(*a, k)) a++;
-    if (!k || !*a) {
-      luaL_Buffer b;
-      luaL_buffinit(L, &b);
-      for (a = allowed; *a; a++) {
-        luaL_addstring(&b, *a);
-        luaL_addchar(&b, ' ');
-      }
-      luaL_pushresult(&b);
-      luaL_error(L, "%s: unknown option '%s' (known: %s)", fn, k ? k : "?", lua_tostring(L, -1));
-    }
-    lua_pop(L, 1);
-  }
-}
 
 /* a sub-table of numbers through a name table (limits, sim perturbations) */
 static void read_table(lua_State *L, int t, const char *k, const prs_param_info *table, void *base, const char *fn) {
-  if (lua_getfield(L, t, k) == LUA_TNIL) {
-    lua_pop(L, 1);
-    return;
-  }
-  if (!lua_istable(L, -1)) luaL_error(L, "%s: option %s must be a table", fn, k);
-  int st = lua_gettop(L);
-  lua_pushnil(L);
-  while (lua_next(L, st)) {
-    const char *name = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
-    const prs_param_info *pi = table;
-    while (pi->name && strcmp(pi->name, name)) pi++;
-    if (!pi->name) luaL_error(L, "%s: unknown %s entry '%s'", fn, k, name);
-    if (lua_type(L, -1) != LUA_TNUMBER) luaL_error(L, "%s: %s.%s must be a number (%s)", fn, k, name, pi->unit);
-    *(double *)((char *)base + pi->offset) = lua_tonumber(L, -1);
-    lua_pop(L, 1);
-  }
+  lua_getfield(L, t, k);
+  prs_lua_readparams(L, -1, table, base, fn, k);
   lua_pop(L, 1);
 }
 
@@ -151,7 +109,7 @@ static int l_open(lua_State *L) {
   prs_model_init(&model, &pp, NULL);
   if (!lua_isnoneornil(L, 1)) {
     luaL_checktype(L, 1, LUA_TTABLE);
-    check_keys(L, 1, fn, allowed);
+    prs_lua_checkkeys(L, 1, fn, allowed);
     if (lua_getfield(L, 1, "bus") != LUA_TNIL) {
       if (lua_type(L, -1) != LUA_TSTRING) luaL_error(L, "%s: bus must be a string", fn);
       snprintf(c.bus, sizeof c.bus, "%s", lua_tostring(L, -1));
@@ -173,20 +131,20 @@ static int l_open(lua_State *L) {
     lua_pop(L, 1);
     if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *(const prs_model *)luaL_checkudata(L, -1, PRS_MODEL_MT);
     lua_pop(L, 1);
-    c.period = num_field(L, 1, "period", c.period, fn);
-    c.bitrate = num_field(L, 1, "bitrate", c.bitrate, fn);
-    c.gear = num_field(L, 1, "gear", c.gear, fn);
-    c.pitch = num_field(L, 1, "pitch", c.pitch, fn);
-    c.fe_window = num_field(L, 1, "fe_window", c.fe_window, fn);
-    c.hb_ms = (uint16_t)num_field(L, 1, "hb_ms", c.hb_ms, fn);
-    c.hb_timeout = num_field(L, 1, "hb_timeout", c.hb_timeout, fn);
-    c.max_missed = (int)num_field(L, 1, "max_missed", c.max_missed, fn);
-    c.tpdo_window = num_field(L, 1, "tpdo_window", c.tpdo_window, fn);
-    c.sdo_timeout = num_field(L, 1, "sdo_timeout", c.sdo_timeout, fn);
+    c.period = prs_lua_optnumfield(L, 1, "period", c.period, fn);
+    c.bitrate = prs_lua_optnumfield(L, 1, "bitrate", c.bitrate, fn);
+    c.gear = prs_lua_optnumfield(L, 1, "gear", c.gear, fn);
+    c.pitch = prs_lua_optnumfield(L, 1, "pitch", c.pitch, fn);
+    c.fe_window = prs_lua_optnumfield(L, 1, "fe_window", c.fe_window, fn);
+    c.hb_ms = (uint16_t)prs_lua_optnumfield(L, 1, "hb_ms", c.hb_ms, fn);
+    c.hb_timeout = prs_lua_optnumfield(L, 1, "hb_timeout", c.hb_timeout, fn);
+    c.max_missed = (int)prs_lua_optnumfield(L, 1, "max_missed", c.max_missed, fn);
+    c.tpdo_window = prs_lua_optnumfield(L, 1, "tpdo_window", c.tpdo_window, fn);
+    c.sdo_timeout = prs_lua_optnumfield(L, 1, "sdo_timeout", c.sdo_timeout, fn);
     if (lua_getfield(L, 1, "realtime") != LUA_TNIL) c.realtime = lua_toboolean(L, -1);
     lua_pop(L, 1);
-    c.ctl.kV = num_field(L, 1, "kV", c.ctl.kV, fn);
-    c.ctl.kff = num_field(L, 1, "kff", c.ctl.kff, fn);
+    c.ctl.kV = prs_lua_optnumfield(L, 1, "kV", c.ctl.kV, fn);
+    c.ctl.kff = prs_lua_optnumfield(L, 1, "kff", c.ctl.kff, fn);
     double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
     double sg[3] = {1, 1, 1}, off[3] = {0, 0, 0}, rt[3] = {c.units[0].rated_torque, c.units[1].rated_torque, c.units[2].rated_torque};
     num3_field(L, 1, "counts_per_rev", cpr, fn);
@@ -202,7 +160,7 @@ static int l_open(lua_State *L) {
     }
     read_table(L, 1, "limits", prs_limits_table, &c.limits, fn);
     read_table(L, 1, "sim", sim_table, &c.sim, fn);
-    c.sim.seed = (uint64_t)num_field(L, 1, "seed", (double)c.sim.seed, fn);
+    c.sim.seed = (uint64_t)prs_lua_optnumfield(L, 1, "seed", (double)c.sim.seed, fn);
     if (lua_getfield(L, 1, "quantise") != LUA_TNIL) c.sim.quantise = lua_toboolean(L, -1);
     lua_pop(L, 1);
   }
@@ -243,14 +201,14 @@ static int l_home(lua_State *L) {
   prs_402_homing h = {.method = 0, .speed_switch = 2000, .speed_zero = 500, .timeout = 20};
   if (!lua_isnoneornil(L, 2)) {
     luaL_checktype(L, 2, LUA_TTABLE);
-    check_keys(L, 2, "rig:home", allowed);
-    h.method = (int)num_field(L, 2, "method", h.method, "rig:home");
-    h.speed_switch = (int32_t)num_field(L, 2, "speed_switch", h.speed_switch, "rig:home");
-    h.speed_zero = (int32_t)num_field(L, 2, "speed_zero", h.speed_zero, "rig:home");
-    h.acceleration = (uint32_t)num_field(L, 2, "acceleration", 0, "rig:home");
-    h.offset = (int32_t)num_field(L, 2, "offset", 0, "rig:home");
-    h.current_threshold_ma = (uint16_t)num_field(L, 2, "current_threshold", 0, "rig:home");
-    h.timeout = num_field(L, 2, "timeout", h.timeout, "rig:home");
+    prs_lua_checkkeys(L, 2, "rig:home", allowed);
+    h.method = (int)prs_lua_optnumfield(L, 2, "method", h.method, "rig:home");
+    h.speed_switch = (int32_t)prs_lua_optnumfield(L, 2, "speed_switch", h.speed_switch, "rig:home");
+    h.speed_zero = (int32_t)prs_lua_optnumfield(L, 2, "speed_zero", h.speed_zero, "rig:home");
+    h.acceleration = (uint32_t)prs_lua_optnumfield(L, 2, "acceleration", 0, "rig:home");
+    h.offset = (int32_t)prs_lua_optnumfield(L, 2, "offset", 0, "rig:home");
+    h.current_threshold_ma = (uint16_t)prs_lua_optnumfield(L, 2, "current_threshold", 0, "rig:home");
+    h.timeout = prs_lua_optnumfield(L, 2, "timeout", h.timeout, "rig:home");
   }
   prs_error e;
   if (prs_rig_home(u->r, &h, &e)) return raise(L, "rig:home", &e);
@@ -340,7 +298,7 @@ static int l_run(lua_State *L) {
   if (!lua_isnoneornil(L, 3)) {
     luaL_checktype(L, 3, LUA_TTABLE);
     static const char *const allowed[] = {"record", NULL};
-    check_keys(L, 3, "rig:run", allowed);
+    prs_lua_checkkeys(L, 3, "rig:run", allowed);
     opts = 3;
   }
   prs_log *lg = NULL;
@@ -372,8 +330,8 @@ static int l_move_to(lua_State *L) {
   if (!lua_isnoneornil(L, 3)) {
     luaL_checktype(L, 3, LUA_TTABLE);
     static const char *const allowed[] = {"time", NULL};
-    check_keys(L, 3, "rig:move_to", allowed);
-    time = num_field(L, 3, "time", time, "rig:move_to");
+    prs_lua_checkkeys(L, 3, "rig:move_to", allowed);
+    time = prs_lua_optnumfield(L, 3, "time", time, "rig:move_to");
   }
   prs_log *lg = NULL;
   prs_error e;
@@ -522,9 +480,9 @@ static int l_inject(lua_State *L) {
   if (!lua_isnoneornil(L, 4)) {
     luaL_checktype(L, 4, LUA_TTABLE);
     static const char *const allowed[] = {"at", "code", NULL};
-    check_keys(L, 4, "rig:inject", allowed);
-    at = num_field(L, 4, "at", at, "rig:inject");
-    code = num_field(L, 4, "code", code, "rig:inject");
+    prs_lua_checkkeys(L, 4, "rig:inject", allowed);
+    at = prs_lua_optnumfield(L, 4, "at", at, "rig:inject");
+    code = prs_lua_optnumfield(L, 4, "code", code, "rig:inject");
   }
   prs_error e;
   if (prs_rig_inject_at(u->r, at, node, f, (uint16_t)code, &e)) return raise(L, "rig:inject", &e);

@@ -12,6 +12,8 @@
 #include <lauxlib.h>
 #include <lua.h>
 
+#include "prs_model.h"
+
 #define PRS_LUA_DOCS "prs.docs"
 #define PRS_MAT_MT "prs.mat"
 #define PRS_MODEL_MT "prs.model"
@@ -46,6 +48,14 @@ void prs_lua_checkvec3(lua_State *L, int idx, double out[3], const char *what);
 int prs_lua_optfield3(lua_State *L, int t, const char *field, double out[3], const char *what);
 void prs_mat_push3(lua_State *L, const double v[3]);
 void prs_mat_pushrm(lua_State *L, int rows, int cols, const double *rm);
+
+/* Option tables (lopts.c): unknown keys are errors listing the known ones;
+ * numbers must be finite; parameter tables go through a prs_param_info name
+ * table ("what" names the table in messages: "actuator", "limits"). */
+void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
+double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);
+void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
+                        const char *what);
 
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
