@@ -10,6 +10,7 @@
  * Usage: sim_bench [filter] */
 #include "prs_sim.h"
 
+#include <malloc.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -105,6 +106,15 @@ int main(int argc, char **argv) {
       t[r] = now() - t0;
     }
     printf("%-34s %8.2f ms (3 DOF)\n", "bandwidth, linearised", median(t, RUNS) * 1e3);
+  }
+  if (strstr("fig8 coupled reuse", filter)) {
+    /* Each log is 2.4 MB, pre-faulted by prs_log_reserve; glibc gives the
+     * freed block back to the kernel, so every run faults it in again
+     * (~560 page faults, slow on this VM). A process that runs many
+     * simulations can keep freed memory instead; this is that figure. */
+    mallopt(M_MMAP_THRESHOLD, 256 << 20);
+    mallopt(M_TRIM_THRESHOLD, 512 << 20);
+    run_fig8("fig8 coupled, memory kept", PRS_COUPLED, 0, 0, p);
   }
   prs_profile_free(p);
   return 0;
