@@ -96,6 +96,9 @@ typedef struct dnode {
   double thq_prev;
   int inj_nohb, inj_nosdo, inj_silent, stuck;
   double next_hb;
+  uint8_t hbc_n;
+  uint32_t hbc[2];       /* 0x1016: consumer entries (node << 16 | ms) */
+  double hbc_last[2];    /* when that node's heartbeat was last seen; < 0 never (not yet monitored) */
 } dnode;
 
 struct prs_dsim {
@@ -198,6 +201,9 @@ static void node_defaults(dnode *n, int comm_only) {
   n->emcy_cob = 0x80u + n->id;
   n->cycle_us = 0;
   n->id_n = 4;
+  n->hbc_n = 2;
+  n->hbc[0] = n->hbc[1] = 0;
+  n->hbc_last[0] = n->hbc_last[1] = -1;
   n->vendor = 0x000000FBu; /* maxon's CiA vendor id is 0xFB; the product code below says it is simulated */
   n->product = 0x5053494Du; /* "MISP" */
   n->revision = 0x00010000u;
@@ -335,6 +341,7 @@ static uint32_t hook(void *ctx, const prs_od_entry *en, const uint8_t *d, size_t
     n->mode_pending = 1;
     n->mode_t = n->sim->tphys + 1e-3; /* the drive confirms in 0x6061 a moment later */
   } else if (en->index == 0x1017) n->next_hb = n->sim->tphys + n->hb_ms * 1e-3;
+  else if (en->index == 0x1016) n->hbc_last[en->sub - 1] = -1; /* monitoring starts with the first heartbeat */
   else if (en->index == 0x1003) memset(n->err_field, 0, sizeof n->err_field);
   else if (en->index == 0x607A && n->state == PRS_402_OPERATION_ENABLED && n->mode_disp == PRS_402_CSP)
     n->th_demand = n->zero_th1 + n->target_pos * cnt2rad(n);
@@ -359,6 +366,9 @@ static int build_od(dnode *n, prs_can_err *e) {
   ES(0x1009, 0, sizeof n->hw, n->hw);
   ES(0x100A, 0, sizeof n->swv, n->swv);
   E(0x1014, 0, PRS_OD_U32, R, &n->emcy_cob);
+  E(0x1016, 0, PRS_OD_U8, R, &n->hbc_n);
+  E(0x1016, 1, PRS_OD_U32, RW, &n->hbc[0]);
+  E(0x1016, 2, PRS_OD_U32, RW, &n->hbc[1]);
   E(0x1017, 0, PRS_OD_U16, RW, &n->hb_ms);
   E(0x1018, 0, PRS_OD_U8, R, &n->id_n);
   E(0x1018, 1, PRS_OD_U32, R, &n->vendor);
@@ -795,6 +805,9 @@ static void handle(prs_dsim *s, const prs_can_frame *f, double now) {
   for (int i = 0; i < 3; i++) {
     if (!s->has[i]) continue;
     dnode *n = &s->node[i];
+    if ((f->id & 0x780) == 0x700 && f->len >= 1)
+      for (int k = 0; k < 2; k++)
+        if (n->hbc[k] && (n->hbc[k] >> 16 & 0x7F) == (f->id & 0x7F)) n->hbc_last[k] = now;
     if (f->id == 0) on_nmt(n, f, now);
     else if (f->id == 0x80) on_sync(n);
     else if (f->id == 0x600u + n->id) {
@@ -831,6 +844,14 @@ static void timers(prs_dsim *s, double now) {
       }
       n->next_hb += n->hb_ms * 1e-3;
       if (n->next_hb < now) n->next_hb = now + n->hb_ms * 1e-3;
+    }
+    for (int k = 0; k < 2; k++) {
+      double tmo = (n->hbc[k] & 0xFFFF) * 1e-3;
+      if (n->hbc[k] && tmo > 0 && n->hbc_last[k] >= 0 && now - n->hbc_last[k] > tmo + 1e-9) {
+        n->hbc_last[k] = -1; /* reported once; monitoring resumes with the next heartbeat */
+        if (n->state != PRS_402_FAULT) enter_fault(n, 0x8130); /* heartbeat error: the drive stops by itself */
+        else emcy(n, 0x8130);
+      }
     }
     if (n->nmt != PRS_NMT_S_OPERATIONAL) continue;
     for (int k = 0; k < 4; k++) {
@@ -869,6 +890,11 @@ double prs_dsim_next_event(prs_dsim *s, double now) {
     dnode *n = &s->node[i];
     if (n->hb_ms && n->next_hb < t) t = n->next_hb;
     if (n->mode_pending && n->mode_t < t) t = n->mode_t;
+    for (int k = 0; k < 2; k++)
+      if (n->hbc[k] && n->hbc_last[k] >= 0) {
+        double d = n->hbc_last[k] + (n->hbc[k] & 0xFFFF) * 1e-3 + 2e-6;
+        if (d < t) t = d;
+      }
     if (n->nmt == PRS_NMT_S_OPERATIONAL)
       for (int k = 0; k < 4; k++) {
         pdo_t *p = &n->tpdo[k];

@@ -41,6 +41,8 @@ struct prs_co_master {
   double sdo_timeout;
   int sdo_retries;
   int sync_overflow, sync_counter;
+  uint8_t hb_id;
+  double hb_period, hb_next;
   int nslots;
   co_slot slot[PRS_CO_TPDO_SLOTS];
   uint8_t watched[128];
@@ -233,7 +235,17 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
     dispatch(m, &f);
     handled++;
   }
-  check_deadlines(m, prs_can_now(m->t));
+  double now = prs_can_now(m->t);
+  check_deadlines(m, now);
+  if (m->hb_period > 0 && now >= m->hb_next) {
+    prs_can_frame hb = {0};
+    hb.id = PRS_CO_HEARTBEAT + m->hb_id;
+    hb.len = 1;
+    hb.data[0] = PRS_NMT_S_OPERATIONAL;
+    prs_can_send(m->t, &hb, NULL);
+    m->hb_next += m->hb_period;
+    if (m->hb_next <= now) m->hb_next = now + m->hb_period;
+  }
   return handled;
 }
 
@@ -265,6 +277,16 @@ int prs_co_sync(prs_co_master *m, prs_can_err *e) {
     f.data[0] = (uint8_t)m->sync_counter;
   }
   return prs_can_send(m->t, &f, e);
+}
+
+int prs_co_heartbeat_produce(prs_co_master *m, uint8_t id, double period, prs_can_err *e) {
+  if (id < 1 || id > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "heartbeat producer: node id %u (1..127)", id);
+  if (!(period >= 0) || period > 65.535)
+    return prs_can_fail(e, PRS_CAN_EINVAL, "heartbeat producer: period %g s (0 = off, up to 65.535 s)", period);
+  m->hb_id = id;
+  m->hb_period = period;
+  m->hb_next = prs_can_now(m->t);
+  return 0;
 }
 
 int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_can_err *e) {
@@ -413,7 +435,7 @@ int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_
 }
 
 double prs_co_next_deadline(const prs_co_master *m) {
-  double t = INFINITY;
+  double t = m->hb_period > 0 ? m->hb_next : INFINITY;
   for (int k = 0; k < m->nwatched; k++) {
     const co_node *n = &m->node[m->watched[k]];
     if (n->hb_alive && n->hb_last + n->hb_timeout < t) t = n->hb_last + n->hb_timeout;

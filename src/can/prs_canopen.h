@@ -179,6 +179,11 @@ int prs_co_sync(prs_co_master *m, prs_can_err *e);
 void prs_co_set_sync_overflow(prs_co_master *m, int overflow);
 int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e);
 
+/* Heartbeat producer of the master itself (as node id, every period s;
+ * 0 stops), sent from prs_co_process: drives that consume it (0x1016)
+ * stop on their own when the host dies. */
+int prs_co_heartbeat_produce(prs_co_master *m, uint8_t id, double period, prs_can_err *e);
+
 /* Heartbeat consumer: expect node's heartbeat at least every timeout s
  * (0 stops watching). The timer starts now. */
 int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_can_err *e);

@@ -524,6 +524,15 @@ static int l_heartbeat(lua_State *L) {
   return 0;
 }
 
+static int l_heartbeat_produce(lua_State *L) {
+  lbus *b = checkbus(L, 1);
+  uint8_t id = checknode(L, 2, 0);
+  double p = luaL_checknumber(L, 3);
+  prs_can_err e;
+  if (prs_co_heartbeat_produce(b->m, id, p, &e)) return lerr(L, "bus:heartbeat_produce: %s", e.msg);
+  return 0;
+}
+
 static int l_alive(lua_State *L) {
   lbus *b = checkbus(L, 1);
   uint8_t node = checknode(L, 2, 0);
@@ -1055,6 +1064,9 @@ static const prs_lua_fn bus_fns[] = {
     {"process", l_process, "bus:process() -> n", "Takes the received frames without waiting; returns how many."},
     {"heartbeat", l_heartbeat, "bus:heartbeat(node, timeout [, fn])",
      "Watch node's heartbeat: fn(ev) is called with ev.event = \"heartbeat_lost\" | \"heartbeat_back\" | \"bootup\". timeout 0 stops watching."},
+    {"heartbeat_produce", l_heartbeat_produce, "bus:heartbeat_produce(id, period)",
+     "The host sends its own heartbeat as node id every period s (0 stops), from every bus call that processes frames; drives "
+     "that consume it (0x1016 = id << 16 | ms) fault with EMCY 0x8130 when the host stops."},
     {"alive", l_alive, "bus:alive(node) -> bool, nmt_state, last_seen", "Whether a watched node's heartbeat is within its timeout."},
     {"on", l_on, "bus:on(fn | nil)", "fn(ev) for every master event: bootup, heartbeat_lost/back, nmt_state, emcy (ev.code, ev.text), bus_error."},
     {"pdo_map", l_pdo_map, "bus:pdo_map(node, \"rpdo\"|\"tpdo\", num, {{index, sub, type}, ...} [, {trans = 1, event_ms = 0}])",

@@ -560,7 +560,31 @@ static void test_interrupted_homing(void) {
   teardown(&x);
 }
 
+static void test_drive_watches_the_master(void) {
+  bench_t x;
+  if (setup(&x)) return;
+  prs_can_err e;
+  prs_402_drive *d = &x.d[0];
+  CHECK(prs_co_heartbeat_produce(x.m, 0x7F, 0.02, &e) == 0, "%s", e.msg);
+  CHECK(prs_co_sdo_write_uint(x.m, 1, 0x1016, 1, 4, 0x7Fu << 16 | 100, &e) == 0, "%s", e.msg); /* master 0x7F, 100 ms */
+  CHECK(prs_402_set_mode(d, PRS_402_CSV, &e) == 0 && prs_402_to(d, PRS_402_OPERATION_ENABLED, &e) == 0, "%s", e.msg);
+  prs_co_sleep(x.m, 0.5, &e);
+  prs_402_state s;
+  prs_402_read_state(d, &s, &e);
+  CHECK(s == PRS_402_OPERATION_ENABLED && prs_co_emcy_count(x.m, 1) == 0, "faulted while the master beats: %s", prs_402_state_name(s));
+  prs_co_heartbeat_produce(x.m, 0x7F, 0, &e); /* the host "dies" */
+  double t0 = prs_co_now(x.m);
+  prs_co_sleep(x.m, 0.3, &e);
+  prs_402_read_state(d, &s, &e);
+  const prs_emcy *em = prs_co_emcy_get(x.m, 1, 0);
+  CHECK(s == PRS_402_FAULT && em && em->code == 0x8130 && !strcmp(prs_emcy_text(em->code), "life guard or heartbeat error"), "state %s",
+        prs_402_state_name(s));
+  CHECK(em && em->t - t0 <= 0.1 + 1e-6 && em->t - t0 > 0.07, "drive noticed after %.3f s (timeout 100 ms, last beat <= 20 ms before)", em ? em->t - t0 : -1);
+  teardown(&x);
+}
+
 int main(void) {
+  RUN(test_drive_watches_the_master);
   RUN(test_interrupted_homing);
   RUN(test_cst_csp_and_event_pdo);
   RUN(test_scan_identity);
