@@ -8,7 +8,8 @@
  *
  * Defaults beyond Table 1 (documented in the table and help):
  *   T_pos 5 ms (the prototype's PXIe position loop), T_vel 0.5 ms (a 2 kHz
- *   drive velocity loop, typical of Maxon EPOS-class drives), i_max 10 A,
+ *   drive velocity loop: our choice, the paper does not give it; set T_vel
+ *   from the drive's documentation), i_max 10 A,
  *   kff 0 (the paper's loop has no feed-forward), w_max 0 (no limit).
  */
 #include "prs_controller.h"
