@@ -41,8 +41,10 @@ if(TARGET prsh)
 endif()
 
 # The standalone drive simulator and prsh's master on vcan0: scan and the
-# CiA 402 enable/disable sequence, checked on the kernel's capture.
-if(TARGET prsh AND TARGET prsh-drivesim)
+# CiA 402 enable/disable sequence, checked on the kernel's capture. Not in a
+# sanitizer build: a real-time simulator at -O0 with ASan under TCG answers
+# SDOs seconds late (measured: none within 2 s), which tests the emulator.
+if(TARGET prsh AND TARGET prsh-drivesim AND NOT PRSH_SANITIZE)
   add_test(NAME vm_drivesim COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim.sh $<TARGET_FILE:prsh-drivesim>
            $<TARGET_FILE:prsh> ${PRSH_LUA_SRC_DIR} ${CMAKE_CURRENT_BINARY_DIR}/vm_drivesim.out)
   list(APPEND vm_tests vm_drivesim)
