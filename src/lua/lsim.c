@@ -48,43 +48,7 @@ static const prs_model *checkmodel_at(lua_State *L, int idx, prs_model *out) {
 
 static int raise(lua_State *L, const char *fn, const prs_error *e) { return luaL_error(L, "%s: %s", fn, e->msg); }
 
-static double *field_of(void *base, const prs_param_info *pi) { return (double *)((char *)base + pi->offset); }
 
-static void known_keys(lua_State *L, const prs_param_info *t, const char *extra) {
-  luaL_Buffer b;
-  luaL_buffinit(L, &b);
-  for (; t->name; t++) {
-    luaL_addstring(&b, t->name);
-    luaL_addchar(&b, ' ');
-  }
-  if (extra) luaL_addstring(&b, extra);
-  luaL_pushresult(&b);
-}
-
-/* Reads {name = number, ...} at idx into base through the name table. */
-static void read_params(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
-                        const char *what) {
-  idx = lua_absindex(L, idx);
-  if (lua_isnoneornil(L, idx)) return;
-  if (!lua_istable(L, idx)) luaL_error(L, "%s: %s must be a table, got %s", fn, what, luaL_typename(L, idx));
-  lua_pushnil(L);
-  while (lua_next(L, idx)) {
-    if (lua_type(L, -2) != LUA_TSTRING) luaL_error(L, "%s: %s keys must be names, got a %s", fn, what, luaL_typename(L, -2));
-    const char *k = lua_tostring(L, -2);
-    const prs_param_info *pi = table;
-    while (pi->name && strcmp(pi->name, k)) pi++;
-    if (!pi->name) {
-      known_keys(L, table, NULL);
-      luaL_error(L, "%s: unknown %s parameter '%s' (known: %s)", fn, what, k, lua_tostring(L, -1));
-    }
-    if (lua_type(L, -1) != LUA_TNUMBER)
-      luaL_error(L, "%s: %s.%s must be a number (%s), got %s", fn, what, k, pi->unit, luaL_typename(L, -1));
-    double v = lua_tonumber(L, -1);
-    if (!isfinite(v)) luaL_error(L, "%s: %s.%s = %f is not finite", fn, what, k, v);
-    *field_of(base, pi) = v;
-    lua_pop(L, 1);
-  }
-}
 
 static void push_params(lua_State *L, const prs_param_info *t, const void *base) {
   lua_newtable(L);
@@ -92,39 +56,6 @@ static void push_params(lua_State *L, const prs_param_info *t, const void *base)
     lua_pushnumber(L, *(const double *)((const char *)base + t->offset));
     lua_setfield(L, -2, t->name);
   }
-}
-
-/* Checks that every key of the options table at idx is in allowed. */
-static void check_keys(lua_State *L, int idx, const char *fn, const char *const *allowed) {
-  idx = lua_absindex(L, idx);
-  lua_pushnil(L);
-  while (lua_next(L, idx)) {
-    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : NULL;
-    int ok = 0;
-    for (const char *const *a = allowed; k && *a; a++)
-      if (!strcmp(*a, k)) ok = 1;
-    if (!ok) {
-      luaL_Buffer b;
-      luaL_buffinit(L, &b);
-      for (const char *const *a = allowed; *a; a++) {
-        luaL_addstring(&b, *a);
-        luaL_addchar(&b, ' ');
-      }
-      luaL_pushresult(&b);
-      luaL_error(L, "%s: unknown option '%s' (known: %s)", fn, k ? k : luaL_typename(L, -3), lua_tostring(L, -1));
-    }
-    lua_pop(L, 1);
-  }
-}
-
-static double optnum(lua_State *L, int t, const char *k, double def, const char *fn) {
-  int ty = lua_getfield(L, t, k);
-  double v = def;
-  if (ty == LUA_TNUMBER) v = lua_tonumber(L, -1);
-  else if (ty != LUA_TNIL) luaL_error(L, "%s: %s must be a number, got %s", fn, k, luaL_typename(L, -1));
-  lua_pop(L, 1);
-  if (!isfinite(v)) luaL_error(L, "%s: %s = %f is not finite", fn, k, v);
-  return v;
 }
 
 static int optbool(lua_State *L, int t, const char *k, int def, const char *fn) {
@@ -241,7 +172,7 @@ static int l_sine(lua_State *L) {
   const char *fn = "prs.profile.sine";
   luaL_checktype(L, 1, LUA_TTABLE);
   static const char *const keys[] = {"space", "amp", "offset", "phase", "freq", "duration", NULL};
-  check_keys(L, 1, fn, keys);
+  prs_lua_checkkeys(L, 1, fn, keys);
   prs_space sp = opt_space(L, 1, fn);
   double zero[3] = {0, 0, 0}, home[3], amp[3], off[3], ph[3], fr[3];
   home_of(sp, home);
@@ -257,7 +188,7 @@ static int l_multisine(lua_State *L) {
   const char *fn = "prs.profile.multisine";
   luaL_checktype(L, 1, LUA_TTABLE);
   static const char *const keys[] = {"space", "offset", "components", "duration", NULL};
-  check_keys(L, 1, fn, keys);
+  prs_lua_checkkeys(L, 1, fn, keys);
   prs_space sp = opt_space(L, 1, fn);
   double home[3], off[3];
   home_of(sp, home);
@@ -282,9 +213,9 @@ static int l_multisine(lua_State *L) {
     if (c[k].axis < 0 || c[k].axis > 2)
       luaL_error(L, "%s: components[%d].axis must be %s, %s, %s or 1..3", fn, k + 1, nm[0], nm[1], nm[2]);
     lua_pop(L, 1);
-    c[k].amp = optnum(L, t, "amp", 0, fn);
-    c[k].freq = optnum(L, t, "freq", 0, fn);
-    c[k].phase = optnum(L, t, "phase", 0, fn);
+    c[k].amp = prs_lua_optnumfield(L, t, "amp", 0, fn);
+    c[k].freq = prs_lua_optnumfield(L, t, "freq", 0, fn);
+    c[k].phase = prs_lua_optnumfield(L, t, "phase", 0, fn);
     lua_pop(L, 1);
   }
   prs_error e;
@@ -296,7 +227,7 @@ static int l_chirp(lua_State *L) {
   const char *fn = "prs.profile.chirp";
   luaL_checktype(L, 1, LUA_TTABLE);
   static const char *const keys[] = {"space", "amp", "offset", "f0", "f1", "duration", "log", NULL};
-  check_keys(L, 1, fn, keys);
+  prs_lua_checkkeys(L, 1, fn, keys);
   prs_space sp = opt_space(L, 1, fn);
   double zero[3] = {0, 0, 0}, home[3], amp[3], off[3];
   home_of(sp, home);
@@ -316,7 +247,7 @@ static int l_move(lua_State *L) {
   const char *fn = "prs.profile.move";
   luaL_checktype(L, 1, LUA_TTABLE);
   static const char *const keys[] = {"space", "from", "to", "shape", "vmax", "amax", "jmax", "duration", NULL};
-  check_keys(L, 1, fn, keys);
+  prs_lua_checkkeys(L, 1, fn, keys);
   prs_space sp = opt_space(L, 1, fn);
   double zero[3] = {0, 0, 0}, home[3], q0[3], q1[3], v[3], a[3], j[3];
   home_of(sp, home);
@@ -335,7 +266,7 @@ static int l_move(lua_State *L) {
     else luaL_error(L, "%s: shape = '%s': expected 'trapezoid', 'scurve' or 'quintic'", fn, s);
   }
   lua_pop(L, 1);
-  double d = optnum(L, 1, "duration", 0, fn);
+  double d = prs_lua_optnumfield(L, 1, "duration", 0, fn);
   prs_error e;
   return push_profile(L, prs_profile_move(sp, q0, q1, shape, v, a, j, d, &e), &e, fn);
 }
@@ -348,7 +279,7 @@ static int l_dwell(lua_State *L) {
   }
   luaL_checktype(L, 1, LUA_TTABLE);
   static const char *const keys[] = {"space", "at", "duration", NULL};
-  check_keys(L, 1, fn, keys);
+  prs_lua_checkkeys(L, 1, fn, keys);
   prs_space sp = opt_space(L, 1, fn);
   double home[3], q[3];
   home_of(sp, home);
@@ -364,7 +295,7 @@ static int l_table(lua_State *L) {
   const char *fn = "prs.profile.table";
   luaL_checktype(L, 1, LUA_TTABLE);
   static const char *const keys[] = {"space", "t", "q", NULL};
-  check_keys(L, 1, fn, keys);
+  prs_lua_checkkeys(L, 1, fn, keys);
   prs_space sp = opt_space(L, 1, fn);
   if (lua_getfield(L, 1, "t") != LUA_TTABLE) luaL_error(L, "%s: t = {t1, t2, ...} (s) required", fn);
   if (lua_getfield(L, 1, "q") != LUA_TTABLE) luaL_error(L, "%s: q = {{a, b, c}, ...} required", fn);
@@ -472,7 +403,7 @@ static int l_fn(lua_State *L) {
   luaL_checktype(L, 1, LUA_TFUNCTION);
   luaL_checktype(L, 2, LUA_TTABLE);
   static const char *const keys[] = {"space", "duration", NULL};
-  check_keys(L, 2, fn, keys);
+  prs_lua_checkkeys(L, 2, fn, keys);
   prs_space sp = opt_space(L, 2, fn);
   double d = req_duration(L, 2, fn);
   luafn_ud *u = malloc(sizeof *u);
@@ -562,7 +493,7 @@ static int l_profile_sample(lua_State *L) {
 /* limits: defaults overridden by the table at idx (may be none) */
 static void read_limits(lua_State *L, int idx, prs_limits *lim, const char *fn) {
   prs_limits_default(lim);
-  read_params(L, idx, prs_limits_table, lim, fn, "limits");
+  prs_lua_readparams(L, idx, prs_limits_table, lim, fn, "limits");
   prs_error e;
   if (prs_limits_validate(lim, &e)) raise(L, fn, &e);
 }
@@ -611,8 +542,8 @@ static int l_profile_check(lua_State *L) {
   if (!lua_isnoneornil(L, 4)) {
     luaL_checktype(L, 4, LUA_TTABLE);
     static const char *const keys[] = {"dt", NULL};
-    check_keys(L, 4, "p:check", keys);
-    dt = optnum(L, 4, "dt", 0, "p:check");
+    prs_lua_checkkeys(L, 4, "p:check", keys);
+    dt = prs_lua_optnumfield(L, 4, "dt", 0, "p:check");
     if (dt < 0) luaL_error(L, "p:check: dt = %f s must be >= 0", dt);
   }
   prs_violation v[MAXV];
@@ -639,9 +570,9 @@ static int l_model_check(lua_State *L) {
   }
   if (is_pose) {
     static const char *const keys[] = {"pz", "psi", "theta", "px", "py", "phi", NULL};
-    check_keys(L, 2, "m:check", keys);
-    double pz = optnum(L, 2, "pz", m->pz_home, "m:check"), psi = optnum(L, 2, "psi", 0, "m:check"),
-           th = optnum(L, 2, "theta", 0, "m:check");
+    prs_lua_checkkeys(L, 2, "m:check", keys);
+    double pz = prs_lua_optnumfield(L, 2, "pz", m->pz_home, "m:check"), psi = prs_lua_optnumfield(L, 2, "psi", 0, "m:check"),
+           th = prs_lua_optnumfield(L, 2, "theta", 0, "m:check");
     n = prs_check_pose(m, &lim, pz, psi, th, v, MAXV);
   } else {
     double s[3];
@@ -673,7 +604,7 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
   for (size_t k = 0; k < sizeof base / sizeof base[0]; k++) keys[nk++] = base[k];
   for (const char *const *e = extra_keys; e && *e && nk < 39; e++) keys[nk++] = *e;
   keys[nk] = NULL;
-  check_keys(L, t, fn, keys);
+  prs_lua_checkkeys(L, t, fn, keys);
   if (lua_getfield(L, t, "coupling") != LUA_TNIL) {
     const char *c = lua_tostring(L, -1);
     prs_error e;
@@ -681,21 +612,21 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
     if (prs_coupling_parse(c, &s->o.coupling, &e)) raise(L, fn, &e);
   }
   lua_pop(L, 1);
-  s->o.h = optnum(L, t, "h", s->o.h, fn);
-  s->o.t_end = optnum(L, t, "t_end", 0, fn);
-  s->o.log_dt = optnum(L, t, "log_dt", 0, fn);
+  s->o.h = prs_lua_optnumfield(L, t, "h", s->o.h, fn);
+  s->o.t_end = prs_lua_optnumfield(L, t, "t_end", 0, fn);
+  s->o.log_dt = prs_lua_optnumfield(L, t, "log_dt", 0, fn);
   s->o.control = optbool(L, t, "control", 1, fn);
   s->o.check = optbool(L, t, "check", 1, fn);
-  double seed = optnum(L, t, "seed", 1, fn);
+  double seed = prs_lua_optnumfield(L, t, "seed", 1, fn);
   if (seed < 0 || seed != floor(seed) || seed > 9007199254740992.0) luaL_error(L, "%s: seed must be a non-negative integer", fn);
   s->o.seed = (unsigned long long)seed;
-  s->o.current_noise = optnum(L, t, "current_noise", 0, fn);
-  s->o.encoder_counts = optnum(L, t, "encoder_counts", 0, fn);
+  s->o.current_noise = prs_lua_optnumfield(L, t, "current_noise", 0, fn);
+  s->o.encoder_counts = prs_lua_optnumfield(L, t, "encoder_counts", 0, fn);
   lua_getfield(L, t, "limits");
   read_limits(L, -1, &s->o.limits, fn);
   lua_pop(L, 1);
   lua_getfield(L, t, "actuator");
-  for (int i = 0; i < 3; i++) read_params(L, -1, prs_actuator_param_table, &s->act[i], fn, "actuator");
+  for (int i = 0; i < 3; i++) prs_lua_readparams(L, -1, prs_actuator_param_table, &s->act[i], fn, "actuator");
   lua_pop(L, 1);
   if (lua_getfield(L, t, "actuators") != LUA_TNIL) {
     if (!lua_istable(L, -1) || luaL_len(L, -1) != 3) luaL_error(L, "%s: actuators must be {{...}, {...}, {...}} (one per axis)", fn);
@@ -703,13 +634,13 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
       lua_geti(L, -1, i + 1);
       char what[24];
       snprintf(what, sizeof what, "actuators[%d]", i + 1);
-      read_params(L, -1, prs_actuator_param_table, &s->act[i], fn, what);
+      prs_lua_readparams(L, -1, prs_actuator_param_table, &s->act[i], fn, what);
       lua_pop(L, 1);
     }
   }
   lua_pop(L, 1);
   lua_getfield(L, t, "controller");
-  read_params(L, -1, prs_controller_param_table, &s->c, fn, "controller");
+  prs_lua_readparams(L, -1, prs_controller_param_table, &s->c, fn, "controller");
   lua_pop(L, 1);
   prs_error e;
   for (int i = 0; i < 3; i++)
@@ -776,10 +707,10 @@ static void opt_pose(lua_State *L, int t, const prs_model *m, double pose[3], co
   if (lua_getfield(L, t, "pose") == LUA_TTABLE) {
     int p = lua_gettop(L);
     static const char *const keys[] = {"pz", "psi", "theta", "px", "py", "phi", NULL};
-    check_keys(L, p, fn, keys);
-    pose[0] = optnum(L, p, "pz", pose[0], fn);
-    pose[1] = optnum(L, p, "psi", 0, fn);
-    pose[2] = optnum(L, p, "theta", 0, fn);
+    prs_lua_checkkeys(L, p, fn, keys);
+    pose[0] = prs_lua_optnumfield(L, p, "pz", pose[0], fn);
+    pose[1] = prs_lua_optnumfield(L, p, "psi", 0, fn);
+    pose[2] = prs_lua_optnumfield(L, p, "theta", 0, fn);
   } else if (!lua_isnil(L, -1)) {
     luaL_error(L, "%s: pose must be {pz =, psi =, theta =}", fn);
   }
@@ -843,9 +774,9 @@ static int l_freqresp(lua_State *L) {
   double *f = NULL;
   if (lua_istable(L, 2)) {
     opt_pose(L, 2, m, pose, fn);
-    fmin = optnum(L, 2, "fmin", fmin, fn);
-    fmax = optnum(L, 2, "fmax", 0, fn);
-    nn = optnum(L, 2, "n", nn, fn);
+    fmin = prs_lua_optnumfield(L, 2, "fmin", fmin, fn);
+    fmax = prs_lua_optnumfield(L, 2, "fmax", 0, fn);
+    nn = prs_lua_optnumfield(L, 2, "n", nn, fn);
     if (lua_getfield(L, 2, "f") == LUA_TTABLE) {
       nf = (int)luaL_len(L, -1);
       f = lua_newuserdatauv(L, (size_t)(nf > 0 ? nf : 1) * sizeof(double), 0);
