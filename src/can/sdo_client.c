@@ -178,7 +178,9 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
   if (x->upload) {
     if ((cs & 0xE0) == 0x40 && !(x->segmented)) {
       /* initiate upload response: 010 0 nn e s */
-      if (!mux_ok(x, f)) return fail(x, 0x08000000u, out, PRS_CAN_EPROTO, "server answered for a different object");
+      /* a response for another object is a late answer to an earlier, timed-out request
+       * (the retry after it is this one): ignore it, the timeout still bounds the wait */
+      if (!mux_ok(x, f)) return 0;
       if (cs & 0x02) { /* expedited */
         size_t n = (cs & 0x01) ? 4 - ((cs >> 2) & 3) : 4;
         if (n > x->cap) {
@@ -231,7 +233,7 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
   } else {
     if (cs == 0x60 && (initiating || (!x->segmented && x->pos == x->len))) {
       /* initiate download response */
-      if (!mux_ok(x, f)) return fail(x, 0x08000000u, out, PRS_CAN_EPROTO, "server answered for a different object");
+      if (!mux_ok(x, f)) return 0; /* a late answer to an earlier request: see above */
       if (!x->segmented) {
         x->state = PRS_SDO_DONE;
         return 0;

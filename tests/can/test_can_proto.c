@@ -36,12 +36,17 @@ static void test_client_expedited_upload(void) {
     prs_sdo_client_rx(&x, &rsp, &out);
     CHECK(x.state == PRS_SDO_DONE && x.len == t[i].n, "cs %02X: state %d len %zu", t[i].cs, x.state, x.len);
   }
-  /* a response for another object is a protocol error: abort 0x08000000 */
+  /* a response for another object is a late answer to an earlier (timed-out) request:
+   * ignored, and the right answer after it still completes the transfer */
   prs_sdo_upload_begin(&x, 5, 0x6041, 0, buf, sizeof buf, &req, NULL);
   rsp = fr(0x585, "4B 64 60 00 11 22 00 00");
-  CHECK(prs_sdo_client_rx(&x, &rsp, &out) == 1 && x.state == PRS_SDO_FAILED, "mux mismatch");
-  want = fr(0x605, "80 41 60 00 00 00 00 08");
-  CHECK_FRAME(out, want);
+  CHECK(prs_sdo_client_rx(&x, &rsp, &out) == 0 && x.state == PRS_SDO_BUSY, "stale answer not ignored");
+  rsp = fr(0x585, "4B 41 60 00 37 16 00 00");
+  CHECK(prs_sdo_client_rx(&x, &rsp, &out) == 0 && x.state == PRS_SDO_DONE && buf[0] == 0x37, "answer after a stale one");
+  prs_can_frame dl;
+  prs_sdo_download_begin(&x, 5, 0x6040, 0, (const uint8_t *)"\x0F\x00", 2, &dl, NULL);
+  rsp = fr(0x585, "60 00 14 01 00 00 00 00");
+  CHECK(prs_sdo_client_rx(&x, &rsp, &out) == 0 && x.state == PRS_SDO_BUSY, "stale download answer not ignored");
   /* frames of other nodes are ignored */
   prs_sdo_upload_begin(&x, 5, 0x6041, 0, buf, sizeof buf, &req, NULL);
   rsp = fr(0x586, "4B 41 60 00 11 22 00 00");

@@ -5,7 +5,7 @@
 local out = assert(os.getenv("VM_OUT"), "VM_OUT not set: run me through run-in-vm")
 local bus = prs.can.open("socketcan:vcan0")
 bus:record(out .. "/prsh-record.log")
-bus:sdo_timing(0.5, 2) -- software emulation: be patient, but not forever
+bus:sdo_timing(1.0, 3) -- software emulation (and ASan builds): be patient, but not forever
 local found = bus:scan({timeout = 0.5})
 assert(#found == 3, "found " .. #found .. " drives")
 for _, n in ipairs(found) do print(string.format("node %d 0x%08X %s", n.node, n.device_type, n.name)) end
