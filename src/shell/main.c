@@ -7,9 +7,17 @@
 #include "prsh.h"
 
 #include <lauxlib.h>
+#include <malloc.h>
 #include <stdio.h>
 
 int main(int argc, char **argv) {
+  /* Logs of simulations and runs are megabytes, allocated and freed run
+   * after run. glibc serves blocks that large with mmap and unmaps them on
+   * free, so every run would page-fault its log in again (a quarter of a
+   * Fig. 8 simulation's time); keep such blocks in the heap and the heap
+   * untrimmed instead. */
+  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_TRIM_THRESHOLD, 512 << 20);
   lua_State *L = luaL_newstate();
   if (!L) {
     fprintf(stderr, "prsh: cannot create the Lua state: not enough memory\n");

@@ -7,7 +7,10 @@ add_test(NAME rig_virtual COMMAND test_rig)
 add_test(NAME rig_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_api.lua)
 # The rig on a real kernel's SocketCAN: in a qemu VM (tests/vm/run-in-vm),
 # prsh-drivesim on vcan0, Fig. 8 and an EMCY stop, the capture checked.
-if(TARGET prsh-drivesim)
+# Not in sanitizer builds: the emulated guest runs several times slower than
+# the host already, and an ASan drive simulator can no longer answer SYNCs in
+# time, which tests the emulation, not the rig.
+if(TARGET prsh-drivesim AND NOT PRSH_SANITIZE)
   add_test(NAME vm_rig COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_rig.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim>
            ${CMAKE_CURRENT_BINARY_DIR}/vm_rig.out)
   # alone: a second VM on the same two cores would starve the emulated drives
