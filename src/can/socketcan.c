@@ -230,6 +230,10 @@ prs_can_transport *prs_socketcan_open(const char *ifname, prs_can_err *e) {
     prs_can_fail(e, PRS_CAN_EIO, "socketcan:%s: setsockopt: %s", ifname, strerror(er));
     return NULL;
   }
+  /* a deep receive queue: a slow moment of the reader must not cost an EMCY.
+   * SO_RCVBUFFORCE needs CAP_NET_ADMIN; SO_RCVBUF is capped by rmem_max. Best effort. */
+  int rcv = 4 << 20;
+  if (setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &rcv, sizeof rcv) < 0) setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcv, sizeof rcv);
   struct sockaddr_can addr;
   memset(&addr, 0, sizeof addr);
   addr.can_family = AF_CAN;

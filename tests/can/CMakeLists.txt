@@ -23,7 +23,7 @@ if(TARGET prsh AND TARGET prsh-drivesim)
            --with $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim> ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim.lua
                   ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim_guest.sh ${PRSH_LUA_SRC_DIR}
            -- sh ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim_guest.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim> ${CMAKE_CURRENT_SOURCE_DIR})
-  set_tests_properties(can_vm_drivesim PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 240 LABELS vm)
+  set_tests_properties(can_vm_drivesim PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 240 LABELS vm RUN_SERIAL TRUE)
 endif()
 # prsh-drivesim's own error paths (this kernel has no CAN: the open must fail naming the interface)
 if(TARGET prsh-drivesim)

@@ -40,9 +40,11 @@ for i = 1, 3 do
   assert(rate > 1000 and rate < 3000 or i == 2, "node " .. i .. " rate " .. rate)
 end
 -- the simulator raises EMCY 0x2310 on node 2 at 4 s of its run
-local t_end = bus:time() + 20
+local t_end = bus:time() + 30
 while #bus:emcy(2) == 0 and bus:time() < t_end do bus:sleep(0.05) end
 local h = bus:emcy(2)
+local st = bus:stats()
+print(string.format("bus: %d sent, %d received, %d dropped on send, %d dropped by the kernel on receive", st.tx, st.rx, st.tx_dropped, st.rx_dropped))
 assert(#h >= 1 and h[1].code == 0x2310 and h[1].text == "overcurrent", "no EMCY 0x2310 from node 2")
 print("EMCY from node 2: " .. string.format("0x%04X %s", h[1].code, h[1].text))
 local d2 = bus:drive(2, {timeout = 2})
