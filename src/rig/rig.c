@@ -416,7 +416,7 @@ static void *rt_main(void *arg) {
     status[ax] = first.status[ax];
   }
   int misses = 0, underruns = 0, overruns = 0;
-  long k = 0;
+  long k = 0, idle_ns = 50000;
   int in_run = 0;
   double t_run0 = 0;
   while (!atomic_load(&r->stop_req)) {
@@ -425,10 +425,14 @@ static void *rt_main(void *arg) {
       /* lockstep: no setpoint, no cycle (simulated time stands still) */
       if (!run || prs_ring_count(&r->sp) == 0) {
         if (atomic_load(&r->halt)) goto stop;
-        struct timespec ts = {0, 100000};
+        /* back off while idle (a rig left enabled at the prompt should not
+         * wake 10,000 times a second); 50 us again as soon as work comes */
+        struct timespec ts = {0, idle_ns};
         nanosleep(&ts, NULL);
+        if (idle_ns < 5000000) idle_ns *= 2;
         continue;
       }
+      idle_ns = 50000;
     }
     double tk = t0 + k * T;
     wait_until(r, tk);

@@ -38,6 +38,18 @@ static void go_home(prs_rig *r) {
 }
 
 static double tmax;
+/* a rig with the default configuration, enabled, at home */
+static prs_rig *ready_rig(void) {
+  prs_rig_cfg c;
+  prs_rig_cfg_default(&c);
+  prs_rig *r = open_rig(&c);
+  if (!r) return NULL;
+  prs_error e;
+  CHECK(prs_rig_enable(r, &e) == PRS_OK, "enable: %s", e.msg);
+  go_home(r);
+  return r;
+}
+
 static void sim_axis_states(prs_rig *r, int *enabled, double *wmax) {
   *enabled = 0;
   *wmax = 0;
@@ -113,13 +125,9 @@ static void test_run_fig8(void) {
 
 /* a fault mid-run: quick stop on all axes, log kept up to that moment */
 static void stop_case(int fault, uint16_t code, const char *want) {
-  prs_rig_cfg c;
-  prs_rig_cfg_default(&c);
-  prs_rig *r = open_rig(&c);
+  prs_rig *r = ready_rig();
   if (!r) return;
   prs_error e;
-  CHECK(prs_rig_enable(r, &e) == PRS_OK, "enable: %s", e.msg);
-  go_home(r);
   prs_profile *p = fig8(4.0);
   CHECK(prs_rig_inject_at(r, 1.0, 2, fault, code, &e) == PRS_OK, "inject: %s", e.msg);
   prs_log *lg = NULL;
@@ -153,13 +161,9 @@ static void test_stop_following(void) { stop_case(PRS_DSIM_FOLLOWING_ERROR, 0, "
 static void test_stop_silent(void) { stop_case(PRS_DSIM_SILENT, 0, "node 2"); }
 
 static void test_refused(void) {
-  prs_rig_cfg c;
-  prs_rig_cfg_default(&c);
-  prs_rig *r = open_rig(&c);
+  prs_rig *r = ready_rig();
   if (!r) return;
   prs_error e;
-  CHECK(prs_rig_enable(r, &e) == PRS_OK, "enable: %s", e.msg);
-  go_home(r);
   prs_rig_axis_status before[3], after[3];
   prs_rig_status(r, before, NULL);
   /* 20 mm swing: far beyond the stroke */
@@ -194,21 +198,30 @@ static void test_busload_refused(void) {
   prs_rig_close(r);
 }
 
-static int interrupt_after(void *ud) { return ++*(int *)ud > 20; }
+/* "Ctrl-C" once the loop has run 200 cycles of the run (the rig's own
+ * counter, read racily but only ever growing) */
+static prs_rig *poll_rig;
+static uint64_t poll_cycles0;
+static int interrupt_after(void *ud) {
+  ++*(int *)ud;
+  prs_rig_stats s;
+  prs_rig_stats_get(poll_rig, &s);
+  return s.cycles >= poll_cycles0 + 200;
+}
 
 static void test_interrupt(void) {
-  prs_rig_cfg c;
-  prs_rig_cfg_default(&c);
-  prs_rig *r = open_rig(&c);
+  prs_rig *r = ready_rig();
   if (!r) return;
   prs_error e;
-  CHECK(prs_rig_enable(r, &e) == PRS_OK, "enable: %s", e.msg);
-  go_home(r);
   prs_profile *p = fig8(60.0);
   prs_log *lg = NULL;
   int calls = 0;
+  prs_rig_stats s0;
+  prs_rig_stats_get(r, &s0);
+  poll_rig = r;
+  poll_cycles0 = s0.cycles;
   CHECK(prs_rig_run(r, p, interrupt_after, &calls, &lg, &e) != PRS_OK && strstr(e.msg, "interrupted"), "%s", e.msg);
-  CHECK(lg && prs_log_rows(lg) > 0 && prs_log_rows(lg) < 12001, "partial log kept: %zu", lg ? prs_log_rows(lg) : 0);
+  CHECK(lg && prs_log_rows(lg) >= 200 && prs_log_rows(lg) < 12001, "partial log kept: %zu", lg ? prs_log_rows(lg) : 0);
   prs_log_free(lg);
   prs_profile_free(p);
   prs_rig_close(r);
