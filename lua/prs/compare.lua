@@ -16,7 +16,7 @@
 
 local M = {}
 
--- Thresholds of the verdict (documented in doc/readme-log.md).
+-- Thresholds of the verdict (documented in README.md, "Comparison").
 M.CORR_MIN = 0.3      -- below: "none", the signals are not related
 M.DISTINCT_MIN = 0.2  -- below: "ambiguous", several lags fit about as well
 M.CONF_OK = 0.5       -- at or above (and not ambiguous, not on the edge): "ok"

@@ -20,7 +20,7 @@ foreach(t actuator control plant profile check run)
   add_test(NAME sim_${t} COMMAND test_sim_${t})
 endforeach()
 add_test(NAME sim_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/sim_api.lua) # prs.sim, prs.profile, m:check from Lua
-# other tools read the log CSV exactly (doc/readme-log.md); 77 = that tool is not installed here
+# other tools read the log CSV exactly (README.md, "The CSV file"); 77 = that tool is not installed here
 foreach(tool gnuplot pandas octave)
   add_test(NAME log_read_${tool} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_log_readers.sh $<TARGET_FILE:prsh> ${tool})
   set_tests_properties(log_read_${tool} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 60)

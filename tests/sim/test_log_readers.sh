@@ -1,6 +1,6 @@
 #!/bin/sh
 # test_log_readers.sh — other tools read prsh's log CSV as documented in
-# doc/readme-log.md, and get the very doubles prsh wrote.
+# README.md ("The CSV file"), and get the very doubles prsh wrote.
 #
 # The truth is a second file prsh writes next to the log: the bit pattern of
 # every value as 16 hex digits (string.pack), compared with what the reader

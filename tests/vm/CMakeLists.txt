@@ -1,5 +1,5 @@
 # tests of vm — real-kernel SocketCAN tests, each in its own qemu VM booted by
-# run-in-vm (see doc/readme-vm.md). They are slow compared with unit tests
+# run-in-vm (see README.md, "Real-kernel SocketCAN tests"). They are slow compared with unit tests
 # (one boot each, ~6-10 s under TCG) and need qemu-system-x86, busybox-static,
 # can-utils and the Debian kernel package (fetched once by the vm_kernel
 # fixture), so they carry the label "vm": `ctest -L vm` / `ctest -LE vm`.
