@@ -73,7 +73,7 @@ prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, 
 /* Index of "t" when it is strictly increasing and finite, else -1 and err. */
 int prs_log_time_check(const prs_log *log, char *err, size_t errlen);
 
-/* CSV (format in doc/readme-log.md): '#' comment lines with the format,
+/* CSV (format in README.md, "The CSV file"): '#' comment lines with the format,
  * metadata and units, one row of column names, then rows of %.17g numbers
  * (NaN, Inf, -Inf spelled so). save then load gives back every double bit
  * for bit (NaN as a NaN), every name, unit and metadata string. Errors
