@@ -19,23 +19,6 @@
 #include <string.h>
 #include <stdarg.h>
 
-/* luaL_error with the full printf format (lua_pushfstring knows no %04X) */
-static int lerr(lua_State *L, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-static int lerr(lua_State *L, const char *fmt, ...) {
-  char buf[512];
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(buf, sizeof buf, fmt, ap);
-  va_end(ap);
-  luaL_where(L, 1);
-  lua_pushstring(L, buf);
-  lua_concat(L, 2);
-  return lua_error(L);
-}
 
 #define BUS_MT "prs.can.bus"
 #define DRIVE_MT "prs.can.drive"
@@ -65,7 +48,7 @@ typedef struct {
 
 static lbus *checkbus(lua_State *L, int i) {
   lbus *b = luaL_checkudata(L, i, BUS_MT);
-  if (!b->m) lerr(L, "CAN bus is closed");
+  if (!b->m) prs_lua_errorf(L, "CAN bus is closed");
   b->intr_seen = prs_interrupt_count(); /* a Ctrl-C from now on cancels this call's waits */
   return b;
 }
@@ -80,7 +63,7 @@ static int cancel_check(void *ctx) {
 static uint8_t checknode(lua_State *L, int i, int allow0) {
   lua_Integer n = luaL_checkinteger(L, i);
   if (n < (allow0 ? 0 : 1) || n > 127)
-    lerr(L, "node %d: CANopen node ids are %s..127 (argument #%d)", (int)n, allow0 ? "0" : "1", i - 1);
+    prs_lua_errorf(L, "node %d: CANopen node ids are %s..127 (argument #%d)", (int)n, allow0 ? "0" : "1", i - 1);
   return (uint8_t)n;
 }
 
@@ -179,7 +162,7 @@ static void dispatch_events(lua_State *L, int bi) {
 
 static int raise_can(lua_State *L, int bi, const char *fn, const prs_can_err *e) {
   dispatch_events(L, bi);
-  return lerr(L, "%s: %s", fn, e->msg);
+  return prs_lua_errorf(L, "%s: %s", fn, e->msg);
 }
 
 /* prs.can.open(spec) */
@@ -192,12 +175,12 @@ static int l_open(lua_State *L) {
   lua_setiuservalue(L, -2, 1);
   prs_can_err e;
   b->t = prs_can_open(spec, &e);
-  if (!b->t) return lerr(L, "prs.can.open: %s", e.msg);
+  if (!b->t) return prs_lua_errorf(L, "prs.can.open: %s", e.msg);
   b->m = prs_co_new(b->t, &e);
   if (!b->m) {
     prs_can_close(b->t);
     b->t = NULL;
-    return lerr(L, "prs.can.open: %s", e.msg);
+    return prs_lua_errorf(L, "prs.can.open: %s", e.msg);
   }
   prs_co_set_event_fn(b->m, on_event, b);
   prs_co_set_cancel(b->m, cancel_check, b);
@@ -235,18 +218,18 @@ static const sdotype *checktype(lua_State *L, int i, const char *fn) {
   const char *t = luaL_checkstring(L, i);
   for (const sdotype *x = types; x->name; x++)
     if (!strcmp(x->name, t)) return x;
-  lerr(L, "%s: unknown type '%s' (u8 i8 u16 i16 u32 i32 u64 i64 f32 str bytes)", fn, t);
+  prs_lua_errorf(L, "%s: unknown type '%s' (u8 i8 u16 i16 u32 i32 u64 i64 f32 str bytes)", fn, t);
   return NULL;
 }
 
 static int checkindex(lua_State *L, int i) {
   lua_Integer v = luaL_checkinteger(L, i);
-  if (v < 0 || v > 0xFFFF) lerr(L, "object index 0x%X outside 0x0000..0xFFFF (argument #%d)", (unsigned)v, i - 1);
+  if (v < 0 || v > 0xFFFF) prs_lua_errorf(L, "object index 0x%X outside 0x0000..0xFFFF (argument #%d)", (unsigned)v, i - 1);
   return (int)v;
 }
 static int checksub(lua_State *L, int i) {
   lua_Integer v = luaL_checkinteger(L, i);
-  if (v < 0 || v > 0xFF) lerr(L, "sub-index %d outside 0..255 (argument #%d)", (int)v, i - 1);
+  if (v < 0 || v > 0xFF) prs_lua_errorf(L, "sub-index %d outside 0..255 (argument #%d)", (int)v, i - 1);
   return (int)v;
 }
 
@@ -258,7 +241,7 @@ static int l_sdo_read(lua_State *L) {
   uint8_t buf[256];
   size_t n = 0;
   prs_can_err e;
-  if (node == 0) return lerr(L, "bus:sdo_read: node 0 is the NMT broadcast, SDO needs a node 1..127");
+  if (node == 0) return prs_lua_errorf(L, "bus:sdo_read: node 0 is the NMT broadcast, SDO needs a node 1..127");
   if (prs_co_sdo_read(b->m, node, (uint16_t)index, (uint8_t)sub, buf, sizeof buf, &n, &e)) return raise_can(L, 1, "bus:sdo_read", &e);
   dispatch_events(L, 1);
   if (!ty) {
@@ -278,7 +261,7 @@ static int l_sdo_read(lua_State *L) {
     return 1;
   }
   if ((int)n != ty->size)
-    return lerr(L, "bus:sdo_read: node %d: 0x%04X:%02X: %d bytes received, type %s has %d", node, index, sub, (int)n, ty->name, ty->size);
+    return prs_lua_errorf(L, "bus:sdo_read: node %d: 0x%04X:%02X: %d bytes received, type %s has %d", node, index, sub, (int)n, ty->name, ty->size);
   uint64_t u = 0;
   for (size_t i = n; i-- > 0;) u = u << 8 | buf[i];
   if (ty->is_float) {
@@ -298,18 +281,18 @@ static int l_sdo_write(lua_State *L) {
   uint8_t node = checknode(L, 2, 0);
   int index = checkindex(L, 3), sub = checksub(L, 4);
   luaL_checkany(L, 5);
-  if (lua_isnoneornil(L, 6)) return lerr(L, "bus:sdo_write: node %d: 0x%04X:%02X: the type is required (u8 i8 u16 i16 u32 i32 u64 i64 f32 str bytes)", node, index, sub);
+  if (lua_isnoneornil(L, 6)) return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: the type is required (u8 i8 u16 i16 u32 i32 u64 i64 f32 str bytes)", node, index, sub);
   const sdotype *ty = checktype(L, 6, "bus:sdo_write");
-  if (node == 0) return lerr(L, "bus:sdo_write: node 0 is the NMT broadcast, SDO needs a node 1..127");
+  if (node == 0) return prs_lua_errorf(L, "bus:sdo_write: node 0 is the NMT broadcast, SDO needs a node 1..127");
   uint8_t buf[256];
   size_t n;
   if (ty->is_str) {
     const char *s = luaL_checklstring(L, 5, &n);
-    if (n > sizeof buf) return lerr(L, "bus:sdo_write: node %d: 0x%04X:%02X: %d bytes (at most %d)", node, index, sub, (int)n, (int)sizeof buf);
+    if (n > sizeof buf) return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: %d bytes (at most %d)", node, index, sub, (int)n, (int)sizeof buf);
     memcpy(buf, s, n);
   } else if (ty->is_float) {
     double d = luaL_checknumber(L, 5);
-    if (!isfinite(d)) return lerr(L, "bus:sdo_write: node %d: 0x%04X:%02X: value %f is not finite", node, index, sub, d);
+    if (!isfinite(d)) return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: value %f is not finite", node, index, sub, d);
     float f = (float)d;
     memcpy(buf, &f, 4);
     n = 4;
@@ -317,12 +300,12 @@ static int l_sdo_write(lua_State *L) {
     int isnum;
     lua_Integer v = lua_tointegerx(L, 5, &isnum);
     if (!isnum)
-      return lerr(L, "bus:sdo_write: node %d: 0x%04X:%02X: value must be an integer for type %s, got %s", node, index, sub, ty->name,
+      return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: value must be an integer for type %s, got %s", node, index, sub, ty->name,
                         lua_type(L, 5) == LUA_TNUMBER ? "a non-integral number" : luaL_typename(L, 5));
     int bits = ty->size * 8;
     int ok = bits == 64 || (ty->is_signed ? v >= -((lua_Integer)1 << (bits - 1)) && v < ((lua_Integer)1 << (bits - 1))
                                           : v >= 0 && v < ((lua_Integer)1 << bits));
-    if (!ok) return lerr(L, "bus:sdo_write: node %d: 0x%04X:%02X: value %lld does not fit type %s", node, index, sub, (long long)v, ty->name);
+    if (!ok) return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: value %lld does not fit type %s", node, index, sub, (long long)v, ty->name);
     for (int i = 0; i < ty->size; i++) buf[i] = (uint8_t)((uint64_t)v >> (8 * i));
     n = (size_t)ty->size;
   }
@@ -337,7 +320,7 @@ static int l_nmt(lua_State *L) {
   uint8_t node = checknode(L, 2, 1);
   const char *c = luaL_checkstring(L, 3);
   int cmd = prs_nmt_command_parse(c);
-  if (cmd < 0) return lerr(L, "bus:nmt: unknown command '%s' (start, stop, preop, reset, reset_comm)", c);
+  if (cmd < 0) return prs_lua_errorf(L, "bus:nmt: unknown command '%s' (start, stop, preop, reset, reset_comm)", c);
   prs_can_err e;
   if (prs_co_nmt(b->m, node, (uint8_t)cmd, &e)) return raise_can(L, 1, "bus:nmt", &e);
   /* let the nodes act on it (and reset nodes boot) before the next request */
@@ -356,13 +339,13 @@ static int l_scan(lua_State *L) {
     luaL_checktype(L, 2, LUA_TTABLE);
     if (lua_getfield(L, 2, "timeout") != LUA_TNIL) {
       timeout = luaL_checknumber(L, -1);
-      if (!(timeout > 0 && timeout < 60)) return lerr(L, "bus:scan: timeout %f s must be in (0, 60)", timeout);
+      if (!(timeout > 0 && timeout < 60)) return prs_lua_errorf(L, "bus:scan: timeout %f s must be in (0, 60)", timeout);
     }
     lua_pop(L, 1);
     if (lua_getfield(L, 2, "nodes") == LUA_TTABLE) {
       for (lua_Integer i = 1; lua_rawgeti(L, -1, i) != LUA_TNIL; i++) {
         lua_Integer n = lua_tointeger(L, -1);
-        if (n < 1 || n > 127) return lerr(L, "bus:scan: nodes[%d] = %d is not a node id 1..127", (int)i, (int)n);
+        if (n < 1 || n > 127) return prs_lua_errorf(L, "bus:scan: nodes[%d] = %d is not a node id 1..127", (int)i, (int)n);
         want[n] = 1;
         any = 1;
         lua_pop(L, 1);
@@ -482,7 +465,7 @@ static int l_sync(lua_State *L) {
 static int l_sleep(lua_State *L) {
   lbus *b = checkbus(L, 1);
   double dt = luaL_checknumber(L, 2);
-  if (!(dt >= 0) || dt > 3600) return lerr(L, "bus:sleep: %f s is not a duration in [0, 3600]", dt);
+  if (!(dt >= 0) || dt > 3600) return prs_lua_errorf(L, "bus:sleep: %f s is not a duration in [0, 3600]", dt);
   prs_can_err e;
   if (prs_co_sleep(b->m, dt, &e)) return raise_can(L, 1, "bus:sleep", &e);
   dispatch_events(L, 1);
@@ -511,7 +494,7 @@ static int l_heartbeat(lua_State *L) {
   double t = luaL_checknumber(L, 3);
   if (!lua_isnoneornil(L, 4)) luaL_checktype(L, 4, LUA_TFUNCTION);
   prs_can_err e;
-  if (prs_co_heartbeat_watch(b->m, node, t, &e)) return lerr(L, "bus:heartbeat: %s", e.msg);
+  if (prs_co_heartbeat_watch(b->m, node, t, &e)) return prs_lua_errorf(L, "bus:heartbeat: %s", e.msg);
   lua_getiuservalue(L, 1, 1);
   if (lua_getfield(L, -1, "hb") != LUA_TTABLE) {
     lua_pop(L, 1);
@@ -529,7 +512,7 @@ static int l_heartbeat_produce(lua_State *L) {
   uint8_t id = checknode(L, 2, 0);
   double p = luaL_checknumber(L, 3);
   prs_can_err e;
-  if (prs_co_heartbeat_produce(b->m, id, p, &e)) return lerr(L, "bus:heartbeat_produce: %s", e.msg);
+  if (prs_co_heartbeat_produce(b->m, id, p, &e)) return prs_lua_errorf(L, "bus:heartbeat_produce: %s", e.msg);
   return 0;
 }
 
@@ -559,7 +542,7 @@ static int l_on(lua_State *L) {
 /* ---- PDO --------------------------------------------------------------- */
 static int checkpdo(lua_State *L, int i) {
   lua_Integer n = luaL_checkinteger(L, i);
-  if (n < 1 || n > 4) lerr(L, "PDO number %d (1..4)", (int)n);
+  if (n < 1 || n > 4) prs_lua_errorf(L, "PDO number %d (1..4)", (int)n);
   return (int)n;
 }
 
@@ -569,7 +552,7 @@ static int l_pdo_map(lua_State *L) {
   uint8_t node = checknode(L, 2, 0);
   const char *dir = luaL_checkstring(L, 3);
   int tx = !strcmp(dir, "tpdo") ? 1 : !strcmp(dir, "rpdo") ? 0 : -1;
-  if (tx < 0) return lerr(L, "bus:pdo_map: direction '%s' must be \"rpdo\" (to the drive) or \"tpdo\" (from it)", dir);
+  if (tx < 0) return prs_lua_errorf(L, "bus:pdo_map: direction '%s' must be \"rpdo\" (to the drive) or \"tpdo\" (from it)", dir);
   int num = checkpdo(L, 4);
   luaL_checktype(L, 5, LUA_TTABLE);
   prs_pdo_map map;
@@ -580,7 +563,7 @@ static int l_pdo_map(lua_State *L) {
     luaL_checktype(L, 6, LUA_TTABLE);
     if (lua_getfield(L, 6, "trans") != LUA_TNIL) {
       lua_Integer t = luaL_checkinteger(L, -1);
-      if (t < 0 || t > 255 || (t > 240 && t < 254)) return lerr(L, "bus:pdo_map: transmission type %d (0..240, 254, 255)", (int)t);
+      if (t < 0 || t > 255 || (t > 240 && t < 254)) return prs_lua_errorf(L, "bus:pdo_map: transmission type %d (0..240, 254, 255)", (int)t);
       map.trans = (uint8_t)t;
     }
     if (lua_getfield(L, 6, "event_ms") != LUA_TNIL) map.event_ms = (uint16_t)luaL_checkinteger(L, -1);
@@ -588,18 +571,18 @@ static int l_pdo_map(lua_State *L) {
     lua_pop(L, 3);
   }
   int n = (int)luaL_len(L, 5);
-  if (n > PRS_PDO_MAX_ENTRIES) return lerr(L, "bus:pdo_map: %d entries (at most %d)", n, PRS_PDO_MAX_ENTRIES);
+  if (n > PRS_PDO_MAX_ENTRIES) return prs_lua_errorf(L, "bus:pdo_map: %d entries (at most %d)", n, PRS_PDO_MAX_ENTRIES);
   for (int i = 0; i < n; i++) {
     lua_rawgeti(L, 5, i + 1);
-    if (!lua_istable(L, -1)) return lerr(L, "bus:pdo_map: entry %d must be {index, sub, type}", i + 1);
+    if (!lua_istable(L, -1)) return prs_lua_errorf(L, "bus:pdo_map: entry %d must be {index, sub, type}", i + 1);
     lua_rawgeti(L, -1, 1);
     lua_rawgeti(L, -2, 2);
     lua_rawgeti(L, -3, 3);
     lua_Integer ix = lua_tointeger(L, -3), sb = lua_tointeger(L, -2);
     if (ix < 1 || ix > 0xFFFF || sb < 0 || sb > 255 || lua_type(L, -1) != LUA_TSTRING)
-      return lerr(L, "bus:pdo_map: entry %d must be {index, sub, type} with a type like \"i32\"", i + 1);
+      return prs_lua_errorf(L, "bus:pdo_map: entry %d must be {index, sub, type} with a type like \"i32\"", i + 1);
     const sdotype *ty = checktype(L, -1, "bus:pdo_map");
-    if (!ty->size || ty->is_float) return lerr(L, "bus:pdo_map: entry %d: type %s cannot be mapped here", i + 1, ty->name);
+    if (!ty->size || ty->is_float) return prs_lua_errorf(L, "bus:pdo_map: entry %d: type %s cannot be mapped here", i + 1, ty->name);
     map.e[i].index = (uint16_t)ix;
     map.e[i].sub = (uint8_t)sb;
     map.e[i].bits = (uint8_t)(ty->size * 8);
@@ -614,7 +597,7 @@ static int l_pdo_map(lua_State *L) {
   p->valid = n > 0;
   if (tx && n) {
     p->slot = prs_co_tpdo_watch(b->m, map.cob, &e);
-    if (p->slot < 0) return lerr(L, "bus:pdo_map: %s", e.msg);
+    if (p->slot < 0) return prs_lua_errorf(L, "bus:pdo_map: %s", e.msg);
   }
   dispatch_events(L, 1);
   return 0;
@@ -627,7 +610,7 @@ static int l_pdo_write(lua_State *L) {
   int num = checkpdo(L, 3);
   luaL_checktype(L, 4, LUA_TTABLE);
   lpdo *p = &b->rpdo[node][num - 1];
-  if (!p->valid) return lerr(L, "bus:pdo_write: node %d RPDO%d is not mapped (bus:pdo_map first)", node, num);
+  if (!p->valid) return prs_lua_errorf(L, "bus:pdo_write: node %d RPDO%d is not mapped (bus:pdo_map first)", node, num);
   int64_t v[PRS_PDO_MAX_ENTRIES];
   for (int i = 0; i < p->map.n; i++) {
     lua_rawgeti(L, 4, i + 1);
@@ -638,7 +621,7 @@ static int l_pdo_write(lua_State *L) {
       if (lua_type(L, -1) == LUA_TNUMBER && isfinite(d) && fabs(d) < 9e18) x = (lua_Integer)llround(d), ok = 1;
     }
     if (!ok)
-      return lerr(L, "bus:pdo_write: node %d RPDO%d value %d (0x%04X:%02X) must be a number, got %s", node, num, i + 1,
+      return prs_lua_errorf(L, "bus:pdo_write: node %d RPDO%d value %d (0x%04X:%02X) must be a number, got %s", node, num, i + 1,
                         p->map.e[i].index, p->map.e[i].sub, luaL_typename(L, -1));
     v[i] = x;
     lua_pop(L, 1);
@@ -646,7 +629,7 @@ static int l_pdo_write(lua_State *L) {
   prs_can_frame f;
   prs_can_err e;
   if (prs_pdo_pack(&p->map, v, &f, &e) || prs_co_send(b->m, &f, &e))
-    return lerr(L, "bus:pdo_write: node %d RPDO%d: %s", node, num, e.msg);
+    return prs_lua_errorf(L, "bus:pdo_write: node %d RPDO%d: %s", node, num, e.msg);
   return 0;
 }
 
@@ -656,7 +639,7 @@ static int l_pdo_read(lua_State *L) {
   uint8_t node = checknode(L, 2, 0);
   int num = checkpdo(L, 3);
   lpdo *p = &b->tpdo[node][num - 1];
-  if (!p->valid) return lerr(L, "bus:pdo_read: node %d TPDO%d is not mapped (bus:pdo_map first)", node, num);
+  if (!p->valid) return prs_lua_errorf(L, "bus:pdo_read: node %d TPDO%d is not mapped (bus:pdo_map first)", node, num);
   prs_can_err e;
   if (prs_co_process(b->m, &e) < 0) return raise_can(L, 1, "bus:pdo_read", &e);
   dispatch_events(L, 1);
@@ -668,7 +651,7 @@ static int l_pdo_read(lua_State *L) {
     return 2;
   }
   int64_t v[PRS_PDO_MAX_ENTRIES];
-  if (prs_pdo_unpack(&p->map, &f, v, &e)) return lerr(L, "bus:pdo_read: node %d TPDO%d: %s", node, num, e.msg);
+  if (prs_pdo_unpack(&p->map, &f, v, &e)) return prs_lua_errorf(L, "bus:pdo_read: node %d TPDO%d: %s", node, num, e.msg);
   lua_createtable(L, p->map.n, 0);
   for (int i = 0; i < p->map.n; i++) {
     lua_pushinteger(L, v[i]);
@@ -703,7 +686,7 @@ static int l_record(lua_State *L) {
   if (lua_isnoneornil(L, 2)) return 0;
   const char *path = luaL_checkstring(L, 2);
   b->trace = fopen(path, "w");
-  if (!b->trace) return lerr(L, "bus:record: cannot write '%s': %s", path, strerror(errno));
+  if (!b->trace) return prs_lua_errorf(L, "bus:record: cannot write '%s': %s", path, strerror(errno));
   b->t->trace = b->trace;
   return 0;
 }
@@ -712,7 +695,7 @@ static int l_sdo_timing(lua_State *L) {
   lbus *b = checkbus(L, 1);
   double t = luaL_checknumber(L, 2);
   lua_Integer r = luaL_optinteger(L, 3, 2);
-  if (!(t > 0 && t <= 60) || r < 0 || r > 10) return lerr(L, "bus:sdo_timing: timeout %f s in (0, 60], retries %d in 0..10", t, (int)r);
+  if (!(t > 0 && t <= 60) || r < 0 || r > 10) return prs_lua_errorf(L, "bus:sdo_timing: timeout %f s in (0, 60], retries %d in 0..10", t, (int)r);
   prs_co_set_sdo_timing(b->m, t, (int)r);
   return 0;
 }
@@ -731,8 +714,8 @@ static int l_drive(lua_State *L) {
       const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
       int i = 0;
       while (keys[i] && strcmp(keys[i], k)) i++;
-      if (!keys[i]) return lerr(L, "bus:drive: unknown option '%s' (timeout, counts_per_rev, rated_torque, sign, offset, vel_per_unit)", k);
-      if (lua_type(L, -1) != LUA_TNUMBER) return lerr(L, "bus:drive: option %s must be a number", k);
+      if (!keys[i]) return prs_lua_errorf(L, "bus:drive: unknown option '%s' (timeout, counts_per_rev, rated_torque, sign, offset, vel_per_unit)", k);
+      if (lua_type(L, -1) != LUA_TNUMBER) return prs_lua_errorf(L, "bus:drive: option %s must be a number", k);
       double v = lua_tonumber(L, -1);
       int ok = isfinite(v);
       switch (i) {
@@ -743,7 +726,7 @@ static int l_drive(lua_State *L) {
       case 4: d->u.offset = v; break;
       case 5: ok = ok && v >= 0; d->u.vel_per_unit = v; break;
       }
-      if (!ok) return lerr(L, "bus:drive: option %s = %g is out of range", k, v);
+      if (!ok) return prs_lua_errorf(L, "bus:drive: option %s = %g is out of range", k, v);
       lua_pop(L, 1);
     }
   }
@@ -764,7 +747,7 @@ static ldrive *checkdrive(lua_State *L) {
 static int drive_fail(lua_State *L, const char *fn, const prs_can_err *e) {
   lua_getiuservalue(L, 1, 1);
   dispatch_events(L, lua_gettop(L));
-  return lerr(L, "drive:%s: %s", fn, e->msg);
+  return prs_lua_errorf(L, "drive:%s: %s", fn, e->msg);
 }
 
 static int d_state(lua_State *L) {
@@ -782,7 +765,7 @@ static int d_to(lua_State *L) {
   const char *n = luaL_checkstring(L, 2);
   prs_402_state s;
   if (prs_402_state_parse(n, &s))
-    return lerr(L, "drive:to: node %d: unknown state '%s' (switch_on_disabled, ready_to_switch_on, switched_on, operation_enabled, quick_stop_active)",
+    return prs_lua_errorf(L, "drive:to: node %d: unknown state '%s' (switch_on_disabled, ready_to_switch_on, switched_on, operation_enabled, quick_stop_active)",
                       d->d.node, n);
   prs_can_err e;
   if (prs_402_to(&d->d, s, &e)) return drive_fail(L, "to", &e);
@@ -804,7 +787,7 @@ static int d_mode(lua_State *L) {
   else {
     const char *n = luaL_checkstring(L, 2);
     m = prs_402_mode_parse(n);
-    if (m == -128) return lerr(L, "drive:mode: node %d: unknown mode '%s' (pp, pv, hm, csp, csv, cst)", d->d.node, n);
+    if (m == -128) return prs_lua_errorf(L, "drive:mode: node %d: unknown mode '%s' (pp, pv, hm, csp, csv, cst)", d->d.node, n);
   }
   if (prs_402_set_mode(&d->d, m, &e)) return drive_fail(L, "mode", &e);
   return 0;
@@ -836,10 +819,10 @@ static int d_home(lua_State *L) {
     const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
     int i = 0;
     while (keys[i] && strcmp(keys[i], k)) i++;
-    if (!keys[i]) return lerr(L, "drive:home: unknown option '%s' (method, speed_switch, speed_zero, acceleration, offset, current_threshold, timeout)", k);
-    if (lua_type(L, -1) != LUA_TNUMBER) return lerr(L, "drive:home: option %s must be a number", k);
+    if (!keys[i]) return prs_lua_errorf(L, "drive:home: unknown option '%s' (method, speed_switch, speed_zero, acceleration, offset, current_threshold, timeout)", k);
+    if (lua_type(L, -1) != LUA_TNUMBER) return prs_lua_errorf(L, "drive:home: option %s must be a number", k);
     double v = lua_tonumber(L, -1);
-    if (!isfinite(v)) return lerr(L, "drive:home: option %s is not finite", k);
+    if (!isfinite(v)) return prs_lua_errorf(L, "drive:home: option %s is not finite", k);
     switch (i) {
     case 0: h.method = (int)v; break;
     case 1: h.speed_switch = (int32_t)v; break;
@@ -859,7 +842,7 @@ static int d_home(lua_State *L) {
 static int d_controlword(lua_State *L) {
   ldrive *d = checkdrive(L);
   lua_Integer cw = luaL_checkinteger(L, 2);
-  if (cw < 0 || cw > 0xFFFF) return lerr(L, "drive:controlword: 0x%X is not a UINT16", (unsigned)cw);
+  if (cw < 0 || cw > 0xFFFF) return prs_lua_errorf(L, "drive:controlword: 0x%X is not a UINT16", (unsigned)cw);
   prs_can_err e;
   if (prs_402_write_cw(&d->d, (uint16_t)cw, &e)) return drive_fail(L, "controlword", &e);
   return 0;
@@ -893,8 +876,8 @@ static int d_to_drive(lua_State *L) {
   if (!strcmp(q, "position")) r = prs_402_pos_from_si(&d->u, x, &c, &e);
   else if (!strcmp(q, "velocity")) r = prs_402_vel_from_si(&d->u, x, &c, &e);
   else if (!strcmp(q, "torque")) r = prs_402_torque_from_si(&d->u, x, &pm, &e), c = pm;
-  else return lerr(L, "drive:to_drive: '%s' is not position, velocity or torque", q);
-  if (r) return lerr(L, "drive:to_drive: node %d: %s", d->d.node, e.msg);
+  else return prs_lua_errorf(L, "drive:to_drive: '%s' is not position, velocity or torque", q);
+  if (r) return prs_lua_errorf(L, "drive:to_drive: node %d: %s", d->d.node, e.msg);
   lua_pushinteger(L, c);
   return 1;
 }
@@ -933,7 +916,7 @@ static void push_frame(lua_State *L, const prs_can_frame *f) {
 static int l_candump_read(lua_State *L) {
   const char *path = luaL_checkstring(L, 1);
   FILE *f = fopen(path, "r");
-  if (!f) return lerr(L, "prs.can.candump_read: cannot open '%s': %s", path, strerror(errno));
+  if (!f) return prs_lua_errorf(L, "prs.can.candump_read: cannot open '%s': %s", path, strerror(errno));
   char line[512];
   int ln = 0, k = 0;
   lua_newtable(L);
@@ -946,7 +929,7 @@ static int l_candump_read(lua_State *L) {
     int r = prs_candump_parse(line, &t, ifn, sizeof ifn, &fr, &e);
     if (r < 0) {
       fclose(f);
-      return lerr(L, "prs.can.candump_read: %s:%d: %s", path, ln, e.msg);
+      return prs_lua_errorf(L, "prs.can.candump_read: %s:%d: %s", path, ln, e.msg);
     }
     if (!r) continue;
     push_frame(L, &fr);
@@ -965,7 +948,7 @@ static int l_candump_write(lua_State *L) {
   luaL_checktype(L, 2, LUA_TTABLE);
   const char *ifn = luaL_optstring(L, 3, "can0");
   FILE *f = fopen(path, "w");
-  if (!f) return lerr(L, "prs.can.candump_write: cannot write '%s': %s", path, strerror(errno));
+  if (!f) return prs_lua_errorf(L, "prs.can.candump_write: cannot write '%s': %s", path, strerror(errno));
   lua_Integer n = luaL_len(L, 2);
   for (lua_Integer i = 1; i <= n; i++) {
     lua_rawgeti(L, 2, i);
@@ -977,7 +960,7 @@ static int l_candump_write(lua_State *L) {
       prs_can_err e;
       if (prs_can_parse(lua_tostring(L, -1), &fr, &e)) {
         fclose(f);
-        return lerr(L, "prs.can.candump_write: frame %d: %s", (int)i, e.msg);
+        return prs_lua_errorf(L, "prs.can.candump_write: frame %d: %s", (int)i, e.msg);
       }
     } else if (lua_istable(L, -1)) {
       lua_getfield(L, -1, "id");
@@ -993,7 +976,7 @@ static int l_candump_write(lua_State *L) {
       int ext = lua_toboolean(L, -3);
       if (!ok || id < 0 || id > (ext ? 0x1FFFFFFF : 0x7FF) || (lua_type(L, -5) != LUA_TSTRING && !lua_isnil(L, -5)) || len > 8) {
         fclose(f);
-        return lerr(L, "prs.can.candump_write: frame %d needs id (0..0x%X) and data (a string of at most 8 bytes)", (int)i, ext ? 0x1FFFFFFF : 0x7FF);
+        return prs_lua_errorf(L, "prs.can.candump_write: frame %d needs id (0..0x%X) and data (a string of at most 8 bytes)", (int)i, ext ? 0x1FFFFFFF : 0x7FF);
       }
       fr.id = (uint32_t)id | (ext ? PRS_CAN_EFF : 0) | (lua_toboolean(L, -2) ? PRS_CAN_RTR : 0);
       fr.len = (uint8_t)len;
@@ -1003,15 +986,15 @@ static int l_candump_write(lua_State *L) {
       lua_pop(L, 6);
     } else {
       fclose(f);
-      return lerr(L, "prs.can.candump_write: frame %d must be a table or frame text, got %s", (int)i, luaL_typename(L, -1));
+      return prs_lua_errorf(L, "prs.can.candump_write: frame %d must be a table or frame text, got %s", (int)i, luaL_typename(L, -1));
     }
     if (prs_candump_write(f, t, lifn, &fr)) {
       fclose(f);
-      return lerr(L, "prs.can.candump_write: writing '%s' failed", path);
+      return prs_lua_errorf(L, "prs.can.candump_write: writing '%s' failed", path);
     }
     lua_pop(L, 1);
   }
-  if (fclose(f)) return lerr(L, "prs.can.candump_write: closing '%s': %s", path, strerror(errno));
+  if (fclose(f)) return prs_lua_errorf(L, "prs.can.candump_write: closing '%s': %s", path, strerror(errno));
   return 0;
 }
 
@@ -1019,7 +1002,7 @@ static int l_parse_frame(lua_State *L) {
   const char *s = luaL_checkstring(L, 1);
   prs_can_frame f;
   prs_can_err e;
-  if (prs_can_parse(s, &f, &e)) return lerr(L, "prs.can.frame: %s", e.msg);
+  if (prs_can_parse(s, &f, &e)) return prs_lua_errorf(L, "prs.can.frame: %s", e.msg);
   push_frame(L, &f);
   return 1;
 }
@@ -1036,7 +1019,7 @@ static int l_emcy_text(lua_State *L) {
 
 static int l_state_of(lua_State *L) {
   lua_Integer sw = luaL_checkinteger(L, 1);
-  if (sw < 0 || sw > 0xFFFF) return lerr(L, "prs.can.state: statusword 0x%X is not a UINT16", (unsigned)sw);
+  if (sw < 0 || sw > 0xFFFF) return prs_lua_errorf(L, "prs.can.state: statusword 0x%X is not a UINT16", (unsigned)sw);
   lua_pushstring(L, prs_402_state_name(prs_402_decode((uint16_t)sw)));
   return 1;
 }

@@ -13,23 +13,6 @@
 #include <string.h>
 #include <stdarg.h>
 
-/* luaL_error with the full printf format (lua_pushfstring knows no %04X) */
-static int lerr(lua_State *L, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-static int lerr(lua_State *L, const char *fmt, ...) {
-  char buf[512];
-  va_list ap;
-  va_start(ap, fmt);
-  vsnprintf(buf, sizeof buf, fmt, ap);
-  va_end(ap);
-  luaL_where(L, 1);
-  lua_pushstring(L, buf);
-  lua_concat(L, 2);
-  return lua_error(L);
-}
 
 #define DSIM_MT "prs.drivesim"
 
@@ -43,9 +26,9 @@ typedef struct {
 static double optnum(lua_State *L, int t, const char *k, double def, double lo, double hi) {
   double v = def;
   if (lua_getfield(L, t, k) != LUA_TNIL) {
-    if (lua_type(L, -1) != LUA_TNUMBER) lerr(L, "prs.drivesim.attach: option %s must be a number, got %s", k, luaL_typename(L, -1));
+    if (lua_type(L, -1) != LUA_TNUMBER) prs_lua_errorf(L, "prs.drivesim.attach: option %s must be a number, got %s", k, luaL_typename(L, -1));
     v = lua_tonumber(L, -1);
-    if (!(v >= lo && v <= hi)) lerr(L, "prs.drivesim.attach: option %s = %f outside [%g, %g]", k, v, lo, hi);
+    if (!(v >= lo && v <= hi)) prs_lua_errorf(L, "prs.drivesim.attach: option %s = %f outside [%g, %g]", k, v, lo, hi);
   }
   lua_pop(L, 1);
   return v;
@@ -55,7 +38,7 @@ static int l_attach(lua_State *L) {
   prs_can_transport *bt = prs_lua_can_transport(L, 1);
   prs_vbus *vb = prs_vbus_of(bt);
   if (!vb)
-    return lerr(L, "prs.drivesim.attach: bus %s is not virtual; for a real bus run the standalone simulator: prsh-drivesim --bus %s --nodes 1,2,3",
+    return prs_lua_errorf(L, "prs.drivesim.attach: bus %s is not virtual; for a real bus run the standalone simulator: prsh-drivesim --bus %s --nodes 1,2,3",
                       bt->name, bt->name);
   prs_dsim_config c;
   prs_dsim_config_default(&c);
@@ -69,19 +52,19 @@ static int l_attach(lua_State *L) {
       const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
       int i = 0;
       while (known[i] && strcmp(known[i], k)) i++;
-      if (!known[i]) return lerr(L, "prs.drivesim.attach: unknown option '%s'", k);
+      if (!known[i]) return prs_lua_errorf(L, "prs.drivesim.attach: unknown option '%s'", k);
       lua_pop(L, 1);
     }
     if (lua_getfield(L, 2, "nodes") != LUA_TNIL) {
       luaL_checktype(L, -1, LUA_TTABLE);
       int n = (int)luaL_len(L, -1);
-      if (n < 1 || n > 3) return lerr(L, "prs.drivesim.attach: nodes must list 1 to 3 node ids (one per axis), got %d", n);
+      if (n < 1 || n > 3) return prs_lua_errorf(L, "prs.drivesim.attach: nodes must list 1 to 3 node ids (one per axis), got %d", n);
       for (int i = 0; i < 3; i++) c.nodes[i] = 0;
       for (int i = 0; i < n; i++) {
         lua_rawgeti(L, -1, i + 1);
         lua_Integer v = lua_tointeger(L, -1);
         if (v < 0 || v > 127 || lua_type(L, -1) != LUA_TNUMBER)
-          return lerr(L, "prs.drivesim.attach: nodes[%d] must be a node id 1..127 (0 = no drive on that axis)", i + 1);
+          return prs_lua_errorf(L, "prs.drivesim.attach: nodes[%d] must be a node id 1..127 (0 = no drive on that axis)", i + 1);
         c.nodes[i] = (int)v;
         lua_pop(L, 1);
       }
@@ -120,10 +103,10 @@ static int l_attach(lua_State *L) {
   lua_setiuservalue(L, -2, 1);
   prs_can_err e;
   u->ep = prs_vbus_endpoint(vb, &e);
-  if (!u->ep) return lerr(L, "prs.drivesim.attach: %s", e.msg);
+  if (!u->ep) return prs_lua_errorf(L, "prs.drivesim.attach: %s", e.msg);
   u->s = prs_dsim_new(&c, u->ep, &e);
-  if (!u->s) return lerr(L, "prs.drivesim.attach: %s", e.msg);
-  if (prs_dsim_attach_vbus(u->s, &e)) return lerr(L, "prs.drivesim.attach: %s", e.msg);
+  if (!u->s) return prs_lua_errorf(L, "prs.drivesim.attach: %s", e.msg);
+  if (prs_dsim_attach_vbus(u->s, &e)) return prs_lua_errorf(L, "prs.drivesim.attach: %s", e.msg);
   prs_vbus_pump(vb); /* power on: boot-up messages at the current bus time */
   return 1;
 }
@@ -139,7 +122,7 @@ static int l_detach(lua_State *L) {
 
 static ldsim *checksim(lua_State *L) {
   ldsim *u = luaL_checkudata(L, 1, DSIM_MT);
-  if (!u->s) lerr(L, "drive simulator is detached");
+  if (!u->s) prs_lua_errorf(L, "drive simulator is detached");
   return u;
 }
 
@@ -150,10 +133,10 @@ static int l_inject(lua_State *L) {
   lua_Integer code = luaL_optinteger(L, 4, 0);
   int f = prs_dsim_fault_parse(what);
   if (f < 0)
-    return lerr(L, "sim:inject: unknown fault '%s' (no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear)", what);
-  if (code < 0 || code > 0xFFFF) return lerr(L, "sim:inject: EMCY code 0x%X is not a UINT16", (unsigned)code);
+    return prs_lua_errorf(L, "sim:inject: unknown fault '%s' (no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear)", what);
+  if (code < 0 || code > 0xFFFF) return prs_lua_errorf(L, "sim:inject: EMCY code 0x%X is not a UINT16", (unsigned)code);
   prs_can_err e;
-  if (prs_dsim_inject(u->s, (int)node, (prs_dsim_fault)f, (uint16_t)code, &e)) return lerr(L, "sim:inject: %s", e.msg);
+  if (prs_dsim_inject(u->s, (int)node, (prs_dsim_fault)f, (uint16_t)code, &e)) return prs_lua_errorf(L, "sim:inject: %s", e.msg);
   return 0;
 }
 
@@ -161,7 +144,7 @@ static int l_axis(lua_State *L) {
   ldsim *u = checksim(L);
   lua_Integer i = luaL_checkinteger(L, 2);
   prs_dsim_axis a;
-  if (i < 1 || i > 3 || prs_dsim_axis_get(u->s, (int)i - 1, &a)) return lerr(L, "sim:axis: axis %d (1..3)", (int)i);
+  if (i < 1 || i > 3 || prs_dsim_axis_get(u->s, (int)i - 1, &a)) return prs_lua_errorf(L, "sim:axis: axis %d (1..3)", (int)i);
   lua_createtable(L, 0, 8);
   lua_pushnumber(L, a.s); lua_setfield(L, -2, "s");
   lua_pushnumber(L, a.sd); lua_setfield(L, -2, "sd");

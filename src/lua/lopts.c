@@ -1,4 +1,5 @@
-/* lopts.c — option tables, the way every binding reads them.
+/* lopts.c — arguments and option tables, the way every binding reads them,
+ * and the errors about them.
  *
  * Options and parameter overrides arrive as Lua tables. A misspelt key must
  * be an error that lists the known ones (a silent default moves a machine
@@ -9,7 +10,21 @@
 #include "prs_lua.h"
 
 #include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
 #include <string.h>
+
+int prs_lua_errorf(lua_State *L, const char *fmt, ...) {
+  char buf[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(buf, sizeof buf, fmt, ap);
+  va_end(ap);
+  luaL_where(L, 1);
+  lua_pushstring(L, buf);
+  lua_concat(L, 2);
+  return lua_error(L);
+}
 
 static void push_names(lua_State *L, const char *const *names) {
   luaL_Buffer b;

@@ -52,6 +52,12 @@ void prs_mat_pushrm(lua_State *L, int rows, int cols, const double *rm);
 /* Option tables (lopts.c): unknown keys are errors listing the known ones;
  * numbers must be finite; parameter tables go through a prs_param_info name
  * table ("what" names the table in messages: "actuator", "limits"). */
+/* luaL_error with the full printf format (lua_pushfstring knows no %04X). */
+int prs_lua_errorf(lua_State *L, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 2, 3)))
+#endif
+    ;
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
