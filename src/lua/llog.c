@@ -43,9 +43,18 @@ prs_log *prs_lua_pushlog(lua_State *L, prs_log *owned) {
   if (!owned) luaL_error(L, "prs.log: no log to push (out of memory?)");
   /* protected, so that a memory error while making the userdata still frees
    * the log we were handed */
+  /* A Ctrl-C during the C work that made the log leaves the shell's stop
+   * hook armed; it fires at the next call, which would be this pcall, and
+   * the log would be freed with the error. Park it: it fires again as soon
+   * as the binding returns, and stops the chunk with the log in hand. */
+  lua_Hook hook = lua_gethook(L);
+  int hmask = lua_gethookmask(L), hcount = lua_gethookcount(L);
+  lua_sethook(L, NULL, 0, 0);
   lua_pushcfunction(L, push_raw);
   lua_pushlightuserdata(L, owned);
-  if (lua_pcall(L, 1, 1, 0) != LUA_OK) {
+  int rc = lua_pcall(L, 1, 1, 0);
+  lua_sethook(L, hook, hmask, hcount);
+  if (rc != LUA_OK) {
     prs_log_free(owned);
     lua_error(L);
   }

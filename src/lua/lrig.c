@@ -272,20 +272,11 @@ static int finish_run(lua_State *L, prs_status rc, prs_log *lg, const prs_error 
   u->in_run = 0;
   if (!lg) return raise(L, fn, e); /* refused before anything moved */
   stamp_date(lg);
-  /* A Ctrl-C during the run has left the shell's stop hook armed; it fires
-   * at the next call, and prs_lua_pushlog calls (a protected push, which
-   * frees the log when it fails). Park the hook until the log is safe in the
-   * rig's user value; it fires again when rig:run returns, and stops the
-   * chunk as the user asked. */
-  lua_Hook hook = lua_gethook(L);
-  int hmask = lua_gethookmask(L), hcount = lua_gethookcount(L);
-  lua_sethook(L, NULL, 0, 0);
   lg = select_columns(L, lg, opts);
-  prs_lua_pushlog(L, lg);
+  prs_lua_pushlog(L, lg); /* safe from an armed Ctrl-C hook (see llog.c) */
   u->last_rows = prs_log_rows(lg);
   lua_pushvalue(L, -1);
-  lua_setiuservalue(L, 1, 1); /* kept: an interrupt may unwind before the caller sees it */
-  lua_sethook(L, hook, hmask, hcount);
+  lua_setiuservalue(L, 1, 1); /* kept: Ctrl-C unwinds before the caller sees the result */
   if (rc == PRS_OK) return 1;
   lua_pushfstring(L, "%s: %s", fn, e->msg);
   return 2;
