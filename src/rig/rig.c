@@ -62,7 +62,6 @@ struct prs_rig {
   atomic_int run_done;   /* it consumed the last one */
   atomic_int loop_alive;
   prs_ring sp, smp;
-  double t_run0;         /* transport time of the run's first cycle */
   double hold_s[3];      /* setpoint held when no run is active */
   prs_ctl_state ctl[3];  /* CST host loops */
   prs_rig_stats stats;
@@ -539,7 +538,6 @@ static void *rt_main(void *arg) {
         if (!in_run) {
           in_run = 1;
           t_run0 = tk;
-          r->t_run0 = tk;
         }
         sp = nsp;
         underruns = 0;
