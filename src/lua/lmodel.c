@@ -21,16 +21,6 @@ typedef struct {
 
 static lmodel *checkmodel(lua_State *L) { return luaL_checkudata(L, 1, PRS_MODEL_MT); }
 
-/* "m:ik" + core message "ik: ..." -> "m:ik: ..." (the core names itself for
- * C callers; do not say it twice). */
-static int raise(lua_State *L, const char *fn, const prs_error *e) {
-  const char *tail = strrchr(fn, ':');
-  tail = tail ? tail + 1 : fn;
-  const char *msg = e->msg;
-  size_t n = strlen(tail);
-  if (!strncmp(msg, tail, n) && msg[n] == ':' && msg[n + 1] == ' ') msg += n + 2;
-  return luaL_error(L, "%s: %s", fn, msg);
-}
 
 static double *param_field(prs_params *p, const prs_param_info *pi) { return (double *)((char *)p + pi->offset); }
 
@@ -49,7 +39,7 @@ static int l_model(lua_State *L) {
         prs_error e;
         if (lua_type(L, -1) != LUA_TSTRING)
           return luaL_error(L, "prs.model: elastic must be \"energy\" or \"paper\", got %s", luaL_typename(L, -1));
-        if (prs_elastic_parse(lua_tostring(L, -1), &p.elastic, &e)) return raise(L, "prs.model", &e);
+        if (prs_elastic_parse(lua_tostring(L, -1), &p.elastic, &e)) return prs_lua_raise(L, "prs.model", &e);
       } else {
         const prs_param_info *pi = prs_param_table;
         while (pi->name && strcmp(pi->name, k)) pi++;
@@ -76,7 +66,7 @@ static int l_model(lua_State *L) {
   lmodel *u = lua_newuserdatauv(L, sizeof *u, 0);
   memset(u, 0, sizeof *u);
   prs_error e;
-  if (prs_model_init(&u->m, &p, &e)) return raise(L, "prs.model", &e);
+  if (prs_model_init(&u->m, &p, &e)) return prs_lua_raise(L, "prs.model", &e);
   luaL_setmetatable(L, PRS_MODEL_MT);
   return 1;
 }
@@ -137,7 +127,7 @@ static void state_at(lua_State *L, lmodel *u, int sidx, int sdidx, const char *f
   prs_lua_checkvec3(L, sidx, s, "s");
   if (sdidx) prs_lua_checkvec3(L, sdidx, sd, "sd");
   prs_error e;
-  if (prs_state_update(&u->m, &u->st, s, sdidx ? sd : NULL, NULL, &e)) raise(L, fn, &e);
+  if (prs_state_update(&u->m, &u->st, s, sdidx ? sd : NULL, NULL, &e)) prs_lua_raise(L, fn, &e);
 }
 
 static void check_opts(lua_State *L, int idx, const char *fn, const char *const *allowed) {
@@ -176,7 +166,7 @@ static int l_ik(lua_State *L) {
   check_pose(L, 2, &u->m, &q, "m:ik");
   double s[3];
   prs_error e;
-  if (prs_ik(&u->m, q.pz, q.psi, q.theta, s, &e)) return raise(L, "m:ik", &e);
+  if (prs_ik(&u->m, q.pz, q.psi, q.theta, s, &e)) return prs_lua_raise(L, "m:ik", &e);
   prs_mat_push3(L, s);
   return 1;
 }
@@ -189,7 +179,7 @@ static int l_fk(lua_State *L) {
   if (!lua_isnoneornil(L, 3)) check_pose(L, 3, &u->m, &g, "m:fk (guess)");
   int it;
   prs_error e;
-  if (prs_fk(&u->m, s, lua_isnoneornil(L, 3) ? NULL : &g, &q, &it, &e)) return raise(L, "m:fk", &e);
+  if (prs_fk(&u->m, s, lua_isnoneornil(L, 3) ? NULL : &g, &q, &it, &e)) return prs_lua_raise(L, "m:fk", &e);
   push_pose(L, &q);
   lua_pushinteger(L, it);
   return 2;
@@ -322,7 +312,7 @@ static int l_forward_dynamics(lua_State *L) {
   state_at(L, u, 2, 3, "m:forward_dynamics");
   double sdd[3];
   prs_error e;
-  if (prs_forward_dynamics(&u->m, &u->st, F, has ? &w : NULL, sdd, &e)) return raise(L, "m:forward_dynamics", &e);
+  if (prs_forward_dynamics(&u->m, &u->st, F, has ? &w : NULL, sdd, &e)) return prs_lua_raise(L, "m:forward_dynamics", &e);
   prs_mat_push3(L, sdd);
   return 1;
 }
@@ -337,7 +327,7 @@ static int l_stiffness(lua_State *L) {
   double s[3], K[3][3];
   opt_s(L, u, 2, s);
   prs_error e;
-  if (prs_stiffness(&u->m, s, K, &e)) return raise(L, "m:stiffness", &e);
+  if (prs_stiffness(&u->m, s, K, &e)) return prs_lua_raise(L, "m:stiffness", &e);
   prs_mat_pushrm(L, 3, 3, &K[0][0]);
   return 1;
 }
@@ -347,7 +337,7 @@ static int l_modes(lua_State *L) {
   double s[3], f[3], V[3][3];
   opt_s(L, u, 2, s);
   prs_error e;
-  if (prs_modes(&u->m, s, f, V, &e)) return raise(L, "m:modes", &e);
+  if (prs_modes(&u->m, s, f, V, &e)) return prs_lua_raise(L, "m:modes", &e);
   prs_mat_push3(L, f);
   prs_mat_pushrm(L, 3, 3, &V[0][0]);
   return 2;

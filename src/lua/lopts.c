@@ -36,6 +36,17 @@ static void push_names(lua_State *L, const char *const *names) {
   luaL_pushresult(&b);
 }
 
+int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e) {
+  /* "m:ik" + the core's "ik: ..." -> "m:ik: ..." (the core names itself for
+   * C callers; do not say it twice) */
+  const char *tail = strrchr(fn, ':');
+  tail = tail ? tail + 1 : fn;
+  const char *msg = e->msg;
+  size_t n = strlen(tail);
+  if (!strncmp(msg, tail, n) && msg[n] == ':' && msg[n + 1] == ' ') msg += n + 2;
+  return prs_lua_errorf(L, "%s: %s", fn, msg);
+}
+
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed) {
   idx = lua_absindex(L, idx);
   lua_pushnil(L);

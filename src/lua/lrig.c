@@ -38,7 +38,6 @@ static lrig *checkrig(lua_State *L) {
   return u;
 }
 
-static int raise(lua_State *L, const char *fn, const prs_error *e) { return luaL_error(L, "%s: %s", fn, e->msg); }
 
 /* The profile inside a "prs.profile" userdata (src/lua/lsim.c lays it out
  * with the prs_profile pointer as its only member). */
@@ -170,7 +169,7 @@ static int l_open(lua_State *L) {
   luaL_setmetatable(L, PRS_RIG_MT);
   prs_error e;
   u->r = prs_rig_open(&c, &model, &e);
-  if (!u->r) return raise(L, fn, &e);
+  if (!u->r) return prs_lua_raise(L, fn, &e);
   prs_interrupt_handler h = {on_signal, on_return, u};
   u->intr = prs_interrupt_add(&h);
   return 1;
@@ -181,7 +180,7 @@ static int l_open(lua_State *L) {
 static int l_enable(lua_State *L) {
   lrig *u = checkrig(L);
   prs_error e;
-  if (prs_rig_enable(u->r, &e)) return raise(L, "rig:enable", &e);
+  if (prs_rig_enable(u->r, &e)) return prs_lua_raise(L, "rig:enable", &e);
   lua_settop(L, 1);
   return 1;
 }
@@ -189,7 +188,7 @@ static int l_enable(lua_State *L) {
 static int l_disable(lua_State *L) {
   lrig *u = checkrig(L);
   prs_error e;
-  if (prs_rig_disable(u->r, &e)) return raise(L, "rig:disable", &e);
+  if (prs_rig_disable(u->r, &e)) return prs_lua_raise(L, "rig:disable", &e);
   lua_settop(L, 1);
   return 1;
 }
@@ -211,7 +210,7 @@ static int l_home(lua_State *L) {
     h.timeout = prs_lua_optnumfield(L, 2, "timeout", h.timeout, "rig:home");
   }
   prs_error e;
-  if (prs_rig_home(u->r, &h, &e)) return raise(L, "rig:home", &e);
+  if (prs_rig_home(u->r, &h, &e)) return prs_lua_raise(L, "rig:home", &e);
   lua_settop(L, 1);
   return 1;
 }
@@ -270,7 +269,7 @@ static void stamp_date(prs_log *lg) {
 static int finish_run(lua_State *L, prs_status rc, prs_log *lg, const prs_error *e, const char *fn, int opts) {
   lrig *u = luaL_checkudata(L, 1, PRS_RIG_MT);
   u->in_run = 0;
-  if (!lg) return raise(L, fn, e); /* refused before anything moved */
+  if (!lg) return prs_lua_raise(L, fn, e); /* refused before anything moved */
   stamp_date(lg);
   lg = select_columns(L, lg, opts);
   prs_lua_pushlog(L, lg); /* safe from an armed Ctrl-C hook (see llog.c) */
@@ -360,7 +359,7 @@ static int l_status(lua_State *L) {
   lrig *u = checkrig(L);
   prs_rig_axis_status st[3];
   prs_error e;
-  if (prs_rig_status(u->r, st, &e)) return raise(L, "rig:status", &e);
+  if (prs_rig_status(u->r, st, &e)) return prs_lua_raise(L, "rig:status", &e);
   const prs_rig_cfg *c = prs_rig_config(u->r);
   lua_createtable(L, 3, 2);
   for (int ax = 0; ax < 3; ax++) {
@@ -407,7 +406,7 @@ static int l_pose(lua_State *L) {
   lrig *u = checkrig(L);
   prs_pose q;
   prs_error e;
-  if (prs_rig_pose(u->r, &q, &e)) return raise(L, "rig:pose", &e);
+  if (prs_rig_pose(u->r, &q, &e)) return prs_lua_raise(L, "rig:pose", &e);
   lua_createtable(L, 0, 6);
   lua_pushnumber(L, q.px); lua_setfield(L, -2, "px");
   lua_pushnumber(L, q.py); lua_setfield(L, -2, "py");
@@ -476,7 +475,7 @@ static int l_inject(lua_State *L) {
     code = prs_lua_optnumfield(L, 4, "code", code, "rig:inject");
   }
   prs_error e;
-  if (prs_rig_inject_at(u->r, at, node, f, (uint16_t)code, &e)) return raise(L, "rig:inject", &e);
+  if (prs_rig_inject_at(u->r, at, node, f, (uint16_t)code, &e)) return prs_lua_raise(L, "rig:inject", &e);
   lua_settop(L, 1);
   return 1;
 }

@@ -46,7 +46,6 @@ static const prs_model *checkmodel_at(lua_State *L, int idx, prs_model *out) {
   return out;
 }
 
-static int raise(lua_State *L, const char *fn, const prs_error *e) { return luaL_error(L, "%s: %s", fn, e->msg); }
 
 
 
@@ -79,7 +78,7 @@ static prs_profile *checkprofile(lua_State *L, int idx) {
 }
 
 static int push_profile(lua_State *L, prs_profile *p, const prs_error *e, const char *fn) {
-  if (!p) return raise(L, fn, e);
+  if (!p) return prs_lua_raise(L, fn, e);
   lprofile *u = lua_newuserdatauv(L, sizeof *u, 0);
   u->p = p;
   luaL_setmetatable(L, PRS_PROFILE_MT);
@@ -444,7 +443,7 @@ static int l_profile_eval(lua_State *L) {
   prs_profile *p = checkprofile(L, 1);
   double t = luaL_checknumber(L, 2), q[3];
   prs_error e;
-  if (prs_profile_eval(p, t, q, &e)) return raise(L, "p:eval", &e);
+  if (prs_profile_eval(p, t, q, &e)) return prs_lua_raise(L, "p:eval", &e);
   push_q(L, prs_profile_space(p), q);
   return 1;
 }
@@ -483,7 +482,7 @@ static int l_profile_sample(lua_State *L) {
   for (long k = 0; k < n; k++) {
     double row[4], t = (double)k * dt;
     prs_error e;
-    if (prs_profile_eval(p, t, row + 1, &e)) return raise(L, "p:sample", &e);
+    if (prs_profile_eval(p, t, row + 1, &e)) return prs_lua_raise(L, "p:sample", &e);
     row[0] = t;
     if (prs_log_append(lg, row)) return luaL_error(L, "p:sample: append failed");
   }
@@ -495,7 +494,7 @@ static void read_limits(lua_State *L, int idx, prs_limits *lim, const char *fn) 
   prs_limits_default(lim);
   prs_lua_readparams(L, idx, prs_limits_table, lim, fn, "limits");
   prs_error e;
-  if (prs_limits_validate(lim, &e)) raise(L, fn, &e);
+  if (prs_limits_validate(lim, &e)) prs_lua_raise(L, fn, &e);
 }
 
 /* ok | false, {msg, ...}, {{kind=, axis=, t=, value=, limit=, msg=}, ...} */
@@ -609,7 +608,7 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
     const char *c = lua_tostring(L, -1);
     prs_error e;
     if (!c) luaL_error(L, "%s: coupling must be 'coupled' or 'decoupled'", fn);
-    if (prs_coupling_parse(c, &s->o.coupling, &e)) raise(L, fn, &e);
+    if (prs_coupling_parse(c, &s->o.coupling, &e)) prs_lua_raise(L, fn, &e);
   }
   lua_pop(L, 1);
   s->o.h = prs_lua_optnumfield(L, t, "h", s->o.h, fn);
@@ -644,8 +643,8 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
   lua_pop(L, 1);
   prs_error e;
   for (int i = 0; i < 3; i++)
-    if (prs_actuator_params_validate(&s->act[i], &e)) raise(L, fn, &e);
-  if (prs_controller_params_validate(&s->c, &e)) raise(L, fn, &e);
+    if (prs_actuator_params_validate(&s->act[i], &e)) prs_lua_raise(L, fn, &e);
+  if (prs_controller_params_validate(&s->c, &e)) prs_lua_raise(L, fn, &e);
 }
 
 static void stamp_date(prs_log *lg) {
@@ -689,7 +688,7 @@ static int l_run(lua_State *L) {
       luaL_pushresult(&b);
       return lua_error(L);
     }
-    return raise(L, fn, &e);
+    return prs_lua_raise(L, fn, &e);
   }
   stamp_date(lg);
   prs_lua_pushlog(L, lg);
@@ -745,7 +744,7 @@ static int l_bandwidth(lua_State *L) {
   s.o.cancel_ud = &seen;
   prs_status rc = !strcmp(method, "linear") ? prs_bandwidth_linear(m, s.act, &s.c, pose, s.o.h, bw, g0, &e)
                                             : prs_bandwidth_sweep(m, s.act, &s.c, pose, &s.o, amp, bw, g0, &e);
-  if (rc) return raise(L, fn, &e);
+  if (rc) return prs_lua_raise(L, fn, &e);
   lua_createtable(L, 0, 5);
   lua_createtable(L, 0, 3);
   for (int j = 0; j < 3; j++) {
@@ -800,7 +799,7 @@ static int l_freqresp(lua_State *L) {
   }
   double *H = lua_newuserdatauv(L, (size_t)(nf > 0 ? nf : 1) * 18 * sizeof(double), 0);
   prs_error e;
-  if (prs_freqresp(m, s.act, &s.c, pose, s.o.h, nf, f, H, H + 9 * nf, &e)) return raise(L, fn, &e);
+  if (prs_freqresp(m, s.act, &s.c, pose, s.o.h, nf, f, H, H + 9 * nf, &e)) return prs_lua_raise(L, fn, &e);
   prs_log *lg = prs_log_new();
   if (!lg) return luaL_error(L, "%s: out of memory", fn);
   prs_lua_pushlog(L, lg); /* Lua owns it from here, also on error */

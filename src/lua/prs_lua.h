@@ -58,6 +58,8 @@ int prs_lua_errorf(lua_State *L, const char *fmt, ...)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
+/* A prs_error from the C layers as a Lua error "fn: message". */
+int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e);
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
