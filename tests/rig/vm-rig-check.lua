@@ -2,7 +2,7 @@
 -- the VM's candump -l capture and of the logs prsh saved, on their own terms:
 -- SYNC period, PDO lengths and contents, the CiA 301 remap sequence, and the
 -- quick stop after the EMCY. Frames are written here from CiA 301/402.
-local cap, fig8, emcy_csv, emcy_txt = arg[1], arg[2], arg[3], arg[4]
+local cap, fig8, emcy_csv, emcy_txt, compare_txt = arg[1], arg[2], arg[3], arg[4], arg[5]
 local failures = 0
 local function check(c, msg) if not c then failures = failures + 1; io.stderr:write("FAIL: ", msg, "\n") end end
 
@@ -98,6 +98,13 @@ local tl = el:col("t")
 check(math.abs(tl[#tl] - (#el - 1) * 0.02) < 1e-9, ("the kept samples are the run's first %d cycles (last t = %.3f s)"):format(#el, tl[#tl]))
 local txt = io.open(emcy_txt):read("a")
 check(txt:find("EMCY from node 2", 1, true) and txt:find("overcurrent", 1, true), "the stop names the EMCY: " .. txt)
+
+-- and the simulation scores the measured motor angles (same control, same profile)
+local ct = io.open(compare_txt):read("a")
+for i = 1, 3 do
+  local fit = tonumber(ct:match("fit_motor_" .. i .. " (%S+)"))
+  check(fit and fit > 90, ("prs.compare fit of motor_%d, simulation vs the VM's rig: %s %%"):format(i, tostring(fit)))
+end
 
 if failures > 0 then error(failures .. " checks of the VM rig run failed") end
 print("vm_rig: all checks passed")

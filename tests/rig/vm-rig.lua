@@ -11,7 +11,8 @@ local iR = 2 * math.pi * 14 / 0.07
 -- qemu emulates the CPU in software (no KVM): a 20 ms period, a wide TPDO
 -- window and SDO timeout leave room for a guest that runs several times
 -- slower than the lab PC, and stalls for whole tenths of a second when the
--- host is busy; the host position loop k_V is lowered to keep k_V T = 0.3 as
+-- host is busy (at 5 ms it runs, but skips 10-30 cycles per 3 s and the fit
+-- to the simulation drops to 84-97%); the host position loop k_V is lowered to keep k_V T = 0.3 as
 -- at 5 ms with Table 1 (a sampled P loop at 20 ms with k_V = 65 is unstable)
 local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, offset = iR * m:ik{}[1], fe_window = 6,
                          max_missed = 50, tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5}
@@ -25,6 +26,15 @@ local log
 log, err = rig:run(p)
 log:save(out .. "/fig8.csv")
 if err then error("fig8 run: " .. err) end
+-- simulated versus measured: the simulation with the same control (k_V,
+-- a 20 ms position loop), scored by prs.compare
+local sim = prs.sim.run(m, p, {controller = {kV = 15, T_pos = 20 * ms}})
+local c = prs.compare(sim, log, {channels = {"motor_1", "motor_2", "motor_3"}})
+local cf = assert(io.open(out .. "/compare.txt", "w"))
+cf:write(tostring(c), "\n")
+for i = 1, 3 do cf:write(("fit_motor_%d %.3f\n"):format(i, c.channels[i].fit)) end
+cf:close()
+print(c)
 local st = rig:stats()
 print(("fig8: %d samples; jitter p50 %.0f us p99 %.0f us max %.0f us; missed cycles %d, missed TPDOs %d"):format(
   #log, st.jitter.p50 * 1e6, st.jitter.p99 * 1e6, st.jitter.max * 1e6, st.missed_cycles, st.missed_tpdo))

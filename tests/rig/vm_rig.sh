@@ -20,4 +20,4 @@ cat "$out/guest/drivesim.log" 2>/dev/null | tail -5 >&2 || :
 shopt -s nullglob
 caps=("$out"/guest/candump-*.log)
 ((${#caps[@]} == 1)) || { echo "vm_rig: expected one candump-*.log, found ${#caps[@]}" >&2; exit 1; }
-"$host_prsh" "$here/vm-rig-check.lua" "${caps[0]}" "$out/guest/fig8.csv" "$out/guest/emcy.csv" "$out/guest/emcy.txt"
+"$host_prsh" "$here/vm-rig-check.lua" "${caps[0]}" "$out/guest/fig8.csv" "$out/guest/emcy.csv" "$out/guest/emcy.txt" "$out/guest/compare.txt"
