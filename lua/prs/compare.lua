@@ -31,19 +31,9 @@ local function verdict(d)
 end
 M.verdict = verdict
 
--- Errors point at the user's line: the first caller outside this file
--- (and outside C, such as log:compare).
-local HERE = debug.getinfo(1, "S").source
-local function fail(fmt, ...)
-  local level = 2
-  while true do
-    local info = debug.getinfo(level, "S")
-    if not info then level = 1 break end
-    if info.source ~= HERE and info.what ~= "C" then break end
-    level = level + 1
-  end
-  error("prs.compare: " .. string.format(fmt, ...), level)
-end
+-- Errors point at the user's line (the first caller outside this file and
+-- outside C, such as log:compare).
+local fail = require("prs.errors").reporter("prs.compare", debug.getinfo(1, "S").source)
 
 local function channels_of(sim, meas, opts)
   local list = opts.channels

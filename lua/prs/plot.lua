@@ -15,19 +15,9 @@
 
 local M = {}
 
--- Errors point at the user's line: the first caller outside this file
--- (and outside C, such as log:plot).
-local HERE = debug.getinfo(1, "S").source
-local function fail(fmt, ...)
-  local level = 2
-  while true do
-    local info = debug.getinfo(level, "S")
-    if not info then level = 1 break end
-    if info.source ~= HERE and info.what ~= "C" then break end
-    level = level + 1
-  end
-  error("prs.plot: " .. string.format(fmt, ...), level)
-end
+-- Errors point at the user's line (the first caller outside this file and
+-- outside C, such as log:plot).
+local fail = require("prs.errors").reporter("prs.plot", debug.getinfo(1, "S").source)
 
 -- gnuplot single-quoted string: only ' needs escaping (doubled)
 local function gq(s) return "'" .. tostring(s):gsub("'", "''") .. "'" end
