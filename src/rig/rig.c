@@ -49,6 +49,7 @@ struct prs_rig {
   prs_co_master *co;
   prs_402_drive drv[3];
   int slot1[3], slot2[3]; /* TPDO slots (status+position, velocity+torque) */
+  prs_pdo_map rpdo[3], tpdo1[3], tpdo2[3]; /* what enable mapped; the loop packs and unpacks with them */
   int enabled;
   char ident[3][80];
   /* the real-time loop */
@@ -354,11 +355,11 @@ static void wait_until(prs_rig *r, double deadline) {
 }
 
 static void send_rpdo(prs_rig *r, int ax, uint16_t cw, int32_t target) {
-  prs_can_frame f = {.id = PRS_CO_RPDO(1) + (uint32_t)r->cfg.nodes[ax], .len = (uint8_t)rpdo_bytes(r->cfg.mode)};
-  f.data[0] = cw & 0xFF;
-  f.data[1] = cw >> 8;
-  for (int k = 0; k < f.len - 2; k++) f.data[2 + k] = (uint8_t)((uint32_t)target >> (8 * k));
-  prs_co_send(r->co, &f, NULL); /* a full TX queue drops the frame; the transport counts it */
+  const int64_t v[2] = {cw, target};
+  prs_can_frame f;
+  /* the target was range-checked by its unit conversion, so packing cannot fail */
+  if (prs_pdo_pack(&r->rpdo[ax], v, &f, NULL) == 0)
+    prs_co_send(r->co, &f, NULL); /* a full TX queue drops the frame; the transport counts it */
 }
 
 static void quick_stop_all(prs_rig *r, const double motor[3]) {
@@ -481,20 +482,18 @@ static void *rt_main(void *arg) {
     for (int ax = 0; ax < 3; ax++) {
       prs_can_frame f1, f2;
       uint32_t n1 = prs_co_tpdo_get(r->co, r->slot1[ax], &f1), n2 = prs_co_tpdo_get(r->co, r->slot2[ax], &f2);
-      if (n1 == cnt1[ax] || n2 == cnt2[ax] || f1.len < 6 || f2.len < 6) continue;
+      int64_t v1[2], v2[2]; /* (statusword, position), (velocity, torque) */
+      if (n1 == cnt1[ax] || n2 == cnt2[ax] || prs_pdo_unpack(&r->tpdo1[ax], &f1, v1, NULL) ||
+          prs_pdo_unpack(&r->tpdo2[ax], &f2, v2, NULL))
+        continue; /* nothing new, or too short: counts as missing */
       fresh[ax] = 1;
       cnt1[ax] = n1;
       cnt2[ax] = n2;
       if (ax == 0) t_rx = f1.t;
-      status[ax] = (uint16_t)(f1.data[0] | f1.data[1] << 8);
-      int32_t pos = (int32_t)((uint32_t)f1.data[2] | (uint32_t)f1.data[3] << 8 | (uint32_t)f1.data[4] << 16 |
-                              (uint32_t)f1.data[5] << 24);
-      int32_t v = (int32_t)((uint32_t)f2.data[0] | (uint32_t)f2.data[1] << 8 | (uint32_t)f2.data[2] << 16 |
-                            (uint32_t)f2.data[3] << 24);
-      int16_t tq = (int16_t)(f2.data[4] | f2.data[5] << 8);
-      motor[ax] = prs_402_pos_to_si(&c->units[ax], pos);
-      vel[ax] = prs_402_vel_to_si(&c->units[ax], v);
-      torque[ax] = prs_402_torque_to_si(&c->units[ax], tq);
+      status[ax] = (uint16_t)v1[0];
+      motor[ax] = prs_402_pos_to_si(&c->units[ax], (int32_t)v1[1]);
+      vel[ax] = prs_402_vel_to_si(&c->units[ax], (int32_t)v2[0]);
+      torque[ax] = prs_402_torque_to_si(&c->units[ax], (int16_t)v2[1]);
     }
     if (have < 3) {
       r->stats.missed_tpdo++;
@@ -741,6 +740,9 @@ prs_status prs_rig_enable(prs_rig *r, prs_error *err) {
     if (prs_co_pdo_configure(r->co, node, 0, 1, &rp, &ce) || prs_co_pdo_configure(r->co, node, 1, 1, &t1, &ce) ||
         prs_co_pdo_configure(r->co, node, 1, 2, &t2, &ce))
       return prs_fail(err, PRS_EINVAL, "rig enable: axis %d PDO mapping: %s", ax + 1, ce.msg);
+    r->rpdo[ax] = rp;
+    r->tpdo1[ax] = t1;
+    r->tpdo2[ax] = t2;
     r->slot1[ax] = prs_co_tpdo_watch(r->co, t1.cob, &ce);
     r->slot2[ax] = prs_co_tpdo_watch(r->co, t2.cob, &ce);
     if (r->slot1[ax] < 0 || r->slot2[ax] < 0) return prs_fail(err, PRS_EINVAL, "rig enable: %s", ce.msg);
