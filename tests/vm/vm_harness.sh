@@ -39,9 +39,11 @@ ip link show vcan1 | grep -q 'UP' && echo "vcan1 up"
 cp "$IN" "$VM_OUT/copy.bin"
 mkdir -p "$VM_OUT/sub/dir" && echo nested >"$VM_OUT/sub/dir/f.txt"
 # left running on purpose: the harness must stop it (TERM, so it can flush)
-sh -c 'trap "echo flushed >$VM_OUT/bg.txt; exit 0" TERM; while :; do sleep 0.1; done' 2>/dev/null &
+sh -c 'trap "echo flushed >$VM_OUT/bg.txt; exit 0" TERM; : >/tmp/bg.ready; while :; do sleep 0.1; done' 2>/dev/null &
 sleep 1000 &
-sleep 0.3
+# wait until its trap is installed (the emulated guest can take longer than
+# any fixed sleep to get there); then leave it running
+n=0; while [ ! -e /tmp/bg.ready ] && [ "$n" -lt 200 ]; do sleep 0.05; n=$((n + 1)); done
 printf 'no newline at the end'
 exit 42
 EOF
