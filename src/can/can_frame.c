@@ -13,8 +13,10 @@
 
 int prs_can_fail(prs_can_err *e, prs_can_code code, const char *fmt, ...) {
   if (e) {
+    uint32_t keep = code == PRS_CAN_EABORT ? e->detail : 0;
     e->code = code;
-    if (code != PRS_CAN_EABORT) e->abort = 0;
+    e->domain = PRS_DOM_CAN;
+    e->detail = keep;
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(e->msg, sizeof e->msg, fmt, ap);
@@ -156,7 +158,8 @@ static int bad(prs_can_err *e, const char *fmt, ...)
 static int bad(prs_can_err *e, const char *fmt, ...) {
   if (e) {
     e->code = PRS_CAN_EINVAL;
-    e->abort = 0;
+    e->domain = PRS_DOM_CAN;
+    e->detail = 0;
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(e->msg, sizeof e->msg, fmt, ap);

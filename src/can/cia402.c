@@ -358,10 +358,9 @@ int prs_402_home(prs_402_drive *d, const prs_402_homing *h, prs_can_err *e) {
                           h->method, timeout, d->statusword, hs == 0x0400 ? "interrupted or not started" : hs == 0x1000 ? "attained, target not reached" : "in progress");
     }
     if ((r = prs_co_sleep(d->m, 0.01, e))) {
-      char why[256];
-      snprintf(why, sizeof why, "%s", e ? e->msg : "");
       prs_402_write_cw(d, PRS_402_CW_ENABLE_OPERATION, NULL); /* bit 4 low: the drive stops homing */
-      return prs_can_fail(e, (prs_can_code)r, "node %u: homing stopped: %.200s", d->node, why);
+      if (!e) return r;
+      return prs_error_wrap(e, "node %u: homing stopped: ", d->node);
     }
   }
   return prs_402_write_cw(d, PRS_402_CW_ENABLE_OPERATION, e);

@@ -121,6 +121,12 @@ struct prs_dsim {
   uint64_t rng;
   double noise_spare;
   int have_spare;
+  struct {
+    double t;
+    int node, fault;
+    uint16_t code;
+  } sched[PRS_DSIM_MAX_SCHEDULED]; /* sorted by t, stable */
+  int nsched;
 };
 
 /* ---- helpers ----------------------------------------------------------- */
@@ -865,6 +871,18 @@ static void timers(prs_dsim *s, double now) {
   }
 }
 
+static void apply_scheduled(prs_dsim *s, double now) {
+  int k = 0;
+  while (k < s->nsched && s->sched[k].t <= now) {
+    prs_dsim_inject(s, s->sched[k].node, (prs_dsim_fault)s->sched[k].fault, s->sched[k].code, NULL);
+    k++;
+  }
+  if (k) {
+    memmove(s->sched, s->sched + k, (size_t)(s->nsched - k) * sizeof s->sched[0]);
+    s->nsched -= k;
+  }
+}
+
 void prs_dsim_step(prs_dsim *s, double now) {
   if (!s->started) {
     s->started = 1;
@@ -879,11 +897,12 @@ void prs_dsim_step(prs_dsim *s, double now) {
     handle(s, &f, ft);
   }
   advance(s, now);
+  apply_scheduled(s, now);
   timers(s, now);
 }
 
 double prs_dsim_next_event(prs_dsim *s, double now) {
-  double t = INFINITY;
+  double t = s->nsched ? s->sched[0].t : INFINITY;
   if (!s->started) return now;
   for (int i = 0; i < 3; i++) {
     if (!s->has[i]) continue;
@@ -1057,6 +1076,26 @@ int prs_dsim_inject(prs_dsim *s, int node, prs_dsim_fault f, uint16_t code, prs_
   update_sw(n);
   return 0;
 }
+
+int prs_dsim_inject_at(prs_dsim *s, double t, int node, prs_dsim_fault f, uint16_t code, prs_can_err *e) {
+  if (!find_node(s, node)) return prs_can_fail(e, PRS_CAN_EINVAL, "no simulated drive with node id %d", node);
+  if (f < PRS_DSIM_NO_HEARTBEAT || f > PRS_DSIM_CLEAR) return prs_can_fail(e, PRS_CAN_EINVAL, "unknown fault %d", (int)f);
+  if (!isfinite(t)) return prs_can_fail(e, PRS_CAN_EINVAL, "fault time %g is not finite", t);
+  if (s->nsched >= PRS_DSIM_MAX_SCHEDULED)
+    return prs_can_fail(e, PRS_CAN_EINVAL, "%d faults already scheduled (the limit)", PRS_DSIM_MAX_SCHEDULED);
+  int k = s->nsched;
+  while (k > 0 && s->sched[k - 1].t > t) k--;
+  memmove(s->sched + k + 1, s->sched + k, (size_t)(s->nsched - k) * sizeof s->sched[0]);
+  s->sched[k].t = t;
+  s->sched[k].node = node;
+  s->sched[k].fault = (int)f;
+  s->sched[k].code = code;
+  s->nsched++;
+  return 0;
+}
+
+void prs_dsim_unschedule(prs_dsim *s) { s->nsched = 0; }
+int prs_dsim_pending(const prs_dsim *s) { return s->nsched; }
 
 int prs_dsim_fault_parse(const char *name) {
   static const char *const nm[] = {"no_heartbeat", "no_sdo", "silent", "emcy", "following_error", "stuck_fault", "clear"};

@@ -489,9 +489,9 @@ static int step(prs_co_master *m, uint8_t node, const char *pdo, const char *wha
   prs_can_err le;
   if (!prs_co_sdo_write_uint(m, node, index, sub, size, v, &le)) return 0;
   int code = le.code;
-  uint32_t ab = le.abort;
+  uint32_t ab = le.detail;
   prs_can_fail(e, (prs_can_code)code, "%s remap, step '%s': %s", pdo, what, le.msg);
-  if (e) e->abort = ab;
+  if (e) e->detail = ab;
   return code;
 }
 

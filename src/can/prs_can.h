@@ -20,30 +20,30 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "prs_error.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
 
 /* ---- errors ------------------------------------------------------------ */
-typedef enum {
-  PRS_CAN_OK = 0,
-  PRS_CAN_EINVAL,   /* bad argument, malformed frame or text */
-  PRS_CAN_ENODEV,   /* interface missing / AF_CAN not available */
-  PRS_CAN_EIO,      /* system call failed */
-  PRS_CAN_EAGAIN,   /* would block (TX queue full: ENOBUFS) */
-  PRS_CAN_ETIMEOUT, /* a peer did not answer in time */
-  PRS_CAN_EABORT,   /* SDO aborted (code in prs_can_err.abort) */
-  PRS_CAN_EPROTO,   /* peer broke the protocol (toggle, unexpected frame) */
-  PRS_CAN_ESTATE,   /* device in a state that refuses the request */
-  PRS_CAN_EBUSOFF,  /* controller went bus-off */
-  PRS_CAN_EINTR     /* the caller's cancel check fired (Ctrl-C) */
-} prs_can_code;
-
-typedef struct {
-  prs_can_code code;
-  uint32_t abort; /* SDO abort code when code == PRS_CAN_EABORT */
-  char msg[256];
-} prs_can_err;
+/* CAN errors are prs_errors (prs_error.h) in domain PRS_DOM_CAN; the
+ * PRS_CAN_ names are the shared codes under the names this layer used first.
+ * An SDO abort code is in e->detail. */
+typedef prs_status prs_can_code;
+typedef prs_error prs_can_err;
+#define PRS_CAN_OK PRS_OK
+#define PRS_CAN_EINVAL PRS_EINVAL
+#define PRS_CAN_ENODEV PRS_ENODEV
+#define PRS_CAN_EIO PRS_EIO
+#define PRS_CAN_EAGAIN PRS_EAGAIN
+#define PRS_CAN_ETIMEOUT PRS_ETIMEOUT
+#define PRS_CAN_EABORT PRS_EABORT
+#define PRS_CAN_EPROTO PRS_EPROTO
+#define PRS_CAN_ESTATE PRS_ESTATE
+#define PRS_CAN_EBUSOFF PRS_EBUSOFF
+#define PRS_CAN_EINTR PRS_EINTR
+#define PRS_CAN_ENOMEM PRS_ENOMEM
 
 /* Sets e (may be NULL), returns code. */
 int prs_can_fail(prs_can_err *e, prs_can_code code, const char *fmt, ...)

@@ -75,6 +75,15 @@ typedef enum {
   PRS_DSIM_CLEAR             /* undo every injection (a stuck fault's cause too) */
 } prs_dsim_fault;
 int prs_dsim_inject(prs_dsim *s, int node, prs_dsim_fault f, uint16_t code, prs_can_err *e);
+/* Schedules a fault at bus time t (the transport's clock, prs_can_now):
+ * the simulator applies it in the step that reaches t, so an injection is
+ * part of the drive's behaviour, not of whoever drives the bus. Any number
+ * may be pending (up to PRS_DSIM_MAX_SCHEDULED, then EINVAL); they apply in
+ * time order, ties in call order. prs_dsim_unschedule drops all pending. */
+#define PRS_DSIM_MAX_SCHEDULED 64
+int prs_dsim_inject_at(prs_dsim *s, double t, int node, prs_dsim_fault f, uint16_t code, prs_can_err *e);
+void prs_dsim_unschedule(prs_dsim *s);
+int prs_dsim_pending(const prs_dsim *s); /* how many scheduled faults wait */
 int prs_dsim_fault_parse(const char *name); /* "no_heartbeat", ... ; -1 unknown */
 
 typedef struct {

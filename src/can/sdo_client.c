@@ -171,7 +171,7 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
     x->state = PRS_SDO_FAILED;
     prs_can_fail(&x->err, PRS_CAN_EABORT, "node %u: SDO %s 0x%04X:%02X aborted by the drive: 0x%08X %s", x->node, what(x),
                  x->index, x->sub, (unsigned)code, prs_sdo_abort_text(code));
-    x->err.abort = code;
+    x->err.detail = code;
     return 0;
   }
   int initiating = x->pos == 0 && !x->toggle && (x->upload ? x->len == 0 && x->size_indicated == 0 : 1);

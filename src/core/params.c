@@ -12,9 +12,10 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
+#include <stdint.h>
 #include <string.h>
 
-#define P(field, unit, doc) {#field, offsetof(prs_params, field), unit, doc}
+#define P(field, u_, d_) {.name = #field, .offset = offsetof(prs_params, field), .unit = u_, .doc = d_}
 const prs_param_info prs_param_table[] = {
     P(a, "m", "radius of the actuator origins A_i (OA_i)"),
     P(b, "m", "radius of the spherical joints B_i on the platform (PB_i)"),
@@ -31,18 +32,68 @@ const prs_param_info prs_param_table[] = {
     P(ksf, "N m/rad", "spherical flexure bending stiffness (m and n axes)"),
     P(kst, "N m/rad", "spherical flexure torsional stiffness (l axis)"),
     P(g, "m/s^2", "gravity"),
-    {NULL, 0, NULL, NULL}};
+    {.name = NULL}};
 #undef P
 
-prs_status prs_fail(prs_error *err, prs_status code, const char *fmt, ...) {
-  if (err) {
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(err->msg, sizeof err->msg, fmt, ap);
-    va_end(ap);
-    err->code = code;
+const prs_param_info *prs_param_find(const prs_param_info *table, const char *name) {
+  for (; table->name; table++)
+    if (!strcmp(table->name, name)) return table;
+  return NULL;
+}
+
+/* The range a type can hold, intersected with the entry's own. */
+static void type_range(const prs_param_info *pi, double *lo, double *hi) {
+  *lo = -INFINITY;
+  *hi = INFINITY;
+  switch (pi->type) {
+  case PRS_PT_DOUBLE: *lo = -INFINITY; *hi = INFINITY; break;
+  case PRS_PT_INT: *lo = -2147483648.0; *hi = 2147483647.0; break;
+  case PRS_PT_U8: *lo = 0; *hi = 255; break;
+  case PRS_PT_U16: *lo = 0; *hi = 65535; break;
+  case PRS_PT_I32: *lo = -2147483648.0; *hi = 2147483647.0; break;
+  case PRS_PT_U32: *lo = 0; *hi = 4294967295.0; break;
+  case PRS_PT_BOOL: *lo = 0; *hi = 1; break;
   }
-  return code;
+  if (pi->lo < pi->hi) {
+    if (pi->lo > *lo) *lo = pi->lo;
+    if (pi->hi < *hi) *hi = pi->hi;
+  }
+}
+
+prs_status prs_param_set(const prs_param_info *pi, void *base, double v, const char *what, prs_error *err) {
+  const char *sep = what && *what ? "." : "";
+  if (!what) what = "";
+  if (!isfinite(v)) return prs_fail(err, PRS_EINVAL, "%s%s%s = %g is not a finite number", what, sep, pi->name, v);
+  if (pi->type != PRS_PT_DOUBLE && v != floor(v))
+    return prs_fail(err, PRS_EINVAL, "%s%s%s = %.17g must be an integer", what, sep, pi->name, v);
+  double lo, hi;
+  type_range(pi, &lo, &hi);
+  if (v < lo || v > hi)
+    return prs_fail(err, PRS_EINVAL, "%s%s%s = %.17g is outside %.17g..%.17g%s%s", what, sep, pi->name, v, lo, hi,
+                    pi->unit && *pi->unit ? " " : "", pi->unit ? pi->unit : "");
+  char *f = (char *)base + pi->offset;
+  switch (pi->type) {
+  case PRS_PT_DOUBLE: *(double *)f = v; break;
+  case PRS_PT_INT: case PRS_PT_BOOL: *(int *)f = (int)v; break;
+  case PRS_PT_U8: *(uint8_t *)f = (uint8_t)v; break;
+  case PRS_PT_U16: *(uint16_t *)f = (uint16_t)v; break;
+  case PRS_PT_I32: *(int32_t *)f = (int32_t)v; break;
+  case PRS_PT_U32: *(uint32_t *)f = (uint32_t)v; break;
+  }
+  return PRS_OK;
+}
+
+double prs_param_get(const prs_param_info *pi, const void *base) {
+  const char *f = (const char *)base + pi->offset;
+  switch (pi->type) {
+  case PRS_PT_DOUBLE: return *(const double *)f;
+  case PRS_PT_INT: case PRS_PT_BOOL: return *(const int *)f;
+  case PRS_PT_U8: return *(const uint8_t *)f;
+  case PRS_PT_U16: return *(const uint16_t *)f;
+  case PRS_PT_I32: return *(const int32_t *)f;
+  case PRS_PT_U32: return *(const uint32_t *)f;
+  }
+  return NAN;
 }
 
 const char *prs_version(void) { return "0.1.0"; }

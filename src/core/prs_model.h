@@ -26,25 +26,7 @@
 extern "C" {
 #endif
 
-typedef enum {
-  PRS_OK = 0,
-  PRS_EINVAL,       /* bad argument or parameter (NaN, non-positive, ...) */
-  PRS_EUNREACHABLE, /* pose outside the workspace (IK has no real root) */
-  PRS_ENOCONV,      /* direct kinematics did not converge */
-  PRS_ESINGULAR     /* a Jacobian or matrix is singular at this configuration */
-} prs_status;
-
-typedef struct {
-  prs_status code;
-  char msg[240];
-} prs_error;
-
-/* Set err (may be NULL) and return code. printf-style. */
-prs_status prs_fail(prs_error *err, prs_status code, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 3, 4)))
-#endif
-    ;
+#include "prs_error.h" /* prs_status, prs_error, prs_fail: one error type for every layer */
 
 typedef enum { PRS_ELASTIC_ENERGY = 0, PRS_ELASTIC_PAPER = 1 } prs_elastic;
 
@@ -62,14 +44,35 @@ typedef struct {
   prs_elastic elastic; /* counting convention of the elastic terms */
 } prs_params;
 
-/* Name table: the one place that maps parameter names to fields, used by the
- * Lua layer, serialisation and help. The last entry has name == NULL. */
+/* Name table: the one place that maps names to the fields of a C struct
+ * (parameters, options), used by the Lua layer, serialisation and help. The
+ * last entry has name == NULL. Written positionally as {name, offset, unit,
+ * doc} an entry is a double with any finite value; type and lo..hi (checked
+ * when lo < hi) make it an integer of that C type or a bounded number. */
+typedef enum {
+  PRS_PT_DOUBLE = 0,
+  PRS_PT_INT,  /* int */
+  PRS_PT_U8,   /* uint8_t */
+  PRS_PT_U16,  /* uint16_t */
+  PRS_PT_I32,  /* int32_t */
+  PRS_PT_U32,  /* uint32_t */
+  PRS_PT_BOOL  /* int, 0 or 1; from a Lua boolean */
+} prs_ptype;
 typedef struct {
   const char *name;
-  size_t offset; /* offsetof(prs_params, field) for doubles */
+  size_t offset; /* offsetof(struct, field) */
   const char *unit;
   const char *doc;
+  prs_ptype type;
+  double lo, hi; /* inclusive range, checked when lo < hi */
 } prs_param_info;
+/* Find name in a table (NULL if absent); set a field from a number, checking
+ * finiteness, integrality and range by the entry's type ("what" names the
+ * table in the message: "homing.method = 1e12 is outside 0..65535"); read a
+ * field as a double. */
+const prs_param_info *prs_param_find(const prs_param_info *table, const char *name);
+prs_status prs_param_set(const prs_param_info *pi, void *base, double v, const char *what, prs_error *err);
+double prs_param_get(const prs_param_info *pi, const void *base);
 extern const prs_param_info prs_param_table[];
 
 void prs_params_default(prs_params *p);

@@ -70,7 +70,7 @@ static int l_attach(lua_State *L) {
       }
     }
     lua_pop(L, 1);
-    if (lua_getfield(L, 2, "model") != LUA_TNIL) c.model = luaL_checkudata(L, -1, PRS_MODEL_MT); /* prs_model is its first member */
+    if (lua_getfield(L, 2, "model") != LUA_TNIL) c.model = prs_lua_checkmodel(L, -1);
     lua_pop(L, 1);
     c.h = optnum(L, 2, "h", c.h, 1e-6, 1e-3);
     c.counts_per_rev = optnum(L, 2, "counts_per_rev", c.counts_per_rev, 4, 1e9);

@@ -13,12 +13,7 @@
 
 #define PRS_LOG_MT "prs.log"
 
-/* Pushes a prs.log userdata that takes ownership of `owned` (freed by __gc,
- * also when this call raises a memory error). Returns `owned`. */
-prs_log *prs_lua_pushlog(lua_State *L, prs_log *owned);
-/* The prs_log at idx, or raises "bad argument #idx (prs.log expected, got X)". */
-prs_log *prs_lua_checklog(lua_State *L, int idx);
-/* The prs_log at idx, or NULL when idx is not a prs.log. */
-prs_log *prs_lua_testlog(lua_State *L, int idx);
+/* prs_lua_pushlog, prs_lua_checklog, prs_lua_testlog: prs_lua.h */
+#include "prs_lua.h"
 
 #endif

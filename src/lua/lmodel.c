@@ -21,6 +21,16 @@ typedef struct {
 
 static lmodel *checkmodel(lua_State *L) { return luaL_checkudata(L, 1, PRS_MODEL_MT); }
 
+const prs_model *prs_lua_checkmodel(lua_State *L, int idx) {
+  lmodel *u = luaL_checkudata(L, idx, PRS_MODEL_MT);
+  return &u->m;
+}
+
+const prs_model *prs_lua_testmodel(lua_State *L, int idx) {
+  lmodel *u = luaL_testudata(L, idx, PRS_MODEL_MT);
+  return u ? &u->m : NULL;
+}
+
 
 static double *param_field(prs_params *p, const prs_param_info *pi) { return (double *)((char *)p + pi->offset); }
 
@@ -81,7 +91,7 @@ static void push_params(lua_State *L, const prs_params *p) {
   lua_setfield(L, -2, "elastic");
 }
 
-static void push_pose(lua_State *L, const prs_pose *q) {
+void prs_lua_pushpose(lua_State *L, const prs_pose *q) {
   lua_createtable(L, 0, 6);
   lua_pushnumber(L, q->px); lua_setfield(L, -2, "px");
   lua_pushnumber(L, q->py); lua_setfield(L, -2, "py");
@@ -94,7 +104,7 @@ static void push_pose(lua_State *L, const prs_pose *q) {
 
 /* A pose table: pz, psi, theta (px, py, phi accepted and ignored: they follow
  * from (A6)). Missing pz means home height; missing angles mean 0. */
-static void check_pose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn) {
+void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn) {
   idx = lua_absindex(L, idx);
   if (lua_type(L, idx) != LUA_TTABLE)
     luaL_argerror(L, idx, lua_pushfstring(L, "%s: expected a pose table {pz=, psi=, theta=}, got %s", fn,
@@ -163,7 +173,7 @@ static int check_wrench(lua_State *L, int idx, prs_wrench *w, int *terms, const 
 static int l_ik(lua_State *L) {
   lmodel *u = checkmodel(L);
   prs_pose q;
-  check_pose(L, 2, &u->m, &q, "m:ik");
+  prs_lua_checkpose(L, 2, &u->m, &q, "m:ik");
   double s[3];
   prs_error e;
   if (prs_ik(&u->m, q.pz, q.psi, q.theta, s, &e)) return prs_lua_raise(L, "m:ik", &e);
@@ -176,11 +186,11 @@ static int l_fk(lua_State *L) {
   double s[3];
   prs_lua_checkvec3(L, 2, s, "s");
   prs_pose g, q;
-  if (!lua_isnoneornil(L, 3)) check_pose(L, 3, &u->m, &g, "m:fk (guess)");
+  if (!lua_isnoneornil(L, 3)) prs_lua_checkpose(L, 3, &u->m, &g, "m:fk (guess)");
   int it;
   prs_error e;
   if (prs_fk(&u->m, s, lua_isnoneornil(L, 3) ? NULL : &g, &q, &it, &e)) return prs_lua_raise(L, "m:fk", &e);
-  push_pose(L, &q);
+  prs_lua_pushpose(L, &q);
   lua_pushinteger(L, it);
   return 2;
 }
@@ -347,7 +357,7 @@ static int l_home(lua_State *L) {
   lmodel *u = checkmodel(L);
   prs_pose q = {0, 0, u->m.pz_home, 0, 0, 0};
   double s[3] = {u->m.s_home, u->m.s_home, u->m.s_home};
-  push_pose(L, &q);
+  prs_lua_pushpose(L, &q);
   prs_mat_push3(L, s);
   return 2;
 }

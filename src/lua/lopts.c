@@ -3,10 +3,12 @@
  *
  * Options and parameter overrides arrive as Lua tables. A misspelt key must
  * be an error that lists the known ones (a silent default moves a machine
- * differently than asked), a number must be a finite number, and parameter
- * tables go through the C name tables (prs_param_info) so that the names,
- * units and docs live in one place. These helpers are that policy, shared
- * by the bindings instead of each keeping its own copy. */
+ * differently than asked), a number must be a finite number of the field's
+ * type and range (65536 is not a uint16_t current threshold of 0 mA), and
+ * the names live in the C name tables (prs_param_info) beside the structs
+ * they fill, so that two bindings filling one struct share names and
+ * defaults. prs_lua_readopts is that policy; everything else here is a
+ * special case of it. */
 #include "prs_lua.h"
 
 #include <math.h>
@@ -15,7 +17,7 @@
 #include <string.h>
 
 int prs_lua_errorf(lua_State *L, const char *fmt, ...) {
-  char buf[512];
+  char buf[PRS_ERROR_MSG + 256];
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(buf, sizeof buf, fmt, ap);
@@ -26,40 +28,109 @@ int prs_lua_errorf(lua_State *L, const char *fmt, ...) {
   return lua_error(L);
 }
 
-static void push_names(lua_State *L, const char *const *names) {
+/* TRANSITIONAL: a C message that still names its own function ("sim: ...")
+ * loses that word here, so "prs.sim: sim: ..." does not stutter. The rule
+ * (prs_error.h) is that C messages do not name their function; once no
+ * C layer does, this strip goes. */
+static const char *strip_self(const char *fn, const char *msg) {
+  const char *tail = strrchr(fn, ':');
+  tail = tail ? tail + 1 : fn;
+  const char *dot = strrchr(tail, '.');
+  if (dot) tail = dot + 1;
+  size_t n = strlen(tail);
+  if (n && !strncmp(msg, tail, n) && msg[n] == ':' && msg[n + 1] == ' ') msg += n + 2;
+  return msg;
+}
+
+int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e) {
+  /* The C layers say what failed; the binding's name goes in front once.
+   * The error value is a string, as every Lua error of prsh; prs_lua_fail
+   * returns the code as well, for nil, msg, code. */
+  return prs_lua_errorf(L, "%s: %s", fn, strip_self(fn, e->msg));
+}
+
+int prs_lua_fail(lua_State *L, const char *fn, const prs_error *e) {
+  lua_pushnil(L);
+  lua_pushfstring(L, "%s: %s", fn, strip_self(fn, e->msg));
+  lua_pushstring(L, prs_status_name(e->code));
+  return 3;
+}
+
+/* "a b c" from the names of the sets and the extra keys. */
+static void push_known(lua_State *L, const prs_lua_optset *sets, int nsets, const char *const *extra) {
   luaL_Buffer b;
   luaL_buffinit(L, &b);
-  for (; *names; names++) {
-    luaL_addstring(&b, *names);
-    if (names[1]) luaL_addchar(&b, ' ');
+  int first = 1;
+  for (int s = 0; s < nsets; s++)
+    for (const prs_param_info *pi = sets[s].table; pi->name; pi++) {
+      if (!first) luaL_addchar(&b, ' ');
+      luaL_addstring(&b, pi->name);
+      first = 0;
+    }
+  for (; extra && *extra; extra++) {
+    if (!first) luaL_addchar(&b, ' ');
+    luaL_addstring(&b, *extra);
+    first = 0;
   }
   luaL_pushresult(&b);
 }
 
-int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e) {
-  /* "m:ik" + the core's "ik: ..." -> "m:ik: ..." (the core names itself for
-   * C callers; do not say it twice) */
-  const char *tail = strrchr(fn, ':');
-  tail = tail ? tail + 1 : fn;
-  const char *msg = e->msg;
-  size_t n = strlen(tail);
-  if (!strncmp(msg, tail, n) && msg[n] == ':' && msg[n + 1] == ' ') msg += n + 2;
-  return prs_lua_errorf(L, "%s: %s", fn, msg);
+static int is_extra(const char *k, const char *const *extra) {
+  for (; extra && *extra; extra++)
+    if (!strcmp(*extra, k)) return 1;
+  return 0;
+}
+
+void prs_lua_readopts(lua_State *L, int idx, const char *fn, const char *what, const prs_lua_optset *sets, int nsets,
+                      const char *const *extra) {
+  idx = lua_absindex(L, idx);
+  if (lua_isnoneornil(L, idx)) return;
+  if (!lua_istable(L, idx))
+    luaL_error(L, "%s: %s must be a table, got %s", fn, what ? what : "options", luaL_typename(L, idx));
+  const char *sep = what ? "." : "";
+  if (!what) what = "";
+  lua_pushnil(L);
+  while (lua_next(L, idx)) {
+    if (lua_type(L, -2) != LUA_TSTRING) {
+      push_known(L, sets, nsets, extra);
+      luaL_error(L, "%s: %s%soption keys must be names, got a %s key (known: %s)", fn, what, *what ? " " : "",
+                 luaL_typename(L, -3), lua_tostring(L, -1));
+    }
+    const char *k = lua_tostring(L, -2);
+    const prs_param_info *pi = NULL;
+    void *base = NULL;
+    for (int s = 0; s < nsets && !pi; s++)
+      if ((pi = prs_param_find(sets[s].table, k))) base = sets[s].base;
+    if (!pi) {
+      if (!is_extra(k, extra)) {
+        push_known(L, sets, nsets, extra);
+        luaL_error(L, "%s: unknown %s%s '%s' (known: %s)", fn, what, *what ? " parameter" : "option", k, lua_tostring(L, -1));
+      }
+      lua_pop(L, 1);
+      continue;
+    }
+    double v = 0;
+    if (pi->type == PRS_PT_BOOL && lua_type(L, -1) == LUA_TBOOLEAN) v = lua_toboolean(L, -1);
+    else if (lua_type(L, -1) == LUA_TNUMBER) v = lua_tonumber(L, -1);
+    else
+      luaL_error(L, "%s: %s%s%s must be a %s%s%s%s, got %s", fn, what, sep, k,
+                 pi->type == PRS_PT_BOOL ? "boolean" : pi->type == PRS_PT_DOUBLE ? "number" : "whole number",
+                 pi->unit && *pi->unit ? " (" : "", pi->unit ? pi->unit : "", pi->unit && *pi->unit ? ")" : "",
+                 luaL_typename(L, -1));
+    prs_error e;
+    if (prs_param_set(pi, base, v, what, &e)) luaL_error(L, "%s: %s", fn, e.msg);
+    lua_pop(L, 1);
+  }
 }
 
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed) {
-  idx = lua_absindex(L, idx);
-  lua_pushnil(L);
-  while (lua_next(L, idx)) {
-    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : NULL;
-    const char *const *a = allowed;
-    while (k && *a && strcmp(*a, k)) a++;
-    if (!k || !*a) {
-      push_names(L, allowed);
-      luaL_error(L, "%s: unknown option '%s' (known: %s)", fn, k ? k : luaL_typename(L, -3), lua_tostring(L, -1));
-    }
-    lua_pop(L, 1);
-  }
+  prs_lua_readopts(L, idx, fn, NULL, NULL, 0, allowed);
+}
+
+void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
+                        const char *what) {
+  prs_lua_optset set = {table, base};
+  prs_lua_readopts(L, idx, fn, what, &set, 1, NULL);
 }
 
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn) {
@@ -72,32 +143,12 @@ double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const
   return v;
 }
 
-void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
-                        const char *what) {
-  idx = lua_absindex(L, idx);
-  if (lua_isnoneornil(L, idx)) return;
-  if (!lua_istable(L, idx)) luaL_error(L, "%s: %s must be a table, got %s", fn, what, luaL_typename(L, idx));
-  lua_pushnil(L);
-  while (lua_next(L, idx)) {
-    if (lua_type(L, -2) != LUA_TSTRING) luaL_error(L, "%s: %s keys must be names, got a %s", fn, what, luaL_typename(L, -2));
-    const char *k = lua_tostring(L, -2);
-    const prs_param_info *pi = table;
-    while (pi->name && strcmp(pi->name, k)) pi++;
-    if (!pi->name) {
-      luaL_Buffer b;
-      luaL_buffinit(L, &b);
-      for (const prs_param_info *q = table; q->name; q++) {
-        luaL_addstring(&b, q->name);
-        if (q[1].name) luaL_addchar(&b, ' ');
-      }
-      luaL_pushresult(&b);
-      luaL_error(L, "%s: unknown %s parameter '%s' (known: %s)", fn, what, k, lua_tostring(L, -1));
-    }
-    if (lua_type(L, -1) != LUA_TNUMBER)
-      luaL_error(L, "%s: %s.%s must be a number (%s), got %s", fn, what, k, pi->unit, luaL_typename(L, -1));
-    double v = lua_tonumber(L, -1);
-    if (!isfinite(v)) luaL_error(L, "%s: %s.%s = %f is not finite", fn, what, k, v);
-    *(double *)((char *)base + pi->offset) = v;
-    lua_pop(L, 1);
+void prs_lua_pushparams(lua_State *L, const prs_param_info *table, const void *base) {
+  lua_newtable(L);
+  for (const prs_param_info *pi = table; pi->name; pi++) {
+    if (pi->type == PRS_PT_BOOL) lua_pushboolean(L, (int)prs_param_get(pi, base));
+    else if (pi->type == PRS_PT_DOUBLE) lua_pushnumber(L, prs_param_get(pi, base));
+    else lua_pushinteger(L, (lua_Integer)prs_param_get(pi, base));
+    lua_setfield(L, -2, pi->name);
   }
 }

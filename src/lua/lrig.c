@@ -39,14 +39,6 @@ static lrig *checkrig(lua_State *L) {
 }
 
 
-/* The profile inside a "prs.profile" userdata (src/lua/lsim.c lays it out
- * with the prs_profile pointer as its only member). */
-static prs_profile *checkprofile(lua_State *L, int idx) {
-  prs_profile **pp = luaL_checkudata(L, idx, "prs.profile");
-  if (!*pp) luaL_argerror(L, idx, "prs.profile already freed");
-  return *pp;
-}
-
 static void on_signal(void *ctx) {
   lrig *u = ctx;
   if (u->r) prs_rig_halt(u->r);
@@ -88,11 +80,11 @@ static void read_table(lua_State *L, int t, const char *k, const prs_param_info 
 }
 
 static const prs_param_info sim_table[] = {
-    {"coulomb", offsetof(prs_dsim_config, coulomb), "N m", "Coulomb friction at the motor"},
-    {"kt_neg", offsetof(prs_dsim_config, kt_neg), "-", "belt stiffness factor moving in -s"},
-    {"torque_noise", offsetof(prs_dsim_config, torque_noise), "N m", "reported torque noise (std)"},
-    {"stroke", offsetof(prs_dsim_config, stroke), "m", "hard stops at s_home -/+ stroke"},
-    {NULL, 0, NULL, NULL}};
+    {.name = "coulomb", .offset = offsetof(prs_dsim_config, coulomb), .unit = "N m", .doc = "Coulomb friction at the motor"},
+    {.name = "kt_neg", .offset = offsetof(prs_dsim_config, kt_neg), .unit = "-", .doc = "belt stiffness factor moving in -s"},
+    {.name = "torque_noise", .offset = offsetof(prs_dsim_config, torque_noise), .unit = "N m", .doc = "reported torque noise (std)"},
+    {.name = "stroke", .offset = offsetof(prs_dsim_config, stroke), .unit = "m", .doc = "hard stops at s_home -/+ stroke"},
+    {.name = NULL}};
 
 static int l_open(lua_State *L) {
   static const char *const allowed[] = {"bus", "nodes", "mode", "period", "model", "counts_per_rev", "gear", "pitch",
@@ -128,7 +120,7 @@ static int l_open(lua_State *L) {
       if (!m || prs_rig_mode_parse(m, &c.mode)) luaL_error(L, "%s: mode must be \"csv\", \"csp\" or \"cst\"", fn);
     }
     lua_pop(L, 1);
-    if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *(const prs_model *)luaL_checkudata(L, -1, PRS_MODEL_MT);
+    if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *prs_lua_checkmodel(L, -1);
     lua_pop(L, 1);
     c.period = prs_lua_optnumfield(L, 1, "period", c.period, fn);
     c.bitrate = prs_lua_optnumfield(L, 1, "bitrate", c.bitrate, fn);
@@ -283,7 +275,7 @@ static int finish_run(lua_State *L, prs_status rc, prs_log *lg, const prs_error 
 
 static int l_run(lua_State *L) {
   lrig *u = checkrig(L);
-  prs_profile *p = checkprofile(L, 2);
+  prs_profile *p = prs_lua_checkprofile(L, 2);
   int opts = 0;
   if (!lua_isnoneornil(L, 3)) {
     luaL_checktype(L, 3, LUA_TTABLE);
@@ -333,7 +325,7 @@ static int l_move_to(lua_State *L) {
 
 static int l_check(lua_State *L) {
   lrig *u = checkrig(L);
-  prs_profile *p = checkprofile(L, 2);
+  prs_profile *p = prs_lua_checkprofile(L, 2);
   prs_violation v[64];
   int n = prs_rig_check(u->r, p, v, 64);
   if (n < 0) return luaL_error(L, "rig:check: the profile cannot be checked");

@@ -23,32 +23,6 @@
 
 #define PRS_PROFILE_MT "prs.profile"
 
-/* The model behind a "prs.model" userdata, rebuilt from its public
- * m.params (every parameter and the elastic convention) rather than by
- * reaching into lmodel.c's private layout: prs_model_init is cheap, and the
- * result is bit-identical because the parameters are. */
-static const prs_model *checkmodel_at(lua_State *L, int idx, prs_model *out) {
-  luaL_checkudata(L, idx, PRS_MODEL_MT);
-  idx = lua_absindex(L, idx);
-  if (lua_getfield(L, idx, "params") != LUA_TTABLE) luaL_error(L, "prs.model without params");
-  prs_params p;
-  prs_params_default(&p);
-  for (const prs_param_info *pi = prs_param_table; pi->name; pi++) {
-    if (lua_getfield(L, -1, pi->name) != LUA_TNUMBER) luaL_error(L, "model parameter %s missing", pi->name);
-    *(double *)((char *)&p + pi->offset) = lua_tonumber(L, -1);
-    lua_pop(L, 1);
-  }
-  prs_error e;
-  if (lua_getfield(L, -1, "elastic") == LUA_TSTRING && prs_elastic_parse(lua_tostring(L, -1), &p.elastic, &e))
-    luaL_error(L, "%s", e.msg);
-  lua_pop(L, 2);
-  if (prs_model_init(out, &p, &e)) luaL_error(L, "%s", e.msg);
-  return out;
-}
-
-
-
-
 static void push_params(lua_State *L, const prs_param_info *t, const void *base) {
   lua_newtable(L);
   for (; t->name; t++) {
@@ -71,7 +45,7 @@ typedef struct {
   prs_profile *p;
 } lprofile;
 
-static prs_profile *checkprofile(lua_State *L, int idx) {
+prs_profile *prs_lua_checkprofile(lua_State *L, int idx) {
   lprofile *u = luaL_checkudata(L, idx, PRS_PROFILE_MT);
   if (!u->p) luaL_argerror(L, idx, "prs.profile already freed");
   return u->p;
@@ -326,7 +300,7 @@ static int l_csv(lua_State *L) {
 
 static int concat_n(lua_State *L, int first, int n, const char *fn) {
   prs_profile **parts = lua_newuserdatauv(L, (size_t)(n > 0 ? n : 1) * sizeof *parts, 0);
-  for (int k = 0; k < n; k++) parts[k] = checkprofile(L, first + k);
+  for (int k = 0; k < n; k++) parts[k] = prs_lua_checkprofile(L, first + k);
   prs_error e;
   return push_profile(L, prs_profile_concat(n, parts, &e), &e, fn);
 }
@@ -426,7 +400,7 @@ static int l_profile_gc(lua_State *L) {
 
 static int l_profile_tostring(lua_State *L) {
   char buf[600];
-  lua_pushfstring(L, "prs.profile: %s", prs_profile_describe(checkprofile(L, 1), buf, sizeof buf));
+  lua_pushfstring(L, "prs.profile: %s", prs_profile_describe(prs_lua_checkprofile(L, 1), buf, sizeof buf));
   return 1;
 }
 
@@ -440,7 +414,7 @@ static void push_q(lua_State *L, prs_space sp, const double q[3]) {
 }
 
 static int l_profile_eval(lua_State *L) {
-  prs_profile *p = checkprofile(L, 1);
+  prs_profile *p = prs_lua_checkprofile(L, 1);
   double t = luaL_checknumber(L, 2), q[3];
   prs_error e;
   if (prs_profile_eval(p, t, q, &e)) return prs_lua_raise(L, "p:eval", &e);
@@ -449,19 +423,19 @@ static int l_profile_eval(lua_State *L) {
 }
 
 static int l_profile_duration(lua_State *L) {
-  lua_pushnumber(L, prs_profile_duration(checkprofile(L, 1)));
+  lua_pushnumber(L, prs_profile_duration(prs_lua_checkprofile(L, 1)));
   return 1;
 }
 
 static int l_profile_space(lua_State *L) {
-  lua_pushstring(L, prs_profile_space(checkprofile(L, 1)) == PRS_JOINT ? "joint" : "workspace");
+  lua_pushstring(L, prs_profile_space(prs_lua_checkprofile(L, 1)) == PRS_JOINT ? "joint" : "workspace");
   return 1;
 }
 
 /* p:sample(dt) -> log of t and the commanded columns (pz_cmd, ... or
  * s_cmd_i), so a profile can be plotted, saved, and replayed as a CSV */
 static int l_profile_sample(lua_State *L) {
-  prs_profile *p = checkprofile(L, 1);
+  prs_profile *p = prs_lua_checkprofile(L, 1);
   double dt = luaL_optnumber(L, 2, 1e-3);
   double T = prs_profile_duration(p);
   if (!(dt > 0) || !isfinite(dt)) return luaL_argerror(L, 2, "dt (s) must be > 0");
@@ -532,9 +506,8 @@ static int push_verdict(lua_State *L, const prs_violation *v, int n, int total) 
 #define MAXV 64
 
 static int l_profile_check(lua_State *L) {
-  prs_profile *p = checkprofile(L, 1);
-  prs_model mm;
-  const prs_model *m = checkmodel_at(L, 2, &mm);
+  prs_profile *p = prs_lua_checkprofile(L, 1);
+  const prs_model *m = prs_lua_checkmodel(L, 2);
   prs_limits lim;
   read_limits(L, 3, &lim, "p:check");
   double dt = 0;
@@ -553,8 +526,7 @@ static int l_profile_check(lua_State *L) {
 
 /* m:check(pose | s [, limits]) */
 static int l_model_check(lua_State *L) {
-  prs_model mm;
-  const prs_model *m = checkmodel_at(L, 1, &mm);
+  const prs_model *m = prs_lua_checkmodel(L, 1);
   prs_limits lim;
   read_limits(L, 3, &lim, "m:check");
   prs_violation v[MAXV];
@@ -660,9 +632,8 @@ static int interrupted(void *ud) { return prs_interrupt_count() != *(unsigned lo
 /* prs.sim.run(m, profile [, opts]) -> log */
 static int l_run(lua_State *L) {
   const char *fn = "prs.sim.run";
-  prs_model mm;
-  const prs_model *m = checkmodel_at(L, 1, &mm);
-  prs_profile *p = checkprofile(L, 2);
+  const prs_model *m = prs_lua_checkmodel(L, 1);
+  prs_profile *p = prs_lua_checkprofile(L, 2);
   sim_setup s;
   read_setup(L, 3, &s, fn, NULL);
   prs_log *lg = NULL;
@@ -719,8 +690,7 @@ static void opt_pose(lua_State *L, int t, const prs_model *m, double pose[3], co
 /* prs.sim.bandwidth(m [, opts]) -> {pz, psi, theta, gain0 = {...}, method} */
 static int l_bandwidth(lua_State *L) {
   const char *fn = "prs.sim.bandwidth";
-  prs_model mm;
-  const prs_model *m = checkmodel_at(L, 1, &mm);
+  const prs_model *m = prs_lua_checkmodel(L, 1);
   static const char *const extra[] = {"method", "pose", "amp", NULL};
   sim_setup s;
   read_setup(L, 2, &s, fn, extra);
@@ -762,8 +732,7 @@ static int l_bandwidth(lua_State *L) {
 /* prs.sim.freqresp(m [, {f = {...} | fmin=, fmax=, n=, pose=, ...}]) -> log */
 static int l_freqresp(lua_State *L) {
   const char *fn = "prs.sim.freqresp";
-  prs_model mm;
-  const prs_model *m = checkmodel_at(L, 1, &mm);
+  const prs_model *m = prs_lua_checkmodel(L, 1);
   static const char *const extra[] = {"pose", "f", "fmin", "fmax", "n", NULL};
   sim_setup s;
   read_setup(L, 2, &s, fn, extra);

@@ -49,17 +49,59 @@ int prs_lua_optfield3(lua_State *L, int t, const char *field, double out[3], con
 void prs_mat_push3(lua_State *L, const double v[3]);
 void prs_mat_pushrm(lua_State *L, int rows, int cols, const double *rm);
 
-/* Option tables (lopts.c): unknown keys are errors listing the known ones;
- * numbers must be finite; parameter tables go through a prs_param_info name
- * table ("what" names the table in messages: "actuator", "limits"). */
+/* ---- one accessor per Lua type ----------------------------------------
+ * Each userdata type is read by exactly one check function, defined beside
+ * the type (lmodel.c, lprofile.c, llog.c, ...); no binding reaches into
+ * another's layout. A check raises "bad argument #idx (prs.X expected)". */
+const prs_model *prs_lua_checkmodel(lua_State *L, int idx); /* prs.model */
+const prs_model *prs_lua_testmodel(lua_State *L, int idx);  /* or NULL */
+/* A pose table {pz=, psi=, theta=} (px, py, phi accepted and ignored: they
+ * follow from the constraints); missing pz is the model's home height,
+ * missing angles are 0; unknown keys and non-finite values are errors naming
+ * fn. pushpose pushes the full pose with the metatable that prints it. */
+void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn);
+void prs_lua_pushpose(lua_State *L, const prs_pose *q);
+struct prs_profile;
+struct prs_profile *prs_lua_checkprofile(lua_State *L, int idx); /* prs.profile */
+struct prs_log;
+struct prs_log *prs_lua_checklog(lua_State *L, int idx); /* prs.log */
+struct prs_log *prs_lua_testlog(lua_State *L, int idx);  /* or NULL */
+/* Pushes a prs.log that takes ownership of owned (freed by __gc, also when
+ * this call raises). Returns owned. */
+struct prs_log *prs_lua_pushlog(lua_State *L, struct prs_log *owned);
+
+/* ---- options: one reader ---------------------------------------------
+ * Options arrive as a table whose keys are the names of C name tables
+ * (prs_param_info, declared beside the struct they fill: prs_params,
+ * prs_402_homing, prs_dsim_config, prs_rig_cfg, ...). prs_lua_readopts reads
+ * the table at idx into every set: a key of sets[k].table goes into
+ * sets[k].base, checked by type and range (prs_param_set); a key listed in
+ * extra is left for the caller (tables, strings); any other key is an error
+ * "fn: unknown option 'x' (known: ...)". what (may be NULL) names a nested
+ * table in messages ("actuator", "limits", "sim"). A nil/absent idx reads
+ * nothing. */
+typedef struct {
+  const prs_param_info *table;
+  void *base;
+} prs_lua_optset;
+void prs_lua_readopts(lua_State *L, int idx, const char *fn, const char *what, const prs_lua_optset *sets, int nsets,
+                      const char *const *extra);
+/* The fields of base as a Lua table {name = value}. */
+void prs_lua_pushparams(lua_State *L, const prs_param_info *table, const void *base);
 /* luaL_error with the full printf format (lua_pushfstring knows no %04X). */
 int prs_lua_errorf(lua_State *L, const char *fmt, ...)
 #if defined(__GNUC__)
     __attribute__((format(printf, 2, 3)))
 #endif
     ;
-/* A prs_error from the C layers as a Lua error "fn: message". */
+/* ---- errors ------------------------------------------------------------
+ * A prs_error from the C layers as a Lua error "fn: message" (fn is the Lua
+ * name, added once: C messages do not name their function). prs_lua_fail
+ * returns nil, "fn: message", code (prs_status_name: "timeout", "abort",
+ * ...) for operations that can fail for a reason; returns 3. */
 int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e);
+int prs_lua_fail(lua_State *L, const char *fn, const prs_error *e);
+/* Special cases of prs_lua_readopts: only the keys in allowed; one table. */
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,

@@ -120,8 +120,11 @@ void prs_rig_cfg_default(prs_rig_cfg *c) {
 
 double prs_rig_iR(const prs_rig_cfg *c) { return 2 * M_PI * c->gear / c->pitch; }
 
+/* A CAN error with the rig's context in front, keeping its code. */
 static prs_status fail_can(prs_error *err, const char *what, const prs_can_err *ce) {
-  return prs_fail(err, PRS_EINVAL, "%s: %s", what, ce->msg);
+  if (!err) return ce->code ? ce->code : PRS_EINVAL;
+  *err = *ce;
+  return prs_error_wrap(err, "%s: ", what);
 }
 
 /* ---- bus load ---------------------------------------------------------- */
@@ -808,19 +811,23 @@ prs_status prs_rig_disable(prs_rig *r, prs_error *err) {
   rt_join(r);
   prs_can_err ce;
   int bad = 0;
-  char msg[300] = "";
+  prs_error first = {0};
   for (int ax = 0; ax < 3; ax++) {
     prs_402_state s = PRS_402_UNKNOWN;
     if (prs_402_read_state(&r->drv[ax], &s, &ce) == 0 && s == PRS_402_OPERATION_ENABLED)
       prs_402_write_cw(&r->drv[ax], PRS_402_CW_QUICK_STOP, &ce);
     if (s != PRS_402_FAULT && prs_402_to(&r->drv[ax], PRS_402_SWITCH_ON_DISABLED, &ce) && !bad) {
       bad = 1;
-      snprintf(msg, sizeof msg, "axis %d: %s", ax + 1, ce.msg);
+      first = ce;
+      prs_error_wrap(&first, "axis %d: ", ax + 1);
     }
     prs_co_heartbeat_watch(r->co, (uint8_t)r->cfg.nodes[ax], 0, &ce);
   }
   r->enabled = 0;
-  if (bad) return prs_fail(err, PRS_EINVAL, "rig disable: %s", msg);
+  if (bad) {
+    if (err) *err = first;
+    return first.code;
+  }
   return PRS_OK;
 }
 

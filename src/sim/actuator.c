@@ -56,7 +56,7 @@
 #define PI_ 3.14159265358979323846
 #define KBELT_ASSUMED 2e5
 
-#define P(field, unit, doc) {#field, offsetof(prs_actuator_params, field), unit, doc}
+#define P(field, u_, d_) {.name = #field, .offset = offsetof(prs_actuator_params, field), .unit = u_, .doc = d_}
 const prs_param_info prs_actuator_param_table[] = {
     P(J1, "kg m^2", "motor + gearbox inertia, motor side (Table 1)"),
     P(J2, "kg m^2", "transmission inertia, motor side (Table 1)"),
@@ -65,7 +65,7 @@ const prs_param_info prs_actuator_param_table[] = {
     P(kt, "N m/rad",
       "transmission stiffness, motor side. ASSUMED (not in Table 1): belt 2e5 N/m reflected, 2e5/iR^2 = 0.1267"),
     P(iR, "rad/m", "motor angle per slider metre: 2 pi 14 / 0.07 (GP-32 14:1, 70 mm/rev belt)"),
-    {NULL, 0, NULL, NULL}};
+    {.name = NULL}};
 #undef P
 
 void prs_actuator_params_default(prs_actuator_params *p) {

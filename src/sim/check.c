@@ -17,7 +17,7 @@
 
 #define DEG (3.14159265358979323846 / 180.0)
 
-#define P(field, unit, doc) {#field, offsetof(prs_limits, field), unit, doc}
+#define P(field, u_, d_) {.name = #field, .offset = offsetof(prs_limits, field), .unit = u_, .doc = d_}
 const prs_param_info prs_limits_table[] = {
     P(s_min, "m", "actuator stroke, lower end (default -5 mm, assumed)"),
     P(s_max, "m", "actuator stroke, upper end (default +5 mm, assumed)"),
@@ -27,7 +27,7 @@ const prs_param_info prs_limits_table[] = {
     P(v_max, "m/s", "slider speed (default 0.5 m/s: ~7000 rpm at the motor)"),
     P(a_max, "m/s^2", "slider acceleration (default 20 m/s^2)"),
     P(cond_max, "-", "condition number of J_plat, angular rows scaled by b (default 50; 1.41 at home)"),
-    {NULL, 0, NULL, NULL}};
+    {.name = NULL}};
 #undef P
 
 const char *const prs_limit_names[PRS_LIM_NKINDS] = {"reach",    "stroke",   "revolute", "spherical_bending",
@@ -234,7 +234,7 @@ int prs_check_profile(const prs_model *m, const prs_limits *l, const prs_profile
     sink sk = {tmp, 16, 0};
     if (prs_profile_eval(p, t, q, &e)) {
       prs_violation v = {PRS_LIM_PROFILE, 0, t, NAN, t, NAN, ""};
-      snprintf(v.msg, sizeof v.msg, "%s", e.msg);
+      snprintf(v.msg, sizeof v.msg, "%.*s", (int)sizeof v.msg - 1, e.msg);
       merge(agg, &v, t);
       break;
     }

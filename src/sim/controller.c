@@ -18,7 +18,7 @@
 #include <stddef.h>
 #include <string.h>
 
-#define P(field, unit, doc) {#field, offsetof(prs_controller_params, field), unit, doc}
+#define P(field, u_, d_) {.name = #field, .offset = offsetof(prs_controller_params, field), .unit = u_, .doc = d_}
 const prs_param_info prs_controller_param_table[] = {
     P(kV, "1/s", "position loop gain (Table 1: 65)"),
     P(kP, "A s/rad", "velocity loop proportional gain (Table 1: 1)"),
@@ -29,7 +29,7 @@ const prs_param_info prs_controller_param_table[] = {
     P(T_vel, "s", "velocity loop period (default 0.5 ms; 0 = every simulation step)"),
     P(kff, "-", "velocity feed-forward fraction 0..1 (default 0)"),
     P(w_max, "rad/s", "velocity command limit (0 = none)"),
-    {NULL, 0, NULL, NULL}};
+    {.name = NULL}};
 #undef P
 
 void prs_controller_params_default(prs_controller_params *c) {

@@ -418,16 +418,16 @@ static void test_server_aborts_and_nmt(void) {
   };
   for (size_t i = 0; i < sizeof w / sizeof w[0]; i++) {
     int rc = prs_co_sdo_write_uint(x.m, 1, w[i].ix, w[i].sub, w[i].size, w[i].val, &e);
-    CHECK(rc == PRS_CAN_EABORT && e.abort == w[i].abort, "0x%04X:%02X: abort %08X, want %08X (%s)", w[i].ix, w[i].sub, e.abort, w[i].abort, e.msg);
+    CHECK(rc == PRS_CAN_EABORT && e.detail == w[i].abort, "0x%04X:%02X: abort %08X, want %08X (%s)", w[i].ix, w[i].sub, e.detail, w[i].abort, e.msg);
   }
   /* mapping something unmappable, and too much */
   prs_pdo_map bad = {0x181, 1, 0, 1, {{0x1000, 0, 32, 0}}};
-  CHECK(prs_co_pdo_configure(x.m, 1, 1, 1, &bad, &e) == PRS_CAN_EABORT && e.abort == 0x06040041u, "%s", e.msg);
+  CHECK(prs_co_pdo_configure(x.m, 1, 1, 1, &bad, &e) == PRS_CAN_EABORT && e.detail == 0x06040041u, "%s", e.msg);
   prs_co_sdo_write_uint(x.m, 1, 0x1A00, 0, 1, 0, &e);
   prs_co_sdo_write_uint(x.m, 1, 0x1A00, 1, 4, 0x60640020u, &e);
   prs_co_sdo_write_uint(x.m, 1, 0x1A00, 2, 4, 0x606C0020u, &e);
   prs_co_sdo_write_uint(x.m, 1, 0x1A00, 3, 4, 0x60410010u, &e);
-  CHECK(prs_co_sdo_write_uint(x.m, 1, 0x1A00, 0, 1, 3, &e) == PRS_CAN_EABORT && e.abort == 0x06040042u, "80 bits: %s", e.msg);
+  CHECK(prs_co_sdo_write_uint(x.m, 1, 0x1A00, 0, 1, 3, &e) == PRS_CAN_EABORT && e.detail == 0x06040042u, "80 bits: %s", e.msg);
   /* NMT stop: no SDO; start: SDO again; reset: boot-up and defaults back */
   prs_co_nmt(x.m, 1, PRS_NMT_STOP, &e);
   CHECK(prs_co_sdo_read_uint(x.m, 1, 0x1000, 0, 4, &v, &e) == PRS_CAN_ETIMEOUT, "stopped node answered");

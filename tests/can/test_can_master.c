@@ -164,7 +164,7 @@ static void test_sdo_parallel_and_abort(void) {
   uint32_t v;
   CHECK(prs_co_sdo_read_uint(r.m, 2, 0x1000, 0, 4, &v, &e) == 0 && v == 0x00020192, "%s", e.msg);
   CHECK(prs_co_sdo_read_uint(r.m, 2, 0x1000, 0, 2, &v, &e) == PRS_CAN_EPROTO && strstr(e.msg, "expected 2"), "%s", e.msg);
-  CHECK(prs_co_sdo_read_uint(r.m, 2, 0x1234, 0, 4, &v, &e) == PRS_CAN_EABORT && e.abort == 0x06020000u &&
+  CHECK(prs_co_sdo_read_uint(r.m, 2, 0x1234, 0, 4, &v, &e) == PRS_CAN_EABORT && e.detail == 0x06020000u &&
             strstr(e.msg, "object does not exist"), "%s", e.msg);
   CHECK(prs_co_sdo_read_uint(r.m, 0, 0x1000, 0, 4, &v, &e) == PRS_CAN_EINVAL && strstr(e.msg, "1..127"), "%s", e.msg);
   teardown(&r);
@@ -196,7 +196,7 @@ static void test_remap_sequence(void) {
   /* an abort at an entry names the step and the abort */
   r.p.abort_index = 0x1A00, r.p.abort_sub = 2, r.p.abort_code = 0x06040041u;
   int rc = prs_co_pdo_configure(r.m, 1, 1, 1, &map, &e);
-  CHECK(rc == PRS_CAN_EABORT && e.abort == 0x06040041u, "rc %d abort %08X", rc, e.abort);
+  CHECK(rc == PRS_CAN_EABORT && e.detail == 0x06040041u, "rc %d abort %08X", rc, e.detail);
   CHECK(strstr(e.msg, "TPDO1 remap") && strstr(e.msg, "mapping entry 2 = 0x60640020") && strstr(e.msg, "cannot be mapped"), "%s", e.msg);
   /* disabling: COB-ID invalid and count 0 only */
   r.p.abort_code = 0;

@@ -75,7 +75,7 @@ static void test_client_expedited_download(void) {
   prs_sdo_download_begin(&x, 1, 0x1000, 0, d[3], 4, &req, NULL);
   prs_can_frame ab = fr(0x581, "80 00 10 00 02 00 01 06");
   CHECK(prs_sdo_client_rx(&x, &ab, &out) == 0 && x.state == PRS_SDO_FAILED, "abort");
-  CHECK(x.err.code == PRS_CAN_EABORT && x.err.abort == 0x06010002u, "abort code %08X", x.err.abort);
+  CHECK(x.err.code == PRS_CAN_EABORT && x.err.detail == 0x06010002u, "abort code %08X", x.err.detail);
   CHECK(strstr(x.err.msg, "node 1") && strstr(x.err.msg, "0x1000:00") && strstr(x.err.msg, "0x06010002") &&
             strstr(x.err.msg, "read-only"), "%s", x.err.msg);
 }
