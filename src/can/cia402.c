@@ -10,6 +10,7 @@
 
 #include <math.h>
 #include <stdio.h>
+#include <stddef.h>
 #include <string.h>
 
 static const char *const names[] = {"not_ready",         "switch_on_disabled", "ready_to_switch_on", "switched_on",
@@ -319,6 +320,28 @@ int prs_402_set_mode(prs_402_drive *d, int mode, prs_can_err *e) {
                           prs_402_mode_name(mode), mode, prs_402_mode_name(cur), cur, d->step_timeout * 1e3);
     if ((r = prs_co_sleep(d->m, d->poll, e))) return r;
   }
+}
+
+#define H(field, ty, lo_, hi_, u_, d_) \
+  {.name = #field, .offset = offsetof(prs_402_homing, field), .unit = u_, .doc = d_, .type = ty, .lo = lo_, .hi = hi_}
+const prs_param_info prs_402_homing_table[] = {
+    H(method, PRS_PT_INT, -128, 127, "", "0x6098 homing method (37: on the current position; -1..-4: EPOS4 current threshold)"),
+    H(speed_switch, PRS_PT_I32, 1, 2147483647.0, "velocity units", "0x6099:01 speed while searching the switch"),
+    H(speed_zero, PRS_PT_I32, 1, 2147483647.0, "velocity units", "0x6099:02 speed while searching the zero"),
+    H(acceleration, PRS_PT_U32, 0, 4294967295.0, "acceleration units", "0x609A homing acceleration (0 = leave the drive's)"),
+    H(offset, PRS_PT_I32, -2147483648.0, 2147483647.0, "increments", "0x607C home offset"),
+    {.name = "current_threshold", .offset = offsetof(prs_402_homing, current_threshold_ma), .unit = "mA",
+     .doc = "0x30B2 current threshold for methods -1..-4 (0 = leave)", .type = PRS_PT_U16, .lo = 0, .hi = 65535},
+    H(timeout, PRS_PT_DOUBLE, 0.01, 3600, "s", "time allowed for the whole homing"),
+    {.name = NULL}};
+#undef H
+
+void prs_402_homing_default(prs_402_homing *h) {
+  memset(h, 0, sizeof *h);
+  h->method = 37;
+  h->speed_switch = 2000;
+  h->speed_zero = 500;
+  h->timeout = 20;
 }
 
 int prs_402_home(prs_402_drive *d, const prs_402_homing *h, prs_can_err *e) {

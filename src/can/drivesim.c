@@ -26,6 +26,7 @@
 #include "prs_od.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -938,6 +939,22 @@ int prs_dsim_attach_vbus(prs_dsim *s, prs_can_err *e) {
 }
 
 /* ---- life cycle ----------------------------------------------------------- */
+#define D(field, ty, lo_, hi_, u_, d_) \
+  {.name = #field, .offset = offsetof(prs_dsim_config, field), .unit = u_, .doc = d_, .type = ty, .lo = lo_, .hi = hi_}
+const prs_param_info prs_dsim_param_table[] = {
+    D(h, PRS_PT_DOUBLE, 1e-6, 1e-3, "s", "plant integration step (T_vel must be a multiple)"),
+    D(counts_per_rev, PRS_PT_DOUBLE, 4, 1e9, "increments", "encoder increments per motor turn"),
+    D(rated_torque, PRS_PT_U32, 1, 1e9, "mN m", "0x6076 motor rated torque"),
+    D(rated_current, PRS_PT_U32, 1, 1e9, "mA", "0x6075 motor rated current"),
+    D(stroke, PRS_PT_DOUBLE, 1e-4, 0.05, "m", "hard stops at s_home -/+ stroke"),
+    D(heartbeat_ms, PRS_PT_U16, 0, 65535, "ms", "0x1017 producer heartbeat time at power-on"),
+    D(coulomb, PRS_PT_DOUBLE, 0, 10, "N m", "Coulomb friction at the motor"),
+    D(kt_neg, PRS_PT_DOUBLE, 0.01, 10, "-", "belt stiffness factor moving in -s"),
+    D(torque_noise, PRS_PT_DOUBLE, 0, 10, "N m", "reported torque noise (standard deviation)"),
+    D(quantise, PRS_PT_BOOL, 0, 1, "", "drive loops see the encoder in whole increments"),
+    {.name = NULL}};
+#undef D
+
 void prs_dsim_config_default(prs_dsim_config *c) {
   memset(c, 0, sizeof *c);
   c->nodes[0] = 1;

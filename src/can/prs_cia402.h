@@ -11,6 +11,7 @@
 #define PRS_CIA402_H
 
 #include "prs_canopen.h"
+#include "prs_names.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -106,6 +107,14 @@ typedef struct {
   uint16_t current_threshold_ma; /* 0x30B2 for methods -1..-4 (0 = leave) */
   double timeout;          /* s for the whole homing (default 20) */
 } prs_402_homing;
+
+/* The one set of homing names and defaults, for drive:home and rig:home
+ * alike: method 37 (home on the current position, CiA 402; the simulated
+ * drives and EPOS4 support it), speeds 2000/500 units, timeout 20 s. The
+ * table's ranges are the objects' types (0x6099 INT32 speeds > 0, 0x609A
+ * UINT32, 0x30B2 UINT16 mA). */
+extern const prs_param_info prs_402_homing_table[]; /* NULL-terminated */
+void prs_402_homing_default(prs_402_homing *h);
 
 /* Mode 6, parameters, operation enabled, controlword bit 4 rising; waits
  * for "homing attained + target reached" (0x1400 in mask 0x3400) or an

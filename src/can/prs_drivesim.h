@@ -51,6 +51,12 @@ typedef struct {
 } prs_dsim_config;
 
 void prs_dsim_config_default(prs_dsim_config *c);
+/* The drive simulator's options by name, with their ranges: h,
+ * counts_per_rev, rated_torque, rated_current, stroke, heartbeat_ms,
+ * coulomb, kt_neg, torque_noise, quantise. One table for every spelling
+ * (prs.drivesim.attach{...}, prs.rig.open{sim = {...}}, prsh-drivesim). The
+ * actuator and controller parts go through their own tables. */
+extern const prs_param_info prs_dsim_param_table[]; /* NULL-terminated */
 
 typedef struct prs_dsim prs_dsim;
 
