@@ -25,7 +25,8 @@
 extern "C" {
 #endif
 
-/* ---- COB-IDs and commands (CiA 301) ------------------------------------ */
+/* ---- COB-IDs and commands (CiA 301) ------------------------------------
+ * The predefined connection set, named once. Node ids are 1..127. */
 #define PRS_CO_NMT 0x000u
 #define PRS_CO_SYNC 0x080u
 #define PRS_CO_EMCY 0x080u /* + node */
@@ -34,6 +35,17 @@ extern "C" {
 #define PRS_CO_SDO_TX 0x580u /* server -> client, + node */
 #define PRS_CO_SDO_RX 0x600u /* client -> server, + node */
 #define PRS_CO_HEARTBEAT 0x700u
+static inline uint32_t prs_cob_emcy(unsigned node) { return PRS_CO_EMCY + node; }
+static inline uint32_t prs_cob_tpdo(int n, unsigned node) { return PRS_CO_TPDO(n) + node; }
+static inline uint32_t prs_cob_rpdo(int n, unsigned node) { return PRS_CO_RPDO(n) + node; }
+static inline uint32_t prs_cob_sdo_tx(unsigned node) { return PRS_CO_SDO_TX + node; }
+static inline uint32_t prs_cob_sdo_rx(unsigned node) { return PRS_CO_SDO_RX + node; }
+static inline uint32_t prs_cob_heartbeat(unsigned node) { return PRS_CO_HEARTBEAT + node; }
+/* The function code and node of an 11-bit COB-ID (0x7F & cob is the node
+ * for every node-addressed service). */
+static inline unsigned prs_cob_node(uint32_t cob) { return cob & 0x7Fu; }
+static inline uint32_t prs_cob_function(uint32_t cob) { return cob & 0x780u; }
+#define PRS_CO_COB_INVALID 0x80000000u /* bit 31 of a PDO's COB-ID entry: PDO not valid */
 
 enum { PRS_NMT_START = 0x01, PRS_NMT_STOP = 0x02, PRS_NMT_PREOP = 0x80, PRS_NMT_RESET = 0x81, PRS_NMT_RESET_COMM = 0x82 };
 /* heartbeat states */
@@ -44,6 +56,41 @@ const char *prs_nmt_state_name(int state);
 int prs_nmt_command_parse(const char *name);
 
 /* ---- SDO --------------------------------------------------------------- */
+/* SDO abort codes (CiA 301 table 22), named once; prs_sdo_abort_text has
+ * their words. */
+enum {
+  PRS_SDO_AB_TOGGLE = 0x05030000u,        /* toggle bit not alternated */
+  PRS_SDO_AB_TIMEOUT = 0x05040000u,       /* SDO protocol timed out */
+  PRS_SDO_AB_CS = 0x05040001u,            /* command specifier not valid or unknown */
+  PRS_SDO_AB_BLKSIZE = 0x05040002u,       /* invalid block size */
+  PRS_SDO_AB_SEQNO = 0x05040003u,         /* invalid sequence number */
+  PRS_SDO_AB_CRC = 0x05040004u,           /* CRC error */
+  PRS_SDO_AB_NOMEM = 0x05040005u,         /* out of memory */
+  PRS_SDO_AB_ACCESS = 0x06010000u,        /* unsupported access to an object */
+  PRS_SDO_AB_WRITE_ONLY = 0x06010001u,    /* attempt to read a write-only object */
+  PRS_SDO_AB_READ_ONLY = 0x06010002u,     /* attempt to write a read-only object */
+  PRS_SDO_AB_NO_OBJECT = 0x06020000u,     /* object does not exist */
+  PRS_SDO_AB_NO_MAP = 0x06040041u,        /* object cannot be mapped to the PDO */
+  PRS_SDO_AB_MAP_LEN = 0x06040042u,       /* mapped objects would exceed the PDO length */
+  PRS_SDO_AB_PARAM_INCOMPAT = 0x06040043u,/* general parameter incompatibility */
+  PRS_SDO_AB_DEV_INCOMPAT = 0x06040047u,  /* general internal incompatibility in the device */
+  PRS_SDO_AB_HW = 0x06060000u,            /* access failed due to a hardware error */
+  PRS_SDO_AB_TYPE_LEN = 0x06070010u,      /* data type / length does not match */
+  PRS_SDO_AB_TYPE_HIGH = 0x06070012u,     /* length of service parameter too high */
+  PRS_SDO_AB_TYPE_LOW = 0x06070013u,      /* length of service parameter too low */
+  PRS_SDO_AB_NO_SUB = 0x06090011u,        /* sub-index does not exist */
+  PRS_SDO_AB_VALUE = 0x06090030u,         /* invalid value for parameter */
+  PRS_SDO_AB_VALUE_HIGH = 0x06090031u,    /* value written too high */
+  PRS_SDO_AB_VALUE_LOW = 0x06090032u,     /* value written too low */
+  PRS_SDO_AB_MAX_LT_MIN = 0x06090036u,    /* maximum value is less than minimum value */
+  PRS_SDO_AB_NO_RESOURCE = 0x060A0023u,   /* resource not available: SDO connection */
+  PRS_SDO_AB_GENERAL = 0x08000000u,       /* general error */
+  PRS_SDO_AB_STORE = 0x08000020u,         /* data cannot be transferred or stored */
+  PRS_SDO_AB_LOCAL = 0x08000021u,         /* ... because of local control */
+  PRS_SDO_AB_STATE = 0x08000022u,         /* ... because of the present device state */
+  PRS_SDO_AB_NO_OD = 0x08000023u,         /* object dictionary generation fails */
+  PRS_SDO_AB_NO_DATA = 0x08000024u        /* no data available */
+};
 /* Abort code -> text from CiA 301 ("object does not exist in the object
  * dictionary"); "unknown abort code" for anything else. */
 const char *prs_sdo_abort_text(uint32_t code);
