@@ -100,6 +100,31 @@ int prs_lsq_describe_null(const prs_lsq_problem *p, const prs_lsq_result *res, c
  * (min(m, n) values). For observability indices. */
 prs_status prs_lsq_svd(const double *A, int m, int n, double *sv, prs_error *err);
 
+/* ---- experiment design -------------------------------------------------
+ * Choose nsel of ncand candidate configurations so that the stacked scaled
+ * Jacobian of the chosen ones is as informative as possible. The index is
+ * D-optimality on the identifiable subspace: the geometric mean of the
+ * singular values of the stacked Jacobian projected on V_r (the directions
+ * the whole candidate set can identify; directions no candidate sees are
+ * unidentifiable by construction and left out, else every determinant is
+ * 0). Greedy selection, then exchange passes (Fedorov) while any swap
+ * improves log det. blocks: ncand blocks of rows x npar (row-major, scaled
+ * units). sel gets nsel distinct candidate indices; *index the index reached
+ * (its geometric mean of singular values), *smin the smallest. */
+typedef struct {
+  double rank_tol;  /* as prs_lsq_opts (default 1e-7) */
+  int max_passes;   /* exchange passes (default 4) */
+  int (*cancel)(void *ud);
+  void *cancel_ud;
+} prs_design_opts;
+void prs_design_opts_default(prs_design_opts *o);
+prs_status prs_design_select(const double *blocks, int ncand, int rows, int npar, int nsel, const prs_design_opts *o,
+                             int *sel, double *index, double *smin, int *rank, prs_error *err);
+/* The index of a given selection (same definition), for comparisons with
+ * random selections. */
+prs_status prs_design_index(const double *blocks, int ncand, int rows, int npar, const int *sel, int nsel,
+                            double rank_tol, double *index, double *smin, int *rank, prs_error *err);
+
 #ifdef __cplusplus
 }
 #endif

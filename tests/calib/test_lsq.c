@@ -159,7 +159,45 @@ static void test_errors(void) {
   prs_lsq_result_free(&r);
 }
 
+/* D-optimal design for y = t0 + t1 x + t2 x^2 (+ a copy of t1: a null
+ * direction no candidate can see) on x in [-1, 1]: the known optimum of 3
+ * points is {-1, 0, 1}; 6 points are 2 x {-1, 0, 1}. */
+static void test_design_quadratic(void) {
+  enum { NC = 41, NP = 4 };
+  double B[NC * NP];
+  for (int c = 0; c < NC; c++) {
+    double x = -1 + 2.0 * c / (NC - 1);
+    B[c * NP + 0] = 1, B[c * NP + 1] = x, B[c * NP + 2] = x * x, B[c * NP + 3] = x;
+  }
+  int sel[6], rank = 0;
+  double idx, smin;
+  prs_error e;
+  CHECK(prs_design_select(B, NC, 1, NP, 3, NULL, sel, &idx, &smin, &rank, &e) == PRS_OK, "%s", e.msg);
+  CHECK(rank == 3, "rank %d (the copied column is one null direction)", rank);
+  int got[3] = {0, 0, 0};
+  for (int q = 0; q < 3; q++) {
+    if (sel[q] == 0) got[0] = 1;
+    if (sel[q] == NC / 2) got[1] = 1;
+    if (sel[q] == NC - 1) got[2] = 1;
+  }
+  CHECK(got[0] && got[1] && got[2], "picked %d %d %d, want 0 %d %d", sel[0], sel[1], sel[2], NC / 2, NC - 1);
+  /* the design beats random selections of the same size */
+  int worse = 0;
+  for (int k = 0; k < 50; k++) {
+    int rs[3];
+    rs[0] = (int)(urand() * NC), rs[1] = (rs[0] + 1 + (int)(urand() * (NC - 1))) % NC;
+    do rs[2] = (int)(urand() * NC);
+    while (rs[2] == rs[0] || rs[2] == rs[1]);
+    double ri, rsm;
+    CHECK(prs_design_index(B, NC, 1, NP, rs, 3, 1e-7, &ri, &rsm, NULL, &e) == PRS_OK, "%s", e.msg);
+    worse += ri <= idx * (1 + 1e-12);
+  }
+  CHECK(worse == 50, "the design's index %.4g beats %d of 50 random selections", idx, worse);
+  CHECK(prs_design_select(B, NC, 1, NP, NC + 1, NULL, sel, &idx, &smin, &rank, &e) == PRS_EINVAL, "too many picks refused");
+}
+
 int main(void) {
+  RUN(test_design_quadratic);
   RUN(test_fd_jacobian_matches_analytic);
   RUN(test_honest_sigmas_analytic);
   RUN(test_honest_sigmas_fd);
