@@ -248,6 +248,33 @@ static int runscript(lua_State *L, char **argv, int script) {
   return prsh_report(L, st, 0);
 }
 
+/* os.exit closes the Lua state by default in prsh (Lua's default is not
+ * to), so open rigs are stopped, disabled and their logs written by their
+ * __gc, and the interrupt registry's handlers run first with the reason
+ * "os.exit": a script that exits mid-experiment stops the machine. */
+static int l_exit(lua_State *L) {
+  int close = lua_isnoneornil(L, 2) ? 1 : lua_toboolean(L, 2);
+  prs_interrupt_terminate(PRS_INTERRUPT_EXIT);
+  prs_interrupt_settle();
+  lua_settop(L, 1);
+  lua_pushboolean(L, close);
+  lua_pushvalue(L, lua_upvalueindex(1));
+  lua_insert(L, 1);
+  lua_call(L, 2, 0);
+  return 0;
+}
+
+static void wrap_exit(lua_State *L) {
+  if (lua_getglobal(L, "os") != LUA_TTABLE) {
+    lua_pop(L, 1);
+    return;
+  }
+  lua_getfield(L, -1, "exit");
+  lua_pushcclosure(L, l_exit, 1);
+  lua_setfield(L, -2, "exit");
+  lua_pop(L, 1);
+}
+
 /* help(...) forwards to prs.help (lua/prs/help.lua), loaded on first use */
 static int l_help(lua_State *L) {
   int n = lua_gettop(L);
@@ -303,6 +330,7 @@ static int pmain(lua_State *L) {
     lua_setfield(L, LUA_REGISTRYINDEX, "LUA_NOENV");
   }
   luaL_openlibs(L);
+  wrap_exit(L);
   argtable(L, argv, argc, script);
   lua_gc(L, LUA_GCRESTART);
   lua_gc(L, LUA_GCGEN, 0, 0);
@@ -328,6 +356,7 @@ static int pmain(lua_State *L) {
   if (!noenv && !startup(L) && !interactive) return lua_pushinteger(L, PRSH_EXIT_ERROR), 1;
   if (!runargs(L, argv, script)) return lua_pushinteger(L, PRSH_EXIT_ERROR), 1;
   if (script < argc && runscript(L, argv, script) != LUA_OK) return lua_pushinteger(L, PRSH_EXIT_ERROR), 1;
+  if (prsh_terminating()) return lua_pushinteger(L, PRSH_EXIT_ERROR), 1;
   if (flags & HAS_I) {
     if (isatty(0)) prsh_print_version();
     prsh_repl(L);

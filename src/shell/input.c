@@ -126,6 +126,10 @@ static int read_plain(char **out) {
     }
     if (errno == EINTR) {
       clearerr(stdin);
+      if (prsh_terminating()) {
+        free(buf);
+        return PRSH_IN_EOF;
+      }
       if (prsh_sigint_take()) {
         free(buf);
         return PRSH_IN_INTR;
@@ -149,6 +153,12 @@ int prsh_input_read(const char *prompt, char **out) {
     struct pollfd p[2] = {{STDIN_FILENO, POLLIN, 0}, {prsh_sigint_fd(), POLLIN, 0}};
     int r = poll(p, p[1].fd >= 0 ? 2 : 1, -1);
     int hit = prsh_sigint_take();
+    if (prsh_terminating()) {
+      rl_free_line_state();
+      rl_callback_sigcleanup();
+      rl_callback_handler_remove();
+      return PRSH_IN_EOF;
+    }
     if (prsh_sigcont_take() && !hit) { /* back from Ctrl-Z: readline's terminal mode again */
       rl_deprep_terminal();
       rl_prep_terminal(1);

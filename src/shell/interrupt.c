@@ -6,6 +6,7 @@
  * the slot only freed after it is unpublished). */
 #include "prs_interrupt.h"
 
+#include <signal.h>
 #include <stdatomic.h>
 #include <stddef.h>
 
@@ -19,6 +20,7 @@ static struct {
 } slots[PRS_INTERRUPT_MAX];
 
 static atomic_ulong fired;
+static atomic_int reason; /* first termination's cause; 0 none */
 static unsigned long settled;
 
 int prs_interrupt_add(const prs_interrupt_handler *h) {
@@ -62,4 +64,23 @@ int prs_interrupt_settle(void) {
     if (f) f(atomic_load(&slots[i].ctx));
   }
   return 1;
+}
+
+void prs_interrupt_terminate(int why) {
+  int expect = 0;
+  atomic_compare_exchange_strong(&reason, &expect, why); /* the first cause is the one reported */
+  prs_interrupt_fire();
+}
+
+int prs_interrupt_reason(void) { return atomic_load(&reason); }
+
+const char *prs_interrupt_reason_name(int why) {
+  switch (why) {
+  case 0: return "Ctrl-C";
+  case SIGHUP: return "SIGHUP";
+  case SIGQUIT: return "SIGQUIT";
+  case SIGTERM: return "SIGTERM";
+  case PRS_INTERRUPT_EXIT: return "os.exit";
+  default: return "a signal";
+  }
 }

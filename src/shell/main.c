@@ -4,6 +4,7 @@
  * (see prsh.h), so that tests can run the same code in-process. The state is
  * closed on every normal exit, which runs the __gc/__close of open rigs and
  * logs (a drive left enabled by a script is the binding's to disable). */
+#include "prs_interrupt.h"
 #include "prsh.h"
 
 #include <lauxlib.h>
@@ -24,6 +25,10 @@ int main(int argc, char **argv) {
     return PRSH_EXIT_ERROR;
   }
   int rc = prsh_main(L, argc, argv);
-  lua_close(L);
+  lua_close(L); /* __gc of open rigs: drives disabled, logs written */
+  if (prsh_terminating()) {
+    fprintf(stderr, "prsh: terminated by %s\n", prs_interrupt_reason_name(prsh_terminating()));
+    prsh_terminate_exit();
+  }
   return rc;
 }

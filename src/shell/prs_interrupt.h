@@ -47,4 +47,19 @@ unsigned long prs_interrupt_count(void);
  * on_return once and returns 1; otherwise returns 0. */
 int prs_interrupt_settle(void);
 
+/* Termination. SIGTERM (kill, systemd), SIGHUP (a closed terminal, a dropped
+ * ssh session) and SIGQUIT end prsh, but never silently: the shell's handler
+ * calls prs_interrupt_terminate(sig), which records why and fires the
+ * registry exactly as Ctrl-C does (every on_signal at once: the quick
+ * stop); Lua is then unwound in a way pcall cannot swallow, every on_return
+ * runs (disable, write the log), the Lua state is closed (__gc of open
+ * rigs) and prsh exits by the same signal. prs_interrupt_reason() tells an
+ * on_return why it runs: 0 for Ctrl-C, else the signal number, or
+ * PRS_INTERRUPT_EXIT for os.exit. Async-signal-safe. */
+#define PRS_INTERRUPT_EXIT 256
+void prs_interrupt_terminate(int why);
+int prs_interrupt_reason(void);
+/* "SIGTERM", "SIGHUP", "SIGQUIT", "os.exit", "Ctrl-C" (static strings). */
+const char *prs_interrupt_reason_name(int why);
+
 #endif

@@ -49,6 +49,12 @@ void prsh_sigint_arm(int running);      /* 1 while Lua code runs */
 int prsh_sigint_fd(void);               /* readable after a Ctrl-C at the prompt */
 int prsh_sigint_take(void);             /* 1 if a prompt-time Ctrl-C was pending; clears it */
 int prsh_sigint_stopped(void);
+/* The terminating signal (SIGTERM, SIGHUP, SIGQUIT) once one came, else 0;
+ * the runner and the prompt stop at once when it is set. */
+int prsh_terminating(void);
+/* After the Lua state is closed: exit by the terminating signal (so the
+ * parent sees it), if there was one. */
+void prsh_terminate_exit(void);
 int prsh_sigcont_take(void);            /* 1 if the process was continued (fg) since the last call */          /* 1 if Ctrl-C stopped code since the last call */
 
 /* paths.c: puts prsh's lua/ first on package.path; returns the directory

@@ -170,6 +170,7 @@ void prsh_repl(lua_State *L) {
       prsh_report(L, status, 1);
     }
     lua_settop(L, top);
+    if (prsh_terminating()) break; /* SIGTERM/SIGHUP/SIGQUIT: the chunk unwound, the state closes next */
   }
   prsh_input_close();
   if (isatty(0)) fputc('\n', stdout);

@@ -15,6 +15,7 @@
 #include <fcntl.h>
 #include <lauxlib.h>
 #include <signal.h>
+#include <stdio.h>
 #include <string.h>
 #include <unistd.h>
 
@@ -22,8 +23,15 @@ static lua_State *volatile g_L;
 static volatile sig_atomic_t g_running, g_pending, g_prompt_hit, g_stopped, g_cont;
 static int g_pipe[2] = {-1, -1};
 
+static volatile sig_atomic_t g_term; /* the terminating signal, 0 while none */
+
 static void stop_hook(lua_State *L, lua_Debug *ar) {
   (void)ar;
+  if (g_term) {
+    /* termination: the hook stays armed, so a pcall that catches this error
+     * is stopped again at its next instruction; only C unwinds it */
+    luaL_error(L, "terminated by %s", prs_interrupt_reason_name(g_term));
+  }
   lua_sethook(L, NULL, 0, 0);
   g_pending = 0;
   g_stopped = 1;
@@ -52,6 +60,46 @@ static void on_sigint(int sig) {
     }
   }
   errno = saved;
+}
+
+/* SIGTERM, SIGHUP, SIGQUIT: stop the machine at once (the registry's
+ * on_signal), then unwind Lua for good; the runner sees prsh_terminating()
+ * and exits after the cleanup. A second such signal, or a cleanup that takes
+ * longer than PRSH_TERM_GRACE seconds, ends the process by the signal's
+ * default action: there must always be a way out. */
+#define PRSH_TERM_GRACE 10
+static void on_sigterm(int sig) {
+  int saved = errno;
+  if (g_term) {
+    signal(sig, SIG_DFL);
+    raise(sig);
+  }
+  g_term = sig;
+  prs_interrupt_terminate(sig);
+  signal(SIGALRM, SIG_DFL);
+  alarm(PRSH_TERM_GRACE);
+  if (g_running && g_L) lua_sethook(g_L, stop_hook, LUA_MASKCALL | LUA_MASKRET | LUA_MASKCOUNT, 1);
+  g_prompt_hit = 1;
+  if (g_pipe[1] >= 0) {
+    ssize_t r = write(g_pipe[1], "", 1);
+    (void)r;
+  }
+  errno = saved;
+}
+
+int prsh_terminating(void) { return g_term; }
+
+void prsh_terminate_exit(void) {
+  int sig = g_term;
+  if (!sig) return;
+  fflush(stdout);
+  signal(sig, SIG_DFL);
+  sigset_t m;
+  sigemptyset(&m);
+  sigaddset(&m, sig);
+  sigprocmask(SIG_UNBLOCK, &m, NULL);
+  raise(sig);
+  _exit(128 + sig);
 }
 
 /* fg after Ctrl-Z: the job control shell has put the terminal back in its
@@ -89,10 +137,15 @@ void prsh_sigint_install(lua_State *L) {
   sigaction(SIGINT, &sa, NULL);
   sa.sa_handler = on_sigcont;
   sigaction(SIGCONT, &sa, NULL);
+  sa.sa_handler = on_sigterm;
+  sigaction(SIGTERM, &sa, NULL);
+  sigaction(SIGHUP, &sa, NULL);
+  sigaction(SIGQUIT, &sa, NULL);
 }
 
 void prsh_sigint_arm(int running) {
-  if (!running && g_L) lua_sethook(g_L, NULL, 0, 0); /* a press that came as the chunk ended */
+  if (!running && g_L) lua_sethook(g_L, NULL, 0, 0); /* a press that came as the chunk ended; termination re-arms at the next chunk */
+  if (running && g_term && g_L) lua_sethook(g_L, stop_hook, LUA_MASKCALL | LUA_MASKRET | LUA_MASKCOUNT, 1);
   g_pending = 0;
   g_running = running;
   /* Ctrl-C between Enter and here was meant for this chunk: stop it at once */

@@ -15,6 +15,9 @@ target_link_libraries(shell_test_interrupt PRIVATE prsh_shell Threads::Threads)
 add_test(NAME shell_interrupt COMMAND shell_test_interrupt)
 set_tests_properties(shell_interrupt PROPERTIES TIMEOUT 60)
 
+add_test(NAME shell_terminate COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/terminate.sh $<TARGET_FILE:prsh>)
+set_tests_properties(shell_terminate PROPERTIES TIMEOUT 60)
+
 add_test(NAME shell_install COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(shell_install PROPERTIES TIMEOUT 60)
 

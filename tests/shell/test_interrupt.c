@@ -10,6 +10,7 @@
 #include <lauxlib.h>
 #include <pthread.h>
 #include <signal.h>
+#include <string.h>
 #include <stdatomic.h>
 #include <time.h>
 #include <unistd.h>
@@ -131,9 +132,30 @@ static void test_blocked_in_c(void) {
   prs_interrupt_remove(id);
 }
 
+/* termination fires the same registry (the quick stop) and records the
+ * first cause only */
+static int term_sig, term_ret;
+static void term_on_signal(void *ctx) { (void)ctx; term_sig++; }
+static void term_on_return(void *ctx) { (void)ctx; term_ret = prs_interrupt_reason(); }
+static void test_terminate_reason(void) {
+  prs_interrupt_handler h = {term_on_signal, term_on_return, NULL};
+  int id = prs_interrupt_add(&h);
+  CHECK(id >= 0, "slot");
+  CHECK(prs_interrupt_reason() == 0, "no reason before");
+  prs_interrupt_terminate(SIGTERM);
+  prs_interrupt_terminate(SIGHUP);
+  CHECK(term_sig == 2, "on_signal ran for each: %d", term_sig);
+  CHECK(prs_interrupt_settle() == 1 && term_ret == SIGTERM, "on_return sees the first cause: %d", term_ret);
+  CHECK(!strcmp(prs_interrupt_reason_name(SIGTERM), "SIGTERM") && !strcmp(prs_interrupt_reason_name(SIGHUP), "SIGHUP") &&
+            !strcmp(prs_interrupt_reason_name(PRS_INTERRUPT_EXIT), "os.exit"),
+        "names");
+  prs_interrupt_remove(id);
+}
+
 int main(void) {
   RUN(test_registry);
   RUN(test_lua_loop);
   RUN(test_blocked_in_c);
+  RUN(test_terminate_reason); /* last: the reason is process-wide and sticks */
   return CHECK_DONE();
 }
