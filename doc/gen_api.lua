@@ -13,54 +13,42 @@
 
 local REGEN = "build/src/shell/prsh -E doc/gen_api.lua doc/api.md"
 
--- Load every Lua module on disk through prs.<name>, as a user's first access
--- would, so that their prs.setdoc entries are in the registry too.
+-- Load every Lua module of this source tree (lua/prs/*.lua, beside doc/)
+-- through prs.<name>, as a user's first access would, so that their
+-- prs.setdoc entries are in the registry too.
 local function load_modules()
-  local seen = {}
-  for tmpl in package.path:gmatch("[^;]+") do
-    local dir = tmpl:match("^(.*)%?%.lua$")
-    if dir then
-      local p = io.popen('ls "' .. dir .. 'prs" 2>/dev/null')
-      if p then
-        for f in p:lines() do
-          local n = f:match("^([%w_]+)%.lua$")
-          if n and not seen[n] then
-            seen[n] = true
-            local ok, err = pcall(function() return prs[n] end)
-            if not ok then error("prs." .. n .. " fails to load: " .. tostring(err), 0) end
-          end
-        end
-        p:close()
-      end
-    end
+  local root = (arg[0]:match("^(.*)/doc/[^/]*$") or ".")
+  local p = assert(io.popen('cd "' .. root .. '/lua/prs" && ls *.lua'))
+  for f in p:lines() do
+    local n = f:sub(1, -5)
+    local ok, err = pcall(function() return prs[n] end)
+    if not ok then error("prs." .. n .. " fails to load: " .. tostring(err), 0) end
   end
+  p:close()
 end
 
 local function prefix_of(name)
   return name:match("^(.*[.:])[^.:]+$") or ""
 end
 
--- help()'s layout: a paragraph line longer than the width is wrapped, an
--- indented line (an example) is kept as it is.
-local function wrap(text, width)
-  local out = {}
-  for line in (text .. "\n"):gmatch("(.-)\n") do
-    if line:match("^%s") or #line <= width then
-      out[#out + 1] = line
+-- A docstring as markdown: each line of text a paragraph (escaped, so
+-- 78*mm stays 78*mm), each run of indented lines (the examples) a code block.
+local function markdown(doc)
+  local out, code = {}, nil
+  for line in (doc .. "\n"):gmatch("(.-)\n") do
+    if line:match("^%s") then
+      code = code or {}
+      code[#code + 1] = line:gsub("^  ", "")
     else
-      local cur = ""
-      for word in line:gmatch("%S+") do
-        if #cur + #word + 1 > width and #cur > 0 then
-          out[#out + 1] = cur
-          cur = word
-        else
-          cur = (#cur > 0) and (cur .. " " .. word) or word
-        end
+      if code then
+        out[#out + 1] = "```lua\n" .. table.concat(code, "\n") .. "\n```"
+        code = nil
       end
-      out[#out + 1] = cur
+      if line ~= "" then out[#out + 1] = (line:gsub("[\\`*_%[%]<>|~#]", "\\%0")) end
     end
   end
-  return table.concat(out, "\n")
+  if code then out[#out + 1] = "```lua\n" .. table.concat(code, "\n") .. "\n```" end
+  return table.concat(out, "\n\n")
 end
 
 local function generate()
@@ -109,21 +97,14 @@ local function generate()
       o[#o + 1] = ""
       o[#o + 1] = "### `" .. d.name .. "`"
       o[#o + 1] = ""
-      o[#o + 1] = "```"
-      o[#o + 1] = d.sig
-      if d.doc ~= "" then o[#o + 1] = wrap(d.doc, 78) end
-      o[#o + 1] = "```"
+      o[#o + 1] = "    " .. d.sig
+      if d.doc ~= "" then
+        o[#o + 1] = ""
+        o[#o + 1] = markdown(d.doc)
+      end
     end
   end
   return table.concat(o, "\n") .. "\n"
-end
-
-local function read(path)
-  local f = io.open(path, "rb")
-  if not f then return nil end
-  local s = f:read("a")
-  f:close()
-  return s
 end
 
 local check, out = false, nil
@@ -134,7 +115,8 @@ local text = generate()
 if not out then
   io.write(text)
 elseif check then
-  local old = read(out)
+  local ok, old = pcall(function() local f = io.open(out, "rb"); return f and f:read("a") end)
+  old = ok and old or nil
   if old ~= text then
     local la, lb, n = {}, {}, 0
     for l in (old or ""):gmatch("([^\n]*)\n") do la[#la + 1] = l end
