@@ -54,11 +54,15 @@ local function sh_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
 -- blocks of one markdown file: {line = n, chunks = {{line=, input=, expect = {...}}}}
 local function parse(path)
   local f = assert(io.open(path, "r"))
-  local blocks, cur, n = {}, nil, 0
+  local blocks, cur, outer, n = {}, nil, nil, 0
   for l in f:lines() do
     n = n + 1
-    if not cur then
-      if l:match("^```prsh%s*$") then
+    if outer then -- inside a ```` fence: an example of the format, not a session
+      if l == outer then outer = nil end
+    elseif not cur then
+      if l:match("^````+") then
+        outer = l:match("^(````+)")
+      elseif l:match("^```prsh%s*$") then
         cur = { file = path, line = n, chunks = {} }
       end
     elseif l:match("^```%s*$") then
