@@ -215,10 +215,10 @@ int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, p
 }
 
 prs_can_transport *prs_can_open(const char *spec, prs_can_err *e) {
-  if (!spec) { prs_can_fail(e, PRS_CAN_EINVAL, "prs_can_open: no bus named"); return NULL; }
+  if (!spec) { prs_can_fail(e, PRS_CAN_EINVAL, "no bus named (\"virtual\" or \"socketcan:<ifname>\")"); return NULL; }
   if (!strcmp(spec, "virtual")) {
     prs_vbus *b = prs_vbus_new();
-    if (!b) { prs_can_fail(e, PRS_CAN_EIO, "virtual: out of memory"); return NULL; }
+    if (!b) { prs_can_fail(e, PRS_CAN_ENOMEM, "virtual: out of memory"); return NULL; }
     prs_can_transport *t = prs_vbus_endpoint(b, e);
     prs_vbus_free(b); /* the endpoint holds the bus; it is freed with its last endpoint */
     return t;

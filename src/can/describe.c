@@ -91,32 +91,32 @@ int prs_co_describe(const prs_can_frame *f, char *b, size_t cap) {
   if (f->id & PRS_CAN_ERR) return prs_can_errframe_text(f, b, cap);
   if (f->id & PRS_CAN_EFF) return (int)add(b, cap, n, "extended frame %08X (not CANopen)", (unsigned)(f->id & PRS_CAN_EFF_MASK));
   uint32_t id = f->id & PRS_CAN_SFF_MASK;
-  unsigned node = id & 0x7F, fn = id & 0x780;
+  unsigned node = prs_cob_node(id), fn = prs_cob_function(id);
   if (f->id & PRS_CAN_RTR) return (int)add(b, cap, n, "remote request %03X", (unsigned)id);
-  if (id == 0) {
+  if (id == PRS_CO_NMT) {
     if (f->len < 2) return (int)add(b, cap, n, "NMT malformed (%u bytes)", f->len);
-    const char *c = f->data[0] == 1 ? "start" : f->data[0] == 2 ? "stop" : f->data[0] == 0x80 ? "pre-operational" : f->data[0] == 0x81 ? "reset node"
-                  : f->data[0] == 0x82 ? "reset communication" : "unknown command";
+    const char *c = f->data[0] == PRS_NMT_START ? "start" : f->data[0] == PRS_NMT_STOP ? "stop" : f->data[0] == PRS_NMT_PREOP ? "pre-operational"
+                  : f->data[0] == PRS_NMT_RESET ? "reset node" : f->data[0] == PRS_NMT_RESET_COMM ? "reset communication" : "unknown command";
     if (f->data[1]) return (int)add(b, cap, n, "NMT %s node %u", c, f->data[1]);
     return (int)add(b, cap, n, "NMT %s all nodes", c);
   }
-  if (id == 0x080) return (int)(f->len ? add(b, cap, n, "SYNC counter %u", f->data[0]) : add(b, cap, n, "SYNC"));
+  if (id == PRS_CO_SYNC) return (int)(f->len ? add(b, cap, n, "SYNC counter %u", f->data[0]) : add(b, cap, n, "SYNC"));
   if (id == 0x100) return (int)add(b, cap, n, "TIME");
-  if (fn == 0x080) {
+  if (fn == PRS_CO_EMCY) {
     prs_emcy em;
     if (prs_emcy_decode(f, &em, NULL)) return (int)add(b, cap, n, "EMCY node %u malformed (%u bytes)", node, f->len);
     return (int)add(b, cap, n, "EMCY node %u 0x%04X %s (register 0x%02X)", node, em.code, prs_emcy_text(em.code), em.reg);
   }
-  if (fn >= 0x180 && fn <= 0x500) {
+  if (fn >= PRS_CO_TPDO(1) && fn <= PRS_CO_RPDO(4)) {
     int tx = (fn & 0x80) != 0;
-    int num = (int)((fn - (tx ? 0x180 : 0x200)) / 0x100) + 1;
+    int num = (int)((fn - (tx ? PRS_CO_TPDO(1) : PRS_CO_RPDO(1))) / 0x100) + 1;
     n = add(b, cap, n, "%cPDO%d node %u", tx ? 'T' : 'R', num, node);
     if (f->len) n = add(b, cap, n, " ");
     return (int)hexbytes(b, cap, n, f, 0);
   }
-  if (fn == 0x580) return (int)sdo(b, cap, add(b, cap, n, "SDO node %u -> ", node), f, 1);
-  if (fn == 0x600) return (int)sdo(b, cap, add(b, cap, n, "SDO -> node %u ", node), f, 0);
-  if (fn == 0x700) {
+  if (fn == PRS_CO_SDO_TX) return (int)sdo(b, cap, add(b, cap, n, "SDO node %u -> ", node), f, 1);
+  if (fn == PRS_CO_SDO_RX) return (int)sdo(b, cap, add(b, cap, n, "SDO -> node %u ", node), f, 0);
+  if (fn == PRS_CO_HEARTBEAT) {
     if (f->len < 1) return (int)add(b, cap, n, "heartbeat node %u malformed", node);
     return (int)add(b, cap, n, "%s node %u%s%s", f->data[0] == 0 ? "boot-up" : "heartbeat", node, f->data[0] ? " " : "",
                     f->data[0] ? prs_nmt_state_name(f->data[0] & 0x7F) : "");

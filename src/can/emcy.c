@@ -67,10 +67,10 @@ int prs_emcy_register_text(uint8_t reg, char *buf, size_t cap) {
 int prs_emcy_decode(const prs_can_frame *f, prs_emcy *out, prs_can_err *e) {
   memset(out, 0, sizeof *out);
   uint32_t id = f->id & PRS_CAN_SFF_MASK;
-  if ((f->id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) || id <= 0x080 || id > 0x0FF)
+  if ((f->id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) || id <= PRS_CO_EMCY || id > PRS_CO_EMCY + 0x7Fu)
     return prs_can_fail(e, PRS_CAN_EINVAL, "frame %03X is not an EMCY (0x081..0x0FF)", (unsigned)id);
   if (f->len != 8)
-    return prs_can_fail(e, PRS_CAN_EPROTO, "node %u: EMCY of %u bytes (CiA 301 EMCY frames have 8)", (unsigned)(id - 0x80), f->len);
+    return prs_can_fail(e, PRS_CAN_EPROTO, "node %u: EMCY of %u bytes (CiA 301 EMCY frames have 8)", prs_cob_node(id), f->len);
   out->code = (uint16_t)(f->data[0] | f->data[1] << 8);
   out->reg = f->data[2];
   memcpy(out->msef, f->data + 3, 5);

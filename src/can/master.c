@@ -172,8 +172,8 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
       m->slot[i].count++;
       return;
     }
-  uint8_t node = (uint8_t)(id & 0x7F);
-  uint32_t fn = id & 0x780;
+  uint8_t node = (uint8_t)prs_cob_node(id);
+  uint32_t fn = prs_cob_function(id);
   if (!node) return;
   if (fn == PRS_CO_HEARTBEAT) on_heartbeat(m, node, f);
   else if (fn == PRS_CO_EMCY) on_emcy(m, node, f);
@@ -191,7 +191,7 @@ static void check_deadlines(prs_co_master *m, double now) {
     co_node *n = &m->node[id];
     if (n->sdo.state != PRS_SDO_BUSY || now < n->sdo_deadline) continue;
     prs_can_frame ab;
-    prs_sdo_abort_frame(&n->sdo, 0x05040000u, &ab);
+    prs_sdo_abort_frame(&n->sdo, PRS_SDO_AB_TIMEOUT, &ab);
     prs_can_send(m->t, &ab, NULL);
     if (n->sdo_tries < m->sdo_retries) {
       /* restart the whole transfer: a segment cannot be safely re-sent */
@@ -205,10 +205,10 @@ static void check_deadlines(prs_co_master *m, double now) {
     } else {
       n->sdo.state = PRS_SDO_FAILED;
       prs_can_fail(&n->sdo.err, PRS_CAN_ETIMEOUT,
-                   "node %d: SDO %s 0x%04X:%02X: no answer within %.0f ms (%d tries); abort 0x05040000 (%s) sent — is the node "
+                   "node %d: SDO %s 0x%04X:%02X: no answer within %.0f ms (%d tries); abort 0x%08X (%s) sent — is the node "
                    "on the bus and not stopped?",
                    id, n->sdo.upload ? "read" : "write", n->sdo.index, n->sdo.sub, m->sdo_timeout * 1e3, n->sdo_tries + 1,
-                   prs_sdo_abort_text(0x05040000u));
+                   (unsigned)PRS_SDO_AB_TIMEOUT, prs_sdo_abort_text(PRS_SDO_AB_TIMEOUT));
     }
   }
   for (int k = 0; k < m->nwatched; k++) {
@@ -239,7 +239,7 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
   check_deadlines(m, now);
   if (m->hb_period > 0 && now >= m->hb_next) {
     prs_can_frame hb = {0};
-    hb.id = PRS_CO_HEARTBEAT + m->hb_id;
+    hb.id = prs_cob_heartbeat(m->hb_id);
     hb.len = 1;
     hb.data[0] = PRS_NMT_S_OPERATIONAL;
     prs_can_send(m->t, &hb, NULL);
@@ -505,7 +505,7 @@ int prs_co_pdo_configure(prs_co_master *m, uint8_t node, int tx, int num, const 
   snprintf(pdo, sizeof pdo, "%cPDO%d", tx ? 'T' : 'R', num);
   uint16_t comm = (uint16_t)((tx ? 0x1800 : 0x1400) + num - 1), mp = (uint16_t)((tx ? 0x1A00 : 0x1600) + num - 1);
   int r;
-  if ((r = step(m, node, pdo, "COB-ID invalid (bit 31)", comm, 1, 4, 0x80000000u | map->cob, e))) return r;
+  if ((r = step(m, node, pdo, "COB-ID invalid (bit 31)", comm, 1, 4, PRS_CO_COB_INVALID | map->cob, e))) return r;
   if (!map->n) return step(m, node, pdo, "mapping count = 0", mp, 0, 1, 0, e);
   if ((r = step(m, node, pdo, "transmission type", comm, 2, 1, map->trans, e))) return r;
   if (tx && map->event_ms && (r = step(m, node, pdo, "event timer", comm, 5, 2, map->event_ms, e))) return r;

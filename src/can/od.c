@@ -6,6 +6,7 @@
  * is 0x06010002. Segmented transfers are bounded by the server's 256-byte
  * buffer (0x05040005 beyond it). */
 #include "prs_od.h"
+#include "prs_canopen.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -66,10 +67,10 @@ const prs_od_entry *prs_od_find(const prs_od *od, uint16_t index, uint8_t sub, i
 uint32_t prs_od_read(const prs_od *od, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap, size_t *n) {
   int ix;
   const prs_od_entry *en = prs_od_find(od, index, sub, &ix);
-  if (!en) return ix ? 0x06090011u : 0x06020000u;
-  if (!(en->access & PRS_OD_R)) return 0x06010001u;
+  if (!en) return ix ? PRS_SDO_AB_NO_SUB : PRS_SDO_AB_NO_OBJECT;
+  if (!(en->access & PRS_OD_R)) return PRS_SDO_AB_WRITE_ONLY;
   size_t len = en->type == PRS_OD_STR ? strnlen((const char *)en->ptr, en->size) : en->size;
-  if (len > cap) return 0x05040005u;
+  if (len > cap) return PRS_SDO_AB_NOMEM;
   memcpy(buf, en->ptr, len); /* integers are stored little-endian on x86/ARM: the host order */
   *n = len;
   return 0;
@@ -77,10 +78,10 @@ uint32_t prs_od_read(const prs_od *od, uint16_t index, uint8_t sub, uint8_t *buf
 
 uint32_t prs_od_write_internal(prs_od *od, const prs_od_entry *en, const uint8_t *data, size_t n) {
   if (en->type == PRS_OD_STR) {
-    if (n > en->size) return 0x06070012u;
+    if (n > en->size) return PRS_SDO_AB_TYPE_HIGH;
   } else {
-    if (n > en->size) return 0x06070012u;
-    if (n < en->size) return 0x06070013u;
+    if (n > en->size) return PRS_SDO_AB_TYPE_HIGH;
+    if (n < en->size) return PRS_SDO_AB_TYPE_LOW;
   }
   if (od->hook) {
     uint32_t ab = od->hook(od->ctx, en, data, n, 0);
@@ -98,15 +99,15 @@ uint32_t prs_od_write_internal(prs_od *od, const prs_od_entry *en, const uint8_t
 uint32_t prs_od_write(prs_od *od, uint16_t index, uint8_t sub, const uint8_t *data, size_t n) {
   int ix;
   const prs_od_entry *en = prs_od_find(od, index, sub, &ix);
-  if (!en) return ix ? 0x06090011u : 0x06020000u;
-  if (!(en->access & PRS_OD_W)) return 0x06010002u;
+  if (!en) return ix ? PRS_SDO_AB_NO_SUB : PRS_SDO_AB_NO_OBJECT;
+  if (!(en->access & PRS_OD_W)) return PRS_SDO_AB_READ_ONLY;
   return prs_od_write_internal(od, en, data, n);
 }
 
 /* ---- SDO server -------------------------------------------------------- */
 static void mux(prs_can_frame *f, uint8_t node, uint8_t cs, uint16_t index, uint8_t sub) {
   memset(f, 0, sizeof *f);
-  f->id = 0x580u + node;
+  f->id = prs_cob_sdo_tx(node);
   f->len = 8;
   f->data[0] = cs;
   f->data[1] = (uint8_t)index;
@@ -122,10 +123,10 @@ static int abort_rsp(prs_sdo_server *s, prs_can_frame *rsp, uint8_t node, uint16
 }
 
 int prs_sdo_server_rx(prs_sdo_server *s, prs_od *od, uint8_t node, const prs_can_frame *req, prs_can_frame *rsp) {
-  if (req->id != 0x600u + node) return 0;
+  if (req->id != prs_cob_sdo_rx(node)) return 0;
   if (req->len != 8) { /* a malformed request still gets an answer, so the client does not wait */
     uint16_t ix = req->len >= 3 ? (uint16_t)(req->data[1] | req->data[2] << 8) : 0;
-    return abort_rsp(s, rsp, node, ix, req->len >= 4 ? req->data[3] : 0, 0x05040001u);
+    return abort_rsp(s, rsp, node, ix, req->len >= 4 ? req->data[3] : 0, PRS_SDO_AB_CS);
   }
   const uint8_t *d = req->data;
   uint8_t cs = d[0];
@@ -149,11 +150,11 @@ int prs_sdo_server_rx(prs_sdo_server *s, prs_od *od, uint8_t node, const prs_can
     }
     int ix;
     const prs_od_entry *en = prs_od_find(od, index, sub, &ix);
-    if (!en) return abort_rsp(s, rsp, node, index, sub, ix ? 0x06090011u : 0x06020000u);
-    if (!(en->access & PRS_OD_W)) return abort_rsp(s, rsp, node, index, sub, 0x06010002u);
+    if (!en) return abort_rsp(s, rsp, node, index, sub, ix ? PRS_SDO_AB_NO_SUB : PRS_SDO_AB_NO_OBJECT);
+    if (!(en->access & PRS_OD_W)) return abort_rsp(s, rsp, node, index, sub, PRS_SDO_AB_READ_ONLY);
     size_t size = (cs & 0x01) ? (size_t)(d[4] | d[5] << 8 | d[6] << 16 | (uint32_t)d[7] << 24) : 0;
-    if ((cs & 0x01) && size > en->size) return abort_rsp(s, rsp, node, index, sub, 0x06070012u);
-    if ((cs & 0x01) && en->type != PRS_OD_STR && size < en->size) return abort_rsp(s, rsp, node, index, sub, 0x06070013u);
+    if ((cs & 0x01) && size > en->size) return abort_rsp(s, rsp, node, index, sub, PRS_SDO_AB_TYPE_HIGH);
+    if ((cs & 0x01) && en->type != PRS_OD_STR && size < en->size) return abort_rsp(s, rsp, node, index, sub, PRS_SDO_AB_TYPE_LOW);
     s->active = 1;
     s->upload = 0;
     s->toggle = 0;
@@ -165,21 +166,21 @@ int prs_sdo_server_rx(prs_sdo_server *s, prs_od *od, uint8_t node, const prs_can
     return 1;
   }
   case 0: { /* download segment */
-    if (!s->active || s->upload) return abort_rsp(s, rsp, node, s->index, s->sub, 0x05040001u);
-    if (((cs >> 4) & 1) != s->toggle) return abort_rsp(s, rsp, node, s->index, s->sub, 0x05030000u);
+    if (!s->active || s->upload) return abort_rsp(s, rsp, node, s->index, s->sub, PRS_SDO_AB_CS);
+    if (((cs >> 4) & 1) != s->toggle) return abort_rsp(s, rsp, node, s->index, s->sub, PRS_SDO_AB_TOGGLE);
     size_t n = 7 - ((cs >> 1) & 7);
-    if (s->len + n > sizeof s->buf) return abort_rsp(s, rsp, node, s->index, s->sub, 0x05040005u);
+    if (s->len + n > sizeof s->buf) return abort_rsp(s, rsp, node, s->index, s->sub, PRS_SDO_AB_NOMEM);
     memcpy(s->buf + s->len, d + 1, n);
     s->len += n;
     if (cs & 1) {
       if (s->size_indicated && s->len != s->size_indicated)
-        return abort_rsp(s, rsp, node, s->index, s->sub, s->len > s->size_indicated ? 0x06070012u : 0x06070013u);
+        return abort_rsp(s, rsp, node, s->index, s->sub, s->len > s->size_indicated ? PRS_SDO_AB_TYPE_HIGH : PRS_SDO_AB_TYPE_LOW);
       uint32_t ab = prs_od_write(od, s->index, s->sub, s->buf, s->len);
       if (ab) return abort_rsp(s, rsp, node, s->index, s->sub, ab);
       s->active = 0;
     }
     memset(rsp, 0, sizeof *rsp);
-    rsp->id = 0x580u + node;
+    rsp->id = prs_cob_sdo_tx(node);
     rsp->len = 8;
     rsp->data[0] = (uint8_t)(0x20 | s->toggle << 4);
     s->toggle ^= 1;
@@ -187,7 +188,7 @@ int prs_sdo_server_rx(prs_sdo_server *s, prs_od *od, uint8_t node, const prs_can
   }
   case 2: { /* initiate upload */
     s->active = 0;
-    if (cs != 0x40) return abort_rsp(s, rsp, node, index, sub, 0x05040001u);
+    if (cs != 0x40) return abort_rsp(s, rsp, node, index, sub, PRS_SDO_AB_CS);
     size_t n = 0;
     uint32_t ab = prs_od_read(od, index, sub, s->buf, sizeof s->buf, &n);
     if (ab) return abort_rsp(s, rsp, node, index, sub, ab);
@@ -208,13 +209,13 @@ int prs_sdo_server_rx(prs_sdo_server *s, prs_od *od, uint8_t node, const prs_can
     return 1;
   }
   case 3: { /* upload segment */
-    if (!s->active || !s->upload || (cs & 0x0F)) return abort_rsp(s, rsp, node, s->index, s->sub, 0x05040001u);
-    if (((cs >> 4) & 1) != s->toggle) return abort_rsp(s, rsp, node, s->index, s->sub, 0x05030000u);
+    if (!s->active || !s->upload || (cs & 0x0F)) return abort_rsp(s, rsp, node, s->index, s->sub, PRS_SDO_AB_CS);
+    if (((cs >> 4) & 1) != s->toggle) return abort_rsp(s, rsp, node, s->index, s->sub, PRS_SDO_AB_TOGGLE);
     size_t k = s->len - s->pos;
     if (k > 7) k = 7;
     int last = s->pos + k == s->len;
     memset(rsp, 0, sizeof *rsp);
-    rsp->id = 0x580u + node;
+    rsp->id = prs_cob_sdo_tx(node);
     rsp->len = 8;
     rsp->data[0] = (uint8_t)(s->toggle << 4 | (7 - k) << 1 | (last ? 1 : 0));
     memcpy(rsp->data + 1, s->buf + s->pos, k);
@@ -227,6 +228,6 @@ int prs_sdo_server_rx(prs_sdo_server *s, prs_od *od, uint8_t node, const prs_can
     s->active = 0;
     return 0;
   default: /* block transfers (5, 6) and the rest are not supported */
-    return abort_rsp(s, rsp, node, index, sub, 0x05040001u);
+    return abort_rsp(s, rsp, node, index, sub, PRS_SDO_AB_CS);
   }
 }

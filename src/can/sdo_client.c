@@ -13,37 +13,37 @@ static const struct {
   uint32_t code;
   const char *text;
 } aborts[] = {
-    {0x05030000u, "toggle bit not alternated"},
-    {0x05040000u, "SDO protocol timed out"},
-    {0x05040001u, "client/server command specifier not valid or unknown"},
-    {0x05040002u, "invalid block size"},
-    {0x05040003u, "invalid sequence number"},
-    {0x05040004u, "CRC error"},
-    {0x05040005u, "out of memory"},
-    {0x06010000u, "unsupported access to an object"},
-    {0x06010001u, "attempt to read a write-only object"},
-    {0x06010002u, "attempt to write a read-only object"},
-    {0x06020000u, "object does not exist in the object dictionary"},
-    {0x06040041u, "object cannot be mapped to the PDO"},
-    {0x06040042u, "number and length of mapped objects would exceed the PDO length"},
-    {0x06040043u, "general parameter incompatibility"},
-    {0x06040047u, "general internal incompatibility in the device"},
-    {0x06060000u, "access failed due to a hardware error"},
-    {0x06070010u, "data type does not match, length of service parameter does not match"},
-    {0x06070012u, "data type does not match, length of service parameter too high"},
-    {0x06070013u, "data type does not match, length of service parameter too low"},
-    {0x06090011u, "sub-index does not exist"},
-    {0x06090030u, "invalid value for parameter"},
-    {0x06090031u, "value of parameter written too high"},
-    {0x06090032u, "value of parameter written too low"},
-    {0x06090036u, "maximum value is less than minimum value"},
-    {0x060A0023u, "resource not available: SDO connection"},
-    {0x08000000u, "general error"},
-    {0x08000020u, "data cannot be transferred or stored to the application"},
-    {0x08000021u, "data cannot be transferred or stored to the application because of local control"},
-    {0x08000022u, "data cannot be transferred or stored to the application because of the present device state"},
-    {0x08000023u, "object dictionary dynamic generation fails or no object dictionary is present"},
-    {0x08000024u, "no data available"},
+    {PRS_SDO_AB_TOGGLE, "toggle bit not alternated"},
+    {PRS_SDO_AB_TIMEOUT, "SDO protocol timed out"},
+    {PRS_SDO_AB_CS, "client/server command specifier not valid or unknown"},
+    {PRS_SDO_AB_BLKSIZE, "invalid block size"},
+    {PRS_SDO_AB_SEQNO, "invalid sequence number"},
+    {PRS_SDO_AB_CRC, "CRC error"},
+    {PRS_SDO_AB_NOMEM, "out of memory"},
+    {PRS_SDO_AB_ACCESS, "unsupported access to an object"},
+    {PRS_SDO_AB_WRITE_ONLY, "attempt to read a write-only object"},
+    {PRS_SDO_AB_READ_ONLY, "attempt to write a read-only object"},
+    {PRS_SDO_AB_NO_OBJECT, "object does not exist in the object dictionary"},
+    {PRS_SDO_AB_NO_MAP, "object cannot be mapped to the PDO"},
+    {PRS_SDO_AB_MAP_LEN, "number and length of mapped objects would exceed the PDO length"},
+    {PRS_SDO_AB_PARAM_INCOMPAT, "general parameter incompatibility"},
+    {PRS_SDO_AB_DEV_INCOMPAT, "general internal incompatibility in the device"},
+    {PRS_SDO_AB_HW, "access failed due to a hardware error"},
+    {PRS_SDO_AB_TYPE_LEN, "data type does not match, length of service parameter does not match"},
+    {PRS_SDO_AB_TYPE_HIGH, "data type does not match, length of service parameter too high"},
+    {PRS_SDO_AB_TYPE_LOW, "data type does not match, length of service parameter too low"},
+    {PRS_SDO_AB_NO_SUB, "sub-index does not exist"},
+    {PRS_SDO_AB_VALUE, "invalid value for parameter"},
+    {PRS_SDO_AB_VALUE_HIGH, "value of parameter written too high"},
+    {PRS_SDO_AB_VALUE_LOW, "value of parameter written too low"},
+    {PRS_SDO_AB_MAX_LT_MIN, "maximum value is less than minimum value"},
+    {PRS_SDO_AB_NO_RESOURCE, "resource not available: SDO connection"},
+    {PRS_SDO_AB_GENERAL, "general error"},
+    {PRS_SDO_AB_STORE, "data cannot be transferred or stored to the application"},
+    {PRS_SDO_AB_LOCAL, "data cannot be transferred or stored to the application because of local control"},
+    {PRS_SDO_AB_STATE, "data cannot be transferred or stored to the application because of the present device state"},
+    {PRS_SDO_AB_NO_OD, "object dictionary dynamic generation fails or no object dictionary is present"},
+    {PRS_SDO_AB_NO_DATA, "no data available"},
 };
 
 const char *prs_sdo_abort_text(uint32_t code) {
@@ -63,7 +63,7 @@ static void put_mux(prs_can_frame *f, uint8_t cs, uint16_t index, uint8_t sub) {
 
 void prs_sdo_abort_frame(const prs_sdo_xfer *x, uint32_t code, prs_can_frame *out) {
   put_mux(out, 0x80, x->index, x->sub);
-  out->id = PRS_CO_SDO_RX + x->node;
+  out->id = prs_cob_sdo_rx(x->node);
   for (int i = 0; i < 4; i++) out->data[4 + i] = (uint8_t)(code >> (8 * i));
 }
 
@@ -84,7 +84,7 @@ int prs_sdo_upload_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_t 
   x->cap = cap;
   x->state = PRS_SDO_BUSY;
   put_mux(req, 0x40, index, sub);
-  req->id = PRS_CO_SDO_RX + node;
+  req->id = prs_cob_sdo_rx(node);
   x->req = *req;
   return 0;
 }
@@ -111,7 +111,7 @@ int prs_sdo_download_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_
     for (int i = 0; i < 4; i++) req->data[4 + i] = (uint8_t)(len >> (8 * i));
     x->segmented = 1;
   }
-  req->id = PRS_CO_SDO_RX + node;
+  req->id = prs_cob_sdo_rx(node);
   x->req = *req;
   return 0;
 }
@@ -140,7 +140,7 @@ static void next_download_segment(prs_sdo_xfer *x, prs_can_frame *out) {
   size_t k = x->len - x->pos;
   if (k > 7) k = 7;
   memset(out, 0, sizeof *out);
-  out->id = PRS_CO_SDO_RX + x->node;
+  out->id = prs_cob_sdo_rx(x->node);
   out->len = 8;
   int last = x->pos + k == x->len;
   out->data[0] = (uint8_t)((x->toggle << 4) | ((7 - k) << 1) | (last ? 1 : 0));
@@ -151,7 +151,7 @@ static void next_download_segment(prs_sdo_xfer *x, prs_can_frame *out) {
 
 static void upload_segment_request(prs_sdo_xfer *x, prs_can_frame *out) {
   memset(out, 0, sizeof *out);
-  out->id = PRS_CO_SDO_RX + x->node;
+  out->id = prs_cob_sdo_rx(x->node);
   out->len = 8;
   out->data[0] = (uint8_t)(0x60 | (x->toggle << 4));
   x->req = *out;
@@ -159,11 +159,11 @@ static void upload_segment_request(prs_sdo_xfer *x, prs_can_frame *out) {
 
 int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *out) {
   if (x->state != PRS_SDO_BUSY) return 0;
-  if ((f->id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) || f->id != PRS_CO_SDO_TX + x->node) return 0;
+  if ((f->id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) || f->id != prs_cob_sdo_tx(x->node)) return 0;
   char why[160];
   if (f->len < 8) {
     snprintf(why, sizeof why, "server response of %u bytes (SDO frames have 8)", f->len);
-    return fail(x, 0x05040001u, out, PRS_CAN_EPROTO, why);
+    return fail(x, PRS_SDO_AB_CS, out, PRS_CAN_EPROTO, why);
   }
   uint8_t cs = f->data[0];
   if (cs == 0x80) {
@@ -199,7 +199,7 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
         x->size_indicated = le32(f->data + 4);
         if (x->size_indicated > x->cap) {
           snprintf(why, sizeof why, "object is %zu bytes, larger than the %zu-byte buffer", x->size_indicated, x->cap);
-          return fail(x, 0x05040005u, out, PRS_CAN_EPROTO, why);
+          return fail(x, PRS_SDO_AB_NOMEM, out, PRS_CAN_EPROTO, why);
         }
       }
       x->toggle = 0;
@@ -208,11 +208,11 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
     }
     if (x->segmented && (cs & 0xE0) == 0x00) {
       /* upload segment response: 000 t nnn c */
-      if (((cs >> 4) & 1) != x->toggle) return fail(x, 0x05030000u, out, PRS_CAN_EPROTO, "toggle bit not alternated (server segment out of sequence)");
+      if (((cs >> 4) & 1) != x->toggle) return fail(x, PRS_SDO_AB_TOGGLE, out, PRS_CAN_EPROTO, "toggle bit not alternated (server segment out of sequence)");
       size_t n = 7 - ((cs >> 1) & 7);
       if (x->len + n > x->cap) {
         snprintf(why, sizeof why, "data longer than the %zu-byte buffer", x->cap);
-        return fail(x, 0x05040005u, out, PRS_CAN_EPROTO, why);
+        return fail(x, PRS_SDO_AB_NOMEM, out, PRS_CAN_EPROTO, why);
       }
       memcpy(x->buf + x->len, f->data + 1, n);
       x->len += n;
@@ -244,7 +244,7 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
     }
     if (x->segmented && (cs & 0xEF) == 0x20) {
       /* download segment response: 001 t 0000 */
-      if (((cs >> 4) & 1) != x->toggle) return fail(x, 0x05030000u, out, PRS_CAN_EPROTO, "toggle bit not alternated (server response out of sequence)");
+      if (((cs >> 4) & 1) != x->toggle) return fail(x, PRS_SDO_AB_TOGGLE, out, PRS_CAN_EPROTO, "toggle bit not alternated (server response out of sequence)");
       if (x->pos == x->len) {
         x->state = PRS_SDO_DONE;
         return 0;
@@ -255,5 +255,5 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
     }
   }
   snprintf(why, sizeof why, "unexpected server command specifier 0x%02X", cs);
-  return fail(x, 0x05040001u, out, PRS_CAN_EPROTO, why);
+  return fail(x, PRS_SDO_AB_CS, out, PRS_CAN_EPROTO, why);
 }

@@ -175,7 +175,7 @@ prs_can_transport *prs_vbus_endpoint(prs_vbus *b, prs_can_err *e) {
   }
   vep *v = calloc(1, sizeof *v);
   if (!v) {
-    prs_can_fail(e, PRS_CAN_EIO, "virtual: out of memory");
+    prs_can_fail(e, PRS_CAN_ENOMEM, "virtual: out of memory");
     return NULL;
   }
   v->t.ops = &vops;
