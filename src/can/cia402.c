@@ -322,6 +322,20 @@ int prs_402_set_mode(prs_402_drive *d, int mode, prs_can_err *e) {
   }
 }
 
+#define P(st, field, name_, ty, lo_, hi_, u_, d_) \
+  {.name = name_, .offset = offsetof(st, field), .unit = u_, .doc = d_, .type = ty, .lo = lo_, .hi = hi_}
+const prs_param_info prs_402_units_table[] = {
+    P(prs_402_units, counts_per_rev, "counts_per_rev", PRS_PT_DOUBLE, 1, 1e12, "counts/rev", "encoder increments per motor revolution"),
+    P(prs_402_units, rated_torque, "rated_torque", PRS_PT_DOUBLE, 1e-9, 1e9, "N m", "rated torque (0x6076 / 1000): torque objects are per mille of it"),
+    P(prs_402_units, sign, "sign", PRS_PT_INT, -1, 1, "", "+1 or -1: drive direction against the model's"),
+    P(prs_402_units, offset, "offset", PRS_PT_DOUBLE, 0, 0, "rad", "model angle at drive position 0"),
+    P(prs_402_units, vel_per_unit, "vel_per_unit", PRS_PT_DOUBLE, 0, 1e9, "rad/s", "rad/s per velocity unit (0 = increments/s)"),
+    {.name = NULL}};
+const prs_param_info prs_402_drive_table[] = {
+    P(prs_402_drive, step_timeout, "timeout", PRS_PT_DOUBLE, 1e-3, 60, "s", "time allowed per state transition or mode change"),
+    {.name = NULL}};
+#undef P
+
 #define H(field, ty, lo_, hi_, u_, d_) \
   {.name = #field, .offset = offsetof(prs_402_homing, field), .unit = u_, .doc = d_, .type = ty, .lo = lo_, .hi = hi_}
 const prs_param_info prs_402_homing_table[] = {

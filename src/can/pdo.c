@@ -6,7 +6,14 @@
  * the cyclic path and allocation-free. */
 #include "prs_canopen.h"
 
+#include <stddef.h>
 #include <string.h>
+
+const prs_param_info prs_pdo_map_table[] = {
+    {.name = "trans", .offset = offsetof(prs_pdo_map, trans), .unit = "", .doc = "transmission type: 0..240 every n-th SYNC, 254/255 event", .type = PRS_PT_U8, .lo = 0, .hi = 255},
+    {.name = "event_ms", .offset = offsetof(prs_pdo_map, event_ms), .unit = "ms", .doc = "event timer (TPDO, trans 254/255), 0 = none", .type = PRS_PT_U16, .lo = 0, .hi = 65535},
+    {.name = "cob", .offset = offsetof(prs_pdo_map, cob), .unit = "", .doc = "COB-ID (default: the predefined connection set)", .type = PRS_PT_U32, .lo = 0, .hi = 0x7FF},
+    {.name = NULL}};
 
 int prs_pdo_bits(const prs_pdo_map *m, prs_can_err *e) {
   if (m->n < 0 || m->n > PRS_PDO_MAX_ENTRIES)

@@ -20,6 +20,7 @@
 #define PRS_CANOPEN_H
 
 #include "prs_can.h"
+#include "prs_names.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -164,6 +165,9 @@ typedef struct {
   prs_pdo_entry e[PRS_PDO_MAX_ENTRIES];
 } prs_pdo_map;
 
+/* trans, event_ms and cob by name with their ranges, for bus:pdo_map's
+ * options. */
+extern const prs_param_info prs_pdo_map_table[]; /* NULL-terminated */
 /* Total bits of the mapping; fails over 64. */
 int prs_pdo_bits(const prs_pdo_map *m, prs_can_err *e);
 /* Little-endian, entries in order, as CiA 301. Values out of range of their

@@ -66,6 +66,9 @@ typedef struct {
 } prs_402_units;
 
 void prs_402_units_default(prs_402_units *u);
+/* Names of the units' fields (counts_per_rev, rated_torque, sign, offset,
+ * vel_per_unit) with their ranges, for bus:drive's options. */
+extern const prs_param_info prs_402_units_table[]; /* NULL-terminated */
 double prs_402_pos_to_si(const prs_402_units *u, int32_t counts);
 /* Fails when the result does not fit an INT32 or x is not finite. */
 int prs_402_pos_from_si(const prs_402_units *u, double rad, int32_t *counts, prs_can_err *e);
@@ -85,6 +88,8 @@ typedef struct {
 } prs_402_drive;
 
 void prs_402_drive_init(prs_402_drive *d, prs_co_master *m, uint8_t node);
+/* "timeout" (step_timeout) by name, for bus:drive's options. */
+extern const prs_param_info prs_402_drive_table[]; /* NULL-terminated */
 int prs_402_read_state(prs_402_drive *d, prs_402_state *s, prs_can_err *e);
 int prs_402_write_cw(prs_402_drive *d, uint16_t cw, prs_can_err *e);
 /* Any state to any commandable state, through the graph of CiA 402 (from

@@ -71,6 +71,38 @@ e = err_of(d.home, d, {methd = 37})
 check(has(e, "unknown option 'methd'"), "home option: " .. tostring(e))
 d:home{method = 37}
 check(bus:sdo_read(1, 0x6064, 0, "i32") == 0, "homed at 0")
+-- homing options: rig:home's names, ranges and defaults; a value outside its
+-- object's type is an error before anything is written (it used to wrap:
+-- speed_switch = 1e12 wrote INT32_MIN, acceleration = -1 0xFFFFFFFF,
+-- current_threshold = 65536 became 0)
+local sw0 = bus:sdo_read(1, 0x6099, 1, "i32")
+e = err_of(d.home, d, {speed_switch = 1e12})
+check(has(e, "drive:home", "speed_switch") and bus:sdo_read(1, 0x6099, 1, "i32") == sw0, "home speed range: " .. tostring(e))
+e = err_of(d.home, d, {acceleration = -1})
+check(has(e, "drive:home", "acceleration"), "home acceleration range: " .. tostring(e))
+e = err_of(d.home, d, {current_threshold = 65536})
+check(has(e, "drive:home", "current_threshold"), "home current range: " .. tostring(e))
+e = err_of(d.home, d, {methd = 37})
+check(has(e, "known: method speed_switch"), "home lists the known keys: " .. tostring(e))
+d:home() -- the defaults (method 37) home the simulated drive, as rig:home() does
+check(bus:sdo_read(1, 0x6099, 1, "i32") == 2000 and bus:sdo_read(1, 0x6099, 2, "i32") == 500, "home defaults written")
+-- every other option table lists its known keys on a typo
+e = err_of(bus.drive, bus, 1, {count_per_rev = 4096})
+check(has(e, "bus:drive", "unknown option 'count_per_rev'", "counts_per_rev"), "drive option: " .. tostring(e))
+e = err_of(bus.drive, bus, 1, {sign = 0})
+check(has(e, "sign"), "drive sign: " .. tostring(e))
+e = err_of(bus.drive, bus, 1, {timeout = 0})
+check(has(e, "bus:drive", "timeout"), "drive timeout range: " .. tostring(e))
+e = err_of(bus.scan, bus, {timout = 0.1})
+check(has(e, "bus:scan", "unknown option 'timout'", "timeout", "nodes"), "scan option: " .. tostring(e))
+e = err_of(bus.pdo_map, bus, 1, "tpdo", 1, {}, {tran = 1})
+check(has(e, "bus:pdo_map", "unknown option 'tran'", "trans", "event_ms"), "pdo_map option: " .. tostring(e))
+e = err_of(bus.pdo_map, bus, 1, "tpdo", 1, {}, {trans = 250})
+check(has(e, "transmission type 250"), "pdo_map trans gap: " .. tostring(e))
+-- the Lua name once, the C context once
+e = err_of(bus.sdo_read, bus, 1, 0x2345, 0)
+check(has(e, "bus:sdo_read: node 1: SDO ") and select(2, e:gsub("sdo_read", "")) == 1 and select(2, e:gsub("node 1", "")) == 1,
+      "no stutter: " .. tostring(e))
 -- SI through the drive's units: 4096 counts per turn, rated torque 0.177 N m, reversed sign
 local du = bus:drive(1, {sign = -1, counts_per_rev = 4096, rated_torque = 0.177})
 du:mode("pp") -- profile position, to move a known distance
