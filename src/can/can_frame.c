@@ -9,6 +9,7 @@
 #include <math.h>
 #include <stdarg.h>
 #include <stdlib.h>
+#include <errno.h>
 #include <string.h>
 
 int prs_can_fail(prs_can_err *e, prs_can_code code, const char *fmt, ...) {
@@ -135,38 +136,29 @@ int prs_can_errframe_text(const prs_can_frame *f, char *buf, size_t cap) {
 void prs_can_trace(prs_can_transport *t, const prs_can_frame *f) {
   if (t->trace) {
     const char *ifn = strchr(t->name, ':');
-    prs_candump_write(t->trace, f->t + t->epoch, ifn ? ifn + 1 : t->name, f);
+    prs_candump_write(t->trace, f->t + t->epoch, ifn ? ifn + 1 : t->name, f, NULL);
   }
 }
 
-int prs_candump_write(FILE *out, double t, const char *ifname, const prs_can_frame *fr) {
+int prs_candump_write(FILE *out, double t, const char *ifname, const prs_can_frame *fr, prs_can_err *e) {
   char txt[40];
-  if (prs_can_format(fr, txt, sizeof txt) < 0) return -1;
+  if (prs_can_format(fr, txt, sizeof txt) < 0)
+    return -prs_can_fail(e, PRS_CAN_EINVAL, "frame %03X: %u data bytes (at most 8)", (unsigned)(fr->id & PRS_CAN_EFF_MASK), fr->len);
   if (!(t >= 0) || t > 1e15) t = 0;
   long sec = (long)floor(t);
   long usec = (long)llround((t - (double)sec) * 1e6);
   if (usec >= 1000000) { sec++; usec -= 1000000; }
-  return fprintf(out, "(%010ld.%06ld) %s %s\n", sec, usec, ifname, txt) < 0 ? -1 : 0;
+  if (fprintf(out, "(%010ld.%06ld) %s %s\n", sec, usec, ifname, txt) < 0) {
+    int err = errno;
+    prs_can_fail(e, PRS_CAN_EIO, "%s", strerror(err));
+    if (e) e->detail = (uint32_t)err;
+    return -1;
+  }
+  return 0;
 }
 
-/* candump parse errors return -1 (1 means "a frame") */
-static int bad(prs_can_err *e, const char *fmt, ...)
-#if defined(__GNUC__)
-    __attribute__((format(printf, 2, 3)))
-#endif
-    ;
-static int bad(prs_can_err *e, const char *fmt, ...) {
-  if (e) {
-    e->code = PRS_CAN_EINVAL;
-    e->domain = PRS_DOM_CAN;
-    e->detail = 0;
-    va_list ap;
-    va_start(ap, fmt);
-    vsnprintf(e->msg, sizeof e->msg, fmt, ap);
-    va_end(ap);
-  }
-  return -1;
-}
+/* candump parse errors fill e and return -1 (1 means "a frame") */
+#define bad(e, ...) (prs_can_fail(e, PRS_CAN_EINVAL, __VA_ARGS__), -1)
 
 int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, prs_can_frame *fr, prs_can_err *e) {
   const char *p = line;

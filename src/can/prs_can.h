@@ -171,8 +171,10 @@ void prs_vbus_pump(prs_vbus *b);
 void prs_vbus_advance_to(prs_vbus *b, double t);
 
 /* ---- candump log ------------------------------------------------------- */
-/* "(1436509052.249713) can0 123#DEADBEEF\n" */
-int prs_candump_write(FILE *f, double t, const char *ifname, const prs_can_frame *fr);
+/* "(1436509052.249713) can0 123#DEADBEEF\n". Returns 0, or -1 with e (may
+ * be NULL) saying why: a frame of more than 8 bytes (PRS_EINVAL), a failed
+ * write (PRS_EIO, errno in detail). */
+int prs_candump_write(FILE *f, double t, const char *ifname, const prs_can_frame *fr, prs_can_err *e);
 /* Parses one line. Returns 1 frame, 0 line to ignore (not starting with '('
  * — canplayer's rule), -1 malformed (e says what and at which column). */
 int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, prs_can_frame *fr,

@@ -108,9 +108,11 @@ static int l_candump_write(lua_State *L) {
       fclose(f);
       return prs_lua_errorf(L, "prs.can.candump_write: frame %d must be a table or frame text, got %s", (int)i, luaL_typename(L, -1));
     }
-    if (prs_candump_write(f, t, lifn, &fr)) {
+    prs_error e;
+    if (prs_candump_write(f, t, lifn, &fr, &e)) {
       fclose(f);
-      return prs_lua_errorf(L, "prs.can.candump_write: writing '%s' failed", path);
+      prs_error_wrap(&e, "writing '%s': ", path);
+      return prs_lua_raise(L, "prs.can.candump_write", &e);
     }
     lua_pop(L, 1);
   }

@@ -12,12 +12,14 @@
 static int l_drive(lua_State *L) {
   prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
-  prs_lcan_drive *d = lua_newuserdatauv(L, sizeof *d, 1);
-  prs_402_drive_init(&d->d, b->m, node);
-  prs_402_units_default(&d->u);
-  const prs_lua_optset sets[] = {{prs_402_drive_table, &d->d}, {prs_402_units_table, &d->u}};
+  prs_lcan_drive opt;
+  prs_402_drive_init(&opt.d, b->m, node);
+  prs_402_units_default(&opt.u);
+  const prs_lua_optset sets[] = {{prs_402_drive_table, &opt.d}, {prs_402_units_table, &opt.u}};
   prs_lua_readopts(L, 3, "bus:drive", NULL, sets, 2, NULL);
-  if (d->u.sign == 0) return prs_lua_errorf(L, "bus:drive: option sign = 0 must be +1 or -1");
+  if (opt.u.sign == 0) return prs_lua_errorf(L, "bus:drive: option sign = 0 must be +1 or -1");
+  prs_lcan_drive *d = lua_newuserdatauv(L, sizeof *d, 1);
+  *d = opt;
   lua_pushvalue(L, 1);
   lua_setiuservalue(L, -2, 1);
   luaL_setmetatable(L, PRS_LCAN_DRIVE_MT);

@@ -40,7 +40,7 @@ static int l_pdo_map(lua_State *L) {
     lua_Integer ix = lua_tointeger(L, -3), sb = lua_tointeger(L, -2);
     if (ix < 1 || ix > 0xFFFF || sb < 0 || sb > 255 || lua_type(L, -1) != LUA_TSTRING)
       return prs_lua_errorf(L, "bus:pdo_map: entry %d must be {index, sub, type} with a type like \"i32\"", i + 1);
-    const sdotype *ty = prs_lcan_checktype(L, -1, "bus:pdo_map");
+    const prs_sdo_type *ty = prs_lcan_checktype(L, -1, "bus:pdo_map");
     if (ty->kind != PRS_SDO_INT) return prs_lua_errorf(L, "bus:pdo_map: entry %d: type %s cannot be mapped here", i + 1, ty->name);
     map.e[i].index = (uint16_t)ix;
     map.e[i].sub = (uint8_t)sb;

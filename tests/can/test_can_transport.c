@@ -57,9 +57,9 @@ static void test_candump(void) {
   size_t len = 0;
   FILE *m = open_memstream(&buf, &len);
   prs_can_frame w = fr(0x601, "40 00 10 00 00 00 00 00");
-  prs_candump_write(m, 12.0000016, "vcan0", &w);
+  prs_candump_write(m, 12.0000016, "vcan0", &w, NULL);
   w = fr(0x080, "");
-  prs_candump_write(m, 1436509052.249713, "can0", &w);
+  prs_candump_write(m, 1436509052.249713, "can0", &w, NULL);
   fclose(m);
   CHECK(!strcmp(buf, "(0000000012.000002) vcan0 601#4000100000000000\n(1436509052.249713) can0 080#\n"), "%s", buf);
   free(buf);
