@@ -73,7 +73,7 @@ int prs_nmt_command_parse(const char *n) {
 prs_co_master *prs_co_new(prs_can_transport *t, prs_can_err *e) {
   prs_co_master *m = calloc(1, sizeof *m);
   if (!m) {
-    prs_can_fail(e, PRS_CAN_EIO, "%s: out of memory for the CANopen master", t->name);
+    prs_can_fail(e, PRS_CAN_ENOMEM, "%s: out of memory for the CANopen master", t->name);
     return NULL;
   }
   m->t = t;

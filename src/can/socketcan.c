@@ -247,7 +247,7 @@ prs_can_transport *prs_socketcan_open(const char *ifname, prs_can_err *e) {
   sc_t *s = calloc(1, sizeof *s);
   if (!s) {
     close(fd);
-    prs_can_fail(e, PRS_CAN_EIO, "socketcan:%s: out of memory", ifname);
+    prs_can_fail(e, PRS_CAN_ENOMEM, "socketcan:%s: out of memory", ifname);
     return NULL;
   }
   s->t.ops = &scops;

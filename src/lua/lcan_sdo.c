@@ -17,16 +17,37 @@ static int checksub(lua_State *L, int i) {
   return (int)v;
 }
 
+/* bus, node (1..127: node 0 is the NMT broadcast), index and sub of an
+ * SDO call, the arguments sdo_read and sdo_write share */
+typedef struct {
+  prs_lcan_bus *b;
+  uint8_t node;
+  int index, sub;
+} sdo_obj;
+
+static sdo_obj check_obj(lua_State *L) {
+  sdo_obj o;
+  o.b = prs_lcan_checkbus(L, 1);
+  o.node = prs_lcan_checknode(L, 2, 0);
+  o.index = checkindex(L, 3);
+  o.sub = checksub(L, 4);
+  return o;
+}
+
+/* a codec error in the object's context: "fn: node 1: 0x6060:00: ..." */
+static int obj_raise(lua_State *L, const char *fn, const sdo_obj *o, prs_error *e) {
+  prs_error_wrap(e, "node %d: 0x%04X:%02X: ", o->node, o->index, o->sub);
+  return prs_lua_raise(L, fn, e);
+}
+
 static int l_sdo_read(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
-  uint8_t node = prs_lcan_checknode(L, 2, 0);
-  int index = checkindex(L, 3), sub = checksub(L, 4);
+  sdo_obj o = check_obj(L);
   const prs_sdo_type *ty = lua_isnoneornil(L, 5) ? NULL : prs_lcan_checktype(L, 5, "bus:sdo_read");
   uint8_t buf[256];
   size_t n = 0;
   prs_error e;
-  if (node == 0) return prs_lua_errorf(L, "bus:sdo_read: node 0 is the NMT broadcast, SDO needs a node 1..127");
-  if (prs_co_sdo_read(b->m, node, (uint16_t)index, (uint8_t)sub, buf, sizeof buf, &n, &e)) return prs_lcan_raise(L, 1, "bus:sdo_read", &e);
+  if (o.node == 0) return prs_lua_errorf(L, "bus:sdo_read: node 0 is the NMT broadcast, SDO needs a node 1..127");
+  if (prs_co_sdo_read(o.b->m, o.node, (uint16_t)o.index, (uint8_t)o.sub, buf, sizeof buf, &n, &e)) return prs_lcan_raise(L, 1, "bus:sdo_read", &e);
   prs_lcan_dispatch(L, 1);
   if (!ty) {
     if (n == 1 || n == 2 || n == 4) lua_pushinteger(L, (lua_Integer)prs_sdo_le(buf, n));
@@ -48,25 +69,22 @@ static int l_sdo_read(lua_State *L) {
   }
   return 1;
 bad:
-  prs_error_wrap(&e, "node %d: 0x%04X:%02X: ", node, index, sub);
-  return prs_lua_raise(L, "bus:sdo_read", &e);
+  return obj_raise(L, "bus:sdo_read", &o, &e);
 }
 
 static int l_sdo_write(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
-  uint8_t node = prs_lcan_checknode(L, 2, 0);
-  int index = checkindex(L, 3), sub = checksub(L, 4);
+  sdo_obj o = check_obj(L);
   luaL_checkany(L, 5);
   if (lua_isnoneornil(L, 6))
-    return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: the type is required (" PRS_SDO_TYPE_NAMES ")", node, index, sub);
+    return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: the type is required (" PRS_SDO_TYPE_NAMES ")", o.node, o.index, o.sub);
   const prs_sdo_type *ty = prs_lcan_checktype(L, 6, "bus:sdo_write");
-  if (node == 0) return prs_lua_errorf(L, "bus:sdo_write: node 0 is the NMT broadcast, SDO needs a node 1..127");
+  if (o.node == 0) return prs_lua_errorf(L, "bus:sdo_write: node 0 is the NMT broadcast, SDO needs a node 1..127");
   uint8_t buf[256];
   size_t n;
   prs_error e;
   if (ty->kind == PRS_SDO_STR || ty->kind == PRS_SDO_BYTES) {
     const char *s = luaL_checklstring(L, 5, &n);
-    if (n > sizeof buf) return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: %d bytes (at most %d)", node, index, sub, (int)n, (int)sizeof buf);
+    if (n > sizeof buf) return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: %d bytes (at most %d)", o.node, o.index, o.sub, (int)n, (int)sizeof buf);
     memcpy(buf, s, n);
   } else if (ty->kind == PRS_SDO_FLOAT) {
     if (prs_sdo_encode_f32(luaL_checknumber(L, 5), buf, &n, &e)) goto bad;
@@ -74,16 +92,15 @@ static int l_sdo_write(lua_State *L) {
     int isnum;
     lua_Integer v = lua_tointegerx(L, 5, &isnum);
     if (!isnum)
-      return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: value must be an integer for type %s, got %s", node, index, sub, ty->name,
+      return prs_lua_errorf(L, "bus:sdo_write: node %d: 0x%04X:%02X: value must be an integer for type %s, got %s", o.node, o.index, o.sub, ty->name,
                             lua_type(L, 5) == LUA_TNUMBER ? "a non-integral number" : luaL_typename(L, 5));
     if (prs_sdo_encode_int(ty, (int64_t)v, buf, &n, &e)) goto bad;
   }
-  if (prs_co_sdo_write(b->m, node, (uint16_t)index, (uint8_t)sub, buf, n, &e)) return prs_lcan_raise(L, 1, "bus:sdo_write", &e);
+  if (prs_co_sdo_write(o.b->m, o.node, (uint16_t)o.index, (uint8_t)o.sub, buf, n, &e)) return prs_lcan_raise(L, 1, "bus:sdo_write", &e);
   prs_lcan_dispatch(L, 1);
   return 0;
 bad:
-  prs_error_wrap(&e, "node %d: 0x%04X:%02X: ", node, index, sub);
-  return prs_lua_raise(L, "bus:sdo_write", &e);
+  return obj_raise(L, "bus:sdo_write", &o, &e);
 }
 
 static int l_sdo_timing(lua_State *L) {
