@@ -15,8 +15,9 @@
 
 #include <string.h>
 
-prs_lcan_bus *prs_lcan_checkbus(lua_State *L, int i) {
+prs_lcan_bus *prs_lcan_checkbus(lua_State *L, int i, int need_open) {
   prs_lcan_bus *b = luaL_checkudata(L, i, PRS_LCAN_BUS_MT);
+  if (!need_open) return b;
   if (!b->m) prs_lua_errorf(L, "CAN bus is closed");
   b->intr_seen = prs_interrupt_count(); /* a Ctrl-C from now on cancels this call's waits */
   return b;
@@ -165,7 +166,7 @@ static int l_open(lua_State *L) {
 }
 
 static int l_close(lua_State *L) {
-  prs_lcan_bus *b = luaL_checkudata(L, 1, PRS_LCAN_BUS_MT);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 0);
   if (b->m) prs_co_free(b->m);
   if (b->t) prs_can_close(b->t);
   if (b->trace) fclose(b->trace);
@@ -176,14 +177,14 @@ static int l_close(lua_State *L) {
 }
 
 static int l_tostring(lua_State *L) {
-  prs_lcan_bus *b = luaL_checkudata(L, 1, PRS_LCAN_BUS_MT);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 0);
   if (!b->t) lua_pushstring(L, "prs.can.bus (closed)");
   else lua_pushfstring(L, "prs.can.bus %s", b->t->name);
   return 1;
 }
 
 static int l_sync(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   prs_error e;
   if (prs_co_sync(b->m, &e) || prs_co_process(b->m, &e) < 0) return prs_lcan_raise(L, 1, "bus:sync", &e);
   prs_lcan_dispatch(L, 1);
@@ -191,7 +192,7 @@ static int l_sync(lua_State *L) {
 }
 
 static int l_sleep(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   double dt = luaL_checknumber(L, 2);
   if (!(dt >= 0) || dt > 3600) return prs_lua_errorf(L, "bus:sleep: %f s is not a duration in [0, 3600]", dt);
   prs_error e;
@@ -201,13 +202,13 @@ static int l_sleep(lua_State *L) {
 }
 
 static int l_time(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   lua_pushnumber(L, prs_can_now(b->t));
   return 1;
 }
 
 static int l_process(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   prs_error e;
   int n = prs_co_process(b->m, &e);
   if (n < 0) return prs_lcan_raise(L, 1, "bus:process", &e);
@@ -217,7 +218,7 @@ static int l_process(lua_State *L) {
 }
 
 static int l_on(lua_State *L) {
-  prs_lcan_checkbus(L, 1);
+  prs_lcan_checkbus(L, 1, 1);
   if (!lua_isnil(L, 2)) luaL_checktype(L, 2, LUA_TFUNCTION);
   lua_getiuservalue(L, 1, 1);
   lua_pushvalue(L, 2);
@@ -226,7 +227,7 @@ static int l_on(lua_State *L) {
 }
 
 static int l_stats(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   const prs_can_stats *s = &b->t->stats;
   lua_createtable(L, 0, 7);
   lua_pushinteger(L, (lua_Integer)s->tx); lua_setfield(L, -2, "tx");
@@ -287,6 +288,6 @@ int luaopen_prs_can(lua_State *L) {
 
 /* for ldrivesim.c: the transport of a bus userdata at idx */
 prs_can_transport *prs_lua_can_transport(lua_State *L, int idx) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, idx);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, idx, 1);
   return b->t;
 }

@@ -43,11 +43,11 @@ typedef struct {
   prs_402_units u;
 } prs_lcan_drive;
 
-/* The one check of each userdata: an open bus at i (this call's Ctrl-C
- * starts counting here; only close and __tostring take a closed one); a
- * drive at 1, whose bus must still be open when need_bus (unit conversions
- * and the node id do without). */
-prs_lcan_bus *prs_lcan_checkbus(lua_State *L, int i);
+/* The one check of each userdata: a bus at i, open when need_open (then
+ * this call's Ctrl-C starts counting here; only close and __tostring take a
+ * closed one); a drive at 1, whose bus must still be open when need_bus
+ * (unit conversions and the node id do without). */
+prs_lcan_bus *prs_lcan_checkbus(lua_State *L, int i, int need_open);
 prs_lcan_drive *prs_lcan_checkdrive(lua_State *L, int need_bus);
 /* A node id argument: 1..127, or 0..127 with allow0 (NMT broadcast). */
 uint8_t prs_lcan_checknode(lua_State *L, int i, int allow0);

@@ -130,7 +130,7 @@ static int l_parse_frame(lua_State *L) {
 }
 
 static int l_record(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   if (b->trace) {
     fclose(b->trace);
     b->trace = NULL;

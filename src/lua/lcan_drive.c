@@ -10,7 +10,7 @@
 #include <string.h>
 
 static int l_drive(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   prs_lcan_drive opt;
   prs_402_drive_init(&opt.d, b->m, node);
@@ -30,7 +30,7 @@ prs_lcan_drive *prs_lcan_checkdrive(lua_State *L, int need_bus) {
   prs_lcan_drive *d = luaL_checkudata(L, 1, PRS_LCAN_DRIVE_MT);
   if (need_bus) {
     lua_getiuservalue(L, 1, 1);
-    prs_lcan_checkbus(L, lua_gettop(L)); /* the bus must still be open */
+    prs_lcan_checkbus(L, lua_gettop(L), 1); /* the bus must still be open */
     lua_pop(L, 1);
   }
   return d;

@@ -4,7 +4,7 @@
 #include "lcan.h"
 
 static int l_nmt(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 1);
   const char *c = luaL_checkstring(L, 3);
   int cmd = prs_nmt_command_parse(c);
@@ -20,7 +20,7 @@ static int l_nmt(lua_State *L) {
 
 /* bus:scan([{nodes = {...}, timeout = s}]) */
 static int l_scan(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t want[128] = {0};
   double timeout = 0.05;
   int any = 0;
@@ -109,7 +109,7 @@ static int l_scan(lua_State *L) {
 }
 
 static int l_emcy(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   int clear = lua_toboolean(L, 3); /* before the result table takes index 3 */
   prs_error e;
@@ -126,7 +126,7 @@ static int l_emcy(lua_State *L) {
 }
 
 static int l_error_field(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   uint32_t codes[254];
   int n;
@@ -147,7 +147,7 @@ static int l_error_field(lua_State *L) {
 }
 
 static int l_heartbeat(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   double t = luaL_checknumber(L, 3);
   if (!lua_isnoneornil(L, 4)) luaL_checktype(L, 4, LUA_TFUNCTION);
@@ -166,7 +166,7 @@ static int l_heartbeat(lua_State *L) {
 }
 
 static int l_heartbeat_produce(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t id = prs_lcan_checknode(L, 2, 0);
   double p = luaL_checknumber(L, 3);
   prs_error e;
@@ -175,7 +175,7 @@ static int l_heartbeat_produce(lua_State *L) {
 }
 
 static int l_alive(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   prs_error e;
   if (prs_co_process(b->m, &e) < 0) return prs_lcan_raise(L, 1, "bus:alive", &e);

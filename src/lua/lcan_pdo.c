@@ -15,7 +15,7 @@ static int checkpdo(lua_State *L, int i) {
 
 /* bus:pdo_map(node, "rpdo"|"tpdo", num, {{index, sub, type}, ...}, {trans = 1, event_ms = 0}) */
 static int l_pdo_map(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   const char *dir = luaL_checkstring(L, 3);
   int tx = !strcmp(dir, "tpdo") ? 1 : !strcmp(dir, "rpdo") ? 0 : -1;
@@ -64,7 +64,7 @@ static int l_pdo_map(lua_State *L) {
 
 /* bus:pdo_write(node, num, {v1, v2, ...}) — sends RPDO num now */
 static int l_pdo_write(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   int num = checkpdo(L, 3);
   luaL_checktype(L, 4, LUA_TTABLE);
@@ -96,7 +96,7 @@ static int l_pdo_write(lua_State *L) {
 
 /* bus:pdo_read(node, num) -> {values}, count, t */
 static int l_pdo_read(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t node = prs_lcan_checknode(L, 2, 0);
   int num = checkpdo(L, 3);
   prs_lcan_pdo *p = &b->tpdo[node][num - 1];

@@ -27,7 +27,7 @@ typedef struct {
 
 static sdo_obj check_obj(lua_State *L) {
   sdo_obj o;
-  o.b = prs_lcan_checkbus(L, 1);
+  o.b = prs_lcan_checkbus(L, 1, 1);
   o.node = prs_lcan_checknode(L, 2, 0);
   o.index = checkindex(L, 3);
   o.sub = checksub(L, 4);
@@ -104,7 +104,7 @@ bad:
 }
 
 static int l_sdo_timing(lua_State *L) {
-  prs_lcan_bus *b = prs_lcan_checkbus(L, 1);
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   double t = luaL_checknumber(L, 2);
   lua_Integer r = luaL_optinteger(L, 3, 2);
   if (!(t > 0 && t <= 60) || r < 0 || r > 10) return prs_lua_errorf(L, "bus:sdo_timing: timeout %f s in (0, 60], retries %d in 0..10", t, (int)r);
