@@ -1,10 +1,11 @@
 /* od.c — object dictionary lookup and typed access, and the SDO server.
  *
  * Size rules follow CiA 301's abort codes: an integer written with more
- * bytes than its type is 0x06070012, fewer 0x06070013; a string longer
- * than its capacity 0x06070012. Write-only does not exist here, read-only
- * is 0x06010002. Segmented transfers are bounded by the server's 256-byte
- * buffer (0x05040005 beyond it). */
+ * bytes than its type is PRS_SDO_AB_TYPE_HIGH (0x06070012), fewer
+ * PRS_SDO_AB_TYPE_LOW (0x06070013); a string longer than its capacity
+ * PRS_SDO_AB_TYPE_HIGH. Write-only does not exist here, read-only is
+ * PRS_SDO_AB_READ_ONLY. Segmented transfers are bounded by the server's
+ * 256-byte buffer (PRS_SDO_AB_NOMEM beyond it). */
 #include "prs_od.h"
 #include "prs_canopen.h"
 

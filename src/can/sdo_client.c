@@ -4,7 +4,8 @@
  * retries); the tests feed it byte-exact server frames written from CiA
  * 301. Expedited transfers for up to 4 bytes, segmented otherwise; the
  * toggle bit is checked on every segment and a wrong one aborts with
- * 0x05030000, as the standard requires, rather than silently resyncing. */
+ * PRS_SDO_AB_TOGGLE, as the standard requires, rather than silently
+ * resyncing. The abort table below is keyed by the names of prs_canopen.h. */
 #include "prs_canopen.h"
 
 #include <string.h>

@@ -17,21 +17,19 @@ static int l_nmt(lua_State *L) {
   return 0;
 }
 
-
 /* bus:scan([{nodes = {...}, timeout = s}]) */
 static int l_scan(lua_State *L) {
   prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t want[128] = {0};
-  double timeout = 0.05;
   int any = 0;
-  struct { double timeout; } opt = {0.05};
+  struct { double timeout; } opt = {0.05}; /* s per node */
   static const prs_param_info scan_table[] = {
       {.name = "timeout", .offset = 0, .unit = "s", .doc = "SDO timeout per node", .type = PRS_PT_DOUBLE, .lo = 1e-6, .hi = 60},
       {.name = NULL}};
   static const char *const extra[] = {"nodes", NULL};
   prs_lua_optset set = {scan_table, &opt};
   prs_lua_readopts(L, 2, "bus:scan", NULL, &set, 1, extra);
-  timeout = opt.timeout;
+  double timeout = opt.timeout;
   if (lua_istable(L, 2)) {
     if (lua_getfield(L, 2, "nodes") == LUA_TTABLE) {
       for (lua_Integer i = 1; lua_rawgeti(L, -1, i) != LUA_TNIL; i++) {

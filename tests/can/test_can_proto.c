@@ -585,7 +585,18 @@ static void test_describe(void) {
   }
 }
 
+/* the predefined connection set (CiA 301 table 57), written out */
+static void test_cob_ids(void) {
+  CHECK(prs_cob_sdo_rx(5) == 0x605 && prs_cob_sdo_tx(5) == 0x585, "SDO");
+  CHECK(prs_cob_emcy(1) == 0x081 && prs_cob_heartbeat(127) == 0x77F, "EMCY, heartbeat");
+  CHECK(prs_cob_tpdo(1, 2) == 0x182 && prs_cob_tpdo(2, 2) == 0x282 && prs_cob_tpdo(3, 2) == 0x382 && prs_cob_tpdo(4, 2) == 0x482, "TPDO");
+  CHECK(prs_cob_rpdo(1, 3) == 0x203 && prs_cob_rpdo(4, 3) == 0x503, "RPDO");
+  CHECK(prs_cob_node(0x585) == 5 && prs_cob_function(0x585) == 0x580 && prs_cob_function(0x77F) == 0x700, "split");
+  CHECK(PRS_SDO_AB_NO_OBJECT == 0x06020000u && PRS_SDO_AB_TOGGLE == 0x05030000u && PRS_SDO_AB_TIMEOUT == 0x05040000u, "abort codes");
+}
+
 int main(void) {
+  RUN(test_cob_ids);
   RUN(test_describe);
   RUN(test_client_expedited_upload);
   RUN(test_client_expedited_download);

@@ -63,6 +63,12 @@ static void test_candump(void) {
   fclose(m);
   CHECK(!strcmp(buf, "(0000000012.000002) vcan0 601#4000100000000000\n(1436509052.249713) can0 080#\n"), "%s", buf);
   free(buf);
+  /* a frame that cannot be written says why */
+  m = open_memstream(&buf, &len);
+  w.len = 9;
+  CHECK(prs_candump_write(m, 1.0, "can0", &w, &e) == -1 && e.code == PRS_CAN_EINVAL && strstr(e.msg, "9 data bytes"), "%s", e.msg);
+  fclose(m);
+  free(buf);
 }
 
 static void test_errframes(void) {
