@@ -1,8 +1,8 @@
 /* fuzz_can.c — libFuzzer target for everything that decodes bytes from the
  * bus or from files: the SDO client and server machines, EMCY decoding,
  * PDO unpacking (with a mapping taken from the input too), the CiA 402
- * statusword and transition functions, and the cansend / candump text
- * parsers. The input's first byte picks the decoder; the rest is frames
+ * statusword and transition functions, the SDO value codec, and the
+ * cansend / candump text parsers. The input's first byte picks the decoder; the rest is frames
  * (9 bytes each: length + 8 data) or text. Built and run by run_fuzz.sh
  * with clang -fsanitize=fuzzer,address,undefined; any crash, hang or
  * sanitizer report fails. Invariants that must hold are checked with
@@ -10,7 +10,9 @@
 #include "prs_canopen.h"
 #include "prs_cia402.h"
 #include "prs_od.h"
+#include "prs_sdo_value.h"
 
+#include <math.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -151,9 +153,30 @@ static void fuzz_text(const uint8_t *p, size_t n) {
   }
 }
 
+/* received bytes typed by every codec type: a decoded integer encodes back
+ * to the same bytes */
+static void fuzz_sdo_value(const uint8_t *p, size_t n) {
+  static const char *const names[] = {"u8", "i8", "u16", "i16", "u32", "i32", "u64", "i64", "f32", "str", "bytes"};
+  if (!n) return;
+  const prs_sdo_type *ty = prs_sdo_type_find(names[p[0] % 11]);
+  p++, n--;
+  prs_error e;
+  int64_t v;
+  double d;
+  uint8_t b[8];
+  size_t k;
+  if (ty->kind == PRS_SDO_INT && !prs_sdo_decode_int(ty, p, n, &v, &e)) {
+    if (prs_sdo_encode_int(ty, v, b, &k, &e) || k != n || memcmp(b, p, n)) __builtin_trap();
+  } else if (ty->kind == PRS_SDO_FLOAT) {
+    if (!prs_sdo_decode_f32(p, n, &d, &e) && isfinite(d) && (prs_sdo_encode_f32(d, b, &k, &e) || memcmp(b, p, 4))) __builtin_trap();
+  } else if (prs_sdo_decode_len(ty, p, n) > n)
+    __builtin_trap();
+}
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
   if (!size) return 0;
-  switch (data[0] % 5) {
+  switch (data[0] % 6) {
+  case 5: fuzz_sdo_value(data + 1, size - 1); break;
   case 0: fuzz_sdo_client(data + 1, size - 1); break;
   case 1: fuzz_sdo_server(data + 1, size - 1); break;
   case 2: fuzz_emcy_pdo(data + 1, size - 1); break;
