@@ -100,7 +100,8 @@ static void push_event(lua_State *L, const prs_co_event *ev) {
   lua_setfield(L, -2, "event");
 }
 
-/* user value 1 of the bus: {on = fn, hb = {[node] = fn}} */
+/* user value 1 of the bus: {on = fn, hb = {[node] = fn}}; a heartbeat
+ * event goes to the node's watcher first, then every event to bus:on's fn */
 void prs_lcan_dispatch(lua_State *L, int bi) {
   prs_lcan_bus *b = lua_touserdata(L, bi);
   while (b->nev) {
@@ -109,19 +110,16 @@ void prs_lcan_dispatch(lua_State *L, int bi) {
     b->nev--;
     lua_getiuservalue(L, bi, 1);
     int cb = lua_gettop(L);
-    int called = 0;
     if (ev.type == PRS_CO_EV_HB_LOST || ev.type == PRS_CO_EV_HB_BACK || ev.type == PRS_CO_EV_BOOTUP) {
       if (lua_getfield(L, cb, "hb") == LUA_TTABLE) {
         if (lua_rawgeti(L, -1, ev.node) == LUA_TFUNCTION) {
           push_event(L, &ev);
           lua_call(L, 1, 0);
-          called = 1;
         } else
           lua_pop(L, 1);
       }
       lua_pop(L, 1);
     }
-    (void)called;
     if (lua_getfield(L, cb, "on") == LUA_TFUNCTION) {
       push_event(L, &ev);
       lua_call(L, 1, 0);
