@@ -9,6 +9,12 @@
 --   help(prs.model)   a constructor: its doc and the methods of what it makes
 --   help "ik"         by name (last component is enough), else a search
 -- text(x) returns what show(x) prints, for tests and for scripts.
+--
+-- The Lua modules (lua/prs/<name>.lua) register their docs when they load,
+-- and prs loads them on first use; so a lookup by name that misses, a
+-- search and the overview first load the modules prs.modules() lists
+-- (help "bode" before prs.plot was ever touched). A module that fails to
+-- load is skipped here; using it raises its error.
 
 local M = {}
 
@@ -16,17 +22,44 @@ local function docs()
   return prs.docs()
 end
 
--- the Lua modules loaded so far (plain Lua cannot list a directory; Tab
--- after "prs." lists the ones on disk)
+-- loads lua/prs/<name>.lua for the names given (default: every module on
+-- disk) so that their docs are in the registry
+local function load_modules(names)
+  for _, n in ipairs(names or prs.modules()) do
+    if not package.loaded["prs." .. n] then pcall(function() return prs[n] end) end
+  end
+end
+
+-- the Lua modules that loaded, documented
 local function modules()
   local list = {}
-  for k, v in pairs(prs) do
-    if type(k) == "string" and type(v) == "table" and prs.doc(v) and package.loaded["prs." .. k] then
-      list[#list + 1] = k
+  for _, k in ipairs(prs.modules()) do
+    local v = rawget(prs, k)
+    if v ~= nil and prs.doc(v) and package.loaded["prs." .. k] then list[#list + 1] = k end
+  end
+  return list
+end
+
+-- prs.doc by name, loading the module the name points at first ("plot",
+-- "prs.plot", "prs.plot.bode"; a module's own name means the module, not
+-- log:compare), then, if still unknown, all of them
+local function doc_by_name(x)
+  local mod = x:match("^prs%.([%w_]+)") or x:match("^([%w_]+)$")
+  local is_mod = false
+  for _, n in ipairs(prs.modules()) do
+    if n == mod then is_mod = true end
+  end
+  if is_mod then
+    load_modules({ mod })
+    if x == mod then
+      local name, sig, doc = prs.doc("prs." .. mod)
+      if name then return name, sig, doc end
     end
   end
-  table.sort(list)
-  return list
+  local name, sig, doc = prs.doc(x)
+  if name then return name, sig, doc end
+  load_modules()
+  return prs.doc(x)
 end
 
 local function wrap(text, width, indent)
@@ -78,6 +111,7 @@ local function listing(prefix, title)
 end
 
 local function overview()
+  load_modules()
   local groups, order = {}, {}
   for _, d in ipairs(docs()) do
     local p = prefix_of(d.name)
@@ -99,8 +133,8 @@ local function overview()
   local mods = modules()
   out[#out + 1] = ""
   out[#out + 1] = "More: help(f), help \"name\" (e.g. help \"ik\"), help \"word\" to search; Tab completes names."
-  out[#out + 1] = "Lua modules load on first use: prs.<Tab> lists them"
-    .. (#mods > 0 and " (loaded: prs." .. table.concat(mods, ", prs.") .. ")." or ".")
+  out[#out + 1] = "Lua modules (loaded on first use): "
+    .. (#mods > 0 and "prs." .. table.concat(mods, ", prs.") or "none") .. "."
   return table.concat(out, "\n")
 end
 
@@ -133,7 +167,7 @@ function M.text(...)
   if select("#", ...) == 0 then return overview() end
   local x = ...
   if type(x) == "string" then
-    local name, sig, doc = prs.doc(x)
+    local name, sig, doc = doc_by_name(x)
     if name then
       local s = entry_text(name, sig, doc)
       local ctor = sig and sig:match("%->%s*([%a_][%w_]*)%s*$")

@@ -6,7 +6,9 @@
 #include "prs_lua.h"
 #include "prs_model.h"
 
+#include <dirent.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 static void docs_table(lua_State *L) {
@@ -127,28 +129,80 @@ static int l_setdoc(lua_State *L) {
   return 1;
 }
 
-static const prs_lua_fn prs_fns[] = {
-    {"setdoc", l_setdoc, "prs.setdoc(v, name, sig, doc) -> v",
-     "Documents a value (a Lua module's function or table) for help() and prs.doc.\n"
-     "  M.f = prs.setdoc(function(x) return x end, \"prs.mymod.f\", \"prs.mymod.f(x) -> x\", \"Identity.\")"},
-    {"doc", l_doc, "prs.doc(f | name) -> name, sig, doc",
-     "The documentation of a prsh function, by value or by name (\"ik\" finds m:ik). nil when undocumented."},
-    {"docs", l_docs, "prs.docs() -> {{name=, sig=, doc=}, ...}", "Every documented function, sorted by name."},
-    {NULL, NULL, NULL, NULL}};
+
+/* Lua module names: a prs.<name> that lua/prs/<name>.lua could provide. */
+static int is_module_name(const char *k, size_t n) {
+  if (!n) return 0;
+  for (size_t i = 0; i < n; i++)
+    if (!((k[i] >= 'a' && k[i] <= 'z') || (k[i] >= '0' && k[i] <= '9') || k[i] == '_')) return 0;
+  return 1;
+}
+
+/* prs.modules() -> {"compare", "help", ...}: the lua/prs/<name>.lua files on
+ * package.path (templates <dir>/?.lua), i.e. what the lazy loader below can
+ * load, sorted, each once. help() uses it to find the docs of modules not
+ * loaded yet; plain Lua cannot list a directory. */
+static int l_modules(lua_State *L) {
+  lua_newtable(L);
+  int set = lua_gettop(L);
+  lua_getglobal(L, "package");
+  const char *path = lua_istable(L, -1) && lua_getfield(L, -1, "path") == LUA_TSTRING ? lua_tostring(L, -1) : NULL;
+  while (path && *path) {
+    const char *end = strchr(path, ';');
+    size_t n = end ? (size_t)(end - path) : strlen(path);
+    const char *q = memchr(path, '?', n);
+    if (q && n - (size_t)(q - path) == 5 && !strncmp(q, "?.lua", 5)) {
+      char dir[4096];
+      snprintf(dir, sizeof dir, "%.*sprs", (int)(q - path), path);
+      DIR *d = opendir(dir);
+      struct dirent *e;
+      while (d && (e = readdir(d))) {
+        size_t el = strlen(e->d_name);
+        if (el > 4 && !strcmp(e->d_name + el - 4, ".lua") && is_module_name(e->d_name, el - 4)) {
+          lua_pushlstring(L, e->d_name, el - 4);
+          lua_pushboolean(L, 1);
+          lua_rawset(L, set);
+        }
+      }
+      if (d) closedir(d);
+    }
+    path = end ? end + 1 : NULL;
+  }
+  lua_settop(L, set);
+  lua_newtable(L);
+  int n = 0;
+  lua_pushnil(L);
+  while (lua_next(L, set)) {
+    lua_pop(L, 1);
+    lua_pushvalue(L, -1);
+    lua_rawseti(L, -3, ++n);
+  }
+  lua_getglobal(L, "table");
+  lua_getfield(L, -1, "sort");
+  lua_pushvalue(L, -3);
+  lua_call(L, 1, 0);
+  lua_pop(L, 1);
+  return 1;
+}
 
 /* prs.<name> for a name the C side does not define loads lua/prs/<name>.lua
  * on first use (then caches it in prs), so the Lua half of the library costs
- * nothing at start-up and a new Lua module needs no registration. */
+ * nothing at start-up and a new Lua module needs no registration. It is the
+ * __index of prs's metatable, so Lua code can call it with anything: the
+ * table is checked (lua_rawset on a number crashes), other keys are nil. */
 static int l_lazy(lua_State *L) {
+  if (!lua_istable(L, 1)) /* called by hand: name the function, luaL_checktype would say '?' */
+    return luaL_error(L, "bad argument #1 to prs's lazy loader __index(t, name) (table expected, got %s)",
+                      luaL_typename(L, 1));
   if (lua_type(L, 2) != LUA_TSTRING) return 0;
-  const char *k = lua_tostring(L, 2);
-  for (const char *c = k; *c; c++)
-    if (!((*c >= 'a' && *c <= 'z') || (*c >= '0' && *c <= '9') || *c == '_')) return 0;
-  lua_getglobal(L, "package");
-  if (!lua_istable(L, -1)) return 0;
-  lua_getfield(L, -1, "searchpath");
+  size_t n;
+  const char *k = lua_tolstring(L, 2, &n);
+  if (!is_module_name(k, n)) return 0;
+  lua_settop(L, 2);
+  if (lua_getglobal(L, "package") != LUA_TTABLE) return 0;
+  if (lua_getfield(L, 3, "searchpath") != LUA_TFUNCTION) return 0;
   lua_pushfstring(L, "prs.%s", k);
-  lua_getfield(L, -3, "path");
+  lua_getfield(L, 3, "path");
   lua_call(L, 2, 1);
   if (lua_isnil(L, -1)) return 0;
   lua_getglobal(L, "require");
@@ -159,6 +213,18 @@ static int l_lazy(lua_State *L) {
   lua_rawset(L, 1);
   return 1;
 }
+
+static const prs_lua_fn prs_fns[] = {
+    {"setdoc", l_setdoc, "prs.setdoc(v, name, sig, doc) -> v",
+     "Documents a value (a Lua module's function or table) for help() and prs.doc.\n"
+     "  M.f = prs.setdoc(function(x) return x end, \"prs.mymod.f\", \"prs.mymod.f(x) -> x\", \"Identity.\")"},
+    {"doc", l_doc, "prs.doc(f | name) -> name, sig, doc",
+     "The documentation of a prsh function, by value or by name (\"ik\" finds m:ik). nil when undocumented."},
+    {"docs", l_docs, "prs.docs() -> {{name=, sig=, doc=}, ...}", "Every documented function, sorted by name."},
+    {"modules", l_modules, "prs.modules() -> {\"compare\", \"help\", ...}",
+     "The Lua modules prs loads on first use (lua/prs/<name>.lua on package.path), sorted; prs.<name> loads one.\n"
+     "  for _, n in ipairs(prs.modules()) do print(n, package.loaded[\"prs.\" .. n] ~= nil) end"},
+    {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs(lua_State *L) {
   lua_newtable(L);

@@ -66,3 +66,75 @@ describe("help", function()
     assert.truthy(prs.doc(help))
   end)
 end)
+
+-- The Lua modules (lua/prs/*.lua) load on first use, so their docs are not in
+-- the registry before: these run in a fresh prsh (this process has loaded
+-- them all by now), the binary that runs the specs.
+local function prsh_bin()
+  local i = -1
+  while arg and arg[i - 1] do i = i - 1 end
+  return arg and arg[i]
+end
+
+local function sh_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
+
+-- runs `prsh -e code` with stdin from /dev/null; returns output, exit code
+local function fresh(code)
+  local bin = assert(prsh_bin(), "no interpreter in arg[-n]")
+  local p = assert(io.popen(sh_quote(bin) .. " -e " .. sh_quote(code) .. " </dev/null 2>&1; echo \"rc=$?\""))
+  local out = p:read("a")
+  p:close()
+  local rc = tonumber(out:match("rc=(%d+)%s*$"))
+  return out:gsub("rc=%d+%s*$", ""), rc
+end
+
+describe("help of lazily loaded modules", function()
+  it("finds prs.compare, prs.plot and prs.plot.bode before they are loaded", function()
+    local out, rc = fresh([[
+      assert(not package.loaded["prs.plot"] and not package.loaded["prs.compare"], "loaded at start")
+      for _, n in ipairs { "compare", "bode", "prs.plot" } do print("<" .. n .. ">" .. prs.help.text(n)) end]])
+    assert.are.equal(0, rc, out)
+    assert.truthy(out:find("<compare>prs.compare(sim, meas", 1, true), out)
+    assert.truthy(out:find("<bode>prs.plot.bode{", 1, true), out)
+    assert.truthy(out:find("<prs.plot>prs.plot{log1", 1, true), out)
+  end)
+
+  it("help() lists the functions of modules not loaded yet", function()
+    local out, rc = fresh([[print(prs.help.text())]])
+    assert.are.equal(0, rc, out)
+    assert.truthy(out:find("\n  prs.plot.bode{", 1, true), out)
+    assert.truthy(out:find("prs.compare, ", 1, true), out)
+  end)
+
+  it("a search finds text in modules not loaded yet", function()
+    local out, rc = fresh([[print(prs.help.text("gnuplot"))]])
+    assert.are.equal(0, rc, out)
+    assert.truthy(out:find("prs.plot", 1, true), out)
+  end)
+
+  it("prs.modules() lists lua/prs/*.lua", function()
+    local mods = table.concat(prs.modules(), " ")
+    assert.truthy(mods:find("^compare errors help plot pretty"), mods)
+  end)
+end)
+
+describe("prs's lazy loader", function()
+  it("refuses a non-table instead of crashing (was a segfault in lua_rawset)", function()
+    local out, rc = fresh([[getmetatable(prs).__index(1, "compare")]])
+    assert.are.equal(1, rc, out)
+    assert.truthy(out:find("bad argument #1 to prs's lazy loader __index(t, name) (table expected, got number)", 1,
+      true), out)
+    local ok, e = pcall(getmetatable(prs).__index, nil, "plot")
+    assert.is_false(ok)
+    assert.truthy(e:find("table expected, got nil", 1, true), e)
+  end)
+
+  it("gives nil for keys that name no module", function()
+    local idx = getmetatable(prs).__index
+    assert.is_nil(idx(prs, 1))
+    assert.is_nil(idx(prs, "Plot"))
+    assert.is_nil(idx(prs, "no_such_module"))
+    assert.is_nil(idx(prs, ""))
+    assert.are.equal(prs.plot, idx(prs, "plot"))
+  end)
+end)
