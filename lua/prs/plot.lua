@@ -579,9 +579,9 @@ function M.bode(...)
       local groups = {}
       for _, ch in ipairs(chans) do
         local r = refs[ch]
-        local g = r and groups[#groups]
+        local g
         for _, gg in ipairs(groups) do
-          if r and math.abs(gg.gain - r.gain) <= 0.05 then g = gg break else g = nil end
+          if r and math.abs(gg.gain - r.gain) <= 0.05 then g = gg break end
         end
         if r and g then g.names[#g.names + 1] = ch
         elseif r then groups[#groups + 1] = { gain = r.gain, lt = r.lt, names = { ch } } end
