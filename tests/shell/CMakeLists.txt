@@ -3,12 +3,13 @@
 # the install tree. Also the Lua-side library's tests (busted, run inside
 # prsh so they see Lua 5.4 and the real prs) and its lint (luacheck).
 find_package(Threads REQUIRED)
-foreach(t runner pty)
+foreach(t runner pty plot_pty)
   add_executable(shell_test_${t} test_${t}.c)
   target_link_libraries(shell_test_${t} PRIVATE util)
   add_test(NAME shell_${t} COMMAND shell_test_${t} $<TARGET_FILE:prsh>)
   set_tests_properties(shell_${t} PROPERTIES TIMEOUT 120)
 endforeach()
+set_tests_properties(shell_plot_pty PROPERTIES SKIP_RETURN_CODE 77) # a plot on a tty returns (issue 10)
 
 add_executable(shell_test_interrupt test_interrupt.c)
 target_link_libraries(shell_test_interrupt PRIVATE prsh_shell Threads::Threads)
