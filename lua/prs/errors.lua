@@ -7,7 +7,24 @@
 -- fail(fmt, ...) for one module.
 local M = {}
 
+-- the message even when fmt and its values do not match (a bug in the
+-- caller must not turn into "bad argument #2 to 'format'")
+local function message(fmt, ...)
+  local ok, msg = pcall(string.format, fmt, ...)
+  if ok then return msg end
+  local vals = {}
+  for i = 1, select("#", ...) do vals[i] = tostring((select(i, ...))) end
+  return tostring(fmt) .. (#vals > 0 and (" (" .. table.concat(vals, ", ") .. ")") or "")
+end
+
 function M.reporter(prefix, source)
+  if type(prefix) ~= "string" then
+    error(string.format("prs.errors.reporter: prefix: a string expected, got %s", type(prefix)), 2)
+  end
+  if type(source) ~= "string" then
+    error(string.format("prs.errors.reporter: source: a chunk source (debug.getinfo(1, \"S\").source) expected, got %s",
+      type(source)), 2)
+  end
   return function(fmt, ...)
     local level = 2
     while true do
@@ -16,7 +33,7 @@ function M.reporter(prefix, source)
       if info.source ~= source and info.what ~= "C" then break end
       level = level + 1
     end
-    error(prefix .. ": " .. string.format(fmt, ...), level)
+    error(prefix .. ": " .. message(fmt, ...), level)
   end
 end
 

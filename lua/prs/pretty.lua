@@ -25,12 +25,50 @@ local function envnum(name, default)
   return (v and v >= 10) and math.floor(v) or default
 end
 
+-- Errors point at the user's line, and name the option that is wrong.
+local fail = require("prs.errors").reporter("prs.pretty", debug.getinfo(1, "S").source)
+
+local kinds = { depth = "count", items = "count", width = "count", lines = "count", raw = "boolean" }
+
+local function valid(k, v)
+  if kinds[k] == "boolean" then return type(v) == "boolean" end
+  return math.type(v) ~= nil and v >= 0 and v < 2 ^ 31 and v == math.floor(v)
+end
+
+local function describe_value(v)
+  return type(v) == "string" and string.format("%q", v) or tostring(v)
+end
+
 local function opt(o, k)
   local v = o and o[k]
-  if v == nil then v = M.options[k] end
+  local where = "opts"
+  if v == nil then v, where = M.options[k], "prs.pretty.options" end
   if v == nil and k == "width" then v = envnum("COLUMNS", 80) end
   if v == nil and k == "lines" then v = envnum("LINES", 42) - 2 end
+  if v == nil and k == "raw" then v = false end
+  if not valid(k, v) then
+    fail("%s.%s must be %s, got %s", where, k, kinds[k] == "boolean" and "true or false" or "a whole number >= 0",
+      describe_value(v))
+  end
   return v
+end
+
+-- the options a caller passes: a table of known keys
+local function check_opts(fn, o)
+  if o == nil then return end
+  if type(o) ~= "table" then fail("%s: options: a table expected, got %s", fn, type(o)) end
+  for k in pairs(o) do
+    if not kinds[k] then
+      fail("%s: unknown option %s (options: depth, items, lines, raw, width)", fn, describe_value(k))
+    end
+    opt(o, k) -- checks its value
+  end
+end
+
+-- tostring that survives a failing __tostring (keys are sorted by it)
+local function safe_tostring(v)
+  local ok, s = pcall(tostring, v)
+  return (ok and type(s) == "string") and s or "?"
 end
 
 local escapes = { ["\n"] = "\\n", ["\t"] = "\\t", ["\r"] = "\\r", ['"'] = '\\"', ["\\"] = "\\\\" }
@@ -58,7 +96,7 @@ local function keyless(a, b)
     ((typeorder[ta] or 9) == (typeorder[tb] or 9) and ta < tb) end
   if ta == "number" or ta == "string" then return a < b end
   if ta == "boolean" then return (not a) and b end
-  return tostring(a) < tostring(b)
+  return safe_tostring(a) < safe_tostring(b)
 end
 
 -- __tostring through pcall, cut to `lines` lines
@@ -86,14 +124,14 @@ end
 local format
 
 local function format_table(t, o, depth, path, indent)
-  if path[t] then return "<cycle: " .. tostring(t):gsub("^table: ", "table ") .. ">" end
+  if path[t] then return "<cycle: " .. safe_tostring(t):gsub("^table: ", "table ") .. ">" end
   if depth >= opt(o, "depth") then
     local n = 0
     for _ in next, t do n = n + 1 end
     return n == 0 and "{}" or string.format("{...%d}", n)
   end
   path[t] = true
-  local keys, n = {}, #t
+  local keys, n = {}, rawlen(t)
   local arrayn = 0
   for i = 1, n do
     if rawget(t, i) == nil then break end
@@ -148,11 +186,13 @@ end
 
 --- prs.pretty.format(v [, opts]) -> string
 function M.format(v, o)
+  check_opts("format", o)
   return format(v, o, 0, {}, "")
 end
 
 --- prs.pretty.raw(v [, opts]) -> string: v's own fields, ignoring its __tostring
 function M.raw(v, o)
+  check_opts("raw", o)
   local oo = setmetatable({ raw_top = true }, { __index = o })
   return format(v, oo, 0, {}, "")
 end

@@ -91,3 +91,38 @@ describe("prs.pretty.repl", function()
     assert.are.equal("x\nprs.mat 1x1\n  3", pretty.repl("x", prs.mat({ 3 })))
   end)
 end)
+
+describe("prs.pretty refuses bad options by name and survives odd values", function()
+  local function refuses(msg, fn, ...)
+    local ok, e = pcall(fn, ...)
+    assert.is_false(ok)
+    assert.truthy(e:find(msg, 1, true), e)
+    assert.falsy(e:find("attempt to", 1, true) or e:find("pretty.lua", 1, true), e)
+  end
+
+  it("names the option that is wrong, in the call or in prs.pretty.options", function()
+    refuses("prs.pretty: format: options: a table expected, got number", pretty.format, {}, 5)
+    refuses("prs.pretty: raw: options: a table expected, got string", pretty.raw, {}, "x")
+    refuses("prs.pretty: opts.depth must be a whole number >= 0, got \"x\"", pretty.format, { {} }, { depth = "x" })
+    refuses("prs.pretty: opts.items must be a whole number >= 0, got -1", pretty.format, { 1 }, { items = -1 })
+    refuses("prs.pretty: opts.width must be a whole number >= 0", pretty.format, { a = 1 }, { width = {} })
+    refuses("prs.pretty: opts.raw must be true or false, got 1", pretty.format, {}, { raw = 1 })
+    refuses("prs.pretty: format: unknown option \"dept\" (options: depth, items, lines, raw, width)", pretty.format,
+      {}, { dept = 1 })
+    local saved = pretty.options.depth
+    pretty.options.depth = "deep"
+    local ok, e = pcall(pretty.format, { {} })
+    pretty.options.depth = saved
+    assert.is_false(ok)
+    assert.truthy(e:find("prs.pretty: prs.pretty.options.depth must be a whole number >= 0, got \"deep\"", 1, true), e)
+    assert.are.equal("{{}}", pretty.format({ {} }))
+  end)
+
+  it("prints keys whose __tostring fails and tables whose __len fails", function()
+    local bad = setmetatable({}, { __tostring = function() error("boom") end })
+    local s = pretty.format({ [bad] = 1, [{}] = 2 })
+    assert.truthy(s:find("error in __tostring", 1, true), s)
+    assert.are.equal("{}", pretty.format(setmetatable({}, { __len = function() error("len") end })))
+    assert.are.equal("{1, 2}", pretty.format(setmetatable({ 1, 2 }, { __len = function() return 99 end })))
+  end)
+end)
