@@ -12,7 +12,7 @@
 --
 -- The Lua modules (lua/prs/<name>.lua) register their docs when they load,
 -- and prs loads them on first use; so a lookup by name that misses, a
--- search and the overview first load the modules prs.modules() lists
+-- search and the overview first load the modules prs.lua_modules() lists
 -- (help "bode" before prs.plot was ever touched). A module that fails to
 -- load is skipped here; using it raises its error.
 
@@ -25,7 +25,7 @@ end
 -- loads lua/prs/<name>.lua for the names given (default: every module on
 -- disk) so that their docs are in the registry
 local function load_modules(names)
-  for _, n in ipairs(names or prs.modules()) do
+  for _, n in ipairs(names or prs.lua_modules()) do
     if not package.loaded["prs." .. n] then pcall(function() return prs[n] end) end
   end
 end
@@ -33,7 +33,7 @@ end
 -- the Lua modules that loaded, documented
 local function modules()
   local list = {}
-  for _, k in ipairs(prs.modules()) do
+  for _, k in ipairs(prs.lua_modules()) do
     local v = rawget(prs, k)
     if v ~= nil and prs.doc(v) and package.loaded["prs." .. k] then list[#list + 1] = k end
   end
@@ -46,7 +46,7 @@ end
 local function doc_by_name(x)
   local mod = x:match("^prs%.([%w_]+)") or x:match("^([%w_]+)$")
   local is_mod = false
-  for _, n in ipairs(prs.modules()) do
+  for _, n in ipairs(prs.lua_modules()) do
     if n == mod then is_mod = true end
   end
   if is_mod then

@@ -138,11 +138,11 @@ static int is_module_name(const char *k, size_t n) {
   return 1;
 }
 
-/* prs.modules() -> {"compare", "help", ...}: the lua/prs/<name>.lua files on
+/* prs.lua_modules() -> {"compare", "help", ...}: the lua/prs/<name>.lua files on
  * package.path (templates <dir>/?.lua), i.e. what the lazy loader below can
  * load, sorted, each once. help() uses it to find the docs of modules not
  * loaded yet; plain Lua cannot list a directory. */
-static int l_modules(lua_State *L) {
+static int l_lua_modules(lua_State *L) {
   lua_newtable(L);
   int set = lua_gettop(L);
   lua_getglobal(L, "package");
@@ -221,9 +221,9 @@ static const prs_lua_fn prs_fns[] = {
     {"doc", l_doc, "prs.doc(f | name) -> name, sig, doc",
      "The documentation of a prsh function, by value or by name (\"ik\" finds m:ik). nil when undocumented."},
     {"docs", l_docs, "prs.docs() -> {{name=, sig=, doc=}, ...}", "Every documented function, sorted by name."},
-    {"modules", l_modules, "prs.modules() -> {\"compare\", \"help\", ...}",
+    {"lua_modules", l_lua_modules, "prs.lua_modules() -> {\"compare\", \"help\", ...}",
      "The Lua modules prs loads on first use (lua/prs/<name>.lua on package.path), sorted; prs.<name> loads one.\n"
-     "  for _, n in ipairs(prs.modules()) do print(n, package.loaded[\"prs.\" .. n] ~= nil) end"},
+     "  for _, n in ipairs(prs.lua_modules()) do print(n, package.loaded[\"prs.\" .. n] ~= nil) end"},
     {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs(lua_State *L) {
