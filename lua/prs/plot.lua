@@ -616,8 +616,9 @@ if prs and prs.setdoc then
     .. "png), SVG or PDF, returns the file name. Without: a text plot (gnuplot's dumb terminal, size in "
     .. "characters) printed and returned. script = path writes the gnuplot script there (data in path.1.csv, ...) "
     .. "instead of running gnuplot: gnuplot path draws it. Titles, labels and names reach gnuplot as quoted text "
-    .. "only, never as commands. Errors name the gnuplot command and its message; keep = true leaves the script "
-    .. "and data files for debugging.\n"
+    .. "only, never as commands. The PNG terminal is asked of gnuplot once per command, without a pager and within "
+    .. "prs.plot.TERMINAL_QUERY_TIMEOUT seconds (5; raise it for a slow gnuplot). Errors name the gnuplot command "
+    .. "and its message; keep = true leaves the script and data files for debugging.\n"
     .. "  prs.plot{sim, meas, channels = {\"motor_1\", \"torque_1\"}, file = \"fig8.png\", title = \"Fig. 8\"}"
   prs.setdoc(M, "prs.plot", sig, doc)
   prs.setdoc(M.plot, "prs.plot.plot", sig, doc)
