@@ -74,7 +74,6 @@ local function terminals(gp)
   for w in list:gmatch("%S+") do set[w] = true end
   return set
 end
-M._terminals = terminals_of -- for tests: the cache
 
 local function png_term(gp)
   return terminals(gp).pngcairo and "pngcairo" or "png"
