@@ -12,12 +12,23 @@
  * and never calls Lua; the two threads share only the two SPSC rings, a
  * seqlock'd snapshot of the latest sample and atomic flags.
  *
- * Time. On the real bus the loop is paced by clock_nanosleep on absolute
- * CLOCK_MONOTONIC deadlines, with SCHED_FIFO and locked memory when the
- * process may have them (a warning otherwise). On the virtual bus the
- * transport's clock is simulated: the loop advances it in lockstep with
- * the drive simulator, a cycle happens only when a setpoint is there, and a
+ * Time. The rig does not know which transport it runs on: it waits through
+ * the transport (prs_can_wait), and the wiring (rig_virtual.c) says how its
+ * time passes. On a real bus the loop is paced by clock_nanosleep on
+ * absolute CLOCK_MONOTONIC deadlines, with SCHED_FIFO and locked memory when
+ * the process may have them (a warning otherwise). On the virtual bus the
+ * transport's clock is simulated: waiting advances it in lockstep with the
+ * drive simulator, a cycle happens only when a setpoint is there, and a
  * whole experiment runs faster than real time and deterministically.
+ *
+ * Home. The model's home pose (prs_model: psi = theta = 0, s_i = s_home,
+ * 0.300 mm with Table 1; m:home() in Lua) is THE home of the rig, and the
+ * drives' homing zero is defined to be that pose: the rig converts drive
+ * position 0 to the motor angle i_R s_home (plus units.offset, the
+ * encoder's offset from that zero, default 0), so that after rig:home()
+ * (method 37 by default: zero where it stands) the rig's pose is m:home()
+ * and a profile that starts at m:home() runs. The simulated drives of the
+ * virtual rig power on at the home pose with their encoders zeroed there.
  *
  * Safety. Any of: following error beyond the window, a drive's fault or
  * following-error bit, heartbeat loss, an EMCY, bus-off, setpoint
@@ -37,6 +48,7 @@
 #include "prs_histo.h"
 #include "prs_log.h"
 #include "prs_model.h"
+#include "prs_names.h"
 #include "prs_profile.h"
 
 #ifdef __cplusplus
@@ -54,7 +66,8 @@ typedef struct {
   double period;         /* s: SYNC period (default 5 ms) */
   double bitrate;        /* bit/s, for the bus-load check (default 1 Mbit/s) */
   double busload_max;    /* refused above this fraction (default 0.7) */
-  prs_402_units units[3];/* counts per motor turn, velocity units, rated torque, sign, offset */
+  prs_402_units units[3];/* counts per motor turn, velocity units, rated torque, sign, offset (rad,
+                          * from the home zero: see Home above) */
   double gear, pitch;    /* i_R = 2 pi gear / pitch (default 14, 0.07 m) */
   prs_controller_params ctl; /* k_V and k_ff for the host loop (CSV), all of it in CST */
   prs_limits limits;     /* the model's limits: checked before motion, written to the drives */
@@ -71,6 +84,13 @@ typedef struct {
 } prs_rig_cfg;
 
 void prs_rig_cfg_default(prs_rig_cfg *c);
+/* The scalar options of prs_rig_cfg by name, with ranges: period, bitrate,
+ * busload_max, gear, pitch, kV, kff, fe_window, hb_ms, hb_timeout,
+ * max_missed, tpdo_window, sdo_timeout, rt_priority, realtime. (nodes,
+ * mode, bus, the per-axis units, limits and sim are not scalars: the
+ * binding reads them, limits and sim through prs_limits_table and
+ * prs_dsim_param_table.) */
+extern const prs_param_info prs_rig_cfg_table[]; /* NULL-terminated */
 double prs_rig_iR(const prs_rig_cfg *c);
 
 typedef struct prs_rig prs_rig;
@@ -122,10 +142,13 @@ int prs_rig_check(prs_rig *r, const prs_profile *p, prs_violation *v, int max);
 prs_status prs_rig_move_to(prs_rig *r, const double q[3], double time, int (*poll)(void *), void *ud,
                            prs_log **out, prs_error *err);
 
-/* Virtual rigs: inject a prs_dsim_fault into the simulated drive of node
- * at run time t (s from the start of the next or current run; the loop
- * applies it, since it owns the bus while it runs). Immediate when the loop
- * is not running. */
+/* Virtual rigs: schedule a prs_dsim_fault in the simulated drive of node
+ * at run time t (s from the start of the next run), converted to bus time
+ * and scheduled in the simulator (prs_dsim_inject_at): any number may be
+ * pending. When the rig is not enabled there is no run to refer to: the
+ * fault is scheduled at the current bus time (so at once). Refused
+ * (PRS_ESTATE) while a loop paced in real time (realtime = true) drives the
+ * simulated bus. */
 prs_status prs_rig_inject_at(prs_rig *r, double t, int node, int fault, uint16_t code, prs_error *err);
 
 /* Async-signal-safe: ask the real-time loop to quick-stop now. */

@@ -1,0 +1,108 @@
+/* rig_virtual.c — where the rig's transport comes from; the only file of
+ * the rig that knows the virtual bus and the drive simulator.
+ *
+ * A real bus ("socketcan:can0") is just prs_can_open, paced by the wall
+ * clock. "virtual" is the whole simulated machine wired here: a private
+ * virtual bus, one endpoint for the rig's master and one for the drive
+ * simulator (three CiA 402 drives sharing one plant, the rig's model),
+ * registered as the bus's agent so that waiting on the rig's endpoint runs
+ * the drives (lockstep: simulated time moves only when the rig waits, and
+ * a whole experiment runs faster than real time and deterministically;
+ * cfg.realtime paces it by the wall clock instead). The rig gets the
+ * transport, the pacing and, for fault injection, the simulator handle;
+ * everything else it does is the same on both buses.
+ *
+ * Power-on. The simulated drives count their encoders from the plant's
+ * absolute slider position 0 until they are homed. The rig's convention
+ * (prs_rig.h) is that drive position 0 is the model's home pose, where the
+ * simulated machine powers on; so the wiring homes the simulated drives
+ * there (method 37, on the current position) before the rig sees them, as
+ * if their encoders were absolute and zeroed at home. A real machine is
+ * homed by rig:home. */
+#include "rig_internal.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+typedef struct {
+  prs_vbus *vbus;
+  prs_can_transport *t, *t_sim;
+  prs_dsim *sim;
+} virt;
+
+static void virt_close(void *priv) {
+  virt *v = priv;
+  if (!v) return;
+  if (v->sim) prs_dsim_free(v->sim);
+  if (v->t_sim) prs_can_close(v->t_sim);
+  if (v->t) prs_can_close(v->t);
+  if (v->vbus) prs_vbus_free(v->vbus);
+  free(v);
+}
+
+static void real_close(void *priv) {
+  if (priv) prs_can_close(priv);
+}
+
+static prs_status virt_power_on(void *priv, prs_co_master *co, const prs_rig_cfg *c, prs_error *err) {
+  (void)priv;
+  prs_402_homing h;
+  prs_402_homing_default(&h); /* method 37 */
+  for (int ax = 0; ax < 3; ax++) {
+    prs_402_drive d;
+    prs_402_drive_init(&d, co, (uint8_t)c->nodes[ax]);
+    prs_can_err ce;
+    if (prs_402_home(&d, &h, &ce) || prs_402_to(&d, PRS_402_SWITCH_ON_DISABLED, &ce)) {
+      if (err) *err = ce;
+      return prs_error_wrap(err, "simulated drive of axis %d: zeroing at home: ", ax + 1);
+    }
+  }
+  return PRS_OK;
+}
+
+prs_status rig_bus_open(rig_bus *b, const prs_rig_cfg *c, const prs_model *m, prs_error *err) {
+  memset(b, 0, sizeof *b);
+  prs_can_err ce;
+  if (strcmp(c->bus, "virtual")) {
+    if (!(b->t = prs_can_open(c->bus, &ce))) {
+      if (err) *err = ce;
+      return ce.code ? ce.code : PRS_EIO;
+    }
+    b->pace = RIG_PACE_WALL;
+    b->source = "rig";
+    b->close = real_close;
+    b->priv = b->t;
+    return PRS_OK;
+  }
+  virt *v = calloc(1, sizeof *v);
+  if (!v || !(v->vbus = prs_vbus_new())) {
+    free(v);
+    return prs_fail(err, PRS_ENOMEM, "out of memory for the virtual bus");
+  }
+  if (!(v->t = prs_vbus_endpoint(v->vbus, &ce)) || !(v->t_sim = prs_vbus_endpoint(v->vbus, &ce))) goto fail;
+  prs_dsim_config sc = c->sim;
+  for (int i = 0; i < 3; i++) sc.nodes[i] = c->nodes[i];
+  sc.model = m;
+  sc.counts_per_rev = c->units[0].counts_per_rev; /* the drives count as the rig converts */
+  if (!(v->sim = prs_dsim_new(&sc, v->t_sim, &ce)) || prs_dsim_attach_vbus(v->sim, &ce)) {
+    prs_error_wrap(&ce, "drive simulator: ");
+    goto fail;
+  }
+  b->t = v->t;
+  b->sim = v->sim;
+  b->pace = c->realtime ? RIG_PACE_WALL : RIG_PACE_LOCKSTEP;
+  b->source = "rig (virtual bus, simulated drives)";
+  b->power_on = virt_power_on;
+  b->close = virt_close;
+  b->priv = v;
+  return PRS_OK;
+fail:
+  virt_close(v);
+  if (err) *err = ce;
+  return ce.code ? ce.code : PRS_EIO;
+}
+
+void rig_bus_close(rig_bus *b) {
+  if (b->close) b->close(b->priv);
+  memset(b, 0, sizeof *b);
+}
