@@ -72,25 +72,17 @@ static void num3_field(lua_State *L, int t, const char *k, double out[3], const 
 }
 
 
-/* a sub-table of numbers through a name table (limits, sim perturbations) */
-static void read_table(lua_State *L, int t, const char *k, const prs_param_info *table, void *base, const char *fn) {
+static void read_sub(lua_State *L, int t, const char *k, const prs_param_info *table, void *base, const char *fn) {
   lua_getfield(L, t, k);
-  prs_lua_readparams(L, -1, table, base, fn, k);
+  prs_lua_optset set = {table, base};
+  prs_lua_readopts(L, -1, fn, k, &set, 1, NULL);
   lua_pop(L, 1);
 }
 
-static const prs_param_info sim_table[] = {
-    {.name = "coulomb", .offset = offsetof(prs_dsim_config, coulomb), .unit = "N m", .doc = "Coulomb friction at the motor"},
-    {.name = "kt_neg", .offset = offsetof(prs_dsim_config, kt_neg), .unit = "-", .doc = "belt stiffness factor moving in -s"},
-    {.name = "torque_noise", .offset = offsetof(prs_dsim_config, torque_noise), .unit = "N m", .doc = "reported torque noise (std)"},
-    {.name = "stroke", .offset = offsetof(prs_dsim_config, stroke), .unit = "m", .doc = "hard stops at s_home -/+ stroke"},
-    {.name = NULL}};
-
 static int l_open(lua_State *L) {
-  static const char *const allowed[] = {"bus", "nodes", "mode", "period", "model", "counts_per_rev", "gear", "pitch",
-                                        "sign", "offset", "rated_torque", "kV", "kff", "limits", "fe_window", "hb_ms",
-                                        "hb_timeout", "bitrate", "max_missed", "tpdo_window", "sdo_timeout", "sim", "quantise",
-                                        "seed", "realtime", NULL};
+  /* the options that are not scalars of prs_rig_cfg_table */
+  static const char *const extra[] = {"bus", "nodes", "mode", "model", "counts_per_rev", "sign", "offset",
+                                      "rated_torque", "limits", "sim", "quantise", "seed", NULL};
   const char *fn = "prs.rig.open";
   prs_rig_cfg c;
   prs_rig_cfg_default(&c);
@@ -100,7 +92,8 @@ static int l_open(lua_State *L) {
   prs_model_init(&model, &pp, NULL);
   if (!lua_isnoneornil(L, 1)) {
     luaL_checktype(L, 1, LUA_TTABLE);
-    prs_lua_checkkeys(L, 1, fn, allowed);
+    prs_lua_optset set = {prs_rig_cfg_table, &c};
+    prs_lua_readopts(L, 1, fn, NULL, &set, 1, extra);
     if (lua_getfield(L, 1, "bus") != LUA_TNIL) {
       if (lua_type(L, -1) != LUA_TSTRING) luaL_error(L, "%s: bus must be a string", fn);
       snprintf(c.bus, sizeof c.bus, "%s", lua_tostring(L, -1));
@@ -122,20 +115,6 @@ static int l_open(lua_State *L) {
     lua_pop(L, 1);
     if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *prs_lua_checkmodel(L, -1);
     lua_pop(L, 1);
-    c.period = prs_lua_optnumfield(L, 1, "period", c.period, fn);
-    c.bitrate = prs_lua_optnumfield(L, 1, "bitrate", c.bitrate, fn);
-    c.gear = prs_lua_optnumfield(L, 1, "gear", c.gear, fn);
-    c.pitch = prs_lua_optnumfield(L, 1, "pitch", c.pitch, fn);
-    c.fe_window = prs_lua_optnumfield(L, 1, "fe_window", c.fe_window, fn);
-    c.hb_ms = (uint16_t)prs_lua_optnumfield(L, 1, "hb_ms", c.hb_ms, fn);
-    c.hb_timeout = prs_lua_optnumfield(L, 1, "hb_timeout", c.hb_timeout, fn);
-    c.max_missed = (int)prs_lua_optnumfield(L, 1, "max_missed", c.max_missed, fn);
-    c.tpdo_window = prs_lua_optnumfield(L, 1, "tpdo_window", c.tpdo_window, fn);
-    c.sdo_timeout = prs_lua_optnumfield(L, 1, "sdo_timeout", c.sdo_timeout, fn);
-    if (lua_getfield(L, 1, "realtime") != LUA_TNIL) c.realtime = lua_toboolean(L, -1);
-    lua_pop(L, 1);
-    c.ctl.kV = prs_lua_optnumfield(L, 1, "kV", c.ctl.kV, fn);
-    c.ctl.kff = prs_lua_optnumfield(L, 1, "kff", c.ctl.kff, fn);
     double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
     double sg[3] = {1, 1, 1}, off[3] = {0, 0, 0}, rt[3] = {c.units[0].rated_torque, c.units[1].rated_torque, c.units[2].rated_torque};
     num3_field(L, 1, "counts_per_rev", cpr, fn);
@@ -149,8 +128,8 @@ static int l_open(lua_State *L) {
       c.units[i].offset = off[i];
       c.units[i].rated_torque = rt[i];
     }
-    read_table(L, 1, "limits", prs_limits_table, &c.limits, fn);
-    read_table(L, 1, "sim", sim_table, &c.sim, fn);
+    read_sub(L, 1, "limits", prs_limits_table, &c.limits, fn);
+    read_sub(L, 1, "sim", prs_dsim_param_table, &c.sim, fn);
     c.sim.seed = (uint64_t)prs_lua_optnumfield(L, 1, "seed", (double)c.sim.seed, fn);
     if (lua_getfield(L, 1, "quantise") != LUA_TNIL) c.sim.quantise = lua_toboolean(L, -1);
     lua_pop(L, 1);
@@ -187,20 +166,10 @@ static int l_disable(lua_State *L) {
 
 static int l_home(lua_State *L) {
   lrig *u = checkrig(L);
-  static const char *const allowed[] = {"method", "speed_switch", "speed_zero", "acceleration", "offset",
-                                        "current_threshold", "timeout", NULL};
-  prs_402_homing h = {.method = 0, .speed_switch = 2000, .speed_zero = 500, .timeout = 20};
-  if (!lua_isnoneornil(L, 2)) {
-    luaL_checktype(L, 2, LUA_TTABLE);
-    prs_lua_checkkeys(L, 2, "rig:home", allowed);
-    h.method = (int)prs_lua_optnumfield(L, 2, "method", h.method, "rig:home");
-    h.speed_switch = (int32_t)prs_lua_optnumfield(L, 2, "speed_switch", h.speed_switch, "rig:home");
-    h.speed_zero = (int32_t)prs_lua_optnumfield(L, 2, "speed_zero", h.speed_zero, "rig:home");
-    h.acceleration = (uint32_t)prs_lua_optnumfield(L, 2, "acceleration", 0, "rig:home");
-    h.offset = (int32_t)prs_lua_optnumfield(L, 2, "offset", 0, "rig:home");
-    h.current_threshold_ma = (uint16_t)prs_lua_optnumfield(L, 2, "current_threshold", 0, "rig:home");
-    h.timeout = prs_lua_optnumfield(L, 2, "timeout", h.timeout, "rig:home");
-  }
+  prs_402_homing h;
+  prs_402_homing_default(&h); /* method 37, as drive:home */
+  prs_lua_optset set = {prs_402_homing_table, &h};
+  prs_lua_readopts(L, 2, "rig:home", NULL, &set, 1, NULL);
   prs_error e;
   if (prs_rig_home(u->r, &h, &e)) return prs_lua_raise(L, "rig:home", &e);
   lua_settop(L, 1);
@@ -294,20 +263,9 @@ static int l_run(lua_State *L) {
 static int l_move_to(lua_State *L) {
   lrig *u = checkrig(L);
   luaL_checktype(L, 2, LUA_TTABLE);
-  const prs_model *m = prs_rig_model(u->r);
-  double q[3] = {m->pz_home, 0, 0};
-  lua_pushnil(L);
-  while (lua_next(L, 2)) {
-    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
-    int i = !strcmp(k, "pz") ? 0 : !strcmp(k, "psi") ? 1 : !strcmp(k, "theta") ? 2 : -1;
-    if (i < 0 && strcmp(k, "px") && strcmp(k, "py") && strcmp(k, "phi"))
-      luaL_error(L, "rig:move_to: unknown pose field '%s' (expected pz, psi, theta)", k);
-    if (i >= 0) {
-      if (lua_type(L, -1) != LUA_TNUMBER) luaL_error(L, "rig:move_to: pose field %s must be a number", k);
-      q[i] = lua_tonumber(L, -1);
-    }
-    lua_pop(L, 1);
-  }
+  prs_pose pose;
+  prs_lua_checkpose(L, 2, prs_rig_model(u->r), &pose, "rig:move_to");
+  double q[3] = {pose.pz, pose.psi, pose.theta};
   double time = 1.0;
   if (!lua_isnoneornil(L, 3)) {
     luaL_checktype(L, 3, LUA_TTABLE);
@@ -399,14 +357,7 @@ static int l_pose(lua_State *L) {
   prs_pose q;
   prs_error e;
   if (prs_rig_pose(u->r, &q, &e)) return prs_lua_raise(L, "rig:pose", &e);
-  lua_createtable(L, 0, 6);
-  lua_pushnumber(L, q.px); lua_setfield(L, -2, "px");
-  lua_pushnumber(L, q.py); lua_setfield(L, -2, "py");
-  lua_pushnumber(L, q.pz); lua_setfield(L, -2, "pz");
-  lua_pushnumber(L, q.psi); lua_setfield(L, -2, "psi");
-  lua_pushnumber(L, q.theta); lua_setfield(L, -2, "theta");
-  lua_pushnumber(L, q.phi); lua_setfield(L, -2, "phi");
-  luaL_setmetatable(L, PRS_POSE_MT);
+  prs_lua_pushpose(L, &q);
   return 1;
 }
 
@@ -515,9 +466,11 @@ static const prs_lua_fn methods[] = {
      "Configures the drives by SDO (PDO mapping, mode, the model's limits as software position limits 0x607D and "
      "following-error window 0x6065, heartbeat), enables them and starts the real-time loop holding position."},
     {"disable", l_disable, "rig:disable() -> rig", "Stops the loop and takes every drive to switch on disabled."},
-    {"home", l_home, "rig:home{method=, speed_switch=, speed_zero=, offset=, current_threshold=, timeout=} -> rig",
-     "CiA 402 homing (mode 6) on each axis; EPOS4 current-threshold methods -1..-4 allowed. Speeds in drive "
-     "velocity units, offset in increments, current_threshold in mA, timeout in s."},
+    {"home", l_home, "rig:home([{method = 37, speed_switch=, speed_zero=, acceleration=, offset=, current_threshold=, timeout=}]) -> rig",
+     "CiA 402 homing (mode 6) on each axis, with drive:home's options and defaults (method 37: zero where it "
+     "stands; EPOS4 current-threshold methods -1..-4 allowed). The homing zero is the model's home pose: afterwards "
+     "rig:pose() is m:home(). Speeds in drive velocity units, offset in increments, current_threshold in mA, "
+     "timeout in s."},
     {"move_to", l_move_to, "rig:move_to(pose, {time = 1}) -> log [, err]",
      "Minimum-jerk (quintic) move from the measured pose to pose {pz=, psi=, theta=} (m, rad) in time s, checked "
      "with the model first.\n  rig:move_to{pz = 78*mm, psi = 0.2*deg}"},
