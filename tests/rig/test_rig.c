@@ -227,6 +227,82 @@ static void test_interrupt(void) {
   prs_rig_close(r);
 }
 
+/* Two injections are two faults, both scheduled in the simulator: the
+ * earlier one stops the run at its time; the later one still happens at
+ * its own bus time after the stop (the simulator applies it, not the loop). */
+static void test_two_injections(void) {
+  prs_rig *r = ready_rig();
+  if (!r) return;
+  prs_error e;
+  prs_profile *p = fig8(4.0);
+  CHECK(prs_rig_inject_at(r, 1.0, 2, PRS_DSIM_EMCY, 0x2310, &e) == PRS_OK, "inject 1: %s", e.msg);
+  CHECK(prs_rig_inject_at(r, 0.5, 3, PRS_DSIM_EMCY, 0x4210, &e) == PRS_OK, "inject 2: %s", e.msg);
+  CHECK(prs_dsim_pending(prs_rig_sim(r)) == 2, "two faults pending in the simulator, got %d", prs_dsim_pending(prs_rig_sim(r)));
+  prs_log *lg = NULL;
+  CHECK(prs_rig_run(r, p, NULL, NULL, &lg, &e) != PRS_OK && strstr(e.msg, "EMCY from node 3"), "first fault stops: %s", e.msg);
+  size_t rows = lg ? prs_log_rows(lg) : 0;
+  if (rows) {
+    const double *t = prs_log_col(lg, 0);
+    CHECK(t[rows - 1] >= 0.49 && t[rows - 1] < 0.6, "stopped at the first fault's time: %.3f s", t[rows - 1]);
+  }
+  CHECK(prs_dsim_pending(prs_rig_sim(r)) == 1, "the second is still pending: %d", prs_dsim_pending(prs_rig_sim(r)));
+  prs_co_sleep(prs_rig_master(r), 1.0, NULL);
+  prs_dsim_axis a;
+  prs_dsim_axis_get(prs_rig_sim(r), 1, &a);
+  CHECK(a.state == PRS_402_FAULT, "node 2 faulted at its own time: state %d", a.state);
+  CHECK(prs_dsim_pending(prs_rig_sim(r)) == 0, "nothing pending: %d", prs_dsim_pending(prs_rig_sim(r)));
+  prs_log_free(lg);
+  prs_profile_free(p);
+  prs_rig_close(r);
+}
+
+/* Home: the drives' homing zero is the model's home pose. After homing
+ * (method 37, the default) every slider reads s_home within one encoder
+ * count, and a profile built at the model's home runs without a move_to. */
+static void test_home(void) {
+  prs_rig_cfg c;
+  prs_rig_cfg_default(&c);
+  prs_rig *r = open_rig(&c);
+  if (!r) return;
+  prs_error e;
+  prs_402_homing h;
+  prs_402_homing_default(&h);
+  CHECK(h.method == 37, "default method 37, got %d", h.method);
+  CHECK(prs_rig_home(r, &h, &e) == PRS_OK, "home: %s", e.msg);
+  double count = 2 * M_PI / c.units[0].counts_per_rev / prs_rig_iR(&c); /* m of slider per increment */
+  prs_rig_axis_status st[3];
+  CHECK(prs_rig_status(r, st, &e) == PRS_OK, "status: %s", e.msg);
+  for (int ax = 0; ax < 3; ax++)
+    CHECK(fabs(st[ax].s - M.s_home) <= count, "axis %d at s = %.6f mm, home %.6f mm", ax + 1, st[ax].s * 1e3, M.s_home * 1e3);
+  prs_pose q;
+  CHECK(prs_rig_pose(r, &q, &e) == PRS_OK, "pose: %s", e.msg);
+  CHECK(fabs(q.pz - M.pz_home) < 2 * count && fabs(q.psi) < 1e-4 && fabs(q.theta) < 1e-4, "pose at home: pz %.6f mm (home %.6f), psi %g, theta %g",
+        q.pz * 1e3, M.pz_home * 1e3, q.psi, q.theta);
+  CHECK(prs_rig_enable(r, &e) == PRS_OK, "enable: %s", e.msg);
+  prs_profile *p = fig8(1.0);
+  prs_log *lg = NULL;
+  CHECK(prs_rig_run(r, p, NULL, NULL, &lg, &e) == PRS_OK, "a profile at the model's home runs after homing: %s", e.msg);
+  prs_log_free(lg);
+  prs_profile_free(p);
+  prs_rig_close(r);
+}
+
+/* A CAN error keeps its code through the rig and is told once, with the
+ * axis: "axis 1 (node 1) does not answer: SDO read 0x1008:00: ..." */
+static void test_error_code(void) {
+  prs_rig_cfg c;
+  prs_rig_cfg_default(&c);
+  c.sdo_timeout = 0.05;
+  prs_rig *r = open_rig(&c);
+  if (!r) return;
+  prs_error e;
+  CHECK(prs_rig_inject_at(r, 0, 1, PRS_DSIM_NO_SDO, 0, &e) == PRS_OK, "inject: %s", e.msg);
+  CHECK(prs_rig_enable(r, &e) == PRS_ETIMEOUT, "a silent SDO server is a timeout, got %s: %s", prs_status_name(e.code), e.msg);
+  CHECK(strncmp(e.msg, "axis 1 (node 1) does not answer: SDO read 0x1008:00", 51) == 0, "message: %s", e.msg);
+  CHECK(!strstr(e.msg, "node 1: ") && !strstr(e.msg, "rig"), "no stutter, no self-prefix: %s", e.msg);
+  prs_rig_close(r);
+}
+
 int main(void) {
   prs_params pp;
   prs_params_default(&pp);
@@ -239,5 +315,8 @@ int main(void) {
   RUN(test_stop_following);
   RUN(test_stop_silent);
   RUN(test_interrupt);
+  RUN(test_two_injections);
+  RUN(test_home);
+  RUN(test_error_code);
   return CHECK_DONE();
 }
