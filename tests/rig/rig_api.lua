@@ -19,6 +19,9 @@ fails("unknown option 'perod'", prs.rig.open, {perod = 5 * ms})
 fails("mode must be", prs.rig.open, {mode = "pp"})
 fails("bus load", prs.rig.open, {period = 1 * ms})
 fails("unknown transport", prs.rig.open, {bus = "can0"})
+-- one option reader: typos in nested tables list the known keys, ranges are checked
+fails("unknown sim parameter 'colomb'", prs.rig.open, {sim = {colomb = 0.01}})
+fails("hb_ms", prs.rig.open, {hb_ms = 1e6})
 
 local rig = prs.rig.open{model = m, period = 5 * ms}
 check(tostring(rig):find("virtual", 1, true), "virtual by default: " .. tostring(rig))
@@ -61,6 +64,39 @@ check(rig:fault():find("0x4210", 1, true), "rig:fault(): " .. tostring(rig:fault
 fails("not enabled", rig.run, rig, p)
 rig:enable()
 check(rig:fault() == nil, "enable clears the fault")
+rig:close()
+
+-- home is the model's home: rig:home() with no argument (method 37, as
+-- drive:home) on the simulated drives, then the rig's pose is m:home()
+-- within an encoder count and a profile built at m:home() runs
+rig = prs.rig.open{model = m}
+fails("unknown option 'methd'", rig.home, rig, {methd = 37})
+rig:home()
+local count = 2 * math.pi / 4096 / iR -- m of slider per increment
+local pose = rig:pose()
+check(math.abs(pose.pz - home.pz) < 2 * count and math.abs(pose.psi) < 1e-4 and math.abs(pose.theta) < 1e-4,
+      ("pose after rig:home(): pz %.6f mm, home %.6f mm"):format(pose.pz / mm, home.pz / mm))
+for i = 1, 3 do
+  local s = rig:status()[i].s
+  check(math.abs(s - m:ik(home)[i]) <= count, ("axis %d at %.6f mm after homing"):format(i, s / mm))
+end
+rig:enable()
+log, err = rig:run(prs.profile.sine{amp = {1 * mm, 0, 0}, offset = {home.pz, 0, 0}, freq = {0.5, 0, 0}, duration = 1})
+check(err == nil and #log == 201, "a profile at m:home() runs after homing: " .. tostring(err))
+-- two injections are two faults
+rig:inject(2, "emcy", {at = 0.6, code = 0x2310})
+rig:inject(3, "emcy", {at = 0.3, code = 0x4210})
+log, err = rig:run(p)
+check(err and err:find("EMCY from node 3", 1, true), "the earlier fault stops the run: " .. tostring(err))
+check(log and log:col("t")[#log] < 0.4, "at its time: " .. (log and log:col("t")[#log] or -1))
+rig:close()
+
+-- a CAN error keeps its code and is told once
+rig = prs.rig.open{sdo_timeout = 0.05}
+rig:inject(1, "no_sdo")
+local ok, msg = pcall(rig.enable, rig)
+check(not ok and msg:find("rig:enable: axis 1 (node 1) does not answer: SDO read 0x1008:00", 1, true)
+      and not msg:find("node 1: ", 1, true) and select(2, msg:gsub("rig", "")) == 1, "one prefix: " .. tostring(msg))
 rig:close()
 fails("closed", rig.status, rig)
 
