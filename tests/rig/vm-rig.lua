@@ -6,15 +6,16 @@ local out = os.getenv("VM_OUT") or "."
 local m = prs.model()
 local home = m:home()
 local iR = 2 * math.pi * 14 / 0.07
--- prsh-drivesim counts from its power-on position; homing (method 37, the
--- current position) makes that the drive's zero, which is home: offset it
+-- homing (method 37, the current position) makes where prsh-drivesim
+-- stands the drive's zero, and the rig's convention is that this zero is
+-- the model's home (prs_rig.h): no encoder offset to give
 -- qemu emulates the CPU in software (no KVM): a 20 ms period, a wide TPDO
 -- window and SDO timeout leave room for a guest that runs several times
 -- slower than the lab PC, and stalls for whole tenths of a second when the
 -- host is busy (at 5 ms it runs, but skips 10-30 cycles per 3 s and the fit
 -- to the simulation drops to 84-97%); the host position loop k_V is lowered to keep k_V T = 0.3 as
 -- at 5 ms with Table 1 (a sampled P loop at 20 ms with k_V = 65 is unstable)
-local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, offset = iR * m:ik{}[1], fe_window = 6,
+local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6,
                          max_missed = 50, tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5}
 print(rig)
 rig:enable()
