@@ -491,8 +491,9 @@ static const prs_lua_fn methods[] = {
      "The real-time loop's own measurements: wake-up jitter and compute time (s) as histogram percentiles, cycles "
      "missed, bus load."},
     {"inject", l_inject, "rig:inject(node, fault [, {at = t, code = 0x2310}]) -> rig",
-     "Virtual rigs: a fault in a simulated drive at run time t (s): no_heartbeat, no_sdo, silent, emcy, "
-     "following_error, stuck_fault, clear."},
+     "Virtual rigs: schedules a fault in a simulated drive at time t (s) of the next run (at once when the rig is "
+     "not enabled); any number may be pending: no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, "
+     "clear."},
     {"last_log", l_last_log, "rig:last_log() -> log | nil",
      "The log of the last run or move, also when Ctrl-C unwound the call that would have returned it."},
     {"fault", l_fault, "rig:fault() -> message | nil", "Why the loop last stopped, if it did."},
@@ -503,8 +504,10 @@ static const prs_lua_fn funcs[] = {
     {"open", l_open,
      "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
      "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, max_missed=, tpdo_window=, sdo_timeout=, realtime=, sim = {...}} -> rig",
-     "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus; "
-     "the real bus is named explicitly (\"socketcan:can0\"). Refuses a period whose bus load exceeds 70%.\n"
+     "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus "
+     "(sim = {coulomb=, kt_neg=, torque_noise=, stroke=, quantise=, h=, ...}: prs.drivesim.attach's names); the "
+     "real bus is named explicitly (\"socketcan:can0\"). Drive position 0 is the model's home pose (offset = the "
+     "encoder's offset from it, rad). Refuses a period whose bus load exceeds 70%.\n"
      "  rig = prs.rig.open{model = prs.model()}; rig:enable()"},
     {NULL, NULL, NULL, NULL}};
 
