@@ -503,7 +503,7 @@ static const prs_lua_fn methods[] = {
 static const prs_lua_fn funcs[] = {
     {"open", l_open,
      "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
-     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, max_missed=, tpdo_window=, sdo_timeout=, realtime=, sim = {...}} -> rig",
+     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, busload_max=, max_missed=, tpdo_window=, sdo_timeout=, rt_priority=, realtime=, sim = {...}} -> rig",
      "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus "
      "(sim = {coulomb=, kt_neg=, torque_noise=, stroke=, quantise=, h=, ...}: prs.drivesim.attach's names); the "
      "real bus is named explicitly (\"socketcan:can0\"). Drive position 0 is the model's home pose (offset = the "
