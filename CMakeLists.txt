@@ -43,7 +43,12 @@ enable_testing()
 add_subdirectory(src/core)
 add_subdirectory(src/sim)
 add_subdirectory(src/can)
+add_subdirectory(src/drivesim)
 add_subdirectory(src/rig)
+# Transition (issue 9): the rig's virtual wiring uses the drive simulator,
+# which left prs_can; src/rig/CMakeLists.txt states this itself once the
+# rig's split lands, and this line goes.
+target_link_libraries(prs_rig PUBLIC prs_drivesim)
 add_subdirectory(src/lua)
 add_subdirectory(src/shell)
 add_subdirectory(bench)

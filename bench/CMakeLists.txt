@@ -9,4 +9,4 @@ target_link_libraries(sim_bench PRIVATE prs_sim) # simulation speed, Fig. 8 (ben
 add_executable(rig_bench rig_bench.c)
 target_link_libraries(rig_bench PRIVATE prs_rig)
 add_executable(can_bench can_bench.c)
-target_link_libraries(can_bench PRIVATE prs_can) # CANopen codecs, SDO, lockstep CSV loop (bench/can_bench.c)
+target_link_libraries(can_bench PRIVATE prs_can prs_drivesim) # CANopen codecs, SDO, lockstep CSV loop against the drive simulator (bench/can_bench.c)

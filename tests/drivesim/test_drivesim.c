@@ -1,4 +1,4 @@
-/* test_can_drivesim.c — the master and CiA 402 layer against the simulated
+/* test_drivesim.c — the master and CiA 402 layer against the simulated
  * drives on the virtual bus: scan, the enable sequence and every state
  * change, modes, homing, PDO streaming at a 5 ms SYNC, EMCY and heartbeat
  * loss, fault reset, each injected failure with its message, and the SDO
@@ -6,7 +6,7 @@
  * inverse dynamics (59) must appear as the drives' holding torques, and
  * positions must integrate the velocities the drives report. */
 #include "../check.h"
-#include "can_test_util.h"
+#include "../can/can_test_util.h"
 #include "prs_cia402.h"
 #include "prs_drivesim.h"
 
