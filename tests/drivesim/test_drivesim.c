@@ -583,7 +583,67 @@ static void test_drive_watches_the_master(void) {
   teardown(&x);
 }
 
+/* Scheduled injection: faults wait in the simulator and apply in the step
+ * that reaches their bus time, in time order whatever the call order; the
+ * queue has a limit; unschedule drops what waits. */
+static const prs_co_event *first_emcy(const evlog *l, int node) {
+  for (int i = 0; i < l->n; i++)
+    if (l->ev[i].type == PRS_CO_EV_EMCY && l->ev[i].node == node) return &l->ev[i];
+  return NULL;
+}
+
+static void test_scheduled_injection(void) {
+  bench_t x;
+  if (setup(&x)) return;
+  prs_can_err e;
+  double t0 = prs_can_now(x.tm);
+  /* called out of order: node 2 at +50 ms, then node 3 at +20 ms */
+  CHECK(prs_dsim_inject_at(x.s, t0 + 0.050, 2, PRS_DSIM_EMCY, 0x2310, &e) == 0, "%s", e.msg);
+  CHECK(prs_dsim_inject_at(x.s, t0 + 0.020, 3, PRS_DSIM_EMCY, 0x3210, &e) == 0, "%s", e.msg);
+  CHECK(prs_dsim_pending(x.s) == 2, "pending %d", prs_dsim_pending(x.s));
+  prs_dsim_axis a;
+  prs_co_sleep(x.m, 0.010, &e); /* +10 ms: nothing yet */
+  CHECK(count_ev(&x.log, PRS_CO_EV_EMCY, 2) == 0 && count_ev(&x.log, PRS_CO_EV_EMCY, 3) == 0, "a fault before its time");
+  CHECK(prs_dsim_pending(x.s) == 2, "pending at +10 ms: %d", prs_dsim_pending(x.s));
+  prs_co_sleep(x.m, 0.020, &e); /* +30 ms: node 3 only */
+  const prs_co_event *ev3 = first_emcy(&x.log, 3);
+  CHECK(ev3 && ev3->emcy.code == 0x3210, "node 3's fault at +20 ms");
+  if (ev3) CHECK(ev3->t >= t0 + 0.020 - 1e-9 && ev3->t < t0 + 0.0205, "node 3's EMCY at +%.6f s, scheduled +0.020", ev3->t - t0);
+  CHECK(count_ev(&x.log, PRS_CO_EV_EMCY, 2) == 0, "node 2 faulted before +50 ms");
+  CHECK(prs_dsim_pending(x.s) == 1, "pending at +30 ms: %d", prs_dsim_pending(x.s));
+  prs_dsim_axis_get(x.s, 2, &a);
+  CHECK(a.state == PRS_402_FAULT, "axis 3 state %d", a.state);
+  prs_dsim_axis_get(x.s, 1, &a);
+  CHECK(a.state != PRS_402_FAULT, "axis 2 in fault at +30 ms");
+  prs_co_sleep(x.m, 0.030, &e); /* +60 ms: node 2 too */
+  const prs_co_event *ev2 = first_emcy(&x.log, 2);
+  CHECK(ev2 && ev2->emcy.code == 0x2310, "node 2's fault at +50 ms");
+  if (ev2) CHECK(ev2->t >= t0 + 0.050 - 1e-9 && ev2->t < t0 + 0.0505, "node 2's EMCY at +%.6f s, scheduled +0.050", ev2->t - t0);
+  if (ev2 && ev3) CHECK(ev3->t < ev2->t, "applied out of time order");
+  CHECK(prs_dsim_pending(x.s) == 0, "pending at +60 ms: %d", prs_dsim_pending(x.s));
+  /* the limit, then unschedule: nothing of it applies */
+  double t1 = prs_can_now(x.tm);
+  int ok = 0;
+  for (int k = 0; k < PRS_DSIM_MAX_SCHEDULED; k++) ok += prs_dsim_inject_at(x.s, t1 + 0.010, 1, PRS_DSIM_EMCY, 0x2310, &e) == 0;
+  CHECK(ok == PRS_DSIM_MAX_SCHEDULED, "%d of %d scheduled", ok, PRS_DSIM_MAX_SCHEDULED);
+  int rc = prs_dsim_inject_at(x.s, t1 + 0.010, 1, PRS_DSIM_EMCY, 0x2310, &e);
+  CHECK(rc == PRS_CAN_EINVAL && strstr(e.msg, "64 faults already scheduled") && !strstr(e.msg, "drivesim"), "over the limit: %d %s", rc, e.msg);
+  CHECK(prs_dsim_pending(x.s) == PRS_DSIM_MAX_SCHEDULED, "pending %d", prs_dsim_pending(x.s));
+  rc = prs_dsim_inject_at(x.s, t1, 9, PRS_DSIM_EMCY, 0, &e);
+  CHECK(rc == PRS_CAN_EINVAL && strstr(e.msg, "node id 9"), "unknown node: %s", e.msg);
+  rc = prs_dsim_inject_at(x.s, NAN, 1, PRS_DSIM_EMCY, 0, &e);
+  CHECK(rc == PRS_CAN_EINVAL && strstr(e.msg, "not finite"), "NaN time: %s", e.msg);
+  prs_dsim_unschedule(x.s);
+  CHECK(prs_dsim_pending(x.s) == 0, "pending after unschedule %d", prs_dsim_pending(x.s));
+  prs_co_sleep(x.m, 0.030, &e);
+  CHECK(count_ev(&x.log, PRS_CO_EV_EMCY, 1) == 0, "an unscheduled fault applied");
+  prs_dsim_axis_get(x.s, 0, &a);
+  CHECK(a.state != PRS_402_FAULT, "axis 1 in fault after unschedule");
+  teardown(&x);
+}
+
 int main(void) {
+  RUN(test_scheduled_injection);
   RUN(test_drive_watches_the_master);
   RUN(test_interrupted_homing);
   RUN(test_cst_csp_and_event_pdo);
