@@ -5,14 +5,16 @@
  * as an agent of it (lockstep with the master's waits), so a script that
  * talks to prs.can sees exactly what it would see from real drives, only
  * faster than real time. The simulator keeps the bus alive (user value) and
- * is detached by its garbage collection or sim:detach(). */
+ * is detached by its garbage collection or sim:detach().
+ *
+ * Options are the C name tables' (prs_dsim_param_table beside
+ * prs_dsim_config, the actuator and controller tables of prs.sim), read by
+ * prs_lua_readopts, so prs.rig.open{sim = {...}} and prsh-drivesim --opt
+ * spell them the same; nodes, model and seed are read here. */
 #include "prs_drivesim.h"
 #include "prs_lua.h"
 
-#include <math.h>
 #include <string.h>
-#include <stdarg.h>
-
 
 #define DSIM_MT "prs.drivesim"
 
@@ -23,78 +25,57 @@ typedef struct {
   prs_can_transport *ep;
 } ldsim;
 
-static double optnum(lua_State *L, int t, const char *k, double def, double lo, double hi) {
-  double v = def;
-  if (lua_getfield(L, t, k) != LUA_TNIL) {
-    if (lua_type(L, -1) != LUA_TNUMBER) prs_lua_errorf(L, "prs.drivesim.attach: option %s must be a number, got %s", k, luaL_typename(L, -1));
-    v = lua_tonumber(L, -1);
-    if (!(v >= lo && v <= hi)) prs_lua_errorf(L, "prs.drivesim.attach: option %s = %f outside [%g, %g]", k, v, lo, hi);
+/* nodes = {a, b, c}: one node id per axis, 0 = no drive on that axis. A
+ * value that is not a whole number (nan, 1.5) is an error, not a 0. */
+static void read_nodes(lua_State *L, int t, prs_dsim_config *c) {
+  const char *fn = "prs.drivesim.attach";
+  if (lua_getfield(L, t, "nodes") == LUA_TNIL) {
+    lua_pop(L, 1);
+    return;
+  }
+  if (!lua_istable(L, -1)) luaL_error(L, "%s: nodes must be a table of node ids, got %s", fn, luaL_typename(L, -1));
+  int n = (int)luaL_len(L, -1);
+  if (n < 1 || n > 3) luaL_error(L, "%s: nodes must list 1 to 3 node ids (one per axis), got %d", fn, n);
+  for (int i = 0; i < 3; i++) c->nodes[i] = 0;
+  for (int i = 0; i < n; i++) {
+    lua_rawgeti(L, -1, i + 1);
+    int isint = 0;
+    lua_Integer v = lua_tointegerx(L, -1, &isint);
+    if (lua_type(L, -1) != LUA_TNUMBER || !isint || v < 0 || v > 127)
+      luaL_error(L, "%s: nodes[%d] must be a node id 1..127 (0 = no drive on that axis), got %s", fn, i + 1,
+                 lua_type(L, -1) == LUA_TNUMBER ? luaL_tolstring(L, -1, NULL) : luaL_typename(L, -1));
+    c->nodes[i] = (int)v;
+    lua_pop(L, 1);
   }
   lua_pop(L, 1);
-  return v;
 }
 
 static int l_attach(lua_State *L) {
+  const char *fn = "prs.drivesim.attach";
   prs_can_transport *bt = prs_lua_can_transport(L, 1);
   prs_vbus *vb = prs_vbus_of(bt);
   if (!vb)
-    return prs_lua_errorf(L, "prs.drivesim.attach: bus %s is not virtual; for a real bus run the standalone simulator: prsh-drivesim --bus %s --nodes 1,2,3",
-                      bt->name, bt->name);
+    return prs_lua_errorf(L, "%s: bus %s is not virtual; for a real bus run the standalone simulator: prsh-drivesim --bus %s --nodes 1,2,3",
+                          fn, bt->name, bt->name);
   prs_dsim_config c;
   prs_dsim_config_default(&c);
   if (!lua_isnoneornil(L, 2)) {
     luaL_checktype(L, 2, LUA_TTABLE);
-    static const char *const known[] = {"nodes", "model", "h", "counts_per_rev", "rated_torque", "rated_current", "stroke", "heartbeat_ms",
-                                        "coulomb", "kt_neg", "quantise", "torque_noise", "seed", "kt", "J1", "J2", "c1", "ct", "kV", "kP",
-                                        "kI", "i_max", "T_vel", NULL};
-    lua_pushnil(L);
-    while (lua_next(L, 2)) {
-      const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
-      int i = 0;
-      while (known[i] && strcmp(known[i], k)) i++;
-      if (!known[i]) return prs_lua_errorf(L, "prs.drivesim.attach: unknown option '%s'", k);
-      lua_pop(L, 1);
-    }
-    if (lua_getfield(L, 2, "nodes") != LUA_TNIL) {
-      luaL_checktype(L, -1, LUA_TTABLE);
-      int n = (int)luaL_len(L, -1);
-      if (n < 1 || n > 3) return prs_lua_errorf(L, "prs.drivesim.attach: nodes must list 1 to 3 node ids (one per axis), got %d", n);
-      for (int i = 0; i < 3; i++) c.nodes[i] = 0;
-      for (int i = 0; i < n; i++) {
-        lua_rawgeti(L, -1, i + 1);
-        lua_Integer v = lua_tointeger(L, -1);
-        if (v < 0 || v > 127 || lua_type(L, -1) != LUA_TNUMBER)
-          return prs_lua_errorf(L, "prs.drivesim.attach: nodes[%d] must be a node id 1..127 (0 = no drive on that axis)", i + 1);
-        c.nodes[i] = (int)v;
-        lua_pop(L, 1);
-      }
-    }
-    lua_pop(L, 1);
+    /* one name table per struct the options fill; the simulator's own,
+     * the actuators' and the drive loops' (the names of prs.sim) */
+    const prs_lua_optset sets[] = {{prs_dsim_param_table, &c}, {prs_actuator_param_table, &c.act}, {prs_controller_param_table, &c.ctl}};
+    static const char *const extra[] = {"nodes", "model", "seed", NULL};
+    prs_lua_readopts(L, 2, fn, NULL, sets, 3, extra);
+    read_nodes(L, 2, &c);
     if (lua_getfield(L, 2, "model") != LUA_TNIL) c.model = prs_lua_checkmodel(L, -1);
     lua_pop(L, 1);
-    c.h = optnum(L, 2, "h", c.h, 1e-6, 1e-3);
-    c.counts_per_rev = optnum(L, 2, "counts_per_rev", c.counts_per_rev, 4, 1e9);
-    c.rated_torque = (uint32_t)optnum(L, 2, "rated_torque", c.rated_torque, 1, 1e9);
-    c.rated_current = (uint32_t)optnum(L, 2, "rated_current", c.rated_current, 1, 1e9);
-    c.stroke = optnum(L, 2, "stroke", c.stroke, 1e-4, 0.05);
-    c.heartbeat_ms = (uint16_t)optnum(L, 2, "heartbeat_ms", c.heartbeat_ms, 0, 65535);
-    c.coulomb = optnum(L, 2, "coulomb", 0, 0, 10);
-    c.kt_neg = optnum(L, 2, "kt_neg", 1, 0.01, 10);
-    c.torque_noise = optnum(L, 2, "torque_noise", 0, 0, 10);
-    c.seed = (uint64_t)optnum(L, 2, "seed", 1, 0, 9e15);
-    lua_getfield(L, 2, "quantise");
-    c.quantise = lua_toboolean(L, -1);
+    if (lua_getfield(L, 2, "seed") != LUA_TNIL) {
+      int isint = 0;
+      lua_Integer v = lua_tointegerx(L, -1, &isint);
+      if (!isint || v < 0) return prs_lua_errorf(L, "%s: seed must be a whole number >= 0, got %s", fn, luaL_tolstring(L, -1, NULL));
+      c.seed = (uint64_t)v;
+    }
     lua_pop(L, 1);
-    c.act.kt = optnum(L, 2, "kt", c.act.kt, 1e-9, 1e9);
-    c.act.J1 = optnum(L, 2, "J1", c.act.J1, 1e-12, 1);
-    c.act.J2 = optnum(L, 2, "J2", c.act.J2, 1e-12, 1);
-    c.act.c1 = optnum(L, 2, "c1", c.act.c1, 0, 10);
-    c.act.ct = optnum(L, 2, "ct", c.act.ct, 0, 10);
-    c.ctl.kV = optnum(L, 2, "kV", c.ctl.kV, 0, 1e5);
-    c.ctl.kP = optnum(L, 2, "kP", c.ctl.kP, 0, 1e5);
-    c.ctl.kI = optnum(L, 2, "kI", c.ctl.kI, 0, 1e6);
-    c.ctl.i_max = optnum(L, 2, "i_max", c.ctl.i_max, 1e-3, 1e3);
-    c.ctl.T_vel = optnum(L, 2, "T_vel", c.ctl.T_vel, 0, 0.01);
   }
   ldsim *u = lua_newuserdatauv(L, sizeof *u, 1);
   memset(u, 0, sizeof *u);
@@ -103,10 +84,10 @@ static int l_attach(lua_State *L) {
   lua_setiuservalue(L, -2, 1);
   prs_can_err e;
   u->ep = prs_vbus_endpoint(vb, &e);
-  if (!u->ep) return prs_lua_errorf(L, "prs.drivesim.attach: %s", e.msg);
+  if (!u->ep) return prs_lua_raise(L, fn, &e);
   u->s = prs_dsim_new(&c, u->ep, &e);
-  if (!u->s) return prs_lua_errorf(L, "prs.drivesim.attach: %s", e.msg);
-  if (prs_dsim_attach_vbus(u->s, &e)) return prs_lua_errorf(L, "prs.drivesim.attach: %s", e.msg);
+  if (!u->s) return prs_lua_raise(L, fn, &e);
+  if (prs_dsim_attach_vbus(u->s, &e)) return prs_lua_raise(L, fn, &e);
   prs_vbus_pump(vb); /* power on: boot-up messages at the current bus time */
   return 1;
 }
@@ -136,7 +117,7 @@ static int l_inject(lua_State *L) {
     return prs_lua_errorf(L, "sim:inject: unknown fault '%s' (no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear)", what);
   if (code < 0 || code > 0xFFFF) return prs_lua_errorf(L, "sim:inject: EMCY code 0x%X is not a UINT16", (unsigned)code);
   prs_can_err e;
-  if (prs_dsim_inject(u->s, (int)node, (prs_dsim_fault)f, (uint16_t)code, &e)) return prs_lua_errorf(L, "sim:inject: %s", e.msg);
+  if (prs_dsim_inject(u->s, (int)node, (prs_dsim_fault)f, (uint16_t)code, &e)) return prs_lua_raise(L, "sim:inject", &e);
   return 0;
 }
 
@@ -187,7 +168,9 @@ static const prs_lua_fn fns[] = {
      "Simulated CiA 402 drives (EPOS4-like) on a virtual bus, one per axis, sharing one manipulator (the model m, default Table 1) "
      "with the actuators (60) and drive loops of prs.sim; they run in lockstep with the bus clock. Perturbations are off by default: "
      "coulomb (N m at the motor), kt_neg (belt stiffness factor moving in -s), quantise (drive loops see whole encoder counts), "
-     "torque_noise (N m std), seed. Units: 4096 counts/rev, velocities in counts/s, torques in per mille of 177 mN m."},
+     "torque_noise (N m std), seed. Also h, counts_per_rev, rated_torque, rated_current, stroke, and the actuator (J1, J2, c1, ct, kt, iR) "
+     "and drive-loop (kV, kP, kI, kT, i_max, T_vel, ...) parameters by their prs.sim names. "
+     "Units: 4096 counts/rev, velocities in counts/s, torques in per mille of 177 mN m."},
     {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs_drivesim(lua_State *L) {

@@ -49,6 +49,10 @@ e = err_of(prs.drivesim.attach, bus, {nodes = {1}, colour = "red"})
 check(has(e, "unknown option 'colour'"), "attach option: " .. tostring(e))
 e = err_of(prs.drivesim.attach, bus, {nodes = {1, 1}})
 check(has(e, "given twice"), "duplicate node: " .. tostring(e))
+e = err_of(prs.drivesim.attach, bus, {nodes = {0/0, 2, 3}})
+check(has(e, "nodes[1] must be a node id"), "NaN node: " .. tostring(e))
+e = err_of(prs.drivesim.attach, bus, {coulomb = -1})
+check(has(e, "coulomb", "outside"), "range from the table: " .. tostring(e))
 
 -- typed reads
 check(bus:sdo_read(1, 0x1008, 0, "str") == "prsh drivesim axis 1", "string read")
