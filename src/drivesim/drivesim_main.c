@@ -6,9 +6,17 @@
  * The loop sleeps in poll() on the CAN socket and stdin until a frame, a
  * command or the simulator's next event (heartbeat, timer) is due, then
  * lets the simulator integrate up to the monotonic clock. Faults are
- * injected with --inject node:fault[:code][@t] or by lines on stdin
- * ("2 no_heartbeat", "1 emcy 0x2310", "3 clear"). */
+ * injected with --inject node:fault[:code][@t] (scheduled in the simulator
+ * at t s after start, prs_dsim_inject_at) or by lines on stdin
+ * ("2 no_heartbeat", "1 emcy 0x2310", "3 clear").
+ *
+ * The options are the name tables' (prs_dsim_param_table, and the
+ * actuator and controller tables of prs.sim): --opt name=value sets any of
+ * them with its type and range checked, exactly as
+ * prs.drivesim.attach{name = value} does; the short flags (--heartbeat,
+ * --coulomb, ...) are spellings of the same names. */
 #include "prs_drivesim.h"
+#include "prs_names.h"
 
 #include <errno.h>
 #include <math.h>
@@ -25,30 +33,73 @@ static void on_signal(int sig) {
   stop = 1;
 }
 
+/* The tables an option name is looked up in, and the struct each fills. */
+typedef struct {
+  const prs_param_info *table;
+  void *base;
+} optset;
+
+static void names(char *buf, size_t cap) {
+  const prs_param_info *tabs[] = {prs_dsim_param_table, prs_actuator_param_table, prs_controller_param_table};
+  size_t n = 0;
+  buf[0] = 0;
+  for (int t = 0; t < 3; t++)
+    for (const prs_param_info *p = tabs[t]; p->name && n < cap; p++) n += (size_t)snprintf(buf + n, cap - n, "%s%s", n ? " " : "", p->name);
+}
+
+/* name=value into the first table that knows name: 0, or -1 with the reason. */
+static int set_opt(prs_dsim_config *c, const char *name, const char *value, char *why, size_t cap) {
+  const optset sets[] = {{prs_dsim_param_table, c}, {prs_actuator_param_table, &c->act}, {prs_controller_param_table, &c->ctl}};
+  for (int k = 0; k < 3; k++) {
+    const prs_param_info *pi = prs_param_find(sets[k].table, name);
+    if (!pi) continue;
+    char *end;
+    double v = strtod(value, &end);
+    if (end == value || *end) {
+      snprintf(why, cap, "%s: '%s' is not a number", name, value);
+      return -1;
+    }
+    prs_error e;
+    if (prs_param_set(pi, sets[k].base, v, "", &e)) {
+      snprintf(why, cap, "%s", e.msg);
+      return -1;
+    }
+    return 0;
+  }
+  char known[1024];
+  names(known, sizeof known);
+  snprintf(why, cap, "unknown option '%s' (known: %s)", name, known);
+  return -1;
+}
+
 static void usage(FILE *f) {
+  char known[1024];
+  names(known, sizeof known);
   fprintf(f,
           "usage: prsh-drivesim --bus socketcan:<ifname> [--nodes 1,2,3] [options]\n"
           "  simulated CiA 402 drives (one per axis of the 3PRS manipulator) in real time\n"
           "  --nodes a,b,c        node ids of axes 1..3 (0 = no drive on that axis); default 1,2,3\n"
-          "  --heartbeat ms       heartbeat period at power-on (0x1017), default 0\n"
-          "  --coulomb Nm         Coulomb friction at the motor (perturbation, default 0)\n"
-          "  --kt-neg f           belt stiffness factor when moving in -s (default 1)\n"
-          "  --quantise           drive loops see whole encoder increments\n"
-          "  --h s                plant step (default 0.00025; the velocity loop period 0.0005 must be a multiple)\n"
-          "  --torque-noise Nm    standard deviation of the reported torque (default 0)\n"
+          "  --opt name=value     any option of prs.drivesim.attach by its name (repeatable):\n"
+          "                       %s\n"
+          "  --heartbeat ms       = --opt heartbeat_ms=ms: heartbeat period at power-on (0x1017), default 0\n"
+          "  --coulomb Nm         = --opt coulomb=Nm: Coulomb friction at the motor (default 0)\n"
+          "  --kt-neg f           = --opt kt_neg=f: belt stiffness factor when moving in -s (default 1)\n"
+          "  --quantise           = --opt quantise=1: drive loops see whole encoder increments\n"
+          "  --h s                = --opt h=s: plant step (default 0.00025; T_vel 0.0005 must be a multiple)\n"
+          "  --torque-noise Nm    = --opt torque_noise=Nm: std of the reported torque (default 0)\n"
           "  --seed n             seed of the perturbations (default 1)\n"
           "  --inject n:fault[:code][@t]  at t s after start (default 0): no_heartbeat, no_sdo,\n"
           "                       silent, emcy, following_error, stuck_fault, clear (repeatable)\n"
           "  --duration s         exit after s seconds (default: run until SIGINT/SIGTERM)\n"
           "  --candump file       log every frame in candump -l format\n"
-          "  stdin lines \"<node> <fault> [code]\" inject faults while running.\n");
+          "  stdin lines \"<node> <fault> [code]\" inject faults while running.\n",
+          known);
 }
 
 typedef struct {
   int node, fault;
   unsigned code;
   double at;
-  int done;
 } inj_t;
 
 static int parse_inject(const char *s, inj_t *o) {
@@ -66,6 +117,15 @@ static int parse_inject(const char *s, inj_t *o) {
   if (*p == ':') o->code = (unsigned)strtoul(p + 1, (char **)&p, 0);
   if (*p == '@') o->at = strtod(p + 1, (char **)&p);
   return *p ? -1 : 0;
+}
+
+/* The short flags: other spellings of table names. */
+static const char *flag_name(const char *flag) {
+  static const char *const map[][2] = {{"--heartbeat", "heartbeat_ms"}, {"--coulomb", "coulomb"}, {"--kt-neg", "kt_neg"},
+                                       {"--quantise", "quantise"},      {"--h", "h"},             {"--torque-noise", "torque_noise"}};
+  for (size_t k = 0; k < sizeof map / sizeof map[0]; k++)
+    if (!strcmp(flag, map[k][0])) return map[k][1];
+  return NULL;
 }
 
 int main(int argc, char **argv) {
@@ -111,23 +171,31 @@ int main(int argc, char **argv) {
         }
       }
       memcpy(c.nodes, n, sizeof n);
-    } else if (!strcmp(a, "--heartbeat")) {
-      NEED();
-      c.heartbeat_ms = (uint16_t)atoi(v);
-    } else if (!strcmp(a, "--coulomb")) {
-      NEED();
-      c.coulomb = atof(v);
-    } else if (!strcmp(a, "--kt-neg")) {
-      NEED();
-      c.kt_neg = atof(v);
-    } else if (!strcmp(a, "--h")) {
-      NEED();
-      c.h = atof(v);
-    } else if (!strcmp(a, "--quantise")) {
-      c.quantise = 1;
-    } else if (!strcmp(a, "--torque-noise")) {
-      NEED();
-      c.torque_noise = atof(v);
+    } else if (!strcmp(a, "--opt") || flag_name(a)) {
+      char why[1400], name[64];
+      const char *val;
+      if (!strcmp(a, "--opt")) {
+        NEED();
+        const char *eq = strchr(v, '=');
+        if (!eq || eq == v || (size_t)(eq - v) >= sizeof name) {
+          fprintf(stderr, "prsh-drivesim: --opt %s: expected name=value\n", v);
+          return 2;
+        }
+        memcpy(name, v, (size_t)(eq - v));
+        name[eq - v] = 0;
+        val = eq + 1;
+      } else {
+        snprintf(name, sizeof name, "%s", flag_name(a));
+        if (!strcmp(name, "quantise")) val = "1";
+        else {
+          NEED();
+          val = v;
+        }
+      }
+      if (set_opt(&c, name, val, why, sizeof why)) {
+        fprintf(stderr, "prsh-drivesim: %s: %s\n", a, why);
+        return 2;
+      }
     } else if (!strcmp(a, "--seed")) {
       NEED();
       c.seed = strtoull(v, NULL, 0);
@@ -143,7 +211,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "prsh-drivesim: --inject %s: expected node:fault[:code][@t] with fault one of no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear\n", v);
         return 2;
       }
-      inj[ninj++].done = 0;
+      ninj++;
     } else {
       fprintf(stderr, "prsh-drivesim: unknown argument '%s'\n", a);
       usage(stderr);
@@ -188,18 +256,22 @@ int main(int argc, char **argv) {
   sigaction(SIGTERM, &sa, NULL);
   fprintf(stderr, "prsh-drivesim: nodes %d,%d,%d on %s\n", c.nodes[0], c.nodes[1], c.nodes[2], t->name);
   double t0 = prs_can_now(t);
+  static const char *const fault_names[] = {"", "no_heartbeat", "no_sdo", "silent", "emcy", "following_error", "stuck_fault", "clear"};
+  for (int k = 0; k < ninj; k++) {
+    if (prs_dsim_inject_at(s, t0 + inj[k].at, inj[k].node, (prs_dsim_fault)inj[k].fault, (uint16_t)inj[k].code, &e)) {
+      fprintf(stderr, "prsh-drivesim: --inject on node %d: %s\n", inj[k].node, e.msg);
+      prs_dsim_free(s);
+      prs_can_close(t);
+      return 2;
+    }
+    fprintf(stderr, "prsh-drivesim: %s on node %d scheduled at t = %.3f s\n", fault_names[inj[k].fault], inj[k].node, inj[k].at);
+  }
   int fd = prs_socketcan_fd(t), use_stdin = 1, warned = 0;
   char line[256];
   size_t ll = 0;
   while (!stop) {
     double now = prs_can_now(t);
     if (now - t0 >= duration) break;
-    for (int k = 0; k < ninj; k++)
-      if (!inj[k].done && now - t0 >= inj[k].at) {
-        inj[k].done = 1;
-        if (prs_dsim_inject(s, inj[k].node, (prs_dsim_fault)inj[k].fault, (uint16_t)inj[k].code, &e)) fprintf(stderr, "prsh-drivesim: %s\n", e.msg);
-        else fprintf(stderr, "prsh-drivesim: t = %.3f s: injected fault %d on node %d\n", now - t0, inj[k].fault, inj[k].node);
-      }
     prs_dsim_step(s, now);
     double lag = prs_can_now(t) - now;
     if (lag > 0.05 && !warned) {
@@ -207,8 +279,6 @@ int main(int argc, char **argv) {
       fprintf(stderr, "prsh-drivesim: warning: one step of the simulation took %.0f ms of wall time: slower than real time on this machine (try --h 0.0005)\n", lag * 1e3);
     }
     double next = prs_dsim_next_event(s, now);
-    for (int k = 0; k < ninj; k++)
-      if (!inj[k].done && t0 + inj[k].at < next) next = t0 + inj[k].at;
     if (t0 + duration < next) next = t0 + duration;
     double wait = next - prs_can_now(t);
     if (wait > 0.01) wait = 0.01; /* keep the plant close to the wall clock between frames */
