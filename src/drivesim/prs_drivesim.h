@@ -8,6 +8,9 @@
  * CiA 402 state machine, modes (PP, PV, HM, CSP, CSV, CST) and the
  * drive-side loops of prs_controller.h (velocity PI + current limit, and
  * the position P in CSP/PP/HM). Axes without a node hold their position.
+ * The nodes are built from the CiA 301 slave objects of prs_co_slave.h and
+ * the SDO server of src/can; this library (prs_drivesim, src/drivesim)
+ * links the protocol (prs_can) and the physics (prs_sim).
  *
  * Time: the simulator integrates its plant lazily, in fixed steps h, up to
  * the time of each frame it handles and of each call of prs_dsim_step; it

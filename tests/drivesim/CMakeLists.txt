@@ -4,3 +4,9 @@
 add_executable(test_drivesim test_drivesim.c)
 target_link_libraries(test_drivesim PRIVATE prs_drivesim)
 add_test(NAME can_drivesim COMMAND test_drivesim)
+
+# prsh-drivesim's own error paths (this kernel has no CAN: the open must fail naming the interface), and its options
+# checked by the name tables
+if(TARGET prsh-drivesim)
+  add_test(NAME can_drivesim_cli COMMAND sh -c "out=$($<TARGET_FILE:prsh-drivesim> --bus socketcan:prsnocan0 2>&1); rc=$?; echo \"$out\"; [ $rc = 1 ] && echo \"$out\" | grep -q 'socketcan:prsnocan0' && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --inject 2:boom 2>&1 | grep -q 'expected node:fault'; } && { $<TARGET_FILE:prsh-drivesim> --nodes 1,2 2>&1 | grep -q 'is required'; } && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --opt colour=1 2>&1 | grep -q \"unknown option 'colour' (known: h \"; } && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --coulomb -1 2>&1 | grep -q 'coulomb = -1 is outside 0..10'; }")
+endif()
