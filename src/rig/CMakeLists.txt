@@ -13,4 +13,4 @@ add_library(prs_rig STATIC
   rig_virtual.c  # the transport; the virtual bus + drive simulator wiring
   busload.c)     # the bus-load budget
 target_include_directories(prs_rig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(prs_rig PUBLIC prs_core prs_sim prs_can Threads::Threads ${MATH_LIB})
+target_link_libraries(prs_rig PUBLIC prs_core prs_sim prs_can prs_drivesim Threads::Threads ${MATH_LIB})

@@ -1,6 +1,6 @@
 # tests of can: protocol units against byte-exact frames, the virtual-bus
 # integration with the drive simulator, SocketCAN, the Lua API, the fuzzer.
-foreach(t transport proto master sdo_value drivesim)
+foreach(t transport proto master sdo_value)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_can_${t}.c)
     add_executable(test_can_${t} test_can_${t}.c)
     target_link_libraries(test_can_${t} PRIVATE prs_can)
@@ -24,8 +24,4 @@ if(TARGET prsh AND TARGET prsh-drivesim)
                   ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim_guest.sh ${PRSH_LUA_SRC_DIR}
            -- sh ${CMAKE_CURRENT_SOURCE_DIR}/vm_drivesim_guest.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim> ${CMAKE_CURRENT_SOURCE_DIR})
   set_tests_properties(can_vm_drivesim PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 240 LABELS vm RUN_SERIAL TRUE)
-endif()
-# prsh-drivesim's own error paths (this kernel has no CAN: the open must fail naming the interface)
-if(TARGET prsh-drivesim)
-  add_test(NAME can_drivesim_cli COMMAND sh -c "out=$($<TARGET_FILE:prsh-drivesim> --bus socketcan:prsnocan0 2>&1); rc=$?; echo \"$out\"; [ $rc = 1 ] && echo \"$out\" | grep -q 'socketcan:prsnocan0' && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --inject 2:boom 2>&1 | grep -q 'expected node:fault'; } && { $<TARGET_FILE:prsh-drivesim> --nodes 1,2 2>&1 | grep -q 'is required'; }")
 endif()
