@@ -84,18 +84,20 @@ static double b_append(void) {
 static double b_save(void) {
   prs_log *log = make(1);
   fill(log);
-  char err[256];
+  prs_error pe = {0};
+  const char *err = pe.msg;
   double t0 = now();
-  if (prs_log_save_csv(log, path, err, sizeof err)) fprintf(stderr, "%s\n", err);
+  if (prs_log_save_csv(log, path, &pe)) fprintf(stderr, "%s\n", err);
   double dt = now() - t0;
   prs_log_free(log);
   return dt;
 }
 
 static double b_load(void) {
-  char err[256];
+  prs_error pe = {0};
+  const char *err = pe.msg;
   double t0 = now();
-  prs_log *log = prs_log_load_csv(path, err, sizeof err);
+  prs_log *log = prs_log_load_csv(path, &pe);
   double dt = now() - t0;
   if (!log) fprintf(stderr, "%s\n", err);
   prs_log_free(log);

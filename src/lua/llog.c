@@ -42,19 +42,11 @@ static int push_raw(lua_State *L) {
 prs_log *prs_lua_pushlog(lua_State *L, prs_log *owned) {
   if (!owned) luaL_error(L, "prs.log: no log to push (out of memory?)");
   /* protected, so that a memory error while making the userdata still frees
-   * the log we were handed */
-  /* A Ctrl-C during the C work that made the log leaves the shell's stop
-   * hook armed; it fires at the next call, which would be this pcall, and
-   * the log would be freed with the error. Park it: it fires again as soon
-   * as the binding returns, and stops the chunk with the log in hand. */
-  lua_Hook hook = lua_gethook(L);
-  int hmask = lua_gethookmask(L), hcount = lua_gethookcount(L);
-  lua_sethook(L, NULL, 0, 0);
+   * the log we were handed; parked, so that a Ctrl-C during the C work that
+   * made the log stops the chunk after this returns, log in hand (lintr.c) */
   lua_pushcfunction(L, push_raw);
   lua_pushlightuserdata(L, owned);
-  int rc = lua_pcall(L, 1, 1, 0);
-  lua_sethook(L, hook, hmask, hcount);
-  if (rc != LUA_OK) {
+  if (prs_lua_pcall_parked(L, 1, 1) != LUA_OK) {
     prs_log_free(owned);
     lua_error(L);
   }
@@ -205,9 +197,9 @@ static int l_new(lua_State *L) {
 
 static int l_load(lua_State *L) {
   const char *path = luaL_checkstring(L, 1);
-  char err[1024];
-  prs_log *log = prs_log_load_csv(path, err, sizeof err);
-  if (!log) return luaL_error(L, "prs.log.load: %s", err);
+  prs_error e;
+  prs_log *log = prs_log_load_csv(path, &e);
+  if (!log) return prs_lua_raise(L, "prs.log.load", &e);
   prs_lua_pushlog(L, log);
   return 1;
 }
@@ -272,8 +264,8 @@ static int l_append(lua_State *L) {
 static int l_save(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
   const char *path = luaL_checkstring(L, 2);
-  char err[1024];
-  if (prs_log_save_csv(log, path, err, sizeof err)) return luaL_error(L, "log:save: %s", err);
+  prs_error e;
+  if (prs_log_save_csv(log, path, &e)) return prs_lua_raise(L, "log:save", &e);
   lua_settop(L, 1);
   return 1;
 }
@@ -288,8 +280,13 @@ static int l_col(lua_State *L) {
   return 1;
 }
 
-static int push_derived(lua_State *L, prs_log *o, const char *what, const char *err) {
-  if (!o) return luaL_error(L, "%s: %s", what, err && *err ? err : "out of memory");
+/* o, or the error that made it NULL (out of memory when e says nothing) */
+static int push_derived(lua_State *L, prs_log *o, const char *what, prs_error *e) {
+  if (!o) {
+    prs_error oom;
+    if (!e || e->code == PRS_OK) prs_error_set(e = &oom, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
+    return prs_lua_raise(L, what, e);
+  }
   prs_lua_pushlog(L, o);
   return 1;
 }
@@ -303,17 +300,19 @@ static double checkfinite(lua_State *L, int arg, const char *what) {
 static int l_slice(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
   double t0 = checkfinite(L, 2, "t0"), t1 = lua_isnoneornil(L, 3) ? HUGE_VAL : checkfinite(L, 3, "t1");
-  char err[256] = "";
-  return push_derived(L, prs_log_slice(log, t0, t1, err, sizeof err), "log:slice", err);
+  prs_error e;
+  prs_error_clear(&e);
+  return push_derived(L, prs_log_slice(log, t0, t1, &e), "log:slice", &e);
 }
 
 static int l_resample(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
   lua_settop(L, 4); /* checkvector may push a copy: keep the arguments where they are */
-  char err[256] = "";
+  prs_error e;
+  prs_error_clear(&e);
   if (lua_isnumber(L, 2)) {
     double dt = lua_tonumber(L, 2);
-    if (lua_isnoneornil(L, 3)) return push_derived(L, prs_log_resample(log, dt, err, sizeof err), "log:resample", err);
+    if (lua_isnoneornil(L, 3)) return push_derived(L, prs_log_resample(log, dt, &e), "log:resample", &e);
     /* an explicit grid t0 + k dt .. t1, which may reach outside the log */
     double t0 = checkfinite(L, 3, "t0"), t1 = checkfinite(L, 4, "t1");
     if (!(dt > 0) || !isfinite(dt)) return luaL_argerror(L, 2, "dt: a positive finite number of seconds");
@@ -323,21 +322,21 @@ static int l_resample(lua_State *L) {
     size_t n = (size_t)steps + 1;
     double *t = lua_newuserdatauv(L, sizeof(double) * n, 0);
     for (size_t k = 0; k < n; k++) t[k] = t0 + (double)k * dt;
-    return push_derived(L, prs_log_resample_at(log, t, n, err, sizeof err), "log:resample", err);
+    return push_derived(L, prs_log_resample_at(log, t, n, &e), "log:resample", &e);
   }
   size_t n;
   const double *t = checkvector(L, 2, &n, "times");
   if (lua_isnoneornil(L, 3))
-    return push_derived(L, prs_log_resample_at(log, t, n, err, sizeof err), "log:resample", err);
+    return push_derived(L, prs_log_resample_at(log, t, n, &e), "log:resample", &e);
   /* The log shifted later by -offset, sampled at `times`: values at
    * times + offset, t = times. That is how prs.compare aligns a log by a
    * sub-sample delay. */
   double off = checkfinite(L, 3, "offset");
   double *ts = lua_newuserdatauv(L, sizeof(double) * n, 0);
   for (size_t k = 0; k < n; k++) ts[k] = t[k] + off;
-  prs_log *o = prs_log_resample_at(log, ts, n, err, sizeof err);
+  prs_log *o = prs_log_resample_at(log, ts, n, &e);
   if (o) memcpy(prs_log_col_mut(o, prs_log_find(o, "t")), t, sizeof(double) * n);
-  return push_derived(L, o, "log:resample", err);
+  return push_derived(L, o, "log:resample", &e);
 }
 
 static int cmp_double(const void *a, const void *b) {
@@ -348,9 +347,9 @@ static int cmp_double(const void *a, const void *b) {
 /* log:dt() -> median step, uniform (steps within 1e-6 of the median) */
 static int l_dt(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
-  char err[256];
-  int tc = prs_log_time_check(log, err, sizeof err);
-  if (tc < 0) return luaL_error(L, "log:dt: %s", err);
+  prs_error e;
+  int tc = prs_log_time_check(log, &e);
+  if (tc < 0) return prs_lua_raise(L, "log:dt", &e);
   size_t n = prs_log_rows(log);
   if (n < 2) return luaL_error(L, "log:dt: %d rows, need at least 2 for a time step", (int)n);
   const double *t = prs_log_col(log, tc);
@@ -692,14 +691,10 @@ static int l_delay(lua_State *L) {
   const double *y = checkvector(L, 2, &ny, "y");
   double dt = luaL_checknumber(L, 3);
   if (nx != ny) return luaL_error(L, "prs.log.delay: x has %d samples, y has %d", (int)nx, (int)ny);
-  if (!(dt > 0) || !isfinite(dt)) return luaL_argerror(L, 3, "dt: a positive sample time in seconds");
-  if (nx < 4) return luaL_argerror(L, 1, "need at least 4 samples");
-  double max_lag = luaL_optnumber(L, 4, fmin(1.0, 0.25 * dt * (double)(nx - 1)));
-  if (!(max_lag >= 0) || !isfinite(max_lag)) return luaL_argerror(L, 4, "max_lag: a non-negative time in seconds");
-  double kl = floor(max_lag / dt + 0.5);
-  if (kl > (double)(nx / 2)) kl = (double)(nx / 2);
   prs_delay d;
-  if (prs_delay_estimate(x, y, nx, dt, (int)kl, &d)) return luaL_error(L, "prs.log.delay: out of memory");
+  prs_error e;
+  double used;
+  if (prs_delay_find(x, y, nx, dt, luaL_optnumber(L, 4, NAN), &d, &used, &e)) return prs_lua_raise(L, "prs.log.delay", &e);
   lua_createtable(L, 0, 9);
   lua_pushnumber(L, d.delay);
   lua_setfield(L, -2, "delay");
@@ -717,7 +712,7 @@ static int l_delay(lua_State *L) {
   lua_setfield(L, -2, "at_edge");
   lua_pushnumber(L, d.rival_delay);
   lua_setfield(L, -2, "rival_delay");
-  lua_pushnumber(L, kl * dt);
+  lua_pushnumber(L, used);
   lua_setfield(L, -2, "max_lag");
   return 1;
 }

@@ -101,6 +101,20 @@ int prs_lua_errorf(lua_State *L, const char *fmt, ...)
  * ...) for operations that can fail for a reason; returns 3. */
 int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e);
 int prs_lua_fail(lua_State *L, const char *fn, const prs_error *e);
+/* ---- Ctrl-C (lintr.c) ------------------------------------------------
+ * A C loop started by a binding stops on Ctrl-C by polling a cancel check:
+ *   prs_lua_cancel c; prs_lua_cancel_init(&c);
+ *   opts.cancel = prs_lua_cancelled; opts.cancel_ud = &c;
+ * prs_lua_pcall_parked is lua_pcall(L, nargs, nresults, 0) with the shell's
+ * pending stop hook parked for the call, so a result made before the stop
+ * (a log) reaches Lua instead of being freed by the stop's error; the stop
+ * fires when the binding returns. */
+typedef struct {
+  unsigned long seen;
+} prs_lua_cancel;
+void prs_lua_cancel_init(prs_lua_cancel *c);
+int prs_lua_cancelled(void *ud); /* 1 once Ctrl-C was pressed after init */
+int prs_lua_pcall_parked(lua_State *L, int nargs, int nresults);
 /* Special cases of prs_lua_readopts: only the keys in allowed; one table. */
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);

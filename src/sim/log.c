@@ -114,6 +114,17 @@ int prs_log_set_unit(prs_log *log, int c, const char *unit) {
   return 0;
 }
 
+int prs_log_rename_column(prs_log *log, int c, const char *name) {
+  if (!log || c < 0 || c >= log->ncols || !prs_log_valid_name(name)) return -1;
+  int other = prs_log_find(log, name);
+  if (other >= 0) return other == c ? 0 : -1;
+  char *n = dupstr(name);
+  if (!n) return -1;
+  free(log->cols[c].name);
+  log->cols[c].name = n;
+  return 0;
+}
+
 int prs_log_reserve(prs_log *log, size_t rows) {
   if (!log) return -1;
   if (rows <= log->cap) return 0;
@@ -249,34 +260,33 @@ prs_log *prs_log_select(const prs_log *log, const int *cols, int ncols) {
   return o;
 }
 
-int prs_log_time_check(const prs_log *log, char *err, size_t errlen) {
+int prs_log_time_check(const prs_log *log, prs_error *err) {
   int tc = prs_log_find(log, "t");
   if (tc < 0) {
-    if (err) snprintf(err, errlen, "the log has no time column \"t\"");
+    prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "the log has no time column \"t\"");
     return -1;
   }
   const double *t = log->cols[tc].d;
   for (size_t r = 0; r < log->rows; r++) {
     if (!isfinite(t[r])) {
-      if (err) snprintf(err, errlen, "t at row %zu is %g, not a finite time", r + 1, t[r]);
+      prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "t at row %zu is %g, not a finite time", r + 1, t[r]);
       return -1;
     }
     if (r && !(t[r] > t[r - 1])) {
-      if (err)
-        snprintf(err, errlen, "t is not strictly increasing at row %zu (%.17g after %.17g)", r + 1, t[r], t[r - 1]);
+      prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "t is not strictly increasing at row %zu (%.17g after %.17g)", r + 1, t[r], t[r - 1]);
       return -1;
     }
   }
   return tc;
 }
 
-prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size_t errlen) {
+prs_log *prs_log_slice(const prs_log *log, double t0, double t1, prs_error *err) {
   if (!log) return NULL;
   if (isnan(t0) || isnan(t1) || t1 < t0) {
-    if (err) snprintf(err, errlen, "slice: need t0 <= t1, got %g, %g", t0, t1);
+    prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "need t0 <= t1, got %g, %g", t0, t1);
     return NULL;
   }
-  int tc = prs_log_time_check(log, err, errlen);
+  int tc = prs_log_time_check(log, err);
   if (tc < 0) return NULL;
   const double *t = log->cols[tc].d;
   size_t a = 0, b;
@@ -285,7 +295,7 @@ prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size
   while (b < log->rows && t[b] <= t1) b++;
   prs_log *o = like_all(log, b - a);
   if (!o) {
-    if (err) snprintf(err, errlen, "out of memory");
+    prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   for (int c = 0; c < log->ncols; c++)
@@ -294,18 +304,18 @@ prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size
   return o;
 }
 
-prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, char *err, size_t errlen) {
+prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, prs_error *err) {
   if (!log || (n && !times)) return NULL;
-  int tc = prs_log_time_check(log, err, errlen);
+  int tc = prs_log_time_check(log, err);
   if (tc < 0) return NULL;
   for (size_t k = 0; k < n; k++)
     if (isnan(times[k]) || (k && times[k] < times[k - 1])) {
-      if (err) snprintf(err, errlen, "resample: the new times must be non-decreasing numbers (entry %zu)", k + 1);
+      prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "the new times must be non-decreasing numbers (entry %zu)", k + 1);
       return NULL;
     }
   prs_log *o = like_all(log, n);
   if (!o) {
-    if (err) snprintf(err, errlen, "out of memory");
+    prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   const double *t = log->cols[tc].d;
@@ -334,13 +344,13 @@ prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, 
   return o;
 }
 
-prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errlen) {
+prs_log *prs_log_resample(const prs_log *log, double dt, prs_error *err) {
   if (!log) return NULL;
   if (!(dt > 0) || !isfinite(dt)) {
-    if (err) snprintf(err, errlen, "resample: dt must be a positive finite number of seconds, got %g", dt);
+    prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "dt must be a positive finite number of seconds, got %g", dt);
     return NULL;
   }
-  int tc = prs_log_time_check(log, err, errlen);
+  int tc = prs_log_time_check(log, err);
   if (tc < 0) return NULL;
   size_t n = 0;
   double t0 = 0;
@@ -349,20 +359,20 @@ prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errle
     t0 = t[0];
     double span = t[log->rows - 1] - t0, steps = floor(span / dt * (1 + 1e-12) + 1e-9);
     if (steps > 1e8) {
-      if (err) snprintf(err, errlen, "resample: dt = %g s over %g s gives more than 1e8 rows", dt, span);
+      prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "dt = %g s over %g s gives more than 1e8 rows", dt, span);
       return NULL;
     }
     n = (size_t)steps + 1;
   }
   double *times = malloc(sizeof(double) * (n ? n : 1));
   if (!times) {
-    if (err) snprintf(err, errlen, "out of memory");
+    prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   /* t0 + k*dt, not accumulated: no drift over long logs */
   for (size_t k = 0; k < n; k++) times[k] = t0 + (double)k * dt;
   if (n && times[n - 1] > log->cols[tc].d[log->rows - 1]) times[n - 1] = log->cols[tc].d[log->rows - 1];
-  prs_log *o = prs_log_resample_at(log, times, n, err, errlen);
+  prs_log *o = prs_log_resample_at(log, times, n, err);
   free(times);
   return o;
 }

@@ -149,3 +149,18 @@ done:
   free(r);
   return rc;
 }
+
+prs_status prs_delay_find(const double *x, const double *y, size_t n, double dt, double max_lag, prs_delay *out,
+                          double *max_lag_used, prs_error *err) {
+  if (!(dt > 0) || !isfinite(dt)) return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "dt = %g: a positive sample time in seconds", dt);
+  if (n < 4) return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "need at least 4 samples, got %zu", n);
+  /* default window: a quarter of the span, at most 1 s */
+  if (isnan(max_lag)) max_lag = fmin(1.0, 0.25 * dt * (double)(n - 1));
+  if (!(max_lag >= 0) || !isfinite(max_lag))
+    return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "max_lag = %g: a non-negative time in seconds", max_lag);
+  double kl = floor(max_lag / dt + 0.5);
+  if (kl > (double)(n / 2)) kl = (double)(n / 2);
+  if (prs_delay_estimate(x, y, n, dt, (int)kl, out)) return prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
+  if (max_lag_used) *max_lag_used = kl * dt;
+  return PRS_OK;
+}

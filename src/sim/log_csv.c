@@ -20,6 +20,7 @@
  * decimal comma can never sneak in. Saving goes to a temporary file renamed
  * over the target, so a failed save never destroys an existing log. */
 #include "prs_log.h"
+#include "prs_log_schema.h"
 
 #include <errno.h>
 #include <locale.h>
@@ -33,13 +34,17 @@
 
 #define FORMAT_VERSION 1
 
-static void seterr(char *err, size_t errlen, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static void seterr(char *err, size_t errlen, const char *fmt, ...) {
-  if (!err || !errlen) return;
+/* A file error: PRS_EIO with errno in detail when there is one, else code. */
+static void seterr(prs_error *err, prs_status code, int errnum, const char *fmt, ...) __attribute__((format(printf, 4, 5)));
+static void seterr(prs_error *err, prs_status code, int errnum, const char *fmt, ...) {
+  if (!err) return;
+  char m[PRS_ERROR_MSG];
   va_list ap;
   va_start(ap, fmt);
-  vsnprintf(err, errlen, fmt, ap);
+  vsnprintf(m, sizeof m, fmt, ap);
   va_end(ap);
+  prs_error_set(err, errnum ? PRS_DOM_IO : PRS_DOM_SIM, code, "%s", m);
+  err->detail = (uint32_t)errnum;
 }
 
 /* ---- writing ---- */
@@ -127,25 +132,25 @@ static int write_all(const prs_log *log, FILE *f) {
   return ferror(f) ? -1 : 0;
 }
 
-int prs_log_save_csv(const prs_log *log, const char *path, char *err, size_t errlen) {
+int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
   if (!log || !path || !*path) {
-    seterr(err, errlen, "save: no log or no file name");
+    seterr(err, PRS_EINVAL, 0, "no log or no file name");
     return -1;
   }
   if (prs_log_cols(log) == 0) {
-    seterr(err, errlen, "%s: the log has no columns; a CSV needs at least one", path);
+    seterr(err, PRS_EINVAL, 0, "%s: the log has no columns; a CSV needs at least one", path);
     return -1;
   }
   size_t n = strlen(path);
   char *tmp = malloc(n + 16);
   if (!tmp) {
-    seterr(err, errlen, "%s: out of memory", path);
+    seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
     return -1;
   }
   snprintf(tmp, n + 16, "%s.tmp-XXXXXX", path);
   int fd = mkstemp(tmp);
   if (fd < 0) {
-    seterr(err, errlen, "%s: cannot create a file in its folder: %s", path, strerror(errno));
+    seterr(err, PRS_EIO, errno, "%s: cannot create a file in its folder: %s", path, strerror(errno));
     free(tmp);
     return -1;
   }
@@ -156,7 +161,7 @@ int prs_log_save_csv(const prs_log *log, const char *path, char *err, size_t err
   (void)chmod_rc;
   FILE *f = fdopen(fd, "w");
   if (!f) {
-    seterr(err, errlen, "%s: %s", path, strerror(errno));
+    seterr(err, PRS_EIO, errno, "%s: %s", path, strerror(errno));
     close(fd);
     unlink(tmp);
     free(tmp);
@@ -173,7 +178,7 @@ int prs_log_save_csv(const prs_log *log, const char *path, char *err, size_t err
   if (fclose(f) && !werr) werr = errno ? errno : EIO;
   if (!werr && rename(tmp, path)) werr = errno;
   if (werr) {
-    seterr(err, errlen, "%s: write failed: %s (any previous file is untouched)", path, strerror(werr));
+    seterr(err, PRS_EIO, werr, "%s: write failed: %s (any previous file is untouched)", path, strerror(werr));
     unlink(tmp);
     free(tmp);
     return -1;
@@ -186,8 +191,7 @@ int prs_log_save_csv(const prs_log *log, const char *path, char *err, size_t err
 
 typedef struct {
   const char *path;
-  char *err;
-  size_t errlen;
+  prs_error *err;
   size_t line;
 } reader;
 
@@ -195,7 +199,7 @@ typedef struct {
   do {                                                                                  \
     char m_[512];                                                                       \
     snprintf(m_, sizeof m_, __VA_ARGS__);                                               \
-    seterr((rd)->err, (rd)->errlen, "%s:%zu:%zu: %s", (rd)->path, (rd)->line, (size_t)(col), m_); \
+    seterr((rd)->err, PRS_EINVAL, 0, "%s:%zu:%zu: %s", (rd)->path, (rd)->line, (size_t)(col), m_);    \
     goto fail;                                                                          \
   } while (0)
 
@@ -272,7 +276,7 @@ static prs_log *load(FILE *f, reader *rd) {
   double *row = NULL;
   int ncols = -1;
   if (!log) {
-    seterr(rd->err, rd->errlen, "%s: out of memory", rd->path);
+    seterr(rd->err, PRS_ENOMEM, 0, "%s: out of memory", rd->path);
     return NULL;
   }
   ssize_t len;
@@ -406,11 +410,11 @@ static prs_log *load(FILE *f, reader *rd) {
     if (prs_log_append(log, row)) FAIL(rd, 1, "out of memory");
   }
   if (ferror(f)) {
-    seterr(rd->err, rd->errlen, "%s:%zu: read error: %s", rd->path, rd->line + 1, strerror(errno));
+    seterr(rd->err, PRS_EIO, errno, "%s:%zu: read error: %s", rd->path, rd->line + 1, strerror(errno));
     goto fail;
   }
   if (ncols < 0) {
-    seterr(rd->err, rd->errlen, "%s:%zu: %s", rd->path, rd->line ? rd->line : 1,
+    seterr(rd->err, PRS_EINVAL, 0, "%s:%zu: %s", rd->path, rd->line ? rd->line : 1,
            rd->line ? "no header row of column names (only comments and blank lines)" : "empty file, expected a header row of column names");
     goto fail;
   }
@@ -426,23 +430,23 @@ fail:
   return NULL;
 }
 
-prs_log *prs_log_load_csv(const char *path, char *err, size_t errlen) {
+prs_log *prs_log_load_csv(const char *path, prs_error *err) {
   if (!path || !*path) {
-    seterr(err, errlen, "load: no file name");
+    seterr(err, PRS_EINVAL, 0, "no file name");
     return NULL;
   }
   FILE *f = fopen(path, "r");
   if (!f) {
-    seterr(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+    seterr(err, PRS_EIO, errno, "%s: cannot open: %s", path, strerror(errno));
     return NULL;
   }
   struct stat st;
   if (!fstat(fileno(f), &st) && S_ISDIR(st.st_mode)) {
     fclose(f);
-    seterr(err, errlen, "%s: is a directory, not a log file", path);
+    seterr(err, PRS_EIO, EISDIR, "%s: is a directory, not a log file", path);
     return NULL;
   }
-  reader rd = {path, err, errlen, 0};
+  reader rd = {path, err, 0};
   locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
   if (cloc) old = uselocale(cloc);
   prs_log *log = load(f, &rd);
@@ -451,5 +455,11 @@ prs_log *prs_log_load_csv(const char *path, char *err, size_t errlen) {
     freelocale(cloc);
   }
   fclose(f);
+  /* a log written before the schema reads with today's names */
+  if (log && prs_log_schema_upgrade(log, err)) {
+    prs_error_wrap(err, "%s: ", path);
+    prs_log_free(log);
+    return NULL;
+  }
   return log;
 }

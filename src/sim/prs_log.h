@@ -12,6 +12,8 @@
 
 #include <stddef.h>
 
+#include "prs_error.h"
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -56,8 +58,10 @@ int prs_log_valid_unit(const char *unit);
 int prs_log_valid_meta_key(const char *key);
 /* Replaces the unit of column c (any time). */
 int prs_log_set_unit(prs_log *log, int c, const char *unit);
+/* Renames column c (any time); -1 if the name is invalid or taken. */
+int prs_log_rename_column(prs_log *log, int c, const char *name);
 
-/* New logs from old (NULL on failure; err, when given, says why).
+/* New logs from old (NULL on failure; err, when given, says why: prs_error.h).
  * Metadata is copied. slice keeps rows with t0 <= t <= t1. resample puts
  * t = t_first + k*dt over the log's span and interpolates every column
  * linearly in t; resample_at does so at the given non-decreasing times, with
@@ -67,19 +71,21 @@ prs_log *prs_log_copy(const prs_log *log);
 prs_log *prs_log_select(const prs_log *log, const int *cols, int ncols);
 /* A copy with one more column (rows values); NULL if the name is taken or invalid. */
 prs_log *prs_log_with_column(const prs_log *log, const char *name, const char *unit, const double *values);
-prs_log *prs_log_slice(const prs_log *log, double t0, double t1, char *err, size_t errlen);
-prs_log *prs_log_resample(const prs_log *log, double dt, char *err, size_t errlen);
-prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, char *err, size_t errlen);
+prs_log *prs_log_slice(const prs_log *log, double t0, double t1, prs_error *err);
+prs_log *prs_log_resample(const prs_log *log, double dt, prs_error *err);
+prs_log *prs_log_resample_at(const prs_log *log, const double *times, size_t n, prs_error *err);
 /* Index of "t" when it is strictly increasing and finite, else -1 and err. */
-int prs_log_time_check(const prs_log *log, char *err, size_t errlen);
+int prs_log_time_check(const prs_log *log, prs_error *err);
 
 /* CSV (format in README.md, "The CSV file"): '#' comment lines with the format,
  * metadata and units, one row of column names, then rows of %.17g numbers
  * (NaN, Inf, -Inf spelled so). save then load gives back every double bit
  * for bit (NaN as a NaN), every name, unit and metadata string. Errors
- * are "file:line:column: what" in err. */
-int prs_log_save_csv(const prs_log *log, const char *path, char *err, size_t errlen);
-prs_log *prs_log_load_csv(const char *path, char *err, size_t errlen);
+ * are "file:line:column: what" in err (PRS_EIO with errno in detail for the
+ * system's refusals, PRS_EINVAL for a malformed file). load maps a log
+ * written before the schema to today's names (prs_log_schema_upgrade). */
+int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err);
+prs_log *prs_log_load_csv(const char *path, prs_error *err);
 
 /* ---- comparison kernels (log_compare.c) ---- */
 
@@ -106,6 +112,12 @@ typedef struct {
   double rival_delay; /* s, the lag of that rival (= delay when there is none) */
 } prs_delay;
 int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, int max_lag, prs_delay *out);
+/* The same with the lag window in seconds, as prs.log.delay takes it:
+ * max_lag NaN = min(1 s, a quarter of the span), clipped to half the
+ * samples; *max_lag_used (may be NULL) receives the window used (s).
+ * Checks dt > 0, n >= 4 and max_lag >= 0 (PRS_EINVAL). */
+prs_status prs_delay_find(const double *x, const double *y, size_t n, double dt, double max_lag, prs_delay *out,
+                          double *max_lag_used, prs_error *err);
 
 #ifdef __cplusplus
 }

@@ -8,6 +8,8 @@
  * show the profile's response and not a start-up transient. */
 #include "prs_sim.h"
 
+#include "prs_log_schema.h"
+
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -35,43 +37,32 @@ static double gauss(unsigned long long *st) {
   return sqrt(-2 * log(u[0])) * cos(6.28318530717958647692 * u[1]);
 }
 
-enum { C_T = 0, C_SCMD = 1, C_MCMD = 4, C_S = 7, C_MOT = 10, C_LOAD = 13, C_VEL = 16, C_CUR = 19, C_TQ = 22,
-       C_F = 25, C_POSECMD = 28, C_POSE = 31, C_PAR = 34, C_N = 37 };
+/* where each quantity goes in a row: the log's columns come from the schema
+ * (prs_log_schema.h), the indices are looked up once, before the loop */
+typedef struct {
+  int t, s_cmd, motor_cmd, s, load, force, s_enc, motor, motor_vel, current, torque, pose_cmd, pose, pose_enc, n;
+} sim_cols;
 
-static int make_columns(prs_log *lg) {
-  static const struct {
-    const char *name, *unit;
-  } per[] = {{"s_cmd", "m"},    {"motor_cmd", "rad"}, {"s", "m"},     {"motor", "rad"}, {"load", "rad"},
-             {"motor_vel", "rad/s"}, {"current", "A"}, {"torque", "N m"}, {"force", "N"}};
-  if (prs_log_add_column(lg, "t", "s") != C_T) return -1;
-  for (size_t g = 0; g < sizeof per / sizeof per[0]; g++)
-    for (int i = 1; i <= 3; i++) {
-      char n[32];
-      snprintf(n, sizeof n, "%s_%d", per[g].name, i);
-      if (prs_log_add_column(lg, n, per[g].unit) < 0) return -1;
-    }
-  static const char *const pose[9][2] = {{"pz_cmd", "m"}, {"psi_cmd", "rad"}, {"theta_cmd", "rad"},
-                                         {"pz", "m"},     {"psi", "rad"},     {"theta", "rad"},
-                                         {"px", "m"},     {"py", "m"},        {"phi", "rad"}};
-  for (int k = 0; k < 9; k++)
-    if (prs_log_add_column(lg, pose[k][0], pose[k][1]) < 0) return -1;
-  return prs_log_cols(lg) == C_N ? 0 : -1;
-}
-
-static int meta_table(prs_log *lg, const char *prefix, const prs_param_info *t, const void *base) {
-  for (; t->name; t++) {
-    char k[96], v[40];
-    snprintf(k, sizeof k, "%s%s", prefix, t->name);
-    snprintf(v, sizeof v, "%.17g", *(const double *)((const char *)base + t->offset));
-    if (prs_log_set_meta(lg, k, v)) return -1;
-  }
+static int make_columns(prs_log *lg, sim_cols *c) {
+  for (int g = 0; g < PRS_LOG_NGROUPS; g++)
+    if (prs_log_schema_add(lg, (prs_log_group)g, PRS_LOG_W_SIM) < 0) return -1;
+  const struct {
+    int *at;
+    const char *name;
+  } at[] = {{&c->t, "t"},           {&c->s_cmd, "s_cmd_1"}, {&c->motor_cmd, "motor_cmd_1"}, {&c->s, "s_1"},
+            {&c->load, "load_1"},   {&c->force, "force_1"}, {&c->s_enc, "s_enc_1"},         {&c->motor, "motor_1"},
+            {&c->motor_vel, "motor_vel_1"}, {&c->current, "current_1"}, {&c->torque, "torque_1"},
+            {&c->pose_cmd, "pz_cmd"}, {&c->pose, "pz"}, {&c->pose_enc, "pz_enc"}};
+  for (size_t k = 0; k < sizeof at / sizeof at[0]; k++)
+    if ((*at[k].at = prs_log_find(lg, at[k].name)) < 0) return -1;
+  c->n = prs_log_cols(lg);
   return 0;
 }
 
 static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                     const prs_profile *p, const prs_sim_opts *o) {
   char buf[600];
-  int rc = prs_log_set_meta(lg, "source", "simulation");
+  int rc = prs_log_schema_stamp(lg, "simulation");
   rc |= prs_log_set_meta(lg, "prsh_version", prs_version());
   rc |= prs_log_set_meta(lg, "coupling", prs_coupling_name(o->coupling));
   snprintf(buf, sizeof buf, "%.17g", o->h);
@@ -86,13 +77,13 @@ static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params a
   rc |= prs_log_set_meta(lg, "sim.encoder_counts", buf);
   rc |= prs_log_set_meta(lg, "profile", prs_profile_describe(p, buf, sizeof buf));
   rc |= prs_log_set_meta(lg, "model.elastic", prs_elastic_name(m->p.elastic));
-  rc |= meta_table(lg, "model.", prs_param_table, &m->p);
+  rc |= prs_log_schema_params(lg, "model.", prs_param_table, &m->p);
   for (int i = 0; i < 3; i++) {
     char pre[24];
     snprintf(pre, sizeof pre, "actuator%d.", i + 1);
-    rc |= meta_table(lg, pre, prs_actuator_param_table, &act[i]);
+    rc |= prs_log_schema_params(lg, pre, prs_actuator_param_table, &act[i]);
   }
-  rc |= meta_table(lg, "controller.", prs_controller_param_table, c);
+  rc |= prs_log_schema_params(lg, "controller.", prs_controller_param_table, c);
   return rc ? -1 : 0;
 }
 
@@ -130,7 +121,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
                        int max_viol, int *nviol, prs_error *err) {
   *out = NULL;
   if (nviol) *nviol = 0;
-  if (!m || !act || !c || !p || !o) return prs_fail(err, PRS_EINVAL, "sim: missing argument");
+  if (!m || !act || !c || !p || !o) return prs_fail(err, PRS_EINVAL, "missing argument");
   prs_status rc = prs_controller_params_validate(c, err);
   if (rc) return rc;
   long n_pos, n_vel, n_log;
@@ -138,15 +129,15 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   if ((rc = prs_ctl_ratio(c->T_vel, o->h, "controller T_vel", &n_vel, err))) return rc;
   if ((rc = prs_ctl_ratio(o->log_dt, o->h, "sim log_dt", &n_log, err))) return rc;
   double t_end = o->t_end > 0 ? o->t_end : prs_profile_duration(p);
-  if (!isfinite(t_end) || !(t_end > 0)) return prs_fail(err, PRS_EINVAL, "sim: t_end = %g s must be > 0", t_end);
-  if (t_end / o->h > 2e9) return prs_fail(err, PRS_EINVAL, "sim: %g s at h = %g s is too many steps", t_end, o->h);
+  if (!isfinite(t_end) || !(t_end > 0)) return prs_fail(err, PRS_EINVAL, "t_end = %g s must be > 0", t_end);
+  if (t_end / o->h > 2e9) return prs_fail(err, PRS_EINVAL, "%g s at h = %g s is too many steps", t_end, o->h);
   if (!isfinite(o->current_noise) || o->current_noise < 0 || !isfinite(o->encoder_counts) || o->encoder_counts < 0)
-    return prs_fail(err, PRS_EINVAL, "sim: current_noise and encoder_counts must be finite and >= 0");
+    return prs_fail(err, PRS_EINVAL, "current_noise and encoder_counts must be finite and >= 0");
   if (o->check) {
     if ((rc = prs_limits_validate(&o->limits, err))) return rc;
     prs_violation v[16];
     int nv = prs_check_profile(m, &o->limits, p, 0, v, 16);
-    if (nv < 0) return prs_fail(err, PRS_EINVAL, "sim: profile check: bad arguments");
+    if (nv < 0) return prs_fail(err, PRS_EINVAL, "the profile check refused its arguments");
     if (nv > 0) {
       if (nviol) *nviol = nv;
       if (viol)
@@ -188,15 +179,20 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
 
   prs_log *lg = prs_log_new();
   long N = lround(t_end / o->h);
-  if (!lg || make_columns(lg) || meta_all(lg, m, act, c, p, o) || prs_log_reserve(lg, (size_t)(N / n_log + 1))) {
+  sim_cols col;
+  if (!lg || make_columns(lg, &col) || meta_all(lg, m, act, c, p, o) || prs_log_reserve(lg, (size_t)(N / n_log + 1))) {
     prs_log_free(lg);
-    return prs_fail(err, PRS_EINVAL, "sim: cannot build the log (out of memory?)");
+    return prs_fail(err, PRS_ENOMEM, "cannot build the log (out of memory)");
   }
   unsigned long long rng = o->seed;
   double q_enc = o->encoder_counts > 0 ? 6.28318530717958647692 / o->encoder_counts : 0;
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
-  double row[C_N];
+  double row[64];
+  if (col.n > 64) {
+    prs_log_free(lg);
+    return prs_fail(err, PRS_ELIMIT, "%d log columns, at most 64", col.n);
+  }
   for (long k = 0; k <= N; k++) {
     double t = (double)k * o->h;
     for (int i = 0; i < 3; i++) {
@@ -205,7 +201,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
     }
     if (k % n_pos == 0) {
       if (o->cancel && o->cancel(o->cancel_ud)) {
-        rc = prs_fail(err, PRS_EINVAL, "interrupted at t = %.6f s of %.6g s", t, t_end);
+        rc = prs_fail(err, PRS_EINTR, "interrupted at t = %.6f s of %.6g s", t, t_end);
         goto fail;
       }
       if ((rc = command(m, p, t, s_cmd, pose_cmd, &st_cmd, err))) goto fail;
@@ -221,27 +217,32 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         tau[i] = prs_ctl_torque(c, &cs[i]);
       }
     if (k % n_log == 0) {
-      row[C_T] = t;
+      double s_enc[3];
+      row[col.t] = t;
       for (int i = 0; i < 3; i++) {
-        row[C_SCMD + i] = s_cmd[i];
-        row[C_MCMD + i] = act[i].iR * s_cmd[i];
-        row[C_S + i] = w.s[i];
-        row[C_MOT + i] = th_meas[i];
-        row[C_LOAD + i] = w.x[i][PRS_TH2];
-        row[C_VEL + i] = w.x[i][PRS_W1];
-        row[C_CUR + i] = tau[i] / c->kT + (o->current_noise > 0 ? o->current_noise * gauss(&rng) : 0);
-        row[C_TQ + i] = tau[i];
-        row[C_F + i] = w.F[i];
-        row[C_POSECMD + i] = pose_cmd[i];
+        s_enc[i] = th_meas[i] / act[i].iR;
+        row[col.s_cmd + i] = s_cmd[i];
+        row[col.motor_cmd + i] = act[i].iR * s_cmd[i];
+        row[col.s + i] = w.s[i];
+        row[col.load + i] = w.x[i][PRS_TH2];
+        row[col.force + i] = w.F[i];
+        row[col.s_enc + i] = s_enc[i];
+        row[col.motor + i] = th_meas[i];
+        row[col.motor_vel + i] = w.x[i][PRS_W1];
+        row[col.current + i] = tau[i] / c->kT + (o->current_noise > 0 ? o->current_noise * gauss(&rng) : 0);
+        row[col.torque + i] = tau[i];
+        row[col.pose_cmd + i] = pose_cmd[i];
       }
-      row[C_POSE] = w.st.pose.pz;
-      row[C_POSE + 1] = w.st.pose.psi;
-      row[C_POSE + 2] = w.st.pose.theta;
-      row[C_PAR] = w.st.pose.px;
-      row[C_PAR + 1] = w.st.pose.py;
-      row[C_PAR + 2] = w.st.pose.phi;
+      const prs_pose *q = &w.st.pose;
+      double *pt = row + col.pose, *pe = row + col.pose_enc;
+      pt[0] = q->pz, pt[1] = q->psi, pt[2] = q->theta, pt[3] = q->px, pt[4] = q->py, pt[5] = q->phi;
+      /* what a rig would log: the FK of the encoder sliders, started from
+       * the true pose (the belt stretches microns: one or two Newton steps) */
+      prs_pose qe;
+      if (prs_fk(m, s_enc, q, &qe, NULL, NULL)) qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
+      pe[0] = qe.pz, pe[1] = qe.psi, pe[2] = qe.theta, pe[3] = qe.px, pe[4] = qe.py, pe[5] = qe.phi;
       if (prs_log_append(lg, row)) {
-        rc = prs_fail(err, PRS_EINVAL, "sim: log append failed at t = %g s", t);
+        rc = prs_fail(err, PRS_ENOMEM, "log append failed at t = %g s (out of memory)", t);
         goto fail;
       }
     }

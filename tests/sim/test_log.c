@@ -62,10 +62,11 @@ static prs_log *awkward_log(void) {
 
 static void test_roundtrip_bits(void) {
   prs_log *a = awkward_log();
-  char err[512] = "";
+  prs_error pe = {0};
+  const char *err = pe.msg;
   const char *path = tmpfile_path("rt.csv");
-  CHECK(prs_log_save_csv(a, path, err, sizeof err) == 0, "save: %s", err);
-  prs_log *b = prs_log_load_csv(path, err, sizeof err);
+  CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
+  prs_log *b = prs_log_load_csv(path, &pe);
   CHECK(b != NULL, "load: %s", err);
   if (!b) {
     prs_log_free(a);
@@ -92,7 +93,7 @@ static void test_roundtrip_bits(void) {
   }
   /* saving the loaded log gives the same file, byte for byte */
   const char *path2 = tmpfile_path("rt2.csv");
-  CHECK(prs_log_save_csv(b, path2, err, sizeof err) == 0, "save 2: %s", err);
+  CHECK(prs_log_save_csv(b, path2, &pe) == 0, "save 2: %s", err);
   FILE *f1 = fopen(path, "rb"), *f2 = fopen(path2, "rb");
   int same = f1 && f2;
   while (same) {
@@ -119,10 +120,11 @@ static void test_roundtrip_random_bits(void) {
     if (isnan(v)) v = (double)i;
     prs_log_append(a, &v);
   }
-  char err[512] = "";
+  prs_error pe = {0};
+  const char *err = pe.msg;
   const char *path = tmpfile_path("bits.csv");
-  CHECK(prs_log_save_csv(a, path, err, sizeof err) == 0, "save: %s", err);
-  prs_log *b = prs_log_load_csv(path, err, sizeof err);
+  CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
+  prs_log *b = prs_log_load_csv(path, &pe);
   CHECK(b && prs_log_rows(b) == 5000, "load: %s", err);
   int bad = 0;
   for (size_t r = 0; b && r < 5000; r++)
@@ -142,10 +144,11 @@ static void test_locale(void) {
   prs_log_add_column(a, "x", "m");
   double row[2] = {0.5, 1.25};
   prs_log_append(a, row);
-  char err[256];
+  prs_error pe = {0};
+  const char *err = pe.msg;
   const char *path = tmpfile_path("loc.csv");
-  CHECK(prs_log_save_csv(a, path, err, sizeof err) == 0, "save: %s", err);
-  prs_log *b = prs_log_load_csv(path, err, sizeof err);
+  CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
+  prs_log *b = prs_log_load_csv(path, &pe);
   CHECK(b && prs_log_col(b, 1)[0] == 1.25, "locale %s: %s", loc ? loc : "(none available)", b ? "value changed" : err);
   setlocale(LC_NUMERIC, "C");
   prs_log_free(a);
@@ -155,8 +158,9 @@ static void test_locale(void) {
 static void expect_error(const char *name, const char *text, size_t n, const char *want) {
   const char *path = tmpfile_path(name);
   write_file(path, text, n);
-  char err[512] = "";
-  prs_log *log = prs_log_load_csv(path, err, sizeof err);
+  prs_error pe = {0};
+  const char *err = pe.msg;
+  prs_log *log = prs_log_load_csv(path, &pe);
   CHECK(log == NULL, "%s: loaded a malformed file", name);
   char full[600];
   snprintf(full, sizeof full, "%s%s", tmpdir, want); /* want starts with "/name:line:col" */
@@ -185,9 +189,10 @@ static void test_malformed(void) {
   EXPECT_ERROR("esc.csv", "# meta k = bad \\q escape\nt\n0\n", "/esc.csv:1:12: bad backslash escape");
   EXPECT_ERROR("semicolon.csv", "t;x\n0;1\n", "/semicolon.csv:1:1: column 1: \"t;x\" is not a valid column name");
   EXPECT_ERROR("version.csv", "# prsh-log 99, 2 header lines\nt\n0\n", "/version.csv:1:12: prsh-log format 99");
-  char err[256] = "";
-  CHECK(prs_log_load_csv(tmpfile_path("missing.csv"), err, sizeof err) == NULL && strstr(err, "cannot open"), "%s", err);
-  CHECK(prs_log_load_csv(tmpdir, err, sizeof err) == NULL && strstr(err, "is a directory"), "%s", err);
+  prs_error pe = {0};
+  const char *err = pe.msg;
+  CHECK(prs_log_load_csv(tmpfile_path("missing.csv"), &pe) == NULL && strstr(err, "cannot open"), "%s", err);
+  CHECK(prs_log_load_csv(tmpdir, &pe) == NULL && strstr(err, "is a directory"), "%s", err);
 }
 
 /* What other tools write loads too: CRLF, quoted names, blank lines, no
@@ -196,8 +201,9 @@ static void test_foreign(void) {
   const char text[] = "\xef\xbb\xbf\"t\",\"x\"\r\n0,1.5\r\n\r\n# a comment among the data\r\n0.001, -2 \r\n0x1p-3,nan\r\n";
   const char *path = tmpfile_path("foreign.csv");
   write_file(path, text, sizeof text - 1);
-  char err[256] = "";
-  prs_log *log = prs_log_load_csv(path, err, sizeof err);
+  prs_error pe = {0};
+  const char *err = pe.msg;
+  prs_log *log = prs_log_load_csv(path, &pe);
   CHECK(log != NULL, "%s", err);
   if (!log) return;
   CHECK(prs_log_rows(log) == 3 && prs_log_cols(log) == 2, "%zu rows", prs_log_rows(log));
@@ -208,7 +214,7 @@ static void test_foreign(void) {
   /* a header and no rows is a valid, empty log */
   const char hdr[] = "# units: s\nt\n";
   write_file(path, hdr, sizeof hdr - 1);
-  log = prs_log_load_csv(path, err, sizeof err);
+  log = prs_log_load_csv(path, &pe);
   CHECK(log && prs_log_rows(log) == 0 && !strcmp(prs_log_unit(log, 0), "s"), "%s", err);
   prs_log_free(log);
 }
@@ -229,10 +235,11 @@ static void test_rules(void) {
   double r = 1;
   CHECK(prs_log_append(log, &r) == 0, "append");
   CHECK(prs_log_add_column(log, "late", "") == -1, "column added after rows");
-  char err[256];
+  prs_error pe = {0};
+  const char *err = pe.msg;
   prs_log *empty = prs_log_new();
-  CHECK(prs_log_save_csv(empty, tmpfile_path("none.csv"), err, sizeof err) == -1, "saved a log without columns");
-  CHECK(prs_log_save_csv(log, "/nonexistent-dir/x.csv", err, sizeof err) == -1 && strstr(err, "/nonexistent-dir/x.csv"),
+  CHECK(prs_log_save_csv(empty, tmpfile_path("none.csv"), &pe) == -1, "saved a log without columns");
+  CHECK(prs_log_save_csv(log, "/nonexistent-dir/x.csv", &pe) == -1 && strstr(err, "/nonexistent-dir/x.csv"),
         "%s", err);
   prs_log_free(empty);
   prs_log_free(log);
@@ -267,29 +274,31 @@ static prs_log *linear_log(size_t n, double dt) {
 
 static void test_slice(void) {
   prs_log *log = linear_log(101, 0.01);
-  char err[256] = "";
+  prs_error pe = {0};
+  const char *err = pe.msg;
   /* bounds between samples: rows 20..30 of t = k*0.01 */
-  prs_log *s = prs_log_slice(log, 0.195, 0.305, err, sizeof err);
+  prs_log *s = prs_log_slice(log, 0.195, 0.305, &pe);
   CHECK(s != NULL, "%s", err);
   CHECK(s && prs_log_rows(s) == 11 && prs_log_col(s, 0)[0] == 20 * 0.01 && prs_log_col(s, 0)[10] == 30 * 0.01,
         "rows %zu", s ? prs_log_rows(s) : 0);
   CHECK(s && prs_log_get_meta(s, "profile") && !strcmp(prs_log_get_meta(s, "profile"), "ramp"), "meta not copied");
   /* bounds on samples are inclusive */
   prs_log_free(s);
-  s = prs_log_slice(log, 20 * 0.01, 30 * 0.01, err, sizeof err);
+  s = prs_log_slice(log, 20 * 0.01, 30 * 0.01, &pe);
   CHECK(s && prs_log_rows(s) == 11, "inclusive bounds: %zu rows", s ? prs_log_rows(s) : 0);
   prs_log_free(s);
-  s = prs_log_slice(log, 5, 6, err, sizeof err);
+  s = prs_log_slice(log, 5, 6, &pe);
   CHECK(s && prs_log_rows(s) == 0, "slice beyond the end is empty");
   prs_log_free(s);
-  CHECK(prs_log_slice(log, 0.3, 0.2, err, sizeof err) == NULL && strstr(err, "t0 <= t1"), "%s", err);
+  CHECK(prs_log_slice(log, 0.3, 0.2, &pe) == NULL && strstr(err, "t0 <= t1"), "%s", err);
   prs_log_free(log);
 }
 
 static void test_resample(void) {
   prs_log *log = linear_log(11, 0.1);
-  char err[256] = "";
-  prs_log *r = prs_log_resample(log, 0.025, err, sizeof err);
+  prs_error pe = {0};
+  const char *err = pe.msg;
+  prs_log *r = prs_log_resample(log, 0.025, &pe);
   CHECK(r != NULL, "%s", err);
   if (r) {
     CHECK(prs_log_rows(r) == 41, "rows %zu, expected 41", prs_log_rows(r));
@@ -302,23 +311,23 @@ static void test_resample(void) {
   prs_log_free(r);
   /* outside the span: NaN, not extrapolation */
   double times[3] = {-0.1, 0.55, 1.5};
-  r = prs_log_resample_at(log, times, 3, err, sizeof err);
+  r = prs_log_resample_at(log, times, 3, &pe);
   CHECK(r && isnan(prs_log_col(r, 1)[0]) && isnan(prs_log_col(r, 1)[2]), "extrapolated");
   if (r) CHECK_NEAR(prs_log_col(r, 1)[1], 3 * 0.55 + 1, 1e-14);
   prs_log_free(r);
-  CHECK(prs_log_resample(log, 0, err, sizeof err) == NULL && strstr(err, "dt must be"), "%s", err);
-  CHECK(prs_log_resample(log, NAN, err, sizeof err) == NULL, "NaN dt accepted");
+  CHECK(prs_log_resample(log, 0, &pe) == NULL && strstr(err, "dt must be"), "%s", err);
+  CHECK(prs_log_resample(log, NAN, &pe) == NULL, "NaN dt accepted");
   prs_log_free(log);
   /* a non-monotonic time column is refused with the row */
   prs_log *bad = prs_log_new();
   prs_log_add_column(bad, "t", "s");
   double t[3] = {0, 1, 0.5};
   for (int i = 0; i < 3; i++) prs_log_append(bad, &t[i]);
-  CHECK(prs_log_resample(bad, 0.1, err, sizeof err) == NULL && strstr(err, "row 3"), "%s", err);
+  CHECK(prs_log_resample(bad, 0.1, &pe) == NULL && strstr(err, "row 3"), "%s", err);
   prs_log_free(bad);
   prs_log *not = prs_log_new();
   prs_log_add_column(not, "x", "");
-  CHECK(prs_log_resample(not, 0.1, err, sizeof err) == NULL && strstr(err, "no time column"), "%s", err);
+  CHECK(prs_log_resample(not, 0.1, &pe) == NULL && strstr(err, "no time column"), "%s", err);
   prs_log_free(not);
 }
 
@@ -343,9 +352,10 @@ static void test_select_copy(void) {
  * the file and a line. */
 static void test_mutations(void) {
   prs_log *a = awkward_log();
-  char err[512] = "";
+  prs_error pe = {0};
+  const char *err = pe.msg;
   const char *path = tmpfile_path("mut.csv");
-  CHECK(prs_log_save_csv(a, path, err, sizeof err) == 0, "save: %s", err);
+  CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
   prs_log_free(a);
   FILE *f = fopen(path, "rb");
   char orig[8192];
@@ -371,7 +381,7 @@ static void test_mutations(void) {
       if (m == 0) break;
     }
     write_file(path, buf, m);
-    prs_log *log = prs_log_load_csv(path, err, sizeof err);
+    prs_log *log = prs_log_load_csv(path, &pe);
     if (!log) {
       refused++;
       if (strncmp(err, prefix, strlen(prefix)) || !strchr(err + strlen(prefix), ':')) bad_msg++;

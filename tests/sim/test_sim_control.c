@@ -165,7 +165,7 @@ static void test_cancel(void) {
   o.cancel = cancel_after;
   o.cancel_ud = &left;
   prs_log *lg = (prs_log *)1;
-  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINVAL, "cancelled");
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINTR, "cancelled: PRS_EINTR (was PRS_EINVAL before the one error type)");
   CHECK(lg == NULL && strstr(e.msg, "interrupted at t = 0.500000 s"), "%s", e.msg);
   prs_profile_free(p);
 }
