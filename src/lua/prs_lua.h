@@ -124,7 +124,16 @@ void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
 int luaopen_prs_log(lua_State *L);   /* pushes the prs.log table (src/lua/llog.c) */
-void prs_lua_open_sim(lua_State *L, int prs_table); /* prs.sim, prs.profile, m:check (src/lua/lsim.c) */
+/* prs.sim (lsim.c), prs.profile (lprofile.c), m:check and p:check (lcheck.c) */
+void prs_lua_open_sim(lua_State *L, int prs_table);
+void prs_lua_open_profile(lua_State *L, int prs_table);
+void prs_lua_open_check(lua_State *L);
+/* A per-axis option field k of the table at t: a number (all axes, when
+ * number_all), {a, b, c}, a prs.mat, or named axes {pz = ...} ({s1 = ...}
+ * when joint); missing axes get def[i] (lprofile.c). */
+void prs_lua_optaxes(lua_State *L, int t, const char *k, int joint, const double def[3], double out[3],
+                     const char *fn, int number_all);
+
 int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
 int luaopen_prs_rig(lua_State *L); /* pushes the prs.rig table (src/lua/lrig.c) */
 /* The whole prs module; also sets the unit globals. */

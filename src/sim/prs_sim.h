@@ -52,6 +52,11 @@ typedef struct {
 } prs_sim_opts;
 
 void prs_sim_opts_default(prs_sim_opts *o);
+/* The numeric and boolean fields of prs_sim_opts by name (h, t_end, log_dt,
+ * control, check, current_noise, encoder_counts) for option readers;
+ * coupling, seed and limits are not plain numbers and are read by the
+ * caller. */
+extern const prs_param_info prs_sim_opts_table[];
 
 /* Runs the simulation and returns a new log in *out (caller frees with
  * prs_log_free). When the check refuses the profile, returns PRS_EINVAL
@@ -73,6 +78,13 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
 prs_status prs_freqresp(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                         const double pose[3], double h, int nf, const double *f, double *H_re, double *H_im,
                         prs_error *err);
+
+/* prs_freqresp as a log: column f (Hz), then mag_pz, phase_pz, mag_psi,
+ * phase_psi, mag_theta, phase_theta (dB, deg) of the diagonal of H, the
+ * phase unwrapped along f (no 360 deg jumps), with metadata source and pose.
+ * *out is NULL on failure. */
+prs_status prs_freqresp_log(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                            const double pose[3], double h, int nf, const double *f, prs_log **out, prs_error *err);
 
 /* -3 dB bandwidth (Hz) of pz, psi, theta (the diagonal of H): the first
  * frequency (scanning up from 1 Hz in steps of 30 %, then bisecting)

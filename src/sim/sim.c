@@ -11,6 +11,7 @@
 #include "prs_log_schema.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -23,6 +24,17 @@ void prs_sim_opts_default(prs_sim_opts *o) {
   prs_limits_default(&o->limits);
   o->seed = 1;
 }
+
+const prs_param_info prs_sim_opts_table[] = {
+    {"h", offsetof(prs_sim_opts, h), "s", "simulation step (divides T_vel and T_pos)", PRS_PT_DOUBLE, 0, 0},
+    {"t_end", offsetof(prs_sim_opts, t_end), "s", "end of the run (0 = the profile's duration)", PRS_PT_DOUBLE, 0, 0},
+    {"log_dt", offsetof(prs_sim_opts, log_dt), "s", "log period, a multiple of h (0 = every step)", PRS_PT_DOUBLE, 0, 0},
+    {"control", offsetof(prs_sim_opts, control), "", "cascaded control on (false: motor torque zero)", PRS_PT_BOOL, 0, 0},
+    {"check", offsetof(prs_sim_opts, check), "", "refuse a profile that fails p:check", PRS_PT_BOOL, 0, 0},
+    {"current_noise", offsetof(prs_sim_opts, current_noise), "A", "rms noise on the logged current", PRS_PT_DOUBLE, 0, 0},
+    {"encoder_counts", offsetof(prs_sim_opts, encoder_counts), "", "encoder counts per motor turn (0 = ideal)",
+     PRS_PT_DOUBLE, 0, 0},
+    {NULL, 0, NULL, NULL, 0, 0, 0}};
 
 /* splitmix64 + Box-Muller: a seeded, portable noise source */
 static double gauss(unsigned long long *st) {

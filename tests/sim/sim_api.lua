@@ -35,7 +35,7 @@ ok, why, det = m:check({pz = m:home().pz}, {cond_max = 1.2})
 check(not ok and det[1].kind == "singularity" and det[1].value > 1.2, "singularity refused")
 check(m:check(m:ik{pz = m:home().pz}) == true, "joint-space form")
 fails("unknown limits parameter 'smax'", m.check, m, {pz = 0.078}, {smax = 1})
-fails("unknown option 'tehta'", m.check, m, {pz = 0.078, tehta = 0})
+fails("unknown pose field 'tehta'", m.check, m, {pz = 0.078, tehta = 0})
 fails("s (slider positions, m)", m.check, m, "home")
 
 -- profiles: construction errors name the argument
