@@ -800,6 +800,7 @@ int luaopen_prs_log(lua_State *L) {
   lua_pop(L, 1);
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.log.", log_fns);
+  prs_lua_register(L, -1, "prs.log.", prs_lua_log_schema_fns);
   prs_lua_doc_value(L, -1, "prs.log", "prs.log.new{...}, prs.log.load(file); log:col, :slice, :resample, :save, :plot, ...",
                     "The log type shared by the simulation and the rig: named columns of doubles with units (doc/COLLAB.md "
                     "names) and string metadata (log.meta). CSV files that MATLAB, Octave, pandas and gnuplot read and that "

@@ -16,4 +16,7 @@
 /* prs_lua_pushlog, prs_lua_checklog, prs_lua_testlog: prs_lua.h */
 #include "prs_lua.h"
 
+/* prs.log.schema (llog_schema.c), registered into prs.log by llog.c */
+extern const prs_lua_fn prs_lua_log_schema_fns[];
+
 #endif

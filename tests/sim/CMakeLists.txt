@@ -9,7 +9,7 @@ add_test(NAME log_compare COMMAND test_log_compare)
 add_executable(test_log_lua test_log_lua.c)
 target_link_libraries(test_log_lua PRIVATE prs_lua)
 target_compile_definitions(test_log_lua PRIVATE PRSH_LUA_DIR="${PRSH_LUA_SRC_DIR}")
-foreach(s log log_compare log_plot)
+foreach(s log log_compare log_plot log_schema)
   add_test(NAME log_lua_${s} COMMAND test_log_lua ${CMAKE_SOURCE_DIR}/tests/lua/${s}_spec.lua)
 endforeach()
 # simulation core (issue 4 items 1-4, 8): actuators, control, plant, profiles, checks, bandwidth
