@@ -230,9 +230,9 @@ static void coupled_ss(const prs_plant *pl, double A[12][12], double B[12][6]) {
 prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_params act[3], prs_coupling c,
                           double h, const double s_ref[3], prs_error *err) {
   memset(pl, 0, sizeof *pl);
-  if (!m) return prs_fail(err, PRS_EINVAL, "plant: no model");
-  if (!(h > 0) || !isfinite(h) || h > 0.1) return prs_fail(err, PRS_EINVAL, "plant: step h = %g s must be in (0, 0.1]", h);
-  if (c != PRS_COUPLED && c != PRS_DECOUPLED) return prs_fail(err, PRS_EINVAL, "plant: unknown coupling %d", (int)c);
+  if (!m) return prs_fail(err, PRS_EINVAL, "no model");
+  if (!(h > 0) || !isfinite(h) || h > 0.1) return prs_fail(err, PRS_EINVAL, "step h = %g s must be in (0, 0.1]", h);
+  if (c != PRS_COUPLED && c != PRS_DECOUPLED) return prs_fail(err, PRS_EINVAL, "unknown coupling %d", (int)c);
   for (int i = 0; i < 3; i++) {
     prs_status rc = prs_actuator_params_validate(&act[i], err);
     if (rc) {
@@ -296,7 +296,7 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
     sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
     if (!isfinite(s[i]) || !isfinite(sd[i]))
-      return prs_fail(err, PRS_EINVAL, "plant: axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
+      return prs_fail(err, PRS_EINVAL, "axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
   }
   /* warm start the direct kinematics from the previous pose moved along
    * the Jacobians: the Newton iteration then stops after one step */
@@ -328,7 +328,7 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
       f[i] = trans_force(a, w->x[i]);
       rhs[i] = f[i] - hv[i];
     }
-    if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "plant: singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
+    if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
     for (int i = 0; i < 3; i++) {
       double lin = f[i];
       for (int j = 0; j < 3; j++) lin -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
@@ -361,7 +361,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
   double s[3];
   for (int i = 0; i < 3; i++) {
     s[i] = s0 ? s0[i] : pl->m->s_home;
-    if (!isfinite(s[i])) return prs_fail(err, PRS_EINVAL, "plant reset: s[%d] = %g is not finite", i + 1, s[i]);
+    if (!isfinite(s[i])) return prs_fail(err, PRS_EINVAL, "initial s[%d] = %g is not finite", i + 1, s[i]);
   }
   static const double zero[3] = {0, 0, 0};
   prs_status rc = prs_state_update(pl->m, &w->st, s, zero, NULL, err);
@@ -384,7 +384,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
 
 prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err) {
   for (int i = 0; i < 3; i++) {
-    if (!isfinite(tau_m[i])) return prs_fail(err, PRS_EINVAL, "plant: motor torque %d = %g is not finite", i + 1, tau_m[i]);
+    if (!isfinite(tau_m[i])) return prs_fail(err, PRS_EINVAL, "motor torque %d = %g is not finite", i + 1, tau_m[i]);
     w->tau_m[i] = tau_m[i];
   }
   if (pl->coupling == PRS_DECOUPLED) {

@@ -52,7 +52,7 @@ prs_status prs_limits_validate(const prs_limits *l, prs_error *err) {
     if (strcmp(pi->name, "s_min") && strcmp(pi->name, "s_max") && !(v > 0))
       return prs_fail(err, PRS_EINVAL, "limit %s = %g must be > 0 (%s)", pi->name, v, pi->unit);
   }
-  if (!(l->s_min < l->s_max)) return prs_fail(err, PRS_EINVAL, "limits: s_min = %g m must be below s_max = %g m", l->s_min, l->s_max);
+  if (!(l->s_min < l->s_max)) return prs_fail(err, PRS_EINVAL, "s_min = %g m must be below s_max = %g m", l->s_min, l->s_max);
   if (!(l->cond_max >= 1)) return prs_fail(err, PRS_EINVAL, "limit cond_max = %g must be >= 1", l->cond_max);
   return PRS_OK;
 }

@@ -55,7 +55,7 @@ prs_status prs_controller_params_validate(const prs_controller_params *c, prs_er
   if (!(c->T_pos > 0)) return prs_fail(err, PRS_EINVAL, "controller parameter T_pos = %g must be > 0 (s)", c->T_pos);
   if (c->kff > 1) return prs_fail(err, PRS_EINVAL, "controller parameter kff = %g must be in [0, 1]", c->kff);
   if (c->T_vel > c->T_pos)
-    return prs_fail(err, PRS_EINVAL, "controller: T_vel = %g s is slower than the position loop T_pos = %g s", c->T_vel, c->T_pos);
+    return prs_fail(err, PRS_EINVAL, "T_vel = %g s is slower than the position loop T_pos = %g s", c->T_vel, c->T_pos);
   return PRS_OK;
 }
 

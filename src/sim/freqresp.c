@@ -300,9 +300,9 @@ prs_status prs_bandwidth_linear(const prs_model *m, const prs_actuator_params ac
 prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                          const double pose[3], const prs_sim_opts *o, int j, double amp, double f, double *gain,
                          double *phase, prs_error *err) {
-  if (j < 0 || j > 2) return prs_fail(err, PRS_EINVAL, "sine gain: DOF %d, expected 1..3", j + 1);
+  if (j < 0 || j > 2) return prs_fail(err, PRS_EINVAL, "DOF %d, expected 1..3", j + 1);
   if (!(f > 0) || !isfinite(f) || !(amp > 0) || !isfinite(amp))
-    return prs_fail(err, PRS_EINVAL, "sine gain: f = %g Hz and amp = %g must be > 0", f, amp);
+    return prs_fail(err, PRS_EINVAL, "f = %g Hz and amp = %g must be > 0", f, amp);
   /* settle 0.4 s (the transient is below 1e-4 after 0.3 s with Table 1's
    * gains), then fit at least 4 whole periods and 0.25 s */
   double periods = 4;
@@ -336,7 +336,7 @@ prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], c
   }
   prs_log_free(lg);
   double Si[3][3];
-  if (inv3(S, Si)) return prs_fail(err, PRS_ESINGULAR, "sine gain: degenerate fit at %g Hz", f);
+  if (inv3(S, Si)) return prs_fail(err, PRS_ESINGULAR, "degenerate fit at %g Hz", f);
   double x[3];
   for (int a = 0; a < 3; a++) x[a] = Si[a][0] * r[0] + Si[a][1] * r[1] + Si[a][2] * r[2];
   /* input amp sin(wt) is the phasor -j amp; output b cos + c sin = (b - jc) */
@@ -362,8 +362,8 @@ static prs_status sweep_gain(void *ud, int j, double f, double *g, prs_error *er
 prs_status prs_static_gain(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                            const double pose[3], const prs_sim_opts *o, int j, double amp, double *gain,
                            prs_error *err) {
-  if (j < 0 || j > 2) return prs_fail(err, PRS_EINVAL, "static gain: DOF %d, expected 1..3", j + 1);
-  if (!(amp > 0) || !isfinite(amp)) return prs_fail(err, PRS_EINVAL, "static gain: amp = %g must be > 0", amp);
+  if (j < 0 || j > 2) return prs_fail(err, PRS_EINVAL, "static step: DOF %d, expected 1..3", j + 1);
+  if (!(amp > 0) || !isfinite(amp)) return prs_fail(err, PRS_EINVAL, "amp = %g must be > 0", amp);
   /* a small smooth step, then hold until the integrators have settled */
   double q1[3] = {pose[0], pose[1], pose[2]};
   q1[j] += amp;

@@ -57,16 +57,16 @@ static const char *space_name(prs_space s) { return s == PRS_JOINT ? "joint" : "
 
 static prs_profile *node(prs_profile_kind k, prs_space sp, double duration, prs_error *err) {
   if (sp != PRS_WORKSPACE && sp != PRS_JOINT) {
-    prs_fail(err, PRS_EINVAL, "profile: unknown space %d", (int)sp);
+    prs_fail(err, PRS_EINVAL, "unknown space %d", (int)sp);
     return NULL;
   }
   if (!isfinite(duration) || duration < 0) {
-    prs_fail(err, PRS_EINVAL, "profile: duration = %g s must be finite and >= 0", duration);
+    prs_fail(err, PRS_EINVAL, "duration = %g s must be finite and >= 0", duration);
     return NULL;
   }
   prs_profile *p = calloc(1, sizeof *p);
   if (!p) {
-    prs_fail(err, PRS_EINVAL, "profile: out of memory");
+    prs_fail(err, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   p->refs = 1;
@@ -79,7 +79,7 @@ static prs_profile *node(prs_profile_kind k, prs_space sp, double duration, prs_
 static int finite3(const double *v, const char *what, prs_error *err) {
   for (int i = 0; i < 3; i++)
     if (!isfinite(v[i])) {
-      prs_fail(err, PRS_EINVAL, "profile: %s[%d] = %g is not finite", what, i + 1, v[i]);
+      prs_fail(err, PRS_EINVAL, "%s[%d] = %g is not finite", what, i + 1, v[i]);
       return 0;
     }
   return 1;
@@ -92,7 +92,7 @@ prs_profile *prs_profile_sine(prs_space sp, const double amp[3], const double of
     return NULL;
   for (int i = 0; i < 3; i++)
     if (freq[i] < 0) {
-      prs_fail(err, PRS_EINVAL, "sine: freq[%d] = %g Hz must be >= 0", i + 1, freq[i]);
+      prs_fail(err, PRS_EINVAL, "freq[%d] = %g Hz must be >= 0", i + 1, freq[i]);
       return NULL;
     }
   prs_profile *p = node(PRS_PROF_SINE, sp, duration, err);
@@ -108,16 +108,16 @@ prs_profile *prs_profile_multisine(prs_space sp, const double offset[3], int n, 
                                    double duration, prs_error *err) {
   if (!finite3(offset, "offset", err)) return NULL;
   if (n < 1 || !c) {
-    prs_fail(err, PRS_EINVAL, "multisine: needs at least one component");
+    prs_fail(err, PRS_EINVAL, "needs at least one component");
     return NULL;
   }
   for (int k = 0; k < n; k++) {
     if (c[k].axis < 0 || c[k].axis > 2) {
-      prs_fail(err, PRS_EINVAL, "multisine: component %d has axis %d, expected 1..3", k + 1, c[k].axis + 1);
+      prs_fail(err, PRS_EINVAL, "component %d has axis %d, expected 1..3", k + 1, c[k].axis + 1);
       return NULL;
     }
     if (!isfinite(c[k].amp) || !isfinite(c[k].freq) || !isfinite(c[k].phase) || c[k].freq < 0) {
-      prs_fail(err, PRS_EINVAL, "multisine: component %d (amp %g, freq %g Hz, phase %g) must be finite, freq >= 0",
+      prs_fail(err, PRS_EINVAL, "component %d (amp %g, freq %g Hz, phase %g) must be finite, freq >= 0",
                k + 1, c[k].amp, c[k].freq, c[k].phase);
       return NULL;
     }
@@ -127,7 +127,7 @@ prs_profile *prs_profile_multisine(prs_space sp, const double offset[3], int n, 
   p->comp = malloc((size_t)n * sizeof *c);
   if (!p->comp) {
     free(p);
-    prs_fail(err, PRS_EINVAL, "multisine: out of memory");
+    prs_fail(err, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   memcpy(p->comp, c, (size_t)n * sizeof *c);
@@ -140,12 +140,12 @@ prs_profile *prs_profile_chirp(prs_space sp, const double amp[3], const double o
                                double duration, int logarithmic, prs_error *err) {
   if (!finite3(amp, "amp", err) || !finite3(offset, "offset", err)) return NULL;
   if (!isfinite(f0) || !isfinite(f1) || f0 < 0 || f1 < 0 || (logarithmic && (f0 <= 0 || f1 <= 0))) {
-    prs_fail(err, PRS_EINVAL, "chirp: f0 = %g Hz, f1 = %g Hz must be finite and %s", f0, f1,
+    prs_fail(err, PRS_EINVAL, "f0 = %g Hz, f1 = %g Hz must be finite and %s", f0, f1,
              logarithmic ? "> 0 (logarithmic)" : ">= 0");
     return NULL;
   }
   if (!(duration > 0)) {
-    prs_fail(err, PRS_EINVAL, "chirp: duration = %g s must be > 0", duration);
+    prs_fail(err, PRS_EINVAL, "duration = %g s must be > 0", duration);
     return NULL;
   }
   prs_profile *p = node(PRS_PROF_CHIRP, sp, duration, err);
@@ -192,11 +192,11 @@ prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[
     if (lims[k])
       for (int i = 0; i < 3; i++)
         if (!isfinite(lims[k][i]) || lims[k][i] < 0) {
-          prs_fail(err, PRS_EINVAL, "move: %s[%d] = %g must be finite and >= 0 (0 = no limit)", ln[k], i + 1, lims[k][i]);
+          prs_fail(err, PRS_EINVAL, "%s[%d] = %g must be finite and >= 0 (0 = no limit)", ln[k], i + 1, lims[k][i]);
           return NULL;
         }
   if (!isfinite(duration) || duration < 0) {
-    prs_fail(err, PRS_EINVAL, "move: duration = %g s must be >= 0", duration);
+    prs_fail(err, PRS_EINVAL, "duration = %g s must be >= 0", duration);
     return NULL;
   }
   double dq[3] = {q1[0] - q0[0], q1[1] - q0[1], q1[2] - q0[2]};
@@ -283,7 +283,7 @@ prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[
   }
   default:
     free(p);
-    prs_fail(err, PRS_EINVAL, "move: unknown shape %d", (int)shape);
+    prs_fail(err, PRS_EINVAL, "unknown shape %d", (int)shape);
     return NULL;
   }
   seg *s = &p->segs[p->nseg - 1];
@@ -302,26 +302,26 @@ prs_profile *prs_profile_dwell(prs_space sp, const double q[3], double duration,
 
 prs_profile *prs_profile_table(prs_space sp, int n, const double *t, const double *q, prs_error *err) {
   if (n < 1) {
-    prs_fail(err, PRS_EINVAL, "table: needs at least one row");
+    prs_fail(err, PRS_EINVAL, "needs at least one row");
     return NULL;
   }
   for (int k = 0; k < n; k++) {
     if (!isfinite(t[k])) {
-      prs_fail(err, PRS_EINVAL, "table: row %d: t = %g is not finite", k + 1, t[k]);
+      prs_fail(err, PRS_EINVAL, "row %d: t = %g is not finite", k + 1, t[k]);
       return NULL;
     }
     if (k && !(t[k] > t[k - 1])) {
-      prs_fail(err, PRS_EINVAL, "table: row %d: t = %g s does not increase (previous %g s)", k + 1, t[k], t[k - 1]);
+      prs_fail(err, PRS_EINVAL, "row %d: t = %g s does not increase (previous %g s)", k + 1, t[k], t[k - 1]);
       return NULL;
     }
     for (int i = 0; i < 3; i++)
       if (!isfinite(q[3 * k + i])) {
-        prs_fail(err, PRS_EINVAL, "table: row %d, axis %d: %g is not finite", k + 1, i + 1, q[3 * k + i]);
+        prs_fail(err, PRS_EINVAL, "row %d, axis %d: %g is not finite", k + 1, i + 1, q[3 * k + i]);
         return NULL;
       }
   }
   if (t[0] != 0) {
-    prs_fail(err, PRS_EINVAL, "table: the first time must be 0, got %g s", t[0]);
+    prs_fail(err, PRS_EINVAL, "the first time must be 0, got %g s", t[0]);
     return NULL;
   }
   prs_profile *p = node(PRS_PROF_TABLE, sp, t[n - 1], err);
@@ -332,7 +332,7 @@ prs_profile *prs_profile_table(prs_space sp, int n, const double *t, const doubl
     free(p->tt);
     free(p->tq);
     free(p);
-    prs_fail(err, PRS_EINVAL, "table: out of memory");
+    prs_fail(err, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   memcpy(p->tt, t, (size_t)n * sizeof(double));
@@ -520,17 +520,17 @@ static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *e
 
 prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err) {
   if (n < 1) {
-    prs_fail(err, PRS_EINVAL, "concat: needs at least one part");
+    prs_fail(err, PRS_EINVAL, "needs at least one part");
     return NULL;
   }
   for (int k = 0; k < n; k++)
     if (!parts[k] || parts[k]->space != parts[0]->space) {
-      prs_fail(err, PRS_EINVAL, "concat: part %d is %s but part 1 is %s", k + 1,
+      prs_fail(err, PRS_EINVAL, "part %d is %s but part 1 is %s", k + 1,
                parts[k] ? space_name(parts[k]->space) : "missing", space_name(parts[0]->space));
       return NULL;
     }
   if (parts[0]->kind == PRS_PROF_DWELL && parts[0]->hold_prev) {
-    prs_fail(err, PRS_EINVAL, "concat: part 1 is a dwell without a position (nothing before it to hold)");
+    prs_fail(err, PRS_EINVAL, "part 1 is a dwell without a position (nothing before it to hold)");
     return NULL;
   }
   prs_profile *p = node(PRS_PROF_CONCAT, parts[0]->space, 0, err);
@@ -541,7 +541,7 @@ prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err
     free(p->parts);
     free(p->starts);
     free(p);
-    prs_fail(err, PRS_EINVAL, "concat: out of memory");
+    prs_fail(err, PRS_ENOMEM, "out of memory");
     return NULL;
   }
   p->n = n;
@@ -557,17 +557,23 @@ prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err
     p->parts[k] = c;
     p->starts[k] = t;
     double q0[3];
-    if (eval(c, 0, q0, err)) goto fail;
+    if (eval(c, 0, q0, err)) {
+      prs_error_wrap(err, "part %d: ", k + 1);
+      goto fail;
+    }
     if (k)
       for (int i = 0; i < 3; i++)
         if (fabs(q0[i] - prev_end[i]) > 1e-9 * fmax(1, fabs(prev_end[i]))) {
           prs_fail(err, PRS_EINVAL,
-                   "concat: part %d starts at axis %d = %.9g but part %d ends at %.9g: a jump is an infinite velocity "
+                   "part %d starts at axis %d = %.9g but part %d ends at %.9g: a jump is an infinite velocity "
                    "(insert a move)",
                    k + 1, i + 1, q0[i], k, prev_end[i]);
           goto fail;
         }
-    if (eval(c, c->duration, prev_end, err)) goto fail;
+    if (eval(c, c->duration, prev_end, err)) {
+      prs_error_wrap(err, "part %d: ", k + 1);
+      goto fail;
+    }
     t += c->duration;
   }
   p->duration = t;
@@ -674,7 +680,7 @@ static double path_u(const prs_profile *p, double t) {
 }
 
 static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *err) {
-  if (!isfinite(t)) return prs_fail(err, PRS_EINVAL, "profile: t = %g is not finite", t);
+  if (!isfinite(t)) return prs_fail(err, PRS_EINVAL, "t = %g is not finite", t);
   if (t < 0) t = 0;
   if (t > p->duration) t = p->duration;
   switch (p->kind) {
@@ -744,6 +750,6 @@ static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *e
 }
 
 prs_status prs_profile_eval(const prs_profile *p, double t, double q[3], prs_error *err) {
-  if (!p) return prs_fail(err, PRS_EINVAL, "profile: none");
+  if (!p) return prs_fail(err, PRS_EINVAL, "no profile");
   return eval(p, t, q, err);
 }
