@@ -313,25 +313,25 @@ typedef struct {
   prs_space sp;
 } luafn_ud;
 
-static int luafn_call(void *ud, double t, double q[3], char *msg, size_t msglen) {
+static prs_status luafn_call(void *ud, double t, double q[3], prs_error *err) {
   luafn_ud *u = ud;
   lua_State *L = u->L;
   int top = lua_gettop(L);
   lua_rawgeti(L, LUA_REGISTRYINDEX, u->ref);
   lua_pushnumber(L, t);
   if (lua_pcall(L, 1, 3, 0) != LUA_OK) {
-    snprintf(msg, msglen, "%s", lua_tostring(L, -1) ? lua_tostring(L, -1) : "error");
+    prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "%s", lua_tostring(L, -1) ? lua_tostring(L, -1) : "error");
     lua_settop(L, top);
-    return -1;
+    return PRS_EINVAL;
   }
-  int rc = 0;
+  prs_status rc = PRS_OK;
   if (lua_istable(L, -3)) {
     const char *const *nm = u->sp == PRS_JOINT ? js_names : ws_names;
     for (int i = 0; i < 3 && !rc; i++) {
       if (lua_getfield(L, -3 - i, nm[i]) != LUA_TNUMBER) lua_pop(L, 1), lua_geti(L, -3 - i, i + 1);
       if (!lua_isnumber(L, -1)) {
-        snprintf(msg, msglen, "returned table has no number %s (or [%d])", nm[i], i + 1);
-        rc = -1;
+        prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "returned table has no number %s (or [%d])", nm[i], i + 1);
+        rc = PRS_EINVAL;
       } else {
         q[i] = lua_tonumber(L, -1);
       }
@@ -340,8 +340,8 @@ static int luafn_call(void *ud, double t, double q[3], char *msg, size_t msglen)
   } else {
     for (int i = 0; i < 3 && !rc; i++) {
       if (!lua_isnumber(L, -3 + i)) {
-        snprintf(msg, msglen, "must return three numbers or a table, value %d is %s", i + 1, luaL_typename(L, -3 + i));
-        rc = -1;
+        prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "must return three numbers or a table, value %d is %s", i + 1, luaL_typename(L, -3 + i));
+        rc = PRS_EINVAL;
       } else {
         q[i] = lua_tonumber(L, -3 + i);
       }

@@ -737,9 +737,14 @@ static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *e
     return eval(p->parts[lo], t - p->starts[lo], q, err);
   }
   case PRS_PROF_FUNC: {
-    char msg[200] = "";
-    if (p->fn(p->ud, t, q, msg, sizeof msg))
-      return prs_fail(err, PRS_EINVAL, "profile function at t = %.6g s: %s", t, msg[0] ? msg : "failed");
+    prs_error fe;
+    prs_error_clear(&fe);
+    prs_status rc = p->fn(p->ud, t, q, &fe);
+    if (rc) {
+      if (err) *err = fe;
+      if (!fe.msg[0]) prs_fail(err, rc, "failed");
+      return prs_error_wrap(err, "profile function at t = %.6g s: ", t);
+    }
     break;
   }
   }

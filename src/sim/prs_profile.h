@@ -42,8 +42,9 @@ typedef struct {
   double amp, freq, phase; /* profile units, Hz, rad */
 } prs_sine_comp;
 
-/* Callback of a PRS_PROF_FUNC profile: fill q at t; nonzero = error (msg). */
-typedef int (*prs_profile_fn)(void *ud, double t, double q[3], char *msg, size_t msglen);
+/* Callback of a PRS_PROF_FUNC profile: fill q at t; on failure return the
+ * code with err set (the profile adds the time). */
+typedef prs_status (*prs_profile_fn)(void *ud, double t, double q[3], prs_error *err);
 
 /* q_i = offset_i + amp_i sin(2 pi freq_i t + phase_i), 0 <= t <= duration */
 prs_profile *prs_profile_sine(prs_space sp, const double amp[3], const double offset[3], const double phase[3],

@@ -70,9 +70,9 @@ typedef struct {
   int n;
 } rec_t;
 
-static int rec_fn(void *ud, double t, double q[3], char *msg, size_t len) {
+static prs_status rec_fn(void *ud, double t, double q[3], prs_error *err) {
   rec_t *r = ud;
-  (void)msg, (void)len;
+  (void)err;
   if (r->n < 30000) r->t[r->n++] = t;
   q[0] = M.pz_home + 1e-3 * sin(t);
   q[1] = q[2] = 0;

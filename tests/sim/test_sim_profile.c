@@ -188,12 +188,11 @@ static void test_concat(void) {
   prs_profile_free(c);
 }
 
-static int failing(void *ud, double t, double q[3], char *msg, size_t n) {
+static prs_status failing(void *ud, double t, double q[3], prs_error *err) {
   (void)ud;
   q[0] = q[1] = q[2] = 0;
   if (t > 0.5) {
-    snprintf(msg, n, "no data after 0.5 s");
-    return -1;
+    return prs_fail(err, PRS_EINVAL, "no data after 0.5 s");
   }
   return 0;
 }
