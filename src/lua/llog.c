@@ -6,7 +6,8 @@
  * C metadata), not a copy, so `log.meta.operator = "me"` is saved with the
  * log. Everything numerical that scales with the log's length (CSV, slice,
  * resample, correlation) is C; plot and compare are Lua modules that call
- * back in here. Errors name the argument, the column or the file:line:col. */
+ * back in here (the compare kernels' bindings are llog_compare.c, the
+ * schema's llog_schema.c, the Ctrl-C parking of pushlog lintr.c). Errors name the argument, the column or the file:line:col. */
 #include "llog.h"
 
 #include "prs_lua.h"
@@ -80,7 +81,7 @@ static int checkcol(lua_State *L, prs_log *log, int arg) {
 /* Doubles of a prs.mat vector or a table of numbers at idx; the pointer
  * stays valid while the value at idx does (tables are copied into a new
  * prs.mat left on the stack). */
-static const double *checkvector(lua_State *L, int idx, size_t *n, const char *what) {
+const double *prs_lua_checkvector(lua_State *L, int idx, size_t *n, const char *what) {
   idx = lua_absindex(L, idx);
   prs_mat *m = prs_mat_test(L, idx);
   if (m) {
@@ -325,7 +326,7 @@ static int l_resample(lua_State *L) {
     return push_derived(L, prs_log_resample_at(log, t, n, &e), "log:resample", &e);
   }
   size_t n;
-  const double *t = checkvector(L, 2, &n, "times");
+  const double *t = prs_lua_checkvector(L, 2, &n, "times");
   if (lua_isnoneornil(L, 3))
     return push_derived(L, prs_log_resample_at(log, t, n, &e), "log:resample", &e);
   /* The log shifted later by -offset, sampled at `times`: values at
@@ -390,7 +391,7 @@ static int l_with(lua_State *L) {
   if (!prs_log_valid_unit(unit)) return luaL_argerror(L, 4, "a unit has no commas, control characters or blanks at either end");
   size_t n = 0;
   const double *v = NULL;
-  if (prs_log_rows(log) || !lua_isnoneornil(L, 3)) v = checkvector(L, 3, &n, "values");
+  if (prs_log_rows(log) || !lua_isnoneornil(L, 3)) v = prs_lua_checkvector(L, 3, &n, "values");
   if (n != prs_log_rows(log))
     return luaL_argerror(L, 3, lua_pushfstring(L, "%d values for a log of %d rows", (int)n, (int)prs_log_rows(log)));
   return push_derived(L, prs_log_with_column(log, name, unit, v), "log:with", NULL);
@@ -682,61 +683,6 @@ static int l_index(lua_State *L) {
   return 1;
 }
 
-/* ---- numerical kernels for prs.compare ---- */
-
-static int l_delay(lua_State *L) {
-  lua_settop(L, 4);
-  size_t nx, ny;
-  const double *x = checkvector(L, 1, &nx, "x");
-  const double *y = checkvector(L, 2, &ny, "y");
-  double dt = luaL_checknumber(L, 3);
-  if (nx != ny) return luaL_error(L, "prs.log.delay: x has %d samples, y has %d", (int)nx, (int)ny);
-  prs_delay d;
-  prs_error e;
-  double used;
-  if (prs_delay_find(x, y, nx, dt, luaL_optnumber(L, 4, NAN), &d, &used, &e)) return prs_lua_raise(L, "prs.log.delay", &e);
-  lua_createtable(L, 0, 9);
-  lua_pushnumber(L, d.delay);
-  lua_setfield(L, -2, "delay");
-  lua_pushnumber(L, d.corr);
-  lua_setfield(L, -2, "corr");
-  lua_pushnumber(L, d.second);
-  lua_setfield(L, -2, "second");
-  lua_pushnumber(L, d.distinct);
-  lua_setfield(L, -2, "distinct");
-  lua_pushnumber(L, d.confidence);
-  lua_setfield(L, -2, "confidence");
-  lua_pushinteger(L, d.lag);
-  lua_setfield(L, -2, "lag");
-  lua_pushboolean(L, d.at_edge);
-  lua_setfield(L, -2, "at_edge");
-  lua_pushnumber(L, d.rival_delay);
-  lua_setfield(L, -2, "rival_delay");
-  lua_pushnumber(L, used);
-  lua_setfield(L, -2, "max_lag");
-  return 1;
-}
-
-static int l_score(lua_State *L) {
-  lua_settop(L, 2);
-  size_t ny, nh;
-  const double *y = checkvector(L, 1, &ny, "y");
-  const double *yh = checkvector(L, 2, &nh, "yhat");
-  if (ny != nh) return luaL_error(L, "prs.log.score: y has %d samples, yhat has %d", (int)ny, (int)nh);
-  prs_fit f;
-  prs_fit_score(y, yh, ny, &f);
-  lua_createtable(L, 0, 4);
-  lua_pushnumber(L, f.rms);
-  lua_setfield(L, -2, "rms");
-  lua_pushnumber(L, f.max_abs);
-  lua_setfield(L, -2, "max");
-  lua_pushnumber(L, f.fit);
-  lua_setfield(L, -2, "fit");
-  lua_pushinteger(L, (lua_Integer)f.n);
-  lua_setfield(L, -2, "n");
-  return 1;
-}
-
 static const prs_lua_fn log_methods[] = {
     {"append", l_append, "log:append{v1, v2, ...} | log:append{t = , x = , ...} -> log",
      "Appends one row: values in column order, or by name (every column, no unknown names). Does not allocate once "
@@ -779,13 +725,6 @@ static const prs_lua_fn log_fns[] = {
      "Reads a log saved by log:save (or any CSV with one header row of names and numeric rows). Errors say "
      "file:line:column and what is wrong."},
     {"islog", l_islog, "prs.log.islog(x) -> boolean", "Whether x is a prs.log."},
-    {"delay", l_delay, "prs.log.delay(x, y, dt [, max_lag]) -> {delay, corr, distinct, confidence, ...}",
-     "Delay (s) of y relative to x (y(t) ~ x(t - delay)) by normalised cross-correlation over +-max_lag s (default "
-     "min(1 s, a quarter of the span)), parabolic sub-sample peak. corr = peak correlation, second = best rival "
-     "(highest other local maximum, at rival_delay), distinct = 1 - (1 - corr^2)/(1 - second^2) (0 = another lag "
-     "fits as well: ambiguous), confidence = corr*distinct, at_edge = peak on the window's edge."},
-    {"score", l_score, "prs.log.score(y, yhat) -> {rms, max, fit, n}",
-     "RMS and max of y - yhat and the NRMSE fit % 100(1 - |y - yhat|/|y - mean y|); NaN pairs skipped."},
     {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs_log(lua_State *L) {
@@ -801,6 +740,7 @@ int luaopen_prs_log(lua_State *L) {
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.log.", log_fns);
   prs_lua_register(L, -1, "prs.log.", prs_lua_log_schema_fns);
+  prs_lua_register(L, -1, "prs.log.", prs_lua_log_compare_fns);
   prs_lua_doc_value(L, -1, "prs.log", "prs.log.new{...}, prs.log.load(file); log:col, :slice, :resample, :save, :plot, ...",
                     "The log type shared by the simulation and the rig: named columns of doubles with units (doc/COLLAB.md "
                     "names) and string metadata (log.meta). CSV files that MATLAB, Octave, pandas and gnuplot read and that "

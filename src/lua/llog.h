@@ -18,5 +18,10 @@
 
 /* prs.log.schema (llog_schema.c), registered into prs.log by llog.c */
 extern const prs_lua_fn prs_lua_log_schema_fns[];
+/* prs.log.delay, prs.log.score (llog_compare.c) */
+extern const prs_lua_fn prs_lua_log_compare_fns[];
+/* Doubles of a prs.mat vector or a table of numbers at idx; valid while the
+ * value at idx is (a table is copied into a prs.mat left on the stack). */
+const double *prs_lua_checkvector(lua_State *L, int idx, size_t *n, const char *what);
 
 #endif

@@ -1,0 +1,70 @@
+/* llog_compare.c — prs.log.delay and prs.log.score: the numerical kernels
+ * of prs.compare (src/sim/log_compare.c) from Lua. The binding converts
+ * vectors and results only; windows, checks and arithmetic are C. */
+#include "llog.h"
+
+#include <math.h>
+
+
+static int l_delay(lua_State *L) {
+  lua_settop(L, 4);
+  size_t nx, ny;
+  const double *x = prs_lua_checkvector(L, 1, &nx, "x");
+  const double *y = prs_lua_checkvector(L, 2, &ny, "y");
+  double dt = luaL_checknumber(L, 3);
+  if (nx != ny) return luaL_error(L, "prs.log.delay: x has %d samples, y has %d", (int)nx, (int)ny);
+  prs_delay d;
+  prs_error e;
+  double used;
+  if (prs_delay_find(x, y, nx, dt, luaL_optnumber(L, 4, NAN), &d, &used, &e)) return prs_lua_raise(L, "prs.log.delay", &e);
+  lua_createtable(L, 0, 9);
+  lua_pushnumber(L, d.delay);
+  lua_setfield(L, -2, "delay");
+  lua_pushnumber(L, d.corr);
+  lua_setfield(L, -2, "corr");
+  lua_pushnumber(L, d.second);
+  lua_setfield(L, -2, "second");
+  lua_pushnumber(L, d.distinct);
+  lua_setfield(L, -2, "distinct");
+  lua_pushnumber(L, d.confidence);
+  lua_setfield(L, -2, "confidence");
+  lua_pushinteger(L, d.lag);
+  lua_setfield(L, -2, "lag");
+  lua_pushboolean(L, d.at_edge);
+  lua_setfield(L, -2, "at_edge");
+  lua_pushnumber(L, d.rival_delay);
+  lua_setfield(L, -2, "rival_delay");
+  lua_pushnumber(L, used);
+  lua_setfield(L, -2, "max_lag");
+  return 1;
+}
+
+static int l_score(lua_State *L) {
+  lua_settop(L, 2);
+  size_t ny, nh;
+  const double *y = prs_lua_checkvector(L, 1, &ny, "y");
+  const double *yh = prs_lua_checkvector(L, 2, &nh, "yhat");
+  if (ny != nh) return luaL_error(L, "prs.log.score: y has %d samples, yhat has %d", (int)ny, (int)nh);
+  prs_fit f;
+  prs_fit_score(y, yh, ny, &f);
+  lua_createtable(L, 0, 4);
+  lua_pushnumber(L, f.rms);
+  lua_setfield(L, -2, "rms");
+  lua_pushnumber(L, f.max_abs);
+  lua_setfield(L, -2, "max");
+  lua_pushnumber(L, f.fit);
+  lua_setfield(L, -2, "fit");
+  lua_pushinteger(L, (lua_Integer)f.n);
+  lua_setfield(L, -2, "n");
+  return 1;
+}
+
+const prs_lua_fn prs_lua_log_compare_fns[] = {
+    {"delay", l_delay, "prs.log.delay(x, y, dt [, max_lag]) -> {delay, corr, distinct, confidence, ...}",
+     "Delay (s) of y relative to x (y(t) ~ x(t - delay)) by normalised cross-correlation over +-max_lag s (default "
+     "min(1 s, a quarter of the span)), parabolic sub-sample peak. corr = peak correlation, second = best rival "
+     "(highest other local maximum, at rival_delay), distinct = 1 - (1 - corr^2)/(1 - second^2) (0 = another lag "
+     "fits as well: ambiguous), confidence = corr*distinct, at_edge = peak on the window's edge."},
+    {"score", l_score, "prs.log.score(y, yhat) -> {rms, max, fit, n}",
+     "RMS and max of y - yhat and the NRMSE fit % 100(1 - |y - yhat|/|y - mean y|); NaN pairs skipped."},
+    {NULL, NULL, NULL, NULL}};
