@@ -200,7 +200,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   double q_enc = o->encoder_counts > 0 ? 6.28318530717958647692 / o->encoder_counts : 0;
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
-  double row[64];
+  double row[64], enc_off[3] = {0, 0, 0};
   if (col.n > 64) {
     prs_log_free(lg);
     return prs_fail(err, PRS_ELIMIT, "%d log columns, at most 64", col.n);
@@ -248,10 +248,17 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       const prs_pose *q = &w.st.pose;
       double *pt = row + col.pose, *pe = row + col.pose_enc;
       pt[0] = q->pz, pt[1] = q->psi, pt[2] = q->theta, pt[3] = q->px, pt[4] = q->py, pt[5] = q->phi;
-      /* what a rig would log: the FK of the encoder sliders, started from
-       * the true pose (the belt stretches microns: one or two Newton steps) */
-      prs_pose qe;
-      if (prs_fk(m, s_enc, q, &qe, NULL, NULL)) qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
+      /* what a rig would log: the FK of the encoder sliders. Started from
+       * the true pose plus the previous row's encoder-minus-true offset (the
+       * belt's stretch changes slowly), Newton stops after its first step. */
+      prs_pose qe, guess = *q;
+      guess.pz += enc_off[0], guess.psi += enc_off[1], guess.theta += enc_off[2];
+      if (prs_fk(m, s_enc, &guess, &qe, NULL, NULL)) {
+        qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
+        enc_off[0] = enc_off[1] = enc_off[2] = 0;
+      } else {
+        enc_off[0] = qe.pz - q->pz, enc_off[1] = qe.psi - q->psi, enc_off[2] = qe.theta - q->theta;
+      }
       pe[0] = qe.pz, pe[1] = qe.psi, pe[2] = qe.theta, pe[3] = qe.px, pe[4] = qe.py, pe[5] = qe.phi;
       if (prs_log_append(lg, row)) {
         rc = prs_fail(err, PRS_ENOMEM, "log append failed at t = %g s (out of memory)", t);
