@@ -284,9 +284,10 @@ static const prs_lua_fn sim_fns[] = {
      "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, actuator = {...}, "
      "actuators = {{...} x3}, controller = {...}}]) -> log",
      "The mechatronic simulation of Fig. 4: profile -> IK -> cascaded control (Fig. 6) -> actuators (60) with the "
-     "manipulator's forces -> DK. Returns a prs.log with the shared columns (t, s_cmd_i, motor_cmd_i, s_i, "
-     "motor_i, load_i, motor_vel_i, current_i, torque_i, force_i, pz_cmd.., pz, psi, theta, px, py, phi) and "
-     "metadata. The profile is checked first (p:check) and refused with the reasons. Deterministic: the same "
+     "manipulator's forces -> DK. Returns a prs.log in the log schema (prs.log.schema()): t, s_cmd_i, "
+     "motor_cmd_i, the true s_i, load_i, force_i, the encoder slider s_enc_i = motor_i/iR, motor_i, motor_vel_i, "
+     "current_i, torque_i, pz_cmd.., the true pose pz, psi, theta, px, py, phi and the pose a rig would measure "
+     "(FK of s_enc_i) pz_enc, ..., phi_enc; metadata schema, controller.*, actuator<i>.*, model.*, sim.*. The profile is checked first (p:check) and refused with the reasons. Deterministic: the same "
      "inputs give the same log. prs.sim(m, p, opts) is the same.\n"
      "  L = prs.sim(m, prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4})"},
     {"bandwidth", l_bandwidth,

@@ -7,6 +7,7 @@
  * witness that appending within the reserve does not reallocate. */
 #include "../check.h"
 #include "prs_log.h"
+#include "prs_log_schema.h"
 
 #include <float.h>
 #include <locale.h>
@@ -392,6 +393,50 @@ static void test_mutations(void) {
   CHECK(bad_msg == 0, "%d refusals without file:line (last: %s)", bad_msg, err);
 }
 
+/* the schema's C API as the rig will use it: columns by group and writer,
+ * the stamp, the version read back through a file, and the schema-1 map */
+static void test_schema(void) {
+  prs_log *lg = prs_log_new();
+  int n = 0;
+  for (int g = 0; g < PRS_LOG_NGROUPS; g++) {
+    int k = prs_log_schema_add(lg, (prs_log_group)g, PRS_LOG_W_RIG);
+    CHECK(k >= 0, "group %d", g);
+    n += k;
+  }
+  CHECK(n == prs_log_cols(lg) && n == 2 + 6 * 3 + 3 + 3 + 6 + 3 + 3, "rig columns: %d", n);
+  CHECK(prs_log_find(lg, "pz_enc") >= 0 && prs_log_find(lg, "s_enc_3") >= 0 && prs_log_find(lg, "t_rx") == 1,
+        "rig has the encoder quantities");
+  CHECK(prs_log_find(lg, "pz") < 0 && prs_log_find(lg, "s_1") < 0 && prs_log_find(lg, "force_1") < 0,
+        "rig has no true quantities");
+  CHECK(prs_log_schema_add(lg, PRS_LOG_GROUP_TIME, PRS_LOG_W_RIG) == -1, "a column twice is refused");
+  CHECK(prs_log_schema_version(lg) == 1, "no stamp: schema 1");
+  CHECK(prs_log_schema_stamp(lg, "rig") == 0 && prs_log_schema_version(lg) == PRS_LOG_SCHEMA_VERSION, "stamped");
+  const prs_log_column_info *ci = prs_log_schema_find("motor_vel_2");
+  CHECK(ci && !strcmp(ci->unit, "rad/s") && (ci->writers & PRS_LOG_W_SIM), "find by pattern");
+  CHECK(!prs_log_schema_find("motor_vel_4") && !prs_log_schema_find("my_signal"), "not schema columns");
+  prs_error e = {0};
+  CHECK(prs_log_schema_upgrade(lg, &e) == PRS_OK && prs_log_find(lg, "pz_enc") >= 0 && !prs_log_get_meta(lg, "schema_from"),
+        "a current log is left alone: %s", e.msg);
+  prs_log_free(lg);
+
+  /* a schema-1 rig log, as rig.c wrote it */
+  lg = prs_log_new();
+  const char *old[] = {"t", "s_1", "s_2", "s_3", "motor_1", "pz", "psi", "theta", "px", "py", "phi", "pz_cmd"};
+  for (size_t k = 0; k < sizeof old / sizeof old[0]; k++) prs_log_add_column(lg, old[k], "");
+  prs_log_set_meta(lg, "source", "rig (virtual bus, simulated drives)");
+  prs_log_set_meta(lg, "config", "kV=65 kff=1 counts_per_rev=4096 iR=1256.6370614359173 rated_torque=0.5");
+  CHECK(prs_log_schema_upgrade(lg, &e) == PRS_OK, "%s", e.msg);
+  CHECK(prs_log_find(lg, "s_enc_2") == 2 && prs_log_find(lg, "pz_enc") == 5 && prs_log_find(lg, "phi_enc") == 10 &&
+            prs_log_find(lg, "pz_cmd") == 11 && prs_log_find(lg, "motor_1") == 4,
+        "renamed in place");
+  CHECK(!strcmp(prs_log_get_meta(lg, "controller.kV"), "65") && !strcmp(prs_log_get_meta(lg, "actuator3.iR"), "1256.6370614359173") &&
+            !strcmp(prs_log_get_meta(lg, "drive.counts_per_rev"), "4096") && !strcmp(prs_log_get_meta(lg, "schema_from"), "1"),
+        "config split into the schema's keys");
+  prs_log_set_meta(lg, "schema", "7");
+  CHECK(prs_log_schema_upgrade(lg, &e) == PRS_EINVAL && strstr(e.msg, "schema 7 is newer"), "%s", e.msg);
+  prs_log_free(lg);
+}
+
 int main(void) {
   if (!mkdtemp(tmpdir)) {
     perror("mkdtemp");
@@ -408,6 +453,7 @@ int main(void) {
   RUN(test_resample);
   RUN(test_select_copy);
   RUN(test_mutations);
+  RUN(test_schema);
   char cmd[300];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd)) fprintf(stderr, "could not remove %s\n", tmpdir);
