@@ -101,6 +101,20 @@ int prs_lua_errorf(lua_State *L, const char *fmt, ...)
  * ...) for operations that can fail for a reason; returns 3. */
 int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e);
 int prs_lua_fail(lua_State *L, const char *fn, const prs_error *e);
+/* ---- Ctrl-C (lintr.c) ------------------------------------------------
+ * A C loop started by a binding stops on Ctrl-C by polling a cancel check:
+ *   prs_lua_cancel c; prs_lua_cancel_init(&c);
+ *   opts.cancel = prs_lua_cancelled; opts.cancel_ud = &c;
+ * prs_lua_pcall_parked is lua_pcall(L, nargs, nresults, 0) with the shell's
+ * pending stop hook parked for the call, so a result made before the stop
+ * (a log) reaches Lua instead of being freed by the stop's error; the stop
+ * fires when the binding returns. */
+typedef struct {
+  unsigned long seen;
+} prs_lua_cancel;
+void prs_lua_cancel_init(prs_lua_cancel *c);
+int prs_lua_cancelled(void *ud); /* 1 once Ctrl-C was pressed after init */
+int prs_lua_pcall_parked(lua_State *L, int nargs, int nresults);
 /* Special cases of prs_lua_readopts: only the keys in allowed; one table. */
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);
@@ -110,7 +124,16 @@ void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
 int luaopen_prs_log(lua_State *L);   /* pushes the prs.log table (src/lua/llog.c) */
-void prs_lua_open_sim(lua_State *L, int prs_table); /* prs.sim, prs.profile, m:check (src/lua/lsim.c) */
+/* prs.sim (lsim.c), prs.profile (lprofile.c), m:check and p:check (lcheck.c) */
+void prs_lua_open_sim(lua_State *L, int prs_table);
+void prs_lua_open_profile(lua_State *L, int prs_table);
+void prs_lua_open_check(lua_State *L);
+/* A per-axis option field k of the table at t: a number (all axes, when
+ * number_all), {a, b, c}, a prs.mat, or named axes {pz = ...} ({s1 = ...}
+ * when joint); missing axes get def[i] (lprofile.c). */
+void prs_lua_optaxes(lua_State *L, int t, const char *k, int joint, const double def[3], double out[3],
+                     const char *fn, int number_all);
+
 int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
 int luaopen_prs_rig(lua_State *L); /* pushes the prs.rig table (src/lua/lrig.c) */
 /* The whole prs module; also sets the unit globals. */

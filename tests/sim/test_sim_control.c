@@ -70,9 +70,9 @@ typedef struct {
   int n;
 } rec_t;
 
-static int rec_fn(void *ud, double t, double q[3], char *msg, size_t len) {
+static prs_status rec_fn(void *ud, double t, double q[3], prs_error *err) {
   rec_t *r = ud;
-  (void)msg, (void)len;
+  (void)err;
   if (r->n < 30000) r->t[r->n++] = t;
   q[0] = M.pz_home + 1e-3 * sin(t);
   q[1] = q[2] = 0;
@@ -165,7 +165,7 @@ static void test_cancel(void) {
   o.cancel = cancel_after;
   o.cancel_ud = &left;
   prs_log *lg = (prs_log *)1;
-  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINVAL, "cancelled");
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINTR, "cancelled: PRS_EINTR (was PRS_EINVAL before the one error type)");
   CHECK(lg == NULL && strstr(e.msg, "interrupted at t = 0.500000 s"), "%s", e.msg);
   prs_profile_free(p);
 }
