@@ -3,41 +3,51 @@
  * (rig_log_append, with the direct kinematics of the encoders), and the
  * loop's statistics at the end (rig_log_stats).
  *
- * One function defines the columns so that adopting the shared log schema
- * of src/sim (one name, unit and meaning per quantity for the simulation,
- * the rig and p:sample) changes this file only. Until then the names are
- * the rig's own: s_i, pz, psi, theta, px, py, phi here are the direct
- * kinematics of the motor encoders, not a true pose. */
+ * The columns are the shared log schema's (src/sim/prs_log_schema.h: one
+ * name, unit and meaning per quantity for the simulation, the rig and
+ * p:sample): a rig measures its motors, so its slider and pose are the
+ * encoder's, s_enc_i and pz_enc .. phi_enc (the direct kinematics of
+ * motor_i / i_R); a simulation logs the same columns beside its true s_i
+ * and pz, so the two compare like with like. */
+#include "prs_log_schema.h"
 #include "rig_internal.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
 
-static const char *const axis_cols[] = {"s_cmd", "motor_cmd", "s", "motor", "motor_vel", "torque", "current", "status"};
-static const char *const axis_units[] = {"m", "rad", "m", "rad", "rad/s", "N m", "A", "-"};
-#define NAXC 8
-static const char *const pose_cols[] = {"pz_cmd", "psi_cmd", "theta_cmd", "pz", "psi", "theta", "px", "py", "phi"};
-static const char *const pose_units[] = {"m", "rad", "rad", "m", "rad", "rad", "m", "m", "rad"};
+/* The row layout rig_log_append writes: the schema's rig columns in the
+ * schema's order (prs_log_schema_add by group). rig_log_new checks that the
+ * schema gave exactly these, so a schema edit that moves a rig column fails
+ * loudly at the first run instead of shifting values under other names. */
+static const char *const row_names[] = {
+    "t", "t_rx",
+    "s_cmd_1", "s_cmd_2", "s_cmd_3", "motor_cmd_1", "motor_cmd_2", "motor_cmd_3",
+    "s_enc_1", "s_enc_2", "s_enc_3",
+    "motor_1", "motor_2", "motor_3", "motor_vel_1", "motor_vel_2", "motor_vel_3",
+    "current_1", "current_2", "current_3", "torque_1", "torque_2", "torque_3",
+    "status_1", "status_2", "status_3",
+    "pz_cmd", "psi_cmd", "theta_cmd",
+    "pz_enc", "psi_enc", "theta_enc", "px_enc", "py_enc", "phi_enc",
+    "target_1", "target_2", "target_3"};
+#define NROW (int)(sizeof row_names / sizeof row_names[0])
 
 prs_log *rig_log_new(const prs_rig *r, const prs_profile *p) {
   prs_log *lg = prs_log_new();
   if (!lg) return NULL;
-  prs_log_add_column(lg, "t", "s");
-  prs_log_add_column(lg, "t_rx", "s");
-  char name[32];
-  for (int c = 0; c < NAXC; c++)
-    for (int ax = 0; ax < 3; ax++) {
-      snprintf(name, sizeof name, "%s_%d", axis_cols[c], ax + 1);
-      prs_log_add_column(lg, name, axis_units[c]);
-    }
-  for (int c = 0; c < 9; c++) prs_log_add_column(lg, pose_cols[c], pose_units[c]);
+  for (int g = 0; g < PRS_LOG_NGROUPS; g++)
+    if (prs_log_schema_add(lg, (prs_log_group)g, PRS_LOG_W_RIG) < 0) goto bad;
+  if (prs_log_cols(lg) != NROW) goto bad;
+  for (int c = 0; c < NROW; c++)
+    if (strcmp(prs_log_name(lg, c), row_names[c])) goto bad;
   for (int ax = 0; ax < 3; ax++) {
+    char name[16];
     snprintf(name, sizeof name, "target_%d", ax + 1);
-    prs_log_add_column(lg, name, r->cfg.mode == PRS_RIG_CSV ? "rad/s" : r->cfg.mode == PRS_RIG_CSP ? "rad" : "N m");
+    prs_log_set_unit(lg, prs_log_find(lg, name),
+                     r->cfg.mode == PRS_RIG_CSV ? "rad/s" : r->cfg.mode == PRS_RIG_CSP ? "rad" : "N m");
   }
   char buf[256];
-  prs_log_set_meta(lg, "source", r->bus.source);
+  prs_log_schema_stamp(lg, r->bus.source);
   prs_log_set_meta(lg, "bus", r->cfg.bus);
   prs_log_set_meta(lg, "mode", prs_rig_mode_name(r->cfg.mode));
   snprintf(buf, sizeof buf, "%.17g", r->cfg.period);
@@ -46,17 +56,33 @@ prs_log *rig_log_new(const prs_rig *r, const prs_profile *p) {
   prs_log_set_meta(lg, "nodes", buf);
   snprintf(buf, sizeof buf, "%s | %s | %s", r->ident[0], r->ident[1], r->ident[2]);
   prs_log_set_meta(lg, "drives", buf);
-  snprintf(buf, sizeof buf, "kV=%g kff=%g counts_per_rev=%g iR=%.17g rated_torque=%g", r->cfg.ctl.kV, r->cfg.ctl.kff,
-           r->cfg.units[0].counts_per_rev, r->iR, r->cfg.units[0].rated_torque);
-  prs_log_set_meta(lg, "config", buf);
+  snprintf(buf, sizeof buf, "%.17g", r->cfg.ctl.kV);
+  prs_log_set_meta(lg, "controller.kV", buf);
+  snprintf(buf, sizeof buf, "%.17g", r->cfg.ctl.kff);
+  prs_log_set_meta(lg, "controller.kff", buf);
+  snprintf(buf, sizeof buf, "%.17g", r->cfg.ctl.kT);
+  prs_log_set_meta(lg, "controller.kT", buf);
+  for (int ax = 0; ax < 3; ax++) {
+    char key[32];
+    snprintf(key, sizeof key, "actuator%d.iR", ax + 1);
+    snprintf(buf, sizeof buf, "%.17g", r->iR);
+    prs_log_set_meta(lg, key, buf);
+  }
+  snprintf(buf, sizeof buf, "%.17g", r->cfg.units[0].counts_per_rev);
+  prs_log_set_meta(lg, "drive.counts_per_rev", buf);
+  snprintf(buf, sizeof buf, "%.17g", r->cfg.units[0].rated_torque);
+  prs_log_set_meta(lg, "drive.rated_torque", buf);
   prs_profile_describe(p, buf, sizeof buf);
   prs_log_set_meta(lg, "profile", buf);
   prs_log_set_meta(lg, "prsh_version", prs_version());
   return lg;
+bad:
+  prs_log_free(lg);
+  return NULL;
 }
 
 void rig_log_append(const prs_rig *r, prs_log *lg, const prs_rig_sample *s, prs_pose *guess) {
-  double row[2 + NAXC * 3 + 9 + 3];
+  double row[NROW];
   int k = 0;
   row[k++] = s->t;
   row[k++] = s->t_rx;
@@ -67,8 +93,8 @@ void rig_log_append(const prs_rig *r, prs_log *lg, const prs_rig_sample *s, prs_
   for (int ax = 0; ax < 3; ax++) row[k++] = sm[ax];
   for (int ax = 0; ax < 3; ax++) row[k++] = s->motor[ax];
   for (int ax = 0; ax < 3; ax++) row[k++] = s->motor_vel[ax];
-  for (int ax = 0; ax < 3; ax++) row[k++] = s->torque[ax];
   for (int ax = 0; ax < 3; ax++) row[k++] = s->torque[ax] / r->cfg.ctl.kT;
+  for (int ax = 0; ax < 3; ax++) row[k++] = s->torque[ax];
   for (int ax = 0; ax < 3; ax++) row[k++] = s->status[ax];
   prs_pose pc = {0}, pm = {0};
   if (isnan(s->q_cmd[0])) {

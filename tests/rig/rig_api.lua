@@ -36,7 +36,7 @@ check(#lg == 101, "0.5 s at 5 ms = 101 samples, got " .. #lg)
 -- Fig. 8: pz sine 2 mm, 0.5 Hz
 local p = prs.profile.sine{amp = {2 * mm, 0, 0}, offset = {home.pz, 0, 0}, freq = {0.5, 0, 0}, duration = 2}
 local log
-log, err = rig:run(p, {record = {"motor_cmd_1", "motor_1", "torque_1", "pz"}})
+log, err = rig:run(p, {record = {"motor_cmd_1", "motor_1", "torque_1", "pz_enc"}})
 check(err == nil, "run: " .. tostring(err))
 check(#log == 401, "401 samples, got " .. #log)
 local names = log:names()

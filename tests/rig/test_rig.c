@@ -84,7 +84,7 @@ static void test_run_fig8(void) {
     for (size_t k = 0; k < 801; k++) CHECK(fabs(t[k] - k * 5e-3) < 1e-12, "t[%zu] = %.17g", k, t[k]);
     const double *mc = prs_log_col(lg, prs_log_find(lg, "motor_cmd_1"));
     const double *mm = prs_log_col(lg, prs_log_find(lg, "motor_1"));
-    const double *pz = prs_log_col(lg, prs_log_find(lg, "pz"));
+    const double *pz = prs_log_col(lg, prs_log_find(lg, "pz_enc"));
     double lo = 1e9, hi = -1e9, mlo = 1e9, mhi = -1e9, emax = 0, pzlo = 1, pzhi = 0;
     for (size_t k = 0; k < 801; k++) {
       lo = fmin(lo, mc[k]);
