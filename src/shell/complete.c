@@ -13,7 +13,6 @@
 #include "prsh.h"
 
 #include <ctype.h>
-#include <dirent.h>
 #include <lauxlib.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -55,40 +54,30 @@ static void add_keys(lua_State *L, int t, int set, const char *partial, int fnon
   }
 }
 
-/* lua/prs/<name>.lua files on package.path */
+/* lua/prs/<name>.lua files on package.path, from prs.lua_modules() (the
+ * list the lazy loader can load; one directory walk for help and Tab) */
 static void add_modules(lua_State *L, int set, const char *partial) {
-  lua_getglobal(L, "package");
-  if (!lua_istable(L, -1)) {
-    lua_pop(L, 1);
+  size_t pl = strlen(partial);
+  int top = lua_gettop(L);
+  lua_getglobal(L, "prs");
+  if (!lua_istable(L, -1) || lua_getfield(L, -1, "lua_modules") != LUA_TFUNCTION ||
+      lua_pcall(L, 0, 1, 0) != LUA_OK || !lua_istable(L, -1)) {
+    lua_settop(L, top);
     return;
   }
-  lua_getfield(L, -1, "path");
-  const char *path = lua_tostring(L, -1);
-  size_t pl = strlen(partial);
-  while (path && *path) {
-    const char *end = strchr(path, ';');
-    size_t n = end ? (size_t)(end - path) : strlen(path);
-    const char *q = memchr(path, '?', n);
-    /* only templates of the form <dir>/?.lua */
-    if (q && n - (size_t)(q - path) == 5 && !strncmp(q, "?.lua", 5)) {
-      char dir[4096];
-      snprintf(dir, sizeof dir, "%.*sprs", (int)(q - path), path);
-      DIR *d = opendir(dir);
-      struct dirent *e;
-      while (d && (e = readdir(d))) {
-        size_t el = strlen(e->d_name);
-        if (el > 4 && !strcmp(e->d_name + el - 4, ".lua") && el - 4 >= pl && !strncmp(e->d_name, partial, pl) &&
-            is_ident(e->d_name, el - 4)) {
-          lua_pushlstring(L, e->d_name, el - 4);
-          lua_pushboolean(L, 1);
-          lua_rawset(L, set);
-        }
-      }
-      if (d) closedir(d);
+  lua_Integer n = luaL_len(L, -1);
+  for (lua_Integer k = 1; k <= n; k++) {
+    lua_rawgeti(L, -1, k);
+    size_t el;
+    const char *name = lua_tolstring(L, -1, &el);
+    if (name && el >= pl && !strncmp(name, partial, pl) && is_ident(name, el)) {
+      lua_pushboolean(L, 1);
+      lua_rawset(L, set);
+    } else {
+      lua_pop(L, 1);
     }
-    path = end ? end + 1 : NULL;
   }
-  lua_pop(L, 2);
+  lua_settop(L, top);
 }
 
 /* candidates of the value at v (absolute index) */
