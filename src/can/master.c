@@ -22,6 +22,7 @@ typedef struct {
   uint8_t hb_watched, hb_alive;
   double hb_last, hb_timeout;
   uint32_t bootups;
+  uint8_t known, unknown_reported;
   prs_emcy emcy[PRS_CO_EMCY_HISTORY];
   int emcy_n, emcy_head; /* head: index of the next write */
 } co_node;
@@ -48,6 +49,10 @@ struct prs_co_master {
   uint8_t watched[128];
   int nwatched;
   co_node node[128];
+  prs_co_stats stats;
+  uint8_t own[2048 / 8];        /* COB-IDs only this master produces (bitmap) */
+  uint32_t foreign_n[2048];     /* frames of each own COB-ID from another sender */
+  double foreign_ev[2048];      /* bus time of the last FOREIGN event of each */
 };
 
 const char *prs_nmt_state_name(int s) {
@@ -108,6 +113,56 @@ static void emit(prs_co_master *m, prs_co_event *ev) {
   if (m->fn) m->fn(m->ctx, ev);
 }
 
+const prs_co_stats *prs_co_get_stats(const prs_co_master *m) { return &m->stats; }
+
+void prs_co_own_cob(prs_co_master *m, uint32_t cob, int own) {
+  if (cob & ~PRS_CAN_SFF_MASK) return;
+  if (own) m->own[cob >> 3] |= (uint8_t)(1u << (cob & 7));
+  else m->own[cob >> 3] &= (uint8_t)~(1u << (cob & 7));
+}
+int prs_co_is_own_cob(const prs_co_master *m, uint32_t cob) {
+  return !(cob & ~PRS_CAN_SFF_MASK) && (m->own[cob >> 3] >> (cob & 7) & 1);
+}
+void prs_co_node_declare(prs_co_master *m, uint8_t node, int known) {
+  if (node >= 1 && node <= 127) {
+    m->node[node].known = known != 0;
+    if (!known) m->node[node].unknown_reported = 0;
+  }
+}
+int prs_co_node_known(const prs_co_master *m, uint8_t node) { return node >= 1 && node <= 127 && m->node[node].known; }
+
+/* a frame of one of our own COB-IDs that another sender produced */
+static void on_foreign(prs_co_master *m, const prs_can_frame *f) {
+  uint32_t cob = f->id & PRS_CAN_SFF_MASK;
+  uint32_t n = ++m->foreign_n[cob];
+  m->stats.foreign++;
+  if (n > 1 && f->t - m->foreign_ev[cob] < PRS_CO_FOREIGN_EVERY) return;
+  m->foreign_ev[cob] = f->t;
+  prs_co_event ev = {0};
+  ev.type = PRS_CO_EV_FOREIGN;
+  ev.node = (uint8_t)(cob == PRS_CO_NMT || cob == PRS_CO_SYNC ? 0 : prs_cob_node(cob));
+  ev.cob = cob;
+  ev.count = n;
+  ev.t = f->t;
+  emit(m, &ev);
+}
+
+/* heartbeat / EMCY / SDO answer from a node: report it once if unknown */
+static void seen_node(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
+  co_node *n = &m->node[id];
+  if (n->known) return;
+  m->stats.unknown_node++;
+  if (n->unknown_reported) return;
+  n->unknown_reported = 1;
+  prs_co_event ev = {0};
+  ev.type = PRS_CO_EV_UNKNOWN_NODE;
+  ev.node = id;
+  ev.cob = f->id & PRS_CAN_SFF_MASK;
+  ev.nmt = n->nmt;
+  ev.t = f->t;
+  emit(m, &ev);
+}
+
 static void on_heartbeat(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
   if (f->len < 1) return;
   co_node *n = &m->node[id];
@@ -166,6 +221,12 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
   }
   if (f->id & (PRS_CAN_EFF | PRS_CAN_RTR)) return;
   uint32_t id = f->id;
+  /* the transport returns only frames of other senders (prs_can.h), so one
+   * of our own COB-IDs here was produced by someone else */
+  if (prs_co_is_own_cob(m, id)) {
+    on_foreign(m, f);
+    return;
+  }
   for (int i = 0; i < m->nslots; i++)
     if (m->slot[i].cob == id) {
       m->slot[i].f = *f;
@@ -175,16 +236,35 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
   uint8_t node = (uint8_t)prs_cob_node(id);
   uint32_t fn = prs_cob_function(id);
   if (!node) return;
-  if (fn == PRS_CO_HEARTBEAT) on_heartbeat(m, node, f);
-  else if (fn == PRS_CO_EMCY) on_emcy(m, node, f);
-  else if (fn == PRS_CO_SDO_TX) {
+  if (fn == PRS_CO_HEARTBEAT) {
+    seen_node(m, node, f);
+    on_heartbeat(m, node, f);
+  } else if (fn == PRS_CO_EMCY) {
+    seen_node(m, node, f);
+    on_emcy(m, node, f);
+  } else if (fn == PRS_CO_SDO_TX) {
     co_node *n = &m->node[node];
-    if (n->sdo.state != PRS_SDO_BUSY) return;
+    if (n->sdo.state != PRS_SDO_BUSY) {
+      /* nothing in progress: the answer to a transfer that timed out or was
+       * cancelled (or to another client) */
+      m->stats.sdo_late++;
+      seen_node(m, node, f);
+      return;
+    }
+    uint32_t ign = n->sdo.ignored;
     prs_can_frame out;
     if (prs_sdo_client_rx(&n->sdo, f, &out)) prs_can_send(m->t, &out, NULL);
+    if (n->sdo.ignored != ign) {
+      m->stats.sdo_late++; /* not this transfer's: its deadline stands */
+      return;
+    }
+    n->known = 1; /* it answered */
     if (n->sdo.state == PRS_SDO_BUSY) n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
   }
 }
+
+/* what a download timeout adds to its message; a read-back replaces it */
+static const char UNCONFIRMED_TEXT[] = " The write is not confirmed: it may have been applied.";
 
 static void check_deadlines(prs_co_master *m, double now) {
   for (int id = 1; id < 128; id++) {
@@ -201,14 +281,21 @@ static void check_deadlines(prs_co_master *m, double now) {
       else prs_sdo_download_begin(&n->sdo, x.node, x.index, x.sub, x.buf, x.len, &req, NULL);
       n->sdo_tries++;
       n->sdo_deadline = now + m->sdo_timeout;
+      m->stats.sdo_retries++;
       prs_can_send(m->t, &req, NULL);
     } else {
       n->sdo.state = PRS_SDO_FAILED;
+      m->stats.sdo_timeouts++;
       prs_can_fail(&n->sdo.err, PRS_CAN_ETIMEOUT,
                    "node %d: SDO %s 0x%04X:%02X: no answer within %.0f ms (%d tries); abort 0x%08X (%s) sent — is the node "
-                   "on the bus and not stopped?",
+                   "on the bus and not stopped?%s",
                    id, n->sdo.upload ? "read" : "write", n->sdo.index, n->sdo.sub, m->sdo_timeout * 1e3, n->sdo_tries + 1,
-                   (unsigned)PRS_SDO_AB_TIMEOUT, prs_sdo_abort_text(PRS_SDO_AB_TIMEOUT));
+                   (unsigned)PRS_SDO_AB_TIMEOUT, prs_sdo_abort_text(PRS_SDO_AB_TIMEOUT),
+                   n->sdo.upload ? "" : UNCONFIRMED_TEXT);
+      if (!n->sdo.upload) {
+        n->sdo.err.detail = PRS_CO_SDO_UNCONFIRMED;
+        m->stats.sdo_unconfirmed++;
+      }
     }
   }
   for (int k = 0; k < m->nwatched; k++) {
@@ -229,6 +316,10 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
   int handled = 0;
   prs_can_frame f;
   for (;;) {
+    if (handled == PRS_CO_PROCESS_MAX) {
+      m->stats.rx_bounded++;
+      break;
+    }
     int r = prs_can_recv(m->t, &f, e);
     if (r < 0) return r;
     if (r == 0) break;
@@ -242,6 +333,7 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
     hb.id = prs_cob_heartbeat(m->hb_id);
     hb.len = 1;
     hb.data[0] = PRS_NMT_S_OPERATIONAL;
+    prs_co_own_cob(m, hb.id, 1);
     prs_can_send(m->t, &hb, NULL);
     m->hb_next += m->hb_period;
     if (m->hb_next <= now) m->hb_next = now + m->hb_period;
@@ -249,7 +341,19 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
   return handled;
 }
 
-int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e) { return prs_can_send(m->t, f, e); }
+/* what the master sends as a producer is its own: the same COB-ID from
+ * elsewhere is a second master (SDO requests are not claimed: another
+ * client on the node's default channel is a different problem) */
+static void claim(prs_co_master *m, uint32_t id) {
+  if (id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) return;
+  if (prs_cob_function(id) == PRS_CO_SDO_RX && prs_cob_node(id)) return;
+  prs_co_own_cob(m, id, 1);
+}
+
+int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e) {
+  claim(m, f->id);
+  return prs_can_send(m->t, f, e);
+}
 
 int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e) {
   if (node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "NMT: node %u (0 = all, 1..127)", node);
@@ -260,6 +364,7 @@ int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e) {
   f.len = 2;
   f.data[0] = cmd;
   f.data[1] = node;
+  claim(m, f.id);
   return prs_can_send(m->t, &f, e);
 }
 
@@ -276,6 +381,7 @@ int prs_co_sync(prs_co_master *m, prs_can_err *e) {
     f.len = 1;
     f.data[0] = (uint8_t)m->sync_counter;
   }
+  claim(m, f.id);
   return prs_can_send(m->t, &f, e);
 }
 
@@ -283,6 +389,7 @@ int prs_co_heartbeat_produce(prs_co_master *m, uint8_t id, double period, prs_ca
   if (id < 1 || id > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "heartbeat producer: node id %u (1..127)", id);
   if (!(period >= 0) || period > 65.535)
     return prs_can_fail(e, PRS_CAN_EINVAL, "heartbeat producer: period %g s (0 = off, up to 65.535 s)", period);
+  if (m->hb_id && (m->hb_id != id || period == 0)) prs_co_own_cob(m, prs_cob_heartbeat(m->hb_id), 0);
   m->hb_id = id;
   m->hb_period = period;
   m->hb_next = prs_can_now(m->t);
@@ -302,6 +409,7 @@ int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_c
     return 0;
   }
   if (k == m->nwatched) m->watched[m->nwatched++] = node;
+  n->known = 1;
   n->hb_watched = 1;
   n->hb_alive = 1;
   n->hb_timeout = timeout;
@@ -383,11 +491,27 @@ prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_c
   return s;
 }
 
+int prs_co_sdo_cancel(prs_co_master *m, uint8_t node) {
+  if (node < 1 || node > 127) return 0;
+  co_node *n = &m->node[node];
+  int busy = n->sdo.state == PRS_SDO_BUSY;
+  if (busy) {
+    prs_can_frame ab;
+    prs_sdo_abort_frame(&n->sdo, PRS_SDO_AB_GENERAL, &ab);
+    prs_can_send(m->t, &ab, NULL); /* best effort: the link may be down */
+    m->stats.sdo_cancelled++;
+  }
+  n->sdo.state = PRS_SDO_IDLE;
+  return busy;
+}
+
 static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
   co_node *n = &m->node[node];
   for (;;) {
     int r = prs_co_process(m, e);
     if (r < 0) {
+      /* the link failed under the transfer: nothing can be sent, leave the
+       * client idle so that the next call starts afresh */
       n->sdo.state = PRS_SDO_IDLE;
       return e ? e->code : PRS_CAN_EIO;
     }
@@ -401,14 +525,66 @@ static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *
 
 int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
                     size_t *len, prs_can_err *e) {
+  prs_co_sdo_cancel(m, node); /* a transfer left in progress by a non-blocking caller */
   int r = prs_co_sdo_upload_start(m, node, index, sub, buf, cap, e);
   return r ? r : sdo_finish(m, node, len, e);
 }
 
+static void hexbytes(char *out, size_t cap, const uint8_t *b, size_t n) {
+  size_t k = 0;
+  out[0] = 0;
+  if (n >= 1 && n <= 4) { /* an integer, as the user wrote it */
+    uint32_t v = 0;
+    for (size_t i = n; i-- > 0;) v = v << 8 | b[i];
+    snprintf(out, cap, "0x%0*X", (int)(2 * n), (unsigned)v);
+    return;
+  }
+  for (size_t i = 0; i < n && k + 4 < cap; i++) k += (size_t)snprintf(out + k, cap - k, "%s%02X", i ? " " : "", b[i]);
+  if (n > 0 && k + 4 >= cap) snprintf(out + k, cap - k, "...");
+}
+
 int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
                      prs_can_err *e) {
+  prs_co_sdo_cancel(m, node);
+  prs_can_err le;
   int r = prs_co_sdo_download_start(m, node, index, sub, data, len, e);
-  return r ? r : sdo_finish(m, node, NULL, e);
+  if (r) return r;
+  r = sdo_finish(m, node, NULL, &le);
+  if (!r) return 0;
+  if (!(r == PRS_CAN_ETIMEOUT && le.detail == PRS_CO_SDO_UNCONFIRMED)) {
+    if (e) *e = le;
+    return r;
+  }
+  /* The request may have arrived and only its answer been lost (a device
+   * busy past timeout x tries answers late): what does the device hold? */
+  char got[64], want[64];
+  hexbytes(want, sizeof want, data, len);
+  if (len > 256) {
+    prs_can_fail(e, PRS_CAN_ETIMEOUT, "%s (%zu bytes: not read back)", le.msg, len);
+    if (e) e->detail = PRS_CO_SDO_UNCONFIRMED;
+    return PRS_CAN_ETIMEOUT;
+  }
+  uint8_t back[256];
+  size_t blen = 0;
+  prs_can_err re;
+  if (prs_co_sdo_read(m, node, index, sub, back, sizeof back, &blen, &re)) {
+    /* keep the read-back's own reason short: the write's message leads */
+    const char *why = re.code == PRS_CAN_ETIMEOUT ? "no answer either"
+                      : re.code == PRS_CAN_EABORT ? prs_sdo_abort_text(re.detail) : prs_status_name(re.code);
+    prs_can_fail(e, PRS_CAN_ETIMEOUT, "%s Read-back failed (%s): what the device holds is unknown.", le.msg, why);
+    if (e) e->detail = PRS_CO_SDO_UNCONFIRMED;
+    return PRS_CAN_ETIMEOUT;
+  }
+  if (blen == len && !memcmp(back, data, len)) {
+    m->stats.sdo_readback_ok++;
+    return 0; /* applied: only the confirmation was lost */
+  }
+  hexbytes(got, sizeof got, back, blen);
+  size_t ml = strlen(le.msg), ul = sizeof UNCONFIRMED_TEXT - 1;
+  if (ml > ul && !strcmp(le.msg + ml - ul, UNCONFIRMED_TEXT)) le.msg[ml - ul] = 0;
+  prs_can_fail(e, PRS_CAN_ETIMEOUT, "%s Read back: the device holds %s, not the value written %s.", le.msg, got, want);
+  if (e) e->detail = PRS_CO_SDO_NOT_APPLIED;
+  return PRS_CAN_ETIMEOUT;
 }
 
 int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t *v,
@@ -501,6 +677,11 @@ int prs_co_pdo_configure(prs_co_master *m, uint8_t node, int tx, int num, const 
   if (prs_pdo_bits(map, e) < 0) return PRS_CAN_EINVAL;
   if (map->n && (map->cob < 0x181 || map->cob > 0x57F))
     return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: PDO COB-ID 0x%03X outside the PDO range 0x181..0x57F", node, (unsigned)map->cob);
+  m->node[node].known = 1;
+  /* an RPDO is produced by this master alone: the same COB-ID from another
+   * sender is a second master (claimed before the remap, so that a stray
+   * frame during it is seen too) */
+  if (!tx && map->n) prs_co_own_cob(m, map->cob, 1);
   char pdo[16], w[64];
   snprintf(pdo, sizeof pdo, "%cPDO%d", tx ? 'T' : 'R', num);
   uint16_t comm = (uint16_t)((tx ? 0x1800 : 0x1400) + num - 1), mp = (uint16_t)((tx ? 0x1A00 : 0x1600) + num - 1);

@@ -94,6 +94,8 @@ typedef struct {
   uint64_t tx_dropped;     /* ENOBUFS: kernel TX queue full, frame dropped */
   uint64_t rx_dropped;     /* receive queue overflow (kernel SO_RXQ_OVFL or virtual ring full) */
   uint64_t err_frames;     /* error frames received */
+  uint64_t tx_echo;        /* own frames echoed back by the kernel (SocketCAN with CAN_RAW_RECV_OWN_MSGS): their
+                              kernel time is the time recorded for a sent frame */
   uint32_t last_err_class; /* class bits of the last error frame */
   int bus_off;             /* set by a bus-off error frame, cleared by RESTARTED */
 } prs_can_stats;
@@ -101,7 +103,11 @@ typedef struct {
 typedef struct {
   /* 0 sent, PRS_CAN_EAGAIN when the queue is full (frame dropped, counted), other codes on error */
   int (*send)(prs_can_transport *t, const prs_can_frame *f, prs_can_err *e);
-  /* 1 a frame was taken, 0 none pending, <0 error (negated prs_can_code) */
+  /* 1 a frame was taken, 0 none pending, <0 error (negated prs_can_code).
+   * Only frames from other senders are returned: an endpoint never hears
+   * itself (the virtual bus does not deliver a frame to its sender; on
+   * SocketCAN the echoes of own frames, marked MSG_CONFIRM by the kernel,
+   * are taken by the transport for the record and not returned). */
   int (*recv)(prs_can_transport *t, prs_can_frame *f, prs_can_err *e);
   /* Sleep until a frame may be pending or the transport clock reaches
    * deadline. Returns 1 if something may be pending, 0 on deadline. */
@@ -116,7 +122,9 @@ struct prs_can_transport {
   const prs_can_ops *ops;
   prs_can_stats stats;
   char name[64]; /* "virtual", "socketcan:can0" */
-  FILE *trace;   /* when set, every frame sent and received goes here in candump log format */
+  FILE *trace;   /* when set, every frame sent and received goes here in candump log format; a sent frame
+                    carries the time it was on the bus (SocketCAN: the kernel's timestamp of its echo,
+                    written when the echo is read; virtual: the bus time), so a record is causal */
   double epoch;  /* transport clock + epoch = wall time (s since 1970) for logs; 0 on virtual */
 };
 /* Writes f to t->trace (if set) as a candump line; used by the transports. */

@@ -113,6 +113,7 @@ typedef struct {
   size_t size_indicated; /* upload: size announced by the server (0 = none) */
   prs_can_frame req;     /* the request last sent (what a retry re-sends) */
   prs_can_err err;       /* why it failed */
+  uint32_t ignored;      /* server frames ignored as not this transfer's (late answers) */
 } prs_sdo_xfer;
 
 /* Start a transfer: fills *req with the first request frame. */
@@ -123,7 +124,16 @@ int prs_sdo_download_begin(prs_sdo_xfer *x, uint8_t node, uint16_t index, uint8_
 /* Feed a frame from the server (0x580 + node). Returns 1 when *out holds a
  * frame to send (the next request, or an abort when the server broke the
  * protocol), 0 when nothing is to be sent. x->state tells DONE / FAILED /
- * still BUSY. Frames that are not this node's SDO responses are ignored. */
+ * still BUSY. Frames that are not this node's SDO responses are ignored.
+ * A response that does not belong to this transfer — a valid server command
+ * of another kind (an upload answer while a download is in progress, a
+ * download answer during an upload, an initiate answer during segments) or
+ * an initiate answer or abort naming another object — is a late answer to
+ * an earlier, timed-out request: it is ignored (x->ignored counts it), never
+ * an abort of this transfer. CiA 301 has no transaction number, so a late
+ * answer identical to the awaited one (same service, same object) cannot
+ * be told from it. Invalid command specifiers (block transfer, reserved)
+ * and short frames still abort with 0x05040001. */
 int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *rsp, prs_can_frame *out);
 /* The abort request frame for this transfer with code. */
 void prs_sdo_abort_frame(const prs_sdo_xfer *x, uint32_t code, prs_can_frame *out);
@@ -187,8 +197,25 @@ typedef enum {
   PRS_CO_EV_HB_BACK,    /* heartbeat seen again after a loss */
   PRS_CO_EV_NMT_STATE,  /* heartbeat reports a different NMT state */
   PRS_CO_EV_EMCY,       /* emergency received (ev.emcy) */
-  PRS_CO_EV_BUS_ERROR   /* error frame from the controller (ev.err_class) */
+  PRS_CO_EV_BUS_ERROR,  /* error frame from the controller (ev.err_class) */
+  /* A frame whose COB-ID only this master produces (its NMT, its SYNC, its
+   * heartbeat, an RPDO it configured or sent: see prs_co_own_cob) came from
+   * another sender: a second master on the bus. ev.cob, ev.count = frames
+   * of that COB-ID from elsewhere so far. Emitted for the first such frame
+   * and then at most once per PRS_CO_FOREIGN_EVERY s of bus time per COB-ID
+   * (a flood of 0x080 is one event per second, not thousands). The
+   * transport tells own frames from foreign ones (SocketCAN by the socket's
+   * MSG_CONFIRM flag, the virtual bus by the sending endpoint), never the
+   * COB-ID. */
+  PRS_CO_EV_FOREIGN,
+  /* Heartbeat, EMCY or SDO answer from a node the master does not know
+   * (not declared, watched, configured, found by a scan or answering an SDO
+   * yet): ev.node, ev.cob = the frame's COB-ID. Once per node until it
+   * becomes known. A node that answers a scan late is reported this way. */
+  PRS_CO_EV_UNKNOWN_NODE
 } prs_co_event_type;
+
+#define PRS_CO_FOREIGN_EVERY 1.0 /* s between two FOREIGN events of one COB-ID */
 
 typedef struct {
   prs_co_event_type type;
@@ -197,7 +224,22 @@ typedef struct {
   uint32_t err_class; /* error frame class bits */
   prs_emcy emcy;
   double t;
+  uint32_t cob;   /* FOREIGN, UNKNOWN_NODE: the frame's COB-ID */
+  uint32_t count; /* FOREIGN: frames of cob from another sender so far */
 } prs_co_event;
+
+/* Counters of the master (the transport's are in prs_can_stats). */
+typedef struct {
+  uint64_t sdo_late;        /* SDO answers ignored: not for the transfer in progress, or none in progress */
+  uint64_t sdo_timeouts;    /* transfers failed for no answer after all tries */
+  uint64_t sdo_retries;     /* requests re-sent after a timeout */
+  uint64_t sdo_cancelled;   /* transfers abandoned by prs_co_sdo_cancel (or taken over by a blocking call) */
+  uint64_t sdo_unconfirmed; /* downloads that timed out: may have been applied */
+  uint64_t sdo_readback_ok; /* of those, read back holding the value written (reported done) */
+  uint64_t foreign;         /* frames with one of this master's own COB-IDs from another sender */
+  uint64_t unknown_node;    /* heartbeat / EMCY / SDO frames from nodes the master does not know */
+  uint64_t rx_bounded;      /* prs_co_process calls that stopped at PRS_CO_PROCESS_MAX frames */
+} prs_co_stats;
 
 /* Called from prs_co_process (so from whatever thread drives the master);
  * must not call back into the master. */
@@ -218,10 +260,26 @@ void prs_co_set_event_fn(prs_co_master *m, prs_co_event_fn fn, void *ctx);
 void prs_co_set_sdo_timing(prs_co_master *m, double timeout, int retries);
 void prs_co_get_sdo_timing(const prs_co_master *m, double *timeout, int *retries);
 
-/* Drain received frames, dispatch them, check SDO and heartbeat deadlines.
- * Never blocks, never allocates. Returns frames handled, or <0 on a
- * transport error (e filled). */
+/* Drain received frames (at most PRS_CO_PROCESS_MAX per call, so that a
+ * flood cannot hold the caller), dispatch them, check SDO and heartbeat
+ * deadlines. Never blocks, never allocates. Returns frames handled, or <0
+ * on a transport error (e filled). */
+#define PRS_CO_PROCESS_MAX 4096
 int prs_co_process(prs_co_master *m, prs_can_err *e);
+const prs_co_stats *prs_co_get_stats(const prs_co_master *m);
+
+/* Declare a COB-ID (11-bit) that only this master produces: the same
+ * COB-ID from another sender is a FOREIGN event. The master declares by
+ * itself the NMT (0x000) and SYNC (0x080) once it sent them, its heartbeat
+ * COB-ID while producing, every COB-ID sent with prs_co_send and every
+ * RPDO COB-ID configured with prs_co_pdo_configure. own = 0 withdraws. */
+void prs_co_own_cob(prs_co_master *m, uint32_t cob, int own);
+int prs_co_is_own_cob(const prs_co_master *m, uint32_t cob);
+/* Declare a node the master knows (1..127): its heartbeat and EMCY are no
+ * UNKNOWN_NODE event. Watching its heartbeat, configuring its PDOs, a scan
+ * that finds it and any SDO answer from it declare it too. */
+void prs_co_node_declare(prs_co_master *m, uint8_t node, int known);
+int prs_co_node_known(const prs_co_master *m, uint8_t node);
 
 int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e);
 /* SYNC producer: one SYNC frame now. With a counter overflow (0x1019) of
@@ -255,10 +313,37 @@ int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint
 int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
                               size_t len, prs_can_err *e);
 /* BUSY, DONE (len = bytes transferred) or FAILED (e says why, naming the
- * node and object). After DONE/FAILED the node's client is idle again. */
+ * node and object). After DONE/FAILED the node's client is idle again.
+ * A download that got no answer after all tries fails with PRS_ETIMEOUT and
+ * e->detail = PRS_CO_SDO_UNCONFIRMED: the write was not confirmed and may
+ * have been applied (the request may have arrived; its answer did not). */
 prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e);
+/* Abandon the node's transfer, whatever its state: when one is in progress
+ * the CiA 301 abort (0x08000000 general error) is sent, and an answer that
+ * still comes is counted as late and ignored. The node's client is idle
+ * afterwards, so the next SDO to it works as soon as it answers. Returns 1
+ * if a transfer in progress was cancelled, 0 if there was none. For
+ * callers of the non-blocking API that stop waiting (a quick stop's
+ * controlword write with a deadline of its own). */
+int prs_co_sdo_cancel(prs_co_master *m, uint8_t node);
 
-/* Blocking: process + wait until done or failed. */
+/* e->detail of a PRS_ETIMEOUT download (never an SDO abort code, which are
+ * >= 0x05000000): */
+#define PRS_CO_SDO_UNCONFIRMED 1u /* not confirmed, may have been applied */
+#define PRS_CO_SDO_NOT_APPLIED 2u /* not confirmed, and the read-back holds another value */
+
+/* Blocking: process + wait until done or failed. A transfer that was left
+ * in progress on the node (a non-blocking caller that stopped polling) is
+ * cancelled first (prs_co_sdo_cancel), so a blocking call never fails for
+ * "a transfer still in progress".
+ * A download that timed out is read back when it is at most 256 bytes:
+ * when the device holds exactly the value written, the write is reported
+ * done (its confirmation was lost; stats sdo_readback_ok); otherwise it
+ * fails with PRS_ETIMEOUT, detail PRS_CO_SDO_NOT_APPLIED and the value the
+ * device holds in the message, or detail PRS_CO_SDO_UNCONFIRMED ("may have
+ * been applied") when the object cannot be read back (write-only, no
+ * answer either). The read-back uses the same timeout and retries, so a
+ * silent node costs twice the SDO timeout x tries on a write. */
 int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
                     size_t *len, prs_can_err *e);
 int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,

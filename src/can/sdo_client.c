@@ -158,6 +158,14 @@ static void upload_segment_request(prs_sdo_xfer *x, prs_can_frame *out) {
   x->req = *out;
 }
 
+/* an answer that belongs to another (earlier) transfer: ignore it */
+static int late(prs_sdo_xfer *x) {
+  x->ignored++;
+  return 0;
+}
+
+static int mux_zero(const prs_can_frame *f) { return !f->data[1] && !f->data[2] && !f->data[3]; }
+
 int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *out) {
   if (x->state != PRS_SDO_BUSY) return 0;
   if ((f->id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) || f->id != prs_cob_sdo_tx(x->node)) return 0;
@@ -167,7 +175,12 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
     return fail(x, PRS_SDO_AB_CS, out, PRS_CAN_EPROTO, why);
   }
   uint8_t cs = f->data[0];
+  int scs = cs >> 5;
   if (cs == 0x80) {
+    /* an abort names its object; one for another object ends an earlier
+     * transfer (all-zero multiplexers are taken: some servers send them in
+     * segment aborts) */
+    if (!mux_ok(x, f) && !mux_zero(f)) return late(x);
     uint32_t code = le32(f->data + 4);
     x->state = PRS_SDO_FAILED;
     prs_can_fail(&x->err, PRS_CAN_EABORT, "node %u: SDO %s 0x%04X:%02X aborted by the drive: 0x%08X %s", x->node, what(x),
@@ -175,13 +188,15 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
     x->err.detail = code;
     return 0;
   }
-  int initiating = x->pos == 0 && !x->toggle && (x->upload ? x->len == 0 && x->size_indicated == 0 : 1);
+  /* what the last request asks for: the initiate answer (upload 0x40,
+   * download 0x21/0x23..) or a segment's (0x60|t upload, 000t.... download) */
+  int expect_init = (x->req.data[0] & 0xE0) == (x->upload ? 0x40 : 0x20);
   if (x->upload) {
-    if ((cs & 0xE0) == 0x40 && !(x->segmented)) {
+    if (scs == 2 && expect_init) {
       /* initiate upload response: 010 0 nn e s */
       /* a response for another object is a late answer to an earlier, timed-out request
        * (the retry after it is this one): ignore it, the timeout still bounds the wait */
-      if (!mux_ok(x, f)) return 0;
+      if (!mux_ok(x, f)) return late(x);
       if (cs & 0x02) { /* expedited */
         size_t n = (cs & 0x01) ? 4 - ((cs >> 2) & 3) : 4;
         if (n > x->cap) {
@@ -207,7 +222,7 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
       upload_segment_request(x, out);
       return 1;
     }
-    if (x->segmented && (cs & 0xE0) == 0x00) {
+    if (!expect_init && scs == 0) {
       /* upload segment response: 000 t nnn c */
       if (((cs >> 4) & 1) != x->toggle) return fail(x, PRS_SDO_AB_TOGGLE, out, PRS_CAN_EPROTO, "toggle bit not alternated (server segment out of sequence)");
       size_t n = 7 - ((cs >> 1) & 7);
@@ -232,9 +247,9 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
       return 1;
     }
   } else {
-    if (cs == 0x60 && (initiating || (!x->segmented && x->pos == x->len))) {
+    if (cs == 0x60 && expect_init) {
       /* initiate download response */
-      if (!mux_ok(x, f)) return 0; /* a late answer to an earlier request: see above */
+      if (!mux_ok(x, f)) return late(x); /* a late answer to an earlier request: see above */
       if (!x->segmented) {
         x->state = PRS_SDO_DONE;
         return 0;
@@ -243,7 +258,7 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
       next_download_segment(x, out);
       return 1;
     }
-    if (x->segmented && (cs & 0xEF) == 0x20) {
+    if (!expect_init && (cs & 0xEF) == 0x20) {
       /* download segment response: 001 t 0000 */
       if (((cs >> 4) & 1) != x->toggle) return fail(x, PRS_SDO_AB_TOGGLE, out, PRS_CAN_EPROTO, "toggle bit not alternated (server response out of sequence)");
       if (x->pos == x->len) {
@@ -255,6 +270,11 @@ int prs_sdo_client_rx(prs_sdo_xfer *x, const prs_can_frame *f, prs_can_frame *ou
       return 1;
     }
   }
+  /* A valid server command of another kind (scs 0..3: segment or initiate
+   * answer of upload or download) answers some other request: an earlier
+   * transfer's late answer (an upload answer while a download to the same
+   * object is in progress). Not this transfer's business: ignore. */
+  if (scs <= 3) return late(x);
   snprintf(why, sizeof why, "unexpected server command specifier 0x%02X", cs);
   return fail(x, PRS_SDO_AB_CS, out, PRS_CAN_EPROTO, why);
 }

@@ -94,6 +94,7 @@ static void setup(rig_t *r, uint8_t node, int answer) {
   prs_vbus_add_agent(r->b, &a, &e);
   r->m = prs_co_new(r->tm, &e);
   prs_co_set_event_fn(r->m, on_ev, &r->log);
+  prs_co_node_declare(r->m, node, 1); /* the peer is a node the master knows: no unknown_node event */
 }
 
 static void teardown(rig_t *r) {
