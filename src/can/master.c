@@ -50,6 +50,7 @@ struct prs_co_master {
   int nwatched;
   co_node node[128];
   prs_co_stats stats;
+  uint8_t scanbuf[128][8];      /* prs_co_scan's parallel uploads write here */
   uint8_t own[2048 / 8];        /* COB-IDs only this master produces (bitmap) */
   uint32_t foreign_n[2048];     /* frames of each own COB-ID from another sender */
   double foreign_ev[2048];      /* bus time of the last FOREIGN event of each */
@@ -543,6 +544,17 @@ static void hexbytes(char *out, size_t cap, const uint8_t *b, size_t n) {
   if (n > 0 && k + 4 >= cap) snprintf(out + k, cap - k, "...");
 }
 
+/* the read-back holds what was written: the same bytes, or for integers of
+ * up to 4 bytes the same value (a server may answer a u8 with 4 bytes) */
+static int same_value(const uint8_t *a, size_t na, const uint8_t *b, size_t nb) {
+  if (na == nb) return !memcmp(a, b, na);
+  if (na > 4 || nb > 4 || !na || !nb) return 0;
+  uint32_t x = 0, y = 0;
+  for (size_t i = na; i-- > 0;) x = x << 8 | a[i];
+  for (size_t i = nb; i-- > 0;) y = y << 8 | b[i];
+  return x == y;
+}
+
 int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
                      prs_can_err *e) {
   prs_co_sdo_cancel(m, node);
@@ -575,7 +587,7 @@ int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub
     if (e) e->detail = PRS_CO_SDO_UNCONFIRMED;
     return PRS_CAN_ETIMEOUT;
   }
-  if (blen == len && !memcmp(back, data, len)) {
+  if (same_value(back, blen, data, len)) {
     m->stats.sdo_readback_ok++;
     return 0; /* applied: only the confirmation was lost */
   }
@@ -657,6 +669,58 @@ int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int
     *n = (int)i;
   }
   return 0;
+}
+
+int prs_co_scan(prs_co_master *m, const uint8_t want[128], double timeout, int retries, uint8_t found[128], uint32_t type[128],
+                prs_can_err *e) {
+  double old_timeout = m->sdo_timeout;
+  int old_retries = m->sdo_retries;
+  if (!(timeout > 0 && timeout <= 60) || retries < 0 || retries > 10)
+    return prs_can_fail(e, PRS_CAN_EINVAL, "scan: timeout %g s in (0, 60], retries %d in 0..10", timeout, retries);
+  m->sdo_timeout = timeout;
+  m->sdo_retries = retries;
+  uint8_t busy[128] = {0};
+  memset(found, 0, 128);
+  for (int n = 1; n <= 127; n++) {
+    if (!want[n]) continue;
+    prs_co_sdo_cancel(m, (uint8_t)n); /* a transfer somebody left behind */
+    if (!prs_co_sdo_upload_start(m, (uint8_t)n, 0x1000, 0, m->scanbuf[n], 8, NULL)) busy[n] = 1;
+  }
+  /* the retries end every transfer by (retries + 1) x timeout; this bound
+   * is a backstop with one timeout of slack */
+  double end = prs_can_now(m->t) + timeout * (retries + 2);
+  int rc = 0;
+  for (;;) {
+    if (prs_co_process(m, e) < 0) {
+      rc = e ? e->code : PRS_CAN_EIO;
+      break;
+    }
+    int left = 0;
+    for (int n = 1; n <= 127; n++) {
+      if (!busy[n]) continue;
+      size_t len = 0;
+      prs_can_err le;
+      prs_sdo_state s = prs_co_sdo_poll(m, (uint8_t)n, &len, &le);
+      if (s == PRS_SDO_BUSY) { left++; continue; }
+      busy[n] = 0;
+      const uint8_t *b = m->scanbuf[n];
+      if (s == PRS_SDO_DONE && len == 4) {
+        found[n] = 1;
+        type[n] = (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
+      } else if (s == PRS_SDO_FAILED && le.code == PRS_CAN_EABORT) {
+        found[n] = 1; /* it answered, without a device type */
+        type[n] = 0;
+      }
+      if (found[n]) m->node[n].known = 1;
+    }
+    if (!left || prs_can_now(m->t) > end) break;
+    wait_until(m, end);
+  }
+  for (int n = 1; n <= 127; n++)
+    if (busy[n]) prs_co_sdo_cancel(m, (uint8_t)n);
+  m->sdo_timeout = old_timeout;
+  m->sdo_retries = old_retries;
+  return rc;
 }
 
 /* ---- PDO --------------------------------------------------------------- */

@@ -367,6 +367,20 @@ double prs_co_now(prs_co_master *m);
  * if none: a loop that sleeps should not sleep past it. */
 double prs_co_next_deadline(const prs_co_master *m);
 
+/* Who is on the bus: 0x1000 (device type) uploads to every node of want
+ * (want[n] != 0, n = 1..127) at once, each with timeout s per try and
+ * retries more tries (each try aborts and re-sends the request, as any
+ * SDO), so one late answer on a busy host does not lose a drive. found[n]
+ * is set for the nodes that answered (an abort is an answer: type[n] = 0),
+ * which become nodes the master knows. Takes at most (retries + 1) x
+ * timeout; what is unanswered then is cancelled, and an answer after that
+ * is an UNKNOWN_NODE event (and counted sdo_late), never silence. The
+ * master's SDO timing is restored afterwards. */
+#define PRS_CO_SCAN_TIMEOUT 0.1 /* s per try */
+#define PRS_CO_SCAN_RETRIES 2
+int prs_co_scan(prs_co_master *m, const uint8_t want[128], double timeout, int retries, uint8_t found[128], uint32_t type[128],
+                prs_can_err *e);
+
 /* Reads 0x1003 (pre-defined error field): up to cap entries, newest first. */
 int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e);
 

@@ -8,6 +8,15 @@
  * (bus-off, controller problems, ACK), counted in the stats, and handed to
  * the caller as frames with PRS_CAN_ERR set so the master can react.
  *
+ * Own frames come back (CAN_RAW_RECV_OWN_MSGS) marked MSG_CONFIRM by the
+ * kernel: that echo carries the kernel's time of the frame on the bus, which
+ * is what the record (t->trace) writes for a sent frame, so a recorded answer
+ * never precedes its request. Echoes are taken here and never returned:
+ * recv hands out only other senders' frames, told apart by MSG_CONFIRM and
+ * never by COB-ID, which is what lets the master notice a second producer
+ * of its own COB-IDs. A kernel without the option falls back to stamping a
+ * sent frame with the clock after send().
+ *
  * Frame times are on CLOCK_MONOTONIC (so timeouts survive wall-clock jumps);
  * the kernel timestamp is realtime and is shifted by the realtime-monotonic
  * offset measured at receive time. The open path distinguishes "this kernel
@@ -34,6 +43,7 @@ typedef struct {
   int fd;
   char ifname[IFNAMSIZ];
   uint32_t last_ovfl;
+  int echo; /* CAN_RAW_RECV_OWN_MSGS is on: sent frames are traced from their echo */
 } sc_t;
 
 static const prs_can_ops scops;
@@ -63,7 +73,7 @@ static int scsend(prs_can_transport *t, const prs_can_frame *f, prs_can_err *e) 
   ssize_t n = send(s->fd, &cf, sizeof cf, MSG_DONTWAIT);
   if (n == (ssize_t)sizeof cf) {
     t->stats.tx++;
-    if (t->trace) {
+    if (t->trace && !s->echo) {
       prs_can_frame c = *f;
       c.t = mono();
       prs_can_trace(t, &c);
@@ -81,6 +91,7 @@ static int scsend(prs_can_transport *t, const prs_can_frame *f, prs_can_err *e) 
 
 static int screcv(prs_can_transport *t, prs_can_frame *f, prs_can_err *e) {
   sc_t *s = (sc_t *)t;
+again:;
   struct can_frame cf;
   struct iovec iov = {&cf, sizeof cf};
   union {
@@ -124,6 +135,12 @@ static int screcv(prs_can_transport *t, prs_can_frame *f, prs_can_err *e) {
   f->len = cf.can_dlc > 8 ? 8 : cf.can_dlc;
   memcpy(f->data, cf.data, f->len);
   f->t = tt;
+  if (mh.msg_flags & MSG_CONFIRM) {
+    /* our own frame, back from the kernel with its time on the bus */
+    t->stats.tx_echo++;
+    prs_can_trace(t, f);
+    goto again;
+  }
   t->stats.rx++;
   if (f->id & PRS_CAN_ERR) {
     t->stats.err_frames++;
@@ -250,6 +267,8 @@ prs_can_transport *prs_socketcan_open(const char *ifname, prs_can_err *e) {
     prs_can_fail(e, PRS_CAN_ENOMEM, "socketcan:%s: out of memory", ifname);
     return NULL;
   }
+  /* own frames back, for their kernel time (see the top of the file) */
+  s->echo = setsockopt(fd, SOL_CAN_RAW, CAN_RAW_RECV_OWN_MSGS, &one, sizeof one) == 0;
   s->t.ops = &scops;
   snprintf(s->t.name, sizeof s->t.name, "socketcan:%s", ifname);
   s->t.epoch = wall() - mono();

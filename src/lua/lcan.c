@@ -52,6 +52,8 @@ static const char *ev_name(int t) {
   case PRS_CO_EV_NMT_STATE: return "nmt_state";
   case PRS_CO_EV_EMCY: return "emcy";
   case PRS_CO_EV_BUS_ERROR: return "bus_error";
+  case PRS_CO_EV_FOREIGN: return "foreign";
+  case PRS_CO_EV_UNKNOWN_NODE: return "unknown_node";
   default: return "?";
   }
 }
@@ -84,7 +86,26 @@ static void push_event(lua_State *L, const prs_co_event *ev) {
     lua_setfield(L, -2, "node");
     lua_pushnumber(L, ev->t);
     lua_setfield(L, -2, "t");
-    if (ev->type == PRS_CO_EV_BUS_ERROR) {
+    if (ev->type == PRS_CO_EV_FOREIGN || ev->type == PRS_CO_EV_UNKNOWN_NODE) {
+      char txt[200];
+      prs_can_frame f = {0};
+      f.id = ev->cob;
+      prs_co_describe(&f, txt, sizeof txt);
+      lua_pushinteger(L, ev->cob);
+      lua_setfield(L, -2, "cob");
+      if (ev->type == PRS_CO_EV_FOREIGN) {
+        lua_pushinteger(L, ev->count);
+        lua_setfield(L, -2, "count");
+        lua_pushfstring(L, "%s (COB-ID 0x%03X) from another sender: a second master on the bus (%d frames so far)", txt,
+                        (int)ev->cob, (int)ev->count);
+      } else
+        lua_pushfstring(L, "node %d is not known to the master (%s, COB-ID 0x%03X)", (int)ev->node,
+                        prs_cob_function(ev->cob) == PRS_CO_HEARTBEAT ? "heartbeat"
+                        : prs_cob_function(ev->cob) == PRS_CO_SDO_TX  ? "SDO answer"
+                                                                      : "EMCY",
+                        (int)ev->cob);
+      lua_setfield(L, -2, "text");
+    } else if (ev->type == PRS_CO_EV_BUS_ERROR) {
       prs_can_frame f = {0};
       f.id = PRS_CAN_ERR | ev->err_class;
       char txt[200];
@@ -227,13 +248,24 @@ static int l_on(lua_State *L) {
 static int l_stats(lua_State *L) {
   prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   const prs_can_stats *s = &b->t->stats;
-  lua_createtable(L, 0, 7);
+  const prs_co_stats *c = prs_co_get_stats(b->m);
+  lua_createtable(L, 0, 18);
   lua_pushinteger(L, (lua_Integer)s->tx); lua_setfield(L, -2, "tx");
   lua_pushinteger(L, (lua_Integer)s->rx); lua_setfield(L, -2, "rx");
   lua_pushinteger(L, (lua_Integer)s->tx_dropped); lua_setfield(L, -2, "tx_dropped");
   lua_pushinteger(L, (lua_Integer)s->rx_dropped); lua_setfield(L, -2, "rx_dropped");
   lua_pushinteger(L, (lua_Integer)s->err_frames); lua_setfield(L, -2, "error_frames");
   lua_pushboolean(L, s->bus_off); lua_setfield(L, -2, "bus_off");
+  lua_pushinteger(L, (lua_Integer)s->tx_echo); lua_setfield(L, -2, "tx_echo");
+  lua_pushinteger(L, (lua_Integer)c->sdo_late); lua_setfield(L, -2, "sdo_late");
+  lua_pushinteger(L, (lua_Integer)c->sdo_timeouts); lua_setfield(L, -2, "sdo_timeouts");
+  lua_pushinteger(L, (lua_Integer)c->sdo_retries); lua_setfield(L, -2, "sdo_retries");
+  lua_pushinteger(L, (lua_Integer)c->sdo_cancelled); lua_setfield(L, -2, "sdo_cancelled");
+  lua_pushinteger(L, (lua_Integer)c->sdo_unconfirmed); lua_setfield(L, -2, "sdo_unconfirmed");
+  lua_pushinteger(L, (lua_Integer)c->sdo_readback_ok); lua_setfield(L, -2, "sdo_readback_ok");
+  lua_pushinteger(L, (lua_Integer)c->foreign); lua_setfield(L, -2, "foreign");
+  lua_pushinteger(L, (lua_Integer)c->unknown_node); lua_setfield(L, -2, "unknown_node");
+  lua_pushinteger(L, b->lost_ev); lua_setfield(L, -2, "events_lost");
   lua_pushstring(L, b->t->name); lua_setfield(L, -2, "bus");
   return 1;
 }
@@ -243,8 +275,19 @@ const prs_lua_fn bus_fns[] = {
     {"sleep", l_sleep, "bus:sleep(dt)", "Processes frames while dt seconds pass (simulated seconds on the virtual bus)."},
     {"time", l_time, "bus:time() -> s", "The bus clock (monotonic seconds; simulated on the virtual bus)."},
     {"process", l_process, "bus:process() -> n", "Takes the received frames without waiting; returns how many."},
-    {"on", l_on, "bus:on(fn | nil)", "fn(ev) for every master event: bootup, heartbeat_lost/back, nmt_state, emcy (ev.code, ev.text), bus_error."},
-    {"stats", l_stats, "bus:stats() -> {tx=, rx=, tx_dropped=, rx_dropped=, error_frames=, bus_off=}", "Transport counters."},
+    {"on", l_on, "bus:on(fn | nil)",
+     "fn(ev) for every master event; ev.event is one of bootup, heartbeat_lost, heartbeat_back, nmt_state (ev.node, ev.nmt), "
+     "emcy (ev.code, ev.text), bus_error (ev.text), foreign (ev.cob, ev.count, ev.text: a frame with a COB-ID only this master "
+     "produces — its NMT, SYNC, heartbeat, an RPDO it configured or sent — came from another sender, i.e. a second master; "
+     "first frame, then at most once a second per COB-ID), unknown_node (ev.node, ev.cob, ev.text: heartbeat, EMCY or a late SDO "
+     "answer from a node the master does not know — not watched, configured, found by a scan or answering an SDO; once per node)."},
+    {"stats", l_stats,
+     "bus:stats() -> {tx=, rx=, tx_dropped=, rx_dropped=, error_frames=, bus_off=, tx_echo=, sdo_late=, sdo_timeouts=, sdo_retries=, "
+     "sdo_cancelled=, sdo_unconfirmed=, sdo_readback_ok=, foreign=, unknown_node=, events_lost=}",
+     "Transport and master counters. sdo_late: SDO answers ignored because they belong to no transfer in progress (a late answer "
+     "to a timed-out request); sdo_unconfirmed: writes that got no answer (may have been applied), sdo_readback_ok: of those, "
+     "read back holding the value written; foreign: frames of this master's own COB-IDs from another sender; unknown_node: frames "
+     "from unknown nodes; tx_echo: own frames confirmed by the kernel (SocketCAN); events_lost: events past the queue of 64."},
     {"close", l_close, "bus:close()", "Closes the bus (also done by the garbage collector)."},
     {NULL, NULL, NULL, NULL}};
 

@@ -34,7 +34,6 @@ typedef struct {
   prs_co_event ev[PRS_LCAN_NEV];
   int nev, lost_ev;
   prs_lcan_pdo rpdo[128][4], tpdo[128][4];
-  uint8_t scanbuf[128][8]; /* bus:scan's parallel uploads write here */
   unsigned long intr_seen; /* Ctrl-C count when the current call began */
 } prs_lcan_bus;
 

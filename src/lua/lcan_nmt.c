@@ -17,19 +17,20 @@ static int l_nmt(lua_State *L) {
   return 0;
 }
 
-/* bus:scan([{nodes = {...}, timeout = s}]) */
+/* bus:scan([{nodes = {...}, timeout = s, retries = n}]): prs_co_scan, then
+ * the names (0x1008) of the nodes found */
 static int l_scan(lua_State *L) {
   prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   uint8_t want[128] = {0};
   int any = 0;
-  struct { double timeout; } opt = {0.05}; /* s per node */
+  struct { double timeout; int retries; } opt = {PRS_CO_SCAN_TIMEOUT, PRS_CO_SCAN_RETRIES};
   static const prs_param_info scan_table[] = {
-      {.name = "timeout", .offset = 0, .unit = "s", .doc = "SDO timeout per node", .type = PRS_PT_DOUBLE, .lo = 1e-6, .hi = 60},
+      {.name = "timeout", .offset = 0, .unit = "s", .doc = "SDO timeout per try and node", .type = PRS_PT_DOUBLE, .lo = 1e-6, .hi = 60},
+      {.name = "retries", .offset = sizeof(double), .unit = "", .doc = "tries after the first", .type = PRS_PT_INT, .lo = 0, .hi = 10},
       {.name = NULL}};
   static const char *const extra[] = {"nodes", NULL};
   prs_lua_optset set = {scan_table, &opt};
   prs_lua_readopts(L, 2, "bus:scan", NULL, &set, 1, extra);
-  double timeout = opt.timeout;
   if (lua_istable(L, 2)) {
     if (lua_getfield(L, 2, "nodes") == LUA_TTABLE) {
       for (lua_Integer i = 1; lua_rawgeti(L, -1, i) != LUA_TNIL; i++) {
@@ -46,42 +47,10 @@ static int l_scan(lua_State *L) {
   }
   if (!any)
     for (int n = 1; n <= 127; n++) want[n] = 1;
-  uint8_t (*buf)[8] = b->scanbuf;
-  prs_error e;
-  double old_timeout;
-  int old_retries;
-  prs_co_get_sdo_timing(b->m, &old_timeout, &old_retries);
-  prs_co_set_sdo_timing(b->m, timeout, 0);
-  uint8_t busy[128] = {0};
-  for (int n = 1; n <= 127; n++)
-    if (want[n] && !prs_co_sdo_upload_start(b->m, (uint8_t)n, 0x1000, 0, buf[n], 8, &e)) busy[n] = 1;
   uint32_t type[128];
   uint8_t found[128] = {0};
-  double end = prs_can_now(b->t) + timeout * 2;
-  for (;;) {
-    if (prs_co_process(b->m, &e) < 0) {
-      prs_co_set_sdo_timing(b->m, old_timeout, old_retries);
-      return prs_lcan_raise(L, 1, "bus:scan", &e);
-    }
-    int left = 0;
-    for (int n = 1; n <= 127; n++) {
-      if (!busy[n]) continue;
-      size_t len = 0;
-      prs_sdo_state s = prs_co_sdo_poll(b->m, (uint8_t)n, &len, &e);
-      if (s == PRS_SDO_BUSY) { left++; continue; }
-      busy[n] = 0;
-      if (s == PRS_SDO_DONE && len == 4) {
-        found[n] = 1;
-        type[n] = (uint32_t)buf[n][0] | (uint32_t)buf[n][1] << 8 | (uint32_t)buf[n][2] << 16 | (uint32_t)buf[n][3] << 24;
-      } else if (s == PRS_SDO_FAILED && e.code == PRS_CAN_EABORT) {
-        found[n] = 1; /* it answered, without a device type */
-        type[n] = 0;
-      }
-    }
-    if (!left || prs_can_now(b->t) > end) break;
-    prs_can_wait(b->t, end);
-  }
-  prs_co_set_sdo_timing(b->m, old_timeout, old_retries);
+  prs_error e;
+  if (prs_co_scan(b->m, want, opt.timeout, opt.retries, found, type, &e)) return prs_lcan_raise(L, 1, "bus:scan", &e);
   lua_newtable(L);
   int k = 0;
   for (int n = 1; n <= 127; n++) {
@@ -193,8 +162,12 @@ static int l_emcy_text(lua_State *L) {
 
 const prs_lua_fn prs_lcan_nmt_bus_fns[] = {
     {"nmt", l_nmt, "bus:nmt(node, \"start\"|\"stop\"|\"preop\"|\"reset\"|\"reset_comm\")", "NMT command; node 0 = all nodes."},
-    {"scan", l_scan, "bus:scan([{nodes = {...}, timeout = s}]) -> {{node=, device_type=, profile=, name=}, ...}",
-     "Asks every node (or the listed ones) for 0x1000 in parallel, then reads 0x1008 of those that answered."},
+    {"scan", l_scan, "bus:scan([{nodes = {...}, timeout = 0.1, retries = 2}]) -> {{node=, device_type=, profile=, name=}, ...}",
+     "Asks every node (or the listed ones) for 0x1000 in parallel, then reads 0x1008 of those that answered. Each node gets "
+     "timeout s per try (default 0.1) and retries more tries (default 2; each try aborts and re-sends the request), so the scan "
+     "takes at most (retries + 1) x timeout (0.3 s) plus one 0x1008 read per node found. A node that answers after that is not "
+     "missed silently: its late answer (or its boot-up, heartbeat, EMCY) is an unknown_node event of bus:on. Nodes found become "
+     "nodes the master knows."},
     {"emcy", l_emcy, "bus:emcy(node [, clear]) -> {{code=, text=, register=, register_text=, t=}, ...}",
      "EMCY history of the node, newest first (up to 16); clear = true empties it."},
     {"error_field", l_error_field, "bus:error_field(node) -> {{code=, info=, text=}, ...}", "Reads 0x1003, the pre-defined error field, newest first."},

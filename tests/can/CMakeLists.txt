@@ -1,6 +1,6 @@
 # tests of can: protocol units against byte-exact frames, the virtual-bus
 # integration with the drive simulator, SocketCAN, the Lua API, the fuzzer.
-foreach(t transport proto master sdo_value)
+foreach(t transport proto master sdo_value robust)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_can_${t}.c)
     add_executable(test_can_${t} test_can_${t}.c)
     target_link_libraries(test_can_${t} PRIVATE prs_can)
