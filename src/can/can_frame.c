@@ -59,6 +59,8 @@ int prs_can_parse(const char *s, prs_can_frame *f, prs_can_err *e) {
   memset(f, 0, sizeof *f);
   const char *hash = strchr(s, '#');
   if (!hash) return prs_can_fail(e, PRS_CAN_EINVAL, "CAN frame '%.40s': no '#' between identifier and data", s);
+  if (hash[1] == '#')
+    return prs_can_fail(e, PRS_CAN_EINVAL, "CAN frame '%.40s': CAN FD frames ('##') are not supported (classic CAN, 0..8 bytes, only)", s);
   size_t idlen = (size_t)(hash - s);
   if (idlen != 3 && idlen != 8)
     return prs_can_fail(e, PRS_CAN_EINVAL, "CAN frame '%.40s': identifier must have 3 (standard) or 8 (extended) hex digits, has %zu",
@@ -144,7 +146,12 @@ int prs_candump_write(FILE *out, double t, const char *ifname, const prs_can_fra
   char txt[40];
   if (prs_can_format(fr, txt, sizeof txt) < 0)
     return -prs_can_fail(e, PRS_CAN_EINVAL, "frame %03X: %u data bytes (at most 8)", (unsigned)(fr->id & PRS_CAN_EFF_MASK), fr->len);
-  if (!(t >= 0) || t > 1e15) t = 0;
+  /* refuse what prs_candump_parse could not read back */
+  if (!(t >= 0 && t < 1e12)) return -prs_can_fail(e, PRS_CAN_EINVAL, "frame %03X: time %g is not in [0, 1e12) s", (unsigned)(fr->id & PRS_CAN_EFF_MASK), t);
+  size_t il = strlen(ifname);
+  int ifok = il >= 1 && il <= 15;
+  for (size_t i = 0; ifok && i < il; i++) ifok = (unsigned char)ifname[i] > ' ' && (unsigned char)ifname[i] < 0x7F;
+  if (!ifok) return -prs_can_fail(e, PRS_CAN_EINVAL, "interface name '%.40s': 1 to 15 characters without blanks", ifname);
   long sec = (long)floor(t);
   long usec = (long)llround((t - (double)sec) * 1e6);
   if (usec >= 1000000) { sec++; usec -= 1000000; }
@@ -195,6 +202,7 @@ int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, p
   char frame[64];
   size_t n = 0;
   while (*p && !isspace((unsigned char)*p)) {
+    if (p[0] == '#' && p[1] == '#') return bad(e, "candump line: CAN FD frames are not supported (column %d: '##')", (int)(p - line) + 1);
     if (n + 1 >= sizeof frame) return bad(e, "candump line: frame text too long at column %d", (int)(p - line) + 1);
     frame[n++] = *p++;
   }

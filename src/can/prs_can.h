@@ -180,11 +180,15 @@ void prs_vbus_advance_to(prs_vbus *b, double t);
 
 /* ---- candump log ------------------------------------------------------- */
 /* "(1436509052.249713) can0 123#DEADBEEF\n". Returns 0, or -1 with e (may
- * be NULL) saying why: a frame of more than 8 bytes (PRS_EINVAL), a failed
- * write (PRS_EIO, errno in detail). */
+ * be NULL) saying why: what prs_candump_parse could not read back — a frame
+ * of more than 8 bytes, t not in [0, 1e12) (NaN, negative), an interface
+ * name that is empty, over 15 characters or has blanks (PRS_EINVAL) — or a
+ * failed write (PRS_EIO, errno in detail). */
 int prs_candump_write(FILE *f, double t, const char *ifname, const prs_can_frame *fr, prs_can_err *e);
 /* Parses one line. Returns 1 frame, 0 line to ignore (not starting with '('
- * — canplayer's rule), -1 malformed (e says what and at which column). */
+ * — canplayer's rule; prs.can.candump_read refuses such lines unless blank
+ * or '#' comments), -1 malformed (e says what and at which column; a CAN FD
+ * frame "123##1..." is "CAN FD frames are not supported"). */
 int prs_candump_parse(const char *line, double *t, char *ifname, size_t ifcap, prs_can_frame *fr,
                       prs_can_err *e);
 

@@ -9,6 +9,7 @@ foreach(t transport proto master sdo_value robust)
 endforeach()
 if(TARGET prsh)
   add_test(NAME can_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_can_lua.lua)
+  add_test(NAME can_candump COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_candump.lua)
   add_test(NAME can_demo COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/can_demo.lua)
 endif()
 # the SocketCAN program: full mode runs in the qemu VM (tests/vm) on vcan0;

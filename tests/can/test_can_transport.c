@@ -67,8 +67,24 @@ static void test_candump(void) {
   m = open_memstream(&buf, &len);
   w.len = 9;
   CHECK(prs_candump_write(m, 1.0, "can0", &w, &e) == -1 && e.code == PRS_CAN_EINVAL && strstr(e.msg, "9 data bytes"), "%s", e.msg);
+  /* nor what the reader could not take back: NaN or negative t, an
+   * interface name with a blank, empty or too long */
+  w.len = 1;
+  CHECK(prs_candump_write(m, NAN, "can0", &w, &e) == -1 && strstr(e.msg, "time nan"), "NaN t: %s", e.msg);
+  CHECK(prs_candump_write(m, -1, "can0", &w, &e) == -1, "negative t");
+  CHECK(prs_candump_write(m, 1, "my can", &w, &e) == -1 && strstr(e.msg, "without blanks"), "blank ifname: %s", e.msg);
+  CHECK(prs_candump_write(m, 1, "", &w, &e) == -1 && prs_candump_write(m, 1, "a23456789012345678", &w, &e) == -1, "ifname length");
   fclose(m);
+  CHECK(len == 0, "refused frames wrote %zu bytes", len);
   free(buf);
+  /* CAN FD lines say so, short or long */
+  CHECK(prs_candump_parse("(1.0) can0 123##1DEADBEEF", &t, ifn, sizeof ifn, &f, &e) == -1 && strstr(e.msg, "CAN FD frames are not supported"),
+        "%s", e.msg);
+  char fd[300];
+  snprintf(fd, sizeof fd, "(1.0) can0 123##1");
+  for (int i = 0; i < 64; i++) strcat(fd, "AA");
+  CHECK(prs_candump_parse(fd, &t, ifn, sizeof ifn, &f, &e) == -1 && strstr(e.msg, "CAN FD frames are not supported"), "%s", e.msg);
+  CHECK(prs_can_parse("123##0AA", &f, &e) != 0 && strstr(e.msg, "CAN FD"), "%s", e.msg);
 }
 
 static void test_errframes(void) {
