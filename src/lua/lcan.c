@@ -93,17 +93,19 @@ static void push_event(lua_State *L, const prs_co_event *ev) {
       prs_co_describe(&f, txt, sizeof txt);
       lua_pushinteger(L, ev->cob);
       lua_setfield(L, -2, "cob");
+      char msg[320];
       if (ev->type == PRS_CO_EV_FOREIGN) {
         lua_pushinteger(L, ev->count);
         lua_setfield(L, -2, "count");
-        lua_pushfstring(L, "%s (COB-ID 0x%03X) from another sender: a second master on the bus (%d frames so far)", txt,
-                        (int)ev->cob, (int)ev->count);
+        snprintf(msg, sizeof msg, "%s (COB-ID 0x%03X) from another sender: a second master on the bus (%u frames so far)", txt,
+                 (unsigned)ev->cob, (unsigned)ev->count);
       } else
-        lua_pushfstring(L, "node %d is not known to the master (%s, COB-ID 0x%03X)", (int)ev->node,
-                        prs_cob_function(ev->cob) == PRS_CO_HEARTBEAT ? "heartbeat"
-                        : prs_cob_function(ev->cob) == PRS_CO_SDO_TX  ? "SDO answer"
-                                                                      : "EMCY",
-                        (int)ev->cob);
+        snprintf(msg, sizeof msg, "node %d is not known to the master (%s, COB-ID 0x%03X)", (int)ev->node,
+                 prs_cob_function(ev->cob) == PRS_CO_HEARTBEAT ? "heartbeat"
+                 : prs_cob_function(ev->cob) == PRS_CO_SDO_TX  ? "SDO answer"
+                                                               : "EMCY",
+                 (unsigned)ev->cob);
+      lua_pushstring(L, msg);
       lua_setfield(L, -2, "text");
     } else if (ev->type == PRS_CO_EV_BUS_ERROR) {
       prs_can_frame f = {0};
@@ -162,26 +164,36 @@ const prs_sdo_type *prs_lcan_checktype(lua_State *L, int i, const char *fn) {
   return ty;
 }
 
-/* prs.can.open(spec) */
-static int l_open(lua_State *L) {
-  const char *spec = luaL_checkstring(L, 1);
+/* a bus userdata on transport t (NULL: open spec) */
+static int new_bus(lua_State *L, const char *fn, const char *spec, prs_vbus *vb) {
   prs_lcan_bus *b = lua_newuserdatauv(L, sizeof *b, 1);
   memset(b, 0, sizeof *b);
   luaL_setmetatable(L, PRS_LCAN_BUS_MT);
   lua_newtable(L);
   lua_setiuservalue(L, -2, 1);
   prs_error e;
-  b->t = prs_can_open(spec, &e);
-  if (!b->t) return prs_lua_raise(L, "prs.can.open", &e);
+  b->t = vb ? prs_vbus_endpoint(vb, &e) : prs_can_open(spec, &e);
+  if (!b->t) return prs_lua_raise(L, fn, &e);
   b->m = prs_co_new(b->t, &e);
   if (!b->m) {
     prs_can_close(b->t);
     b->t = NULL;
-    return prs_lua_raise(L, "prs.can.open", &e);
+    return prs_lua_raise(L, fn, &e);
   }
   prs_co_set_event_fn(b->m, on_event, b);
   prs_co_set_cancel(b->m, cancel_check, b);
   return 1;
+}
+
+/* prs.can.open(spec) */
+static int l_open(lua_State *L) { return new_bus(L, "prs.can.open", luaL_checkstring(L, 1), NULL); }
+
+/* bus:peer(): another sender on the same virtual bus */
+static int l_peer(lua_State *L) {
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
+  prs_vbus *vb = prs_vbus_of(b->t);
+  if (!vb) return prs_lua_errorf(L, "bus:peer: %s is not a virtual bus (on a real bus, another process is the peer: cansend)", b->t->name);
+  return new_bus(L, "bus:peer", NULL, vb); /* the endpoint holds the virtual bus (refcounted) */
 }
 
 static int l_close(lua_State *L) {
@@ -289,6 +301,9 @@ const prs_lua_fn bus_fns[] = {
      "read back holding the value written; foreign: frames of this master's own COB-IDs from another sender; unknown_node: frames "
      "from unknown nodes; tx_echo: own frames confirmed by the kernel (SocketCAN); events_lost: events past the queue of 64."},
     {"close", l_close, "bus:close()", "Closes the bus (also done by the garbage collector)."},
+    {"peer", l_peer, "bus:peer() -> bus",
+     "Another endpoint, with a master of its own, on the same virtual bus: a second sender for tests (a second master's SYNC, "
+     "a stray RPDO: bus2:sync(), bus2:send(...)). The virtual bus only."},
     {NULL, NULL, NULL, NULL}};
 
 const prs_lua_fn can_fns[] = {

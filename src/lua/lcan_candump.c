@@ -226,6 +226,23 @@ static int l_parse_frame(lua_State *L) {
   return 1;
 }
 
+/* bus:send(frame): one raw frame, "123#DEAD" or a frame table */
+static int l_send(lua_State *L) {
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
+  prs_can_frame f;
+  prs_error e;
+  if (lua_type(L, 2) == LUA_TSTRING) {
+    if (prs_can_parse(lua_tostring(L, 2), &f, &e)) return prs_lua_raise(L, "bus:send", &e);
+  } else if (lua_istable(L, 2)) {
+    frame_of_table(L, 2, &f);
+    f.t = 0;
+  } else
+    return luaL_typeerror(L, 2, "frame text or table");
+  if (prs_co_send(b->m, &f, &e) || prs_co_process(b->m, &e) < 0) return prs_lcan_raise(L, 1, "bus:send", &e);
+  prs_lcan_dispatch(L, 1);
+  return 0;
+}
+
 static int l_record(lua_State *L) {
   prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   if (b->trace) {
@@ -242,6 +259,9 @@ static int l_record(lua_State *L) {
 }
 
 const prs_lua_fn prs_lcan_candump_bus_fns[] = {
+    {"send", l_send, "bus:send(\"123#DEAD\" | frame)",
+     "Sends one raw frame (cansend text or a frame table). Its COB-ID becomes one this master produces: the same COB-ID "
+     "from another sender is then a foreign event (SDO requests excepted)."},
     {"record", l_record, "bus:record(path | nil)", "Writes every frame sent and received to path in candump log format; nil stops."},
     {NULL, NULL, NULL, NULL}};
 

@@ -15,6 +15,7 @@
 #include "prs_can.h"
 
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -62,7 +63,7 @@ static void test_send_receive(void) {
     if (a) prs_can_close(a);
     return;
   }
-  prs_can_frame f = {0}, g;
+  prs_can_frame f = {0}, g, g2;
   f.id = 0x123;
   f.len = 4;
   memcpy(f.data, "\xDE\xAD\xBE\xEF", 4);
@@ -73,6 +74,25 @@ static void test_send_receive(void) {
   CHECK(g.id == 0x123 && g.len == 4 && !memcmp(g.data, f.data, 4), "frame differs");
   CHECK(g.t >= t0 - 1e-3 && g.t <= t1 + 1e-3, "timestamp %.6f outside [%.6f, %.6f]", g.t, t0, t1);
   CHECK(recv_wait(a, &g, 0.05) == 0, "sender received its own frame");
+  /* ... but the kernel echoed it (CAN_RAW_RECV_OWN_MSGS, MSG_CONFIRM): the
+   * echo is what the record writes, with the kernel's time, which is not
+   * after the receiver's copy — a recorded answer cannot precede it */
+  CHECK(a->stats.tx_echo == 1, "echoes %llu", (unsigned long long)a->stats.tx_echo);
+  {
+    char *tb = NULL;
+    size_t tl = 0;
+    a->trace = open_memstream(&tb, &tl);
+    prs_can_send(a, &f, &e);
+    CHECK(recv_wait(b, &g, 1.0) == 1, "nothing received");
+    recv_wait(a, &g2, 0.05); /* takes the echo */
+    fclose(a->trace);
+    a->trace = NULL;
+    double tr = 0;
+    CHECK(tb && sscanf(tb, "(%lf)", &tr) == 1, "trace '%s'", tb ? tb : "");
+    tr -= a->epoch;
+    CHECK(tr <= g.t + 1e-4 && tr >= g.t - 0.05, "sent frame recorded at %.6f, received at %.6f", tr, g.t);
+    free(tb);
+  }
   /* extended and RTR frames */
   f.id = 0x1ABCDE01u | PRS_CAN_EFF;
   prs_can_send(a, &f, &e);

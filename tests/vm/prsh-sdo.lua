@@ -23,5 +23,28 @@ bus:sdo_timing(0.3, 0)
 ok, err = pcall(bus.sdo_read, bus, 6, 0x1000, 0)
 assert(not ok, "node 6 does not exist: the read should time out")
 print("timeout: " .. tostring(err))
+
+-- Foreign traffic on a real kernel: own frames come back only as echoes
+-- (MSG_CONFIRM) and are never taken for a second master; the same COB-IDs
+-- from another process (cansend) are. Node 127 is known to nobody.
+local ev = {}
+bus:on(function(e) ev[#ev + 1] = e end)
+bus:sync()
+bus:sleep(0.2)
+assert(#ev == 0, "own SYNC reported: " .. tostring(ev[1] and ev[1].event))
+local function cansend(f) assert(os.execute("cansend vcan0 " .. f), "cansend " .. f) end
+cansend("080#")
+cansend("000#0200")
+cansend("77F#05")
+bus:sleep(0.3)
+local got = {}
+for _, e in ipairs(ev) do got[#got + 1] = e.event .. " " .. string.format("0x%03X", e.cob or 0) end
+local want = "foreign 0x080,foreign 0x000,unknown_node 0x77F"
+assert(table.concat(got, ",") == want, "events: " .. table.concat(got, ",") .. ", want " .. want)
+print("events: " .. table.concat(got, ","))
+local st = bus:stats()
+assert(st.foreign == 2 and st.unknown_node == 1, string.format("stats foreign %d unknown %d", st.foreign, st.unknown_node))
+assert(st.tx_echo >= 6, "own frames echoed: " .. st.tx_echo)
+print(string.format("tx %d, echoed %d, foreign %d", st.tx, st.tx_echo, st.foreign))
 bus:record(nil)
 bus:close()

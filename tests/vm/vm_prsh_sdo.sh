@@ -29,6 +29,13 @@ if [[ -f $out/guest/prsh-record.log ]]; then
   sed -E 's/^\([0-9.]+\) [^ ]+ //' "$out/guest/prsh-record.log" >"$out/record"
   sed -E 's/^vcan0 //' "$out/expected" >"$out/expected-frames"
   diff -u "$out/expected-frames" "$out/record" >&2 || bad "prsh's bus:record differs from the frames on the bus"
+  # causal: each answer (0x58x) is recorded at or after its request (0x60x)
+  # — sent frames carry the kernel's time of their echo, not a clock read
+  # after send() returned
+  awk '{ t = substr($1, 2, length($1) - 2) + 0; split($3, f, "#"); id = f[1] }
+       id ~ /^60/ { req = t }
+       id ~ /^58/ { if (t < req) { printf "answer %s at %.6f precedes its request at %.6f\n", $3, t, req; bad = 1 } }
+       END { exit bad }' "$out/guest/prsh-record.log" >&2 || bad "prsh's record is not causal"
 else
   bad "prsh wrote no bus:record file"
 fi
