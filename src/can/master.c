@@ -1,6 +1,9 @@
-/* master.c — the CiA 301 master: per-node SDO clients with timeouts and
- * retries, heartbeat consumer, NMT, SYNC producer, EMCY history, TPDO
- * slots, PDO remapping.
+/* master.c — the CiA 301 master: the engine (process: dispatch, SDO
+ * timeouts and retries, heartbeat consumer), NMT, SYNC producer, EMCY
+ * history, TPDO slots, PDO remapping, and the watch for a second master
+ * (own COB-IDs from another sender) and unknown nodes. The SDO client
+ * calls (start, poll, cancel, the blocking read/write with read-back, scan)
+ * are sdo_master.c; both share co_master_internal.h.
  *
  * prs_co_process() is the whole engine and is safe for a real-time loop:
  * it drains the transport without blocking, walks fixed arrays, and calls
@@ -8,53 +11,11 @@
  * blocking functions below it are thin loops over process + transport
  * wait, which on the virtual bus advance simulated time instead of
  * sleeping, so timeouts are exercised faster than real time. */
-#include "prs_canopen.h"
+#include "co_master_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-typedef struct {
-  prs_sdo_xfer sdo;
-  double sdo_deadline;
-  int sdo_tries;
-  uint8_t nmt;
-  uint8_t hb_watched, hb_alive;
-  double hb_last, hb_timeout;
-  uint32_t bootups;
-  uint8_t known, unknown_reported;
-  prs_emcy emcy[PRS_CO_EMCY_HISTORY];
-  int emcy_n, emcy_head; /* head: index of the next write */
-} co_node;
-
-typedef struct {
-  uint32_t cob;
-  uint32_t count;
-  prs_can_frame f;
-} co_slot;
-
-struct prs_co_master {
-  prs_can_transport *t;
-  int (*cancel)(void *ctx);
-  void *cancel_ctx;
-  prs_co_event_fn fn;
-  void *ctx;
-  double sdo_timeout;
-  int sdo_retries;
-  int sync_overflow, sync_counter;
-  uint8_t hb_id;
-  double hb_period, hb_next;
-  int nslots;
-  co_slot slot[PRS_CO_TPDO_SLOTS];
-  uint8_t watched[128];
-  int nwatched;
-  co_node node[128];
-  prs_co_stats stats;
-  uint8_t scanbuf[128][8];      /* prs_co_scan's parallel uploads write here */
-  uint8_t own[2048 / 8];        /* COB-IDs only this master produces (bitmap) */
-  uint32_t foreign_n[2048];     /* frames of each own COB-ID from another sender */
-  double foreign_ev[2048];      /* bus time of the last FOREIGN event of each */
-};
 
 const char *prs_nmt_state_name(int s) {
   switch (s) {
@@ -105,7 +66,7 @@ void prs_co_get_sdo_timing(const prs_co_master *m, double *timeout, int *retries
   *retries = m->sdo_retries;
 }
 
-static int node_ok(uint8_t node, prs_can_err *e) {
+int co_node_ok(uint8_t node, prs_can_err *e) {
   if (node < 1 || node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
   return 0;
 }
@@ -264,8 +225,6 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
   }
 }
 
-/* what a download timeout adds to its message; a read-back replaces it */
-static const char UNCONFIRMED_TEXT[] = " The write is not confirmed: it may have been applied.";
 
 static void check_deadlines(prs_co_master *m, double now) {
   for (int id = 1; id < 128; id++) {
@@ -292,7 +251,7 @@ static void check_deadlines(prs_co_master *m, double now) {
                    "on the bus and not stopped?%s",
                    id, n->sdo.upload ? "read" : "write", n->sdo.index, n->sdo.sub, m->sdo_timeout * 1e3, n->sdo_tries + 1,
                    (unsigned)PRS_SDO_AB_TIMEOUT, prs_sdo_abort_text(PRS_SDO_AB_TIMEOUT),
-                   n->sdo.upload ? "" : UNCONFIRMED_TEXT);
+                   n->sdo.upload ? "" : CO_UNCONFIRMED_TEXT);
       if (!n->sdo.upload) {
         n->sdo.err.detail = PRS_CO_SDO_UNCONFIRMED;
         m->stats.sdo_unconfirmed++;
@@ -398,7 +357,7 @@ int prs_co_heartbeat_produce(prs_co_master *m, uint8_t id, double period, prs_ca
 }
 
 int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_can_err *e) {
-  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (co_node_ok(node, e)) return PRS_CAN_EINVAL;
   if (!(timeout >= 0) || !isfinite(timeout))
     return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: heartbeat timeout %g s must be >= 0", node, timeout);
   co_node *n = &m->node[node];
@@ -438,189 +397,6 @@ void prs_co_emcy_clear(prs_co_master *m, uint8_t node) {
   if (node >= 1 && node <= 127) m->node[node].emcy_n = m->node[node].emcy_head = 0;
 }
 
-static void wait_until(prs_co_master *m, double end);
-
-/* ---- SDO -------------------------------------------------------------- */
-static int sdo_idle(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, prs_can_err *e) {
-  if (node_ok(node, e)) return PRS_CAN_EINVAL;
-  if (m->node[node].sdo.state == PRS_SDO_BUSY)
-    return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO 0x%04X:%02X: a transfer to 0x%04X:%02X is still in progress", node, index, sub,
-                        m->node[node].sdo.index, m->node[node].sdo.sub);
-  return 0;
-}
-
-int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
-                            prs_can_err *e) {
-  if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
-  co_node *n = &m->node[node];
-  prs_can_frame req;
-  if (prs_sdo_upload_begin(&n->sdo, node, index, sub, buf, cap, &req, e)) return PRS_CAN_EINVAL;
-  n->sdo_tries = 0;
-  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
-  int r = prs_can_send(m->t, &req, e);
-  if (r) n->sdo.state = PRS_SDO_IDLE;
-  return r;
-}
-
-int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
-                              size_t len, prs_can_err *e) {
-  if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
-  co_node *n = &m->node[node];
-  prs_can_frame req;
-  if (prs_sdo_download_begin(&n->sdo, node, index, sub, data, len, &req, e)) return PRS_CAN_EINVAL;
-  n->sdo_tries = 0;
-  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
-  int r = prs_can_send(m->t, &req, e);
-  if (r) n->sdo.state = PRS_SDO_IDLE;
-  return r;
-}
-
-prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
-  if (node < 1 || node > 127) {
-    prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
-    return PRS_SDO_FAILED;
-  }
-  co_node *n = &m->node[node];
-  prs_sdo_state s = n->sdo.state;
-  if (s == PRS_SDO_DONE) {
-    if (len) *len = n->sdo.len;
-    n->sdo.state = PRS_SDO_IDLE;
-  } else if (s == PRS_SDO_FAILED) {
-    if (e) *e = n->sdo.err;
-    n->sdo.state = PRS_SDO_IDLE;
-  }
-  return s;
-}
-
-int prs_co_sdo_cancel(prs_co_master *m, uint8_t node) {
-  if (node < 1 || node > 127) return 0;
-  co_node *n = &m->node[node];
-  int busy = n->sdo.state == PRS_SDO_BUSY;
-  if (busy) {
-    prs_can_frame ab;
-    prs_sdo_abort_frame(&n->sdo, PRS_SDO_AB_GENERAL, &ab);
-    prs_can_send(m->t, &ab, NULL); /* best effort: the link may be down */
-    m->stats.sdo_cancelled++;
-  }
-  n->sdo.state = PRS_SDO_IDLE;
-  return busy;
-}
-
-static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
-  co_node *n = &m->node[node];
-  for (;;) {
-    int r = prs_co_process(m, e);
-    if (r < 0) {
-      /* the link failed under the transfer: nothing can be sent, leave the
-       * client idle so that the next call starts afresh */
-      n->sdo.state = PRS_SDO_IDLE;
-      return e ? e->code : PRS_CAN_EIO;
-    }
-    prs_sdo_state s = prs_co_sdo_poll(m, node, len, e);
-    if (s == PRS_SDO_DONE) return 0;
-    if (s == PRS_SDO_FAILED) return e ? e->code : PRS_CAN_EIO;
-    if (s != PRS_SDO_BUSY) return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO transfer vanished", node);
-    wait_until(m, n->sdo_deadline);
-  }
-}
-
-int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
-                    size_t *len, prs_can_err *e) {
-  prs_co_sdo_cancel(m, node); /* a transfer left in progress by a non-blocking caller */
-  int r = prs_co_sdo_upload_start(m, node, index, sub, buf, cap, e);
-  return r ? r : sdo_finish(m, node, len, e);
-}
-
-static void hexbytes(char *out, size_t cap, const uint8_t *b, size_t n) {
-  size_t k = 0;
-  out[0] = 0;
-  if (n >= 1 && n <= 4) { /* an integer, as the user wrote it */
-    uint32_t v = 0;
-    for (size_t i = n; i-- > 0;) v = v << 8 | b[i];
-    snprintf(out, cap, "0x%0*X", (int)(2 * n), (unsigned)v);
-    return;
-  }
-  for (size_t i = 0; i < n && k + 4 < cap; i++) k += (size_t)snprintf(out + k, cap - k, "%s%02X", i ? " " : "", b[i]);
-  if (n > 0 && k + 4 >= cap) snprintf(out + k, cap - k, "...");
-}
-
-/* the read-back holds what was written: the same bytes, or for integers of
- * up to 4 bytes the same value (a server may answer a u8 with 4 bytes) */
-static int same_value(const uint8_t *a, size_t na, const uint8_t *b, size_t nb) {
-  if (na == nb) return !memcmp(a, b, na);
-  if (na > 4 || nb > 4 || !na || !nb) return 0;
-  uint32_t x = 0, y = 0;
-  for (size_t i = na; i-- > 0;) x = x << 8 | a[i];
-  for (size_t i = nb; i-- > 0;) y = y << 8 | b[i];
-  return x == y;
-}
-
-int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
-                     prs_can_err *e) {
-  prs_co_sdo_cancel(m, node);
-  prs_can_err le;
-  int r = prs_co_sdo_download_start(m, node, index, sub, data, len, e);
-  if (r) return r;
-  r = sdo_finish(m, node, NULL, &le);
-  if (!r) return 0;
-  if (!(r == PRS_CAN_ETIMEOUT && le.detail == PRS_CO_SDO_UNCONFIRMED)) {
-    if (e) *e = le;
-    return r;
-  }
-  /* The request may have arrived and only its answer been lost (a device
-   * busy past timeout x tries answers late): what does the device hold? */
-  char got[64], want[64];
-  hexbytes(want, sizeof want, data, len);
-  if (len > 256) {
-    prs_can_fail(e, PRS_CAN_ETIMEOUT, "%s (%zu bytes: not read back)", le.msg, len);
-    if (e) e->detail = PRS_CO_SDO_UNCONFIRMED;
-    return PRS_CAN_ETIMEOUT;
-  }
-  uint8_t back[256];
-  size_t blen = 0;
-  prs_can_err re;
-  if (prs_co_sdo_read(m, node, index, sub, back, sizeof back, &blen, &re)) {
-    /* keep the read-back's own reason short: the write's message leads */
-    const char *why = re.code == PRS_CAN_ETIMEOUT ? "no answer either"
-                      : re.code == PRS_CAN_EABORT ? prs_sdo_abort_text(re.detail) : prs_status_name(re.code);
-    prs_can_fail(e, PRS_CAN_ETIMEOUT, "%s Read-back failed (%s): what the device holds is unknown.", le.msg, why);
-    if (e) e->detail = PRS_CO_SDO_UNCONFIRMED;
-    return PRS_CAN_ETIMEOUT;
-  }
-  if (same_value(back, blen, data, len)) {
-    m->stats.sdo_readback_ok++;
-    return 0; /* applied: only the confirmation was lost */
-  }
-  hexbytes(got, sizeof got, back, blen);
-  size_t ml = strlen(le.msg), ul = sizeof UNCONFIRMED_TEXT - 1;
-  if (ml > ul && !strcmp(le.msg + ml - ul, UNCONFIRMED_TEXT)) le.msg[ml - ul] = 0;
-  prs_can_fail(e, PRS_CAN_ETIMEOUT, "%s Read back: the device holds %s, not the value written %s.", le.msg, got, want);
-  if (e) e->detail = PRS_CO_SDO_NOT_APPLIED;
-  return PRS_CAN_ETIMEOUT;
-}
-
-int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t *v,
-                         prs_can_err *e) {
-  uint8_t b[8] = {0};
-  size_t n = 0;
-  int r = prs_co_sdo_read(m, node, index, sub, b, sizeof b, &n, e);
-  if (r) return r;
-  if ((int)n != size)
-    return prs_can_fail(e, PRS_CAN_EPROTO, "node %u: SDO read 0x%04X:%02X: %zu bytes received, expected %d", node, index, sub, n, size);
-  uint32_t x = 0;
-  for (int i = size - 1; i >= 0; i--) x = x << 8 | b[i];
-  *v = x;
-  return 0;
-}
-
-int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t v,
-                          prs_can_err *e) {
-  if (size != 1 && size != 2 && size != 4)
-    return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: SDO write 0x%04X:%02X: size %d (1, 2 or 4)", node, index, sub, size);
-  uint8_t b[4];
-  for (int i = 0; i < size; i++) b[i] = (uint8_t)(v >> (8 * i));
-  return prs_co_sdo_write(m, node, index, sub, b, (size_t)size, e);
-}
 
 double prs_co_next_deadline(const prs_co_master *m) {
   double t = m->hb_period > 0 ? m->hb_next : INFINITY;
@@ -636,7 +412,7 @@ double prs_co_next_deadline(const prs_co_master *m) {
 /* Wait for a frame, the caller's deadline or the master's own next deadline
  * (a heartbeat expiring), whichever is first: on the virtual bus that makes
  * the loss of a heartbeat visible at its time, not at the end of a sleep. */
-static void wait_until(prs_co_master *m, double end) {
+void co_wait_until(prs_co_master *m, double end) {
   double d = prs_co_next_deadline(m);
   /* just past the deadline, so that process() sees it expired */
   if (d + 1e-6 < end) end = d + 1e-6;
@@ -654,73 +430,8 @@ int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e) {
     if (prs_co_process(m, e) < 0) return e ? e->code : PRS_CAN_EIO;
     if (m->cancel && m->cancel(m->cancel_ctx)) return prs_can_fail(e, PRS_CAN_EINTR, "%s: interrupted", m->t->name);
     if (prs_can_now(m->t) >= end) return 0;
-    wait_until(m, end);
+    co_wait_until(m, end);
   }
-}
-
-int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e) {
-  uint32_t cnt = 0;
-  *n = 0;
-  int r = prs_co_sdo_read_uint(m, node, 0x1003, 0, 1, &cnt, e);
-  if (r) return r;
-  for (uint32_t i = 1; i <= cnt && (int)i <= cap && i <= 254; i++) {
-    r = prs_co_sdo_read_uint(m, node, 0x1003, (uint8_t)i, 4, &codes[i - 1], e);
-    if (r) return r;
-    *n = (int)i;
-  }
-  return 0;
-}
-
-int prs_co_scan(prs_co_master *m, const uint8_t want[128], double timeout, int retries, uint8_t found[128], uint32_t type[128],
-                prs_can_err *e) {
-  double old_timeout = m->sdo_timeout;
-  int old_retries = m->sdo_retries;
-  if (!(timeout > 0 && timeout <= 60) || retries < 0 || retries > 10)
-    return prs_can_fail(e, PRS_CAN_EINVAL, "scan: timeout %g s in (0, 60], retries %d in 0..10", timeout, retries);
-  m->sdo_timeout = timeout;
-  m->sdo_retries = retries;
-  uint8_t busy[128] = {0};
-  memset(found, 0, 128);
-  for (int n = 1; n <= 127; n++) {
-    if (!want[n]) continue;
-    prs_co_sdo_cancel(m, (uint8_t)n); /* a transfer somebody left behind */
-    if (!prs_co_sdo_upload_start(m, (uint8_t)n, 0x1000, 0, m->scanbuf[n], 8, NULL)) busy[n] = 1;
-  }
-  /* the retries end every transfer by (retries + 1) x timeout; this bound
-   * is a backstop with one timeout of slack */
-  double end = prs_can_now(m->t) + timeout * (retries + 2);
-  int rc = 0;
-  for (;;) {
-    if (prs_co_process(m, e) < 0) {
-      rc = e ? e->code : PRS_CAN_EIO;
-      break;
-    }
-    int left = 0;
-    for (int n = 1; n <= 127; n++) {
-      if (!busy[n]) continue;
-      size_t len = 0;
-      prs_can_err le;
-      prs_sdo_state s = prs_co_sdo_poll(m, (uint8_t)n, &len, &le);
-      if (s == PRS_SDO_BUSY) { left++; continue; }
-      busy[n] = 0;
-      const uint8_t *b = m->scanbuf[n];
-      if (s == PRS_SDO_DONE && len == 4) {
-        found[n] = 1;
-        type[n] = (uint32_t)b[0] | (uint32_t)b[1] << 8 | (uint32_t)b[2] << 16 | (uint32_t)b[3] << 24;
-      } else if (s == PRS_SDO_FAILED && le.code == PRS_CAN_EABORT) {
-        found[n] = 1; /* it answered, without a device type */
-        type[n] = 0;
-      }
-      if (found[n]) m->node[n].known = 1;
-    }
-    if (!left || prs_can_now(m->t) > end) break;
-    wait_until(m, end);
-  }
-  for (int n = 1; n <= 127; n++)
-    if (busy[n]) prs_co_sdo_cancel(m, (uint8_t)n);
-  m->sdo_timeout = old_timeout;
-  m->sdo_retries = old_retries;
-  return rc;
 }
 
 /* ---- PDO --------------------------------------------------------------- */
@@ -736,7 +447,7 @@ static int step(prs_co_master *m, uint8_t node, const char *pdo, const char *wha
 }
 
 int prs_co_pdo_configure(prs_co_master *m, uint8_t node, int tx, int num, const prs_pdo_map *map, prs_can_err *e) {
-  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (co_node_ok(node, e)) return PRS_CAN_EINVAL;
   if (num < 1 || num > 4) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: PDO number %d (1..4)", node, num);
   if (prs_pdo_bits(map, e) < 0) return PRS_CAN_EINVAL;
   if (map->n && (map->cob < 0x181 || map->cob > 0x57F))
