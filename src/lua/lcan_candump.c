@@ -93,48 +93,109 @@ static int read_line(FILE *f, char *buf, int ln, prs_error *e) {
   return c != EOF || n > 0;
 }
 
+/* The next frame of an open log: 1 (frame in *fr, ifname), 0 end, -1 error
+ * in e naming path and line. Shared by candump_read and candump_frames. */
+static int next_frame(FILE *f, const char *path, int *ln, prs_can_frame *fr, char *ifn, size_t ifcap, prs_error *e) {
+  char line[PRS_CANDUMP_LINE + 1];
+  int r;
+  while ((r = read_line(f, line, *ln + 1, e)) > 0) {
+    ++*ln;
+    double t;
+    const char *p = line;
+    while (*p == ' ' || *p == '\t') p++;
+    if (!*p || *p == '#') continue; /* blank lines and comments */
+    r = prs_candump_parse(line, &t, ifn, ifcap, fr, e);
+    if (r == 1) return 1;
+    if (r == 0)
+      prs_error_set(e, PRS_DOM_IO, PRS_EINVAL,
+                    "line %d: no timestamp: '%.40s' (a candump -l log has lines '(seconds.micro) ifname frame'; record one with "
+                    "candump -l or bus:record)", *ln, line);
+    r = -1;
+    break;
+  }
+  if (r < 0) {
+    /* the reader's own messages name the line; the parser's get file:line */
+    if (e->domain != PRS_DOM_IO) prs_error_wrap(e, "%s:%d: ", path, *ln);
+    else prs_error_wrap(e, "%s: ", path);
+  }
+  return r;
+}
+
+static void push_file_frame(lua_State *L, const prs_can_frame *fr, const char *ifn) {
+  push_frame(L, fr);
+  lua_pushstring(L, ifn);
+  lua_setfield(L, -2, "ifname");
+}
+
 static int l_candump_read(lua_State *L) {
   const char *path = luaL_checkstring(L, 1);
   FILE *f = fopen(path, "r");
   if (!f) return prs_lua_errorf(L, "prs.can.candump_read: cannot open '%s': %s", path, strerror(errno));
-  char line[PRS_CANDUMP_LINE + 1];
-  int ln = 0, k = 0;
+  int ln = 0, k = 0, r;
   lua_newtable(L);
   /* every frame stays alive until the table is returned: collecting now
    * would only walk the growing table again and again */
   int gc_was = lua_gc(L, LUA_GCISRUNNING);
   lua_gc(L, LUA_GCSTOP);
   prs_error e;
-  int r;
-  while ((r = read_line(f, line, ln + 1, &e)) > 0) {
-    ln++;
-    double t;
-    char ifn[32];
-    prs_can_frame fr;
-    const char *p = line;
-    while (*p == ' ' || *p == '\t') p++;
-    if (!*p || *p == '#') continue; /* blank lines and comments */
-    r = prs_candump_parse(line, &t, ifn, sizeof ifn, &fr, &e);
-    if (r == 0) {
-      r = -1;
-      prs_error_set(&e, PRS_DOM_IO, PRS_EINVAL,
-                    "line %d: no timestamp: '%.40s' (a candump -l log has lines '(seconds.micro) ifname frame'; record one with "
-                    "candump -l or bus:record)", ln, line);
-    }
-    if (r < 0) break;
-    push_frame(L, &fr);
-    lua_pushstring(L, ifn);
-    lua_setfield(L, -2, "ifname");
+  prs_can_frame fr;
+  char ifn[32];
+  while ((r = next_frame(f, path, &ln, &fr, ifn, sizeof ifn, &e)) > 0) {
+    push_file_frame(L, &fr, ifn);
     lua_rawseti(L, -2, ++k);
   }
   if (gc_was) lua_gc(L, LUA_GCRESTART);
   fclose(f);
-  if (r < 0) {
-    /* the reader's own messages name the line; the parser's get file:line */
-    if (e.domain != PRS_DOM_IO) prs_error_wrap(&e, "%s:%d: ", path, ln);
-    else prs_error_wrap(&e, "%s: ", path);
-    return prs_lua_raise(L, "prs.can.candump_read", &e);
+  if (r < 0) return prs_lua_raise(L, "prs.can.candump_read", &e);
+  return 1;
+}
+
+/* prs.can.candump_frames(path): an iterator, one frame in memory at a time */
+#define FRAMES_MT "prs.can.candump_frames"
+typedef struct {
+  FILE *f;
+  int ln;
+} frames_it;
+
+static int frames_gc(lua_State *L) {
+  frames_it *it = luaL_checkudata(L, 1, FRAMES_MT);
+  if (it->f) fclose(it->f);
+  it->f = NULL;
+  return 0;
+}
+
+static int frames_next(lua_State *L) {
+  frames_it *it = luaL_checkudata(L, lua_upvalueindex(1), FRAMES_MT);
+  const char *path = lua_tostring(L, lua_upvalueindex(2));
+  if (!it->f) return 0;
+  prs_error e;
+  prs_can_frame fr;
+  char ifn[32];
+  int r = next_frame(it->f, path, &it->ln, &fr, ifn, sizeof ifn, &e);
+  if (r <= 0) {
+    fclose(it->f);
+    it->f = NULL;
+    if (r < 0) return prs_lua_raise(L, "prs.can.candump_frames", &e);
+    return 0;
   }
+  push_file_frame(L, &fr, ifn);
+  return 1;
+}
+
+static int l_candump_frames(lua_State *L) {
+  const char *path = luaL_checkstring(L, 1);
+  frames_it *it = lua_newuserdatauv(L, sizeof *it, 0);
+  it->f = NULL;
+  it->ln = 0;
+  if (luaL_newmetatable(L, FRAMES_MT)) {
+    lua_pushcfunction(L, frames_gc);
+    lua_setfield(L, -2, "__gc");
+  }
+  lua_setmetatable(L, -2);
+  it->f = fopen(path, "r");
+  if (!it->f) return prs_lua_errorf(L, "prs.can.candump_frames: cannot open '%s': %s", path, strerror(errno));
+  lua_pushvalue(L, 1);
+  lua_pushcclosure(L, frames_next, 2);
   return 1;
 }
 
@@ -271,6 +332,9 @@ const prs_lua_fn prs_lcan_candump_can_fns[] = {
      "'(seconds.micro) ifname frame' (a line without a timestamp, a NUL byte, a line over 512 characters, a directory are "
      "errors; CAN FD frames are not supported). canopen is the frame in words (\"SDO -> node 1 upload request 0x1000:00\"); "
      "text and canopen are computed when read. Memory: about 0.3 KB per frame."},
+    {"candump_frames", l_candump_frames, "prs.can.candump_frames(path) -> iterator",
+     "for f in prs.can.candump_frames(path) do ... end: the frames of a candump -l log one at a time, as candump_read gives them "
+     "and with its errors, in constant memory (a capture of any length)."},
     {"candump_write", l_candump_write, "prs.can.candump_write(path, frames [, ifname])",
      "Writes frames (tables as candump_read returns, or \"123#DEAD\" text) as a candump -l log that canplayer replays. "
      "Refuses what it could not read back: an interface name with blanks or over 15 characters, t not a number in [0, 1e12)."},

@@ -78,5 +78,16 @@ fr = read(p)
 check(#fr == 2 and fr[1].ifname == "vcan0" and fr[1].t == 1.5 and fr[2].text == "124#02", "round trip")
 os.remove(p)
 
+-- the iterator: the same frames, one at a time, the same errors
+p = file("(1.0) can0 601#40\n# note\n(2.0) can0 581#43\n")
+local ids = {}
+for f in prs.can.candump_frames(p) do ids[#ids + 1] = string.format("%03X@%g", f.id, f.t) end
+check(table.concat(ids, ",") == "601@1,581@2", "iterator: " .. table.concat(ids, ","))
+os.remove(p)
+e = err_of(function() for _ in prs.can.candump_frames("/dev/zero") do end end)
+check(has(e, "candump_frames", "/dev/zero", "NUL byte"), "iterator error: " .. tostring(e))
+e = err_of(prs.can.candump_frames, "/nonexistent/x")
+check(has(e, "cannot open"), "iterator open: " .. tostring(e))
+
 io.stderr:write(string.format("%d checks, %d failed\n", checks, fails))
 if fails > 0 then os.exit(1) end
