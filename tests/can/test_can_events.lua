@@ -76,6 +76,19 @@ local st = bus:stats()
 -- unknown_node counts frames: node 100's two, and node 1's boot-up before the scan found it
 check(st.foreign == 8003 and st.unknown_node == 3, string.format("stats: foreign %d unknown %d", st.foreign, st.unknown_node))
 check(st.sdo_late == 0 and st.sdo_timeouts == 126 and st.events_lost == 0, string.format("no SDO trouble: late %d timeouts %d lost %d", st.sdo_late, st.sdo_timeouts, st.events_lost))
+-- the record is causal on the virtual bus too: sent frames carry the bus time
+local rec = os.tmpname()
+bus:record(rec)
+bus:sdo_timing(0.1, 2)
+for i = 1, 5 do bus:sdo_read(1, 0x6041, 0); bus:sleep(0.01) end
+bus:record(nil)
+local req, causal, answers = nil, true, 0
+for f in prs.can.candump_frames(rec) do
+  if f.id == 0x601 then req = f.t end
+  if f.id == 0x581 then answers = answers + 1; causal = causal and req ~= nil and f.t >= req end
+end
+check(answers == 5 and causal, "virtual record causal, " .. answers .. " answers")
+os.remove(rec)
 local ok, err = pcall(prs.can.open("virtual").peer, nil)
 check(not ok, "peer of nothing")
 peer:close()
