@@ -1,6 +1,9 @@
-/* master.c — the CiA 301 master: per-node SDO clients with timeouts and
- * retries, heartbeat consumer, NMT, SYNC producer, EMCY history, TPDO
- * slots, PDO remapping.
+/* master.c — the CiA 301 master: the engine (process: dispatch, SDO
+ * timeouts and retries, heartbeat consumer), NMT, SYNC producer, EMCY
+ * history, TPDO slots, PDO remapping, and the watch for a second master
+ * (own COB-IDs from another sender) and unknown nodes. The SDO client
+ * calls (start, poll, cancel, the blocking read/write with read-back, scan)
+ * are sdo_master.c; both share co_master_internal.h.
  *
  * prs_co_process() is the whole engine and is safe for a real-time loop:
  * it drains the transport without blocking, walks fixed arrays, and calls
@@ -8,47 +11,11 @@
  * blocking functions below it are thin loops over process + transport
  * wait, which on the virtual bus advance simulated time instead of
  * sleeping, so timeouts are exercised faster than real time. */
-#include "prs_canopen.h"
+#include "co_master_internal.h"
 
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-typedef struct {
-  prs_sdo_xfer sdo;
-  double sdo_deadline;
-  int sdo_tries;
-  uint8_t nmt;
-  uint8_t hb_watched, hb_alive;
-  double hb_last, hb_timeout;
-  uint32_t bootups;
-  prs_emcy emcy[PRS_CO_EMCY_HISTORY];
-  int emcy_n, emcy_head; /* head: index of the next write */
-} co_node;
-
-typedef struct {
-  uint32_t cob;
-  uint32_t count;
-  prs_can_frame f;
-} co_slot;
-
-struct prs_co_master {
-  prs_can_transport *t;
-  int (*cancel)(void *ctx);
-  void *cancel_ctx;
-  prs_co_event_fn fn;
-  void *ctx;
-  double sdo_timeout;
-  int sdo_retries;
-  int sync_overflow, sync_counter;
-  uint8_t hb_id;
-  double hb_period, hb_next;
-  int nslots;
-  co_slot slot[PRS_CO_TPDO_SLOTS];
-  uint8_t watched[128];
-  int nwatched;
-  co_node node[128];
-};
 
 const char *prs_nmt_state_name(int s) {
   switch (s) {
@@ -99,13 +66,63 @@ void prs_co_get_sdo_timing(const prs_co_master *m, double *timeout, int *retries
   *retries = m->sdo_retries;
 }
 
-static int node_ok(uint8_t node, prs_can_err *e) {
+int co_node_ok(uint8_t node, prs_can_err *e) {
   if (node < 1 || node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
   return 0;
 }
 
 static void emit(prs_co_master *m, prs_co_event *ev) {
   if (m->fn) m->fn(m->ctx, ev);
+}
+
+const prs_co_stats *prs_co_get_stats(const prs_co_master *m) { return &m->stats; }
+
+void prs_co_own_cob(prs_co_master *m, uint32_t cob, int own) {
+  if (cob & ~PRS_CAN_SFF_MASK) return;
+  if (own) m->own[cob >> 3] |= (uint8_t)(1u << (cob & 7));
+  else m->own[cob >> 3] &= (uint8_t)~(1u << (cob & 7));
+}
+int prs_co_is_own_cob(const prs_co_master *m, uint32_t cob) {
+  return !(cob & ~PRS_CAN_SFF_MASK) && (m->own[cob >> 3] >> (cob & 7) & 1);
+}
+void prs_co_node_declare(prs_co_master *m, uint8_t node, int known) {
+  if (node >= 1 && node <= 127) {
+    m->node[node].known = known != 0;
+    if (!known) m->node[node].unknown_reported = 0;
+  }
+}
+int prs_co_node_known(const prs_co_master *m, uint8_t node) { return node >= 1 && node <= 127 && m->node[node].known; }
+
+/* a frame of one of our own COB-IDs that another sender produced */
+static void on_foreign(prs_co_master *m, const prs_can_frame *f) {
+  uint32_t cob = f->id & PRS_CAN_SFF_MASK;
+  uint32_t n = ++m->foreign_n[cob];
+  m->stats.foreign++;
+  if (n > 1 && f->t - m->foreign_ev[cob] < PRS_CO_FOREIGN_EVERY) return;
+  m->foreign_ev[cob] = f->t;
+  prs_co_event ev = {0};
+  ev.type = PRS_CO_EV_FOREIGN;
+  ev.node = (uint8_t)(cob == PRS_CO_NMT || cob == PRS_CO_SYNC ? 0 : prs_cob_node(cob));
+  ev.cob = cob;
+  ev.count = n;
+  ev.t = f->t;
+  emit(m, &ev);
+}
+
+/* heartbeat / EMCY / SDO answer from a node: report it once if unknown */
+static void seen_node(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
+  co_node *n = &m->node[id];
+  if (n->known) return;
+  m->stats.unknown_node++;
+  if (n->unknown_reported) return;
+  n->unknown_reported = 1;
+  prs_co_event ev = {0};
+  ev.type = PRS_CO_EV_UNKNOWN_NODE;
+  ev.node = id;
+  ev.cob = f->id & PRS_CAN_SFF_MASK;
+  ev.nmt = n->nmt;
+  ev.t = f->t;
+  emit(m, &ev);
 }
 
 static void on_heartbeat(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
@@ -166,6 +183,12 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
   }
   if (f->id & (PRS_CAN_EFF | PRS_CAN_RTR)) return;
   uint32_t id = f->id;
+  /* the transport returns only frames of other senders (prs_can.h), so one
+   * of our own COB-IDs here was produced by someone else */
+  if (prs_co_is_own_cob(m, id)) {
+    on_foreign(m, f);
+    return;
+  }
   for (int i = 0; i < m->nslots; i++)
     if (m->slot[i].cob == id) {
       m->slot[i].f = *f;
@@ -175,16 +198,33 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
   uint8_t node = (uint8_t)prs_cob_node(id);
   uint32_t fn = prs_cob_function(id);
   if (!node) return;
-  if (fn == PRS_CO_HEARTBEAT) on_heartbeat(m, node, f);
-  else if (fn == PRS_CO_EMCY) on_emcy(m, node, f);
-  else if (fn == PRS_CO_SDO_TX) {
+  if (fn == PRS_CO_HEARTBEAT) {
+    seen_node(m, node, f);
+    on_heartbeat(m, node, f);
+  } else if (fn == PRS_CO_EMCY) {
+    seen_node(m, node, f);
+    on_emcy(m, node, f);
+  } else if (fn == PRS_CO_SDO_TX) {
     co_node *n = &m->node[node];
-    if (n->sdo.state != PRS_SDO_BUSY) return;
+    if (n->sdo.state != PRS_SDO_BUSY) {
+      /* nothing in progress: the answer to a transfer that timed out or was
+       * cancelled (or to another client) */
+      m->stats.sdo_late++;
+      seen_node(m, node, f);
+      return;
+    }
+    uint32_t ign = n->sdo.ignored;
     prs_can_frame out;
     if (prs_sdo_client_rx(&n->sdo, f, &out)) prs_can_send(m->t, &out, NULL);
+    if (n->sdo.ignored != ign) {
+      m->stats.sdo_late++; /* not this transfer's: its deadline stands */
+      return;
+    }
+    n->known = 1; /* it answered */
     if (n->sdo.state == PRS_SDO_BUSY) n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
   }
 }
+
 
 static void check_deadlines(prs_co_master *m, double now) {
   for (int id = 1; id < 128; id++) {
@@ -201,14 +241,21 @@ static void check_deadlines(prs_co_master *m, double now) {
       else prs_sdo_download_begin(&n->sdo, x.node, x.index, x.sub, x.buf, x.len, &req, NULL);
       n->sdo_tries++;
       n->sdo_deadline = now + m->sdo_timeout;
+      m->stats.sdo_retries++;
       prs_can_send(m->t, &req, NULL);
     } else {
       n->sdo.state = PRS_SDO_FAILED;
+      m->stats.sdo_timeouts++;
       prs_can_fail(&n->sdo.err, PRS_CAN_ETIMEOUT,
                    "node %d: SDO %s 0x%04X:%02X: no answer within %.0f ms (%d tries); abort 0x%08X (%s) sent — is the node "
-                   "on the bus and not stopped?",
+                   "on the bus and not stopped?%s",
                    id, n->sdo.upload ? "read" : "write", n->sdo.index, n->sdo.sub, m->sdo_timeout * 1e3, n->sdo_tries + 1,
-                   (unsigned)PRS_SDO_AB_TIMEOUT, prs_sdo_abort_text(PRS_SDO_AB_TIMEOUT));
+                   (unsigned)PRS_SDO_AB_TIMEOUT, prs_sdo_abort_text(PRS_SDO_AB_TIMEOUT),
+                   n->sdo.upload ? "" : CO_UNCONFIRMED_TEXT);
+      if (!n->sdo.upload) {
+        n->sdo.err.detail = PRS_CO_SDO_UNCONFIRMED;
+        m->stats.sdo_unconfirmed++;
+      }
     }
   }
   for (int k = 0; k < m->nwatched; k++) {
@@ -229,6 +276,10 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
   int handled = 0;
   prs_can_frame f;
   for (;;) {
+    if (handled == PRS_CO_PROCESS_MAX) {
+      m->stats.rx_bounded++;
+      break;
+    }
     int r = prs_can_recv(m->t, &f, e);
     if (r < 0) return r;
     if (r == 0) break;
@@ -242,6 +293,7 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
     hb.id = prs_cob_heartbeat(m->hb_id);
     hb.len = 1;
     hb.data[0] = PRS_NMT_S_OPERATIONAL;
+    prs_co_own_cob(m, hb.id, 1);
     prs_can_send(m->t, &hb, NULL);
     m->hb_next += m->hb_period;
     if (m->hb_next <= now) m->hb_next = now + m->hb_period;
@@ -249,7 +301,19 @@ int prs_co_process(prs_co_master *m, prs_can_err *e) {
   return handled;
 }
 
-int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e) { return prs_can_send(m->t, f, e); }
+/* what the master sends as a producer is its own: the same COB-ID from
+ * elsewhere is a second master (SDO requests are not claimed: another
+ * client on the node's default channel is a different problem) */
+static void claim(prs_co_master *m, uint32_t id) {
+  if (id & (PRS_CAN_EFF | PRS_CAN_RTR | PRS_CAN_ERR)) return;
+  if (prs_cob_function(id) == PRS_CO_SDO_RX && prs_cob_node(id)) return;
+  prs_co_own_cob(m, id, 1);
+}
+
+int prs_co_send(prs_co_master *m, const prs_can_frame *f, prs_can_err *e) {
+  claim(m, f->id);
+  return prs_can_send(m->t, f, e);
+}
 
 int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e) {
   if (node > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "NMT: node %u (0 = all, 1..127)", node);
@@ -260,6 +324,7 @@ int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e) {
   f.len = 2;
   f.data[0] = cmd;
   f.data[1] = node;
+  claim(m, f.id);
   return prs_can_send(m->t, &f, e);
 }
 
@@ -276,6 +341,7 @@ int prs_co_sync(prs_co_master *m, prs_can_err *e) {
     f.len = 1;
     f.data[0] = (uint8_t)m->sync_counter;
   }
+  claim(m, f.id);
   return prs_can_send(m->t, &f, e);
 }
 
@@ -283,6 +349,7 @@ int prs_co_heartbeat_produce(prs_co_master *m, uint8_t id, double period, prs_ca
   if (id < 1 || id > 127) return prs_can_fail(e, PRS_CAN_EINVAL, "heartbeat producer: node id %u (1..127)", id);
   if (!(period >= 0) || period > 65.535)
     return prs_can_fail(e, PRS_CAN_EINVAL, "heartbeat producer: period %g s (0 = off, up to 65.535 s)", period);
+  if (m->hb_id && (m->hb_id != id || period == 0)) prs_co_own_cob(m, prs_cob_heartbeat(m->hb_id), 0);
   m->hb_id = id;
   m->hb_period = period;
   m->hb_next = prs_can_now(m->t);
@@ -290,7 +357,7 @@ int prs_co_heartbeat_produce(prs_co_master *m, uint8_t id, double period, prs_ca
 }
 
 int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_can_err *e) {
-  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (co_node_ok(node, e)) return PRS_CAN_EINVAL;
   if (!(timeout >= 0) || !isfinite(timeout))
     return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: heartbeat timeout %g s must be >= 0", node, timeout);
   co_node *n = &m->node[node];
@@ -302,6 +369,7 @@ int prs_co_heartbeat_watch(prs_co_master *m, uint8_t node, double timeout, prs_c
     return 0;
   }
   if (k == m->nwatched) m->watched[m->nwatched++] = node;
+  n->known = 1;
   n->hb_watched = 1;
   n->hb_alive = 1;
   n->hb_timeout = timeout;
@@ -329,110 +397,6 @@ void prs_co_emcy_clear(prs_co_master *m, uint8_t node) {
   if (node >= 1 && node <= 127) m->node[node].emcy_n = m->node[node].emcy_head = 0;
 }
 
-static void wait_until(prs_co_master *m, double end);
-
-/* ---- SDO -------------------------------------------------------------- */
-static int sdo_idle(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, prs_can_err *e) {
-  if (node_ok(node, e)) return PRS_CAN_EINVAL;
-  if (m->node[node].sdo.state == PRS_SDO_BUSY)
-    return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO 0x%04X:%02X: a transfer to 0x%04X:%02X is still in progress", node, index, sub,
-                        m->node[node].sdo.index, m->node[node].sdo.sub);
-  return 0;
-}
-
-int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
-                            prs_can_err *e) {
-  if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
-  co_node *n = &m->node[node];
-  prs_can_frame req;
-  if (prs_sdo_upload_begin(&n->sdo, node, index, sub, buf, cap, &req, e)) return PRS_CAN_EINVAL;
-  n->sdo_tries = 0;
-  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
-  int r = prs_can_send(m->t, &req, e);
-  if (r) n->sdo.state = PRS_SDO_IDLE;
-  return r;
-}
-
-int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
-                              size_t len, prs_can_err *e) {
-  if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
-  co_node *n = &m->node[node];
-  prs_can_frame req;
-  if (prs_sdo_download_begin(&n->sdo, node, index, sub, data, len, &req, e)) return PRS_CAN_EINVAL;
-  n->sdo_tries = 0;
-  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
-  int r = prs_can_send(m->t, &req, e);
-  if (r) n->sdo.state = PRS_SDO_IDLE;
-  return r;
-}
-
-prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
-  if (node < 1 || node > 127) {
-    prs_can_fail(e, PRS_CAN_EINVAL, "node %u: CANopen node ids are 1..127", node);
-    return PRS_SDO_FAILED;
-  }
-  co_node *n = &m->node[node];
-  prs_sdo_state s = n->sdo.state;
-  if (s == PRS_SDO_DONE) {
-    if (len) *len = n->sdo.len;
-    n->sdo.state = PRS_SDO_IDLE;
-  } else if (s == PRS_SDO_FAILED) {
-    if (e) *e = n->sdo.err;
-    n->sdo.state = PRS_SDO_IDLE;
-  }
-  return s;
-}
-
-static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
-  co_node *n = &m->node[node];
-  for (;;) {
-    int r = prs_co_process(m, e);
-    if (r < 0) {
-      n->sdo.state = PRS_SDO_IDLE;
-      return e ? e->code : PRS_CAN_EIO;
-    }
-    prs_sdo_state s = prs_co_sdo_poll(m, node, len, e);
-    if (s == PRS_SDO_DONE) return 0;
-    if (s == PRS_SDO_FAILED) return e ? e->code : PRS_CAN_EIO;
-    if (s != PRS_SDO_BUSY) return prs_can_fail(e, PRS_CAN_ESTATE, "node %u: SDO transfer vanished", node);
-    wait_until(m, n->sdo_deadline);
-  }
-}
-
-int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
-                    size_t *len, prs_can_err *e) {
-  int r = prs_co_sdo_upload_start(m, node, index, sub, buf, cap, e);
-  return r ? r : sdo_finish(m, node, len, e);
-}
-
-int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
-                     prs_can_err *e) {
-  int r = prs_co_sdo_download_start(m, node, index, sub, data, len, e);
-  return r ? r : sdo_finish(m, node, NULL, e);
-}
-
-int prs_co_sdo_read_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t *v,
-                         prs_can_err *e) {
-  uint8_t b[8] = {0};
-  size_t n = 0;
-  int r = prs_co_sdo_read(m, node, index, sub, b, sizeof b, &n, e);
-  if (r) return r;
-  if ((int)n != size)
-    return prs_can_fail(e, PRS_CAN_EPROTO, "node %u: SDO read 0x%04X:%02X: %zu bytes received, expected %d", node, index, sub, n, size);
-  uint32_t x = 0;
-  for (int i = size - 1; i >= 0; i--) x = x << 8 | b[i];
-  *v = x;
-  return 0;
-}
-
-int prs_co_sdo_write_uint(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, int size, uint32_t v,
-                          prs_can_err *e) {
-  if (size != 1 && size != 2 && size != 4)
-    return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: SDO write 0x%04X:%02X: size %d (1, 2 or 4)", node, index, sub, size);
-  uint8_t b[4];
-  for (int i = 0; i < size; i++) b[i] = (uint8_t)(v >> (8 * i));
-  return prs_co_sdo_write(m, node, index, sub, b, (size_t)size, e);
-}
 
 double prs_co_next_deadline(const prs_co_master *m) {
   double t = m->hb_period > 0 ? m->hb_next : INFINITY;
@@ -448,7 +412,7 @@ double prs_co_next_deadline(const prs_co_master *m) {
 /* Wait for a frame, the caller's deadline or the master's own next deadline
  * (a heartbeat expiring), whichever is first: on the virtual bus that makes
  * the loss of a heartbeat visible at its time, not at the end of a sleep. */
-static void wait_until(prs_co_master *m, double end) {
+void co_wait_until(prs_co_master *m, double end) {
   double d = prs_co_next_deadline(m);
   /* just past the deadline, so that process() sees it expired */
   if (d + 1e-6 < end) end = d + 1e-6;
@@ -466,21 +430,8 @@ int prs_co_sleep(prs_co_master *m, double dt, prs_can_err *e) {
     if (prs_co_process(m, e) < 0) return e ? e->code : PRS_CAN_EIO;
     if (m->cancel && m->cancel(m->cancel_ctx)) return prs_can_fail(e, PRS_CAN_EINTR, "%s: interrupted", m->t->name);
     if (prs_can_now(m->t) >= end) return 0;
-    wait_until(m, end);
+    co_wait_until(m, end);
   }
-}
-
-int prs_co_read_error_field(prs_co_master *m, uint8_t node, uint32_t *codes, int cap, int *n, prs_can_err *e) {
-  uint32_t cnt = 0;
-  *n = 0;
-  int r = prs_co_sdo_read_uint(m, node, 0x1003, 0, 1, &cnt, e);
-  if (r) return r;
-  for (uint32_t i = 1; i <= cnt && (int)i <= cap && i <= 254; i++) {
-    r = prs_co_sdo_read_uint(m, node, 0x1003, (uint8_t)i, 4, &codes[i - 1], e);
-    if (r) return r;
-    *n = (int)i;
-  }
-  return 0;
 }
 
 /* ---- PDO --------------------------------------------------------------- */
@@ -496,11 +447,16 @@ static int step(prs_co_master *m, uint8_t node, const char *pdo, const char *wha
 }
 
 int prs_co_pdo_configure(prs_co_master *m, uint8_t node, int tx, int num, const prs_pdo_map *map, prs_can_err *e) {
-  if (node_ok(node, e)) return PRS_CAN_EINVAL;
+  if (co_node_ok(node, e)) return PRS_CAN_EINVAL;
   if (num < 1 || num > 4) return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: PDO number %d (1..4)", node, num);
   if (prs_pdo_bits(map, e) < 0) return PRS_CAN_EINVAL;
   if (map->n && (map->cob < 0x181 || map->cob > 0x57F))
     return prs_can_fail(e, PRS_CAN_EINVAL, "node %u: PDO COB-ID 0x%03X outside the PDO range 0x181..0x57F", node, (unsigned)map->cob);
+  m->node[node].known = 1;
+  /* an RPDO is produced by this master alone: the same COB-ID from another
+   * sender is a second master (claimed before the remap, so that a stray
+   * frame during it is seen too) */
+  if (!tx && map->n) prs_co_own_cob(m, map->cob, 1);
   char pdo[16], w[64];
   snprintf(pdo, sizeof pdo, "%cPDO%d", tx ? 'T' : 'R', num);
   uint16_t comm = (uint16_t)((tx ? 0x1800 : 0x1400) + num - 1), mp = (uint16_t)((tx ? 0x1A00 : 0x1600) + num - 1);

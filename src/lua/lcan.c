@@ -52,6 +52,8 @@ static const char *ev_name(int t) {
   case PRS_CO_EV_NMT_STATE: return "nmt_state";
   case PRS_CO_EV_EMCY: return "emcy";
   case PRS_CO_EV_BUS_ERROR: return "bus_error";
+  case PRS_CO_EV_FOREIGN: return "foreign";
+  case PRS_CO_EV_UNKNOWN_NODE: return "unknown_node";
   default: return "?";
   }
 }
@@ -84,7 +86,28 @@ static void push_event(lua_State *L, const prs_co_event *ev) {
     lua_setfield(L, -2, "node");
     lua_pushnumber(L, ev->t);
     lua_setfield(L, -2, "t");
-    if (ev->type == PRS_CO_EV_BUS_ERROR) {
+    if (ev->type == PRS_CO_EV_FOREIGN || ev->type == PRS_CO_EV_UNKNOWN_NODE) {
+      char txt[200];
+      prs_can_frame f = {0};
+      f.id = ev->cob;
+      prs_co_describe(&f, txt, sizeof txt);
+      lua_pushinteger(L, ev->cob);
+      lua_setfield(L, -2, "cob");
+      char msg[320];
+      if (ev->type == PRS_CO_EV_FOREIGN) {
+        lua_pushinteger(L, ev->count);
+        lua_setfield(L, -2, "count");
+        snprintf(msg, sizeof msg, "%s (COB-ID 0x%03X) from another sender: a second master on the bus (%u frames so far)", txt,
+                 (unsigned)ev->cob, (unsigned)ev->count);
+      } else
+        snprintf(msg, sizeof msg, "node %d is not known to the master (%s, COB-ID 0x%03X)", (int)ev->node,
+                 prs_cob_function(ev->cob) == PRS_CO_HEARTBEAT ? "heartbeat"
+                 : prs_cob_function(ev->cob) == PRS_CO_SDO_TX  ? "SDO answer"
+                                                               : "EMCY",
+                 (unsigned)ev->cob);
+      lua_pushstring(L, msg);
+      lua_setfield(L, -2, "text");
+    } else if (ev->type == PRS_CO_EV_BUS_ERROR) {
       prs_can_frame f = {0};
       f.id = PRS_CAN_ERR | ev->err_class;
       char txt[200];
@@ -141,26 +164,36 @@ const prs_sdo_type *prs_lcan_checktype(lua_State *L, int i, const char *fn) {
   return ty;
 }
 
-/* prs.can.open(spec) */
-static int l_open(lua_State *L) {
-  const char *spec = luaL_checkstring(L, 1);
+/* a bus userdata on transport t (NULL: open spec) */
+static int new_bus(lua_State *L, const char *fn, const char *spec, prs_vbus *vb) {
   prs_lcan_bus *b = lua_newuserdatauv(L, sizeof *b, 1);
   memset(b, 0, sizeof *b);
   luaL_setmetatable(L, PRS_LCAN_BUS_MT);
   lua_newtable(L);
   lua_setiuservalue(L, -2, 1);
   prs_error e;
-  b->t = prs_can_open(spec, &e);
-  if (!b->t) return prs_lua_raise(L, "prs.can.open", &e);
+  b->t = vb ? prs_vbus_endpoint(vb, &e) : prs_can_open(spec, &e);
+  if (!b->t) return prs_lua_raise(L, fn, &e);
   b->m = prs_co_new(b->t, &e);
   if (!b->m) {
     prs_can_close(b->t);
     b->t = NULL;
-    return prs_lua_raise(L, "prs.can.open", &e);
+    return prs_lua_raise(L, fn, &e);
   }
   prs_co_set_event_fn(b->m, on_event, b);
   prs_co_set_cancel(b->m, cancel_check, b);
   return 1;
+}
+
+/* prs.can.open(spec) */
+static int l_open(lua_State *L) { return new_bus(L, "prs.can.open", luaL_checkstring(L, 1), NULL); }
+
+/* bus:peer(): another sender on the same virtual bus */
+static int l_peer(lua_State *L) {
+  prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
+  prs_vbus *vb = prs_vbus_of(b->t);
+  if (!vb) return prs_lua_errorf(L, "bus:peer: %s is not a virtual bus (on a real bus, another process is the peer: cansend)", b->t->name);
+  return new_bus(L, "bus:peer", NULL, vb); /* the endpoint holds the virtual bus (refcounted) */
 }
 
 static int l_close(lua_State *L) {
@@ -227,13 +260,24 @@ static int l_on(lua_State *L) {
 static int l_stats(lua_State *L) {
   prs_lcan_bus *b = prs_lcan_checkbus(L, 1, 1);
   const prs_can_stats *s = &b->t->stats;
-  lua_createtable(L, 0, 7);
+  const prs_co_stats *c = prs_co_get_stats(b->m);
+  lua_createtable(L, 0, 18);
   lua_pushinteger(L, (lua_Integer)s->tx); lua_setfield(L, -2, "tx");
   lua_pushinteger(L, (lua_Integer)s->rx); lua_setfield(L, -2, "rx");
   lua_pushinteger(L, (lua_Integer)s->tx_dropped); lua_setfield(L, -2, "tx_dropped");
   lua_pushinteger(L, (lua_Integer)s->rx_dropped); lua_setfield(L, -2, "rx_dropped");
   lua_pushinteger(L, (lua_Integer)s->err_frames); lua_setfield(L, -2, "error_frames");
   lua_pushboolean(L, s->bus_off); lua_setfield(L, -2, "bus_off");
+  lua_pushinteger(L, (lua_Integer)s->tx_echo); lua_setfield(L, -2, "tx_echo");
+  lua_pushinteger(L, (lua_Integer)c->sdo_late); lua_setfield(L, -2, "sdo_late");
+  lua_pushinteger(L, (lua_Integer)c->sdo_timeouts); lua_setfield(L, -2, "sdo_timeouts");
+  lua_pushinteger(L, (lua_Integer)c->sdo_retries); lua_setfield(L, -2, "sdo_retries");
+  lua_pushinteger(L, (lua_Integer)c->sdo_cancelled); lua_setfield(L, -2, "sdo_cancelled");
+  lua_pushinteger(L, (lua_Integer)c->sdo_unconfirmed); lua_setfield(L, -2, "sdo_unconfirmed");
+  lua_pushinteger(L, (lua_Integer)c->sdo_readback_ok); lua_setfield(L, -2, "sdo_readback_ok");
+  lua_pushinteger(L, (lua_Integer)c->foreign); lua_setfield(L, -2, "foreign");
+  lua_pushinteger(L, (lua_Integer)c->unknown_node); lua_setfield(L, -2, "unknown_node");
+  lua_pushinteger(L, b->lost_ev); lua_setfield(L, -2, "events_lost");
   lua_pushstring(L, b->t->name); lua_setfield(L, -2, "bus");
   return 1;
 }
@@ -243,9 +287,23 @@ const prs_lua_fn bus_fns[] = {
     {"sleep", l_sleep, "bus:sleep(dt)", "Processes frames while dt seconds pass (simulated seconds on the virtual bus)."},
     {"time", l_time, "bus:time() -> s", "The bus clock (monotonic seconds; simulated on the virtual bus)."},
     {"process", l_process, "bus:process() -> n", "Takes the received frames without waiting; returns how many."},
-    {"on", l_on, "bus:on(fn | nil)", "fn(ev) for every master event: bootup, heartbeat_lost/back, nmt_state, emcy (ev.code, ev.text), bus_error."},
-    {"stats", l_stats, "bus:stats() -> {tx=, rx=, tx_dropped=, rx_dropped=, error_frames=, bus_off=}", "Transport counters."},
+    {"on", l_on, "bus:on(fn | nil)",
+     "fn(ev) for every master event; ev.event is one of bootup, heartbeat_lost, heartbeat_back, nmt_state (ev.node, ev.nmt), "
+     "emcy (ev.code, ev.text), bus_error (ev.text), foreign (ev.cob, ev.count, ev.text: a frame with a COB-ID only this master "
+     "produces — its NMT, SYNC, heartbeat, an RPDO it configured or sent — came from another sender, i.e. a second master; "
+     "first frame, then at most once a second per COB-ID), unknown_node (ev.node, ev.cob, ev.text: heartbeat, EMCY or a late SDO "
+     "answer from a node the master does not know — not watched, configured, found by a scan or answering an SDO; once per node)."},
+    {"stats", l_stats,
+     "bus:stats() -> {tx=, rx=, tx_dropped=, rx_dropped=, error_frames=, bus_off=, tx_echo=, sdo_late=, sdo_timeouts=, sdo_retries=, "
+     "sdo_cancelled=, sdo_unconfirmed=, sdo_readback_ok=, foreign=, unknown_node=, events_lost=}",
+     "Transport and master counters. sdo_late: SDO answers ignored because they belong to no transfer in progress (a late answer "
+     "to a timed-out request); sdo_unconfirmed: writes that got no answer (may have been applied), sdo_readback_ok: of those, "
+     "read back holding the value written; foreign: frames of this master's own COB-IDs from another sender; unknown_node: frames "
+     "from unknown nodes; tx_echo: own frames confirmed by the kernel (SocketCAN); events_lost: events past the queue of 64."},
     {"close", l_close, "bus:close()", "Closes the bus (also done by the garbage collector)."},
+    {"peer", l_peer, "bus:peer() -> bus",
+     "Another endpoint, with a master of its own, on the same virtual bus: a second sender for tests (a second master's SYNC, "
+     "a stray RPDO: bus2:sync(), bus2:send(...)). The virtual bus only."},
     {NULL, NULL, NULL, NULL}};
 
 const prs_lua_fn can_fns[] = {
