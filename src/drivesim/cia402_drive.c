@@ -10,7 +10,28 @@
  * next SYNC (no interpolation); PP moves at the profile velocity without
  * its acceleration ramp; only the homing methods 35/37 (current position)
  * and -1..-4 (current threshold against a hard stop) exist. The state
- * names and transitions are those of prs_cia402.h, the master's. */
+ * names and transitions are those of prs_cia402.h, the master's.
+ *
+ * The drive's own protection (issue 11):
+ *  - 0x6007 abort connection option code, applied on a communication
+ *    error (host heartbeat lost, RPDO deadline) and when an NMT command
+ *    takes the node out of operational while operation is enabled (a
+ *    stopped or pre-operational node ignores RPDOs, so without it the last
+ *    set-point would hold): 0 none, 1 fault (EMCY, fault state), 2 disable
+ *    voltage (switch on disabled, the motor coasts), 3 quick stop (then as
+ *    0x605A says). Values 2 and 3 act only on a powered drive, as the
+ *    controlword commands of the same name do. A real EPOS4 treats a
+ *    heartbeat error as an error that ends in fault after its reaction
+ *    (and needs a fault reset); here 3 ends where a quick stop command
+ *    ends, 1 in fault.
+ *  - 0x607D software position limits (counts, 0x6064's scale), in the
+ *    modes with a position reference: a CSP or PP target outside is
+ *    clamped to the limit, as CiA 402 says for the position demand; in
+ *    CSV, PV and CST, where the drive has no position to clamp, motion
+ *    that crosses a limit outward is quick-stopped. Either raises EMCY
+ *    0x8612 once per excursion (a warning: no fault, 0x603F untouched)
+ *    and sets statusword bit 11 (internal limit active) while it holds.
+ *    Homing ignores the limits (the zero is not known yet). */
 #include "dsim.h"
 
 #include <math.h>
@@ -21,6 +42,36 @@ double dsim_cnt2rad(const dnode *n) { return 2 * M_PI / n->sim->c.counts_per_rev
 
 static int32_t clamp_i32(double x) { return x > 2147483647.0 ? 2147483647 : x < -2147483648.0 ? (-2147483647 - 1) : (int32_t)lround(x); }
 static int16_t clamp_i16(double x) { return x > 32767 ? 32767 : x < -32768 ? -32768 : (int16_t)lround(x); }
+
+/* A limit in motor radians. At their power-on values (the whole INT32
+ * range) the limits never act; min > max is refused on write. */
+static double lim_rad(const dnode *n, int k) { return n->zero_th1 + n->sw_lim[k] * cnt2rad(n); }
+
+static void limit_reached(dnode *n) {
+  n->lim_active = 1;
+  if (n->lim_reported) return;
+  n->lim_reported = 1;
+  prs_can_frame f;
+  prs_emcy_raise(&n->emcy, DSIM_EMCY_SW_LIMIT, &f);
+  dsim_send(n, &f);
+}
+
+static void limit_clear(dnode *n) { n->lim_active = n->lim_reported = 0; }
+
+/* A position demand (rad) inside the limits; the limit reached, if not. */
+static double clamp_demand(dnode *n, double th) {
+  double lo = lim_rad(n, 0), hi = lim_rad(n, 1);
+  if (th > hi) {
+    limit_reached(n);
+    return hi;
+  }
+  if (th < lo) {
+    limit_reached(n);
+    return lo;
+  }
+  limit_clear(n);
+  return th;
+}
 
 void dsim_enter_fault(dnode *n, uint16_t code) {
   prs_can_frame f;
@@ -40,6 +91,26 @@ static void enable_operation(dnode *n) {
   n->pp_goal = n->th_demand;
   n->fe_since = -1;
   n->fe_flag = 0;
+  limit_clear(n);
+}
+
+void dsim_abort_connection(dnode *n, uint16_t code) {
+  prs_402_state st = n->state;
+  switch (n->abort_opt) {
+  case 1:
+    if (st != PRS_402_FAULT) dsim_enter_fault(n, code);
+    break;
+  case 2:
+    if (st == PRS_402_READY || st == PRS_402_SWITCHED_ON || st == PRS_402_OPERATION_ENABLED || st == PRS_402_QUICK_STOP)
+      n->state = PRS_402_SWITCH_ON_DISABLED;
+    break;
+  case 3:
+    if (st == PRS_402_OPERATION_ENABLED) n->state = PRS_402_QUICK_STOP;
+    else if (st == PRS_402_READY || st == PRS_402_SWITCHED_ON) n->state = PRS_402_SWITCH_ON_DISABLED;
+    break;
+  default: break;
+  }
+  dsim_update_sw(n);
 }
 
 void dsim_cw_changed(dnode *n) {
@@ -88,13 +159,13 @@ void dsim_cw_changed(dnode *n) {
         n->th_demand = n->sim->ws.x[n->axis][PRS_TH1];
       }
     } else if (n->mode_disp == PRS_402_PP && rise4)
-      n->pp_goal = n->zero_th1 + n->target_pos * cnt2rad(n);
+      n->pp_goal = clamp_demand(n, n->zero_th1 + n->target_pos * cnt2rad(n));
   }
 }
 
 void dsim_update_sw(dnode *n) {
   static const uint16_t base[] = {0x0000, 0x0040, 0x0031, 0x0033, 0x0037, 0x0017, 0x001F, 0x0008, 0x0008};
-  uint16_t sw = base[n->state] | 0x0200; /* remote */
+  uint16_t sw = base[n->state] | 0x0200 | (n->lim_active ? 0x0800 : 0); /* remote, internal limit active */
   prs_dsim *s = n->sim;
   double w1 = s->ws.x[n->axis][PRS_W1], th1 = s->ws.x[n->axis][PRS_TH1];
   double r = cnt2rad(n);
@@ -132,7 +203,23 @@ void dsim_mode_written(dnode *n) {
 }
 
 void dsim_target_pos_written(dnode *n) {
-  if (n->state == PRS_402_OPERATION_ENABLED && n->mode_disp == PRS_402_CSP) n->th_demand = n->zero_th1 + n->target_pos * cnt2rad(n);
+  if (n->state == PRS_402_OPERATION_ENABLED && n->mode_disp == PRS_402_CSP)
+    n->th_demand = clamp_demand(n, n->zero_th1 + n->target_pos * cnt2rad(n));
+}
+
+/* CSV, PV, CST: no position demand to clamp, so motion across a limit
+ * outward quick-stops the axis (th, w: the encoder as the loops see it). */
+void dsim_check_limits(prs_dsim *s, dnode *n, double th, double w) {
+  (void)s;
+  if (n->state != PRS_402_OPERATION_ENABLED) return;
+  int m = n->mode_disp;
+  if (m != PRS_402_CSV && m != PRS_402_PV && m != PRS_402_CST) return;
+  if ((th > lim_rad(n, 1) && w > 0) || (th < lim_rad(n, 0) && w < 0)) {
+    n->state = PRS_402_QUICK_STOP;
+    n->lim_reported = 0; /* a new excursion: say it */
+    limit_reached(n);
+  } else if (th <= lim_rad(n, 1) && th >= lim_rad(n, 0))
+    n->lim_active = n->lim_reported = 0;
 }
 
 /* One velocity-loop sample of axis i with the encoder reading th, w: the
@@ -141,6 +228,7 @@ void dsim_drive_loop(prs_dsim *s, int i, double th, double w, double dt) {
   const prs_controller_params *c = &s->c.ctl;
   dnode *n = &s->node[i];
   double r = cnt2rad(n);
+  dsim_check_limits(s, n, th, w);
   switch (n->state) {
   case PRS_402_OPERATION_ENABLED:
     switch (n->mode_disp) {

@@ -17,6 +17,14 @@ void prs_hb_consumer_init(prs_hb_consumer *c) {
   }
 }
 
+uint32_t prs_hb_consumer_check_entry(const prs_hb_consumer *c, int sub, uint32_t v) {
+  if (v & 0xFF800000u) return PRS_SDO_AB_VALUE; /* bits 24..31 reserved, node ids 0..127 */
+  if (!(v >> 16 & 0x7F) || !(v & 0xFFFF)) return 0; /* node 0 or time 0: the entry is unused */
+  for (int k = 0; k < PRS_HBC_MAX; k++)
+    if (k != sub - 1 && (c->entry[k] & 0xFFFF) && (c->entry[k] >> 16 & 0x7F) == (v >> 16 & 0x7F)) return PRS_SDO_AB_PARAM_INCOMPAT;
+  return 0;
+}
+
 void prs_hb_consumer_written(prs_hb_consumer *c, int sub) {
   if (sub >= 1 && sub <= PRS_HBC_MAX) c->last[sub - 1] = -1;
 }

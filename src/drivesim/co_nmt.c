@@ -1,6 +1,8 @@
 /* co_nmt.c — NMT slave state machine and heartbeat producer (CiA 301
  * 7.2.8.3 and 7.2.8.3.2.2): boot-up, start/stop/pre-operational from the
- * master's NMT frames, and the heartbeat at the period of 0x1017.
+ * master's NMT frames, the heartbeat at the period of 0x1017, and the
+ * error behaviour 0x1029:1 (what a communication error does to the NMT
+ * state).
  *
  * The resets are reported to the owner rather than done here: what a
  * reset node restores (the whole dictionary, or only the communication
@@ -45,3 +47,10 @@ int prs_nmt_slave_heartbeat(prs_nmt_slave *n, double now, prs_can_frame *hb) {
 }
 
 double prs_nmt_slave_next(const prs_nmt_slave *n) { return n->hb_ms ? n->next_hb : INFINITY; }
+
+int prs_nmt_slave_comm_error(prs_nmt_slave *n) {
+  uint8_t was = n->state;
+  if (n->err_comm == PRS_ERRBEH_PREOP && was == PRS_NMT_S_OPERATIONAL) n->state = PRS_NMT_S_PREOP;
+  else if (n->err_comm == PRS_ERRBEH_STOPPED) n->state = PRS_NMT_S_STOPPED;
+  return n->state != was;
+}

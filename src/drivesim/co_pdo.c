@@ -1,7 +1,9 @@
 /* co_pdo.c — process data objects of a slave (CiA 301 7.2.2): the
  * communication records 0x1400/0x1800, the mapping records 0x1600/0x1A00
  * with the remap sequence's checks, RPDOs applied at once or at the next
- * SYNC, TPDOs on every n-th SYNC or on their event timer.
+ * SYNC, TPDOs on every n-th SYNC or on their event timer, and the RPDO's
+ * event timer as a receive deadline (CiA 301 4.2: a drive that gets no
+ * set-point in time says so with EMCY 0x8250 rather than hold the last).
  *
  * The checks are those an EPOS4 makes, so a master that configures the
  * simulator would configure the real drive: a valid PDO's COB-ID cannot
@@ -15,11 +17,12 @@
 
 void prs_slave_pdo_default(prs_slave_pdo *p, int k, int tx, uint8_t id, const uint32_t *map, int nmap) {
   memset(p, 0, sizeof *p);
-  p->nsub = tx ? 5 : 2;
+  p->nsub = 5;
   p->cob = (tx ? prs_cob_tpdo(k + 1, id) : prs_cob_rpdo(k + 1, id)) | (k ? PRS_CO_COB_INVALID : 0);
   p->trans = 1;
   for (int i = 0; i < nmap && i < 8; i++) p->map[i] = map[i];
   p->nmap = (uint8_t)nmap;
+  p->deadline = INFINITY;
 }
 
 int prs_slave_pdo_valid(const prs_slave_pdo *p) { return !(p->cob & PRS_CO_COB_INVALID); }
@@ -113,4 +116,18 @@ int prs_rpdo_apply(const prs_slave_pdo *p, prs_od *od, const prs_can_frame *f) {
     pos += len;
   }
   return 0;
+}
+
+void prs_rpdo_deadline_rx(prs_slave_pdo *p, double now) { p->deadline = p->event ? now + p->event * 1e-3 : INFINITY; }
+
+int prs_rpdo_deadline_check(prs_slave_pdo *p, double now) {
+  if (!p->event || !prs_slave_pdo_valid(p) || now <= p->deadline + 1e-9) return 0;
+  p->deadline = INFINITY; /* once per lapse: the next reception rearms */
+  return 1;
+}
+
+void prs_rpdo_deadline_stop(prs_slave_pdo *p) { p->deadline = INFINITY; }
+
+double prs_rpdo_deadline_next(const prs_slave_pdo *p) {
+  return p->event && prs_slave_pdo_valid(p) && isfinite(p->deadline) ? p->deadline + 2e-6 : INFINITY;
 }

@@ -7,7 +7,12 @@
  * Validation answers with the abort codes an EPOS4 gives for the same
  * write, so that a script which configures the simulator configures the
  * real drive (only the homing methods and quick stop options the
- * simulator implements are accepted). */
+ * simulator implements are accepted).
+ *
+ * The protection objects (issue 11): 0x1016 heartbeat consumer, 0x1029:1
+ * error behaviour, 0x6007 abort connection option code, the RPDO event
+ * timers 0x1400..0x1403:5 as receive deadlines, and 0x607D software
+ * position limits; what each does is in drivesim.c and cia402_drive.c. */
 #include "dsim.h"
 
 #include <stddef.h>
@@ -26,6 +31,8 @@ void dsim_node_defaults(dnode *n, int comm_only) {
   n->emcy_cob = prs_cob_emcy(n->id);
   n->cycle_us = 0;
   n->id_n = 4;
+  n->nmt.err_n = 1;
+  n->nmt.err_comm = PRS_ERRBEH_PREOP; /* CiA 301's default: PDOs stop, SDO still works for recovery */
   prs_hb_consumer_init(&n->hbc);
   n->vendor = 0x000000FBu; /* maxon's CiA vendor id is 0xFB; the product code below says it is simulated */
   n->product = 0x5053494Du; /* "MISP" */
@@ -64,6 +71,7 @@ void dsim_node_defaults(dnode *n, int comm_only) {
   n->prof_vel = 4000;
   n->prof_acc = 100000;
   n->qs_option = 2;
+  n->abort_opt = 3; /* quick stop: EPOS4's default as far as known (not confirmed from maxon's manual) */
   n->ip_n = 2;
   n->ip_period = 5;
   n->ip_exp = -3;
@@ -73,6 +81,7 @@ void dsim_node_defaults(dnode *n, int comm_only) {
   n->zero_th1 = 0;
   n->hm_phase = 0;
   n->fe_flag = 0;
+  n->lim_active = n->lim_reported = 0;
 }
 
 /* Which PDO record an index is: 1 communication, 2 mapping, 0 none. */
@@ -91,8 +100,15 @@ static uint32_t u32of(const uint8_t *d, size_t len) {
   return v;
 }
 
-static uint32_t check_value(const prs_od_entry *en, uint32_t v) {
+static uint32_t check_value(const dnode *n, const prs_od_entry *en, uint32_t v) {
   switch (en->index) {
+  case 0x1016: return prs_hb_consumer_check_entry(&n->hbc, en->sub, v);
+  case 0x1029: return v > PRS_ERRBEH_STOPPED ? PRS_SDO_AB_VALUE : 0;
+  case 0x6007: return (int16_t)v < 0 || (int16_t)v > 3 ? PRS_SDO_AB_VALUE : 0; /* negative: manufacturer-specific, none simulated */
+  case 0x607D:
+    if (en->sub == 1 && (int32_t)v > n->sw_lim[1]) return PRS_SDO_AB_MAX_LT_MIN;
+    if (en->sub == 2 && (int32_t)v < n->sw_lim[0]) return PRS_SDO_AB_MAX_LT_MIN;
+    return 0;
   case 0x6060:
     switch ((int8_t)v) {
     case PRS_402_PP: case PRS_402_PV: case PRS_402_HM: case PRS_402_CSP: case PRS_402_CSV: case PRS_402_CST: return 0;
@@ -120,15 +136,16 @@ static uint32_t hook(void *ctx, const prs_od_entry *en, const uint8_t *d, size_t
   prs_slave_pdo *p;
   int tx;
   int kind = pdo_of(n, en->index, &p, &tx);
-  if (!stored) return kind ? prs_slave_pdo_check(p, &n->od, tx, kind == 1, en->sub, v) : check_value(en, v);
+  if (!stored) return kind ? prs_slave_pdo_check(p, &n->od, tx, kind == 1, en->sub, v) : check_value(n, en, v);
   double now = n->sim->tphys;
   if (en->index == 0x6040) dsim_cw_changed(n);
   else if (en->index == 0x6060) dsim_mode_written(n);
   else if (en->index == 0x1017) prs_nmt_slave_hb_set(&n->nmt, now);
   else if (en->index == 0x1016) prs_hb_consumer_written(&n->hbc, en->sub);
   else if (en->index == 0x1003) memset(n->emcy.field, 0, sizeof n->emcy.field);
-  else if (en->index == 0x607A) dsim_target_pos_written(n);
+  else if (en->index == 0x607A || en->index == 0x607D) dsim_target_pos_written(n);
   else if (kind == 1 && tx && en->sub == 5) prs_tpdo_timer_arm(p, now);
+  else if (kind == 1 && !tx && (en->sub == 5 || en->sub == 1)) prs_rpdo_deadline_stop(p); /* monitoring resumes with the next RPDO */
   return 0;
 }
 
@@ -152,6 +169,8 @@ int dsim_build_od(dnode *n, prs_can_err *e) {
   E(0x1016, 0, PRS_OD_U8, R, &n->hbc.n);
   for (int i = 0; i < PRS_HBC_MAX; i++) E(0x1016, (uint8_t)(i + 1), PRS_OD_U32, RW, &n->hbc.entry[i]);
   E(0x1017, 0, PRS_OD_U16, RW, &n->nmt.hb_ms);
+  E(0x1029, 0, PRS_OD_U8, R, &n->nmt.err_n);
+  E(0x1029, 1, PRS_OD_U8, RW, &n->nmt.err_comm);
   E(0x1018, 0, PRS_OD_U8, R, &n->id_n);
   E(0x1018, 1, PRS_OD_U32, R, &n->vendor);
   E(0x1018, 2, PRS_OD_U32, R, &n->product);
@@ -162,6 +181,8 @@ int dsim_build_od(dnode *n, prs_can_err *e) {
     E(0x1400 + j, 0, PRS_OD_U8, R, &r->nsub);
     E(0x1400 + j, 1, PRS_OD_U32, RW, &r->cob);
     E(0x1400 + j, 2, PRS_OD_U8, RW, &r->trans);
+    E(0x1400 + j, 3, PRS_OD_U16, RW, &r->inhibit);
+    E(0x1400 + j, 5, PRS_OD_U16, RW, &r->event);
     E(0x1600 + j, 0, PRS_OD_U8, RW, &r->nmap);
     for (int i = 0; i < 8; i++) E(0x1600 + j, (uint8_t)(i + 1), PRS_OD_U32, RW, &r->map[i]);
     E(0x1800 + j, 0, PRS_OD_U8, R, &t->nsub);
@@ -177,6 +198,7 @@ int dsim_build_od(dnode *n, prs_can_err *e) {
   E(0x30D1, 1, PRS_OD_I32, RM, &n->current_avg_ma);
   E(0x30D2, 0, PRS_OD_U8, R, &n->avg_n);
   E(0x30D2, 1, PRS_OD_I16, RM, &n->torque_act);
+  E(0x6007, 0, PRS_OD_I16, RW, &n->abort_opt);
   E(0x603F, 0, PRS_OD_U16, RM, &n->err_code);
   E(0x6040, 0, PRS_OD_U16, RWM, &n->cw);
   E(0x6041, 0, PRS_OD_U16, RM, &n->sw);

@@ -14,7 +14,18 @@
  *    costs only its physics. The simulator never reads a clock itself.
  *  - The plant and the loops are the simulation layer's (prs_actuator.h,
  *    prs_controller.h), not a copy: the drives see the same mechanism as
- *    prs.sim, coupled through M(s). */
+ *    prs.sim, coupled through M(s). The plant's model may differ from the
+ *    controller's (config.plant: the as-built machine), so a virtual
+ *    instrument (prs_dsim_plant_pose) sees a pose the controller's model
+ *    does not predict.
+ *  - A communication error (the host's heartbeat lost, 0x1016) is
+ *    announced (EMCY 0x8130), handled by the CiA 402 drive as 0x6007 says,
+ *    then by NMT as 0x1029:1 says, in that order: the EMCY still goes out
+ *    before a change to stopped silences the node. An RPDO deadline lapse
+ *    (0x1400+n:5) is EMCY 0x8250 and the 0x6007 reaction, without an NMT
+ *    change (as CANopenNode: 0x1029 covers heartbeat and bus-off). An NMT
+ *    command out of operational while enabled gets the 0x6007 reaction,
+ *    no EMCY (the master asked for it). */
 #include "dsim.h"
 
 #include <math.h>
@@ -24,6 +35,8 @@
 
 void dsim_send(dnode *n, const prs_can_frame *f) {
   if (n->inj_silent) return;
+  /* a stopped node sends only heartbeats (CiA 301): its errors are recorded in 0x1001/0x1003, not announced */
+  if (n->nmt.state == PRS_NMT_S_STOPPED && f->id == prs_cob_emcy(n->id)) return;
   prs_can_send(n->sim->t, f, NULL);
 }
 
@@ -40,8 +53,30 @@ static void bootup(dnode *n, double now) {
   dsim_send(n, &f);
 }
 
+/* The node leaves operational: no more PDOs, so nothing watches their deadlines. */
+static void left_operational(dnode *n) {
+  for (int k = 0; k < PRS_SLAVE_PDOS; k++) prs_rpdo_deadline_stop(&n->rpdo[k]);
+}
+
+static void comm_error(dnode *n, uint16_t code, int nmt_too) {
+  prs_can_frame f;
+  if (n->abort_opt == 1 && n->state != PRS_402_FAULT) dsim_enter_fault(n, code); /* EMCY and fault */
+  else {
+    prs_emcy_raise(&n->emcy, code, &f);
+    dsim_send(n, &f);
+    dsim_abort_connection(n, code);
+  }
+  if (nmt_too && prs_nmt_slave_comm_error(&n->nmt) && n->nmt.state != PRS_NMT_S_OPERATIONAL) left_operational(n);
+}
+
 static void on_nmt(dnode *n, const prs_can_frame *f, double now) {
+  uint8_t was = n->nmt.state;
   int cmd = prs_nmt_slave_rx(&n->nmt, f);
+  if (!cmd) return;
+  if (was == PRS_NMT_S_OPERATIONAL && (n->nmt.state != PRS_NMT_S_OPERATIONAL || cmd == PRS_NMT_RESET_COMM)) {
+    left_operational(n);
+    if (n->state == PRS_402_OPERATION_ENABLED) dsim_abort_connection(n, DSIM_EMCY_NMT_LEFT_OP);
+  }
   if (cmd != PRS_NMT_RESET && cmd != PRS_NMT_RESET_COMM) return;
   dsim_node_defaults(n, cmd == PRS_NMT_RESET_COMM); /* reset node: the whole dictionary; reset communication: 0x1000-0x1FFF */
   n->sdo.active = 0;
@@ -75,12 +110,15 @@ static void handle(prs_dsim *s, const prs_can_frame *f, double now) {
     else if (f->id == prs_cob_sdo_rx(n->id)) {
       if (n->nmt.state == PRS_NMT_S_STOPPED || n->inj_nosdo) continue;
       prs_can_frame rsp;
-      if (prs_sdo_server_rx(&n->sdo, &n->od, n->id, f, &rsp)) dsim_send(n, &rsp);
+      if (prs_sdo_server_rx(&n->sdo, &n->od, n->id, f, &rsp)) dsim_sdo_answer(n, &rsp, now);
       dsim_update_sw(n);
     } else if (n->nmt.state == PRS_NMT_S_OPERATIONAL)
       for (int k = 0; k < PRS_SLAVE_PDOS; k++) {
         prs_slave_pdo *p = &n->rpdo[k];
-        if (prs_rpdo_rx(p, f) != 2) continue;
+        int how = prs_rpdo_rx(p, f);
+        if (!how) continue;
+        prs_rpdo_deadline_rx(p, now);
+        if (how != 2) continue;
         if (prs_rpdo_apply(p, &n->od, f)) dsim_enter_fault(n, 0x8210);
         dsim_update_sw(n);
       }
@@ -93,14 +131,13 @@ static void timers(prs_dsim *s, double now) {
     dnode *n = &s->node[i];
     prs_can_frame f;
     if (prs_nmt_slave_heartbeat(&n->nmt, now, &f) && !n->inj_nohb) dsim_send(n, &f);
-    for (int lost = prs_hb_consumer_check(&n->hbc, now); lost > 0; lost--) {
-      if (n->state != PRS_402_FAULT) dsim_enter_fault(n, 0x8130); /* heartbeat error: the drive stops by itself */
-      else {
-        prs_emcy_frame(&n->emcy, 0x8130, &f);
-        dsim_send(n, &f);
-      }
-    }
+    dsim_sdo_late_flush(n, now);
+    /* the consumer runs in pre-operational and operational (as CANopenNode's) */
+    if (n->nmt.state == PRS_NMT_S_PREOP || n->nmt.state == PRS_NMT_S_OPERATIONAL)
+      for (int lost = prs_hb_consumer_check(&n->hbc, now); lost > 0; lost--) comm_error(n, DSIM_EMCY_HEARTBEAT, 1);
     if (n->nmt.state != PRS_NMT_S_OPERATIONAL) continue;
+    for (int k = 0; k < PRS_SLAVE_PDOS; k++)
+      if (prs_rpdo_deadline_check(&n->rpdo[k], now)) comm_error(n, DSIM_EMCY_RPDO_TIMEOUT, 0);
     for (int k = 0; k < PRS_SLAVE_PDOS; k++)
       if (prs_tpdo_timer_due(&n->tpdo[k], now) && prs_tpdo_build(&n->tpdo[k], &n->od, &f)) dsim_send(n, &f);
   }
@@ -133,8 +170,9 @@ double prs_dsim_next_event(prs_dsim *s, double now) {
     t = fmin(t, prs_nmt_slave_next(&n->nmt));
     if (n->mode_pending && n->mode_t < t) t = n->mode_t;
     t = fmin(t, prs_hb_consumer_next(&n->hbc));
+    t = fmin(t, dsim_sdo_late_next(n));
     if (n->nmt.state == PRS_NMT_S_OPERATIONAL)
-      for (int k = 0; k < PRS_SLAVE_PDOS; k++) t = fmin(t, prs_tpdo_timer_next(&n->tpdo[k]));
+      for (int k = 0; k < PRS_SLAVE_PDOS; k++) t = fmin(t, fmin(prs_tpdo_timer_next(&n->tpdo[k]), prs_rpdo_deadline_next(&n->rpdo[k])));
     /* an enabled drive can fault (following error) between frames: look every ms */
     if (!s->dead && (n->state == PRS_402_OPERATION_ENABLED || n->state == PRS_402_QUICK_STOP) && s->tphys + 1e-3 < t) t = s->tphys + 1e-3;
   }
@@ -241,6 +279,7 @@ prs_dsim *prs_dsim_new(const prs_dsim_config *c, prs_can_transport *t, prs_can_e
     prs_params_default(&p);
     if (prs_model_init(&s->model, &p, &pe)) goto fail_pe;
   }
+  s->plant_m = c->plant ? *c->plant : s->model;
   s->nplants = c->kt_neg != 1 ? 8 : 1;
   for (int k = 0; k < s->nplants; k++) {
     prs_actuator_params act[3];
@@ -248,7 +287,7 @@ prs_dsim *prs_dsim_new(const prs_dsim_config *c, prs_can_transport *t, prs_can_e
       act[i] = c->act;
       if (k & (1 << i)) act[i].kt *= c->kt_neg;
     }
-    if (prs_plant_init(&s->plant[k], &s->model, act, PRS_COUPLED, c->h, NULL, &pe)) goto fail_pe;
+    if (prs_plant_init(&s->plant[k], &s->plant_m, act, PRS_COUPLED, c->h, NULL, &pe)) goto fail_pe;
   }
   double tau0[3];
   if (prs_plant_reset(&s->plant[0], &s->ws, NULL, tau0, &pe)) goto fail_pe;
@@ -301,4 +340,13 @@ int prs_dsim_axis_get(const prs_dsim *s, int axis, prs_dsim_axis *o) {
 
 double prs_dsim_time(const prs_dsim *s) { return s->tphys; }
 const prs_model *prs_dsim_model(const prs_dsim *s) { return &s->model; }
+const prs_model *prs_dsim_plant(const prs_dsim *s) { return &s->plant_m; }
+
+int prs_dsim_plant_pose(const prs_dsim *s, prs_pose *out) {
+  /* the plant's state holds the direct kinematics of its own geometry at the reached sliders,
+   * updated every step (prs_plant_step) */
+  if (!s->ws.st.valid) return -1;
+  *out = s->ws.st.pose;
+  return 0;
+}
 const char *prs_dsim_error(const prs_dsim *s) { return s->err; }

@@ -89,10 +89,13 @@ static void usage(FILE *f) {
           "  --torque-noise Nm    = --opt torque_noise=Nm: std of the reported torque (default 0)\n"
           "  --seed n             seed of the perturbations (default 1)\n"
           "  --inject n:fault[:code][@t]  at t s after start (default 0): no_heartbeat, no_sdo,\n"
-          "                       silent, emcy, following_error, stuck_fault, clear (repeatable)\n"
+          "                       silent, emcy (code = EMCY code), following_error, stuck_fault,\n"
+          "                       clear, sdo_late (code = answer delay in ms, default 200) (repeatable)\n"
           "  --duration s         exit after s seconds (default: run until SIGINT/SIGTERM)\n"
           "  --candump file       log every frame in candump -l format\n"
-          "  stdin lines \"<node> <fault> [code]\" inject faults while running.\n",
+          "  stdin lines \"<node> <fault> [code]\" inject faults while running.\n"
+          "  The drives model 0x1016 (heartbeat consumer), 0x1029:1, 0x6007, RPDO deadlines\n"
+          "  (0x1400+n:5) and 0x607D software limits: see doc/guide.md, the drive simulator.\n",
           known);
 }
 
@@ -208,7 +211,7 @@ int main(int argc, char **argv) {
     } else if (!strcmp(a, "--inject")) {
       NEED();
       if (ninj == 32 || parse_inject(v, &inj[ninj])) {
-        fprintf(stderr, "prsh-drivesim: --inject %s: expected node:fault[:code][@t] with fault one of no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear\n", v);
+        fprintf(stderr, "prsh-drivesim: --inject %s: expected node:fault[:code][@t] with fault one of " PRS_DSIM_FAULT_NAMES "\n", v);
         return 2;
       }
       ninj++;
@@ -256,7 +259,6 @@ int main(int argc, char **argv) {
   sigaction(SIGTERM, &sa, NULL);
   fprintf(stderr, "prsh-drivesim: nodes %d,%d,%d on %s\n", c.nodes[0], c.nodes[1], c.nodes[2], t->name);
   double t0 = prs_can_now(t);
-  static const char *const fault_names[] = {"", "no_heartbeat", "no_sdo", "silent", "emcy", "following_error", "stuck_fault", "clear"};
   for (int k = 0; k < ninj; k++) {
     if (prs_dsim_inject_at(s, t0 + inj[k].at, inj[k].node, (prs_dsim_fault)inj[k].fault, (uint16_t)inj[k].code, &e)) {
       fprintf(stderr, "prsh-drivesim: --inject on node %d: %s\n", inj[k].node, e.msg);
@@ -264,7 +266,7 @@ int main(int argc, char **argv) {
       prs_can_close(t);
       return 2;
     }
-    fprintf(stderr, "prsh-drivesim: %s on node %d scheduled at t = %.3f s\n", fault_names[inj[k].fault], inj[k].node, inj[k].at);
+    fprintf(stderr, "prsh-drivesim: %s on node %d scheduled at t = %.3f s\n", prs_dsim_fault_name(inj[k].fault), inj[k].node, inj[k].at);
   }
   int fd = prs_socketcan_fd(t), use_stdin = 1, warned = 0;
   char line[256];

@@ -15,6 +15,13 @@
 #include "prs_drivesim.h"
 
 #define DSIM_NENT 200 /* object dictionary entries per node */
+#define DSIM_MAX_LATE 32 /* SDO answers held back by sdo_late (more: the oldest request is answered at once) */
+
+/* EMCY codes the simulated drive raises besides the injected ones */
+#define DSIM_EMCY_HEARTBEAT 0x8130 /* CiA 301: life guard / heartbeat error */
+#define DSIM_EMCY_RPDO_TIMEOUT 0x8250 /* CiA 301: RPDO timeout */
+#define DSIM_EMCY_NMT_LEFT_OP 0x8100 /* CiA 301 communication, generic: an NMT command took the node out of operational while enabled (fault reaction 1) */
+#define DSIM_EMCY_SW_LIMIT 0x8612 /* CiA 402 class 0x86xx: software position limit (0x607D) reached */
 
 typedef struct dnode {
   struct prs_dsim *sim;
@@ -50,6 +57,7 @@ typedef struct dnode {
   uint32_t hm_speed[2], hm_acc, cur_threshold, prof_vel, prof_acc;
   int32_t home_offset;
   int16_t qs_option;
+  int16_t abort_opt;  /* 0x6007 abort connection option code */
   uint8_t ip_period;
   int8_t ip_exp;
   uint16_t err_code;
@@ -66,8 +74,16 @@ typedef struct dnode {
   double hm_t0, hm_goal;
   double pp_goal;
   double thq_prev;
+  int lim_active; /* a software position limit (0x607D) holds the demand or stopped the axis: statusword bit 11 */
+  int lim_reported; /* the EMCY of this excursion was sent */
   /* injected faults */
   int inj_nohb, inj_nosdo, inj_silent, stuck;
+  uint16_t sdo_late_ms; /* sdo_late: answers go out this much after the request was handled */
+  int nlate;
+  struct {
+    double t;
+    prs_can_frame f;
+  } late[DSIM_MAX_LATE]; /* answers waiting, in time order */
 } dnode;
 
 typedef struct {
@@ -78,7 +94,8 @@ typedef struct {
 
 struct prs_dsim {
   prs_dsim_config c;
-  prs_model model;
+  prs_model model;    /* the controller's model (what prs_dsim_model returns) */
+  prs_model plant_m;  /* the mechanism the physics integrates (c->plant, default = model) */
   prs_plant plant[8]; /* [direction bits] when kt_neg != 1, else only [0] */
   int nplants;
   prs_plant_ws ws;
@@ -115,6 +132,8 @@ void dsim_mode_written(dnode *n);
 void dsim_target_pos_written(dnode *n);
 void dsim_drive_loop(prs_dsim *s, int i, double th, double w, double dt);
 void dsim_check_following(prs_dsim *s, dnode *n);
+void dsim_abort_connection(dnode *n, uint16_t code);
+void dsim_check_limits(prs_dsim *s, dnode *n, double th, double w);
 void dsim_update_actuals(prs_dsim *s, dnode *n, double torque_noise);
 /* physics.c */
 double dsim_meas_th(prs_dsim *s, int i);
@@ -122,5 +141,8 @@ double dsim_nrand(prs_dsim *s);
 void dsim_advance(prs_dsim *s, double t);
 /* inject.c */
 void dsim_apply_scheduled(prs_dsim *s, double now);
+void dsim_sdo_answer(dnode *n, const prs_can_frame *rsp, double now); /* at once, or held back by sdo_late */
+void dsim_sdo_late_flush(dnode *n, double now);
+double dsim_sdo_late_next(const dnode *n);
 
 #endif

@@ -89,7 +89,7 @@ void dsim_advance(prs_dsim *s, double t) {
       double w1 = s->ws.x[i][PRS_W1];
       if (s->c.coulomb > 0) tau[i] -= s->c.coulomb * tanh(w1 / 0.05);
       /* hard stops at s_home -/+ stroke, seen through the motor shaft */
-      double sl = s->ws.s[i] - s->model.s_home, lim = s->c.stroke;
+      double sl = s->ws.s[i] - s->plant_m.s_home, lim = s->c.stroke; /* the machine's stops: the plant's home */
       double over = sl > lim ? sl - lim : sl < -lim ? sl + lim : 0;
       if (over != 0) tau[i] -= (2e5 * over + 200 * s->ws.sd[i]) / s->c.act.iR;
       if (s->ws.sd[i] < 0) dirbits |= 1 << i;

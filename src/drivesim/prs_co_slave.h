@@ -13,8 +13,9 @@
  * when a fault injection silences the node). None reads a clock: times are
  * passed in (seconds on the transport clock).
  *
- * Not modelled: inhibit times (0x1800:3 is stored, not enforced), PDO RTR,
- * SYNC counter, node guarding, LSS, the SDO client side. */
+ * Not modelled: inhibit times (0x1400:3/0x1800:3 are stored, not
+ * enforced), PDO RTR, SYNC counter, node guarding, LSS, the SDO client
+ * side. */
 #ifndef PRS_CO_SLAVE_H
 #define PRS_CO_SLAVE_H
 
@@ -31,7 +32,12 @@ typedef struct {
   uint8_t state;   /* PRS_NMT_S_* */
   uint16_t hb_ms;  /* 0x1017, 0 = no heartbeat */
   double next_hb;  /* when the next heartbeat is due */
+  uint8_t err_n;   /* 0x1029:0 (highest sub-index, 1) */
+  uint8_t err_comm; /* 0x1029:1 error behaviour on a communication error */
 } prs_nmt_slave;
+
+/* 0x1029:1 values (CiA 301) */
+enum { PRS_ERRBEH_PREOP = 0, PRS_ERRBEH_NO_CHANGE = 1, PRS_ERRBEH_STOPPED = 2 };
 
 /* Enters pre-operational and fills the boot-up frame (0x700 + id, 0x00). */
 void prs_nmt_slave_boot(prs_nmt_slave *n, double now, prs_can_frame *bootup);
@@ -47,6 +53,10 @@ void prs_nmt_slave_hb_set(prs_nmt_slave *n, double now);
 int prs_nmt_slave_heartbeat(prs_nmt_slave *n, double now, prs_can_frame *hb);
 /* Next heartbeat time, INFINITY when none. */
 double prs_nmt_slave_next(const prs_nmt_slave *n);
+/* A communication error (heartbeat consumer timeout, bus-off): the NMT
+ * state change 0x1029:1 asks for (pre-operational only from operational,
+ * no change, stopped). Returns 1 when the state changed. */
+int prs_nmt_slave_comm_error(prs_nmt_slave *n);
 
 /* ---- heartbeat consumer, 0x1016 (co_hbconsumer.c) --------------------- */
 #define PRS_HBC_MAX 2
@@ -57,6 +67,10 @@ typedef struct {
 } prs_hb_consumer;
 
 void prs_hb_consumer_init(prs_hb_consumer *c);
+/* Validates a write of entry sub before it is stored: 0 or the abort code
+ * (0x06040043 when another entry with a time already watches that node,
+ * as CiA 301 asks). */
+uint32_t prs_hb_consumer_check_entry(const prs_hb_consumer *c, int sub, uint32_t v);
 /* An entry was written: monitoring starts with that node's first heartbeat. */
 void prs_hb_consumer_written(prs_hb_consumer *c, int sub);
 /* Any frame: a heartbeat of a monitored node refreshes its entry. */
@@ -93,13 +107,14 @@ typedef struct {
   uint8_t nsub;       /* highest sub-index of the communication record */
   uint8_t trans;      /* :2 transmission type */
   uint16_t inhibit;   /* :3 (stored only) */
-  uint16_t event;     /* :5 event timer, ms */
+  uint16_t event;     /* :5 event timer, ms (RPDO: receive deadline) */
   uint8_t nmap;       /* 0x1600/0x1A00:0 */
   uint32_t map[8];    /* index << 16 | sub << 8 | bits */
   uint8_t count;      /* SYNCs since the last TPDO */
   int has_pending;    /* RPDO received, applied at the next SYNC */
   prs_can_frame pending;
   double next_t;      /* TPDO event timer deadline */
+  double deadline;    /* RPDO: next reception due by (INFINITY: not monitored) */
 } prs_slave_pdo;
 
 /* The default of PDO k (0..3) of node id: COB-ID of the predefined
@@ -126,6 +141,16 @@ int prs_rpdo_rx(prs_slave_pdo *p, const prs_can_frame *f);
 /* Writes the mapped objects from f; -1 when f is shorter than the mapping
  * (the owner raises EMCY 0x8210, PDO length error). */
 int prs_rpdo_apply(const prs_slave_pdo *p, prs_od *od, const prs_can_frame *f);
+/* RPDO deadline monitoring (CiA 301: the event timer of an RPDO):
+ * monitoring starts with a reception (prs_rpdo_deadline_rx) and lapses
+ * when the next one is later than the event time; a lapse is reported
+ * once (1 from _check, the owner raises EMCY 0x8250) and monitoring
+ * resumes with the next reception. _stop ends it (the node left
+ * operational, or the timer was rewritten). */
+void prs_rpdo_deadline_rx(prs_slave_pdo *p, double now);
+int prs_rpdo_deadline_check(prs_slave_pdo *p, double now);
+void prs_rpdo_deadline_stop(prs_slave_pdo *p);
+double prs_rpdo_deadline_next(const prs_slave_pdo *p); /* INFINITY when none */
 
 #ifdef __cplusplus
 }

@@ -18,6 +18,12 @@
  * simulated time jumps from event to event); standalone (prsh-drivesim)
  * the caller passes the monotonic clock.
  *
+ * Protection, as a real drive has it (issue 11): the heartbeat consumer
+ * 0x1016 with the error behaviour 0x1029:1 and the abort connection option
+ * 0x6007, RPDO deadline monitoring (0x1400+n:5), the 0x6007 reaction to an
+ * NMT command out of operational while enabled, and the software position
+ * limits 0x607D (see drivesim.c and cia402_drive.c for what each does).
+ *
  * Perturbations (off by default, seeded when on) make the simulated
  * prototype differ from the nominal model the way the paper's did
  * (Section 6): Coulomb friction, belt stiffness depending on the direction
@@ -37,6 +43,8 @@ extern "C" {
 typedef struct {
   int nodes[3];        /* node id of axis 1..3; 0 = no drive on that axis */
   const prs_model *model; /* NULL: Table 1 defaults (copied either way) */
+  const prs_model *plant; /* the as-built mechanism the physics integrates (forces, true pose, hard
+                           * stops about its home); NULL = model. Copied. */
   prs_actuator_params act;
   prs_controller_params ctl; /* kV used by CSP/PP/HM inside the drive */
   double h;            /* s: plant step (default 0.25 ms; T_vel must be a multiple) */
@@ -81,7 +89,9 @@ typedef enum {
   PRS_DSIM_EMCY,             /* raise EMCY `code` and fault */
   PRS_DSIM_FOLLOWING_ERROR,  /* following error: EMCY 0x8611 and fault */
   PRS_DSIM_STUCK_FAULT,      /* fault whose cause stays: fault reset cannot clear it */
-  PRS_DSIM_CLEAR             /* undo every injection (a stuck fault's cause too) */
+  PRS_DSIM_CLEAR,            /* undo every injection (a stuck fault's cause too) */
+  PRS_DSIM_SDO_LATE          /* answer SDO requests `code` ms late (default 200), applying
+                              * writes when they arrive, as a busy device does */
 } prs_dsim_fault;
 int prs_dsim_inject(prs_dsim *s, int node, prs_dsim_fault f, uint16_t code, prs_can_err *e);
 /* Schedules a fault at bus time t (the transport's clock, prs_can_now):
@@ -94,6 +104,8 @@ int prs_dsim_inject_at(prs_dsim *s, double t, int node, prs_dsim_fault f, uint16
 void prs_dsim_unschedule(prs_dsim *s);
 int prs_dsim_pending(const prs_dsim *s); /* how many scheduled faults wait */
 int prs_dsim_fault_parse(const char *name); /* "no_heartbeat", ... ; -1 unknown */
+const char *prs_dsim_fault_name(int f);      /* the name of a prs_dsim_fault, "?" if none */
+#define PRS_DSIM_FAULT_NAMES "no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear, sdo_late"
 
 typedef struct {
   double s, sd;        /* slider, m, m/s */
@@ -107,7 +119,13 @@ typedef struct {
 /* axis 0..2 */
 int prs_dsim_axis_get(const prs_dsim *s, int axis, prs_dsim_axis *out);
 double prs_dsim_time(const prs_dsim *s); /* plant time */
-const prs_model *prs_dsim_model(const prs_dsim *s);
+const prs_model *prs_dsim_model(const prs_dsim *s); /* the controller's model (config.model) */
+const prs_model *prs_dsim_plant(const prs_dsim *s); /* the plant's (config.plant, or the model) */
+/* The true platform pose: the plant geometry's direct kinematics at the
+ * true slider positions (not the encoders', not the controller's model):
+ * what a virtual instrument measures. 0, or -1 when the plant has no
+ * valid state (its direct kinematics failed: *out untouched). */
+int prs_dsim_plant_pose(const prs_dsim *s, prs_pose *out);
 /* The last error that stopped the plant (empty if none). */
 const char *prs_dsim_error(const prs_dsim *s);
 

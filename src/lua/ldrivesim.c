@@ -10,7 +10,7 @@
  * Options are the C name tables' (prs_dsim_param_table beside
  * prs_dsim_config, the actuator and controller tables of prs.sim), read by
  * prs_lua_readopts, so prs.rig.open{sim = {...}} and prsh-drivesim --opt
- * spell them the same; nodes, model and seed are read here. */
+ * spell them the same; nodes, model, plant and seed are read here. */
 #include "prs_drivesim.h"
 #include "prs_lua.h"
 
@@ -64,10 +64,15 @@ static int l_attach(lua_State *L) {
     /* one name table per struct the options fill; the simulator's own,
      * the actuators' and the drive loops' (the names of prs.sim) */
     const prs_lua_optset sets[] = {{prs_dsim_param_table, &c}, {prs_actuator_param_table, &c.act}, {prs_controller_param_table, &c.ctl}};
-    static const char *const extra[] = {"nodes", "model", "seed", NULL};
+    static const char *const extra[] = {"nodes", "model", "plant", "seed", NULL};
     prs_lua_readopts(L, 2, fn, NULL, sets, 3, extra);
     read_nodes(L, 2, &c);
     if (lua_getfield(L, 2, "model") != LUA_TNIL) c.model = prs_lua_checkmodel(L, -1);
+    lua_pop(L, 1);
+    if (lua_getfield(L, 2, "plant") != LUA_TNIL) {
+      c.plant = prs_lua_testmodel(L, -1);
+      if (!c.plant) return prs_lua_errorf(L, "%s: plant must be a prs.model (the as-built machine), got %s", fn, luaL_typename(L, -1));
+    }
     lua_pop(L, 1);
     if (lua_getfield(L, 2, "seed") != LUA_TNIL) {
       int isint = 0;
@@ -113,9 +118,8 @@ static int l_inject(lua_State *L) {
   const char *what = luaL_checkstring(L, 3);
   lua_Integer code = luaL_optinteger(L, 4, 0);
   int f = prs_dsim_fault_parse(what);
-  if (f < 0)
-    return prs_lua_errorf(L, "sim:inject: unknown fault '%s' (no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear)", what);
-  if (code < 0 || code > 0xFFFF) return prs_lua_errorf(L, "sim:inject: EMCY code 0x%X is not a UINT16", (unsigned)code);
+  if (f < 0) return prs_lua_errorf(L, "sim:inject: unknown fault '%s' (" PRS_DSIM_FAULT_NAMES ")", what);
+  if (code < 0 || code > 0xFFFF) return prs_lua_errorf(L, "sim:inject: code %lld is not a UINT16 (0..65535)", (long long)code);
   prs_can_err e;
   if (prs_dsim_inject(u->s, (int)node, (prs_dsim_fault)f, (uint16_t)code, &e)) return prs_lua_raise(L, "sim:inject", &e);
   return 0;
@@ -137,6 +141,14 @@ static int l_axis(lua_State *L) {
   return 1;
 }
 
+static int l_pose(lua_State *L) {
+  ldsim *u = checksim(L);
+  prs_pose q;
+  if (prs_dsim_plant_pose(u->s, &q)) return prs_lua_errorf(L, "sim:pose: the plant has no valid state (%s)", prs_dsim_error(u->s));
+  prs_lua_pushpose(L, &q);
+  return 1;
+}
+
 static int l_time(lua_State *L) {
   ldsim *u = checksim(L);
   lua_pushnumber(L, prs_dsim_time(u->s));
@@ -152,9 +164,13 @@ static int l_error(lua_State *L) {
 }
 
 static const prs_lua_fn sim_fns[] = {
-    {"inject", l_inject, "sim:inject(node, fault [, emcy_code])",
+    {"inject", l_inject, "sim:inject(node, fault [, code])",
      "Fault injection: no_heartbeat, no_sdo (stop answering SDO), silent (transmit nothing), emcy (raise EMCY code, default 0x2310, and "
-     "fault), following_error (EMCY 0x8611, fault), stuck_fault (a fault reset cannot clear), clear (undo all)."},
+     "fault), following_error (EMCY 0x8611, fault), stuck_fault (a fault reset cannot clear), sdo_late (answer SDO requests code ms "
+     "late, default 200, applying writes when they arrive, as a busy device), clear (undo all)."},
+    {"pose", l_pose, "sim:pose() -> pose",
+     "The true platform pose: the plant's geometry (attach's plant, default its model) at the true slider positions, "
+     "what a measuring instrument sees; it differs from m:fk(encoders) by the geometry the controller's model lacks."},
     {"axis", l_axis, "sim:axis(i) -> {s=, sd=, motor=, motor_vel=, torque=, force=, mode=}",
      "The simulated truth of axis i (SI): slider, motor angle and velocity, motor torque, slider force from the manipulator."},
     {"time", l_time, "sim:time() -> s", "Simulated plant time."},
@@ -164,9 +180,12 @@ static const prs_lua_fn sim_fns[] = {
 
 static const prs_lua_fn fns[] = {
     {"attach", l_attach,
-     "prs.drivesim.attach(bus, {nodes = {1,2,3}, model = m, heartbeat_ms =, stroke =, coulomb =, kt_neg =, quantise =, torque_noise =, seed =, ...}) -> sim",
+     "prs.drivesim.attach(bus, {nodes = {1,2,3}, model = m, plant = m2, heartbeat_ms =, stroke =, coulomb =, kt_neg =, quantise =, torque_noise =, seed =, ...}) -> sim",
      "Simulated CiA 402 drives (EPOS4-like) on a virtual bus, one per axis, sharing one manipulator (the model m, default Table 1) "
-     "with the actuators (60) and drive loops of prs.sim; they run in lockstep with the bus clock. Perturbations are off by default: "
+     "with the actuators (60) and drive loops of prs.sim; they run in lockstep with the bus clock. plant (a prs.model, default m) is "
+     "the as-built mechanism the physics integrates (forces, hard stops, the true pose of sim:pose()). The drives guard themselves as "
+     "real ones: heartbeat consumer 0x1016 with 0x1029:1 and 0x6007, RPDO deadlines 0x1400+n:5, software limits 0x607D "
+     "(doc/guide.md, the drive simulator). Perturbations are off by default: "
      "coulomb (N m at the motor), kt_neg (belt stiffness factor moving in -s), quantise (drive loops see whole encoder counts), "
      "torque_noise (N m std), seed. Also h, counts_per_rev, rated_torque, rated_current, stroke, and the actuator (J1, J2, c1, ct, kt, iR) "
      "and drive-loop (kV, kP, kI, kT, i_max, T_vel, ...) parameters by their prs.sim names. "

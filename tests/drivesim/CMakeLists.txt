@@ -10,3 +10,9 @@ add_test(NAME can_drivesim COMMAND test_drivesim)
 if(TARGET prsh-drivesim)
   add_test(NAME can_drivesim_cli COMMAND sh -c "out=$($<TARGET_FILE:prsh-drivesim> --bus socketcan:prsnocan0 2>&1); rc=$?; echo \"$out\"; [ $rc = 1 ] && echo \"$out\" | grep -q 'socketcan:prsnocan0' && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --inject 2:boom 2>&1 | grep -q 'expected node:fault'; } && { $<TARGET_FILE:prsh-drivesim> --nodes 1,2 2>&1 | grep -q 'is required'; } && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --opt colour=1 2>&1 | grep -q \"unknown option 'colour' (known: h \"; } && { $<TARGET_FILE:prsh-drivesim> --bus socketcan:x --coulomb -1 2>&1 | grep -q 'coulomb = -1 is outside 0..10'; }")
 endif()
+
+# the drive's own protection (issue 11): heartbeat consumer, 0x1029, 0x6007,
+# RPDO deadline, 0x607D, sdo_late, a plant apart from the controller's model
+add_executable(test_dsim_protection test_protection.c)
+target_link_libraries(test_dsim_protection PRIVATE prs_drivesim)
+add_test(NAME can_drivesim_protection COMMAND test_dsim_protection)

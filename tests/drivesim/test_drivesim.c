@@ -5,67 +5,12 @@
  * server's aborts. Physical truths: the static slider forces of the model's
  * inverse dynamics (59) must appear as the drives' holding torques, and
  * positions must integrate the velocities the drives report. */
-#include "../check.h"
 #include "../can/can_test_util.h"
-#include "prs_cia402.h"
-#include "prs_drivesim.h"
+#include "dsim_bench.h"
 
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
-
-typedef struct {
-  prs_co_event ev[64];
-  int n;
-} evlog;
-static void on_ev(void *c, const prs_co_event *ev) {
-  evlog *l = c;
-  if (l->n < 64) l->ev[l->n++] = *ev;
-}
-
-typedef struct {
-  prs_vbus *b;
-  prs_can_transport *tm, *ts;
-  prs_co_master *m;
-  prs_dsim *s;
-  evlog log;
-  prs_402_drive d[3];
-} bench_t;
-
-static int setup_cfg(bench_t *x, const prs_dsim_config *c) {
-  prs_can_err e;
-  memset(x, 0, sizeof *x);
-  x->b = prs_vbus_new();
-  x->tm = prs_vbus_endpoint(x->b, &e);
-  x->ts = prs_vbus_endpoint(x->b, &e);
-  x->s = prs_dsim_new(c, x->ts, &e);
-  CHECK(x->s != NULL, "%s", e.msg);
-  if (!x->s) return -1;
-  prs_dsim_attach_vbus(x->s, &e);
-  x->m = prs_co_new(x->tm, &e);
-  prs_co_set_event_fn(x->m, on_ev, &x->log);
-  for (int i = 0; i < 3; i++) prs_402_drive_init(&x->d[i], x->m, (uint8_t)(i + 1));
-  prs_co_sleep(x->m, 0.001, &e); /* power on: boot-up messages */
-  return 0;
-}
-static int setup(bench_t *x) {
-  prs_dsim_config c;
-  prs_dsim_config_default(&c);
-  return setup_cfg(x, &c);
-}
-static void teardown(bench_t *x) {
-  prs_co_free(x->m);
-  prs_dsim_free(x->s);
-  prs_can_close(x->tm);
-  prs_can_close(x->ts);
-  prs_vbus_free(x->b);
-}
-
-static int count_ev(const evlog *l, int type, int node) {
-  int k = 0;
-  for (int i = 0; i < l->n; i++) k += (int)l->ev[i].type == type && l->ev[i].node == node;
-  return k;
-}
 
 static void test_scan_identity(void) {
   bench_t x;
@@ -567,6 +512,8 @@ static void test_drive_watches_the_master(void) {
   prs_402_drive *d = &x.d[0];
   CHECK(prs_co_heartbeat_produce(x.m, 0x7F, 0.02, &e) == 0, "%s", e.msg);
   CHECK(prs_co_sdo_write_uint(x.m, 1, 0x1016, 1, 4, 0x7Fu << 16 | 100, &e) == 0, "%s", e.msg); /* master 0x7F, 100 ms */
+  /* 0x6007 = 1: a lost connection is a fault (the default, 3, quick-stops: test_protection.c) */
+  CHECK(prs_co_sdo_write_uint(x.m, 1, 0x6007, 0, 2, 1, &e) == 0, "%s", e.msg);
   CHECK(prs_402_set_mode(d, PRS_402_CSV, &e) == 0 && prs_402_to(d, PRS_402_OPERATION_ENABLED, &e) == 0, "%s", e.msg);
   prs_co_sleep(x.m, 0.5, &e);
   prs_402_state s;
