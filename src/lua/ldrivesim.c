@@ -11,6 +11,7 @@
  * prs_dsim_config, the actuator and controller tables of prs.sim), read by
  * prs_lua_readopts, so prs.rig.open{sim = {...}} and prsh-drivesim --opt
  * spell them the same; nodes, model, plant and seed are read here. */
+#include "prs_cia402.h"
 #include "prs_drivesim.h"
 #include "prs_lua.h"
 
@@ -130,7 +131,7 @@ static int l_axis(lua_State *L) {
   lua_Integer i = luaL_checkinteger(L, 2);
   prs_dsim_axis a;
   if (i < 1 || i > 3 || prs_dsim_axis_get(u->s, (int)i - 1, &a)) return prs_lua_errorf(L, "sim:axis: axis %d (1..3)", (int)i);
-  lua_createtable(L, 0, 8);
+  lua_createtable(L, 0, 10);
   lua_pushnumber(L, a.s); lua_setfield(L, -2, "s");
   lua_pushnumber(L, a.sd); lua_setfield(L, -2, "sd");
   lua_pushnumber(L, a.th1); lua_setfield(L, -2, "motor");
@@ -138,6 +139,10 @@ static int l_axis(lua_State *L) {
   lua_pushnumber(L, a.torque); lua_setfield(L, -2, "torque");
   lua_pushnumber(L, a.force); lua_setfield(L, -2, "force");
   lua_pushinteger(L, a.mode); lua_setfield(L, -2, "mode");
+  if (a.state >= 0) {
+    lua_pushstring(L, prs_402_state_name((prs_402_state)a.state)); lua_setfield(L, -2, "state");
+    lua_pushstring(L, prs_nmt_state_name(a.nmt)); lua_setfield(L, -2, "nmt");
+  }
   return 1;
 }
 
@@ -171,8 +176,9 @@ static const prs_lua_fn sim_fns[] = {
     {"pose", l_pose, "sim:pose() -> pose",
      "The true platform pose: the plant's geometry (attach's plant, default its model) at the true slider positions, "
      "what a measuring instrument sees; it differs from m:fk(encoders) by the geometry the controller's model lacks."},
-    {"axis", l_axis, "sim:axis(i) -> {s=, sd=, motor=, motor_vel=, torque=, force=, mode=}",
-     "The simulated truth of axis i (SI): slider, motor angle and velocity, motor torque, slider force from the manipulator."},
+    {"axis", l_axis, "sim:axis(i) -> {s=, sd=, motor=, motor_vel=, torque=, force=, mode=, state=, nmt=}",
+     "The simulated truth of axis i (SI): slider, motor angle and velocity, motor torque, slider force from the manipulator, and "
+     "its drive's CiA 402 state and NMT state by name (absent for an axis without a drive), read without a frame on the bus."},
     {"time", l_time, "sim:time() -> s", "Simulated plant time."},
     {"error", l_error, "sim:error() -> msg | nil", "Why the plant stopped (mechanism left its workspace), if it did."},
     {"detach", l_detach, "sim:detach()", "Removes the simulated drives from the bus."},

@@ -16,3 +16,7 @@ endif()
 add_executable(test_dsim_protection test_protection.c)
 target_link_libraries(test_dsim_protection PRIVATE prs_drivesim)
 add_test(NAME can_drivesim_protection COMMAND test_dsim_protection)
+
+if(TARGET prsh)
+  add_test(NAME can_drivesim_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_dsim_lua.lua)
+endif()
