@@ -10,16 +10,27 @@
  * the signal handler itself (prs_rig_halt is async-signal-safe), before Lua
  * even sees the interrupt, and a run in progress returns its log so far.
  * rig:run and rig:move_to return the log first and, when the run was
- * stopped, the reason second: the samples up to a stop are never lost.
- * __gc (and so closing the shell) disables the drives. */
+ * stopped, the reason second and its kind third ("emcy", "interrupted",
+ * ...): the samples up to a stop are never lost.
+ *
+ * Every way the host stops is handled here: Ctrl-C, SIGTERM, SIGHUP,
+ * SIGQUIT and os.exit reach on_signal (the quick stop, at once) and then
+ * on_return (disable); a run they interrupt writes the log recorded so far
+ * to the run directory ($PRSH_RUN_DIR, default ./prsh-runs/) as
+ * <UTC time>-<why>.csv and says where on stderr. The garbage collector (a
+ * script that ends or fails with the rig enabled, closing the shell) does
+ * the same with the last run's log. */
 #include "llog.h"
 #include "prs_interrupt.h"
 #include "prs_lua.h"
 #include "prs_rig.h"
 
+#include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <time.h>
 
 #define PRS_RIG_MT "prs.rig"
@@ -30,6 +41,9 @@ typedef struct {
   unsigned long intr_seen;
   volatile int in_run, interrupted; /* for on_return's message */
   size_t last_rows;
+  prs_log *last_log;  /* the last run's log, owned by the Lua log in user value 1 (valid until lua_close) */
+  int last_saved;     /* it is on disk already */
+  char last_path[512];
 } lrig;
 
 static lrig *checkrig(lua_State *L) {
@@ -39,20 +53,69 @@ static lrig *checkrig(lua_State *L) {
 }
 
 
+/* ---- the run directory -------------------------------------------------- */
+
+/* why the host stopped, as a file name part */
+static const char *reason_word(int why) {
+  return why == 0 ? "SIGINT" : why == PRS_INTERRUPT_EXIT ? "exit" : prs_interrupt_reason_name(why);
+}
+
+/* Writes lg to $PRSH_RUN_DIR (default ./prsh-runs) as <UTC>-<why>.csv and
+ * says where on stderr. 0 on success. */
+static int save_run_log(lrig *u, prs_log *lg, const char *why) {
+  const char *dir = getenv("PRSH_RUN_DIR");
+  if (!dir || !*dir) dir = "prsh-runs";
+  if (mkdir(dir, 0777) && errno != EEXIST) {
+    fprintf(stderr, "prsh rig: cannot create the run directory %s (%s): the log of the run is NOT saved\n", dir,
+            strerror(errno));
+    return -1;
+  }
+  char stamp[32];
+  time_t now = time(NULL);
+  struct tm tmv;
+  gmtime_r(&now, &tmv);
+  strftime(stamp, sizeof stamp, "%Y%m%dT%H%M%S", &tmv);
+  char path[sizeof u->last_path];
+  struct stat st;
+  snprintf(path, sizeof path, "%s/%s-%s.csv", dir, stamp, why);
+  for (int k = 2; k < 100 && stat(path, &st) == 0; k++) snprintf(path, sizeof path, "%s/%s-%s-%d.csv", dir, stamp, why, k);
+  char err[256];
+  if (prs_log_save_csv(lg, path, err, sizeof err)) {
+    fprintf(stderr, "prsh rig: cannot write %s (%s): the log of the run is NOT saved\n", path, err);
+    return -1;
+  }
+  snprintf(u->last_path, sizeof u->last_path, "%s", path);
+  u->last_saved = 1;
+  fprintf(stderr, "prsh rig: %s: the log of the run (%zu samples) is saved in %s\n", why, prs_log_rows(lg), path);
+  return 0;
+}
+
 static void on_signal(void *ctx) {
   lrig *u = ctx;
-  if (u->r) prs_rig_halt(u->r);
+  if (u->r) prs_rig_halt_kind(u->r, PRS_RIG_STOP_INTERRUPTED);
   if (u->in_run) u->interrupted = 1;
 }
 
-/* After Ctrl-C unwinds the chunk, the values rig:run returned are gone with
- * it: say where the log is. */
+/* After the interrupted chunk unwound (Ctrl-C, a signal, os.exit): the
+ * drives disabled, the log on disk, and where it is said. */
 static void on_return(void *ctx) {
   lrig *u = ctx;
-  if (!u->interrupted) return;
+  int why = prs_interrupt_reason();
+  int was_enabled = u->r && prs_rig_enabled(u->r);
+  if (u->r) {
+    prs_error e;
+    if (prs_rig_disable(u->r, &e) && was_enabled)
+      fprintf(stderr, "prsh rig: disable after the stop: %s\n", e.msg);
+  }
+  /* a termination with the machine still in use: keep the last run's log */
+  if (why && was_enabled && u->last_log && !u->last_saved) save_run_log(u, u->last_log, reason_word(why));
+  if (!u->interrupted) {
+    if (was_enabled) fprintf(stderr, "prsh rig: %s: quick stop on all axes, drives disabled\n", reason_word(why));
+    return;
+  }
   u->interrupted = 0;
-  fprintf(stderr, "rig: quick stop on all axes; the log of the interrupted run (%zu samples) is rig:last_log()\n",
-          u->last_rows);
+  fprintf(stderr, "rig: quick stop on all axes; the log of the interrupted run (%zu samples) is rig:last_log()%s%s\n",
+          u->last_rows, u->last_saved ? " and " : "", u->last_saved ? u->last_path : "");
 }
 
 /* ---- options ----------------------------------------------------------- */
@@ -148,11 +211,15 @@ static int l_open(lua_State *L) {
 
 /* ---- operations -------------------------------------------------------- */
 
+/* A rig call that retried an unconfirmed quick stop said so on stderr. */
+
 static int l_enable(lua_State *L) {
   lrig *u = checkrig(L);
   prs_error e;
   if (prs_rig_enable(u->r, &e)) return prs_lua_raise(L, "rig:enable", &e);
-  lua_settop(L, 1);
+  const char *w = prs_rig_warnings(u->r);
+  if (!*w) return 0;
+  lua_pushfstring(L, "rig:enable: warning: %s", w);
   return 1;
 }
 
@@ -160,8 +227,7 @@ static int l_disable(lua_State *L) {
   lrig *u = checkrig(L);
   prs_error e;
   if (prs_rig_disable(u->r, &e)) return prs_lua_raise(L, "rig:disable", &e);
-  lua_settop(L, 1);
-  return 1;
+  return 0;
 }
 
 static int l_home(lua_State *L) {
@@ -172,8 +238,7 @@ static int l_home(lua_State *L) {
   prs_lua_readopts(L, 2, "rig:home", NULL, &set, 1, NULL);
   prs_error e;
   if (prs_rig_home(u->r, &h, &e)) return prs_lua_raise(L, "rig:home", &e);
-  lua_settop(L, 1);
-  return 1;
+  return 0;
 }
 
 static int poll_interrupt(void *ud) {
@@ -235,11 +300,20 @@ static int finish_run(lua_State *L, prs_status rc, prs_log *lg, const prs_error 
   lg = select_columns(L, lg, opts);
   prs_lua_pushlog(L, lg); /* safe from an armed Ctrl-C hook (see llog.c) */
   u->last_rows = prs_log_rows(lg);
+  u->last_log = lg;
+  u->last_saved = 0;
+  u->last_path[0] = 0;
   lua_pushvalue(L, -1);
   lua_setiuservalue(L, 1, 1); /* kept: Ctrl-C unwinds before the caller sees the result */
   if (rc == PRS_OK) return 1;
-  lua_pushfstring(L, "%s: %s", fn, e->msg);
-  return 2;
+  prs_rig_stop_kind kind = prs_rig_stop_kind_get(u->r);
+  /* interrupted (Ctrl-C, a signal, os.exit): the chunk unwinds next and
+   * takes the returned log with it; on disk now */
+  if (kind == PRS_RIG_STOP_INTERRUPTED) save_run_log(u, lg, reason_word(prs_interrupt_reason()));
+  const char *msg = prs_rig_stop_message(u->r);
+  lua_pushfstring(L, "%s: %s", fn, *msg ? msg : e->msg); /* the whole message, never cut */
+  lua_pushstring(L, kind ? prs_rig_stop_kind_name(kind) : prs_status_name(e->code));
+  return 3;
 }
 
 static int l_run(lua_State *L) {
@@ -273,6 +347,7 @@ static int l_move_to(lua_State *L) {
     prs_lua_checkkeys(L, 3, "rig:move_to", allowed);
     time = prs_lua_optnumfield(L, 3, "time", time, "rig:move_to");
   }
+  if (!(time > 0) || !isfinite(time)) return luaL_error(L, "rig:move_to: time = %f s, expected a positive number", time);
   prs_log *lg = NULL;
   prs_error e;
   u->intr_seen = prs_interrupt_count();
@@ -300,9 +375,13 @@ static int l_check(lua_State *L) {
 static int l_stop(lua_State *L) {
   lrig *u = checkrig(L);
   prs_error e;
-  prs_rig_stop(u->r, &e);
-  lua_settop(L, 1);
-  return 1;
+  if (prs_rig_stop(u->r, &e) == PRS_OK) {
+    lua_pushboolean(L, 1);
+    return 1;
+  }
+  lua_pushboolean(L, 0);
+  lua_pushfstring(L, "rig:stop: %s", *prs_rig_stop_message(u->r) ? prs_rig_stop_message(u->r) : e.msg);
+  return 2;
 }
 
 static int l_status(lua_State *L) {
@@ -349,6 +428,85 @@ static int l_status(lua_State *L) {
     lua_pushstring(L, f);
     lua_setfield(L, -2, "fault");
   }
+  int unk[127];
+  int nu = prs_rig_unknown_nodes(u->r, unk, 127);
+  if (nu) {
+    lua_createtable(L, nu, 0);
+    for (int i = 0; i < nu; i++) {
+      lua_pushinteger(L, unk[i]);
+      lua_rawseti(L, -2, i + 1);
+    }
+    lua_setfield(L, -2, "unknown_nodes");
+  }
+  unsigned unc = prs_rig_unconfirmed(u->r);
+  if (unc) {
+    lua_newtable(L);
+    int n = 0;
+    for (int ax = 0; ax < 3; ax++)
+      if (unc & 1u << ax) {
+        lua_pushinteger(L, ax + 1);
+        lua_rawseti(L, -2, ++n);
+      }
+    lua_setfield(L, -2, "unconfirmed");
+  }
+  luaL_setmetatable(L, "prs.rig.status");
+  return 1;
+}
+
+/* rig:status() at the prompt: one line per axis, statuswords in hex. */
+static int status_tostring(lua_State *L) {
+  lua_settop(L, 1);
+  lua_getfield(L, 1, "enabled");
+  lua_pushstring(L, lua_toboolean(L, -1) ? "rig status: enabled" : "rig status: disabled");
+  lua_remove(L, -2);
+  int pieces = 1;
+  for (int ax = 1; ax <= 3; ax++) {
+    if (lua_rawgeti(L, 1, ax) != LUA_TTABLE) {
+      lua_pop(L, 1);
+      continue;
+    }
+    int t = lua_gettop(L);
+    lua_getfield(L, t, "node");
+    lua_getfield(L, t, "state");
+    lua_getfield(L, t, "statusword");
+    lua_getfield(L, t, "s");
+    lua_getfield(L, t, "torque");
+    lua_getfield(L, t, "nmt");
+    lua_getfield(L, t, "last_emcy");
+    char line[256];
+    snprintf(line, sizeof line, "\naxis %d  node %d  %-20s statusword 0x%04X  s = %+.4f mm  torque = %+.4f N m%s%s%s%s",
+             ax, (int)lua_tointeger(L, t + 1), lua_tostring(L, t + 2) ? lua_tostring(L, t + 2) : "?",
+             (unsigned)lua_tointeger(L, t + 3), lua_tonumber(L, t + 4) * 1e3, lua_tonumber(L, t + 5),
+             lua_isstring(L, t + 6) ? "  nmt " : "", lua_isstring(L, t + 6) ? lua_tostring(L, t + 6) : "",
+             lua_isstring(L, t + 7) ? "  last EMCY " : "", lua_isstring(L, t + 7) ? lua_tostring(L, t + 7) : "");
+    lua_settop(L, t - 1);
+    lua_pushstring(L, line);
+    pieces++;
+  }
+  if (lua_getfield(L, 1, "unknown_nodes") == LUA_TTABLE) {
+    lua_pushstring(L, "\nEMCY / heartbeat from nodes the rig does not drive:");
+    int k = 0;
+    for (lua_Integer i = 1; lua_rawgeti(L, -2 - k, i) == LUA_TNUMBER; i++) {
+      lua_pushfstring(L, " %d", (int)lua_tointeger(L, -1));
+      lua_remove(L, -2);
+      k++;
+    }
+    lua_pop(L, 1);
+    lua_concat(L, k + 1);
+    lua_remove(L, -2);
+    pieces++;
+  } else {
+    lua_pop(L, 1);
+  }
+  lua_getfield(L, 1, "fault");
+  if (lua_isstring(L, -1)) {
+    lua_pushstring(L, "\nfault: ");
+    lua_insert(L, -2);
+    pieces += 2;
+  } else {
+    lua_pop(L, 1);
+  }
+  lua_concat(L, pieces);
   return 1;
 }
 
@@ -361,18 +519,21 @@ static int l_pose(lua_State *L) {
   return 1;
 }
 
+/* Before the first cycle there is nothing to take a percentile of: n = 0
+ * and the other fields nil (never NaN). */
 static void histo_table(lua_State *L, const prs_histo *h) {
   lua_createtable(L, 0, 5);
+  lua_pushinteger(L, (lua_Integer)h->n);
+  lua_setfield(L, -2, "n");
+  if (!h->n) return;
   lua_pushnumber(L, prs_histo_quantile(h, 0.5));
   lua_setfield(L, -2, "p50");
   lua_pushnumber(L, prs_histo_quantile(h, 0.99));
   lua_setfield(L, -2, "p99");
-  lua_pushnumber(L, h->n ? h->max : NAN);
+  lua_pushnumber(L, h->max);
   lua_setfield(L, -2, "max");
-  lua_pushnumber(L, h->n ? h->sum / (double)h->n : NAN);
+  lua_pushnumber(L, h->sum / (double)h->n);
   lua_setfield(L, -2, "mean");
-  lua_pushinteger(L, (lua_Integer)h->n);
-  lua_setfield(L, -2, "n");
 }
 
 static int l_stats(lua_State *L) {
@@ -419,8 +580,7 @@ static int l_inject(lua_State *L) {
   }
   prs_error e;
   if (prs_rig_inject_at(u->r, at, node, f, (uint16_t)code, &e)) return prs_lua_raise(L, "rig:inject", &e);
-  lua_settop(L, 1);
-  return 1;
+  return 0;
 }
 
 static int l_last_log(lua_State *L) {
@@ -443,7 +603,144 @@ static int l_close(lua_State *L) {
   u->intr = -1;
   if (u->r) prs_rig_close(u->r);
   u->r = NULL;
+  u->last_log = NULL;
   return 0;
+}
+
+/* Collected (or a to-be-closed variable left, perhaps by an error) while
+ * enabled: an unplanned end; the last run's log goes to disk first. The log
+ * may have been finalized already (lua_close finalizes in reverse order of
+ * creation): then its pointer is NULL and nothing is written. */
+static int l_gc(lua_State *L) {
+  lrig *u = luaL_checkudata(L, 1, PRS_RIG_MT);
+  if (u->r && prs_rig_enabled(u->r)) {
+    lua_getiuservalue(L, 1, 1);
+    prs_log *lg = prs_lua_testlog(L, -1);
+    lua_pop(L, 1);
+    if (lg && lg == u->last_log && !u->last_saved) save_run_log(u, lg, "close");
+    fprintf(stderr, "prsh rig: closed while enabled: drives disabled\n");
+  }
+  return l_close(L);
+}
+
+/* ---- rig:check_drives ---------------------------------------------------- */
+
+static int checks_tostring(lua_State *L) {
+  lua_settop(L, 1);
+  lua_getfield(L, 1, "source");
+  lua_pushfstring(L, "drive protection (%s)", lua_tostring(L, -1) ? lua_tostring(L, -1) : "?");
+  lua_remove(L, -2);
+  int pieces = 1;
+  for (int ax = 1; ax <= 3; ax++) {
+    if (lua_rawgeti(L, 1, ax) != LUA_TTABLE) {
+      lua_pop(L, 1);
+      continue;
+    }
+    int t = lua_gettop(L);
+    lua_getfield(L, t, "node");
+    lua_getfield(L, t, "heartbeat_consumer");
+    lua_getfield(L, t, "comm_error");
+    lua_getfield(L, t, "abort_option");
+    lua_getfield(L, t, "rpdo_deadline_ms");
+    lua_getfield(L, t, "missing");
+    lua_pushfstring(L, "\naxis %d (node %d): 0x1016 %s, 0x1029:01 %s, 0x6007 %s, 0x1400:05 %s -> %s", ax,
+                    (int)lua_tointeger(L, t + 1), lua_isstring(L, t + 2) ? lua_tostring(L, t + 2) : "missing",
+                    lua_isstring(L, t + 3) ? lua_tostring(L, t + 3) : "missing",
+                    lua_isstring(L, t + 4) ? lua_tostring(L, t + 4) : "missing",
+                    lua_isstring(L, t + 5) ? lua_tostring(L, t + 5) : "missing",
+                    lua_isstring(L, t + 6) ? lua_tostring(L, t + 6) : "protected");
+    lua_replace(L, t);
+    lua_settop(L, t);
+    pieces++;
+  }
+  lua_concat(L, pieces);
+  return 1;
+}
+
+static int l_check_drives(lua_State *L) {
+  lrig *u = checkrig(L);
+  prs_rig_protection p[3];
+  int live = 0;
+  prs_error e;
+  if (prs_rig_check_drives(u->r, p, &live, &e)) return prs_lua_raise(L, "rig:check_drives", &e);
+  const prs_rig_cfg *c = prs_rig_config(u->r);
+  lua_createtable(L, 3, 2);
+  int all = 1;
+  for (int ax = 0; ax < 3; ax++) {
+    const prs_rig_protection *q = &p[ax];
+    lua_createtable(L, 0, 14);
+    lua_pushinteger(L, c->nodes[ax]);
+    lua_setfield(L, -2, "node");
+    if (q->hb_ok >= 0 && q->hb_node) {
+      lua_pushfstring(L, "node %d, %d ms", q->hb_node, q->hb_ms);
+      lua_setfield(L, -2, "heartbeat_consumer");
+    }
+    if (q->comm_ok >= 0 && q->comm_error >= 0) {
+      lua_pushfstring(L, "%d (%s)", q->comm_error,
+                      q->comm_error == 0 ? "pre-operational" : q->comm_error == 1 ? "no change" : q->comm_error == 2 ? "stopped" : "?");
+      lua_setfield(L, -2, "comm_error");
+    }
+    if (q->abort_ok >= 0 && q->abort_option != -1) {
+      lua_pushfstring(L, "%d (%s)", q->abort_option,
+                      q->abort_option == 0   ? "no action"
+                      : q->abort_option == 1 ? "fault"
+                      : q->abort_option == 2 ? "disable voltage"
+                      : q->abort_option == 3 ? "quick stop"
+                                             : "manufacturer-specific");
+      lua_setfield(L, -2, "abort_option");
+    }
+    if (q->rpdo_ok >= 0 && q->rpdo_ms >= 0) {
+      lua_pushfstring(L, "%d", q->rpdo_ms);
+      lua_setfield(L, -2, "rpdo_deadline_ms");
+    }
+    if (q->producer_ms >= 0) {
+      lua_pushinteger(L, q->producer_ms);
+      lua_setfield(L, -2, "heartbeat_ms");
+    }
+    if (q->qs_option != -1000) {
+      lua_pushinteger(L, q->qs_option);
+      lua_setfield(L, -2, "quick_stop_option");
+    }
+    int ok = q->hb_ok == 1 && q->comm_ok == 1 && q->abort_ok == 1;
+    all = all && ok;
+    lua_pushboolean(L, ok);
+    lua_setfield(L, -2, "ok");
+    if (q->missing[0]) {
+      lua_pushstring(L, q->missing);
+      lua_setfield(L, -2, "missing");
+    }
+    lua_rawseti(L, -2, ax + 1);
+  }
+  lua_pushboolean(L, all);
+  lua_setfield(L, -2, "ok");
+  lua_pushstring(L, live ? "read now" : "read back at enable");
+  lua_setfield(L, -2, "source");
+  luaL_setmetatable(L, "prs.rig.checks");
+  return 1;
+}
+
+static int l_recover(lua_State *L) {
+  lrig *u = checkrig(L);
+  double speed = 1e-3, margin = 0.1e-3, torque = 0.3;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    static const char *const allowed[] = {"speed", "margin", "torque", NULL};
+    prs_lua_checkkeys(L, 2, "rig:recover", allowed);
+    speed = prs_lua_optnumfield(L, 2, "speed", speed, "rig:recover");
+    margin = prs_lua_optnumfield(L, 2, "margin", margin, "rig:recover");
+    torque = prs_lua_optnumfield(L, 2, "torque", torque, "rig:recover");
+  }
+  prs_log *lg = NULL;
+  prs_error e;
+  u->intr_seen = prs_interrupt_count();
+  u->in_run = 1;
+  prs_status rc = prs_rig_recover(u->r, speed, margin, torque, poll_interrupt, u, &lg, &e);
+  if (!lg) {
+    u->in_run = 0;
+    if (rc) return prs_lua_raise(L, "rig:recover", &e);
+    return 0; /* nothing outside the stroke */
+  }
+  return finish_run(L, rc, lg, &e, "rig:recover", 0);
 }
 
 static int l_tostring(lua_State *L) {
@@ -462,52 +759,84 @@ static int l_tostring(lua_State *L) {
 }
 
 static const prs_lua_fn methods[] = {
-    {"enable", l_enable, "rig:enable() -> rig",
+    {"enable", l_enable, "rig:enable() -> nil | warning",
      "Configures the drives by SDO (PDO mapping, mode, the model's limits as software position limits 0x607D and "
-     "following-error window 0x6065, heartbeat), enables them and starts the real-time loop holding position."},
-    {"disable", l_disable, "rig:disable() -> rig", "Stops the loop and takes every drive to switch on disabled."},
-    {"home", l_home, "rig:home([{method = 37, speed_switch=, speed_zero=, acceleration=, offset=, current_threshold=, timeout=}]) -> rig",
+     "following-error window 0x6065, heartbeat 0x1017) and their own protection against a lost host: heartbeat "
+     "consumer 0x1016 for the host's heartbeat (host_node, drive_hb_timeout_ms), 0x1029:01 = 0 (communication "
+     "error -> pre-operational), 0x6007 = stop_option (3: quick stop) and the RPDO deadline 0x1400:05 "
+     "(rpdo_timeout_ms) where the drive has it; reads every value back. Starts the host's heartbeat (its own "
+     "thread, until close), enables the drives and starts the real-time loop holding position. Refused when an "
+     "axis stands outside its stroke (rig:recover()) or a drive refuses a protection object (unless "
+     "accept_unprotected = true: then the missing protection is returned as a warning)."},
+    {"disable", l_disable, "rig:disable()", "Stops the loop and takes every drive to switch on disabled."},
+    {"home", l_home, "rig:home([{method = 37, speed_switch=, speed_zero=, acceleration=, offset=, current_threshold=, timeout=}])",
      "CiA 402 homing (mode 6) on each axis, with drive:home's options and defaults (method 37: zero where it "
      "stands; EPOS4 current-threshold methods -1..-4 allowed). The homing zero is the model's home pose: afterwards "
      "rig:pose() is m:home(). Speeds in drive velocity units, offset in increments, current_threshold in mA, "
      "timeout in s."},
-    {"move_to", l_move_to, "rig:move_to(pose, {time = 1}) -> log [, err]",
+    {"move_to", l_move_to, "rig:move_to(pose, {time = 1}) -> log [, err, kind]",
      "Minimum-jerk (quintic) move from the measured pose to pose {pz=, psi=, theta=} (m, rad) in time s, checked "
-     "with the model first.\n  rig:move_to{pz = 78*mm, psi = 0.2*deg}"},
-    {"run", l_run, "rig:run(profile [, {record = {names}}]) -> log [, err]",
-     "Checks every pose of the profile with the model (stroke, flexures, speed, acceleration, singularity), refuses "
-     "with the reasons, else streams it at the SYNC period and records. A safety stop (following error, EMCY, "
-     "heartbeat loss, bus-off, missed cycles, Ctrl-C) quick-stops all axes; the log up to that moment is returned "
-     "with the reason as a second value."},
+     "with the model first; time up to max_duration (default 600 s, a prs.rig.open option). Ctrl-C stops it.\n"
+     "  rig:move_to{pz = 78*mm, psi = 0.2*deg}"},
+    {"run", l_run, "rig:run(profile [, {record = {names}}]) -> log [, err, kind]",
+     "Samples the profile once at the SYNC period (a prs.profile.fn is called once per sample), checks every "
+     "sample with the model (stroke, flexures, speed, acceleration, singularity), refuses with the reasons, else "
+     "streams exactly those samples and records. Profiles longer than max_duration (default 600 s) are refused. A "
+     "safety stop (following error, EMCY, heartbeat loss, NMT state change, bus-off, missed cycles, Ctrl-C, a "
+     "signal) quick-stops all axes; the log up to that moment is returned with the reason (which axes confirmed "
+     "the stop, which did not and what still protects them) and its kind: \"emcy\", \"heartbeat\", "
+     "\"following_error\", \"drive_fault\", \"drive_state\", \"nmt\", \"link\", \"foreign_master\", "
+     "\"missed_tpdo\", \"underrun\", \"overrun\", \"stroke\", \"profile\", \"interrupted\", \"stop\", "
+     "\"range\". Interrupted by Ctrl-C or a signal, the log is also written to $PRSH_RUN_DIR "
+     "(default ./prsh-runs) as <UTC time>-<why>.csv."},
     {"check", l_check, "rig:check(profile) -> true | false, reasons",
      "The virtual move alone: every pose of the profile against the rig's limits (stroke, flexures, speed, "
      "acceleration, singularity); each reason names the time, the axis, the value and the limit."},
-    {"stop", l_stop, "rig:stop() -> rig", "Quick stop on all axes now."},
-    {"status", l_status, "rig:status() -> {{node, state, statusword, s, motor, motor_vel, torque, ...}, x3, enabled, fault}",
-     "Per-axis CiA 402 state, slider position (m, from the motor encoder), motor angle (rad), velocity (rad/s), "
-     "torque (N m), EMCY count and last EMCY."},
+    {"stop", l_stop, "rig:stop() -> true | false, msg",
+     "Quick stop on all axes now; true when every drive confirmed it (statusword: quick stop active, switch on "
+     "disabled or fault), else false and the axes that did not."},
+    {"status", l_status, "rig:status() -> {{node, state, statusword, s, motor, motor_vel, torque, ...}, x3, enabled, fault, unconfirmed, unknown_nodes}",
+     "Per-axis CiA 402 state, statusword (an integer; printed in hex), slider position (m, from the motor "
+     "encoder), motor angle (rad), velocity (rad/s), torque (N m), EMCY count and last EMCY; unconfirmed lists "
+     "the axes whose last quick stop was not confirmed (retried by this call); unknown_nodes the nodes the rig "
+     "does not drive that sent EMCY, heartbeat or SDO frames."},
     {"pose", l_pose, "rig:pose() -> pose", "The measured pose through the direct kinematics."},
-    {"stats", l_stats, "rig:stats() -> {cycles, missed_cycles, missed_tpdo, underruns, jitter = {p50, p99, max}, compute = {...}, busload}",
+    {"stats", l_stats, "rig:stats() -> {cycles, missed_cycles, missed_tpdo, underruns, jitter = {n, p50, p99, max, mean}, compute = {...}, busload}",
      "The real-time loop's own measurements: wake-up jitter and compute time (s) as histogram percentiles, cycles "
-     "missed, bus load."},
-    {"inject", l_inject, "rig:inject(node, fault [, {at = t, code = 0x2310}]) -> rig",
+     "missed, bus load. Before the first cycle jitter and compute have n = 0 and no other field (nil, never NaN)."},
+    {"inject", l_inject, "rig:inject(node, fault [, {at = t, code = 0x2310}])",
      "Virtual rigs: schedules a fault in a simulated drive at time t (s) of the next run (at once when the rig is "
      "not enabled); any number may be pending: no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, "
      "clear."},
+    {"check_drives", l_check_drives, "rig:check_drives() -> {{node, heartbeat_consumer, comm_error, abort_option, rpdo_deadline_ms, heartbeat_ms, quick_stop_option, ok, missing}, x3, ok, source}",
+     "Reads every drive's protection objects back (0x1016 entry for the host, 0x1029:01, 0x6007, 0x1400:05, 0x1017, "
+     "0x605A) and says per axis what is missing. While the loop runs, the values read back at enable. Use it on a "
+     "real drive to see what protects the machine when prsh or the link goes."},
+    {"recover", l_recover, "rig:recover([{speed = 1*mm, margin = 0.1*mm, torque = 0.3}]) -> log [, err, kind]",
+     "For an axis outside its stroke (enable refuses it): enables with the drives' torque limit 0x6072 at torque x "
+     "rated, moves every axis that is outside back to margin inside its stroke at speed m/s (peak), allowing "
+     "motion only toward the stroke, then disables and restores 0x6072. Nothing to do: returns nothing."},
     {"last_log", l_last_log, "rig:last_log() -> log | nil",
      "The log of the last run or move, also when Ctrl-C unwound the call that would have returned it."},
     {"fault", l_fault, "rig:fault() -> message | nil", "Why the loop last stopped, if it did."},
-    {"close", l_close, "rig:close()", "Disables the drives and closes the bus (also done by the garbage collector)."},
+    {"close", l_close, "rig:close()",
+     "Disables the drives, stops the host's heartbeat and closes the bus. Garbage collection does the same and, "
+     "when the rig was still enabled, first writes the last run's log to $PRSH_RUN_DIR as <UTC time>-close.csv."},
     {NULL, NULL, NULL, NULL}};
 
 static const prs_lua_fn funcs[] = {
     {"open", l_open,
      "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
-     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, busload_max=, max_missed=, tpdo_window=, sdo_timeout=, rt_priority=, realtime=, sim = {...}} -> rig",
+     "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, busload_max=, max_missed=, tpdo_window=, sdo_timeout=, rt_priority=, realtime=, "
+     "host_node = 127, host_hb_ms = 20, drive_hb_timeout_ms = 100, rpdo_timeout_ms = 100, stop_option = 3, accept_unprotected = false, stop_timeout = 0.5, max_duration = 600, sim = {...}} -> rig",
      "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus "
      "(sim = {coulomb=, kt_neg=, torque_noise=, stroke=, quantise=, h=, ...}: prs.drivesim.attach's names); the "
      "real bus is named explicitly (\"socketcan:can0\"). Drive position 0 is the model's home pose (offset = the "
-     "encoder's offset from it, rad). Refuses a period whose bus load exceeds 70%.\n"
+     "encoder's offset from it, rad). Refuses a period whose bus load exceeds 70%. The drives' own protection "
+     "(rig:enable): the host heartbeats as node host_node every host_hb_ms; each drive stops by itself "
+     "(stop_option: 0 none, 1 fault, 2 disable voltage, 3 quick stop) drive_hb_timeout_ms after the host's last "
+     "heartbeat, and after rpdo_timeout_ms without a setpoint (0: not configured). A quick stop is confirmed "
+     "within stop_timeout s. Runs longer than max_duration s are refused.\n"
      "  rig = prs.rig.open{model = prs.model()}; rig:enable()"},
     {NULL, NULL, NULL, NULL}};
 
@@ -516,11 +845,19 @@ int luaopen_prs_rig(lua_State *L) {
   lua_newtable(L);
   prs_lua_register(L, -1, "rig:", methods);
   lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, l_close);
+  lua_pushcfunction(L, l_gc);
   lua_setfield(L, -2, "__gc");
-  lua_pushcfunction(L, l_close);
+  lua_pushcfunction(L, l_gc);
   lua_setfield(L, -2, "__close");
   lua_pushcfunction(L, l_tostring);
+  lua_setfield(L, -2, "__tostring");
+  lua_pop(L, 1);
+  luaL_newmetatable(L, "prs.rig.status");
+  lua_pushcfunction(L, status_tostring);
+  lua_setfield(L, -2, "__tostring");
+  lua_pop(L, 1);
+  luaL_newmetatable(L, "prs.rig.checks");
+  lua_pushcfunction(L, checks_tostring);
   lua_setfield(L, -2, "__tostring");
   lua_pop(L, 1);
   lua_newtable(L);

@@ -11,6 +11,7 @@ add_library(prs_rig STATIC
   rig_run.c      # the run and its checks
   rig_log.c      # the run's log: columns and metadata
   rig_virtual.c  # the transport; the virtual bus + drive simulator wiring
+  rig_heartbeat.c # the host heartbeat thread of a real bus
   busload.c)     # the bus-load budget
 target_include_directories(prs_rig PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(prs_rig PUBLIC prs_core prs_sim prs_can prs_drivesim Threads::Threads ${MATH_LIB})

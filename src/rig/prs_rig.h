@@ -37,7 +37,26 @@
  * and at once by SDO) and ends the run; the samples recorded up to that
  * moment stay in the log. The drives' own software position limits (0x607D)
  * and following-error window (0x6065) are written from the model's limits
- * at enable. */
+ * at enable.
+ *
+ * Protection (the drives stop by themselves when the host goes). At enable
+ * every drive gets a heartbeat consumer 0x1016 for the host's heartbeat
+ * (host_node, drive_hb_timeout_ms), communication error behaviour 0x1029:01
+ * = 0 (pre-operational: no PDO acts, SDO still works), the abort connection
+ * option 0x6007 = stop_option (3, quick stop) and, where the drive has it,
+ * an RPDO deadline (0x1400:05 = rpdo_timeout_ms); every value is read back
+ * before the first motion. A drive that refuses one is named with the
+ * protection then missing (a warning, prs_rig_warnings; an error unless
+ * accept_unprotected). The host's heartbeat is produced from the first
+ * enable to close by a thread of its own (rig_heartbeat.c; on the lockstep
+ * virtual bus in the bus's own time by rig_virtual.c), so that a killed or
+ * frozen prsh stops it and nothing else does.
+ *
+ * Stops are confirmed: after a quick stop the loop keeps reading the drives
+ * (TPDO, else SDO) for up to stop_timeout until each statusword shows an
+ * end state (quick stop active, switch on disabled, fault); the stop
+ * message names the axes that did not confirm, why, and what still
+ * protects them. Their quick stop is retried by the next rig call. */
 #ifndef PRS_RIG_H
 #define PRS_RIG_H
 
@@ -81,6 +100,15 @@ typedef struct {
   size_t ring;           /* samples the rings hold (default 65536) */
   int realtime;          /* virtual bus paced by the wall clock instead of lockstep (default 0) */
   prs_dsim_config sim;   /* the drive simulator on the virtual bus */
+  /* the drives' own protection, configured at enable (see Protection above) */
+  int host_node;         /* node id of the host's heartbeat (default 127) */
+  uint16_t host_hb_ms;   /* host heartbeat producer period (default 20 ms) */
+  uint16_t drive_hb_timeout_ms; /* consumer time 0x1016 on the drives (default 100 ms) */
+  uint16_t rpdo_timeout_ms;     /* RPDO deadline 0x1400:05 (default 100 ms; 0 = not configured) */
+  int stop_option;       /* 0x6007 abort connection option code (default 3 = quick stop) */
+  int accept_unprotected;/* enable although a drive refused a protection object (default 0) */
+  double stop_timeout;   /* s to wait for the drives to confirm a quick stop (default 0.5 s) */
+  double max_duration;   /* s: longest run or move accepted (default 600 s) */
 } prs_rig_cfg;
 
 void prs_rig_cfg_default(prs_rig_cfg *c);
@@ -129,8 +157,36 @@ prs_status prs_rig_enable(prs_rig *r, prs_error *err);
 prs_status prs_rig_disable(prs_rig *r, prs_error *err);
 prs_status prs_rig_home(prs_rig *r, const prs_402_homing *h, prs_error *err);
 
-/* The run: checks p with the model (violations listed in err), streams it
- * and records. Returns PRS_OK when it completed. On a stop, returns
+/* Why a run or the loop stopped (machine-readable; the message says more). */
+typedef enum {
+  PRS_RIG_STOP_NONE = 0,
+  PRS_RIG_STOP_EMCY,
+  PRS_RIG_STOP_HEARTBEAT,
+  PRS_RIG_STOP_FOLLOWING_ERROR,
+  PRS_RIG_STOP_DRIVE_FAULT,   /* statusword fault */
+  PRS_RIG_STOP_DRIVE_STATE,   /* left operation enabled */
+  PRS_RIG_STOP_NMT,           /* a drive's NMT state changed (stopped, pre-operational, boot-up) */
+  PRS_RIG_STOP_LINK,          /* the bus: send failed, bus-off, link down */
+  PRS_RIG_STOP_FOREIGN_MASTER,/* another master's SYNC / RPDO / NMT on the bus */
+  PRS_RIG_STOP_MISSED,        /* TPDOs missing max_missed cycles */
+  PRS_RIG_STOP_UNDERRUN,      /* setpoints late */
+  PRS_RIG_STOP_OVERRUN,       /* the loop missed cycles */
+  PRS_RIG_STOP_STROKE,        /* a setpoint outside the stroke */
+  PRS_RIG_STOP_PROFILE,       /* the profile failed while streaming */
+  PRS_RIG_STOP_INTERRUPTED,   /* Ctrl-C, a signal */
+  PRS_RIG_STOP_REQUESTED,     /* rig:stop, prs_rig_halt */
+  PRS_RIG_STOP_RANGE,         /* a command out of the drive's unit range */
+  PRS_RIG_STOP_NKINDS
+} prs_rig_stop_kind;
+/* "emcy", "heartbeat", "following_error", "drive_fault", "drive_state",
+ * "nmt", "link", "foreign_master", "missed_tpdo", "underrun", "overrun",
+ * "stroke", "profile", "interrupted", "stop", "range" ("" for NONE). */
+const char *prs_rig_stop_kind_name(prs_rig_stop_kind k);
+
+/* The run: samples p once at the period (the check and the streaming use
+ * the same samples: a stateful profile function is called once per
+ * sample), checks the samples with the model (violations listed in err),
+ * streams them and records. Longer than max_duration is refused. Returns PRS_OK when it completed. On a stop, returns
  * PRS_EINVAL with the reason in err; *out holds the log either way (NULL
  * only if the run never started). poll(ud) is called from the main thread
  * between batches (return nonzero to stop the run, e.g. on Ctrl-C). */
@@ -151,8 +207,17 @@ prs_status prs_rig_move_to(prs_rig *r, const double q[3], double time, int (*pol
  * simulated bus. */
 prs_status prs_rig_inject_at(prs_rig *r, double t, int node, int fault, uint16_t code, prs_error *err);
 
-/* Async-signal-safe: ask the real-time loop to quick-stop now. */
+/* Async-signal-safe: ask the real-time loop to quick-stop now (kind
+ * PRS_RIG_STOP_REQUESTED; prs_rig_halt_kind names another, e.g.
+ * PRS_RIG_STOP_INTERRUPTED from a signal handler). */
 void prs_rig_halt(prs_rig *r);
+void prs_rig_halt_kind(prs_rig *r, prs_rig_stop_kind k);
+/* The last stop: its kind and its whole message (never truncated; "" and
+ * NONE when there was none since enable). Valid until the next enable. */
+prs_rig_stop_kind prs_rig_stop_kind_get(const prs_rig *r);
+const char *prs_rig_stop_message(const prs_rig *r);
+/* Warnings of the last enable (protection a drive refused), "" if none. */
+const char *prs_rig_warnings(const prs_rig *r);
 /* Quick stop from the main thread; waits until the loop has stopped. */
 prs_status prs_rig_stop(prs_rig *r, prs_error *err);
 
@@ -165,6 +230,38 @@ typedef struct {
   prs_emcy last_emcy;
 } prs_rig_axis_status;
 prs_status prs_rig_status(prs_rig *r, prs_rig_axis_status st[3], prs_error *err);
+/* Axes (bit ax) whose last quick stop was not confirmed; the next status,
+ * enable, disable or stop retries their quick stop first. */
+unsigned prs_rig_unconfirmed(const prs_rig *r);
+/* Nodes the rig does not drive that sent EMCY, heartbeat or SDO answers
+ * (a stray device, a misconfigured node id): up to cap, ascending. */
+int prs_rig_unknown_nodes(const prs_rig *r, int *nodes, int cap);
+
+/* The protection objects of one drive as read back (prs_rig_check_drives):
+ * ok = supported and set as the rig's configuration wants. */
+typedef struct {
+  int hb_ok, comm_ok, abort_ok, rpdo_ok;   /* 1 ok, 0 wrong value, -1 refused (object missing) */
+  uint32_t hb_entry;   /* 0x1016:01 as read, (node << 16) | ms */
+  int hb_node, hb_ms;  /* the host entry found (0 if none) */
+  int comm_error;      /* 0x1029:01 (-1 unread) */
+  int abort_option;    /* 0x6007 */
+  int rpdo_ms;         /* 0x1400:05 */
+  int producer_ms;     /* 0x1017 */
+  int qs_option;       /* 0x605A (-1000 unread) */
+  int32_t lim_min, lim_max; /* 0x607D:01/02 */
+  int lim_ok;
+  char missing[1024];  /* what protection is missing, in words; "" when none */
+} prs_rig_protection;
+/* Reads every drive's protection objects now (the loop, if it runs, is
+ * not disturbed: the values read back at enable are returned then, and
+ * *live = 0). */
+prs_status prs_rig_check_drives(prs_rig *r, prs_rig_protection out[3], int *live, prs_error *err);
+/* Enable for recovery of an axis outside its stroke: low current (0x6072
+ * at recover_torque of rated), slow (speed m/s), moving every axis that is
+ * outside back to margin inside its stroke, then the drives are disabled.
+ * Motion away from the stroke is refused. */
+prs_status prs_rig_recover(prs_rig *r, double speed, double margin, double torque_frac, int (*poll)(void *), void *ud,
+                           prs_log **out, prs_error *err);
 /* The measured pose through the direct kinematics. */
 prs_status prs_rig_pose(prs_rig *r, prs_pose *pose, prs_error *err);
 void prs_rig_stats_get(prs_rig *r, prs_rig_stats *st);

@@ -50,6 +50,14 @@ void prs_rig_cfg_default(prs_rig_cfg *c) {
   c->rt_priority = 80;
   c->ring = 65536;
   prs_dsim_config_default(&c->sim);
+  c->host_node = 127;
+  c->host_hb_ms = 20;
+  c->drive_hb_timeout_ms = 100;
+  c->rpdo_timeout_ms = 100;
+  c->stop_option = 3;
+  c->accept_unprotected = 0;
+  c->stop_timeout = 0.5;
+  c->max_duration = 600;
 }
 
 double prs_rig_iR(const prs_rig_cfg *c) { return 2 * M_PI * c->gear / c->pitch; }
@@ -71,6 +79,14 @@ const prs_param_info prs_rig_cfg_table[] = {
     F(sdo_timeout, PRS_PT_DOUBLE, 1e-3, 10, "s", "per SDO request during set-up"),
     F(rt_priority, PRS_PT_INT, 1, 99, "-", "SCHED_FIFO priority of the loop"),
     F(realtime, PRS_PT_BOOL, 0, 1, "", "virtual bus paced by the wall clock instead of lockstep"),
+    F(host_node, PRS_PT_INT, 1, 127, "-", "node id of the host's heartbeat, watched by the drives (0x1016)"),
+    F(host_hb_ms, PRS_PT_U16, 1, 65535, "ms", "host heartbeat period (own thread, from enable to close)"),
+    F(drive_hb_timeout_ms, PRS_PT_U16, 1, 65535, "ms", "consumer time 0x1016 on the drives: they stop this long after the host's last heartbeat"),
+    F(rpdo_timeout_ms, PRS_PT_U16, 0, 65535, "ms", "RPDO deadline 0x1400:05 on the drives (0 = not configured)"),
+    F(stop_option, PRS_PT_INT, -32768, 3, "-", "0x6007 abort connection option: 0 none, 1 fault, 2 disable voltage, 3 quick stop"),
+    F(accept_unprotected, PRS_PT_BOOL, 0, 1, "", "enable although a drive refuses a protection object (a warning instead of an error)"),
+    F(stop_timeout, PRS_PT_DOUBLE, 0.01, 10, "s", "time the drives have to confirm a quick stop (statusword)"),
+    F(max_duration, PRS_PT_DOUBLE, 1e-3, 1e6, "s", "longest run or move accepted (memory: about 300 bytes per period)"),
     {.name = NULL}};
 #undef F
 
@@ -97,15 +113,64 @@ double prs_rig_busload(const prs_rig *r) {
 
 /* ---- events (called inside prs_co_process on the thread owning the master) */
 
-void rig_set_fault(prs_rig *r, const char *fmt, ...) {
+const char *prs_rig_stop_kind_name(prs_rig_stop_kind k) {
+  static const char *const names[PRS_RIG_STOP_NKINDS] = {
+      "", "emcy", "heartbeat", "following_error", "drive_fault", "drive_state", "nmt", "link", "foreign_master",
+      "missed_tpdo", "underrun", "overrun", "stroke", "profile", "interrupted", "stop", "range"};
+  return k >= 0 && k < PRS_RIG_STOP_NKINDS ? names[k] : "";
+}
+
+/* The loop's fault: the first one wins. The message fits fault_msg
+ * (1024: one line per reason, the longest is a few hundred bytes). */
+void rig_set_fault(prs_rig *r, prs_rig_stop_kind kind, const char *fmt, ...) {
   int expect = FAULT_NONE;
   if (!atomic_compare_exchange_strong(&r->fault, &expect, FAULT_WRITING)) return; /* the first fault wins */
   va_list ap;
   va_start(ap, fmt);
   vsnprintf(r->fault_msg, sizeof r->fault_msg, fmt, ap);
   va_end(ap);
+  r->fault_kind = kind;
   atomic_store_explicit(&r->fault, FAULT_SET, memory_order_release);
 }
+
+void rig_str_printf(rig_str *b, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  int n = vsnprintf(NULL, 0, fmt, ap);
+  va_end(ap);
+  if (n < 0) return;
+  if (b->n + (size_t)n + 1 > b->cap) {
+    size_t cap = (b->n + (size_t)n + 1) * 2;
+    char *s = realloc(b->s, cap);
+    if (!s) return; /* out of memory: the message stays as it was */
+    b->s = s;
+    b->cap = cap;
+  }
+  va_start(ap, fmt);
+  vsnprintf(b->s + b->n, b->cap - b->n, fmt, ap);
+  va_end(ap);
+  b->n += (size_t)n;
+}
+
+void rig_stop_msg_set(prs_rig *r, prs_rig_stop_kind kind, const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  int n = vsnprintf(NULL, 0, fmt, ap);
+  va_end(ap);
+  char *s = n >= 0 ? malloc((size_t)n + 1) : NULL;
+  if (!s) return;
+  va_start(ap, fmt);
+  vsnprintf(s, (size_t)n + 1, fmt, ap);
+  va_end(ap);
+  free(r->stop_msg);
+  r->stop_msg = s;
+  r->stop_kind = kind;
+}
+
+prs_rig_stop_kind prs_rig_stop_kind_get(const prs_rig *r) { return r->stop_kind; }
+const char *prs_rig_stop_message(const prs_rig *r) { return r->stop_msg ? r->stop_msg : ""; }
+const char *prs_rig_warnings(const prs_rig *r) { return r->warn.s ? r->warn.s : ""; }
+unsigned prs_rig_unconfirmed(const prs_rig *r) { return r->unconfirmed; }
 
 int rig_axis_of(const prs_rig *r, int node) {
   for (int i = 0; i < 3; i++)
@@ -118,22 +183,52 @@ static void on_event(void *ctx, const prs_co_event *ev) {
   int ax = rig_axis_of(r, ev->node);
   switch (ev->type) {
   case PRS_CO_EV_HB_LOST:
-    if (ax >= 0 && r->enabled) rig_set_fault(r, "heartbeat of node %d (axis %d) lost", ev->node, ax + 1);
+    if (ax >= 0 && r->enabled)
+      rig_set_fault(r, PRS_RIG_STOP_HEARTBEAT, "heartbeat of node %d (axis %d) lost", ev->node, ax + 1);
     break;
   case PRS_CO_EV_BOOTUP:
-    if (ax >= 0 && r->enabled) rig_set_fault(r, "node %d (axis %d) rebooted", ev->node, ax + 1);
+    if (ax >= 0 && r->enabled)
+      rig_set_fault(r, PRS_RIG_STOP_NMT, "node %d (axis %d) rebooted (boot-up message)", ev->node, ax + 1);
+    break;
+  case PRS_CO_EV_NMT_STATE:
+    /* a drive that leaves operational no longer acts on RPDOs (stopped:
+     * nor on SDO): the loop no longer commands it */
+    if (ax >= 0 && r->enabled && ev->nmt != PRS_NMT_S_OPERATIONAL)
+      rig_set_fault(r, PRS_RIG_STOP_NMT, "node %d (axis %d) left NMT operational: %s", ev->node, ax + 1,
+                    prs_nmt_state_name(ev->nmt));
     break;
   case PRS_CO_EV_EMCY:
     if (ax >= 0) {
       r->last_emcy[ax] = ev->emcy;
       atomic_fetch_add(&r->emcy_count[ax], 1);
       if (ev->emcy.code != 0 && r->enabled)
-        rig_set_fault(r, "EMCY from node %d (axis %d): 0x%04X %s", ev->node, ax + 1, ev->emcy.code,
+        rig_set_fault(r, PRS_RIG_STOP_EMCY, "EMCY from node %d (axis %d): 0x%04X %s", ev->node, ax + 1, ev->emcy.code,
                   prs_emcy_text(ev->emcy.code));
     }
     break;
+  case PRS_CO_EV_FOREIGN:
+    /* a frame only this master sends, from another sender: a second master
+     * (or a stray node) commands the drives too */
+    if (r->enabled)
+      rig_set_fault(r, PRS_RIG_STOP_FOREIGN_MASTER,
+                    "another sender on the bus uses this master's COB-ID 0x%03X (%s): a second master? (%u frame%s)",
+                    (unsigned)ev->cob,
+                    ev->cob == PRS_CO_NMT                                ? "NMT"
+                    : ev->cob == PRS_CO_SYNC                             ? "SYNC"
+                    : prs_cob_function(ev->cob) == PRS_CO_HEARTBEAT      ? "heartbeat"
+                    : (ev->cob >= 0x200 && ev->cob < 0x580)              ? "RPDO"
+                                                                         : "own",
+                    (unsigned)ev->count, ev->count == 1 ? "" : "s");
+    break;
+  case PRS_CO_EV_UNKNOWN_NODE:
+    /* reported (rig:status), not a stop: a node the rig does not drive */
+    if (ev->node >= 1 && ev->node <= 127) {
+      atomic_fetch_or(&r->unknown[ev->node / 32], 1u << (ev->node % 32));
+      r->unknown_cob[ev->node] = (uint16_t)ev->cob;
+    }
+    break;
   case PRS_CO_EV_BUS_ERROR:
-    if ((ev->err_class & PRS_CAN_ERR_BUSOFF) && r->enabled) rig_set_fault(r, "CAN controller bus-off");
+    if ((ev->err_class & PRS_CAN_ERR_BUSOFF) && r->enabled) rig_set_fault(r, PRS_RIG_STOP_LINK, "CAN controller bus-off");
     break;
   default:
     break;
@@ -185,6 +280,27 @@ prs_rig *prs_rig_open(const prs_rig_cfg *c, const prs_model *m, prs_error *err) 
                               "0 < tpdo_window < 1, ring >= 16");
     return NULL;
   }
+  for (int i = 0; i < 3; i++)
+    if (c->host_node == c->nodes[i]) {
+      prs_fail(err, PRS_EINVAL, "host_node = %d is also the node of axis %d", c->host_node, i + 1);
+      return NULL;
+    }
+  if (c->host_node < 1 || c->host_node > 127 || c->host_hb_ms < 1 || c->drive_hb_timeout_ms <= c->host_hb_ms) {
+    prs_fail(err, PRS_EINVAL,
+             "host_node = %d (1..127), host_hb_ms = %d ms must be shorter than drive_hb_timeout_ms = %d ms "
+             "(the drives' consumer time; 3 to 5 periods is usual)",
+             c->host_node, c->host_hb_ms, c->drive_hb_timeout_ms);
+    return NULL;
+  }
+  if (c->rpdo_timeout_ms && c->rpdo_timeout_ms < 2 * c->period * 1e3) {
+    prs_fail(err, PRS_EINVAL, "rpdo_timeout_ms = %d ms is shorter than two periods (%g ms): the drives would time out",
+             c->rpdo_timeout_ms, 2 * c->period * 1e3);
+    return NULL;
+  }
+  if (!(c->stop_timeout > 0) || !(c->max_duration > 0)) {
+    prs_fail(err, PRS_EINVAL, "stop_timeout and max_duration must be positive");
+    return NULL;
+  }
   if (prs_controller_params_validate(&c->ctl, err) || prs_limits_validate(&c->limits, err)) return NULL;
   prs_busload_cfg bl = busload_cfg(c);
   char msg[300];
@@ -219,6 +335,8 @@ prs_rig *prs_rig_open(const prs_rig_cfg *c, const prs_model *m, prs_error *err) 
     goto fail;
   }
   prs_co_set_event_fn(r->co, on_event, r);
+  prs_co_node_declare(r->co, (uint8_t)c->host_node, 1); /* the host's own heartbeat (its own socket) */
+  for (int i = 0; i < 3; i++) prs_co_node_declare(r->co, (uint8_t)c->nodes[i], 1);
   prs_co_set_sdo_timing(r->co, c->sdo_timeout, 2);
   for (int i = 0; i < 3; i++) prs_402_drive_init(&r->drv[i], r->co, (uint8_t)c->nodes[i]);
   atomic_init(&r->fault, FAULT_NONE);
@@ -235,10 +353,13 @@ void prs_rig_close(prs_rig *r) {
   if (!r) return;
   if (r->enabled) prs_rig_disable(r, NULL);
   rig_rt_join(r);
+  if (r->hb) rig_hb_thread_stop(r->hb);
   if (r->co) prs_co_free(r->co);
   rig_bus_close(&r->bus);
   prs_ring_free(&r->sp);
   prs_ring_free(&r->smp);
+  free(r->stop_msg);
+  free(r->warn.s);
   free(r);
 }
 

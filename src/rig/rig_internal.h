@@ -46,6 +46,10 @@ typedef struct {
    * drives (NULL: nothing to do). */
   prs_status (*power_on)(void *priv, prs_co_master *co, const prs_rig_cfg *c, prs_error *err);
   void (*close)(void *priv); /* frees t, sim and whatever priv holds */
+  /* The host's heartbeat, produced on its own from hb_start to close: a
+   * thread with a socket of its own on a real bus (rig_heartbeat.c), the
+   * bus's own time on the virtual one. NULL: the rig uses rig_hb_thread. */
+  prs_status (*hb_start)(void *priv, int node, double period, prs_error *err);
   void *priv;
 } rig_bus;
 
@@ -53,6 +57,14 @@ typedef struct {
  * virtual bus with the drive simulator attached on it, running m as plant. */
 prs_status rig_bus_open(rig_bus *b, const prs_rig_cfg *c, const prs_model *m, prs_error *err);
 void rig_bus_close(rig_bus *b);
+
+/* A growing string for messages that must never be cut (rig.c). */
+typedef struct {
+  char *s;
+  size_t n, cap;
+} rig_str;
+
+typedef struct rig_hb_thread rig_hb_thread;
 
 struct prs_rig {
   prs_rig_cfg cfg;
@@ -74,7 +86,25 @@ struct prs_rig {
   atomic_int stop_req;   /* main asks the loop to end (not a fault) */
   atomic_int halt;       /* quick stop requested (signal-safe) */
   atomic_int fault;      /* FAULT_* */
-  char fault_msg[256];
+  char fault_msg[1024];
+  int fault_kind;        /* prs_rig_stop_kind, written with fault_msg */
+  /* the last stop, as the main thread composed it (heap: never truncated) */
+  char *stop_msg;
+  prs_rig_stop_kind stop_kind;
+  /* stop confirmation (written by the loop before loop_alive drops) */
+  unsigned confirmed;    /* bit ax: the axis confirmed an end state */
+  unsigned unconfirmed;  /* bit ax: still to be confirmed (main thread retries) */
+  uint16_t stop_sw[3];
+  const char *unconfirmed_why[3];
+  int link_down;         /* a send failed on the transport (loop) */
+  /* protection */
+  prs_rig_protection prot[3]; /* as read back at enable */
+  rig_str warn;          /* the warnings of the last enable */
+  rig_hb_thread *hb;     /* the host heartbeat (real bus) */
+  int hb_started;
+  _Atomic uint32_t unknown[4]; /* bit n: EMCY / heartbeat / SDO seen from node n the rig does not drive */
+  uint16_t unknown_cob[128];
+  int recovering;        /* recover: setpoints outside the stroke allowed toward it */
   atomic_int run_active; /* the loop consumes setpoints */
   atomic_int run_done;   /* it consumed the last one */
   atomic_int loop_alive;
@@ -95,10 +125,28 @@ struct prs_rig {
   atomic_int emcy_count[3];
 };
 
+/* rig_heartbeat.c: the host heartbeat producer thread of a real bus: its
+ * own socket (prs_can_open of spec), 0x700 + node = 0x05 every period on
+ * absolute deadlines, from start to stop. */
+rig_hb_thread *rig_hb_thread_start(const char *spec, int node, double period, int priority, prs_error *err);
+void rig_hb_thread_stop(rig_hb_thread *h);
+uint64_t rig_hb_thread_sent(const rig_hb_thread *h);
+
 /* rig.c */
 int rig_axis_of(const prs_rig *r, int node);
 prs_status rig_fail_axis(const prs_rig *r, prs_error *err, int ax, const prs_can_err *ce, const char *what);
-void rig_set_fault(prs_rig *r, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+void rig_set_fault(prs_rig *r, prs_rig_stop_kind kind, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* main thread: the stop message (heap, grows as needed) */
+void rig_stop_msg_set(prs_rig *r, prs_rig_stop_kind kind, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* rig_status.c: wait until no SDO transfer is left pending on any drive
+ * (each is bounded by the SDO timeout and retries), then retry the quick
+ * stop of unconfirmed axes. Main thread, loop stopped. */
+void rig_settle(prs_rig *r);
+void rig_str_printf(rig_str *b, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* "axis 2 (node 2): no answer; still protected by ..." for every bit of mask */
+void rig_describe_unconfirmed(const prs_rig *r, unsigned mask, rig_str *b);
+/* rig_enable.c: what still stops axis ax on its own, in words */
+void rig_describe_protection(const prs_rig *r, int ax, rig_str *b);
 /* rt_loop.c */
 prs_status rig_rt_start(prs_rig *r, prs_error *err);
 void rig_rt_join(prs_rig *r);

@@ -8,12 +8,58 @@
  * time to bus time. It may touch the simulator only when the loop does not
  * (the ownership rule of rig_internal.h): with the loop stopped, or idle in
  * lockstep between runs, where the loop has said (next_cycle) at which bus
- * time the next run's first cycle will be. */
+ * time the next run's first cycle will be.
+ *
+ * Recovery after a stop (rig_settle): SDO transfers the loop left pending
+ * (a quick stop a drive did not answer) are cancelled (prs_co_sdo_cancel),
+ * so that the next status, enable or disable finds every node's SDO client
+ * idle and works as soon as the drive answers; axes whose quick stop was not confirmed get it again,
+ * and a confirmation that comes late (the link returned) is reported. */
 #include "rig_internal.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 #include <time.h>
+
+void rig_settle(prs_rig *r) {
+  prs_can_err ce;
+  /* a transfer left in progress (the loop's quick stop to a silent drive)
+   * is abandoned: CiA 301 abort sent, a late answer ignored */
+  prs_co_process(r->co, &ce);
+  for (int ax = 0; ax < 3; ax++) prs_co_sdo_cancel(r->co, (uint8_t)r->cfg.nodes[ax]);
+  if (!r->unconfirmed) return;
+  /* the quick stop again on the axes that never confirmed it */
+  for (int ax = 0; ax < 3; ax++) {
+    if (!(r->unconfirmed & 1u << ax)) continue;
+    uint8_t node = (uint8_t)r->cfg.nodes[ax];
+    uint32_t sw;
+    if (prs_co_node_state(r->co, node, NULL) == PRS_NMT_S_STOPPED) prs_co_nmt(r->co, node, PRS_NMT_PREOP, &ce);
+    if (prs_co_sdo_read_uint(r->co, node, 0x6041, 0, 2, &sw, &ce)) continue; /* still no answer */
+    prs_402_state st = prs_402_decode((uint16_t)sw);
+    if (st == PRS_402_OPERATION_ENABLED) {
+      prs_co_sdo_write_uint(r->co, node, 0x6040, 0, 2, PRS_402_CW_QUICK_STOP, &ce);
+      if (prs_co_sdo_read_uint(r->co, node, 0x6041, 0, 2, &sw, &ce)) continue;
+      st = prs_402_decode((uint16_t)sw);
+    }
+    if (st == PRS_402_QUICK_STOP || st == PRS_402_SWITCH_ON_DISABLED || st == PRS_402_FAULT) {
+      r->unconfirmed &= ~(1u << ax);
+      r->stop_sw[ax] = (uint16_t)sw;
+      fprintf(stderr, "prsh rig: axis %d (node %d) answers again: quick stop confirmed now (%s, statusword 0x%04X)\n",
+              ax + 1, node, prs_402_state_name(st), (unsigned)sw);
+    }
+  }
+}
+
+void rig_describe_unconfirmed(const prs_rig *r, unsigned mask, rig_str *b) {
+  int n = 0;
+  for (int ax = 0; ax < 3; ax++) {
+    if (!(mask & 1u << ax)) continue;
+    rig_str_printf(b, "%saxis %d (node %d): %s; what still stops it: ", n++ ? "; " : "", ax + 1, r->cfg.nodes[ax],
+                   r->unconfirmed_why[ax] ? r->unconfirmed_why[ax] : "no answer");
+    rig_describe_protection(r, ax, b);
+  }
+}
 
 prs_status prs_rig_status(prs_rig *r, prs_rig_axis_status st[3], prs_error *err) {
   memset(st, 0, 3 * sizeof *st);
@@ -23,6 +69,7 @@ prs_status prs_rig_status(prs_rig *r, prs_rig_axis_status st[3], prs_error *err)
     have = rig_snapshot(r, &s);
   } else {
     rig_rt_join(r);
+    rig_settle(r);
     prs_can_err ce;
     for (int ax = 0; ax < 3; ax++) {
       uint32_t sw = 0, pos = 0, v = 0, tq = 0;
@@ -55,6 +102,13 @@ prs_status prs_rig_status(prs_rig *r, prs_rig_axis_status st[3], prs_error *err)
   return PRS_OK;
 }
 
+int prs_rig_unknown_nodes(const prs_rig *r, int *nodes, int cap) {
+  int n = 0;
+  for (int node = 1; node < 128 && n < cap; node++)
+    if (atomic_load(&((prs_rig *)r)->unknown[node / 32]) & 1u << (node % 32)) nodes[n++] = node;
+  return n;
+}
+
 prs_status prs_rig_pose(prs_rig *r, prs_pose *pose, prs_error *err) {
   prs_rig_axis_status st[3];
   prs_status rc = prs_rig_status(r, st, err);
@@ -65,7 +119,12 @@ prs_status prs_rig_pose(prs_rig *r, prs_pose *pose, prs_error *err) {
 
 void prs_rig_stats_get(prs_rig *r, prs_rig_stats *st) { *st = r->stats; }
 
-void prs_rig_halt(prs_rig *r) { atomic_store(&r->halt, 1); }
+void prs_rig_halt(prs_rig *r) { prs_rig_halt_kind(r, PRS_RIG_STOP_REQUESTED); }
+
+void prs_rig_halt_kind(prs_rig *r, prs_rig_stop_kind k) {
+  int expect = 0; /* the first reason stays */
+  atomic_compare_exchange_strong(&r->halt, &expect, (int)k);
+}
 
 prs_status prs_rig_inject_at(prs_rig *r, double t, int node, int fault, uint16_t code, prs_error *err) {
   prs_dsim *sim = r->bus.sim;
@@ -91,6 +150,9 @@ prs_status prs_rig_inject_at(prs_rig *r, double t, int node, int fault, uint16_t
   return PRS_OK;
 }
 
+/* Returns PRS_OK when every axis confirmed the quick stop; PRS_ETIMEOUT
+ * with the unconfirmed axes named otherwise (the drives are stopped as far
+ * as prsh can tell them to be either way). */
 prs_status prs_rig_stop(prs_rig *r, prs_error *err) {
   if (r->th_running) {
     prs_rig_halt(r);
@@ -99,11 +161,30 @@ prs_status prs_rig_stop(prs_rig *r, prs_error *err) {
       nanosleep(&ts, NULL);
     }
     rig_rt_join(r);
+    rig_settle(r);
   } else if (r->enabled) {
+    rig_settle(r);
     prs_can_err ce;
-    for (int ax = 0; ax < 3; ax++) prs_402_write_cw(&r->drv[ax], PRS_402_CW_QUICK_STOP, &ce);
+    r->unconfirmed = 0;
+    for (int ax = 0; ax < 3; ax++) {
+      prs_402_state st = PRS_402_UNKNOWN;
+      if (prs_402_write_cw(&r->drv[ax], PRS_402_CW_QUICK_STOP, &ce) || prs_402_read_state(&r->drv[ax], &st, &ce) ||
+          !(st == PRS_402_QUICK_STOP || st == PRS_402_SWITCH_ON_DISABLED || st == PRS_402_FAULT)) {
+        r->unconfirmed |= 1u << ax;
+        r->unconfirmed_why[ax] = "no answer by SDO";
+      }
+    }
+  } else {
+    rig_settle(r);
   }
   r->enabled = 0;
-  (void)err;
+  if (r->unconfirmed) {
+    rig_str b = {0};
+    rig_describe_unconfirmed(r, r->unconfirmed, &b);
+    rig_stop_msg_set(r, PRS_RIG_STOP_REQUESTED, "quick stop not confirmed on %s", b.s ? b.s : "");
+    prs_fail(err, PRS_ETIMEOUT, "%s", r->stop_msg ? r->stop_msg : "quick stop not confirmed");
+    free(b.s);
+    return PRS_ETIMEOUT;
+  }
   return PRS_OK;
 }

@@ -18,7 +18,18 @@
  * simulated machine powers on; so the wiring homes the simulated drives
  * there (method 37, on the current position) before the rig sees them, as
  * if their encoders were absolute and zeroed at home. A real machine is
- * homed by rig:home. */
+ * homed by rig:home.
+ *
+ * The host's heartbeat. On a real bus a thread of its own produces it
+ * (rig_heartbeat.c). The virtual bus is single-threaded (its clock moves
+ * only inside a wait), so no thread may send on it; instead the heartbeat
+ * is one more agent of the bus with an endpoint of its own, sending
+ * 0x700 + host = 0x05 whenever the bus's own time passes a multiple of the
+ * period. It is produced during homing, SDO work and pauses of the loop
+ * alike, because all of them wait on the bus; and as on a real bus nothing
+ * in the rig can forget it: only closing the rig removes it. When nobody
+ * waits (a frozen prsh in lockstep) bus time stands still, and so do the
+ * simulated drives that would notice. */
 #include "rig_internal.h"
 
 #include <stdlib.h>
@@ -26,13 +37,57 @@
 
 typedef struct {
   prs_vbus *vbus;
-  prs_can_transport *t, *t_sim;
+  prs_can_transport *t, *t_sim, *t_hb;
   prs_dsim *sim;
+  int hb_node;
+  double hb_period, hb_due; /* bus time of the next heartbeat */
 } virt;
+
+static void hb_step(void *ctx, double now) {
+  virt *v = ctx;
+  prs_can_frame junk;
+  while (prs_can_recv(v->t_hb, &junk, NULL) > 0) {
+  }
+  if (now + 1e-9 < v->hb_due) return;
+  prs_can_frame f = {.id = PRS_CO_HEARTBEAT + (uint32_t)v->hb_node, .len = 1, .data = {PRS_NMT_S_OPERATIONAL}};
+  prs_can_send(v->t_hb, &f, NULL);
+  while (v->hb_due <= now + 1e-9) v->hb_due += v->hb_period; /* one frame per due time, none to catch up */
+}
+
+static double hb_next(void *ctx, double now) {
+  (void)now;
+  return ((virt *)ctx)->hb_due;
+}
+
+static prs_status virt_hb_start(void *priv, int node, double period, prs_error *err) {
+  virt *v = priv;
+  prs_can_err ce;
+  if (v->t_hb) return PRS_OK;
+  if (!(v->t_hb = prs_vbus_endpoint(v->vbus, &ce))) {
+    if (err) *err = ce;
+    return prs_error_wrap(err, "host heartbeat: ");
+  }
+  uint32_t none = PRS_CO_HEARTBEAT + (uint32_t)node; /* it does not receive its own frames: receive nothing */
+  prs_can_ops const *ops = v->t_hb->ops;
+  if (ops->set_filter) ops->set_filter(v->t_hb, &none, 1, NULL);
+  v->hb_node = node;
+  v->hb_period = period;
+  v->hb_due = prs_vbus_now(v->vbus);
+  prs_vbus_agent a = {hb_step, hb_next, v};
+  if (prs_vbus_add_agent(v->vbus, &a, &ce)) {
+    if (err) *err = ce;
+    return prs_error_wrap(err, "host heartbeat: ");
+  }
+  return PRS_OK;
+}
 
 static void virt_close(void *priv) {
   virt *v = priv;
   if (!v) return;
+  if (v->t_hb) {
+    prs_vbus_remove_agent(v->vbus, v);
+    prs_can_close(v->t_hb);
+  }
   if (v->sim) prs_dsim_free(v->sim);
   if (v->t_sim) prs_can_close(v->t_sim);
   if (v->t) prs_can_close(v->t);
@@ -93,6 +148,7 @@ prs_status rig_bus_open(rig_bus *b, const prs_rig_cfg *c, const prs_model *m, pr
   b->pace = c->realtime ? RIG_PACE_WALL : RIG_PACE_LOCKSTEP;
   b->source = "rig (virtual bus, simulated drives)";
   b->power_on = virt_power_on;
+  b->hb_start = virt_hb_start;
   b->close = virt_close;
   b->priv = v;
   return PRS_OK;

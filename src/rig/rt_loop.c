@@ -13,8 +13,14 @@
  *   take_setpoint    the next setpoint of the run (or hold), stroke check
  *   compute_and_send the host loops (CSV, CST) or the position (CSP), RPDOs
  *   publish_sample   the snapshot, the sample ring, the end of a run
- * Any step that finds a reason to stop records it with rig_set_fault and the
- * loop quick-stops all three axes. */
+ * Any step that finds a reason to stop records it with rig_set_fault (a
+ * kind and a message) and the loop quick-stops all three axes, then keeps
+ * reading the drives until each confirms an end state or stop_timeout
+ * passes (confirm_stop): a stop is reported done only when it is.
+ *
+ * Stale feedback is never integrated: an axis whose TPDOs did not come
+ * this cycle gets the command it got last (CSV, CST; in CSP the position
+ * stream does not use feedback and goes on), until max_missed. */
 #define _GNU_SOURCE
 #include "rig_internal.h"
 
@@ -80,7 +86,8 @@ static int wait_bus(prs_rig *r, double t) {
   prs_can_err ce;
   while (prs_can_now(r->t) < t)
     if (prs_can_wait(r->t, t) && prs_co_process(r->co, &ce) < 0) {
-      rig_set_fault(r, "bus: %s", ce.msg);
+      r->link_down = 1;
+      rig_set_fault(r, PRS_RIG_STOP_LINK, "bus: %s", ce.msg);
       return -1;
     }
   return 0;
@@ -98,31 +105,37 @@ static int wait_until(prs_rig *r, double deadline) {
 static void send_rpdo(prs_rig *r, int ax, uint16_t cw, int32_t target) {
   const int64_t v[2] = {cw, target};
   prs_can_frame f;
+  prs_can_err ce;
   /* the target was range-checked by its unit conversion, so packing cannot fail */
-  if (prs_pdo_pack(&r->rpdo[ax], v, &f, NULL) == 0)
-    prs_co_send(r->co, &f, NULL); /* a full TX queue drops the frame; the transport counts it */
+  if (prs_pdo_pack(&r->rpdo[ax], v, &f, NULL) == 0 && prs_co_send(r->co, &f, &ce) && ce.code != PRS_CAN_EAGAIN)
+    r->link_down = 1; /* a full TX queue drops the frame (the transport counts it); anything else is the link */
 }
 
-static void quick_stop_all(prs_rig *r, const double motor[3]) {
+static void send_quick_stop_rpdos(prs_rig *r, const double motor[3], unsigned mask) {
   for (int ax = 0; ax < 3; ax++) {
+    if (!(mask & 1u << ax)) continue;
     int32_t tgt = 0;
     if (r->cfg.mode == PRS_RIG_CSP) prs_402_pos_from_si(&r->units[ax], motor[ax], &tgt, NULL);
     send_rpdo(r, ax, PRS_402_CW_QUICK_STOP, tgt);
   }
-  prs_co_sync(r->co, NULL); /* synchronous RPDOs take effect at the next SYNC */
-  /* and at once by SDO, in case the RPDOs are not being applied */
+}
+
+/* The quick stop: in the RPDO (effective at the next SYNC) and at once by
+ * SDO on every node together, in case the RPDOs are not being applied.
+ * The SDO transfers are not waited for here: confirm_stop follows them. */
+static void quick_stop_all(prs_rig *r, const double motor[3]) {
+  send_quick_stop_rpdos(r, motor, 7);
+  prs_can_err ce;
+  if (prs_co_sync(r->co, &ce) && ce.code != PRS_CAN_EAGAIN) r->link_down = 1;
   uint8_t cw[2] = {PRS_402_CW_QUICK_STOP, 0};
-  for (int ax = 0; ax < 3; ax++) {
-    uint8_t node = (uint8_t)r->cfg.nodes[ax];
-    prs_co_sdo_download_start(r->co, node, 0x6040, 0, cw, 2, NULL);
-    /* one transfer per node: let it complete (or 50 ms pass) before the loop ends */
-    double end = prs_can_now(r->t) + 50e-3;
-    for (;;) {
-      prs_co_process(r->co, NULL);
-      if (prs_co_sdo_poll(r->co, node, NULL, NULL) != PRS_SDO_BUSY || prs_can_now(r->t) >= end) break;
-      prs_can_wait(r->t, fmin(end, prs_can_now(r->t) + 1e-3));
-    }
-  }
+  for (int ax = 0; ax < 3; ax++) prs_co_sdo_download_start(r->co, (uint8_t)r->cfg.nodes[ax], 0x6040, 0, cw, 2, NULL);
+}
+
+/* An end state of a quick stop: quick stop active, switch on disabled (the
+ * ramp is over, option 2), or fault. */
+static int stop_end_state(uint16_t sw) {
+  prs_402_state s = prs_402_decode(sw);
+  return s == PRS_402_QUICK_STOP || s == PRS_402_SWITCH_ON_DISABLED || s == PRS_402_FAULT;
 }
 
 /* ---- the cycle -------------------------------------------------------- */
@@ -141,6 +154,10 @@ typedef struct {
   int run, in_run;
   double t_run0;
   long idle_ns;
+  int32_t last_tgt[3];       /* the command sent last, held while the feedback is stale */
+  int have_tgt[3];
+  double last_target[3];
+  double outside[3];         /* recovering: how far outside the stroke the setpoint is */
 } loop_state;
 
 enum { STEP_GO = 0, STEP_SKIP = 1, STEP_STOP = -1 };
@@ -148,10 +165,11 @@ enum { STEP_GO = 0, STEP_SKIP = 1, STEP_STOP = -1 };
 static void loop_init(prs_rig *r, loop_state *L) {
   memset(L, 0, sizeof *L);
   L->T = r->cfg.period;
-  L->t0 = prs_can_now(r->t) + L->T;
+  /* cycle 0 as rig_rt_start announced it (next_cycle), so that an
+   * injection made before this thread ran refers to the right time */
+  L->t0 = atomic_load(&r->next_cycle);
   r->rt_bus0 = prs_can_now(r->t);
   r->rt_wall0 = mono_now();
-  atomic_store(&r->next_cycle, L->t0);
   prs_can_frame f;
   for (int ax = 0; ax < 3; ax++) {
     L->cnt1[ax] = prs_co_tpdo_get(r->co, r->slot1[ax], &f);
@@ -165,6 +183,8 @@ static void loop_init(prs_rig *r, loop_state *L) {
   for (int ax = 0; ax < 3; ax++) {
     L->motor[ax] = first.motor[ax];
     L->status[ax] = first.status[ax];
+    double sv = first.s_cmd[ax];
+    L->outside[ax] = sv < r->cfg.limits.s_min ? r->cfg.limits.s_min - sv : sv > r->cfg.limits.s_max ? sv - r->cfg.limits.s_max : 0;
   }
   L->idle_ns = 50000;
 }
@@ -193,7 +213,7 @@ static int wait_for_cycle(prs_rig *r, loop_state *L) {
     L->k += skip;
     r->stats.overruns += (uint64_t)skip;
     if (++L->overruns >= c->max_missed) {
-      rig_set_fault(r, "real-time loop missed %d consecutive cycles (woke %.3g ms late)", L->overruns,
+      rig_set_fault(r, PRS_RIG_STOP_OVERRUN, "real-time loop missed %d consecutive cycles (woke %.3g ms late)", L->overruns,
                     (L->wake - L->tk) * 1e3);
       return STEP_STOP;
     }
@@ -201,8 +221,12 @@ static int wait_for_cycle(prs_rig *r, loop_state *L) {
   }
   L->overruns = 0;
   prs_histo_add(&r->stats.jitter, L->wake - L->tk);
-  if (atomic_load(&r->halt)) {
-    rig_set_fault(r, "quick stop requested (rig:stop, Ctrl-C or a failing profile)");
+  int hk = atomic_load(&r->halt);
+  if (hk) {
+    rig_set_fault(r, (prs_rig_stop_kind)hk, "%s",
+                  hk == PRS_RIG_STOP_INTERRUPTED ? "interrupted (Ctrl-C or a signal)"
+                  : hk == PRS_RIG_STOP_PROFILE   ? "the profile failed"
+                                                 : "quick stop requested (rig:stop)");
     return STEP_STOP;
   }
   return STEP_GO;
@@ -217,13 +241,15 @@ static int read_feedback(prs_rig *r, loop_state *L) {
   const prs_rig_cfg *c = &r->cfg;
   prs_can_err ce;
   if (prs_co_sync(r->co, &ce) && ce.code != PRS_CAN_EAGAIN) {
-    rig_set_fault(r, "SYNC: %s", ce.msg);
+    r->link_down = 1;
+    rig_set_fault(r, PRS_RIG_STOP_LINK, "SYNC: %s", ce.msg);
     return STEP_STOP;
   }
   double deadline = L->tk + c->tpdo_window * L->T;
   for (;;) {
     if (prs_co_process(r->co, &ce) < 0) {
-      rig_set_fault(r, "bus: %s", ce.msg);
+      r->link_down = 1;
+      rig_set_fault(r, PRS_RIG_STOP_LINK, "bus: %s", ce.msg);
       return STEP_STOP;
     }
     L->have = 0;
@@ -255,19 +281,21 @@ static int read_feedback(prs_rig *r, loop_state *L) {
 static int check_drives(prs_rig *r, loop_state *L) {
   const prs_rig_cfg *c = &r->cfg;
   if (r->t->stats.bus_off) {
-    rig_set_fault(r, "CAN controller bus-off");
+    r->link_down = 1;
+    rig_set_fault(r, PRS_RIG_STOP_LINK, "CAN controller bus-off");
     return STEP_STOP;
   }
   if (atomic_load_explicit(&r->fault, memory_order_acquire) != FAULT_NONE) return STEP_STOP; /* EMCY, heartbeat */
   if (L->have < 3) {
     r->stats.missed_tpdo++;
     if (++L->misses >= c->max_missed) {
-      char who[64] = "";
+      /* exactly the axes whose TPDOs did not come this cycle */
+      char who[96] = "";
       int n = 0;
       for (int ax = 0; ax < 3; ax++)
-        if (!tpdo_new(r, L, ax))
+        if (!L->fresh[ax])
           n += snprintf(who + n, sizeof who - (size_t)n, "%snode %d (axis %d)", n ? ", " : "", c->nodes[ax], ax + 1);
-      rig_set_fault(r, "no TPDOs from %s for %d consecutive cycles", who, L->misses);
+      rig_set_fault(r, PRS_RIG_STOP_MISSED, "no TPDOs from %s for %d consecutive cycles", who, L->misses);
       return STEP_STOP;
     }
   } else {
@@ -278,15 +306,15 @@ static int check_drives(prs_rig *r, loop_state *L) {
     uint16_t sw = L->status[ax];
     prs_402_state ds = prs_402_decode(sw);
     if (ds == PRS_402_FAULT || ds == PRS_402_FAULT_REACTION) {
-      rig_set_fault(r, "drive %d (axis %d) reports fault (statusword 0x%04X)", c->nodes[ax], ax + 1, sw);
+      rig_set_fault(r, PRS_RIG_STOP_DRIVE_FAULT, "drive %d (axis %d) reports fault (statusword 0x%04X)", c->nodes[ax], ax + 1, sw);
       return STEP_STOP;
     }
     if (c->mode == PRS_RIG_CSP && (sw & 0x2000)) {
-      rig_set_fault(r, "drive %d (axis %d) reports a following error (statusword bit 13)", c->nodes[ax], ax + 1);
+      rig_set_fault(r, PRS_RIG_STOP_FOLLOWING_ERROR, "drive %d (axis %d) reports a following error (statusword bit 13)", c->nodes[ax], ax + 1);
       return STEP_STOP;
     }
     if (ds != PRS_402_OPERATION_ENABLED) {
-      rig_set_fault(r, "drive %d (axis %d) left operation enabled: %s (statusword 0x%04X)", c->nodes[ax], ax + 1,
+      rig_set_fault(r, PRS_RIG_STOP_DRIVE_STATE, "drive %d (axis %d) left operation enabled: %s (statusword 0x%04X)", c->nodes[ax], ax + 1,
                     prs_402_state_name(ds), sw);
       return STEP_STOP;
     }
@@ -308,7 +336,7 @@ static int take_setpoint(prs_rig *r, loop_state *L) {
     } else {
       r->stats.underruns++;
       if (++L->underruns >= c->max_missed) {
-        rig_set_fault(r, "setpoints arrived too late %d cycles in a row (the main thread is starved)", L->underruns);
+        rig_set_fault(r, PRS_RIG_STOP_UNDERRUN, "setpoints arrived too late %d cycles in a row (the main thread is starved)", L->underruns);
         return STEP_STOP;
       }
       for (int ax = 0; ax < 3; ax++) L->sp.w_ff[ax] = 0; /* hold */
@@ -316,8 +344,14 @@ static int take_setpoint(prs_rig *r, loop_state *L) {
   }
   for (int ax = 0; ax < 3; ax++) {
     double s = L->sp.s_cmd[ax];
-    if (s < c->limits.s_min || s > c->limits.s_max) {
-      rig_set_fault(r, "setpoint of axis %d, s = %.4f mm, is outside the stroke [%.4f, %.4f] mm", ax + 1, s * 1e3,
+    double out = s < c->limits.s_min ? c->limits.s_min - s : s > c->limits.s_max ? s - c->limits.s_max : 0;
+    /* recovering: outside the stroke is allowed while it gets no further out */
+    if (out > 0 && r->recovering && out <= L->outside[ax] + 1e-9) {
+      L->outside[ax] = out;
+      continue;
+    }
+    if (out > 0) {
+      rig_set_fault(r, PRS_RIG_STOP_STROKE, "setpoint of axis %d, s = %.4f mm, is outside the stroke [%.4f, %.4f] mm", ax + 1, s * 1e3,
                     c->limits.s_min * 1e3, c->limits.s_max * 1e3);
       return STEP_STOP;
     }
@@ -330,14 +364,18 @@ static int compute_and_send(prs_rig *r, loop_state *L, prs_rig_sample *smp) {
   for (int ax = 0; ax < 3; ax++) {
     double th_cmd = L->sp.s_cmd[ax] * r->iR, e = th_cmd - L->motor[ax];
     if (fabs(e) > c->fe_window) {
-      rig_set_fault(r, "following error on axis %d: %.3f rad at the motor (%.3f mm), window %.3f rad", ax + 1, e,
+      rig_set_fault(r, PRS_RIG_STOP_FOLLOWING_ERROR, "following error on axis %d: %.3f rad at the motor (%.3f mm), window %.3f rad", ax + 1, e,
                     e / r->iR * 1e3, c->fe_window);
       return STEP_STOP;
     }
     int32_t tgt = 0;
     prs_can_err ue;
     int rc = 0;
-    if (c->mode == PRS_RIG_CSV) {
+    if (!L->fresh[ax] && L->have_tgt[ax] && c->mode != PRS_RIG_CSP) {
+      /* stale feedback: hold the last command, integrate nothing */
+      tgt = L->last_tgt[ax];
+      smp->target[ax] = L->last_target[ax];
+    } else if (c->mode == PRS_RIG_CSV) {
       double w = prs_ctl_position(&c->ctl, &r->ctl[ax], th_cmd, L->sp.w_ff[ax], L->motor[ax]);
       smp->target[ax] = w;
       rc = prs_402_vel_from_si(&r->units[ax], w, &tgt, &ue);
@@ -355,9 +393,12 @@ static int compute_and_send(prs_rig *r, loop_state *L, prs_rig_sample *smp) {
       tgt = pm;
     }
     if (rc) {
-      rig_set_fault(r, "axis %d: %s", ax + 1, ue.msg);
+      rig_set_fault(r, PRS_RIG_STOP_RANGE, "axis %d: %s", ax + 1, ue.msg);
       return STEP_STOP;
     }
+    L->last_tgt[ax] = tgt;
+    L->last_target[ax] = smp->target[ax];
+    L->have_tgt[ax] = 1;
     send_rpdo(r, ax, PRS_402_CW_ENABLE_OPERATION, tgt);
     smp->s_cmd[ax] = L->sp.s_cmd[ax];
     smp->motor_cmd[ax] = th_cmd;
@@ -396,12 +437,98 @@ static void publish_sample(prs_rig *r, loop_state *L, prs_rig_sample *smp) {
   }
 }
 
+/* After the quick stop: every period, SYNC and read the TPDOs; an axis
+ * without a TPDO is asked by SDO (0x6041); a node that reports NMT stopped
+ * is taken to pre-operational first (a stopped node takes no SDO, and
+ * pre-operational acts on no PDO), until every axis shows an end state or
+ * stop_timeout passes. Unconfirmed axes keep getting the quick stop. */
+static void confirm_stop(prs_rig *r, loop_state *L) {
+  const prs_rig_cfg *c = &r->cfg;
+  const double T = c->period;
+  double end = loop_clock(r) + c->stop_timeout;
+  unsigned ok = 0;
+  int upload[3] = {0, 0, 0}, nmt_sent[3] = {0, 0, 0};
+  uint8_t buf[3][4];
+  uint32_t seen[3];
+  prs_can_frame f;
+  for (int ax = 0; ax < 3; ax++) seen[ax] = prs_co_tpdo_get(r->co, r->slot1[ax], &f);
+  for (;;) {
+    double t = loop_clock(r), window = t + c->tpdo_window * T;
+    prs_can_err ce;
+    if (prs_co_sync(r->co, &ce) && ce.code != PRS_CAN_EAGAIN) r->link_down = 1;
+    while (prs_can_now(r->t) < window) {
+      if (prs_co_process(r->co, &ce) < 0) r->link_down = 1;
+      if (r->link_down && r->bus.pace == RIG_PACE_LOCKSTEP) break;
+      prs_can_wait(r->t, window);
+    }
+    prs_co_process(r->co, &ce);
+    for (int ax = 0; ax < 3; ax++) {
+      if (ok & 1u << ax) continue;
+      uint8_t node = (uint8_t)c->nodes[ax];
+      uint32_t n1 = prs_co_tpdo_get(r->co, r->slot1[ax], &f);
+      int64_t v1[2];
+      if (n1 != seen[ax] && prs_pdo_unpack(&r->tpdo1[ax], &f, v1, NULL) == 0) {
+        seen[ax] = n1;
+        r->stop_sw[ax] = (uint16_t)v1[0];
+        if (stop_end_state(r->stop_sw[ax])) {
+          ok |= 1u << ax;
+          continue;
+        }
+      }
+      if (!nmt_sent[ax] && prs_co_node_state(r->co, node, NULL) == PRS_NMT_S_STOPPED) {
+        prs_co_nmt(r->co, node, PRS_NMT_PREOP, NULL);
+        nmt_sent[ax] = 1;
+      }
+      size_t len = 0;
+      prs_sdo_state st = prs_co_sdo_poll(r->co, node, &len, NULL);
+      if (st == PRS_SDO_BUSY) continue;
+      if (st == PRS_SDO_DONE && upload[ax] && len == 2) {
+        r->stop_sw[ax] = (uint16_t)(buf[ax][0] | buf[ax][1] << 8);
+        if (stop_end_state(r->stop_sw[ax])) {
+          ok |= 1u << ax;
+          upload[ax] = 0;
+          continue;
+        }
+      }
+      /* not there yet: the quick stop again by SDO if the drive is still
+       * enabled as last read, then ask again */
+      if (upload[ax] && st == PRS_SDO_DONE && prs_402_decode(r->stop_sw[ax]) == PRS_402_OPERATION_ENABLED) {
+        uint8_t cw[2] = {PRS_402_CW_QUICK_STOP, 0};
+        prs_co_sdo_download_start(r->co, node, 0x6040, 0, cw, 2, NULL);
+        upload[ax] = 0;
+      } else {
+        upload[ax] = prs_co_sdo_upload_start(r->co, node, 0x6041, 0, buf[ax], sizeof buf[ax], NULL) == 0;
+      }
+    }
+    send_quick_stop_rpdos(r, L->motor, 7u & ~ok);
+    if (ok == 7 || loop_clock(r) >= end) break;
+    wait_until(r, t + T);
+    if (r->bus.pace == RIG_PACE_LOCKSTEP && prs_can_now(r->t) < t + T) break; /* the clock cannot move: give up */
+  }
+  r->confirmed = ok;
+  r->unconfirmed = 7u & ~ok;
+  /* nothing left pending: the next SDO to a drive works as soon as it answers */
+  for (int ax = 0; ax < 3; ax++) prs_co_sdo_cancel(r->co, (uint8_t)c->nodes[ax]);
+  for (int ax = 0; ax < 3; ax++) {
+    r->unconfirmed_why[ax] = NULL;
+    if (ok & 1u << ax) continue;
+    int st = prs_co_node_state(r->co, (uint8_t)c->nodes[ax], NULL);
+    r->unconfirmed_why[ax] = r->link_down                ? "link down (sending failed)"
+                             : st == PRS_NMT_S_STOPPED   ? "node stopped (NMT): it takes no PDO and no SDO"
+                             : st == PRS_NMT_S_PREOP     ? "node pre-operational, no answer by SDO"
+                                                         : "no answer (no TPDO, no SDO response)";
+  }
+}
+
 static void *rt_main(void *arg) {
   prs_rig *r = arg;
   sigset_t ss;
   sigemptyset(&ss);
   sigaddset(&ss, SIGINT);
-  pthread_sigmask(SIG_BLOCK, &ss, NULL); /* Ctrl-C is the main thread's */
+  sigaddset(&ss, SIGTERM);
+  sigaddset(&ss, SIGHUP);
+  sigaddset(&ss, SIGQUIT);
+  pthread_sigmask(SIG_BLOCK, &ss, NULL); /* Ctrl-C and the termination signals are the main thread's */
   loop_state L;
   loop_init(r, &L);
   while (!atomic_load(&r->stop_req)) {
@@ -418,6 +545,7 @@ static void *rt_main(void *arg) {
   return NULL;
 stop:
   quick_stop_all(r, L.motor);
+  confirm_stop(r, &L);
   {
     prs_rig_sample last;
     if (rig_snapshot(r, &last)) {
@@ -434,6 +562,8 @@ stop:
 /* ---- start / join (main thread) -------------------------------------- */
 
 prs_status rig_rt_start(prs_rig *r, prs_error *err) {
+  r->confirmed = 0;
+  atomic_store(&r->next_cycle, prs_can_now(r->t) + r->cfg.period);
   atomic_store(&r->stop_req, 0);
   atomic_store(&r->halt, 0);
   atomic_store(&r->run_active, 0);

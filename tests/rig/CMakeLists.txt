@@ -5,6 +5,8 @@ add_executable(test_rig test_rig.c)
 target_link_libraries(test_rig PRIVATE prs_rig)
 add_test(NAME rig_virtual COMMAND test_rig)
 add_test(NAME rig_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_api.lua)
+# issue 11 on the virtual bus: protection read back, confirmed stops, recovery, stale feedback, one sampling
+add_test(NAME rig_safety COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_safety.lua)
 # The rig on a real kernel's SocketCAN: in a qemu VM (tests/vm/run-in-vm),
 # prsh-drivesim on vcan0, Fig. 8 and an EMCY stop, the capture checked.
 # Not in sanitizer builds: the emulated guest runs several times slower than
