@@ -114,7 +114,9 @@ static void on_return(void *ctx) {
     return;
   }
   u->interrupted = 0;
-  fprintf(stderr, "rig: quick stop on all axes; the log of the interrupted run (%zu samples) is rig:last_log()%s%s\n",
+  const char *msg = u->r ? prs_rig_stop_message(u->r) : "";
+  fprintf(stderr, "rig: %s: %s\n", reason_word(why), *msg ? msg : "quick stop on all axes");
+  fprintf(stderr, "rig: drives disabled; the log of the interrupted run (%zu samples) is rig:last_log()%s%s\n",
           u->last_rows, u->last_saved ? " and " : "", u->last_saved ? u->last_path : "");
 }
 
@@ -145,7 +147,7 @@ static void read_sub(lua_State *L, int t, const char *k, const prs_param_info *t
 static int l_open(lua_State *L) {
   /* the options that are not scalars of prs_rig_cfg_table */
   static const char *const extra[] = {"bus", "nodes", "mode", "model", "counts_per_rev", "sign", "offset",
-                                      "rated_torque", "limits", "sim", "quantise", "seed", NULL};
+                                      "rated_torque", "limits", "sim", "quantise", "seed", "plant", NULL};
   const char *fn = "prs.rig.open";
   prs_rig_cfg c;
   prs_rig_cfg_default(&c);
@@ -177,6 +179,11 @@ static int l_open(lua_State *L) {
     }
     lua_pop(L, 1);
     if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *prs_lua_checkmodel(L, -1);
+    lua_pop(L, 1);
+    if (lua_getfield(L, 1, "plant") != LUA_TNIL) {
+      c.plant = *prs_lua_checkmodel(L, -1);
+      c.has_plant = 1;
+    }
     lua_pop(L, 1);
     double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
     double sg[3] = {1, 1, 1}, off[3] = {0, 0, 0}, rt[3] = {c.units[0].rated_torque, c.units[1].rated_torque, c.units[2].rated_torque};
@@ -583,6 +590,34 @@ static int l_inject(lua_State *L) {
   return 0;
 }
 
+static int l_measure(lua_State *L) {
+  lrig *u = checkrig(L);
+  static const char *const coord[7] = {"pz", "psi", "theta", "px", "py", "phi", NULL};
+  double sigma[6] = {0, 0, 0, 0, 0, 0};
+  uint64_t seed = 0;
+  if (!lua_isnoneornil(L, 2)) {
+    luaL_checktype(L, 2, LUA_TTABLE);
+    static const char *const allowed[] = {"sigma", "seed", NULL};
+    prs_lua_checkkeys(L, 2, "rig:measure", allowed);
+    if (lua_getfield(L, 2, "sigma") == LUA_TTABLE) {
+      int t = lua_gettop(L);
+      prs_lua_checkkeys(L, t, "rig:measure: sigma", coord);
+      for (int k = 0; k < 6; k++) sigma[k] = prs_lua_optnumfield(L, t, coord[k], 0, "rig:measure: sigma");
+    } else if (!lua_isnil(L, -1)) {
+      return luaL_error(L, "rig:measure: sigma must be a table {pz=, psi=, theta=, px=, py=, phi=} (m, rad)");
+    }
+    lua_pop(L, 1);
+    double sd = prs_lua_optnumfield(L, 2, "seed", 0, "rig:measure");
+    if (!(sd >= 0 && sd < 0x1p63) || sd != floor(sd)) return luaL_error(L, "rig:measure: seed must be an integer >= 0");
+    seed = (uint64_t)sd;
+  }
+  prs_pose p;
+  prs_error e;
+  if (prs_rig_measure(u->r, sigma, seed, &p, &e)) return prs_lua_raise(L, "rig:measure", &e);
+  prs_lua_pushpose(L, &p);
+  return 1;
+}
+
 static int l_last_log(lua_State *L) {
   checkrig(L);
   lua_getiuservalue(L, 1, 1);
@@ -816,6 +851,12 @@ static const prs_lua_fn methods[] = {
      "For an axis outside its stroke (enable refuses it): enables with the drives' torque limit 0x6072 at torque x "
      "rated, moves every axis that is outside back to margin inside its stroke at speed m/s (peak), allowing "
      "motion only toward the stroke, then disables and restores 0x6072. Nothing to do: returns nothing."},
+    {"measure", l_measure, "rig:measure([{sigma = {pz=, psi=, theta=, px=, py=, phi=}, seed=}]) -> pose",
+     "The platform pose as an instrument measures it. Virtual rig: the simulated machine's TRUE pose (the plant "
+     "geometry of prs.rig.open{plant = model}, at the true slider positions), plus Gaussian noise of sigma per "
+     "coordinate (m, rad; default 0) from a generator seeded by open's seed or by seed here. A real rig has no "
+     "built-in instrument: an error says to supply the CMM's CSV.\n"
+     "  pose = rig:measure{sigma = {pz = 1*um, psi = 2e-5, theta = 2e-5}}"},
     {"last_log", l_last_log, "rig:last_log() -> log | nil",
      "The log of the last run or move, also when Ctrl-C unwound the call that would have returned it."},
     {"fault", l_fault, "rig:fault() -> message | nil", "Why the loop last stopped, if it did."},
@@ -828,7 +869,7 @@ static const prs_lua_fn funcs[] = {
     {"open", l_open,
      "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
      "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, busload_max=, max_missed=, tpdo_window=, sdo_timeout=, rt_priority=, realtime=, "
-     "host_node = 127, host_hb_ms = 20, drive_hb_timeout_ms = 100, rpdo_timeout_ms = 100, stop_option = 3, accept_unprotected = false, stop_timeout = 0.5, max_duration = 600, sim = {...}} -> rig",
+     "host_node = 127, host_hb_ms = 20, drive_hb_timeout_ms = 100, rpdo_timeout_ms = 100, stop_option = 3, accept_unprotected = false, stop_timeout = 0.5, max_duration = 600, sim = {...}, plant = model} -> rig",
      "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus "
      "(sim = {coulomb=, kt_neg=, torque_noise=, stroke=, quantise=, h=, ...}: prs.drivesim.attach's names); the "
      "real bus is named explicitly (\"socketcan:can0\"). Drive position 0 is the model's home pose (offset = the "
@@ -836,7 +877,8 @@ static const prs_lua_fn funcs[] = {
      "(rig:enable): the host heartbeats as node host_node every host_hb_ms; each drive stops by itself "
      "(stop_option: 0 none, 1 fault, 2 disable voltage, 3 quick stop) drive_hb_timeout_ms after the host's last "
      "heartbeat, and after rpdo_timeout_ms without a setpoint (0: not configured). A quick stop is confirmed "
-     "within stop_timeout s. Runs longer than max_duration s are refused.\n"
+     "within stop_timeout s. Runs longer than max_duration s are refused. plant (virtual bus): the as-built "
+     "mechanism the simulated drives move, hidden from the controller's model (rig:measure sees it).\n"
      "  rig = prs.rig.open{model = prs.model()}; rig:enable()"},
     {NULL, NULL, NULL, NULL}};
 

@@ -109,6 +109,10 @@ typedef struct {
   int accept_unprotected;/* enable although a drive refused a protection object (default 0) */
   double stop_timeout;   /* s to wait for the drives to confirm a quick stop (default 0.5 s) */
   double max_duration;   /* s: longest run or move accepted (default 600 s) */
+  /* virtual bus: the as-built mechanism the simulated drives move (its true
+   * pose is what rig:measure's instrument sees); has_plant = 0: the model */
+  prs_model plant;
+  int has_plant;
 } prs_rig_cfg;
 
 void prs_rig_cfg_default(prs_rig_cfg *c);
@@ -256,6 +260,15 @@ typedef struct {
  * not disturbed: the values read back at enable are returned then, and
  * *live = 0). */
 prs_status prs_rig_check_drives(prs_rig *r, prs_rig_protection out[3], int *live, prs_error *err);
+/* The platform pose measured by an instrument. On the virtual bus: the
+ * drive simulator's TRUE plant pose (prs_dsim_plant_pose: the plant's
+ * geometry at the true slider positions, not the encoders through the
+ * model), plus Gaussian noise of sigma[k] per coordinate (pz, psi, theta,
+ * px, py, phi; m and rad) from the rig's own generator (reseeded when
+ * seed != 0). On a real bus: PRS_ESTATE, the measurements come from the
+ * CMM's CSV. Refused while a wall-paced loop steps the simulator. */
+prs_status prs_rig_measure(prs_rig *r, const double sigma[6], uint64_t seed, prs_pose *out, prs_error *err);
+
 /* Enable for recovery of an axis outside its stroke: low current (0x6072
  * at recover_torque of rated), slow (speed m/s), moving every axis that is
  * outside back to margin inside its stroke, then the drives are disabled.

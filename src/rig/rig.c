@@ -317,6 +317,7 @@ prs_rig *prs_rig_open(const prs_rig_cfg *c, const prs_model *m, prs_error *err) 
   r->cfg = *c;
   r->model = *m;
   r->iR = prs_rig_iR(c);
+  r->meas_rng = c->sim.seed ? c->sim.seed : 0x9E3779B97F4A7C15ull;
   /* the home convention (prs_rig.h): drive position 0 is the model's home */
   for (int i = 0; i < 3; i++) {
     r->units[i] = c->units[i];

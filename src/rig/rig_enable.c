@@ -306,6 +306,9 @@ prs_status prs_rig_enable(prs_rig *r, prs_error *err) {
   }
   prs_co_sleep(r->co, 0.01, &ce);
   if ((rc = wait_operational(r, err))) return rc;
+  /* the loop will produce SYNC: from now on a SYNC from another sender is a
+   * second master (h-fsmaster's FOREIGN event), also before our first one */
+  prs_co_own_cob(r->co, PRS_CO_SYNC, 1);
   for (int ax = 0; ax < 3; ax++)
     if (prs_402_to(&r->drv[ax], PRS_402_OPERATION_ENABLED, &ce)) {
       for (int j = 0; j <= ax; j++) prs_402_to(&r->drv[j], PRS_402_SWITCH_ON_DISABLED, NULL);

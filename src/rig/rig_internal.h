@@ -104,7 +104,8 @@ struct prs_rig {
   int hb_started;
   _Atomic uint32_t unknown[4]; /* bit n: EMCY / heartbeat / SDO seen from node n the rig does not drive */
   uint16_t unknown_cob[128];
-  int recovering;        /* recover: setpoints outside the stroke allowed toward it */
+  int recovering;
+  uint64_t meas_rng;     /* rig:measure's noise generator (splitmix64 state) */        /* recover: setpoints outside the stroke allowed toward it */
   atomic_int run_active; /* the loop consumes setpoints */
   atomic_int run_done;   /* it consumed the last one */
   atomic_int loop_alive;

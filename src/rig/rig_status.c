@@ -188,3 +188,40 @@ prs_status prs_rig_stop(prs_rig *r, prs_error *err) {
   }
   return PRS_OK;
 }
+
+/* ---- the virtual instrument (rig:measure) --------------------------------- */
+
+static uint64_t splitmix(uint64_t *x) {
+  uint64_t z = (*x += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+static double gauss(uint64_t *x) {
+  double u1 = ((splitmix(x) >> 11) + 0.5) * 0x1p-53, u2 = ((splitmix(x) >> 11) + 0.5) * 0x1p-53;
+  return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
+}
+
+prs_status prs_rig_measure(prs_rig *r, const double sigma[6], uint64_t seed, prs_pose *out, prs_error *err) {
+  for (int k = 0; k < 6; k++)
+    if (!(sigma[k] >= 0) || !isfinite(sigma[k]))
+      return prs_fail(err, PRS_EINVAL, "sigma[%d] = %g must be finite and >= 0", k + 1, sigma[k]);
+  if (!r->bus.sim)
+    return prs_fail(err, PRS_ESTATE,
+                    "a real rig has no built-in instrument: measure the platform with the CMM and supply its CSV "
+                    "(prs.log.load) to the calibration");
+  if (r->th_running && atomic_load(&r->loop_alive) && r->bus.pace == RIG_PACE_WALL)
+    return prs_fail(err, PRS_ESTATE, "the loop steps the simulated drives in real time: measure with the rig disabled "
+                                     "or without realtime");
+  if (!r->th_running) prs_dsim_step(r->bus.sim, prs_can_now(r->t)); /* integrated up to now */
+  prs_pose p;
+  if (prs_dsim_plant_pose(r->bus.sim, &p))
+    return prs_fail(err, PRS_ENOCONV, "the plant's direct kinematics failed at its present slider positions");
+  if (seed) r->meas_rng = seed;
+  double *c[6] = {&p.pz, &p.psi, &p.theta, &p.px, &p.py, &p.phi};
+  for (int k = 0; k < 6; k++)
+    if (sigma[k] > 0) *c[k] += sigma[k] * gauss(&r->meas_rng);
+  *out = p;
+  return PRS_OK;
+}

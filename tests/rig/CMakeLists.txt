@@ -21,3 +21,10 @@ endif()
 # Ctrl-C during rig:run at the real prompt (tmux): quick stop, log kept
 add_test(NAME rig_ctrl_c COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ctrl_c.sh $<TARGET_FILE:prsh>)
 set_tests_properties(rig_ctrl_c PROPERTIES TIMEOUT 120)
+# SIGTERM, SIGHUP and SIGINT to a script during a rig run: quick stop, exit
+# by the signal, the log up to the signal in $PRSH_RUN_DIR
+add_test(NAME rig_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/signals.sh $<TARGET_FILE:prsh>)
+set_tests_properties(rig_signals PROPERTIES TIMEOUT 120)
+add_executable(test_rig_safety test_rig_safety.c)
+target_link_libraries(test_rig_safety PRIVATE prs_rig)
+add_test(NAME rig_safety_c COMMAND test_rig_safety)

@@ -138,5 +138,28 @@ check(smax <= 5.8 * mm + 1e-6, "recover moves only toward the stroke")
 check(pcall(rig.enable, rig), "enable after recover")
 rig:close()
 
+-- 8. the virtual instrument: the plant's true pose, not the encoders
+-- through the model; seeded noise of the given sigma
+local plant = prs.model{L = 0.1092 * 1.002} -- bars 0.2 % longer than the model believes
+rig = prs.rig.open{model = m, plant = plant}
+local truth = rig:measure()
+local believed = rig:pose()
+local ptrue = plant:home() -- the simulated machine powers on at its own home (encoders zeroed there)
+check(math.abs(truth.pz - ptrue.pz) < 1e-6, ("measure sees the plant: %.6f vs %.6f mm"):format(truth.pz / mm, ptrue.pz / mm))
+check(math.abs(believed.pz - truth.pz) > 50 * um, ("the model's pose differs from the plant's: %.6f vs %.6f mm"):format(believed.pz / mm, truth.pz / mm))
+local a = rig:measure{sigma = {pz = 2 * um}, seed = 7}
+local b = rig:measure{sigma = {pz = 2 * um}, seed = 7}
+check(a.pz == b.pz and a.pz ~= truth.pz and a.psi == truth.psi, "seeded noise on pz only")
+local n, s1, s2 = 400, 0, 0
+for _ = 1, n do
+  local d = rig:measure{sigma = {pz = 2 * um}}.pz - truth.pz
+  s1, s2 = s1 + d, s2 + d * d
+end
+local sd = math.sqrt(s2 / n - (s1 / n) ^ 2)
+check(sd > 1.7 * um and sd < 2.3 * um, ("noise sigma %.3f um, asked 2"):format(sd / um))
+local okm, em = pcall(rig.measure, rig, {sigma = {pzz = 1}})
+check(not okm and tostring(em):find("pzz", 1, true), "sigma keys checked: " .. tostring(em))
+rig:close()
+
 if failures > 0 then error(failures .. " rig safety checks failed") end
 print("rig_safety.lua: all checks passed")

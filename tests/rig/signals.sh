@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# signals.sh PRSH — every way the host stops during a rig run on the virtual
+# bus (paced in real time, so that rows and wall time are comparable):
+# SIGTERM, SIGHUP and SIGINT to `prsh run.lua`. Each must quick-stop, exit
+# by the signal (SIGINT: status 1, as Ctrl-C in a script), and leave the log
+# recorded up to the signal in $PRSH_RUN_DIR as <time>-<why>.csv, saying
+# where on stderr. The row count is compared with the time from the start
+# of the run to the signal at the 5 ms period, and the last row must be at
+# the time of the signal (a cycle the loop skipped under load is a counted
+# overrun, not a lost row: at most 5 % of them).
+set -u
+prsh=$1
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+fail=0
+for sig in TERM HUP INT; do
+  dir="$tmp/runs.$sig"
+  cat > "$tmp/run.lua" <<LUA
+local m = prs.model()
+local rig = prs.rig.open{model = m, realtime = true}
+rig:enable()
+local p = prs.profile.sine{amp = {1*mm, 0, 0}, offset = {m:home().pz, 0, 0}, freq = {0.5, 0, 0}, duration = 60}
+local f = assert(io.open("$tmp/ready.$sig", "w")); f:close()
+local log, err = rig:run(p)
+print("NOT STOPPED", err)
+LUA
+  rm -f "$tmp/ready.$sig"
+  PRSH_RUN_DIR="$dir" "$prsh" "$tmp/run.lua" 2> "$tmp/err.$sig" > "$tmp/out.$sig" & pid=$!
+  for _ in $(seq 200); do [ -e "$tmp/ready.$sig" ] && break; sleep 0.05; done
+  t0=$(date +%s%N)
+  sleep 1.5
+  t1=$(date +%s%N)
+  kill -$sig $pid
+  wait $pid; st=$?
+  want=$((128 + $(kill -l $sig))); [ $sig = INT ] && want=1
+  [ $st -eq $want ] || { echo "SIG$sig: exit status $st, want $want"; fail=1; }
+  grep -q "NOT STOPPED" "$tmp/out.$sig" && { echo "SIG$sig: the script went on after the signal"; fail=1; }
+  file=$(ls "$dir"/*-SIG$sig.csv 2>/dev/null | head -1)
+  if [ -z "$file" ]; then
+    echo "SIG$sig: no log in $dir; stderr:"; cat "$tmp/err.$sig"; fail=1; continue
+  fi
+  grep -qF "saved in $file" "$tmp/err.$sig" || { echo "SIG$sig: stderr does not say where the log is:"; cat "$tmp/err.$sig"; fail=1; }
+  # rows vs the time of the signal: 1.5 s at 5 ms = 300 rows after the run
+  # started (the ready file is written just before rig:run)
+  ms=$(( (t1 - t0) / 1000000 ))
+  read -r rows gaps last_ms < <(awk -F, '/^#/ || /^t,/ || /^"t"/ {next} NF > 1 {n++; if (n > 1 && ($1 - prev) > 0.0051) g++; prev = $1} END {printf "%d %d %d\n", n, g, prev * 1000}' "$file")
+  lo=$(( ms * 60 / 100 / 5 )); hi=$(( (ms + 1000) / 5 ))
+  echo "SIG$sig: status $st, $rows rows up to t = $last_ms ms, signal ${ms} ms after the run began, $gaps skipped cycles: $file"
+  (( rows >= lo && rows <= hi )) || { echo "SIG$sig: $rows rows, expected $lo..$hi for $ms ms at 5 ms"; fail=1; }
+  (( last_ms > ms - 700 && last_ms <= ms + 300 )) || { echo "SIG$sig: the last row (t = $last_ms ms) is not at the signal ($ms ms)"; fail=1; }
+  (( gaps * 20 <= rows )) || { echo "SIG$sig: $gaps skipped cycles in $rows rows"; fail=1; }
+done
+exit $fail
