@@ -678,11 +678,11 @@ static int checks_tostring(lua_State *L) {
     lua_getfield(L, t, "abort_option");
     lua_getfield(L, t, "rpdo_deadline_ms");
     lua_getfield(L, t, "missing");
-    lua_pushfstring(L, "\naxis %d (node %d): 0x1016 %s, 0x1029:01 %s, 0x6007 %s, 0x1400:05 %s -> %s", ax,
+    lua_pushfstring(L, "\naxis %d (node %d): 0x1016 %s, 0x1029:01 %s, 0x6007 %s, 0x1400:05 %s%s -> %s", ax,
                     (int)lua_tointeger(L, t + 1), lua_isstring(L, t + 2) ? lua_tostring(L, t + 2) : "missing",
                     lua_isstring(L, t + 3) ? lua_tostring(L, t + 3) : "missing",
                     lua_isstring(L, t + 4) ? lua_tostring(L, t + 4) : "missing",
-                    lua_isstring(L, t + 5) ? lua_tostring(L, t + 5) : "missing",
+                    lua_isstring(L, t + 5) ? lua_tostring(L, t + 5) : "missing", lua_isstring(L, t + 5) ? " ms" : "",
                     lua_isstring(L, t + 6) ? lua_tostring(L, t + 6) : "protected");
     lua_replace(L, t);
     lua_settop(L, t);

@@ -9,6 +9,7 @@ sock=prsh-ctrlc-$$
 tm() { tmux -L "$sock" "$@"; }
 trap 'tm kill-server 2>/dev/null || :' EXIT
 export HOME=$(mktemp -d) # no history or rc files of the user
+export PRSH_RUN_DIR=$HOME/runs # where the interrupted run's log is written
 tm new-session -d -x 200 -y 50 "$prsh -E"
 pane() { tm capture-pane -p -J -S -200; }
 wait_for() { # pattern seconds
@@ -38,5 +39,8 @@ for s in "$s1" "$s2" "$s3"; do
   [[ $s == switch_on_disabled || $s == quick_stop ]] || { echo "ctrl_c: an axis is '$s' after Ctrl-C" >&2; fail=1; }
 done
 pane | grep -q '^NOT INTERRUPTED' && { echo "ctrl_c: the chunk went on after Ctrl-C" >&2; fail=1; }
+saved=$(ls "$PRSH_RUN_DIR"/*-SIGINT.csv 2>/dev/null | head -1)
+[[ -n $saved ]] || { echo "ctrl_c: no log in $PRSH_RUN_DIR" >&2; fail=1; }
+[[ -z $saved ]] || pane | grep -qF "$saved" || { echo "ctrl_c: the prompt does not say where the log is ($saved)" >&2; fail=1; }
 ((fail == 0)) && echo "ctrl_c: ok: quick stop, shell alive, $rows samples kept"
 exit "$fail"

@@ -16,7 +16,9 @@ local iR = 2 * math.pi * 14 / 0.07
 -- to the simulation drops to 84-97%); the host position loop k_V is lowered to keep k_V T = 0.3 as
 -- at 5 ms with Table 1 (a sampled P loop at 20 ms with k_V = 65 is unstable)
 local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6,
-                         max_missed = 50, tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5}
+                         max_missed = 50, tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5,
+                         -- the drives' own watchdogs, with room for the emulated CPU's stalls
+                         host_hb_ms = 100, drive_hb_timeout_ms = 1500, rpdo_timeout_ms = 1000, stop_timeout = 2}
 print(rig)
 rig:enable()
 rig:home{method = 37}
