@@ -1,6 +1,6 @@
 # tests of can: protocol units against byte-exact frames, the virtual-bus
 # integration with the drive simulator, SocketCAN, the Lua API, the fuzzer.
-foreach(t transport proto master sdo_value)
+foreach(t transport proto master sdo_value robust)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/test_can_${t}.c)
     add_executable(test_can_${t} test_can_${t}.c)
     target_link_libraries(test_can_${t} PRIVATE prs_can)
@@ -9,6 +9,8 @@ foreach(t transport proto master sdo_value)
 endforeach()
 if(TARGET prsh)
   add_test(NAME can_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_can_lua.lua)
+  add_test(NAME can_events COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_can_events.lua)
+  add_test(NAME can_candump COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_candump.lua)
   add_test(NAME can_demo COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/can_demo.lua)
 endif()
 # the SocketCAN program: full mode runs in the qemu VM (tests/vm) on vcan0;
