@@ -15,6 +15,7 @@
  * them with its type and range checked, exactly as
  * prs.drivesim.attach{name = value} does; the short flags (--heartbeat,
  * --coulomb, ...) are spellings of the same names. */
+#include "prs_cia402.h"
 #include "prs_drivesim.h"
 #include "prs_names.h"
 
@@ -269,12 +270,24 @@ int main(int argc, char **argv) {
     fprintf(stderr, "prsh-drivesim: %s on node %d scheduled at t = %.3f s\n", prs_dsim_fault_name(inj[k].fault), inj[k].node, inj[k].at);
   }
   int fd = prs_socketcan_fd(t), use_stdin = 1, warned = 0;
+  int seen_state[3] = {-1, -1, -1}, seen_nmt[3] = {-1, -1, -1};
   char line[256];
   size_t ll = 0;
   while (!stop) {
     double now = prs_can_now(t);
     if (now - t0 >= duration) break;
     prs_dsim_step(s, now);
+    for (int i = 0; i < 3; i++) {
+      prs_dsim_axis a;
+      if (!c.nodes[i] || prs_dsim_axis_get(s, i, &a)) continue;
+      if (a.state != seen_state[i] && seen_state[i] >= 0)
+        fprintf(stderr, "prsh-drivesim: t = %.3f s: node %d: %s -> %s\n", now - t0, c.nodes[i], prs_402_state_name((prs_402_state)seen_state[i]),
+                prs_402_state_name((prs_402_state)a.state));
+      if (a.nmt != seen_nmt[i] && seen_nmt[i] >= 0)
+        fprintf(stderr, "prsh-drivesim: t = %.3f s: node %d: NMT %s -> %s\n", now - t0, c.nodes[i], prs_nmt_state_name(seen_nmt[i]), prs_nmt_state_name(a.nmt));
+      seen_state[i] = a.state;
+      seen_nmt[i] = a.nmt;
+    }
     double lag = prs_can_now(t) - now;
     if (lag > 0.05 && !warned) {
       warned = 1;

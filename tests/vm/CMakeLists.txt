@@ -50,6 +50,15 @@ if(TARGET prsh AND TARGET prsh-drivesim AND NOT PRSH_SANITIZE)
   list(APPEND vm_tests vm_drivesim)
 endif()
 
+# The drives' own protection (issue 11) in one boot: kill -9 of prsh, NMT
+# stop all, link down/up, late SDO answers, judged from the captures
+# (faults-check.lua). Serial: it measures reaction times against the clock.
+if(TARGET prsh AND TARGET prsh-drivesim AND NOT PRSH_SANITIZE)
+  add_test(NAME vm_faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_faults.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim>
+           ${CMAKE_CURRENT_BINARY_DIR}/vm_faults.out)
+  set_tests_properties(vm_faults PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 480 LABELS vm RUN_SERIAL TRUE)
+endif()
+
 # prsh's own socketcan transport on a real kernel (tests/can builds it).
 if(TARGET test_socketcan)
   add_test(NAME vm_socketcan COMMAND ${RUN_IN_VM} --timeout 120 --with $<TARGET_FILE:test_socketcan>

@@ -1,0 +1,180 @@
+-- faults-check.lua DIR — the host's reading of vm_faults' captures, on their
+-- own terms (frames written here from CiA 301/402, not from prsh's code):
+--   kill  the host's last heartbeat (0x77F), then from each drive EMCY 0x8130
+--         within the consumer time (500 ms) plus one host period (20 ms)
+--         plus the emulator's slack, its heartbeat going pre-operational,
+--         and, read afterwards, statusword "quick stop active" at standstill
+--   nmt   000#0200: heartbeats "stopped"; after pre-op, nodes 1-2 (0x6007 =
+--         3) in quick stop at standstill, node 3 (0x6007 = 0, the control)
+--         still enabled and moving; no EMCY for a commanded NMT change
+--   link  after the link is back: each drive in quick stop with 0x8130 in
+--         0x1003:1, and the simulator's log says when it stopped
+--   late  every answer of node 1 at least 400 ms after its request, the
+--         write applied (read back 1234) whatever the master reported
+local dir = assert(arg[1], "usage: faults-check.lua DIR")
+local failures, pending = 0, {}
+local function check(c, msg)
+  if not c then
+    failures = failures + 1
+    io.stderr:write("FAIL: ", msg, "\n")
+  end
+  return c
+end
+-- s: the emulated CPU's scheduling (measured 0.001 s on an idle host; the VM
+-- is starved for whole seconds when the host's load is many times its cores)
+local SLACK = 0.25
+local CONSUMER, PERIOD = 0.500, 0.020 -- faults.lua's
+
+local function frames(name)
+  local fs = {}
+  local f = io.open(dir .. "/cap-" .. name .. ".log")
+  if not check(f, "no capture cap-" .. name .. ".log") then return fs end
+  for line in f:lines() do
+    local t, id, data = line:match("^%((%d+%.%d+)%) vcan0 (%x+)#(%x*)$")
+    if t then
+      local b = {}
+      for k = 1, #data, 2 do b[#b + 1] = tonumber(data:sub(k, k + 1), 16) end
+      fs[#fs + 1] = {t = tonumber(t), id = tonumber(id, 16), data = data:upper(), b = b}
+    end
+  end
+  f:close()
+  return fs
+end
+local function le(b, i, n) -- little-endian, n bytes from b[i]
+  local v = 0
+  for k = n, 1, -1 do v = v * 256 + (b[i + k - 1] or 0) end
+  return v
+end
+local function signed(v, n) return v >= 2 ^ (8 * n - 1) and v - 2 ^ (8 * n) or v end
+-- expedited upload answers of node for index:sub after t: {t=, v=}
+local function answers(fs, node, index, sub, t)
+  local r = {}
+  for _, f in ipairs(fs) do
+    if f.id == 0x580 + node and f.t > (t or 0) and #f.b == 8 and f.b[1] & 0xE3 == 0x43 and le(f.b, 2, 2) == index and f.b[4] == sub then
+      local n = 4 - ((f.b[1] >> 2) & 3)
+      r[#r + 1] = {t = f.t, v = signed(le(f.b, 5, n), n), n = n}
+    end
+  end
+  return r
+end
+local function last_of(fs, pred)
+  local x
+  for _, f in ipairs(fs) do if pred(f) then x = f end end
+  return x
+end
+local function first_of(fs, pred, t)
+  for _, f in ipairs(fs) do if f.t > (t or 0) and pred(f) then return f end end
+end
+local function hb_state(fs, node, t) -- the first heartbeat of node after t
+  local f = first_of(fs, function(f) return f.id == 0x700 + node and #f.b == 1 end, t)
+  return f and f.b[1]
+end
+local function in_quick_stop(fs, node, t, what)
+  local sw, vel = answers(fs, node, 0x6041, 0, t), answers(fs, node, 0x606C, 0, t)
+  if not check(#sw > 0 and #vel > 0, ("%s: node %d did not answer the statusword/velocity upload"):format(what, node)) then return end
+  check(sw[#sw].v & 0x6F == 0x07, ("%s: node %d statusword 0x%04X, want quick stop active (0x6F mask 0x07)"):format(what, node, sw[#sw].v))
+  check(math.abs(vel[#vel].v) < 30, ("%s: node %d velocity %d counts/s, want standstill"):format(what, node, vel[#vel].v))
+  return sw[#sw].v, vel[#vel].v
+end
+local function moving_before(fs, node, t, what)
+  local vel = answers(fs, node, 0x606C, 0)
+  local v = vel[1]
+  check(v and v.t < t and v.v > 200, ("%s: node %d not moving before the fault (%s counts/s)"):format(what, node, v and v.v or "no answer"))
+end
+
+-- ---- kill -9 -------------------------------------------------------------
+do
+  local fs = frames("kill")
+  local hb = last_of(fs, function(f) return f.id == 0x77F end)
+  if check(hb, "kill: no host heartbeat 0x77F in the capture") then
+    local tk = hb.t
+    for n = 1, 3 do
+      moving_before(fs, n, tk, "kill")
+      local em = first_of(fs, function(f) return f.id == 0x80 + n and #f.b == 8 and le(f.b, 1, 2) == 0x8130 end, tk)
+      if check(em, ("kill: no EMCY 0x8130 from node %d after the host's last heartbeat"):format(n)) then
+        local dt = em.t - tk
+        check(dt >= CONSUMER - 0.005 and dt <= CONSUMER + PERIOD + SLACK,
+              ("kill: node %d stopped %.3f s after the last host heartbeat (consumer %.3f s + period %.3f s + slack %.2f)"):format(n, dt, CONSUMER,
+                                                                                                                              PERIOD, SLACK))
+        print(("kill: node %d: EMCY 0x8130 %.3f s after the host's last heartbeat"):format(n, dt))
+        check(hb_state(fs, n, em.t) == 0x7F, ("kill: node %d heartbeat after the loss is 0x%02X, want 0x7F (pre-operational, 0x1029:1 = 0)"):format(n,
+              hb_state(fs, n, em.t) or -1))
+      end
+      in_quick_stop(fs, n, tk, "kill")
+    end
+  end
+end
+
+-- ---- NMT stop all --------------------------------------------------------
+do
+  local fs = frames("nmt")
+  local stop = first_of(fs, function(f) return f.id == 0 and f.data == "0200" end)
+  local preop = first_of(fs, function(f) return f.id == 0 and f.data == "8000" end)
+  if check(stop and preop, "nmt: the NMT stop all / pre-operational frames are not in the capture") then
+    for n = 1, 3 do
+      moving_before(fs, n, stop.t, "nmt")
+      check(hb_state(fs, n, stop.t) == 0x04, ("nmt: node %d heartbeat after stop all is 0x%02X, want 0x04"):format(n, hb_state(fs, n, stop.t) or -1))
+      check(not first_of(fs, function(f) return f.id == 0x80 + n end, stop.t), ("nmt: node %d sent an EMCY for a commanded NMT change"):format(n))
+    end
+    in_quick_stop(fs, 1, preop.t, "nmt")
+    in_quick_stop(fs, 2, preop.t, "nmt")
+    local sw, vel = answers(fs, 3, 0x6041, 0, preop.t), answers(fs, 3, 0x606C, 0, preop.t)
+    check(#sw > 0 and sw[#sw].v & 0x6F == 0x27 and #vel > 0 and vel[#vel].v > 200,
+          ("nmt: node 3 (0x6007 = 0, the control) should run on: statusword %s, velocity %s"):format(sw[1] and ("0x%04X"):format(sw[#sw].v) or "?",
+                                                                                                   vel[1] and vel[#vel].v or "?"))
+  end
+end
+
+-- ---- link down and up ----------------------------------------------------
+do
+  local fs = frames("link")
+  local lf = io.open(dir .. "/drivesim-link.log")
+  local log = lf and lf:read("a") or ""
+  if lf then lf:close() end
+  -- the last answers are those to the guest's questions after the link came back
+  for n = 1, 3 do
+    check(log:find(("node %d: operation_enabled -> quick_stop_active"):format(n), 1, true),
+          ("link: prsh-drivesim's log does not say node %d quick-stopped"):format(n))
+    in_quick_stop(fs, n, 0, "link")
+    local ef = answers(fs, n, 0x1003, 1, 0)
+    check(#ef > 0 and ef[#ef].v & 0xFFFF == 0x8130, ("link: node %d newest error 0x1003:1 = %s, want 0x8130"):format(n,
+          ef[1] and ("0x%08X"):format(ef[#ef].v) or "no answer"))
+  end
+  for line in log:gmatch("[^\n]+") do if line:find("quick_stop_active") then print("link: " .. line) end end
+end
+
+-- ---- late SDO answers ----------------------------------------------------
+do
+  local fs = frames("late")
+  local lf = io.open(dir .. "/late.txt")
+  local txt = lf and lf:read("a") or ""
+  if lf then lf:close() end
+  -- the guest's own upload of 0x6081 at the end, once the held answers drained, is the last answer
+  -- (answers keep their order); what prsh read back is not evidence: an answer held back for an
+  -- earlier read of the same object is indistinguishable from the answer to a new one
+  local rb = answers(fs, 1, 0x6081, 0)
+  check(#rb > 0 and rb[#rb].v == 1234, ("late: 0x6081 read back %s after the write of 1234 (the drive applies a write when it arrives)"):format(
+        rb[1] and rb[#rb].v or "nothing"))
+  -- the write request and the drive's answer to it
+  local wreq = first_of(fs, function(f) return f.id == 0x601 and f.data:sub(1, 8) == "23816000" and f.data:sub(9, 16) == "D2040000" end)
+  if check(wreq, "late: no download request 0x6081 = 1234 in the capture") then
+    local wans = first_of(fs, function(f) return f.id == 0x581 and f.data == "6081600000000000" end, wreq.t)
+    check(wans and wans.t - wreq.t >= 0.400 - 0.005, ("late: the download's answer came %s s after its request, want >= 0.400"):format(
+          wans and ("%.3f"):format(wans.t - wreq.t) or "never"))
+    if wans then print(("late: the download answered %.3f s after its request (sdo_late 400 ms)"):format(wans.t - wreq.t)) end
+  end
+  -- the master's side of the sequence is issue 11 item 7 (h-fsmaster): today an
+  -- answer of the other kind aborts the transfer as a protocol error
+  local werr = txt:match("write_err=([^\n]*)") or ""
+  if werr:find("protocol", 1, true) or werr:find("command specifier", 1, true) then
+    pending[#pending + 1] = "late: the master turned a late answer into a protocol error: " .. werr
+  end
+  print("late: master reported: " .. werr)
+end
+
+for _, p in ipairs(pending) do print("PENDING (issue 11 item 7, the master): " .. p) end
+if failures > 0 then
+  io.stderr:write(("vm_faults: %d checks failed\n"):format(failures))
+  os.exit(1)
+end
+print("vm_faults: ok")

@@ -1,0 +1,118 @@
+#!/bin/sh
+# faults-guest.sh PRSH DRIVESIM DIR — guest side of vm_faults: one boot, one
+# scenario after another, each with a fresh prsh-drivesim, its own capture
+# (cap-NAME.log, candump -L) and simulator log (drivesim-NAME.log):
+#   kill  prsh is killed with SIGKILL while the drives run; they must stop by
+#         their heartbeat consumer; their state is read afterwards by cansend
+#   nmt   NMT "stop all" (000#0200) while enabled; then pre-operational and
+#         the states read back
+#   link  ip link set vcan0 down for 1 s, then up; the states read back
+#   late  node 1 answers SDO 400 ms late (sdo_late through the simulator's
+#         stdin) while prsh reads and writes 0x6081
+# The host judges the captures (faults-check.lua); this script only stages.
+set -e
+. "$PRSH_VM_LIB"
+prsh=$1 sim=$2 dir=$3
+fail=0
+
+wait_file() { # NAME TIMEOUT_S
+  vm_wait_for "$2" test -e "$VM_OUT/$1" || { echo "faults-guest: no $1 after $2 s" >&2; return 1; }
+}
+# ask NAME: an SDO upload of each node's statusword, velocity and newest error,
+# answered into the capture (the host reads them there)
+ask() {
+  for n in 1 2 3; do
+    cansend vcan0 60$n#4041600000000000; sleep 0.05
+    cansend vcan0 60$n#406C600000000000; sleep 0.05
+    cansend vcan0 60$n#4003100100000000; sleep 0.05
+  done
+  sleep 1 # answers of a starved guest come late
+}
+start() { # NAME [drivesim args]: capture and simulator up, the simulator answering
+  name=$1; shift
+  candump -D -L vcan0 >"$VM_OUT/cap-$name.log" 2>"$VM_OUT/candump-$name.err" &
+  cap=$!
+  vm_wait_rx vcan0 1 10
+  # a 0.5 ms plant step, as the rig test: the emulated CPU keeps up
+  "$sim" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005 "$@" <"${SIM_STDIN:-/dev/null}" >"$VM_OUT/drivesim-$name.log" 2>&1 &
+  drv=$!
+  vm_wait_rx vcan0 2 20
+}
+finish() {
+  sleep 0.3
+  vm_stop "$drv" >/dev/null 2>&1 || :
+  sleep 0.3
+  vm_stop "$cap" >/dev/null 2>&1 || :
+}
+
+# ---- kill -9 ------------------------------------------------------------
+start kill
+vm_bg prsh-kill "$prsh" "$dir/faults.lua" kill
+p=$VM_BG_PID
+if wait_file kill.ready 120; then
+  sleep 1
+  kill -KILL "$p"
+  wait "$p" 2>/dev/null || :
+  sleep 1.5
+  ask
+else fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
+
+# ---- NMT stop all -------------------------------------------------------
+start nmt
+vm_bg prsh-nmt "$prsh" "$dir/faults.lua" nmt
+p=$VM_BG_PID
+if wait_file nmt.ready 120; then
+  sleep 1
+  cansend vcan0 000#0200
+  sleep 1
+  cansend vcan0 000#8000
+  sleep 0.5
+  ask
+else fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
+
+# ---- link down, then up -------------------------------------------------
+start link
+vm_bg prsh-link "$prsh" "$dir/faults.lua" link
+p=$VM_BG_PID
+if wait_file link.ready 120; then
+  sleep 1
+  ip link set vcan0 down
+  sleep 1
+  ip link set vcan0 up
+  sleep 0.5
+  ask
+else fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
+
+# ---- late SDO answers ---------------------------------------------------
+fifo=/tmp/drivesim-in
+mkfifo "$fifo"
+exec 3<>"$fifo" # opened read-write first, so the simulator's open of its stdin does not block
+SIM_STDIN=$fifo
+start late
+SIM_STDIN=
+vm_bg prsh-late "$prsh" "$dir/faults.lua" late
+p=$VM_BG_PID
+if wait_file late.ready 60; then
+  echo "1 sdo_late 400" >&3
+  sleep 0.3
+  : >"$VM_OUT/late.injected"
+  wait_file late.clear 30 || fail=1
+  echo "1 clear" >&3
+  sleep 0.3
+  : >"$VM_OUT/late.cleared"
+  vm_wait_exit "$p" 60 || fail=1
+  # the held answers drain (each 0.4 s after its request), then the drive is asked itself
+  sleep 2
+  cansend vcan0 601#4081600000000000
+  sleep 0.5
+else fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
+exec 3>&-
+exit "$fail"
