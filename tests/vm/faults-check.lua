@@ -172,6 +172,103 @@ do
   print("late: master reported: " .. werr)
 end
 
+-- ---- the rig: kill -9, SIGTERM, SIGHUP ---------------------------------
+local function read(name)
+  local f = io.open(dir .. "/" .. name)
+  if not f then return nil end
+  local t = f:read("a")
+  f:close()
+  return t
+end
+local function host_quick_stop(fs, n, t) -- the host's first quick stop command to node n after t (RPDO or SDO)
+  return first_of(fs, function(f)
+    if f.id == 0x200 + n and #f.b >= 2 then return le(f.b, 1, 2) & 0x86 == 0x02 end
+    return f.id == 0x600 + n and #f.b == 8 and f.b[1] == 0x2B and le(f.b, 2, 2) == 0x6040 and le(f.b, 5, 2) & 0x86 == 0x02
+  end, t)
+end
+local function stopped_state(fs, n, what)
+  local sw = answers(fs, n, 0x6041, 0)
+  if check(#sw > 0, ("%s: node %d did not answer the statusword upload"):format(what, n)) then
+    local v = sw[#sw].v
+    check(v & 0x6F == 0x07 or v & 0x4F == 0x40 or v & 0x4F == 0x08,
+          ("%s: node %d statusword 0x%04X afterwards: want quick stop active, switch on disabled or fault"):format(what, n, v))
+  end
+end
+do
+  local fs = frames("rigkill")
+  local hb = last_of(fs, function(f) return f.id == 0x77F end)
+  if check(hb, "rig kill: no host heartbeat") then
+    for n = 1, 3 do
+      local rp = last_of(fs, function(f) return f.id == 0x200 + n end)
+      local em = first_of(fs, function(f) return f.id == 0x80 + n and #f.b == 8 and (le(f.b, 1, 2) == 0x8130 or le(f.b, 1, 2) == 0x8250) end,
+                          math.min(hb.t, rp and rp.t or hb.t))
+      if check(em and rp, ("rig kill: node %d: no EMCY 0x8130/0x8250 after the host's last frames"):format(n)) then
+        local code = le(em.b, 1, 2)
+        local dt = em.t - (code == 0x8250 and rp.t or hb.t)
+        check(dt >= CONSUMER - 0.005 and dt <= CONSUMER + PERIOD + SLACK,
+              ("rig kill: node %d: EMCY 0x%04X %.3f s after the host's last %s (configured 0.500 s, period 0.020 s, slack %.2f)"):format(n, code, dt,
+                code == 0x8250 and "RPDO" or "heartbeat", SLACK))
+        print(("rig kill: node %d stopped by itself: EMCY 0x%04X %.3f s after the host's last %s"):format(n, code, dt,
+              code == 0x8250 and "RPDO" or "heartbeat"))
+      end
+      stopped_state(fs, n, "rig kill")
+    end
+  end
+end
+for _, sig in ipairs{"term", "hup"} do
+  local what = "SIG" .. sig:upper()
+  local fs = frames("rig" .. sig)
+  local rc = tonumber(read(sig .. ".rc") or "")
+  check(rc and rc ~= 124, ("%s: prsh did not exit by itself (status %s)"):format(what, tostring(rc)))
+  check(not read(sig .. ".returned"), what .. ": the run returned to the script instead of ending the process")
+  local first_rpdo = first_of(fs, function(f) return f.id == 0x201 end)
+  for n = 1, 3 do
+    local qs = first_rpdo and host_quick_stop(fs, n, first_rpdo.t)
+    check(qs, ("%s: no quick stop from the host to node %d on the wire"):format(what, n))
+    stopped_state(fs, n, what)
+  end
+  -- the log so far, in the run directory, named for the signal
+  local p = io.popen("ls " .. dir .. "/runs-" .. sig .. "/ 2>/dev/null")
+  local files = p:read("a")
+  p:close()
+  local name = files:match("[^\n]*" .. what .. "[^\n]*%.csv")
+  if check(name, ("%s: no log named for the signal in runs-%s/ (%s)"):format(what, sig, files:gsub("\n", " "))) then
+    local rows = 0
+    for _ in io.lines(dir .. "/runs-" .. sig .. "/" .. name) do rows = rows + 1 end
+    check(rows > 25, ("%s: the log %s has %d lines: a run of 1 s at 20 ms has 50 rows"):format(what, name, rows))
+    print(("%s: quick stop on the wire, log %s with %d lines"):format(what, name, rows))
+  end
+end
+
+-- ---- the rig: foreign traffic ------------------------------------------
+do
+  local fs = frames("rigforeign")
+  local txt = read("foreign.txt") or ""
+  print("foreign: " .. txt:gsub("\n", "\n foreign: "))
+  check(txt:find("rpdo: rows=%d+ kind=foreign_master"), "foreign: a stray RPDO did not stop the run as a foreign master: " .. txt)
+  check(txt:find("sync: rows=%d+ kind=foreign_master"), "foreign: a second SYNC producer did not stop the run as a foreign master: " .. txt)
+  check(txt:find("flood: rows=%d+ kind="), "foreign: the run under a flood did not return: " .. txt)
+  check(not txt:find("re-enable failed", 1, true), "foreign: the rig did not recover after the stop: " .. txt)
+  local stray = first_of(fs, function(f) return f.id == 0x201 and f.data == "0F0034120000" end)
+  if check(stray, "foreign: the stray RPDO is not in the capture") then
+    for n = 1, 3 do
+      local qs = host_quick_stop(fs, n, stray.t)
+      check(qs and qs.t - stray.t < 1.0, ("foreign: node %d: no quick stop within 1 s of the stray RPDO"):format(n))
+    end
+  end
+end
+
+-- ---- the rig: link down and up -----------------------------------------
+do
+  local fs = frames("riglink")
+  local txt = read("link-rig.txt") or ""
+  print("rig link: " .. txt:gsub("\n", " "))
+  check(txt:find("kind=link") or txt:find("kind=missed_tpdo") or txt:find("kind=heartbeat"), "rig link: the run's stop kind: " .. txt)
+  check(txt:find("status_ok=true", 1, true), "rig link: rig:status failed after the link came back: " .. txt)
+  check(not txt:find("operation_enabled", 1, true), "rig link: an axis still enabled after the link came back: " .. txt)
+  for n = 1, 3 do stopped_state(fs, n, "rig link") end
+end
+
 for _, p in ipairs(pending) do print("PENDING (issue 11 item 7, the master): " .. p) end
 if failures > 0 then
   io.stderr:write(("vm_faults: %d checks failed\n"):format(failures))

@@ -115,4 +115,60 @@ else fail=1; fi
 vm_stop "$p" >/dev/null 2>&1 || :
 finish
 exec 3>&-
+
+# ---- the rig (prs.rig configures the protection at enable) --------------
+# wait_run NAME: the rig announced the run (NAME.go) and its first RPDO is on the bus
+wait_run() {
+  wait_file "$1.go" 180 || return 1
+  candump -n 1 -T 30000 vcan0,201:7FF >/dev/null 2>&1 || { echo "faults-guest: no RPDO of $1's run" >&2; return 1; }
+  sleep 1
+}
+for sig in KILL TERM HUP; do
+  name=$(echo "$sig" | tr 'A-Z' 'a-z')
+  start "rig$name"
+  export PRSH_RUN_DIR="$VM_OUT/runs-$name"
+  vm_bg "prsh-rig$name" "$prsh" "$dir/faults-rig.lua" "$name"
+  p=$VM_BG_PID
+  if wait_run "$name"; then
+    kill -"$sig" "$p"
+    rc=0
+    vm_wait_exit "$p" 30 || rc=$?
+    echo "$rc" >"$VM_OUT/$name.rc"
+    sleep 1
+    ask
+  else fail=1; fi
+  vm_stop "$p" >/dev/null 2>&1 || :
+  finish
+done
+unset PRSH_RUN_DIR
+
+start rigforeign
+vm_bg prsh-rigforeign "$prsh" "$dir/faults-rig.lua" foreign
+p=$VM_BG_PID
+for what in rpdo sync flood; do
+  wait_run "foreign-$what" || { fail=1; break; }
+  case $what in
+    rpdo) cansend vcan0 201#0F0034120000 ;;                    # a stray set-point for node 1: 4660 counts/s
+    sync) for i in 1 2 3 4 5 6 7 8 9 10; do cansend vcan0 080#; done ;; # a second SYNC producer
+    flood) cangen vcan0 -I 7F0 -L 8 -D i -g 0 -n 3000 || : ;;  # 3000 frames of an id no node uses, back to back
+  esac
+  wait_file "foreign-$what.done" 120 || { fail=1; break; }
+done
+vm_wait_exit "$p" 120 || fail=1
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
+
+start riglink
+vm_bg prsh-riglink "$prsh" "$dir/faults-rig.lua" link
+p=$VM_BG_PID
+if wait_run link; then
+  ip link set vcan0 down
+  sleep 1
+  ip link set vcan0 up
+  : >"$VM_OUT/link.up"
+  vm_wait_exit "$p" 120 || fail=1
+  ask
+else fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
 exit "$fail"

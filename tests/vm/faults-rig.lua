@@ -1,0 +1,76 @@
+-- faults-rig.lua SCENARIO — the rig's side of vm_faults (prs.rig on
+-- socketcan:vcan0 against prsh-drivesim, the protection configured by
+-- rig:enable): a run of a few seconds during which the guest script
+-- (faults-guest.sh) brings the fault, told when by files in $VM_OUT:
+--   kill          the guest kills this process with SIGKILL mid-run
+--   term, hup     the guest sends SIGTERM / SIGHUP mid-run: quick stop,
+--                 disable, the log so far in $PRSH_RUN_DIR
+--   foreign       three runs, each met by foreign traffic: a stray RPDO for
+--                 node 1, a second SYNC producer, a flood of frames; what
+--                 each run returned goes to foreign.txt
+--   link          the link goes down for 1 s mid-run; the rig's report and
+--                 its retry after the link is back go to link-rig.txt
+-- Timing as vm-rig.lua (20 ms period, wide windows for the emulated CPU);
+-- the drives' consumer time and RPDO deadline at 500 ms (25 periods): a
+-- stall of the emulated guest must not pass for a dead host.
+local scen = assert(arg[1], "usage: faults-rig.lua kill|term|hup|foreign|link")
+local out = os.getenv("VM_OUT") or "."
+local function note(name, text)
+  local f = assert(io.open(out .. "/" .. name, "w"))
+  f:write(text or "", "\n")
+  f:close()
+end
+
+local m = prs.model()
+local home = m:home()
+local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 50,
+                         tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 500,
+                         rpdo_timeout_ms = 500, stop_timeout = 2}
+rig:enable()
+rig:home{method = 37}
+local function profile(duration)
+  return prs.profile.sine{amp = {1 * mm, 0, 0}, offset = {home.pz, 0, 0}, freq = {0.5, 0, 0}, duration = duration}
+end
+-- one run, announced by NAME.go (the guest then waits for its first RPDO)
+local function run(name, duration)
+  note(name .. ".go")
+  local lg, err, kind = rig:run(profile(duration))
+  return lg, err, kind
+end
+
+if scen == "kill" or scen == "term" or scen == "hup" then
+  local lg, err, kind = run(scen, 8)
+  -- reached only if the signal did not end the process (it must: the guest checks)
+  note(scen .. ".returned", ("rows=%d\nerr=%s\nkind=%s"):format(lg and #lg or -1, tostring(err), tostring(kind)))
+elseif scen == "foreign" then
+  local res = {}
+  for k, what in ipairs{"rpdo", "sync", "flood"} do
+    local lg, err, kind = run("foreign-" .. what, 6)
+    res[#res + 1] = ("%s: rows=%d kind=%s err=%s"):format(what, lg and #lg or -1, tostring(kind), tostring(err):gsub("\n", " "))
+    note("foreign-" .. what .. ".done")
+    if k < 3 then
+      local ok, e = pcall(rig.enable, rig) -- the rig recovers after a stop
+      res[#res + 1] = ("%s: re-enable %s %s"):format(what, ok and "ok" or "failed", ok and "" or tostring(e))
+    end
+  end
+  note("foreign.txt", table.concat(res, "\n"))
+elseif scen == "link" then
+  local lg, err, kind = run("link", 8)
+  local lines = {("rows=%d\nkind=%s\nerr=%s"):format(lg and #lg or -1, tostring(kind), tostring(err))}
+  note("link.stopped")
+  -- after the link is back: the next rig call retries the unconfirmed stop and reports
+  local t0 = os.time()
+  local function up() local f = io.open(out .. "/link.up"); if f then f:close() end; return f ~= nil end
+  while not up() and os.time() - t0 < 60 do os.execute("sleep 0.05") end
+  os.execute("sleep 0.5")
+  local ok, st = pcall(rig.status, rig)
+  lines[#lines + 1] = ("status_ok=%s"):format(tostring(ok))
+  if ok then
+    for i = 1, 3 do lines[#lines + 1] = ("axis%d=%s"):format(i, tostring(st[i].state)) end
+    lines[#lines + 1] = ("unconfirmed=%s"):format(st.unconfirmed and #st.unconfirmed or 0)
+  else
+    lines[#lines + 1] = "status_err=" .. tostring(st)
+  end
+  note("link-rig.txt", table.concat(lines, "\n"))
+end
+rig:close()
