@@ -102,10 +102,9 @@ static void on_return(void *ctx) {
   lrig *u = ctx;
   int why = prs_interrupt_reason();
   int was_enabled = u->r && prs_rig_enabled(u->r);
-  if (u->r) {
+  if (was_enabled) {
     prs_error e;
-    if (prs_rig_disable(u->r, &e) && was_enabled)
-      fprintf(stderr, "prsh rig: disable after the stop: %s\n", e.msg);
+    if (prs_rig_disable(u->r, &e)) fprintf(stderr, "prsh rig: disable after the stop: %s\n", e.msg);
   }
   /* a termination with the machine still in use: keep the last run's log */
   if (why && was_enabled && u->last_log && !u->last_saved) save_run_log(u, u->last_log, reason_word(why));

@@ -268,7 +268,10 @@ static prs_status wait_operational(prs_rig *r, prs_error *err) {
     for (int ax = 0; ax < 3; ax++) ok += prs_co_node_state(r->co, (uint8_t)c->nodes[ax], NULL) == PRS_NMT_S_OPERATIONAL;
     if (ok == 3) return PRS_OK;
     if (prs_co_now(r->co) >= end) break;
-    if (prs_co_sleep(r->co, 2e-3, &ce)) return rig_fail_axis(r, err, 0, &ce, NULL);
+    if (prs_co_sleep(r->co, 2e-3, &ce)) { /* interrupted (Ctrl-C) or the bus failed */
+      if (err) *err = ce;
+      return ce.code ? ce.code : PRS_EIO;
+    }
   }
   for (int ax = 0; ax < 3; ax++) {
     int st = prs_co_node_state(r->co, (uint8_t)c->nodes[ax], NULL);
