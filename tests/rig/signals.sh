@@ -49,4 +49,23 @@ LUA
   (( last_ms > ms - 700 && last_ms <= ms + 300 )) || { echo "SIG$sig: the last row (t = $last_ms ms) is not at the signal ($ms ms)"; fail=1; }
   (( gaps * 20 <= rows )) || { echo "SIG$sig: $gaps skipped cycles in $rows rows"; fail=1; }
 done
+# os.exit with the rig still enabled after a run: disabled, the last run's
+# log kept as <time>-exit.csv
+cat > "$tmp/exit.lua" <<'LUA'
+local m = prs.model()
+local rig = prs.rig.open{model = m}
+rig:enable()
+local log = rig:run(prs.profile.sine{amp = {1*mm, 0, 0}, offset = {m:home().pz, 0, 0}, freq = {0.5, 0, 0}, duration = 1})
+os.exit(3)
+LUA
+PRSH_RUN_DIR="$tmp/runs.exit" "$prsh" "$tmp/exit.lua" 2> "$tmp/err.exit"; st=$?
+[ $st -eq 3 ] || { echo "os.exit(3): status $st"; fail=1; }
+file=$(ls "$tmp"/runs.exit/*-exit.csv 2>/dev/null | head -1)
+if [ -z "$file" ]; then
+  echo "os.exit: no log in $tmp/runs.exit; stderr:"; cat "$tmp/err.exit"; fail=1
+else
+  rows=$(grep -cv '^#\|^t,\|^"' "$file")
+  echo "os.exit: status $st, $rows rows in $file"
+  [ "$rows" -eq 201 ] || { echo "os.exit: $rows rows, want 201 (1 s at 5 ms)"; fail=1; }
+fi
 exit $fail
