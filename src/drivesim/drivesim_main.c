@@ -15,6 +15,7 @@
  * them with its type and range checked, exactly as
  * prs.drivesim.attach{name = value} does; the short flags (--heartbeat,
  * --coulomb, ...) are spellings of the same names. */
+#include "prs_cia402.h"
 #include "prs_drivesim.h"
 #include "prs_names.h"
 
@@ -89,10 +90,13 @@ static void usage(FILE *f) {
           "  --torque-noise Nm    = --opt torque_noise=Nm: std of the reported torque (default 0)\n"
           "  --seed n             seed of the perturbations (default 1)\n"
           "  --inject n:fault[:code][@t]  at t s after start (default 0): no_heartbeat, no_sdo,\n"
-          "                       silent, emcy, following_error, stuck_fault, clear (repeatable)\n"
+          "                       silent, emcy (code = EMCY code), following_error, stuck_fault,\n"
+          "                       clear, sdo_late (code = answer delay in ms, default 200) (repeatable)\n"
           "  --duration s         exit after s seconds (default: run until SIGINT/SIGTERM)\n"
           "  --candump file       log every frame in candump -l format\n"
-          "  stdin lines \"<node> <fault> [code]\" inject faults while running.\n",
+          "  stdin lines \"<node> <fault> [code]\" inject faults while running.\n"
+          "  The drives model 0x1016 (heartbeat consumer), 0x1029:1, 0x6007, RPDO deadlines\n"
+          "  (0x1400+n:5) and 0x607D software limits: see doc/guide.md, the drive simulator.\n",
           known);
 }
 
@@ -208,7 +212,7 @@ int main(int argc, char **argv) {
     } else if (!strcmp(a, "--inject")) {
       NEED();
       if (ninj == 32 || parse_inject(v, &inj[ninj])) {
-        fprintf(stderr, "prsh-drivesim: --inject %s: expected node:fault[:code][@t] with fault one of no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear\n", v);
+        fprintf(stderr, "prsh-drivesim: --inject %s: expected node:fault[:code][@t] with fault one of " PRS_DSIM_FAULT_NAMES "\n", v);
         return 2;
       }
       ninj++;
@@ -256,7 +260,6 @@ int main(int argc, char **argv) {
   sigaction(SIGTERM, &sa, NULL);
   fprintf(stderr, "prsh-drivesim: nodes %d,%d,%d on %s\n", c.nodes[0], c.nodes[1], c.nodes[2], t->name);
   double t0 = prs_can_now(t);
-  static const char *const fault_names[] = {"", "no_heartbeat", "no_sdo", "silent", "emcy", "following_error", "stuck_fault", "clear"};
   for (int k = 0; k < ninj; k++) {
     if (prs_dsim_inject_at(s, t0 + inj[k].at, inj[k].node, (prs_dsim_fault)inj[k].fault, (uint16_t)inj[k].code, &e)) {
       fprintf(stderr, "prsh-drivesim: --inject on node %d: %s\n", inj[k].node, e.msg);
@@ -264,15 +267,27 @@ int main(int argc, char **argv) {
       prs_can_close(t);
       return 2;
     }
-    fprintf(stderr, "prsh-drivesim: %s on node %d scheduled at t = %.3f s\n", fault_names[inj[k].fault], inj[k].node, inj[k].at);
+    fprintf(stderr, "prsh-drivesim: %s on node %d scheduled at t = %.3f s\n", prs_dsim_fault_name(inj[k].fault), inj[k].node, inj[k].at);
   }
   int fd = prs_socketcan_fd(t), use_stdin = 1, warned = 0;
+  int seen_state[3] = {-1, -1, -1}, seen_nmt[3] = {-1, -1, -1};
   char line[256];
   size_t ll = 0;
   while (!stop) {
     double now = prs_can_now(t);
     if (now - t0 >= duration) break;
     prs_dsim_step(s, now);
+    for (int i = 0; i < 3; i++) {
+      prs_dsim_axis a;
+      if (!c.nodes[i] || prs_dsim_axis_get(s, i, &a)) continue;
+      if (a.state != seen_state[i] && seen_state[i] >= 0)
+        fprintf(stderr, "prsh-drivesim: t = %.3f s: node %d: %s -> %s\n", now - t0, c.nodes[i], prs_402_state_name((prs_402_state)seen_state[i]),
+                prs_402_state_name((prs_402_state)a.state));
+      if (a.nmt != seen_nmt[i] && seen_nmt[i] >= 0)
+        fprintf(stderr, "prsh-drivesim: t = %.3f s: node %d: NMT %s -> %s\n", now - t0, c.nodes[i], prs_nmt_state_name(seen_nmt[i]), prs_nmt_state_name(a.nmt));
+      seen_state[i] = a.state;
+      seen_nmt[i] = a.nmt;
+    }
     double lag = prs_can_now(t) - now;
     if (lag > 0.05 && !warned) {
       warned = 1;

@@ -5,6 +5,8 @@ add_executable(test_rig test_rig.c)
 target_link_libraries(test_rig PRIVATE prs_rig)
 add_test(NAME rig_virtual COMMAND test_rig)
 add_test(NAME rig_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_api.lua)
+# issue 11 on the virtual bus: protection read back, confirmed stops, recovery, stale feedback, one sampling
+add_test(NAME rig_safety COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_safety.lua)
 # The rig on a real kernel's SocketCAN: in a qemu VM (tests/vm/run-in-vm),
 # prsh-drivesim on vcan0, Fig. 8 and an EMCY stop, the capture checked.
 # Not in sanitizer builds: the emulated guest runs several times slower than
@@ -19,3 +21,10 @@ endif()
 # Ctrl-C during rig:run at the real prompt (tmux): quick stop, log kept
 add_test(NAME rig_ctrl_c COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/ctrl_c.sh $<TARGET_FILE:prsh>)
 set_tests_properties(rig_ctrl_c PROPERTIES TIMEOUT 120)
+# SIGTERM, SIGHUP and SIGINT to a script during a rig run: quick stop, exit
+# by the signal, the log up to the signal in $PRSH_RUN_DIR
+add_test(NAME rig_signals COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/signals.sh $<TARGET_FILE:prsh>)
+set_tests_properties(rig_signals PROPERTIES TIMEOUT 120)
+add_executable(test_rig_safety test_rig_safety.c)
+target_link_libraries(test_rig_safety PRIVATE prs_rig)
+add_test(NAME rig_safety_c COMMAND test_rig_safety)
