@@ -80,9 +80,9 @@ static int save_run_log(lrig *u, prs_log *lg, const char *why) {
   struct stat st;
   snprintf(path, sizeof path, "%s/%s-%s.csv", dir, stamp, why);
   for (int k = 2; k < 100 && stat(path, &st) == 0; k++) snprintf(path, sizeof path, "%s/%s-%s-%d.csv", dir, stamp, why, k);
-  char err[256];
-  if (prs_log_save_csv(lg, path, err, sizeof err)) {
-    fprintf(stderr, "prsh rig: cannot write %s (%s): the log of the run is NOT saved\n", path, err);
+  prs_error err;
+  if (prs_log_save_csv(lg, path, &err)) {
+    fprintf(stderr, "prsh rig: cannot write %s (%s): the log of the run is NOT saved\n", path, err.msg);
     return -1;
   }
   snprintf(u->last_path, sizeof u->last_path, "%s", path);
