@@ -15,12 +15,17 @@
  * bars (58); the revolute term from the couplings (52) and again from the
  * bars (58). elastic = "energy" counts each flexure's energy once, so that
  * F . sd = d(T + V)/dt exactly; elastic = "paper" keeps the printed doubling
- * (elastic_factor = 2), equivalent to doubling kr, ksf and kst. */
+ * (elastic_factor = 2), equivalent to doubling kr, ksf and kst.
+ *
+ * The flexures' rest state is the model's (alpha_rest, the spherical rest
+ * frames): the assembly configuration of the as-built geometry. Nothing
+ * here depends on the symmetry: every term goes through the Jacobians. */
 #include "prs_linalg.h"
 #include "prs_model.h"
 #include "small.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 const char *const prs_id_term_names[PRS_ID_NTERMS] = {"sliders",  "bars",      "plat_trans", "plat_rot",
@@ -39,7 +44,7 @@ static void static_forces(const prs_model *m, const prs_state *st, double rev[3]
   double ef = m->elastic_factor;
   for (int j = 0; j < 3; j++) rev[j] = sph[j] = grav[j] = 0;
   for (int i = 0; i < 3; i++) {
-    double da = ef * p->kr * (st->alpha[i] - p->alpha0);
+    double da = ef * p->kr * (st->alpha[i] - m->alpha_rest[i]);
     for (int j = 0; j < 3; j++) rev[j] += st->Jalpha[i][j] * da;
     double Kb[3] = {ef * p->ksf * st->beta[i][0], ef * p->ksf * st->beta[i][1], ef * p->kst * st->beta[i][2]};
     add_AtX(3, (const double(*)[3])st->Jbeta[i], Kb, sph);
@@ -108,6 +113,20 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   if (terms) *terms = t;
 }
 
+prs_status prs_id_check(const prs_state *st, const double sdd[3], const prs_wrench *ext, const double F[3],
+                        prs_error *err) {
+  if (isfinite(F[0]) && isfinite(F[1]) && isfinite(F[2])) return PRS_OK;
+  char w[160] = "";
+  if (ext)
+    snprintf(w, sizeof w, ", fext = (%g, %g, %g) N at (%g, %g, %g) m", ext->f[0], ext->f[1], ext->f[2], ext->at[0],
+             ext->at[1], ext->at[2]);
+  const double *sd = st->sd;
+  return prs_fail(err, PRS_EINVAL,
+                  "slider forces are not finite (F = (%g, %g, %g) N): the inputs are too large "
+                  "(sd = (%g, %g, %g) m/s, sdd = (%g, %g, %g) m/s^2%s)",
+                  F[0], F[1], F[2], sd[0], sd[1], sd[2], sdd[0], sdd[1], sdd[2], w);
+}
+
 void prs_mass(const prs_model *m, const prs_state *st, double M[3][3]) {
   const prs_params *p = &m->p;
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
@@ -136,7 +155,7 @@ void prs_energy(const prs_model *m, const prs_state *st, double *T, double *V) {
     double v = p->Mplat * p->g * st->pose.pz, e = 0;
     for (int i = 0; i < 3; i++) {
       v += p->Mb * p->g * st->zG[i];
-      double da = st->alpha[i] - p->alpha0;
+      double da = st->alpha[i] - m->alpha_rest[i];
       e += 0.5 * p->kr * da * da + 0.5 * p->ksf * (st->beta[i][0] * st->beta[i][0] + st->beta[i][1] * st->beta[i][1]) +
            0.5 * p->kst * st->beta[i][2] * st->beta[i][2];
     }
@@ -151,10 +170,15 @@ prs_status prs_forward_dynamics(const prs_model *m, const prs_state *st, const d
   double h[3], M[3][3], Mi[3][3], r[3];
   const double zero[3] = {0, 0, 0};
   prs_inverse_dynamics(m, st, zero, ext, h, NULL);
+  prs_status rc = prs_id_check(st, zero, ext, h, err);
+  if (rc) return rc;
   prs_mass(m, st, M);
   if (!m3_inv((const double(*)[3])M, Mi)) return prs_fail(err, PRS_ESINGULAR, "forward_dynamics: mass matrix singular");
   for (int j = 0; j < 3; j++) r[j] = F[j] - h[j];
   m3_mulv((const double(*)[3])Mi, r, sdd);
+  if (!isfinite(sdd[0]) || !isfinite(sdd[1]) || !isfinite(sdd[2]))
+    return prs_fail(err, PRS_EINVAL, "accelerations overflow (sdd = (%g, %g, %g) m/s^2) for F = (%g, %g, %g) N",
+                    sdd[0], sdd[1], sdd[2], F[0], F[1], F[2]);
   return PRS_OK;
 }
 
@@ -172,7 +196,7 @@ prs_status prs_stiffness(const prs_model *m, const double s[3], double K[3][3], 
     double col[3] = {0, 0, 0};
     for (int i = 0; i < 3; i++) {
       /* revolute: d/ds_k [kr (alpha - alpha0) J_alpha^T] */
-      double da = st.alpha[i] - p->alpha0, dad = st.alphad[i];
+      double da = st.alpha[i] - m->alpha_rest[i], dad = st.alphad[i];
       for (int j = 0; j < 3; j++) col[j] += ef * p->kr * (dad * st.Jalpha[i][j] + da * st.dJalpha[i][j]);
       /* spherical: d/ds_k [J_beta^T K beta] */
       double kb[3] = {ef * p->ksf, ef * p->ksf, ef * p->kst};
@@ -198,14 +222,21 @@ prs_status prs_modes(const prs_model *m, const double s[3], double freq[3], doub
   char msg[160];
   if (prs_la_gsymeig(3, &K[0][0], &M[0][0], lam, V, msg, sizeof msg))
     return prs_fail(err, PRS_ESINGULAR, "modes: %s", msg);
+  /* a negative eigenvalue: unstable about s (gravity beats the flexures);
+   * there are no modes to report, only a divergence rate */
+  double big = fmax(fabs(lam[0]), fabs(lam[2]));
+  if (lam[0] < -1e-9 * big)
+    return prs_fail(err, PRS_EUNSTABLE,
+                    "unstable configuration at s = (%g, %g, %g) mm: the stiffness has a negative eigenvalue "
+                    "(K v = lambda M v with lambda = %.6g 1/s^2: the mechanism diverges at %.4g 1/s instead of "
+                    "oscillating; kr, ksf, kst too small against gravity?)",
+                    s[0] * 1e3, s[1] * 1e3, s[2] * 1e3, lam[0], sqrt(-lam[0]));
   for (int c = 0; c < 3; c++) {
-    /* a negative eigenvalue (unstable about s) is reported as a negative
-     * frequency: -sqrt(-lambda)/2pi, the divergence rate */
-    freq[c] = (lam[c] >= 0 ? sqrt(lam[c]) : -sqrt(-lam[c])) / (2 * PRS_PI);
-    int big = 0;
+    freq[c] = sqrt(fmax(lam[c], 0.0)) / (2 * PRS_PI);
+    int bi = 0;
     for (int r = 1; r < 3; r++)
-      if (fabs(V[r * 3 + c]) > fabs(V[big * 3 + c])) big = r;
-    double sg = V[big * 3 + c] < 0 ? -1.0 : 1.0;
+      if (fabs(V[r * 3 + c]) > fabs(V[bi * 3 + c])) bi = r;
+    double sg = V[bi * 3 + c] < 0 ? -1.0 : 1.0;
     for (int r = 0; r < 3; r++) shapes[r][c] = sg * V[r * 3 + c];
   }
   return PRS_OK;

@@ -67,6 +67,7 @@ const char *prs_status_name(prs_status code) {
   case PRS_EBUSOFF: return "busoff";
   case PRS_EINTR: return "interrupted";
   case PRS_EFAULT: return "fault";
+  case PRS_EUNSTABLE: return "unstable";
   }
   return "unknown";
 }

@@ -16,7 +16,18 @@
  * forced by its own definitions and checked by finite differences in the
  * tests: with alpha from (A18) the bar turns by w_i = -alpha_dot m_i0 (the
  * printed (12) has +), and the relative angular velocity of (25) is expressed
- * through R_j0 (the bar's frame, the left factor of (A24)), not R_j. */
+ * through R_j0 (the bar's frame, the left factor of (A24)), not R_j.
+ *
+ * As-built geometry (prs_model.h): the same construction holds for any
+ * A_i, s_i0, m_i0, L_i, PB_i; what the symmetric geometry hid is
+ *   - J_S gains (m_i0 . s_i0) in row 3 + i (the bar's plane moves with the
+ *     slider when the axis is not perpendicular to it), constant in time;
+ *   - alpha_i is measured in the bar's plane from sp_i (s_i0 projected into
+ *     it) toward up_i: alpha = atan2(l.up, l.sp), so J_alpha = (cos(alpha)
+ *     up - sin(alpha) sp)^T dl/ds, which is (A18)'s form when sp = s_i0;
+ *   - the spherical rest frame's first axis m_im is R_rest^T m_i0, not m_i0;
+ *   - C_i need not lie at z = 0 (the bar centre's height).
+ * The symmetric model keeps the (A18) expressions exactly. */
 #include "prs_model.h"
 #include "small.h"
 
@@ -42,7 +53,6 @@ static void E_matrix(double bm, double bn, double E[3][3]) {
 
 prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                             const prs_pose *guess, prs_error *err) {
-  const double L = m->p.L;
   prs_pose q;
   const prs_pose *g = guess ? guess : (st->valid ? &st->pose : NULL);
   int iters = 0;
@@ -69,10 +79,11 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     v3_add(OP, st->PB[i], st->B[i]);
     double CB[3];
     for (int k = 0; k < 3; k++) CB[k] = st->B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
-    v3_scale(CB, 1.0 / L, st->l[i]);
+    v3_scale(CB, 1.0 / m->Lb[i], st->l[i]);
     v3_cross(st->l[i], m->m0[i], st->n0[i]);
-    st->alpha[i] = acos(fmin(1.0, fmax(-1.0, v3_dot(st->l[i], m->s0[i])))); /* (A18) */
-    st->zG[i] = 0.5 * st->B[i][2];
+    if (m->symmetric) st->alpha[i] = acos(fmin(1.0, fmax(-1.0, v3_dot(st->l[i], m->s0[i])))); /* (A18) */
+    else st->alpha[i] = atan2(v3_dot(st->l[i], m->up[i]), v3_dot(st->l[i], m->sp[i]));
+    st->zG[i] = 0.5 * (st->B[i][2] + m->OA[i][2] + s[i] * m->s0[i][2]);
     for (int k = 0; k < 3; k++) {
       Ri0[i][k][0] = m->m0[i][k];
       Ri0[i][k][1] = st->n0[i][k];
@@ -81,7 +92,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     /* R_i = R [m_im n_im l_im] (A23); R_rel = R_i0^T R_i (A24) */
     double Rim[3][3], Ri[3][3], Rrel[3][3];
     for (int k = 0; k < 3; k++) {
-      Rim[k][0] = m->m0[i][k];
+      Rim[k][0] = m->mm[i][k];
       Rim[k][1] = m->nm[i][k];
       Rim[k][2] = m->lm[i][k];
     }
@@ -107,7 +118,10 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     }
   }
   double Jp[6][3] = {{0}};
-  for (int i = 0; i < 3; i++) Jp[i][i] = v3_dot(m->s0[i], st->l[i]);
+  for (int i = 0; i < 3; i++) {
+    Jp[i][i] = v3_dot(m->s0[i], st->l[i]);
+    Jp[3 + i][i] = m->ms[i];
+  }
   if (!m6_lu(JP, piv))
     return prs_fail(err, PRS_ESINGULAR, "platform Jacobian J_P is singular at s = (%g, %g, %g) mm", s[0] * 1e3,
                     s[1] * 1e3, s[2] * 1e3);
@@ -128,11 +142,17 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) {
         JB[i][k][j] = JT[k][j] - t[k][j];
-        Jl[i][k][j] = (JB[i][k][j] - (j == i ? m->s0[i][k] : 0.0)) / L;
+        Jl[i][k][j] = (JB[i][k][j] - (j == i ? m->s0[i][k] : 0.0)) / m->Lb[i];
       }
     double sa = sin(st->alpha[i]);
-    for (int j = 0; j < 3; j++)
-      st->Jalpha[i][j] = -(m->s0[i][0] * Jl[i][0][j] + m->s0[i][1] * Jl[i][1][j] + m->s0[i][2] * Jl[i][2][j]) / sa;
+    if (m->symmetric)
+      for (int j = 0; j < 3; j++)
+        st->Jalpha[i][j] = -(m->s0[i][0] * Jl[i][0][j] + m->s0[i][1] * Jl[i][1][j] + m->s0[i][2] * Jl[i][2][j]) / sa;
+    else {
+      double ca = cos(st->alpha[i]), a[3];
+      for (int k = 0; k < 3; k++) a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
+      for (int j = 0; j < 3; j++) st->Jalpha[i][j] = a[0] * Jl[i][0][j] + a[1] * Jl[i][1][j] + a[2] * Jl[i][2][j];
+    }
     cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb[i]);
     E_matrix(st->beta[i][0], st->beta[i][1], E[i]);
     if (!m3_inv((const double(*)[3])E[i], Ei[i]))
@@ -225,12 +245,24 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) {
         dJB[k][j] = dJT[k][j] - t1[k][j] - t2[k][j];
-        dJl[k][j] = dJB[k][j] / L;
+        dJl[k][j] = dJB[k][j] / m->Lb[i];
       }
     double sa = sin(st->alpha[i]), ca = cos(st->alpha[i]);
-    for (int j = 0; j < 3; j++) {
-      double sdl = m->s0[i][0] * dJl[0][j] + m->s0[i][1] * dJl[1][j] + m->s0[i][2] * dJl[2][j];
-      st->dJalpha[i][j] = -sdl / sa - st->Jalpha[i][j] * ca * st->alphad[i] / sa;
+    if (m->symmetric)
+      for (int j = 0; j < 3; j++) {
+        double sdl = m->s0[i][0] * dJl[0][j] + m->s0[i][1] * dJl[1][j] + m->s0[i][2] * dJl[2][j];
+        st->dJalpha[i][j] = -sdl / sa - st->Jalpha[i][j] * ca * st->alphad[i] / sa;
+      }
+    else {
+      /* d/dt (ca up - sa sp) = -alphad (sa up + ca sp) */
+      double a[3], b[3];
+      for (int k = 0; k < 3; k++) {
+        a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
+        b[k] = -st->alphad[i] * (sa * m->up[i][k] + ca * m->sp[i][k]);
+      }
+      for (int j = 0; j < 3; j++)
+        st->dJalpha[i][j] = a[0] * dJl[0][j] + a[1] * dJl[1][j] + a[2] * dJl[2][j] + b[0] * Jl[i][0][j] +
+                            b[1] * Jl[i][1][j] + b[2] * Jl[i][2][j];
     }
     /* dJ_wbar = [ld]x Jl + [l]x dJl */
     double dJwb[3][3];
@@ -281,5 +313,16 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
   for (int k = 0; k < 3; k++)
     for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] - A2[k][j] + A3[k][j];
   m3_mul((const double(*)[3])Wi, (const double(*)[3])S, st->dJq);
+  /* every derivative is quadratic in sd: a huge sd overflows them all */
+  double sum = 0;
+  for (int k = 0; k < 18; k++) sum += (&st->dJplat[0][0])[k];
+  for (int k = 0; k < 27; k++) sum += (&st->dJbeta[0][0][0])[k];
+  for (int k = 0; k < 9; k++) sum += (&st->dJq[0][0])[k] + (&st->dJalpha[0][0])[k];
+  if (!isfinite(sum)) {
+    st->rates = 0;
+    return prs_fail(err, PRS_EINVAL,
+                    "slider velocity sd = (%g, %g, %g) m/s is too large: the Jacobian derivatives overflow", sd[0],
+                    sd[1], sd[2]);
+  }
   return PRS_OK;
 }

@@ -1,14 +1,30 @@
 /* kinematics.c — parasitic motions (A6), inverse kinematics (A13) and direct
- * kinematics (A17) of the 3PRS.
+ * kinematics (A17) of the 3PRS: the paper's closed forms for Table 1's
+ * symmetric geometry, and Newton on the constraints for an as-built one.
  *
- * The direct kinematics is Newton on the three loop-closure equations
- * f_i = (|OB_i - OC_i|^2 - L^2) / 2L (the paper's (A17), scaled to metres)
- * in the three free coordinates q = (pz, psi, theta); px, py, phi are
- * eliminated through (A6) exactly. The Jacobian is analytic: the platform
- * twist per unit dq_k is (v_k, w_k) with the chain rule through phi(psi,
- * theta), so df_i/dq_k = l_i . (v_k + w_k x PB_i). Converged solutions are
- * checked to be the assembly mode of the IK branch (0 < alpha_i < 90 deg),
- * because Newton can land on a mirror configuration from a poor guess. */
+ * Symmetric (m->symmetric): the direct kinematics is Newton on the three
+ * loop-closure equations f_i = (|OB_i - OC_i|^2 - L^2) / 2L (the paper's
+ * (A17), scaled to metres) in the three free coordinates q = (pz, psi,
+ * theta); px, py, phi are eliminated through (A6) exactly. The Jacobian is
+ * analytic: the platform twist per unit dq_k is (v_k, w_k) with the chain
+ * rule through phi(psi, theta), so df_i/dq_k = l_i . (v_k + w_k x PB_i).
+ *
+ * General (any other geometry, see prs_model.h): the constraints per leg
+ * are f_i = (|B_i - C_i|^2 - L_i^2) / 2L_i = 0 and g_i = (B_i - C_i) . m_i0
+ * = 0 with C_i = A_i + s_i s_i0, B_i = P + R PB_i.
+ *  - IK, given (pz, psi, theta): s_i(B_i) is the minus root of f_i = 0
+ *    (A13), so the unknowns are x = (px, py, phi) and the equations the
+ *    three g_i(x) = 0, by Newton with dg_i = (m_i0 - (m_i0.s_i0) / (l_i.s_i0)
+ *    l_i) . dB_i (the slider follows B_i along its line). Started from (A6)
+ *    plus the as-built home's offsets, it takes 2-3 steps.
+ *  - FK, given s: the six equations (f_i, g_i) in the six pose coordinates
+ *    by Newton; the Jacobian is the paper's J_P (4, 8) times the map from
+ *    angle rates to the angular velocity (Ry e_x, e_y, R e_z).
+ * Converged solutions are checked to be the assembly mode of the IK branch
+ * (0 < alpha_i < 90 deg: every bar rises from its slider toward the
+ * centre), because Newton can land on a mirror configuration from a poor
+ * guess, and a pose of the mirror mode (below the base) has the same IK
+ * roots: it is refused, not silently mapped to the upper mode. */
 #include "prs_model.h"
 #include "small.h"
 
@@ -60,7 +76,18 @@ void prs_rotation(double psi, double theta, double phi, double R[3][3]) {
   rot_from(&t, R);
 }
 
+static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_error *err);
+
 void prs_parasitic(const prs_model *m, double psi, double theta, double *phi, double *px, double *py) {
+  if (!m->symmetric) {
+    prs_pose q = {0, 0, m->pz_home, psi, theta, 0};
+    double s[3];
+    if (!isfinite(psi) || !isfinite(theta) || ik_general(m, &q, s, NULL)) q.phi = q.px = q.py = NAN;
+    if (phi) *phi = q.phi;
+    if (px) *px = q.px;
+    if (py) *py = q.py;
+    return;
+  }
   trig_t t;
   orient(psi, theta, &t);
   double x, y;
@@ -71,7 +98,13 @@ void prs_parasitic(const prs_model *m, double psi, double theta, double *phi, do
 }
 
 void prs_pose_complete(const prs_model *m, prs_pose *pose) {
-  prs_parasitic(m, pose->psi, pose->theta, &pose->phi, &pose->px, &pose->py);
+  if (m->symmetric) {
+    prs_parasitic(m, pose->psi, pose->theta, &pose->phi, &pose->px, &pose->py);
+    return;
+  }
+  double s[3];
+  if (!isfinite(pose->pz) || !isfinite(pose->psi) || !isfinite(pose->theta) || ik_general(m, pose, s, NULL))
+    pose->px = pose->py = pose->phi = NAN;
 }
 
 /* B_i = OP + R PB_im for all i (PB_im has no z component). */
@@ -89,10 +122,24 @@ static void spherical_points(const prs_model *m, double pz, const trig_t *t, dou
   }
 }
 
-prs_status prs_ik(const prs_model *m, double pz, double psi, double theta, double s[3], prs_error *err) {
-  if (!isfinite(pz) || !isfinite(psi) || !isfinite(theta))
-    return prs_fail(err, PRS_EINVAL, "ik: pose is not finite (pz = %g m, psi = %g rad, theta = %g rad)", pz, psi,
-                    theta);
+static prs_status unreachable(int i, double dist, double L, double pz, double psi, double theta, prs_error *err) {
+  return prs_fail(err, PRS_EUNREACHABLE,
+                  "pose unreachable by actuator %d: B_%d is %.6g mm from the slider line, "
+                  "more than L = %.6g mm (pz = %.6g mm, psi = %.6g deg, theta = %.6g deg)",
+                  i + 1, i + 1, dist * 1e3, L * 1e3, pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI);
+}
+
+/* The mirror assembly below the base solves (A13) too, with the bar
+ * pointing down from its slider: refuse it. */
+static prs_status mirror(int i, double h, double pz, double psi, double theta, prs_error *err) {
+  return prs_fail(err, PRS_EUNREACHABLE,
+                  "pose belongs to the other assembly mode: bar %d would point %s from its slider (B_%d %.6g mm "
+                  "%s C_%d; the mirror configuration below the base) (pz = %.6g mm, psi = %.6g deg, theta = %.6g deg)",
+                  i + 1, h < 0 ? "downward" : "sideways", i + 1, fabs(h) * 1e3, h < 0 ? "below" : "level with", i + 1,
+                  pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI);
+}
+
+static prs_status ik_symmetric(const prs_model *m, double pz, double psi, double theta, double s[3], prs_error *err) {
   trig_t t;
   orient(psi, theta, &t);
   double R[3][3], PB[3][3], B[3][3], L = m->p.L;
@@ -103,13 +150,94 @@ prs_status prs_ik(const prs_model *m, double pz, double psi, double theta, doubl
     double c = v3_dot(m->s0[i], AB);
     double perp2 = v3_dot(AB, AB) - c * c; /* squared distance of B_i from actuator i's line */
     double disc = L * L - perp2;
-    if (!(disc >= 0))
-      return prs_fail(err, PRS_EUNREACHABLE,
-                      "ik: pose unreachable by actuator %d: B_%d is %.6g mm from the slider line, "
-                      "more than L = %.6g mm (pz = %.6g mm, psi = %.6g deg, theta = %.6g deg)",
-                      i + 1, i + 1, sqrt(perp2) * 1e3, L * 1e3, pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI);
+    if (!(disc >= 0)) return unreachable(i, sqrt(perp2), L, pz, psi, theta, err);
+    if (!(B[i][2] > 0)) return mirror(i, B[i][2], pz, psi, theta, err); /* C_i is at z = 0 */
     s[i] = c - sqrt(disc); /* (A13), minus branch: slider outside of B */
   }
+  return PRS_OK;
+}
+
+/* General IK: Newton on the planarity conditions g_i(px, py, phi) = 0 with
+ * s_i from (A13) at every step. Fills q->px, py, phi and s. */
+static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_error *err) {
+  const double pz = q->pz;
+  trig_t t;
+  orient(q->psi, q->theta, &t);
+  double px, py;
+  parasitic_xy(m->p.b, &t, &px, &py);
+  double phi = atan2(t.sph, t.cph) + m->home.phi;
+  px += m->home.px;
+  py += m->home.py;
+  double CB[3][3];
+  const int maxit = 30;
+  for (int it = 0;; it++) {
+    t.cph = cos(phi);
+    t.sph = sin(phi);
+    double R[3][3], g[3], J[3][3], gmax = 0;
+    rot_from(&t, R);
+    const double w[3] = {R[0][2], R[1][2], R[2][2]}; /* d/dphi: rotation about R e_z */
+    for (int i = 0; i < 3; i++) {
+      double PB[3], AB[3], wPB[3], k[3];
+      m3_mulv((const double(*)[3])R, m->PBm[i], PB);
+      AB[0] = px + PB[0] - m->OA[i][0];
+      AB[1] = py + PB[1] - m->OA[i][1];
+      AB[2] = pz + PB[2] - m->OA[i][2];
+      double c = v3_dot(m->s0[i], AB), perp2 = v3_dot(AB, AB) - c * c, L = m->Lb[i], disc = L * L - perp2;
+      if (!(disc >= 0)) return unreachable(i, sqrt(perp2), L, pz, q->psi, q->theta, err);
+      double r = sqrt(disc); /* = (B_i - C_i) . s_i0 */
+      s[i] = c - r;
+      for (int j = 0; j < 3; j++) CB[i][j] = AB[j] - s[i] * m->s0[i][j];
+      g[i] = v3_dot(CB[i], m->m0[i]);
+      gmax = fmax(gmax, fabs(g[i]));
+      double kk = m->ms[i] / r;
+      for (int j = 0; j < 3; j++) k[j] = m->m0[i][j] - kk * CB[i][j];
+      v3_cross(w, PB, wPB);
+      J[i][0] = k[0];
+      J[i][1] = k[1];
+      J[i][2] = v3_dot(k, wPB);
+    }
+    if (gmax <= 1e-14) break; /* metres; quadratic convergence lands far below */
+    double Ji[3][3], dx[3];
+    if (it == maxit || !isfinite(gmax) || !m3_inv((const double(*)[3])J, Ji))
+      return prs_fail(err, PRS_ENOCONV,
+                      "the planarity conditions did not converge for pz = %.6g mm, psi = %.6g deg, theta = %.6g deg "
+                      "(residual %.3g mm after %d steps)",
+                      pz * 1e3, q->psi * 180 / PRS_PI, q->theta * 180 / PRS_PI, gmax * 1e3, it);
+    m3_mulv((const double(*)[3])Ji, g, dx);
+    px -= dx[0];
+    py -= dx[1];
+    phi -= dx[2];
+  }
+  for (int i = 0; i < 3; i++) {
+    double h = v3_dot(CB[i], m->up[i]);
+    if (!(h > 0)) return mirror(i, h, pz, q->psi, q->theta, err);
+  }
+  q->px = px;
+  q->py = py;
+  q->phi = phi;
+  return PRS_OK;
+}
+
+static prs_status check_pose_finite(double pz, double psi, double theta, prs_error *err) {
+  if (!isfinite(pz) || !isfinite(psi) || !isfinite(theta))
+    return prs_fail(err, PRS_EINVAL, "pose is not finite (pz = %g m, psi = %g rad, theta = %g rad)", pz, psi, theta);
+  return PRS_OK;
+}
+
+prs_status prs_ik(const prs_model *m, double pz, double psi, double theta, double s[3], prs_error *err) {
+  prs_status rc = check_pose_finite(pz, psi, theta, err);
+  if (rc) return rc;
+  if (m->symmetric) return ik_symmetric(m, pz, psi, theta, s, err);
+  prs_pose q = {0, 0, pz, psi, theta, 0};
+  return ik_general(m, &q, s, err);
+}
+
+prs_status prs_ik_pose(const prs_model *m, prs_pose *pose, double s[3], prs_error *err) {
+  prs_status rc = check_pose_finite(pose->pz, pose->psi, pose->theta, err);
+  if (rc) return rc;
+  if (!m->symmetric) return ik_general(m, pose, s, err);
+  if ((rc = ik_symmetric(m, pose->pz, pose->psi, pose->theta, s, err))) return rc;
+  prs_parasitic(m, pose->psi, pose->theta, &pose->phi, &pose->px, &pose->py);
   return PRS_OK;
 }
 
@@ -152,19 +280,9 @@ static void fk_residual(const prs_model *m, const double s[3], double pz, const 
   }
 }
 
-prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, prs_pose *out, int *iters,
-                  prs_error *err) {
-  for (int i = 0; i < 3; i++)
-    if (!isfinite(s[i]))
-      return prs_fail(err, PRS_EINVAL, "fk: s[%d] = %g is not a finite number", i + 1, s[i]);
-  double pz = m->pz_home, psi = 0, theta = 0;
-  if (guess) {
-    if (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta))
-      return prs_fail(err, PRS_EINVAL, "fk: initial guess is not finite");
-    pz = guess->pz;
-    psi = guess->psi;
-    theta = guess->theta;
-  }
+static prs_status fk_symmetric(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out,
+                               int *iters, prs_error *err) {
+  double pz = start->pz, psi = start->psi, theta = start->theta;
   /* Stop after a step below 1e-9 (m or rad): convergence is quadratic with
    * a constant of order 1/L, so the error left is ~1e-17, at rounding. */
   const int maxit = 40;
@@ -213,4 +331,108 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   *out = q;
   if (iters) *iters = it;
   return PRS_OK;
+}
+
+/* General FK: residuals (f_i, g_i) at pose x = (px, py, pz, psi, theta,
+ * phi) and, when J != NULL, their Jacobian: rows l_i, m_i0 against dP and
+ * (PB_i x l_i), (PB_i x m_i0) against the angular velocity per unit rate of
+ * each angle, w_psi = Ry e_x, w_theta = e_y, w_phi = R e_z. */
+static void fk_residual6(const prs_model *m, const double C[3][3], const double x[6], double r[6], double J[6][6],
+                         double CB[3][3]) {
+  trig_t t = {cos(x[3]), sin(x[3]), cos(x[4]), sin(x[4]), cos(x[5]), sin(x[5])};
+  double R[3][3];
+  rot_from(&t, R);
+  const double wps[3] = {t.cth, 0, -t.sth}, wph[3] = {R[0][2], R[1][2], R[2][2]};
+  for (int i = 0; i < 3; i++) {
+    double PB[3];
+    m3_mulv((const double(*)[3])R, m->PBm[i], PB);
+    for (int k = 0; k < 3; k++) CB[i][k] = x[k] + PB[k] - C[i][k];
+    double L = m->Lb[i];
+    r[i] = (v3_dot(CB[i], CB[i]) - L * L) / (2 * L);
+    r[3 + i] = v3_dot(CB[i], m->m0[i]);
+    if (!J) continue;
+    double l[3], c1[3], c2[3];
+    v3_scale(CB[i], 1.0 / L, l);
+    v3_cross(PB, l, c1);
+    v3_cross(PB, m->m0[i], c2);
+    for (int k = 0; k < 3; k++) {
+      J[i][k] = l[k];
+      J[3 + i][k] = m->m0[i][k];
+    }
+    J[i][3] = v3_dot(wps, c1);
+    J[i][4] = c1[1];
+    J[i][5] = v3_dot(wph, c1);
+    J[3 + i][3] = v3_dot(wps, c2);
+    J[3 + i][4] = c2[1];
+    J[3 + i][5] = v3_dot(wph, c2);
+  }
+}
+
+static prs_status fk_general(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out, int *iters,
+                             prs_error *err) {
+  double C[3][3];
+  for (int i = 0; i < 3; i++)
+    for (int k = 0; k < 3; k++) C[i][k] = m->OA[i][k] + s[i] * m->s0[i][k];
+  double x[6] = {start->px, start->py, start->pz, start->psi, start->theta, start->phi};
+  if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[5])) {
+    x[0] = m->home.px;
+    x[1] = m->home.py;
+    x[5] = m->home.phi;
+  }
+  /* Same stopping rule as the symmetric solver: a step below 1e-9. */
+  const int maxit = 40;
+  int it = 0, done = 0, piv[6];
+  double r[6], J[6][6], CB[3][3];
+  while (it < maxit) {
+    fk_residual6(m, C, x, r, J, CB);
+    if (!m6_lu(J, piv))
+      return prs_fail(err, PRS_ESINGULAR,
+                      "fk: constraint Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
+                      "(s = %g, %g, %g mm)",
+                      x[2] * 1e3, x[3] * 180 / PRS_PI, x[4] * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
+    m6_lu_solve1((const double(*)[6])J, piv, r);
+    double step = 0;
+    for (int k = 0; k < 6; k++) {
+      x[k] -= r[k];
+      step = fmax(step, fabs(r[k]));
+    }
+    it++;
+    if (!isfinite(step)) break;
+    if (step < 1e-9) {
+      done = 1;
+      break;
+    }
+  }
+  fk_residual6(m, C, x, r, NULL, CB);
+  double res = 0;
+  for (int k = 0; k < 6; k++) res = fmax(res, fabs(r[k]));
+  if (!done || !(res < 1e-12))
+    return prs_fail(err, PRS_ENOCONV,
+                    "fk: no convergence after %d Newton steps for s = (%g, %g, %g) mm "
+                    "(residual %.3g mm); the slider positions may be outside the workspace, "
+                    "or try another initial guess",
+                    it, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3, res * 1e3);
+  for (int i = 0; i < 3; i++) {
+    double h = v3_dot(CB[i], m->up[i]);
+    if (!(h > 0 && v3_dot(CB[i], m->sp[i]) > 0))
+      return prs_fail(err, PRS_ENOCONV,
+                      "fk: converged to another assembly mode (bar %d points %s) for s = (%g, %g, %g) mm; "
+                      "give an initial guess near the expected pose",
+                      i + 1, h > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
+  }
+  prs_pose q = {x[0], x[1], x[2], x[3], x[4], x[5]};
+  *out = q;
+  if (iters) *iters = it;
+  return PRS_OK;
+}
+
+prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, prs_pose *out, int *iters,
+                  prs_error *err) {
+  for (int i = 0; i < 3; i++)
+    if (!isfinite(s[i]))
+      return prs_fail(err, PRS_EINVAL, "fk: s[%d] = %g is not a finite number", i + 1, s[i]);
+  if (guess && (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta)))
+    return prs_fail(err, PRS_EINVAL, "fk: initial guess is not finite");
+  const prs_pose *start = guess ? guess : &m->home;
+  return m->symmetric ? fk_symmetric(m, s, start, out, iters, err) : fk_general(m, s, start, out, iters, err);
 }

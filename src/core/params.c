@@ -171,34 +171,3 @@ prs_status prs_params_validate(const prs_params *p, prs_error *err) {
     return prs_fail(err, PRS_EINVAL, "elastic convention %d is unknown", (int)p->elastic);
   return PRS_OK;
 }
-
-prs_status prs_model_init(prs_model *m, const prs_params *p, prs_error *err) {
-  prs_status st = prs_params_validate(p, err);
-  if (st) return st;
-  memset(m, 0, sizeof *m);
-  m->p = *p;
-  for (int i = 0; i < 3; i++) {
-    double ang = i * 2.0 * PRS_PI / 3.0, c = cos(ang), s = sin(ang);
-    /* Exact values at 0 and +-120 deg (A8), so that symmetry is exact. */
-    if (i == 0) { c = 1; s = 0; }
-    else { c = -0.5; s = (i == 1 ? 1 : -1) * sqrt(3.0) / 2; }
-    double OA[3] = {p->a * c, p->a * s, 0}, s0[3] = {-c, -s, 0};
-    double PB[3] = {p->b * c, p->b * s, 0};
-    double ez[3] = {0, 0, 1}, m0[3];
-    v3_cross(ez, s0, m0); /* (A19): m_i0 = ez x s_i0 reproduces the printed values */
-    v3_copy(OA, m->OA[i]);
-    v3_copy(s0, m->s0[i]);
-    v3_copy(m0, m->m0[i]);
-    v3_copy(PB, m->PBm[i]);
-    /* bar frame at home, platform axes (R = I at home): l along C_i -> B_i */
-    double l[3] = {cos(p->alpha0) * s0[0], cos(p->alpha0) * s0[1], sin(p->alpha0)};
-    double n[3];
-    v3_cross(l, m0, n);
-    v3_copy(l, m->lm[i]);
-    v3_copy(n, m->nm[i]);
-  }
-  m->pz_home = p->L * sin(p->alpha0);
-  m->s_home = p->a - p->b - p->L * cos(p->alpha0);
-  m->elastic_factor = p->elastic == PRS_ELASTIC_PAPER ? 2.0 : 1.0;
-  return PRS_OK;
-}

@@ -40,7 +40,8 @@ typedef enum {
   PRS_ESTATE,       /* a device or object in a state that refuses the request */
   PRS_EBUSOFF,      /* CAN controller bus-off */
   PRS_EINTR,        /* interrupted by the user (Ctrl-C) or a cancel check */
-  PRS_EFAULT        /* the machine stopped for a fault (drive fault, lost node, limit) */
+  PRS_EFAULT,       /* the machine stopped for a fault (drive fault, lost node, limit) */
+  PRS_EUNSTABLE     /* a configuration is statically unstable (negative stiffness eigenvalue) */
 } prs_status;
 
 typedef enum {
@@ -82,7 +83,8 @@ prs_status prs_error_wrap(prs_error *err, const char *fmt, ...)
     ;
 /* The stable machine-readable word of a code: "invalid", "unreachable",
  * "noconv", "singular", "nomem", "limit", "io", "nodev", "again",
- * "timeout", "abort", "proto", "state", "busoff", "interrupted", "fault". */
+ * "timeout", "abort", "proto", "state", "busoff", "interrupted", "fault",
+ * "unstable". */
 const char *prs_status_name(prs_status code);
 const char *prs_domain_name(prs_domain dom);
 void prs_error_clear(prs_error *err);

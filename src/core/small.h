@@ -110,4 +110,16 @@ static inline void m6_lu_solve3(const double LU[6][6], const int piv[6], double 
   }
 }
 
+/* The same for one right-hand side b (6) in place. */
+static inline void m6_lu_solve1(const double LU[6][6], const int piv[6], double b[6]) {
+  for (int k = 0; k < 6; k++)
+    if (piv[k] != k) { double t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+  for (int i = 1; i < 6; i++)
+    for (int k = 0; k < i; k++) b[i] -= LU[i][k] * b[k];
+  for (int i = 5; i >= 0; i--) {
+    for (int k = i + 1; k < 6; k++) b[i] -= LU[i][k] * b[k];
+    b[i] /= LU[i][i];
+  }
+}
+
 #endif

@@ -5,6 +5,7 @@
 
 #include "prs_model.h"
 
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -50,6 +51,76 @@ static inline prs_state state_at(const prs_model *m, const double s[3], const do
     exit(2);
   }
   return st;
+}
+
+/* uniform in +-(lo..hi): a random sign times a magnitude in [lo, hi] */
+static inline double urand_pm(double lo, double hi) {
+  double v = urand(lo, hi);
+  return urand(0, 1) < 0.5 ? -v : v;
+}
+
+/* v += a random rotation of it by lo..hi rad about each axis perpendicular
+ * to it (first order: the components are added, prs_model normalises) */
+static inline void tilt(double v[3], double lo, double hi) {
+  double a[3] = {v[1] * 0.3 - v[2], v[2] - v[0] * 0.7, v[0] - v[1]}, b[3], na, nb;
+  /* two unit vectors perpendicular to v */
+  double d = a[0] * v[0] + a[1] * v[1] + a[2] * v[2];
+  for (int k = 0; k < 3; k++) a[k] -= d * v[k];
+  na = sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2]);
+  for (int k = 0; k < 3; k++) a[k] /= na;
+  b[0] = v[1] * a[2] - v[2] * a[1];
+  b[1] = v[2] * a[0] - v[0] * a[2];
+  b[2] = v[0] * a[1] - v[1] * a[0];
+  nb = sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+  double ta = urand_pm(lo, hi), tb = urand_pm(lo, hi);
+  for (int k = 0; k < 3; k++) v[k] += ta * a[k] + tb * b[k] / nb;
+}
+
+/* An as-built geometry with errors of realistic size: every coordinate of
+ * A_i and PB_i and every L_i off by 0.1..0.5 mm, every direction tilted by
+ * 0.1..0.5 deg about both perpendicular axes (so m_i0 . s_i0 != 0 too). */
+static inline prs_geometry random_geometry(const prs_params *p) {
+  prs_geometry g;
+  prs_geometry_nominal(p, &g);
+  for (int i = 0; i < 3; i++) {
+    for (int k = 0; k < 3; k++) {
+      g.A[i][k] += urand_pm(0.1, 0.5) * 1e-3;
+      g.PB[i][k] += urand_pm(0.1, 0.5) * 1e-3;
+    }
+    g.L[i] += urand_pm(0.1, 0.5) * 1e-3;
+    tilt(g.s0[i], 0.1 * DEG, 0.5 * DEG);
+    tilt(g.m0[i], 0.1 * DEG, 0.5 * DEG);
+  }
+  return g;
+}
+
+static inline prs_model model_geometry(const prs_params *p, const prs_geometry *g) {
+  prs_model m;
+  prs_error e;
+  if (prs_model_init_geometry(&m, p, g, &e)) {
+    fprintf(stderr, "model: %s\n", e.msg);
+    exit(2);
+  }
+  return m;
+}
+
+/* Table 1's parameters with a random as-built geometry */
+static inline prs_model perturbed_model(void) {
+  prs_params p;
+  prs_params_default(&p);
+  prs_geometry g = random_geometry(&p);
+  return model_geometry(&p, &g);
+}
+
+/* Table 1's geometry on the general path (forced) */
+static inline prs_model general_model(prs_elastic el) {
+  prs_params p;
+  prs_params_default(&p);
+  p.elastic = el;
+  prs_geometry g;
+  prs_geometry_nominal(&p, &g);
+  g.force_general = 1;
+  return model_geometry(&p, &g);
 }
 
 #endif

@@ -11,7 +11,10 @@
  *  - M from the linearity of F in sdd; forward dynamics inverts F;
  *  - the stiffness against finite differences of the static forces, and
  *    the modes against the generalised eigen-equation and DESIGN.md's
- *    45 Hz / 84 Hz at home. */
+ *    45 Hz / 84 Hz at home.
+ * Each runs on Table 1's model and on as-built models with random errors
+ * of realistic size (issue 12), whose flexures rest at the assembly
+ * configuration. */
 #include "../check.h"
 #include "fixtures.h"
 
@@ -50,12 +53,11 @@ static traj random_traj(const prs_model *m) {
   return tr;
 }
 
-static void power_balance(prs_elastic el) {
+static void power_balance(prs_elastic el, const prs_geometry *g) {
   prs_params p;
   prs_params_default(&p);
   p.elastic = el;
-  prs_model m;
-  prs_model_init(&m, &p, NULL);
+  prs_model m = model_geometry(&p, g);
   double worst = 0, pmax = 0;
   prs_state st = {0}, sw = {0};
   for (int n = 0; n < 5; n++) {
@@ -77,13 +79,20 @@ static void power_balance(prs_elastic el) {
   }
   CHECK(worst <= 1e-8 * pmax, "power balance (%s): |F.sd - dE/dt| = %.3g W vs max power %.3g W (rel %.3g)",
         prs_elastic_name(el), worst, pmax, worst / pmax);
-  fprintf(stderr, "  power balance, elastic=%s: max |F.sd - d(T+V)/dt| / max|F.sd| = %.2g\n", prs_elastic_name(el),
-          worst / pmax);
+  fprintf(stderr, "  power balance, elastic=%s (%s): max |F.sd - d(T+V)/dt| / max|F.sd| = %.2g\n",
+          prs_elastic_name(el), m.symmetric ? "Table 1" : "with errors", worst / pmax);
 }
 
 static void test_power_balance(void) {
-  power_balance(PRS_ELASTIC_ENERGY);
-  power_balance(PRS_ELASTIC_PAPER); /* V counts flexures twice there: balances against its own V */
+  power_balance(PRS_ELASTIC_ENERGY, NULL);
+  power_balance(PRS_ELASTIC_PAPER, NULL); /* V counts flexures twice there: balances against its own V */
+  prs_params p;
+  prs_params_default(&p);
+  for (int k = 0; k < 2; k++) {
+    prs_geometry g = random_geometry(&p);
+    power_balance(PRS_ELASTIC_ENERGY, &g);
+    power_balance(PRS_ELASTIC_PAPER, &g);
+  }
 }
 
 /* Euler-Lagrange from T and V by finite differences */
@@ -100,8 +109,7 @@ static double V_at(const prs_model *m, const double s[3]) {
   return V;
 }
 
-static void test_lagrange(void) {
-  prs_model m = default_model();
+static void lagrange(prs_model m) {
   double worst = 0, fmax_ = 0;
   for (int n = 0; n < 10; n++) {
     traj tr = random_traj(&m);
@@ -133,16 +141,21 @@ static void test_lagrange(void) {
     }
   }
   CHECK(worst <= 2e-7 * fmax_, "Euler-Lagrange vs inverse dynamics: %.3g N (max |F| %.3g N)", worst, fmax_);
-  fprintf(stderr, "  Euler-Lagrange from T, V: max deviation %.2g N of max |F| %.2g N\n", worst, fmax_);
+  fprintf(stderr, "  Euler-Lagrange from T, V (%s): max deviation %.2g N of max |F| %.2g N\n",
+          m.symmetric ? "Table 1" : "with errors", worst, fmax_);
 }
 
-static void test_paper_vs_energy(void) {
+static void test_lagrange(void) {
+  lagrange(default_model());
+  for (int k = 0; k < 3; k++) lagrange(perturbed_model());
+}
+
+static void paper_vs_energy(const prs_geometry *g) {
   prs_params p;
   prs_params_default(&p);
-  prs_model me, mp;
-  prs_model_init(&me, &p, NULL);
+  prs_model me = model_geometry(&p, g);
   p.elastic = PRS_ELASTIC_PAPER;
-  prs_model_init(&mp, &p, NULL);
+  prs_model mp = model_geometry(&p, g);
   const double h = 1e-8;
   for (int n = 0; n < 20; n++) {
     double s[3], sd[3] = {urand(-0.05, 0.05), urand(-0.05, 0.05), urand(-0.05, 0.05)},
@@ -176,8 +189,15 @@ static void test_paper_vs_energy(void) {
   }
 }
 
-static void test_external_wrench(void) {
-  prs_model m = default_model();
+static void test_paper_vs_energy(void) {
+  paper_vs_energy(NULL);
+  prs_params p;
+  prs_params_default(&p);
+  prs_geometry g = random_geometry(&p);
+  paper_vs_energy(&g);
+}
+
+static void external_wrench(prs_model m) {
   const double h = 1e-8;
   for (int n = 0; n < 20; n++) {
     double s[3], z[3] = {0, 0, 0};
@@ -205,8 +225,12 @@ static void test_external_wrench(void) {
   }
 }
 
-static void test_mass_and_forward(void) {
-  prs_model m = default_model();
+static void test_external_wrench(void) {
+  external_wrench(default_model());
+  external_wrench(perturbed_model());
+}
+
+static void mass_and_forward(prs_model m) {
   for (int n = 0; n < 20; n++) {
     double s[3], sd[3] = {urand(-0.05, 0.05), urand(-0.05, 0.05), urand(-0.05, 0.05)}, z[3] = {0, 0, 0};
     random_s(&m, s);
@@ -232,8 +256,12 @@ static void test_mass_and_forward(void) {
   CHECK(prs_forward_dynamics(&m, &st, bad, NULL, sdd, &e) == PRS_EINVAL && strstr(e.msg, "F[1]"), "NaN F: %s", e.msg);
 }
 
-static void test_stiffness_modes(void) {
-  prs_model m = default_model();
+static void test_mass_and_forward(void) {
+  mass_and_forward(default_model());
+  mass_and_forward(perturbed_model());
+}
+
+static void stiffness_modes(prs_model m) {
   const double h = 1e-7;
   for (int n = 0; n < 5; n++) {
     double s[3], K[3][3], z[3] = {0, 0, 0};
@@ -269,13 +297,18 @@ static void test_stiffness_modes(void) {
         CHECK_NEAR(Kv, lam * Mv, 1e-8 * kmax);
       }
     }
-    if (n == 0) {
+    if (n == 0 && m.symmetric) {
       fprintf(stderr, "  modes at home: %.2f %.2f %.2f Hz\n", f[0], f[1], f[2]);
       CHECK(fabs(f[0] - 45) < 1.5 && fabs(f[1] - 84) < 1.5 && fabs(f[2] - 84) < 1.5, "DESIGN.md: ~45 Hz Z, ~84 Hz tilts");
       /* the first mode moves the three sliders together (pure Z) */
       CHECK(fabs(V[0][0] - V[1][0]) < 1e-9 && fabs(V[1][0] - V[2][0]) < 1e-9, "Z mode shape");
     }
   }
+}
+
+static void test_stiffness_modes(void) {
+  stiffness_modes(default_model());
+  for (int k = 0; k < 2; k++) stiffness_modes(perturbed_model());
 }
 
 int main(void) {

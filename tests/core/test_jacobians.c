@@ -4,7 +4,9 @@
  * The truths are the position-level outputs alone: the FK pose, the
  * rotation matrix (angular velocity from dR R^T), the bar centres
  * OG_i = (OC_i + OB_i)/2, alpha (A18), beta (A26) and (psi, theta, phi).
- * Derivatives: dJ along sd equals (J(s + h sd) - J(s - h sd)) / 2h. */
+ * Derivatives: dJ along sd equals (J(s + h sd) - J(s - h sd)) / 2h.
+ * Each test runs on Table 1's model and on as-built models with random
+ * errors of realistic size (issue 12: 0.1-0.5 mm, 0.1-0.5 deg). */
 #include "../check.h"
 #include "fixtures.h"
 
@@ -43,8 +45,7 @@ static double rel_err(const double *a, const double *b, int n) {
   return num / fmax(den, 1e-300);
 }
 
-static void test_jacobians_fd(void) {
-  prs_model m = default_model();
+static void jacobians_fd(prs_model m) {
   const double h = 1e-7;
   double worst = 0;
   for (int n = 0; n < 50; n++) {
@@ -93,11 +94,11 @@ static void test_jacobians_fd(void) {
     CHECK(e < 1e-6, "Jq rel err %.3g", e);
     worst = fmax(worst, e);
   }
-  fprintf(stderr, "  Jacobians vs finite differences: worst relative error %.2g\n", worst);
+  fprintf(stderr, "  Jacobians vs finite differences (%s): worst relative error %.2g\n",
+          m.symmetric ? "Table 1" : "with errors", worst);
 }
 
-static void test_derivatives_fd(void) {
-  prs_model m = default_model();
+static void derivatives_fd(prs_model m) {
   const double h = 1e-7;
   double worst = 0;
   for (int n = 0; n < 50; n++) {
@@ -132,13 +133,13 @@ static void test_derivatives_fd(void) {
       CHECK_NEAR(st.alphad[i], ad, 1e-15);
     }
   }
-  fprintf(stderr, "  Jacobian derivatives vs finite differences: worst relative error %.2g\n", worst);
+  fprintf(stderr, "  Jacobian derivatives vs finite differences (%s): worst relative error %.2g\n",
+          m.symmetric ? "Table 1" : "with errors", worst);
 }
 
 /* the paper's J_P / J_S construction (4, 8, 9) is what Jplat solves:
  * check the platform constraint equations (3) and (7) directly */
-static void test_constraints(void) {
-  prs_model m = default_model();
+static void constraints(prs_model m) {
   for (int n = 0; n < 20; n++) {
     double s[3], sd[3] = {urand(-1, 1), urand(-1, 1), urand(-1, 1)};
     random_s(&m, s);
@@ -160,8 +161,25 @@ static void test_constraints(void) {
         rhs3 += m.s0[i][k] * l[k];
       }
       CHECK_NEAR(lhs3, rhs3 * sd[i], 1e-14);
-      CHECK_NEAR(lhs7, 0, 1e-14);
+      CHECK_NEAR(lhs7, m.ms[i] * sd[i], 1e-14); /* (7): 0 when m_i0 is perpendicular to s_i0 */
     }
+  }
+}
+
+static void test_jacobians_fd(void) {
+  jacobians_fd(default_model());
+  for (int k = 0; k < 3; k++) jacobians_fd(perturbed_model());
+}
+static void test_derivatives_fd(void) {
+  derivatives_fd(default_model());
+  for (int k = 0; k < 3; k++) derivatives_fd(perturbed_model());
+}
+static void test_constraints(void) {
+  constraints(default_model());
+  for (int k = 0; k < 3; k++) {
+    prs_model m = perturbed_model();
+    CHECK(fabs(m.ms[0]) + fabs(m.ms[1]) + fabs(m.ms[2]) > 1e-4, "the errors tilt the axes");
+    constraints(m);
   }
 }
 
