@@ -19,7 +19,9 @@
  *    plus the as-built home's offsets, it takes 2-3 steps.
  *  - FK, given s: the six equations (f_i, g_i) in the six pose coordinates
  *    by Newton; the Jacobian is the paper's J_P (4, 8) times the map from
- *    angle rates to the angular velocity (Ry e_x, e_y, R e_z).
+ *    angle rates to the angular velocity (Ry e_x, e_y, R e_z), and each
+ *    step eliminates the planarity block first (fk_step), which costs two
+ *    3x3 inverses instead of a pivoting 6x6 LU.
  * Converged solutions are checked to be the assembly mode of the IK branch
  * (0 < alpha_i < 90 deg: every bar rises from its slider toward the
  * centre), because Newton can land on a mirror configuration from a poor
@@ -38,7 +40,7 @@ typedef struct {
   double cps, sps, cth, sth, cph, sph;
 } trig_t;
 
-static void orient(double psi, double theta, trig_t *t) {
+PRS_HOT_INLINE void orient(double psi, double theta, trig_t *t) {
   t->cps = cos(psi);
   t->sps = sin(psi);
   t->cth = cos(theta);
@@ -53,7 +55,7 @@ static void orient(double psi, double theta, trig_t *t) {
   }
 }
 
-static void rot_from(const trig_t *t, double R[3][3]) {
+PRS_HOT_INLINE void rot_from(const trig_t *t, double R[3][3]) {
   R[0][0] = t->cth * t->cph + t->sps * t->sth * t->sph;
   R[0][1] = -t->cth * t->sph + t->sps * t->sth * t->cph;
   R[0][2] = t->cps * t->sth;
@@ -66,7 +68,7 @@ static void rot_from(const trig_t *t, double R[3][3]) {
 }
 
 /* (A6) px, py */
-static void parasitic_xy(double b, const trig_t *t, double *px, double *py) {
+PRS_HOT_INLINE void parasitic_xy(double b, const trig_t *t, double *px, double *py) {
   *px = 0.5 * b * (t->cth * t->cph + t->sps * t->sth * t->sph - t->cps * t->cph);
   *py = -b * t->cps * t->sph;
 }
@@ -76,7 +78,7 @@ void prs_rotation(double psi, double theta, double phi, double R[3][3]) {
   rot_from(&t, R);
 }
 
-static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_error *err);
+PRS_NOINLINE static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_error *err);
 
 void prs_parasitic(const prs_model *m, double psi, double theta, double *phi, double *px, double *py) {
   if (!m->symmetric) {
@@ -280,9 +282,23 @@ static void fk_residual(const prs_model *m, const double s[3], double pz, const 
   }
 }
 
-static prs_status fk_symmetric(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out,
-                               int *iters, prs_error *err) {
-  double pz = start->pz, psi = start->psi, theta = start->theta;
+PRS_NOINLINE static prs_status fk_general(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out,
+                                          int *iters, prs_error *err);
+
+prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, prs_pose *out, int *iters,
+                  prs_error *err) {
+  for (int i = 0; i < 3; i++)
+    if (!isfinite(s[i]))
+      return prs_fail(err, PRS_EINVAL, "fk: s[%d] = %g is not a finite number", i + 1, s[i]);
+  if (guess && (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta)))
+    return prs_fail(err, PRS_EINVAL, "fk: initial guess is not finite");
+  if (!m->symmetric) return fk_general(m, s, guess ? guess : &m->home, out, iters, err);
+  double pz = m->pz_home, psi = 0, theta = 0;
+  if (guess) {
+    pz = guess->pz;
+    psi = guess->psi;
+    theta = guess->theta;
+  }
   /* Stop after a step below 1e-9 (m or rad): convergence is quadratic with
    * a constant of order 1/L, so the error left is ~1e-17, at rounding. */
   const int maxit = 40;
@@ -333,39 +349,69 @@ static prs_status fk_symmetric(const prs_model *m, const double s[3], const prs_
   return PRS_OK;
 }
 
-/* General FK: residuals (f_i, g_i) at pose x = (px, py, pz, psi, theta,
- * phi) and, when J != NULL, their Jacobian: rows l_i, m_i0 against dP and
- * (PB_i x l_i), (PB_i x m_i0) against the angular velocity per unit rate of
- * each angle, w_psi = Ry e_x, w_theta = e_y, w_phi = R e_z. */
-static void fk_residual6(const prs_model *m, const double C[3][3], const double x[6], double r[6], double J[6][6],
-                         double CB[3][3]) {
-  trig_t t = {cos(x[3]), sin(x[3]), cos(x[4]), sin(x[4]), cos(x[5]), sin(x[5])};
+/* General FK: residuals f (length) and g (planarity) at the pose x =
+ * (px, py, phi | pz, psi, theta) and, when Jx != NULL, their Jacobian in
+ * blocks: F = df/d(px, py, phi | pz, psi, theta), G = dg/d(...), each 3x6.
+ * Rows: l_i and m_i0 against dP, (PB_i x l_i) and (PB_i x m_i0) against the
+ * angular velocity per unit rate of each angle (w_psi = Ry e_x, w_theta =
+ * e_y, w_phi = R e_z). */
+static void fk_residual6(const prs_model *m, const double C[3][3], const double x[6], double f[3], double g[3],
+                         double F[3][6], double G[3][6], double CB[3][3]) {
+  trig_t t = {cos(x[4]), sin(x[4]), cos(x[5]), sin(x[5]), cos(x[2]), sin(x[2])};
   double R[3][3];
   rot_from(&t, R);
+  const double P[3] = {x[0], x[1], x[3]};
   const double wps[3] = {t.cth, 0, -t.sth}, wph[3] = {R[0][2], R[1][2], R[2][2]};
   for (int i = 0; i < 3; i++) {
     double PB[3];
     m3_mulv((const double(*)[3])R, m->PBm[i], PB);
-    for (int k = 0; k < 3; k++) CB[i][k] = x[k] + PB[k] - C[i][k];
+    for (int k = 0; k < 3; k++) CB[i][k] = P[k] + PB[k] - C[i][k];
     double L = m->Lb[i];
-    r[i] = (v3_dot(CB[i], CB[i]) - L * L) / (2 * L);
-    r[3 + i] = v3_dot(CB[i], m->m0[i]);
-    if (!J) continue;
+    f[i] = (v3_dot(CB[i], CB[i]) - L * L) / (2 * L);
+    g[i] = v3_dot(CB[i], m->m0[i]);
+    if (!F) continue;
     double l[3], c1[3], c2[3];
     v3_scale(CB[i], 1.0 / L, l);
     v3_cross(PB, l, c1);
     v3_cross(PB, m->m0[i], c2);
-    for (int k = 0; k < 3; k++) {
-      J[i][k] = l[k];
-      J[3 + i][k] = m->m0[i][k];
-    }
-    J[i][3] = v3_dot(wps, c1);
-    J[i][4] = c1[1];
-    J[i][5] = v3_dot(wph, c1);
-    J[3 + i][3] = v3_dot(wps, c2);
-    J[3 + i][4] = c2[1];
-    J[3 + i][5] = v3_dot(wph, c2);
+    F[i][0] = l[0];
+    F[i][1] = l[1];
+    F[i][2] = v3_dot(wph, c1);
+    F[i][3] = l[2];
+    F[i][4] = v3_dot(wps, c1);
+    F[i][5] = c1[1];
+    G[i][0] = m->m0[i][0];
+    G[i][1] = m->m0[i][1];
+    G[i][2] = v3_dot(wph, c2);
+    G[i][3] = m->m0[i][2];
+    G[i][4] = v3_dot(wps, c2);
+    G[i][5] = c2[1];
   }
+}
+
+/* The Newton step of the six constraints by block elimination: the
+ * planarity block dg/d(px, py, phi) is well conditioned everywhere in the
+ * workspace (horizontal axes at 120 deg), so
+ *   dx = -Gx^-1 (g + Gq dq),  (Fq - Fx Gx^-1 Gq) dq = -f + Fx Gx^-1 g
+ * with two closed-form 3x3 inverses, no pivoting 6x6 LU. The reduced matrix
+ * is the symmetric solver's 3x3 Jacobian when the geometry is Table 1's. */
+static int fk_step(const double f[3], const double g[3], const double F[3][6], const double G[3][6], double dx[3],
+                   double dq[3]) {
+  double Gx[3][3], Gxi[3][3], H[3][3], S[3][3], Si[3][3], Gig[3], r[3];
+  for (int i = 0; i < 3; i++)
+    for (int k = 0; k < 3; k++) Gx[i][k] = G[i][k];
+  if (!m3_inv((const double(*)[3])Gx, Gxi)) return 0;
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) H[i][j] = Gxi[i][0] * G[0][3 + j] + Gxi[i][1] * G[1][3 + j] + Gxi[i][2] * G[2][3 + j];
+  m3_mulv((const double(*)[3])Gxi, g, Gig);
+  for (int i = 0; i < 3; i++) {
+    for (int j = 0; j < 3; j++) S[i][j] = F[i][3 + j] - (F[i][0] * H[0][j] + F[i][1] * H[1][j] + F[i][2] * H[2][j]);
+    r[i] = f[i] - (F[i][0] * Gig[0] + F[i][1] * Gig[1] + F[i][2] * Gig[2]);
+  }
+  if (!m3_inv((const double(*)[3])S, Si)) return 0;
+  m3_mulv((const double(*)[3])Si, r, dq); /* the step to subtract */
+  for (int i = 0; i < 3; i++) dx[i] = Gig[i] - (H[i][0] * dq[0] + H[i][1] * dq[1] + H[i][2] * dq[2]);
+  return 1;
 }
 
 static prs_status fk_general(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out, int *iters,
@@ -373,28 +419,28 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
   double C[3][3];
   for (int i = 0; i < 3; i++)
     for (int k = 0; k < 3; k++) C[i][k] = m->OA[i][k] + s[i] * m->s0[i][k];
-  double x[6] = {start->px, start->py, start->pz, start->psi, start->theta, start->phi};
-  if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[5])) {
+  double x[6] = {start->px, start->py, start->phi, start->pz, start->psi, start->theta};
+  if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2])) {
     x[0] = m->home.px;
     x[1] = m->home.py;
-    x[5] = m->home.phi;
+    x[2] = m->home.phi;
   }
   /* Same stopping rule as the symmetric solver: a step below 1e-9. */
   const int maxit = 40;
-  int it = 0, done = 0, piv[6];
-  double r[6], J[6][6], CB[3][3];
+  int it = 0, done = 0;
+  double f[3], g[3], F[3][6], G[3][6], CB[3][3], dx[3], dq[3];
   while (it < maxit) {
-    fk_residual6(m, C, x, r, J, CB);
-    if (!m6_lu(J, piv))
+    fk_residual6(m, C, x, f, g, F, G, CB);
+    if (!fk_step(f, g, (const double(*)[6])F, (const double(*)[6])G, dx, dq))
       return prs_fail(err, PRS_ESINGULAR,
                       "fk: constraint Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
                       "(s = %g, %g, %g mm)",
-                      x[2] * 1e3, x[3] * 180 / PRS_PI, x[4] * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
-    m6_lu_solve1((const double(*)[6])J, piv, r);
+                      x[3] * 1e3, x[4] * 180 / PRS_PI, x[5] * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
     double step = 0;
-    for (int k = 0; k < 6; k++) {
-      x[k] -= r[k];
-      step = fmax(step, fabs(r[k]));
+    for (int k = 0; k < 3; k++) {
+      x[k] -= dx[k];
+      x[3 + k] -= dq[k];
+      step = fmax(step, fmax(fabs(dx[k]), fabs(dq[k])));
     }
     it++;
     if (!isfinite(step)) break;
@@ -403,9 +449,9 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
       break;
     }
   }
-  fk_residual6(m, C, x, r, NULL, CB);
+  fk_residual6(m, C, x, f, g, NULL, NULL, CB);
   double res = 0;
-  for (int k = 0; k < 6; k++) res = fmax(res, fabs(r[k]));
+  for (int k = 0; k < 3; k++) res = fmax(res, fmax(fabs(f[k]), fabs(g[k])));
   if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
                     "fk: no convergence after %d Newton steps for s = (%g, %g, %g) mm "
@@ -420,19 +466,8 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
                       "give an initial guess near the expected pose",
                       i + 1, h > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
   }
-  prs_pose q = {x[0], x[1], x[2], x[3], x[4], x[5]};
+  prs_pose q = {x[0], x[1], x[3], x[4], x[5], x[2]};
   *out = q;
   if (iters) *iters = it;
   return PRS_OK;
-}
-
-prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, prs_pose *out, int *iters,
-                  prs_error *err) {
-  for (int i = 0; i < 3; i++)
-    if (!isfinite(s[i]))
-      return prs_fail(err, PRS_EINVAL, "fk: s[%d] = %g is not a finite number", i + 1, s[i]);
-  if (guess && (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta)))
-    return prs_fail(err, PRS_EINVAL, "fk: initial guess is not finite");
-  const prs_pose *start = guess ? guess : &m->home;
-  return m->symmetric ? fk_symmetric(m, s, start, out, iters, err) : fk_general(m, s, start, out, iters, err);
 }

@@ -11,6 +11,16 @@
 
 #define PRS_PI 3.14159265358979323846
 
+/* Keeps a cold path (the general geometry's solvers) out of the symmetric
+ * fast path's function body, where inlining it would cost the fast path. */
+#if defined(__GNUC__)
+#define PRS_NOINLINE __attribute__((noinline))
+#define PRS_HOT_INLINE static inline __attribute__((always_inline))
+#else
+#define PRS_NOINLINE
+#define PRS_HOT_INLINE static inline
+#endif
+
 static inline void v3_copy(const double a[3], double o[3]) { o[0] = a[0]; o[1] = a[1]; o[2] = a[2]; }
 static inline double v3_dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 static inline void v3_cross(const double a[3], const double b[3], double o[3]) {
