@@ -6,7 +6,12 @@
  * trajectory costs one or two Newton steps per call. Tables in, prs.mat out;
  * poses are plain tables {px, py, pz, psi, theta, phi} with a metatable that
  * prints them in mm and degrees. Unknown option or pose keys are errors,
- * because a misspelt "tehta" silently read as 0 would move a machine. */
+ * because a misspelt "tehta" silently read as 0 would move a machine.
+ *
+ * geometry = {...} gives the as-built machine (prs_geometry, issue 12), per
+ * leg in groups (A = {{x,y,z} x3}, s0, m0, PB likewise, L = {L1, L2, L3},
+ * s_rest = {...}) or by the C name table's names ("A1.x" = ..., as a
+ * calibration file writes them); m.geometry reads it back in groups. */
 #include "prs_lua.h"
 #include "prs_model.h"
 
@@ -34,6 +39,107 @@ const prs_model *prs_lua_testmodel(lua_State *L, int idx) {
 
 static double *param_field(prs_params *p, const prs_param_info *pi) { return (double *)((char *)p + pi->offset); }
 
+/* a 3-vector for geometry.<what>: a prs.mat or a table of 3 finite numbers */
+static void geom_vec3(lua_State *L, int idx, double out[3], const char *what) {
+  idx = lua_absindex(L, idx);
+  prs_mat *mt = prs_mat_test(L, idx);
+  if (mt && mt->rows * mt->cols == 3 && (mt->rows == 1 || mt->cols == 1)) {
+    memcpy(out, mt->d, sizeof(double) * 3);
+  } else {
+    if (lua_type(L, idx) != LUA_TTABLE || luaL_len(L, idx) != 3)
+      luaL_error(L, "prs.model: geometry.%s must be 3 numbers {a, b, c}, got %s", what, luaL_typename(L, idx));
+    for (int k = 0; k < 3; k++) {
+      if (lua_geti(L, idx, k + 1) != LUA_TNUMBER)
+        luaL_error(L, "prs.model: geometry.%s[%d] must be a number, got %s", what, k + 1, luaL_typename(L, -1));
+      out[k] = lua_tonumber(L, -1);
+      lua_pop(L, 1);
+    }
+  }
+  for (int k = 0; k < 3; k++)
+    if (!isfinite(out[k])) luaL_error(L, "prs.model: geometry.%s[%d] = %f is not a finite number", what, k + 1, out[k]);
+}
+
+/* three legs' 3-vectors: {{...}, {...}, {...}} */
+static void geom_legs(lua_State *L, int idx, double out[3][3], const char *what) {
+  idx = lua_absindex(L, idx);
+  if (lua_type(L, idx) != LUA_TTABLE || luaL_len(L, idx) != 3)
+    luaL_error(L, "prs.model: geometry.%s must be one 3-vector per leg {{...}, {...}, {...}}, got %s", what,
+               luaL_typename(L, idx));
+  for (int i = 0; i < 3; i++) {
+    char w[32];
+    snprintf(w, sizeof w, "%s[%d]", what, i + 1);
+    lua_geti(L, idx, i + 1);
+    geom_vec3(L, -1, out[i], w);
+    lua_pop(L, 1);
+  }
+}
+
+static const char *const geom_groups = "A, s0, m0, PB (one {x, y, z} per leg), L, s_rest (3 numbers), force_general";
+
+static void read_geometry(lua_State *L, int idx, const prs_params *p, prs_geometry *g) {
+  prs_geometry_nominal(p, g);
+  idx = lua_absindex(L, idx);
+  if (lua_type(L, idx) != LUA_TTABLE)
+    luaL_error(L, "prs.model: geometry must be a table {%s}, got %s", geom_groups, luaL_typename(L, idx));
+  lua_pushnil(L);
+  while (lua_next(L, idx)) {
+    if (lua_type(L, -2) != LUA_TSTRING)
+      luaL_error(L, "prs.model: geometry keys must be strings, got a %s key", luaL_typename(L, -2));
+    const char *k = lua_tostring(L, -2);
+    if (!strcmp(k, "A")) geom_legs(L, -1, g->A, k);
+    else if (!strcmp(k, "s0")) geom_legs(L, -1, g->s0, k);
+    else if (!strcmp(k, "m0")) geom_legs(L, -1, g->m0, k);
+    else if (!strcmp(k, "PB")) geom_legs(L, -1, g->PB, k);
+    else if (!strcmp(k, "L")) geom_vec3(L, -1, g->L, k);
+    else if (!strcmp(k, "s_rest")) geom_vec3(L, -1, g->s_rest, k);
+    else if (!strcmp(k, "force_general")) {
+      if (!lua_isboolean(L, -1)) luaL_error(L, "prs.model: geometry.force_general must be a boolean");
+      g->force_general = lua_toboolean(L, -1);
+    } else {
+      const prs_param_info *pi = prs_param_find(prs_geometry_table, k);
+      if (!pi || pi->type != PRS_PT_DOUBLE)
+        luaL_error(L, "prs.model: unknown geometry key '%s' (known: %s; or one number by name: A1.x, s0_2.y, "
+                      "m0_3.z, L1, PB2.u, s_rest3, ...)", k, geom_groups);
+      if (lua_type(L, -1) != LUA_TNUMBER)
+        luaL_error(L, "prs.model: geometry %s must be a number (%s), got %s", k, pi->unit, luaL_typename(L, -1));
+      prs_error e;
+      if (prs_param_set(pi, g, lua_tonumber(L, -1), "geometry", &e)) prs_lua_raise(L, "prs.model", &e);
+    }
+    lua_pop(L, 1);
+  }
+}
+
+static void push_legs(lua_State *L, const double v[3][3]) {
+  lua_createtable(L, 3, 0);
+  for (int i = 0; i < 3; i++) {
+    prs_mat_push3(L, v[i]);
+    lua_rawseti(L, -2, i + 1);
+  }
+}
+
+static void push_geometry(lua_State *L, const prs_model *m) {
+  const prs_geometry *g = &m->g;
+  lua_createtable(L, 0, 8);
+  push_legs(L, g->A);
+  lua_setfield(L, -2, "A");
+  push_legs(L, g->s0);
+  lua_setfield(L, -2, "s0");
+  push_legs(L, g->m0);
+  lua_setfield(L, -2, "m0");
+  push_legs(L, g->PB);
+  lua_setfield(L, -2, "PB");
+  prs_mat_push3(L, g->L);
+  lua_setfield(L, -2, "L");
+  prs_mat_push3(L, g->s_rest);
+  lua_setfield(L, -2, "s_rest");
+  lua_pushboolean(L, g->force_general);
+  lua_setfield(L, -2, "force_general");
+  prs_mat_push3(L, m->alpha_rest);
+  lua_setfield(L, -2, "alpha_rest");
+  lua_pushboolean(L, m->symmetric);
+  lua_setfield(L, -2, "symmetric");
+}
+
 /* prs.model([overrides]) */
 static int l_model(lua_State *L) {
   prs_params p;
@@ -45,7 +151,9 @@ static int l_model(lua_State *L) {
       if (lua_type(L, -2) != LUA_TSTRING)
         return luaL_error(L, "prs.model: parameter names must be strings, got a %s key", luaL_typename(L, -2));
       const char *k = lua_tostring(L, -2);
-      if (!strcmp(k, "elastic")) {
+      if (!strcmp(k, "geometry")) {
+        /* read after the parameters: its defaults are Table 1's geometry of a, b, L, alpha0 */
+      } else if (!strcmp(k, "elastic")) {
         prs_error e;
         if (lua_type(L, -1) != LUA_TSTRING)
           return luaL_error(L, "prs.model: elastic must be \"energy\" or \"paper\", got %s", luaL_typename(L, -1));
@@ -60,7 +168,7 @@ static int l_model(lua_State *L) {
             luaL_addstring(&b, q->name);
             luaL_addchar(&b, ' ');
           }
-          luaL_addstring(&b, "elastic");
+          luaL_addstring(&b, "elastic geometry");
           luaL_pushresult(&b);
           return luaL_error(L, "prs.model: unknown parameter '%s' (known: %s)", k, lua_tostring(L, -1));
         }
@@ -73,10 +181,16 @@ static int l_model(lua_State *L) {
       lua_pop(L, 1);
     }
   }
+  prs_geometry g;
+  int has_g = 0;
+  if (!lua_isnoneornil(L, 1) && lua_getfield(L, 1, "geometry") != LUA_TNIL) {
+    read_geometry(L, -1, &p, &g);
+    has_g = 1;
+  }
   lmodel *u = lua_newuserdatauv(L, sizeof *u, 0);
   memset(u, 0, sizeof *u);
   prs_error e;
-  if (prs_model_init(&u->m, &p, &e)) return prs_lua_raise(L, "prs.model", &e);
+  if (prs_model_init_geometry(&u->m, &p, has_g ? &g : NULL, &e)) return prs_lua_raise(L, "prs.model", &e);
   luaL_setmetatable(L, PRS_MODEL_MT);
   return 1;
 }
@@ -103,7 +217,8 @@ void prs_lua_pushpose(lua_State *L, const prs_pose *q) {
 }
 
 /* A pose table: pz, psi, theta (px, py, phi accepted and ignored: they follow
- * from (A6)). Missing pz means home height; missing angles mean 0. */
+ * from the planarity conditions, (A6) when symmetric). Missing pz means home
+ * height; missing angles mean 0. */
 void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn) {
   idx = lua_absindex(L, idx);
   if (lua_type(L, idx) != LUA_TTABLE)
@@ -197,11 +312,21 @@ static int l_fk(lua_State *L) {
 
 static int l_parasitic(lua_State *L) {
   lmodel *u = checkmodel(L);
-  double psi = luaL_checknumber(L, 2), theta = luaL_checknumber(L, 3);
+  double psi = luaL_checknumber(L, 2), theta = luaL_checknumber(L, 3), pz = luaL_optnumber(L, 4, u->m.pz_home);
   luaL_argcheck(L, isfinite(psi), 2, "psi is not finite");
   luaL_argcheck(L, isfinite(theta), 3, "theta is not finite");
+  luaL_argcheck(L, isfinite(pz), 4, "pz is not finite");
   double phi, px, py;
-  prs_parasitic(&u->m, psi, theta, &phi, &px, &py);
+  if (u->m.symmetric) prs_parasitic(&u->m, psi, theta, &phi, &px, &py); /* (A6): independent of pz */
+  else {
+    prs_pose q = {0, 0, pz, psi, theta, 0};
+    double s[3];
+    prs_error e;
+    if (prs_ik_pose(&u->m, &q, s, &e)) return prs_lua_raise(L, "m:parasitic", &e);
+    phi = q.phi;
+    px = q.px;
+    py = q.py;
+  }
   lua_pushnumber(L, phi);
   lua_pushnumber(L, px);
   lua_pushnumber(L, py);
@@ -282,6 +407,8 @@ static int l_inverse_dynamics(lua_State *L) {
   double F[3];
   prs_id_terms t;
   prs_inverse_dynamics(&u->m, &u->st, sdd, has ? &w : NULL, F, &t);
+  prs_error e;
+  if (prs_id_check(&u->st, sdd, has ? &w : NULL, F, &e)) return prs_lua_raise(L, "m:inverse_dynamics", &e);
   prs_mat_push3(L, F);
   if (!terms) return 1;
   lua_createtable(L, 0, PRS_ID_NTERMS);
@@ -308,6 +435,9 @@ static int l_energy(lua_State *L) {
   state_at(L, u, 2, 3, "m:energy");
   double T, V;
   prs_energy(&u->m, &u->st, &T, &V);
+  if (!isfinite(T) || !isfinite(V))
+    return prs_lua_errorf(L, "m:energy: the energy is not finite (T = %g J, V = %g J): sd = (%g, %g, %g) m/s is too large",
+                          T, V, u->st.sd[0], u->st.sd[1], u->st.sd[2]);
   lua_pushnumber(L, T);
   lua_pushnumber(L, V);
   return 2;
@@ -355,25 +485,28 @@ static int l_modes(lua_State *L) {
 
 static int l_home(lua_State *L) {
   lmodel *u = checkmodel(L);
-  prs_pose q = {0, 0, u->m.pz_home, 0, 0, 0};
-  double s[3] = {u->m.s_home, u->m.s_home, u->m.s_home};
-  prs_lua_pushpose(L, &q);
-  prs_mat_push3(L, s);
+  prs_lua_pushpose(L, &u->m.home);
+  prs_mat_push3(L, u->m.g.s_rest);
   return 2;
 }
 
 static const prs_lua_fn methods[] = {
     {"ik", l_ik, "m:ik{pz=, psi=, theta=} -> s",
      "Inverse kinematics (A13), minus branch. pz in m (default: home height), psi about X and theta about Y in rad "
-     "(default 0). Returns the slider positions s (prs.mat, m). Error naming the actuator when unreachable.\n"
+     "(default 0). Returns the slider positions s (prs.mat, m). Error naming the actuator when unreachable, and for "
+     "a pose of the other assembly mode (the mirror below the base, pz < 0). With an as-built geometry px, py, phi "
+     "follow from the planarity conditions by Newton.\n"
      "  s = m:ik{pz = 78*mm, psi = 0.5*deg}; print(s[1]/mm)"},
     {"fk", l_fk, "m:fk(s [, guess]) -> pose, iterations",
      "Direct kinematics (A17) by Newton from guess (a pose table; default home). s in m. pose = {px, py, pz (m), "
-     "psi, theta, phi (rad)}.\n  p = m:fk{0.3*mm, 0.3*mm, 0.3*mm}; print(p.pz/mm)"},
-    {"parasitic", l_parasitic, "m:parasitic(psi, theta) -> phi, px, py",
-     "Parasitic motions (A6): rotation about Z (rad) and translations of P (m).\n  phi, px, py = m:parasitic(1*deg, 0)"},
+     "psi, theta, phi (rad)}. With an as-built geometry: Newton on all six constraints.\n  p = m:fk{0.3*mm, 0.3*mm, 0.3*mm}; print(p.pz/mm)"},
+    {"parasitic", l_parasitic, "m:parasitic(psi, theta [, pz]) -> phi, px, py",
+     "Parasitic motions (A6): rotation about Z (rad) and translations of P (m). With an as-built geometry they "
+     "depend on pz too (default home height) and come from the planarity conditions.\n"
+     "  phi, px, py = m:parasitic(1*deg, 0)"},
     {"passive", l_passive, "m:passive(s) -> {alpha = {a1,a2,a3}, beta = {{bm,bn,bl}, x3}}",
-     "Passive coordinates: revolute angles alpha_i (A18) and spherical-joint rotations beta (A26), rad.\n"
+     "Passive coordinates: revolute angles alpha_i (A18) and spherical-joint rotations beta (A26), rad. The "
+     "flexures rest at the assembly configuration (m:home()): alpha = m.geometry.alpha_rest, beta = 0 there.\n"
      "  p = m:passive(m:ik{pz = 78*mm}); print(p.alpha[1]/deg)"},
     {"jacobians", l_jacobians, "m:jacobians(s [, sd]) -> {plat, alpha, beta = {x3}, bar = {x3}, q}",
      "Jacobians along s: plat 6x3 (sd -> v_P, w world) (10); alpha 3x3 (15); bar[i] 4x3 (v_Gi, alpha_dot_i) (20); "
@@ -394,8 +527,12 @@ static const prs_lua_fn methods[] = {
      "Stiffness (N/m) of the flexures and gravity at s (default home): K = d F_static / ds, exact."},
     {"modes", l_modes, "m:modes([s]) -> freq, shapes",
      "Natural frequencies (Hz, ascending) and mode shapes (columns, slider motion) of the mechanism linearised "
-     "about s (default home) with free sliders: K v = w^2 M v.\n  f = m:modes(); print(f[1])"},
-    {"home", l_home, "m:home() -> pose, s", "The home pose (alpha_i = alpha0, no tilt) and its slider positions."},
+     "about s (default home) with free sliders: K v = w^2 M v. An unstable configuration (negative stiffness "
+     "eigenvalue, e.g. kr = ksf = kst = 0 against gravity) is an error, never a negative frequency.\n"
+     "  f = m:modes(); print(f[1])"},
+    {"home", l_home, "m:home() -> pose, s",
+     "The home pose and its slider positions: the assembly configuration, where the flexures are at rest "
+     "(Table 1: alpha_i = alpha0, no tilt; as-built: the FK at geometry.s_rest)."},
     {NULL, NULL, NULL, NULL}};
 
 static int l_index(lua_State *L) {
@@ -403,6 +540,10 @@ static int l_index(lua_State *L) {
   const char *k = luaL_checkstring(L, 2);
   if (!strcmp(k, "params")) {
     push_params(L, &u->m.p);
+    return 1;
+  }
+  if (!strcmp(k, "geometry")) {
+    push_geometry(L, &u->m);
     return 1;
   }
   luaL_getmetatable(L, PRS_MODEL_MT);
@@ -414,9 +555,9 @@ static int l_index(lua_State *L) {
 static int l_tostring(lua_State *L) {
   lmodel *u = checkmodel(L);
   const prs_params *p = &u->m.p;
-  lua_pushfstring(L, "prs.model (a = %f mm, b = %f mm, L = %f mm, alpha0 = %f deg, elastic = %s; home pz = %f mm, s = %f mm)",
+  lua_pushfstring(L, "prs.model (a = %f mm, b = %f mm, L = %f mm, alpha0 = %f deg, elastic = %s; home pz = %f mm, s = %f mm%s)",
                   p->a * 1e3, p->b * 1e3, p->L * 1e3, p->alpha0 * 180 / M_PI, prs_elastic_name(p->elastic),
-                  u->m.pz_home * 1e3, u->m.s_home * 1e3);
+                  u->m.pz_home * 1e3, u->m.s_home * 1e3, u->m.symmetric ? "" : "; as-built geometry");
   return 1;
 }
 
@@ -458,6 +599,12 @@ int luaopen_prs_model(lua_State *L) {
   prs_lua_doc_value(L, -1, "prs.model", "prs.model([{name = value, ...}]) -> m",
                     "The 3PRS model with Table 1's parameters, overridden by name (SI units): a b L Mb IbG Mplat "
                     "alpha0 Iu Iv Iw Mi kr ksf kst g, and elastic = \"energy\" (default) | \"paper\". m.params reads "
-                    "them back.\n  m = prs.model{L = 0.11, elastic = \"paper\"}");
+                    "them back. geometry = {...} is the as-built machine, per leg (m, base frame XYZ; PB in platform "
+                    "axes UVW): A = {{x,y,z} x3} (C_i at s_i = 0), s0 (slider directions), m0 (revolute axes), PB "
+                    "(spherical joints from P), L = {L1,L2,L3}, s_rest (sliders where the flexures are at rest, "
+                    "default Table 1's home), or single numbers by name (\"A1.x\", \"L2\", \"PB3.w\", ...); "
+                    "missing entries are Table 1's. m.geometry reads it back (plus alpha_rest and symmetric: "
+                    "whether the closed forms apply).\n  m = prs.model{L = 0.11, elastic = \"paper\"}\n"
+                    "  mg = prs.model{geometry = {L = {0.1093, 0.1092, 0.1091}}}");
   return 1;
 }

@@ -97,6 +97,81 @@ near(sdd[1], Mi:at(1, 1), 1e-9, "forward dynamics = M^-1 dF")
 local f, shapes = m:modes()
 near(f[1], 45.1, 0.2, "Z mode"); check(shapes:rows() == 3, "shapes")
 
+-- issue 10: the mirror assembly below the base is refused, by m:ik and m:check
+fails("other assembly mode", m.ik, m, {pz = -78 * mm})
+local ok_mirror, why = m:check{pz = -78 * mm}
+check(not ok_mirror and why[1]:find("other assembly mode", 1, true), "m:check refuses the mirror pose")
+check(m:check{pz = 78 * mm}, "m:check passes the upper pose")
+-- an unstable configuration has no modes (was -1.77 Hz)
+fails("unstable configuration", function() return prs.model{kr = 0, ksf = 0, kst = 0}:modes() end)
+-- huge inputs are errors naming the input, never inf or NaN
+local big = {1e308, 0, 0}
+fails("sd = (1e+308", m.jacobians, m, s, big)
+fails("sd = (1e+308", m.inverse_dynamics, m, s, big, z)
+fails("sd = (1e+308", m.energy, m, s, big)
+fails("sd = (1e+308", m.forward_dynamics, m, s, big, z)
+fails("sdd = (1e+308", m.inverse_dynamics, m, s, z, {1e308, 1e308, 0})
+fails("sd = (1e+200", m.energy, m, s, {1e200, 0, 0})
+
+-- as-built geometry (issue 12)
+local g0 = m.geometry
+check(g0.symmetric == true and #g0.A == 3 and g0.A[1][1] == p.a and g0.L[2] == p.L, "m.geometry of Table 1")
+near(g0.alpha_rest[3], 45 * deg, 1e-15, "rest angle of Table 1")
+local mg = prs.model{geometry = {L = {0.1093, 0.1092, 0.1091}, A = {{p.a + 0.2 * mm, 0.1 * mm, -0.3 * mm},
+  {-p.a / 2, p.a * math.sqrt(3) / 2, 0.2 * mm}, {-p.a / 2, -p.a * math.sqrt(3) / 2, 0}},
+  ["PB2.w"] = 0.3 * mm, ["m0_1.x"] = 0.004}}
+local gg = mg.geometry
+check(gg.symmetric == false, "errors take the general path")
+near(gg.L[1], 0.1093, 0, "geometry L"); near(gg.PB[2][3], 0.3 * mm, 0, "geometry by name PB2.w")
+near(gg.m0[1][1], 0.004, 0, "m0_1.x"); near(gg.A[1][3], -0.3 * mm, 0, "A1.z")
+check(tostring(mg):find("as-built", 1, true), "tostring says as-built")
+-- the flexures rest at the assembly configuration, not at 45 deg
+local hp, hs = mg:home()
+local _, hs_table1 = m:home()
+near(hs[1], hs_table1[1], 0, "default s_rest is Table 1's home s")
+local pas0 = mg:passive(hs)
+for i = 1, 3 do
+  near(pas0.alpha[i], gg.alpha_rest[i], 1e-12, "alpha = alpha_rest at the assembly configuration")
+  for j = 1, 3 do near(pas0.beta[i][j], 0, 1e-12, "beta = 0 there") end
+end
+check(math.abs(gg.alpha_rest[1] - 45 * deg) > 1e-4, "the rest angle is the as-built one")
+near(hp.pz, mg:fk(hs).pz, 1e-15, "home pose is the FK at s_rest")
+-- IK and FK: independent check of the six constraints from the geometry table
+local sg = mg:ik{pz = 78 * mm, psi = 0.4 * deg, theta = -0.3 * deg}
+local q = mg:fk(sg)
+near(q.pz, 78 * mm, 1e-13, "fk(ik) pz"); near(q.psi, 0.4 * deg, 1e-13, "fk(ik) psi")
+local function rot(ps, th, ph)
+  local Rx = prs.mat{{1, 0, 0}, {0, math.cos(ps), -math.sin(ps)}, {0, math.sin(ps), math.cos(ps)}}
+  local Ry = prs.mat{{math.cos(th), 0, math.sin(th)}, {0, 1, 0}, {-math.sin(th), 0, math.cos(th)}}
+  local Rz = prs.mat{{math.cos(ph), -math.sin(ph), 0}, {math.sin(ph), math.cos(ph), 0}, {0, 0, 1}}
+  return Ry * Rx * Rz
+end
+local R = rot(q.psi, q.theta, q.phi)
+for i = 1, 3 do
+  local s0 = gg.s0[i] * (1 / math.sqrt((gg.s0[i]:T() * gg.s0[i]):at(1, 1)))
+  local m0 = gg.m0[i] * (1 / math.sqrt((gg.m0[i]:T() * gg.m0[i]):at(1, 1)))
+  local B = prs.mat{q.px, q.py, q.pz} + R * gg.PB[i]
+  local CB = B - gg.A[i] - s0 * sg[i]
+  near(math.sqrt((CB:T() * CB):at(1, 1)), gg.L[i], 1e-13, "bar length " .. i)
+  near((CB:T() * m0):at(1, 1), 0, 1e-13, "bar " .. i .. " in its plane")
+end
+local phg, pxg, pyg = mg:parasitic(0.4 * deg, -0.3 * deg, 78 * mm)
+near(phg, q.phi, 1e-14, "parasitic phi from the constraints"); near(pxg, q.px, 1e-14, "px")
+check(mg:check{pz = 78 * mm, psi = 0.4 * deg}, "m:check with a geometry")
+check(mg:check(sg), "m:check(s) with a geometry")
+fails("other assembly mode", mg.ik, mg, {pz = -78 * mm})
+local Fg = mg:inverse_dynamics(sg, {0.01, 0, 0}, z)
+check(#Fg == 3, "inverse dynamics with a geometry")
+local fg = mg:modes()
+check(math.abs(fg[1] - 45.1) < 1, "modes with a geometry near Table 1's")
+-- errors name the entry
+fails("unknown geometry key 'Lx'", prs.model, {geometry = {Lx = 1}})
+fails("geometry.A[2] must be 3 numbers", prs.model, {geometry = {A = {{1, 0, 0}, {1, 2}, {0, 0, 0}}}})
+fails("geometry.L[3] must be a number", prs.model, {geometry = {L = {0.1, 0.1, "x"}}})
+fails("L2 = -0.1 m must be positive", prs.model, {geometry = {L = {0.1, -0.1, 0.1}}})
+fails("geometry s0_1", prs.model, {geometry = {s0 = {{0, 0, 0}, {-0.5, -0.8, 0}, {-0.5, 0.8, 0}}}})
+check(prs.model{geometry = {force_general = true}}.geometry.symmetric == false, "force_general")
+
 -- prs.mat
 local A = prs.mat{{2, 1}, {1, 3}}
 local x = A:solve(prs.mat{3, 5})
