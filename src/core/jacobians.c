@@ -318,7 +318,8 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
   int bad = 0;
   for (int k = 0; k < 18; k++) bad |= !(fabs((&st->dJplat[0][0])[k]) <= 1.79e308);
   for (int k = 0; k < 27; k++) bad |= !(fabs((&st->dJbeta[0][0][0])[k]) <= 1.79e308);
-  for (int k = 0; k < 9; k++) bad |= !(fabs((&st->dJq[0][0])[k]) <= 1.79e308) | !(fabs((&st->dJalpha[0][0])[k]) <= 1.79e308);
+  for (int k = 0; k < 9; k++)
+    bad |= !(fabs((&st->dJq[0][0])[k]) <= 1.79e308) | !(fabs((&st->dJalpha[0][0])[k]) <= 1.79e308);
   if (bad) {
     st->rates = 0;
     return prs_fail(err, PRS_EINVAL,

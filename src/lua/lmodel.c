@@ -436,7 +436,8 @@ static int l_energy(lua_State *L) {
   double T, V;
   prs_energy(&u->m, &u->st, &T, &V);
   if (!isfinite(T) || !isfinite(V))
-    return prs_lua_errorf(L, "m:energy: the energy is not finite (T = %g J, V = %g J): sd = (%g, %g, %g) m/s is too large",
+    return prs_lua_errorf(L,
+                          "m:energy: the energy is not finite (T = %g J, V = %g J): sd = (%g, %g, %g) m/s is too large",
                           T, V, u->st.sd[0], u->st.sd[1], u->st.sd[2]);
   lua_pushnumber(L, T);
   lua_pushnumber(L, V);
