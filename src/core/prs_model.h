@@ -29,10 +29,11 @@
  * fast path, flag computed at init). Any other geometry takes the general
  * path: the IK solves the three planarity conditions for px, py, phi by
  * Newton with s_i from (A13) inside; the FK solves all six constraints for
- * the six pose coordinates by Newton. Nothing else changes between the two
- * paths: the Jacobians are built from the constraint matrix J_P (4, 8), whose
+ * the six pose coordinates by Newton. The Jacobians and the dynamics are the
+ * same code on both paths, built from the constraint matrix J_P (4, 8), whose
  * right-hand side J_S gains the term (m_i0 . s_i0) in its planarity rows when
- * the revolute axis is not perpendicular to the slider.
+ * the revolute axis is not perpendicular to the slider (see jacobians.c for
+ * the three other places the symmetry had hidden).
  *
  * Passive angles. alpha_i is the revolute angle of bar i in its plane,
  * measured from the slider direction projected into that plane (the paper's
