@@ -11,6 +11,16 @@
 
 #define PRS_PI 3.14159265358979323846
 
+/* Keeps a cold path (the general geometry's solvers) out of the symmetric
+ * fast path's function body, where inlining it would cost the fast path. */
+#if defined(__GNUC__)
+#define PRS_NOINLINE __attribute__((noinline))
+#define PRS_HOT_INLINE static inline __attribute__((always_inline))
+#else
+#define PRS_NOINLINE
+#define PRS_HOT_INLINE static inline
+#endif
+
 static inline void v3_copy(const double a[3], double o[3]) { o[0] = a[0]; o[1] = a[1]; o[2] = a[2]; }
 static inline double v3_dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 static inline void v3_cross(const double a[3], const double b[3], double o[3]) {
@@ -107,6 +117,18 @@ static inline void m6_lu_solve3(const double LU[6][6], const int piv[6], double 
       for (int j = 0; j < 3; j++) B[i][j] -= LU[i][k] * B[k][j];
     double inv = 1.0 / LU[i][i];
     for (int j = 0; j < 3; j++) B[i][j] *= inv;
+  }
+}
+
+/* The same for one right-hand side b (6) in place. */
+static inline void m6_lu_solve1(const double LU[6][6], const int piv[6], double b[6]) {
+  for (int k = 0; k < 6; k++)
+    if (piv[k] != k) { double t = b[k]; b[k] = b[piv[k]]; b[piv[k]] = t; }
+  for (int i = 1; i < 6; i++)
+    for (int k = 0; k < i; k++) b[i] -= LU[i][k] * b[k];
+  for (int i = 5; i >= 0; i--) {
+    for (int k = i + 1; k < 6; k++) b[i] -= LU[i][k] * b[k];
+    b[i] /= LU[i][i];
   }
 }
 
