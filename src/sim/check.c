@@ -130,10 +130,10 @@ static void check_joint(const prs_model *m, const prs_limits *l, const double s[
     return;
   }
   for (int i = 0; i < 3; i++) {
-    double d = st->alpha[i] - m->p.alpha0;
+    double d = st->alpha[i] - m->alpha_rest[i]; /* from the as-built rest angle (alpha0 for Table 1) */
     if (fabs(d) > l->alpha_max)
       add(k, PRS_LIM_REVOLUTE, i + 1, 0, d, l->alpha_max,
-          "revolute flexure %d: alpha - alpha0 = %.4f deg beyond +-%.4f deg", i + 1, d / DEG, l->alpha_max / DEG);
+          "revolute flexure %d: alpha - alpha_rest = %.4f deg beyond +-%.4f deg", i + 1, d / DEG, l->alpha_max / DEG);
   }
   for (int i = 0; i < 3; i++) {
     double b = fabs(st->beta[i][0]) > fabs(st->beta[i][1]) ? st->beta[i][0] : st->beta[i][1];
