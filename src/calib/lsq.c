@@ -251,7 +251,11 @@ prs_status prs_lsq_solve(const prs_lsq_problem *p, const double *theta0, const p
   zctx c = {.p = p, .o = o, .theta0 = theta0, .vr = res->vr, .r = r, .theta = theta, .Js = Js};
   gsl_multifit_nlinear_fdf fdf = {.f = f_z, .df = df_z, .fvv = NULL, .n = (size_t)m, .p = (size_t)r, .params = &c};
   gsl_multifit_nlinear_parameters par = gsl_multifit_nlinear_default_parameters();
-  par.trs = gsl_multifit_nlinear_trs_lm;
+  /* geodesic acceleration (fvv by GSL's finite differences, one residual
+   * per iteration): with weakly identifiable directions the plain LM step
+   * crawls along a curved valley (pz-only kinematic data: 326 iterations,
+   * with acceleration 24, same minimum) */
+  par.trs = gsl_multifit_nlinear_trs_lmaccel;
   par.scale = gsl_multifit_nlinear_scale_more;
   par.solver = gsl_multifit_nlinear_solver_qr;
   w = gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &par, (size_t)m, (size_t)r);

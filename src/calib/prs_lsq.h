@@ -14,7 +14,7 @@
  *      latter are reported, with the parameters they mix, and held at their
  *      nominal value — only identifiable combinations are estimated;
  *   3. runs Levenberg-Marquardt (GSL's gsl_multifit_nlinear, trust region
- *      with geodesic-free LM steps and More scaling, QR solver) over the
+ *      with LM steps with geodesic acceleration and More scaling, QR solver) over the
  *      identifiable coordinates z (u = V_r z);
  *   4. returns the covariance of theta from (J_z^T J_z)^-1 mapped back,
  *      standard deviations, correlations, the residual norms before and

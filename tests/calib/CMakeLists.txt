@@ -1,3 +1,6 @@
 add_executable(test_lsq test_lsq.c)
 target_link_libraries(test_lsq PRIVATE prs_calib ${MATH_LIB})
 add_test(NAME calib_lsq COMMAND test_lsq)
+add_executable(test_kcal test_kcal.c)
+target_link_libraries(test_kcal PRIVATE prs_calib ${MATH_LIB})
+add_test(NAME calib_kinematic COMMAND test_kcal)
