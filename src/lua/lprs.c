@@ -160,6 +160,7 @@ static int l_lazy(lua_State *L) {
   return 1;
 }
 
+void prs_lua_open_calib(lua_State *L, int prs_table); /* src/lua/lcalib.c */
 int luaopen_prs(lua_State *L) {
   lua_newtable(L);
   int t = lua_gettop(L);
@@ -192,6 +193,7 @@ int luaopen_prs(lua_State *L) {
   prs_lua_open_sim(L, t); /* prs.sim, prs.profile, m:check: src/lua/lsim.c */
   luaopen_prs_can(L), lua_setfield(L, t, "can"); luaopen_prs_drivesim(L), lua_setfield(L, t, "drivesim"); /* src/lua/lcan.c, ldrivesim.c */
   luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
+  prs_lua_open_calib(L, t); /* prs.calib: src/lua/lcalib.c */
 
   lua_newtable(L);
   lua_pushcfunction(L, l_lazy);
