@@ -1,0 +1,97 @@
+-- calib_api.lua — prs.calib from Lua: design, a virtual instrument on a
+-- machine with hidden errors, identification, the report, the calibration
+-- file and validation, and the error paths. Run by ctest through prsh; any
+-- failed check counts and the script exits non-zero.
+local failures = 0
+local function check(cond, msg)
+  if not cond then
+    failures = failures + 1
+    io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n")
+  end
+end
+local function fails(pattern, f, ...)
+  local ok, err = pcall(f, ...)
+  check(not ok, "expected an error matching '" .. pattern .. "'")
+  if not ok then check(tostring(err):find(pattern, 1, true) ~= nil, ("error '%s' lacks '%s'"):format(err, pattern)) end
+end
+
+local m = prs.model()
+
+-- design: n checked configurations, better than random selections
+local c, dr = prs.calib.design(m, 30)
+check(#c == 30 and dr.n == 30 and dr.rank == 33, "30 configurations, rank 33")
+check(dr.index > dr.random_index and dr.smin > dr.random_smin, ("designed %g vs random %g"):format(dr.index, dr.random_index))
+for k, q in ipairs(c) do
+  local ok = m:check(q.pose)
+  check(ok, "designed pose " .. k .. " passes m:check")
+end
+check(tostring(dr):find("geometric mean of the singular values", 1, true), "design report prints")
+
+-- hidden errors (truth): the calibration must find them
+local errors = {L1 = 0.3 * mm, ["A2.z"] = -0.2 * mm, ["PB3.u"] = 0.25 * mm, ["m0_2.t1"] = 0.3 * deg}
+local d = prs.calib.measure(m, c, {errors = errors, seed = 7})
+check(d:rows() == 30, "30 measured rows")
+local cal, r = prs.calib.kinematic(m, d)
+check(r.rank == 33 and #r.null == 0, "33 of 33 identifiable from full poses")
+for _, k in ipairs{"px", "py", "pz"} do
+  check(r.residuals.before[k] > 5 * um, k .. " off before")
+  check(r.residuals.after[k] < 1.5 * um, k .. " at the noise after: " .. r.residuals.after[k] / um)
+  check(r.residuals.cv[k] < 2 * um, k .. " held out: " .. r.residuals.cv[k] / um)
+end
+for name, delta in pairs(errors) do
+  local est = r.values[name] - r.initial[name]
+  check(math.abs(est - delta) < 4 * r.std[name] + 1e-12, ("%s: %g vs %g (std %g)"):format(name, est, delta, r.std[name]))
+end
+check(tostring(r):find("rank 33 of 33", 1, true) and tostring(r):find("held out", 1, true), "report prints")
+check(cal == nil or tostring(cal):find("prs.model", 1, true), "calibrated model (nil while prs.model takes no geometry)")
+
+-- new measurements of the same machine: the calibration predicts them
+local d2 = prs.calib.measure(m, c, {errors = errors, seed = 8})
+check(prs.calib.residuals(m, d2, r).pz < 2 * um, "validation on new data")
+check(prs.calib.residuals(m, d2).pz > 5 * um, "the nominal model does not")
+
+-- partial data: three height probes (pz, psi, theta): 3 null combinations
+local dp = prs.calib.measure(m, c, {errors = errors, columns = {"pz", "psi", "theta"}})
+local _, rp = prs.calib.kinematic(m, dp, {folds = 0})
+check(rp.rank == 30 and #rp.null == 3, "pz, psi, theta only: rank 30, 3 null, got " .. rp.rank)
+check(rp.residuals.after.px == nil, "px not measured, not reported")
+-- offsets with A: 3 null combinations, named in words
+local _, ro = prs.calib.kinematic(m, d, {free = "geometry offset", folds = 0})
+check(ro.n_free == 36 and #ro.null == 3 and ro.null[1]:find("cannot be told apart", 1, true), "offsets: 3 null")
+
+-- the calibration file: save, load, validate from the file
+local path = os.tmpname()
+prs.calib.save(r, path, {note = "api test"})
+local g, f = prs.calib.load(path)
+check(math.abs(g.L1 - (m.params.L + (r.values.L1 - r.initial.L1))) < 1e-9, "L1 through the file")
+check(f.kinematic.note == "api test" and f.kinematic.prsh == prs.version and f.std.L1 > 0, "file records")
+check(math.abs(prs.calib.residuals(m, d2, path).pz - prs.calib.residuals(m, d2, r).pz) < 1e-8, "file predicts as the report")
+-- [drive] written by someone else survives a new save
+local fh = io.open(path, "a"); fh:write("[drive]\nnode1.sign = -1\n"); fh:close()
+prs.calib.save(r, path)
+local _, f2 = prs.calib.load(path)
+check(f2.drive["node1.sign"] == "-1", "[drive] kept")
+fh = io.open(path, "w"); fh:write("[kinematic]\nL1 = dofile('x')\n"); fh:close()
+fails("line 2: L1 = 'dofile('x')' is not a finite number", prs.calib.load, path)
+os.remove(path)
+
+-- a CSV data set on disk
+local csv = os.tmpname()
+d:save(csv)
+local _, rc = prs.calib.kinematic(m, csv, {folds = 0})
+check(rc.rank == 33 and rc.data == csv, "from a CSV path")
+os.remove(csv)
+
+-- errors name the function and the argument
+fails("prs.calib.kinematic: unknown option 'fold'", prs.calib.kinematic, m, d, {fold = 3})
+fails("unknown parameter or group 'L4'", prs.calib.kinematic, m, d, {free = "L4"})
+fails("sigma.pz", prs.calib.kinematic, m, d, {sigma = {pz = -1}})
+fails("no column s_1", prs.calib.kinematic, m, prs.log.new{columns = {"pz"}})
+fails("cannot choose 500 of 400", prs.calib.design, m, 500)
+fails("errors: unknown parameter 'L9'", prs.calib.measure, m, c, {errors = {L9 = 1}})
+
+if failures > 0 then
+  io.stderr:write(failures, " failures\n")
+  os.exit(1)
+end
+print("calib_api: ok")
