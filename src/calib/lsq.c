@@ -345,12 +345,57 @@ out:
   return rc;
 }
 
+/* The null space's SVD basis is any rotation of it: with several
+ * combinations each vector mixes them all. For words, a sparse basis of the
+ * same space is clearer: Gauss-Jordan elimination with full pivoting (each
+ * vector is 1 on its own pivot parameter and 0 on the others' pivots), so
+ * that combinations with disjoint parameters come out separately. Each is
+ * then normalised, largest component positive. */
+static void sparse_basis(const double *null, int k, int n, double *B) {
+  memcpy(B, null, sizeof(double) * (size_t)k * n);
+  char *used = calloc((size_t)n, 1);
+  if (!used) return;
+  for (int r = 0; r < k; r++) {
+    int pr = r, pc = -1;
+    double best = 0;
+    for (int i = r; i < k; i++)
+      for (int j = 0; j < n; j++)
+        if (!used[j] && fabs(B[(size_t)i * n + j]) > best) best = fabs(B[(size_t)i * n + j]), pr = i, pc = j;
+    if (pc < 0 || best < 1e-12) break;
+    used[pc] = 1;
+    for (int j = 0; j < n; j++) {
+      double t = B[(size_t)r * n + j];
+      B[(size_t)r * n + j] = B[(size_t)pr * n + j], B[(size_t)pr * n + j] = t;
+    }
+    double pv = B[(size_t)r * n + pc];
+    for (int j = 0; j < n; j++) B[(size_t)r * n + j] /= pv;
+    for (int i = 0; i < k; i++) {
+      if (i == r) continue;
+      double f = B[(size_t)i * n + pc];
+      for (int j = 0; j < n; j++) B[(size_t)i * n + j] -= f * B[(size_t)r * n + j];
+    }
+  }
+  free(used);
+  for (int r = 0; r < k; r++) {
+    double *d = B + (size_t)r * n, nn = 0;
+    int jm = 0;
+    for (int j = 0; j < n; j++) {
+      nn += d[j] * d[j];
+      if (fabs(d[j]) > fabs(d[jm])) jm = j;
+    }
+    double f = (d[jm] < 0 ? -1 : 1) / sqrt(nn);
+    for (int j = 0; j < n; j++) d[j] = fabs(d[j] * f) < 1e-12 ? 0 : d[j] * f;
+  }
+}
+
 int prs_lsq_describe_null(const prs_lsq_problem *p, const prs_lsq_result *res, char *buf, size_t cap) {
   int n = res->n_par, k = n - res->rank;
   size_t len = 0;
   if (cap) buf[0] = 0;
+  double *B = k > 0 && res->null ? malloc(sizeof(double) * (size_t)k * n) : NULL;
+  if (B) sparse_basis(res->null, k, n, B);
   for (int c = 0; c < k && res->null; c++) {
-    const double *d = res->null + (size_t)c * n;
+    const double *d = (B ? B : res->null) + (size_t)c * n;
     char names[512] = "", comb[512] = "";
     size_t nl = 0, cl = 0;
     int cnt = 0, total = 0;
@@ -370,5 +415,6 @@ int prs_lsq_describe_null(const prs_lsq_problem *p, const prs_lsq_result *res, c
     if (len < cap)
       len += (size_t)snprintf(buf + len, cap - len, "%s %s (%s)\n", names, verb, comb);
   }
+  free(B);
   return k;
 }

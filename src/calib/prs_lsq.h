@@ -92,8 +92,11 @@ prs_status prs_lsq_jacobian(const prs_lsq_problem *p, const double *theta, const
 
 /* In words: each unidentifiable combination as "a and b cannot be told
  * apart (+0.71 a -0.71 b)", listing the parameters with |component| >=
- * 0.1, one line each, into buf (always NUL-terminated). Returns the number
- * of combinations. */
+ * 0.1, one line each, into buf (always NUL-terminated). Several
+ * combinations are described in a sparse basis of the null space (Gauss-
+ * Jordan: each is 1 on a parameter the others do not hold), not the SVD's
+ * arbitrary rotation of it; res->null stays orthonormal. Returns the
+ * number of combinations. */
 int prs_lsq_describe_null(const prs_lsq_problem *p, const prs_lsq_result *res, char *buf, size_t cap);
 
 /* Singular values of an m x n matrix (row-major), descending, into sv

@@ -214,7 +214,7 @@ static void test_offsets_null(void) {
     for (int k = 0; k < 3; k++) v[pos_of(&r, 11 * i + k)] = -m.s0[i][k];
     CHECK(in_null(&r, v) > 1 - 1e-6, "offset%d - A%d along s0 is in the null space: %.9f", i + 1, i + 1, in_null(&r, v));
   }
-  CHECK(strstr(r.null_text, "offset1") && strstr(r.null_text, "A1.x") && strstr(r.null_text, "cannot be told apart"),
+  CHECK(strstr(r.null_text, "A1.x and offset1 cannot be told apart"),
         "in words: %s", r.null_text);
   prs_kcal_result_free(&r);
 }
@@ -235,6 +235,10 @@ static void test_partial_data(void) {
   CHECK(in_null(&r, vx) > 1 - 1e-6, "the base's x translation: %.9f", in_null(&r, vx));
   CHECK(in_null(&r, vy) > 1 - 1e-6, "the base's y translation: %.9f", in_null(&r, vy));
   CHECK(in_null(&r, vw) > 1 - 1e-6, "the platform's rotation about w: %.9f", in_null(&r, vw));
+  /* in words, one combination per line (a sparse basis, not the SVD's mix) */
+  CHECK(strstr(r.null_text, "A1.x, A2.x and A3.x cannot be told apart") &&
+            strstr(r.null_text, "A1.y, A2.y and A3.y cannot be told apart"),
+        "in words: %s", r.null_text);
   /* what is measured is still predicted to the noise */
   CHECK(r.rms[2] < 1.5e-6 && r.rms[3] < 7.5e-6, "pz %.3g um, psi %.3g urad after", r.rms[2] * 1e6, r.rms[3] * 1e6);
   CHECK(isnan(r.rms[0]) && r.count[0] == 0, "px not measured");
