@@ -85,6 +85,24 @@ static void read_sigma(lua_State *L, int t, const char *fn, double sigma[PRS_KC_
   memcpy(sigma, &s, sizeof s);
 }
 
+/* columns = {"pz", "psi", "theta"}: the measured columns */
+static void read_columns(lua_State *L, int t, const char *fn, unsigned char mask[PRS_KC_NCOL]) {
+  if (lua_getfield(L, t, "columns") != LUA_TNIL) {
+    memset(mask, 0, PRS_KC_NCOL);
+    if (!lua_istable(L, -1)) luaL_error(L, "%s: columns must be a list like {\"pz\", \"psi\", \"theta\"}", fn);
+    for (lua_Integer i = 1; i <= (lua_Integer)lua_rawlen(L, -1); i++) {
+      lua_rawgeti(L, -1, i);
+      const char *c = lua_tostring(L, -1);
+      int k = 0;
+      while (k < PRS_KC_NCOL && (!c || strcmp(c, prs_kcal_cols[k]))) k++;
+      if (k == PRS_KC_NCOL) luaL_error(L, "%s: columns[%d] is not one of px py pz psi theta phi", fn, (int)i);
+      mask[k] = 1;
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+}
+
 /* ---- data ------------------------------------------------------------------ */
 
 typedef struct {
@@ -398,20 +416,7 @@ static int l_design(lua_State *L) {
   if (has) {
     read_free(L, 3, fn, o.free);
     read_sigma(L, 3, fn, o.sigma);
-    if (lua_getfield(L, 3, "columns") != LUA_TNIL) {
-      memset(o.mask, 0, sizeof o.mask);
-      if (!lua_istable(L, -1)) luaL_error(L, "%s: columns must be a list like {\"pz\", \"psi\", \"theta\"}", fn);
-      for (lua_Integer i = 1; i <= (lua_Integer)lua_rawlen(L, -1); i++) {
-        lua_rawgeti(L, -1, i);
-        const char *c = lua_tostring(L, -1);
-        int k = 0;
-        while (k < PRS_KC_NCOL && (!c || strcmp(c, prs_kcal_cols[k]))) k++;
-        if (k == PRS_KC_NCOL) luaL_error(L, "%s: columns[%d] is not one of px py pz psi theta phi", fn, (int)i);
-        o.mask[k] = 1;
-        lua_pop(L, 1);
-      }
-    }
-    lua_pop(L, 1);
+    read_columns(L, 3, fn, o.mask);
   }
   if (n < 1 || n > 100000) return luaL_argerror(L, 2, "prs.calib.design: n must be 1..100000");
   o.ncand = dop.ncand, o.nrandom = dop.nrandom, o.dz = dop.dz, o.tilt = dop.tilt, o.seed = (unsigned long long)dop.seed + 1;
@@ -457,6 +462,17 @@ static void set_num(lua_State *L, prs_calfile *cf, const char *key, double v, co
   prs_error e;
   snprintf(b, sizeof b, "%.6g", v);
   if (isfinite(v) && prs_calfile_set(cf, PRS_CAL_KINEMATIC, key, b, &e)) prs_lua_raise(L, fn, &e);
+}
+
+/* prefix<col> = value for the columns of the table on top (popped) */
+static void set_cols(lua_State *L, prs_calfile *cf, const char *prefix, const char *fn) {
+  for (int c = 0; c < PRS_KC_NCOL && lua_istable(L, -1); c++) {
+    char key[32];
+    snprintf(key, sizeof key, "%s%s", prefix, prs_kcal_cols[c]);
+    if (lua_getfield(L, -1, prs_kcal_cols[c]) == LUA_TNUMBER) set_num(L, cf, key, lua_tonumber(L, -1), fn);
+    lua_pop(L, 1);
+  }
+  lua_pop(L, 1);
 }
 
 static int gc_calfile(lua_State *L) {
@@ -533,23 +549,11 @@ static int l_save(lua_State *L) {
     lua_getfield(L, 1, "residuals");
     for (int q = 0; q < 3 && lua_istable(L, -1); q++) {
       lua_getfield(L, -1, res[q][0]);
-      for (int c = 0; c < PRS_KC_NCOL && lua_istable(L, -1); c++) {
-        char key[32];
-        snprintf(key, sizeof key, "%s%s", res[q][1], prs_kcal_cols[c]);
-        if (lua_getfield(L, -1, prs_kcal_cols[c]) == LUA_TNUMBER) set_num(L, cf, key, lua_tonumber(L, -1), fn);
-        lua_pop(L, 1);
-      }
-      lua_pop(L, 1);
+      set_cols(L, cf, res[q][1], fn);
     }
     lua_pop(L, 1);
-    if (lua_getfield(L, 1, "sigma") == LUA_TTABLE)
-      for (int c = 0; c < PRS_KC_NCOL; c++) {
-        char key[32];
-        snprintf(key, sizeof key, "sigma.%s", prs_kcal_cols[c]);
-        if (lua_getfield(L, -1, prs_kcal_cols[c]) == LUA_TNUMBER) set_num(L, cf, key, lua_tonumber(L, -1), fn);
-        lua_pop(L, 1);
-      }
-    lua_pop(L, 1);
+    lua_getfield(L, 1, "sigma");
+    set_cols(L, cf, "sigma.", fn);
     if (lua_getfield(L, 1, "null") == LUA_TTABLE)
       for (int i = 1; i <= (int)lua_rawlen(L, -1); i++) {
         char key[32];
@@ -695,20 +699,7 @@ static int l_measure(lua_State *L) {
       }
     }
     lua_pop(L, 1);
-    if (lua_getfield(L, 3, "columns") != LUA_TNIL) {
-      memset(mask, 0, sizeof mask);
-      luaL_checktype(L, -1, LUA_TTABLE);
-      for (lua_Integer i = 1; i <= (lua_Integer)lua_rawlen(L, -1); i++) {
-        lua_rawgeti(L, -1, i);
-        const char *c = lua_tostring(L, -1);
-        int k = 0;
-        while (k < PRS_KC_NCOL && (!c || strcmp(c, prs_kcal_cols[k]))) k++;
-        if (k == PRS_KC_NCOL) luaL_error(L, "%s: columns[%d] is not one of px py pz psi theta phi", fn, (int)i);
-        mask[k] = 1;
-        lua_pop(L, 1);
-      }
-    }
-    lua_pop(L, 1);
+    read_columns(L, 3, fn, mask);
     seed += (uint64_t)prs_lua_optnumfield(L, 3, "seed", 0, fn) * 0x9E3779B97F4A7C15ull;
   }
   double(*y)[PRS_KC_NCOL] = lua_newuserdatauv(L, sizeof(double[6]) * (size_t)n, 0);
