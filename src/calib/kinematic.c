@@ -8,9 +8,10 @@
  * Jacobian is not differenced through the Newton solver: the pose p solves
  * the six constraints g(p, theta, s) = 0 (prs_model.h: bar lengths and bar
  * planes), so by the implicit function theorem dp/dtheta = -(dg/dp)^-1
- * dg/dtheta, where both partials are of the closed-form constraints (here
- * by central differences of g, which costs ~100 flops, not a solve). The
- * test compares it with central differences of the whole residual. */
+ * dg/dtheta, where both partials are of the closed-form constraints,
+ * analytic (block6): one 6x6 factorisation per row, no Newton solve per
+ * parameter. The test compares it with central differences of the whole
+ * prediction. */
 #include "prs_kcal.h"
 
 #include <gsl/gsl_errno.h>
@@ -181,20 +182,35 @@ void prs_kcal_to_geometry(const prs_params *p, const double th[PRS_KC_NPAR], con
   }
 }
 
-/* Everything the constraints and the measurement map need, from a vector. */
+/* Everything the constraints and the measurement map need, from a vector,
+ * with the tangent bases of the directions (for their derivatives). */
 typedef struct {
   double A[3][3], s0[3][3], m0[3][3], L[3], PB[3][3], off[3], scl[3];
-  int frames;                 /* any frame parameter non-zero: the measurement map is not the identity */
-  double pw[3], Rw[3][3];     /* instrument frame in the base */
-  double pt[3], Rt[3][3];     /* target in the platform */
+  double se[3][2][3], su[3]; /* s0_i's basis e1, e2 and |n + t1 e1 + t2 e2| */
+  double me[3][2][3], mu[3]; /* m0_i's likewise */
+  int frames;                /* any frame parameter non-zero: the measurement map is not the identity */
+  double pw[3], Rw[3][3];    /* instrument frame in the base */
+  double pt[3], Rt[3][3];    /* target in the platform */
 } kgeom;
 
+static void dir_basis(const double n[3], double t1, double t2, double o[3], double e[2][3], double *len) {
+  basis(n, e[0], e[1]);
+  for (int c = 0; c < 3; c++) o[c] = n[c] + t1 * e[0][c] + t2 * e[1][c];
+  *len = sqrt(dot(o, o));
+  for (int c = 0; c < 3; c++) o[c] /= *len;
+}
+
 static void kgeom_of(const prs_params *p, const double th[PRS_KC_NPAR], kgeom *k) {
-  prs_geometry g;
-  prs_kcal_to_geometry(p, th, NULL, 0, &g);
-  memcpy(k->A, g.A, sizeof k->A), memcpy(k->s0, g.s0, sizeof k->s0), memcpy(k->m0, g.m0, sizeof k->m0);
-  memcpy(k->L, g.L, sizeof k->L), memcpy(k->PB, g.PB, sizeof k->PB);
-  for (int i = 0; i < 3; i++) k->off[i] = th[PRS_KC_OFFSET + i], k->scl[i] = th[PRS_KC_SCALE + i];
+  prs_geometry nom;
+  prs_geometry_nominal(p, &nom);
+  for (int i = 0; i < 3; i++) {
+    const double *t = th + 11 * i;
+    dir_basis(nom.s0[i], t[3], t[4], k->s0[i], k->se[i], &k->su[i]);
+    dir_basis(nom.m0[i], t[5], t[6], k->m0[i], k->me[i], &k->mu[i]);
+    for (int c = 0; c < 3; c++) k->A[i][c] = t[c], k->PB[i][c] = t[8 + c];
+    k->L[i] = t[7];
+    k->off[i] = th[PRS_KC_OFFSET + i], k->scl[i] = th[PRS_KC_SCALE + i];
+  }
   const double *w = th + PRS_KC_WORLD, *t = th + PRS_KC_TOOL;
   k->frames = 0;
   for (int j = 0; j < 12; j++) k->frames |= w[j] != 0;
@@ -205,20 +221,6 @@ static void kgeom_of(const prs_params *p, const double th[PRS_KC_NPAR], kgeom *k
 
 static void slider_of(const kgeom *k, const double enc[3], double s[3]) {
   for (int i = 0; i < 3; i++) s[i] = k->off[i] + k->scl[i] * enc[i];
-}
-
-/* the six constraints of prs_model.h at pose x = (px, py, pz, psi, theta, phi) */
-static void constraints(const kgeom *k, const double enc[3], const double x[6], double g[6]) {
-  double R[3][3], s[3];
-  prs_rotation(x[3], x[4], x[5], R);
-  slider_of(k, enc, s);
-  for (int i = 0; i < 3; i++) {
-    double d[3];
-    for (int c = 0; c < 3; c++)
-      d[c] = x[c] + R[c][0] * k->PB[i][0] + R[c][1] * k->PB[i][1] + R[c][2] * k->PB[i][2] - k->A[i][c] - s[i] * k->s0[i][c];
-    g[i] = sqrt(dot(d, d)) - k->L[i];
-    g[3 + i] = dot(d, k->m0[i]);
-  }
 }
 
 /* angles of R = Ry(theta) Rx(psi) Rz(phi) */
@@ -329,45 +331,91 @@ static prs_status resid(void *ud, const double *th, double *res, prs_error *err)
 }
 
 /* d(measurement)/d(free parameters) at one configuration (6 x nf, unscaled),
- * the pose x solving the constraints of k at encoders enc. */
+ * the pose x solving the constraints of k at encoders enc. The partials
+ * of the constraints are analytic: with d_i = P + R PB_i - A_i - s_i s_i0,
+ * g_i = |d_i| - L_i and g_3+i = d_i . m_i0; a rotation coordinate q moves
+ * R PB_i by w_q x (R PB_i) (w_theta = ey, w_psi = Ry ex, w_phi = Ry Rx ez,
+ * the axes of R = Ry Rx Rz). The measurement map (the frames) is closed
+ * form and cheap: its partials are central differences. */
 static prs_status block6(const prs_params *p, const double full_in[PRS_KC_NPAR], const int *idx, int nf,
                          const kgeom *k, const double enc[3], const double x[6], double *D, prs_error *err) {
-  double Gp[36], Gt[6 * PRS_KC_NPAR], Hp[36], Ht[6 * PRS_KC_NPAR], gp[6], gm[6], xp[6];
-  double full[PRS_KC_NPAR];
-  memcpy(full, full_in, sizeof full);
-  for (int j = 0; j < 6; j++) {
-    double h = j < 3 ? 1e-7 : 1e-6;
-    memcpy(xp, x, sizeof xp);
-    xp[j] = x[j] + h;
-    constraints(k, enc, xp, gp);
-    double yp[6], ym[6];
-    measure(k, xp, yp);
-    xp[j] = x[j] - h;
-    constraints(k, enc, xp, gm);
-    measure(k, xp, ym);
-    for (int a = 0; a < 6; a++) {
-      Gp[a * 6 + j] = (gp[a] - gm[a]) / (2 * h);
-      Hp[a * 6 + j] = col_diff(a, yp[a], ym[a]) / (2 * h);
+  double Gp[36], Gt[6 * PRS_KC_NPAR] = {0}, Hp[36] = {0}, Ht[6 * PRS_KC_NPAR] = {0};
+  double R[3][3], s[3], d[3][3], nd[3], rpb[3][3];
+  prs_rotation(x[3], x[4], x[5], R);
+  slider_of(k, enc, s);
+  double cps = cos(x[3]), sps = sin(x[3]), cth = cos(x[4]), sth = sin(x[4]);
+  const double w[3][3] = {{cth, 0, -sth}, {0, 1, 0}, {sth * cps, -sps, cth * cps}}; /* psi, theta, phi */
+  for (int i = 0; i < 3; i++) {
+    for (int c = 0; c < 3; c++) rpb[i][c] = R[c][0] * k->PB[i][0] + R[c][1] * k->PB[i][1] + R[c][2] * k->PB[i][2];
+    for (int c = 0; c < 3; c++) d[i][c] = x[c] + rpb[i][c] - k->A[i][c] - s[i] * k->s0[i][c];
+    nd[i] = sqrt(dot(d[i], d[i]));
+    for (int c = 0; c < 3; c++) Gp[i * 6 + c] = d[i][c] / nd[i], Gp[(3 + i) * 6 + c] = k->m0[i][c];
+    for (int q = 0; q < 3; q++) {
+      double v[3];
+      cross(w[q], rpb[i], v);
+      Gp[i * 6 + 3 + q] = dot(v, d[i]) / nd[i];
+      Gp[(3 + i) * 6 + 3 + q] = dot(v, k->m0[i]);
     }
   }
+  int frames = k->frames;
+  for (int j = 0; j < nf; j++) frames |= idx[j] >= PRS_KC_WORLD;
   for (int j = 0; j < nf; j++) {
-    int f = idx[j];
-    double h = 1e-4 * prs_kcal_typical(f), v = full[f], yp[6], ym[6];
-    kgeom kp, km;
-    full[f] = v + h;
-    kgeom_of(p, full, &kp);
-    full[f] = v - h;
-    kgeom_of(p, full, &km);
-    full[f] = v;
-    constraints(&kp, enc, x, gp);
-    constraints(&km, enc, x, gm);
-    measure(&kp, x, yp);
-    measure(&km, x, ym);
-    for (int a = 0; a < 6; a++) {
-      Gt[a * nf + j] = (gp[a] - gm[a]) / (2 * h);
-      Ht[a * nf + j] = col_diff(a, yp[a], ym[a]) / (2 * h);
+    int f = idx[j], i, kind;
+    double dd[3] = {0, 0, 0}, dm[3] = {0, 0, 0}, dl = 0;
+    if (f < PRS_KC_NGEOM) i = f / 11, kind = f % 11;
+    else if (f < PRS_KC_WORLD) i = (f - PRS_KC_OFFSET) % 3, kind = f < PRS_KC_SCALE ? 11 : 12;
+    else continue; /* a frame moves no constraint */
+    if (kind < 3) dd[kind] = -1;
+    else if (kind < 5) { /* slider direction */
+      const double *e = k->se[i][kind - 3];
+      double se = dot(k->s0[i], e);
+      for (int c = 0; c < 3; c++) dd[c] = -s[i] * (e[c] - k->s0[i][c] * se) / k->su[i];
+    } else if (kind < 7) { /* hinge axis */
+      const double *e = k->me[i][kind - 5];
+      double me = dot(k->m0[i], e);
+      for (int c = 0; c < 3; c++) dm[c] = (e[c] - k->m0[i][c] * me) / k->mu[i];
+    } else if (kind == 7) dl = -1;
+    else if (kind < 11)
+      for (int c = 0; c < 3; c++) dd[c] = R[c][kind - 8];
+    else
+      for (int c = 0; c < 3; c++) dd[c] = -(kind == 11 ? 1 : enc[i]) * k->s0[i][c];
+    Gt[i * nf + j] = dot(d[i], dd) / nd[i] + dl;
+    Gt[(3 + i) * nf + j] = dot(dd, k->m0[i]) + dot(d[i], dm);
+  }
+  if (!frames)
+    for (int a = 0; a < 6; a++) Hp[a * 6 + a] = 1;
+  else {
+    double xp[6], yp[6], ym[6], full[PRS_KC_NPAR];
+    for (int q = 0; q < 6; q++) {
+      double h = q < 3 ? 1e-7 : 1e-6;
+      memcpy(xp, x, sizeof xp);
+      xp[q] = x[q] + h;
+      measure(k, xp, yp);
+      xp[q] = x[q] - h;
+      measure(k, xp, ym);
+      for (int a = 0; a < 6; a++) Hp[a * 6 + q] = col_diff(a, yp[a], ym[a]) / (2 * h);
+    }
+    memcpy(full, full_in, sizeof full);
+    for (int j = 0; j < nf; j++) {
+      int f = idx[j];
+      if (f < PRS_KC_WORLD) continue; /* the measurement map holds only the frames */
+      double h = 1e-4 * prs_kcal_typical(f), v = full[f];
+      kgeom kp = *k, km = *k;
+      const double *wt = full + (f < PRS_KC_TOOL ? PRS_KC_WORLD : PRS_KC_TOOL);
+      double tp[6], tm[6];
+      memcpy(tp, wt, sizeof tp), memcpy(tm, wt, sizeof tm);
+      tp[(f - PRS_KC_WORLD) % 6] = v + h, tm[(f - PRS_KC_WORLD) % 6] = v - h;
+      double *pp = f < PRS_KC_TOOL ? kp.pw : kp.pt, *pm = f < PRS_KC_TOOL ? km.pw : km.pt;
+      memcpy(pp, tp, sizeof(double) * 3), memcpy(pm, tm, sizeof(double) * 3);
+      rot_xyz(tp[3], tp[4], tp[5], f < PRS_KC_TOOL ? kp.Rw : kp.Rt);
+      rot_xyz(tm[3], tm[4], tm[5], f < PRS_KC_TOOL ? km.Rw : km.Rt);
+      kp.frames = km.frames = 1;
+      measure(&kp, x, yp);
+      measure(&km, x, ym);
+      for (int a = 0; a < 6; a++) Ht[a * nf + j] = col_diff(a, yp[a], ym[a]) / (2 * h);
     }
   }
+  (void)p;
   /* dx/dtheta = -Gp^-1 Gt */
   gsl_matrix_view G = gsl_matrix_view_array(Gp, 6, 6);
   size_t pd[6];
@@ -382,9 +430,9 @@ static prs_status block6(const prs_params *p, const double full_in[PRS_KC_NPAR],
     gsl_vector_view bv = gsl_vector_view_array(b, 6);
     gsl_linalg_LU_svx(&G.matrix, &perm, &bv.vector);
     for (int a = 0; a < 6; a++) {
-      double s = Ht[a * nf + j];
-      for (int q = 0; q < 6; q++) s += Hp[a * 6 + q] * b[q];
-      D[a * nf + j] = s;
+      double sum = Ht[a * nf + j];
+      for (int q = 0; q < 6; q++) sum += Hp[a * 6 + q] * b[q];
+      D[a * nf + j] = sum;
     }
   }
   return PRS_OK;
