@@ -376,6 +376,23 @@ static void sparse_basis(const double *null, int k, int n, double *B) {
     }
   }
   free(used);
+  /* a stable order: by the first parameter each holds (an insertion sort
+   * of k rows; the SVD's order follows rounding) */
+  double *row = malloc(sizeof(double) * (size_t)n);
+  for (int r = 1; r < k && row; r++) {
+    memcpy(row, B + (size_t)r * n, sizeof(double) * (size_t)n);
+    int f = 0, q = r;
+    while (f < n && fabs(row[f]) < 1e-9) f++;
+    for (; q > 0; q--) {
+      const double *prev = B + (size_t)(q - 1) * n;
+      int g = 0;
+      while (g < n && fabs(prev[g]) < 1e-9) g++;
+      if (g <= f) break;
+      memcpy(B + (size_t)q * n, prev, sizeof(double) * (size_t)n);
+    }
+    memcpy(B + (size_t)q * n, row, sizeof(double) * (size_t)n);
+  }
+  free(row);
   for (int r = 0; r < k; r++) {
     double *d = B + (size_t)r * n, nn = 0;
     int jm = 0;

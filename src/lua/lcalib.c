@@ -218,8 +218,8 @@ static void summary(luaL_Buffer *b, const prs_kcal_result *r, const dset *d) {
     const char *u = prs_kcal_unit(k);
     double f = 1e6; /* um, urad, ppm */
     const char *su = !strcmp(u, "m") ? "um" : !strcmp(u, "rad") ? "urad" : "ppm";
-    if (sd > 0) OUT("  %-9s %+10.2f %-4s +- %.2f\n", prs_kcal_name(k), dlt * f, su, sd * f);
-    else OUT("  %-9s %+10.2f %-4s (not identifiable)\n", prs_kcal_name(k), dlt * f, su);
+    if (sd > 0) OUT("  %-9s %+9.1f %-4s +- %.1f\n", prs_kcal_name(k), dlt * f, su, sd * f);
+    else OUT("  %-9s %+9.1f %-4s (not identifiable)\n", prs_kcal_name(k), dlt * f, su);
   }
   if (r->ncorr) {
     OUT("strongest correlations:");
