@@ -142,9 +142,11 @@ static dset *read_data(lua_State *L, int idx, const char *fn) {
   int cs[3], cy[PRS_KC_NCOL], n = (int)prs_log_rows(lg), any = 0;
   char msg[256] = "";
   for (int i = 0; i < 3 && !*msg; i++) {
-    char nm[8];
+    char nm[16], enc[16]; /* s_i, or the log schema's s_enc_i (a rig log) */
     snprintf(nm, sizeof nm, "s_%d", i + 1);
-    if ((cs[i] = prs_log_find(lg, nm)) < 0) snprintf(msg, sizeof msg, "the data has no column %s (the encoders, m)", nm);
+    snprintf(enc, sizeof enc, "s_enc_%d", i + 1);
+    if ((cs[i] = prs_log_find(lg, nm)) < 0 && (cs[i] = prs_log_find(lg, enc)) < 0)
+      snprintf(msg, sizeof msg, "the data has no column %s or %s (the encoders, m)", nm, enc);
   }
   for (int c = 0; c < PRS_KC_NCOL; c++) any |= (cy[c] = prs_log_find(lg, prs_kcal_cols[c])) >= 0;
   if (!*msg && !any) snprintf(msg, sizeof msg, "the data has none of the columns px py pz psi theta phi (the measured pose)");

@@ -82,6 +82,15 @@ local _, rc = prs.calib.kinematic(m, csv, {folds = 0})
 check(rc.rank == 33 and rc.data == csv, "from a CSV path")
 os.remove(csv)
 
+-- a rig log's encoder columns (the log schema's s_enc_i)
+local enc = prs.log.new{columns = {"s_enc_1", "s_enc_2", "s_enc_3", "pz", "psi", "theta"}}
+for k = 1, d:rows() do
+  local row = d:row(k)
+  enc:append{row.s_1, row.s_2, row.s_3, row.pz, row.psi, row.theta}
+end
+local _, re = prs.calib.kinematic(m, enc, {folds = 0})
+check(re.rank == 30 and re.residuals.after.pz < 1.5 * um, "from s_enc_i columns")
+
 -- errors name the function and the argument
 fails("prs.calib.kinematic: unknown option 'fold'", prs.calib.kinematic, m, d, {fold = 3})
 fails("unknown parameter or group 'L4'", prs.calib.kinematic, m, d, {free = "L4"})
