@@ -316,6 +316,10 @@ static void push_model(lua_State *L, int midx, const prs_geometry *g) {
   push_geometry(L, g);
   lua_setfield(L, -2, "geometry");
   if (lua_pcall(L, 1, 1, 0) != LUA_OK) {
+    /* TRANSITIONAL: until prs.model takes geometry = (lmodel.c), nil; any
+     * other failure of the calibrated geometry is the caller's to see */
+    const char *msg = lua_tostring(L, -1);
+    if (!msg || !strstr(msg, "unknown parameter 'geometry'")) lua_error(L);
     lua_pop(L, 1);
     lua_pushnil(L);
   }
