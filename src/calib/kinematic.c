@@ -267,7 +267,7 @@ typedef struct {
   const int *idx;           /* free parameter k -> full index */
   double full[PRS_KC_NPAR]; /* the fixed values; free ones overwritten per call */
   const double *sigma;
-  prs_pose *guess;          /* per data row (shared between problems: warm starts) */
+  const prs_pose *guess;    /* per data row: the Newton start, fixed (see pose_at) */
   prs_model model;          /* workspace */
   int calls;                /* residual evaluations so far */
 } kctx;
@@ -285,15 +285,18 @@ static prs_status model_of(const prs_model *m, const double full[PRS_KC_NPAR], p
   return rc;
 }
 
-/* the pose at data row r: FK of the current model, warm-started */
+/* the pose at data row r: FK of the current model from the row's fixed
+ * start (the starting geometry's pose there). Not from the last solution:
+ * rejected trial steps and difference quotients would then steer later
+ * solves, and a solve that lands on another root of the constraints makes
+ * the residual depend on the history instead of on theta (seen: a fit that
+ * restarted at a point it had accepted found its cost 10^4 times higher). */
 static prs_status pose_at(kctx *c, const kgeom *k, int r, double x[6], prs_error *err) {
   double s[3];
   slider_of(k, c->d->s[r], s);
   prs_pose q;
   prs_status rc = prs_fk(&c->model, s, &c->guess[r], &q, NULL, err);
-  if (rc == PRS_ENOCONV) rc = prs_fk(&c->model, s, &c->model.home, &q, NULL, err); /* a poor warm start */
   if (rc) return prs_error_wrap(err, "row %d: ", r + 1);
-  c->guess[r] = q;
   x[0] = q.px, x[1] = q.py, x[2] = q.pz, x[3] = q.psi, x[4] = q.theta, x[5] = q.phi;
   return PRS_OK;
 }
@@ -497,14 +500,12 @@ prs_status prs_kcal_predict(const prs_model *m, const double theta[PRS_KC_NPAR],
   if (rc) return rc;
   kgeom k;
   kgeom_of(&m->p, theta, &k);
-  prs_pose guess = mm.home;
-  for (int r = 0; r < n; r++) {
+  for (int r = 0; r < n; r++) { /* each from home: a function of theta and s alone */
     double s[3], x[6];
     prs_pose q;
     slider_of(&k, enc[r], s);
     prs_error e1;
-    rc = prs_fk(&mm, s, &guess, &q, NULL, &e1);
-    if (rc == PRS_ENOCONV) rc = prs_fk(&mm, s, &mm.home, &q, NULL, &e1);
+    rc = prs_fk(&mm, s, &mm.home, &q, NULL, &e1);
     if (rc) {
       for (int c = 0; c < PRS_KC_NCOL; c++) y[r][c] = NAN;
       if (!first) {
@@ -514,7 +515,6 @@ prs_status prs_kcal_predict(const prs_model *m, const double theta[PRS_KC_NPAR],
       }
       continue;
     }
-    guess = q;
     x[0] = q.px, x[1] = q.py, x[2] = q.pz, x[3] = q.psi, x[4] = q.theta, x[5] = q.phi;
     measure(&k, x, y[r]);
   }
@@ -612,17 +612,24 @@ prs_status prs_kcal_identify(const prs_model *m, const prs_kcal_data *d, const p
     return prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory for %d rows", d->n);
   }
   res->rows = d->n;
-  /* warm starts: the measured pose where measured, else home */
+  /* the Newton starts: the starting geometry's pose at each row (from
+   * home; its own start is the measured pose where that fails) */
   prs_model m0;
   prs_status rc = model_of(m, res->theta0, &m0, err);
+  kgeom k0;
+  kgeom_of(&m->p, res->theta0, &k0);
   for (int r = 0; r < d->n && !rc; r++) {
     rows[r] = r;
-    const double *y = d->y[r];
-    prs_pose q = m0.home;
-    double *f[6] = {&q.px, &q.py, &q.pz, &q.psi, &q.theta, &q.phi};
-    for (int c = 0; c < 6; c++)
-      if (isfinite(y[c])) *f[c] = y[c];
-    guess[r] = q;
+    double s[3];
+    slider_of(&k0, d->s[r], s);
+    if (prs_fk(&m0, s, &m0.home, &guess[r], NULL, NULL)) {
+      const double *y = d->y[r];
+      prs_pose q = m0.home;
+      double *f[6] = {&q.px, &q.py, &q.pz, &q.psi, &q.theta, &q.phi};
+      for (int c = 0; c < 6; c++)
+        if (isfinite(y[c])) *f[c] = y[c];
+      guess[r] = q;
+    }
   }
   double s2[PRS_KC_NCOL] = {0};
   if (!rc) rc = rms_of(m, res->theta0, d, rows, d->n, s2, res->count, err);

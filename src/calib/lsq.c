@@ -24,6 +24,7 @@ void prs_lsq_opts_default(prs_lsq_opts *o) {
   o->xtol = 1e-10;
   o->gtol = 1e-10;
   o->ftol = 1e-12;
+  o->dec_tol = 1e-12;
 }
 
 void prs_lsq_result_free(prs_lsq_result *res) {
@@ -163,6 +164,35 @@ static double half_sq(const double *r, int m) {
   return 0.5 * s;
 }
 
+/* The decrease of the cost a full Gauss-Newton step would still give,
+ * 0.5 g^T (J^T J)^-1 g with g = J^T r, at the workspace's position. The
+ * residuals are in units of their sigmas, so this is a statistical measure:
+ * a decrease of d means the estimate is sqrt(2 d) standard deviations (in
+ * the metric of the covariance) from the local minimum. Rounding makes
+ * GSL's step and gradient tests unreachable along weakly identified
+ * directions; this test is not. INFINITY when J^T J is not positive
+ * definite. */
+static double gn_decrease(gsl_multifit_nlinear_workspace *w, int r) {
+  gsl_matrix *J = gsl_multifit_nlinear_jac(w);
+  gsl_vector *f = gsl_multifit_nlinear_residual(w);
+  gsl_matrix *A = gsl_matrix_alloc((size_t)r, (size_t)r);
+  gsl_vector *gv = gsl_vector_alloc((size_t)r), *x = gsl_vector_alloc((size_t)r);
+  double dec = INFINITY;
+  if (A && gv && x) {
+    gsl_blas_dgemm(CblasTrans, CblasNoTrans, 1.0, J, J, 0.0, A);
+    gsl_blas_dgemv(CblasTrans, 1.0, J, f, 0.0, gv);
+    if (!gsl_linalg_cholesky_decomp1(A) && !gsl_linalg_cholesky_solve(A, gv, x)) {
+      double d;
+      gsl_blas_ddot(gv, x, &d);
+      dec = 0.5 * d;
+    }
+  }
+  if (A) gsl_matrix_free(A);
+  if (gv) gsl_vector_free(gv);
+  if (x) gsl_vector_free(x);
+  return dec;
+}
+
 prs_status prs_lsq_solve(const prs_lsq_problem *p, const double *theta0, const prs_lsq_opts *o_in, prs_lsq_result *res,
                          prs_error *err) {
   memset(res, 0, sizeof *res);
@@ -251,56 +281,108 @@ prs_status prs_lsq_solve(const prs_lsq_problem *p, const double *theta0, const p
   zctx c = {.p = p, .o = o, .theta0 = theta0, .vr = res->vr, .r = r, .theta = theta, .Js = Js};
   gsl_multifit_nlinear_fdf fdf = {.f = f_z, .df = df_z, .fvv = NULL, .n = (size_t)m, .p = (size_t)r, .params = &c};
   gsl_multifit_nlinear_parameters par = gsl_multifit_nlinear_default_parameters();
-  /* geodesic acceleration (fvv by GSL's finite differences, one residual
-   * per iteration): with weakly identifiable directions the plain LM step
-   * crawls along a curved valley (pz-only kinematic data: 326 iterations,
-   * with acceleration 24, same minimum) */
+  /* geodesic acceleration first (fvv by GSL's finite differences, one
+   * residual per iteration): with weakly identifiable directions the plain
+   * LM step crawls along a curved valley (pz-only kinematic data: 326
+   * iterations, with acceleration 24, same minimum). Its step test can
+   * refuse every step far from the minimum (GSL_ENOPROG); then the fit goes
+   * on from there with plain LM steps. */
   par.trs = gsl_multifit_nlinear_trs_lmaccel;
   par.scale = gsl_multifit_nlinear_scale_more;
   par.solver = gsl_multifit_nlinear_solver_qr;
-  w = gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &par, (size_t)m, (size_t)r);
-  gsl_vector *z0 = gsl_vector_calloc((size_t)r);
-  if (!w || !z0) {
-    if (z0) gsl_vector_free(z0);
+  gsl_vector *zs = gsl_vector_calloc((size_t)r);
+  if (!zs) {
     rc = prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory for the Levenberg-Marquardt workspace");
     goto out;
   }
-  g = gsl_multifit_nlinear_init(z0, &fdf, w);
-  gsl_vector_free(z0);
-  if (g) {
-    rc = c.rc ? c.rc : prs_error_set(err, PRS_DOM_SIM, PRS_ENOCONV, "Levenberg-Marquardt start: %s", gsl_strerror(g));
-    if (c.rc && err) *err = c.err;
-    goto out;
+  /* Start from the Gauss-Newton step of the linearised problem, -S^-1 U^T
+   * r0 (the SVD is at hand), when it lowers the cost: the trust region
+   * starts small (0.3 in GSL's scaled norm) and would take ~20 iterations
+   * to grow to a step the nearly linear problem takes at once. */
+  {
+    double z1[PRS_LSQ_MAX_PAR], *r1 = malloc(sizeof(double) * (size_t)m);
+    for (int k = 0; k < r && r1; k++) {
+      double ur = 0;
+      for (int i = 0; i < m; i++) ur += gsl_matrix_get(U, (size_t)i, (size_t)k) * r0[i];
+      z1[k] = -ur / res->sv[k];
+    }
+    prs_error e1;
+    if (r1) {
+      theta_of(&c, z1);
+      int ok = p->residual(p->ctx, theta, r1, &e1) == PRS_OK;
+      double c1 = ok ? half_sq(r1, m) : INFINITY;
+      if (isfinite(c1) && c1 < res->cost0)
+        for (int k = 0; k < r; k++) gsl_vector_set(zs, (size_t)k, z1[k]);
+    }
+    free(r1);
   }
-  int info = 0;
-  for (res->iters = 0; res->iters < o->max_iter; res->iters++) {
-    if (o->cancel && o->cancel(o->cancel_ud)) {
-      rc = prs_error_set(err, PRS_DOM_SIM, PRS_EINTR, "interrupted after %d iterations", res->iters);
+  int info = 0, plain = 0;
+  double dec = INFINITY;
+  res->iters = 0;
+  for (;;) {
+    w = gsl_multifit_nlinear_alloc(gsl_multifit_nlinear_trust, &par, (size_t)m, (size_t)r);
+    if (!w) {
+      gsl_vector_free(zs);
+      rc = prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory for the Levenberg-Marquardt workspace");
       goto out;
     }
-    g = gsl_multifit_nlinear_iterate(w);
-    if (c.rc) {
-      rc = c.rc;
-      if (err) *err = c.err;
-      goto out;
-    }
-    if (g == GSL_ENOPROG) { /* no step reduces the cost: at the minimum within rounding */
-      res->converged = 1;
-      break;
-    }
+    g = gsl_multifit_nlinear_init(zs, &fdf, w);
     if (g) {
-      rc = prs_error_set(err, PRS_DOM_SIM, PRS_ENOCONV, "Levenberg-Marquardt iteration %d: %s", res->iters + 1, gsl_strerror(g));
+      gsl_vector_free(zs);
+      rc = c.rc ? c.rc : prs_error_set(err, PRS_DOM_SIM, PRS_ENOCONV, "Levenberg-Marquardt start: %s", gsl_strerror(g));
+      if (c.rc && err) *err = c.err;
       goto out;
     }
-    if (gsl_multifit_nlinear_test(o->xtol, o->gtol, o->ftol, &info, w) == GSL_SUCCESS) {
-      res->converged = 1;
-      res->iters++;
-      break;
+    int stalled = 0;
+    for (; res->iters < o->max_iter; res->iters++) {
+      if (o->cancel && o->cancel(o->cancel_ud)) {
+        gsl_vector_free(zs);
+        rc = prs_error_set(err, PRS_DOM_SIM, PRS_EINTR, "interrupted after %d iterations", res->iters);
+        goto out;
+      }
+      g = gsl_multifit_nlinear_iterate(w);
+      if (c.rc) {
+        gsl_vector_free(zs);
+        rc = c.rc;
+        if (err) *err = c.err;
+        goto out;
+      }
+      if (g && g != GSL_ENOPROG) {
+        gsl_vector_free(zs);
+        rc = prs_error_set(err, PRS_DOM_SIM, PRS_ENOCONV, "Levenberg-Marquardt iteration %d: %s", res->iters + 1,
+                           gsl_strerror(g));
+        goto out;
+      }
+      dec = gn_decrease(w, r);
+      /* stopped: a Gauss-Newton step gains nothing; GSL's tests pass; or no
+       * step is accepted although one would gain < 1e6 dec_tol (1.4e-3
+       * standard deviations: the minimum within rounding) */
+      if (dec < o->dec_tol || (!g && gsl_multifit_nlinear_test(o->xtol, o->gtol, o->ftol, &info, w) == GSL_SUCCESS) ||
+          (g == GSL_ENOPROG && dec < 1e6 * o->dec_tol)) {
+        res->converged = 1;
+        res->iters++;
+        break;
+      }
+      if (g == GSL_ENOPROG) {
+        stalled = 1;
+        res->iters++;
+        break;
+      }
     }
+    if (res->converged || !stalled || plain) break;
+    /* the accelerated steps stalled away from the minimum: plain LM from here */
+    gsl_vector_memcpy(zs, gsl_multifit_nlinear_position(w));
+    gsl_multifit_nlinear_free(w);
+    w = NULL;
+    par.trs = gsl_multifit_nlinear_trs_lm;
+    plain = 1;
   }
+  gsl_vector_free(zs);
   if (!res->converged) {
-    rc = prs_error_set(err, PRS_DOM_SIM, PRS_ENOCONV, "Levenberg-Marquardt did not converge in %d iterations (cost %.6g)",
-                       o->max_iter, 0.5 * pow(gsl_blas_dnrm2(gsl_multifit_nlinear_residual(w)), 2));
+    rc = prs_error_set(err, PRS_DOM_SIM, PRS_ENOCONV,
+                       "Levenberg-Marquardt did not converge in %d iterations (cost %.6g, a Gauss-Newton step would "
+                       "lower it by %.3g more)",
+                       res->iters, 0.5 * pow(gsl_blas_dnrm2(gsl_multifit_nlinear_residual(w)), 2), dec);
     goto out;
   }
   {

@@ -14,8 +14,10 @@
  *      latter are reported, with the parameters they mix, and held at their
  *      nominal value — only identifiable combinations are estimated;
  *   3. runs Levenberg-Marquardt (GSL's gsl_multifit_nlinear, trust region
- *      with LM steps with geodesic acceleration and More scaling, QR solver) over the
- *      identifiable coordinates z (u = V_r z);
+ *      with LM steps with geodesic acceleration, plain LM steps if those
+ *      stall, More scaling, QR solver) over the identifiable coordinates z
+ *      (u = V_r z), until a Gauss-Newton step would gain nothing
+ *      statistically (dec_tol) or GSL's own tests pass;
  *   4. returns the covariance of theta from (J_z^T J_z)^-1 mapped back,
  *      standard deviations, correlations, the residual norms before and
  *      after, and the covariance of z itself (the identifiable
@@ -53,6 +55,10 @@ typedef struct {
   double fd_step;   /* central-difference step, in units of scale (1e-4) */
   int max_iter;     /* LM iterations (default 100) */
   double xtol, gtol, ftol; /* GSL's stopping tests (1e-10, 1e-10, 1e-12) */
+  double dec_tol;   /* converged when a Gauss-Newton step would lower the cost
+                       (0.5 |r|^2, r in sigmas) by less than this (1e-12:
+                       within 1.4e-6 standard deviations of the minimum, so
+                       that printed estimates do not depend on the path) */
   int (*cancel)(void *ud); /* nonzero: stop with PRS_EINTR (polled per iteration) */
   void *cancel_ud;
 } prs_lsq_opts;

@@ -159,6 +159,9 @@ static void test_synthetic_truth(void) {
     for (int q = 0; q < h.n; q++)
       for (int c = 0; c < 6; c++) s2[c] += pow(y[q][c] - h.y[q][c], 2);
     for (int c = 0; c < 6; c++) worst_pred[c] = fmax(worst_pred[c], sqrt(s2[c] / h.n) / SIG[c]);
+    if (getenv("KCAL_VERBOSE")) /* KCAL_VERBOSE=1 test_kcal: one line per draw */
+      fprintf(stderr, "draw %d: rank %d, cost %.4g -> %.4g in %d iterations, cond %.3g, held-out pz %.3g sigma\n", draw,
+              r.lsq.rank, r.lsq.cost0, r.lsq.cost, r.lsq.iters, r.lsq.cond, sqrt(s2[2] / h.n) / SIG[2]);
     if (draw == 0) {
       /* before: the nominal model is off by the errors (~100 um); after and
        * held out (cross-validation): the noise */
@@ -176,6 +179,8 @@ static void test_synthetic_truth(void) {
   for (int c = 0; c < 6; c++)
     CHECK(worst_pred[c] < 2, "held-out %s RMS %.2f sigma (worst of %d draws)", prs_kcal_cols[c], worst_pred[c], N);
   double mean = sum / cnt, rms = sqrt(sum2 / cnt);
+  fprintf(stderr, "  %d draws: normalised errors of %d identifiable combinations: mean %.3f, RMS %.3f; worst held-out "
+                  "RMS %.2f sigma\n", N, cnt, mean, rms, fmax(fmax(worst_pred[0], worst_pred[1]), worst_pred[2]));
   CHECK(fabs(mean) < 3 / sqrt(cnt), "mean normalised error %.3f over %d (|.| < %.3f)", mean, cnt, 3 / sqrt(cnt));
   CHECK(rms > 0.8 && rms < 1.25, "RMS normalised error %.3f over %d", rms, cnt);
 }
@@ -276,6 +281,19 @@ static void test_free_frames(void) {
   prs_kcal_result_free(&r);
 }
 
+/* overfitting shows: 10 rows (60 values) for 33 parameters fit the noise
+ * (residuals below it) while the held-out rows are predicted far worse */
+static void test_cross_validation_shows_overfit(void) {
+  prs_model t = perturbed_model();
+  dataset d;
+  prs_kcal_result r;
+  double truth[PRS_KC_NPAR];
+  CHECK(identify(&t, NULL, ALL, 10, 5, &d, &r, truth), "identified");
+  CHECK(r.rms[2] < SIG[2] && r.cv_rms[2] > 2 * r.rms[2], "10 rows: pz after %.3g um, held out %.3g um", r.rms[2] * 1e6,
+        r.cv_rms[2] * 1e6);
+  prs_kcal_result_free(&r);
+}
+
 static void test_design(void) {
   prs_model m = nominal();
   prs_kcal_design_opts o;
@@ -304,6 +322,7 @@ int main(void) {
   RUN(test_offsets_null);
   RUN(test_partial_data);
   RUN(test_free_frames);
+  RUN(test_cross_validation_shows_overfit);
   RUN(test_design);
   RUN(test_synthetic_truth);
   return CHECK_DONE();
