@@ -179,7 +179,7 @@ static void put_cols(lua_State *L, const double *v) {
 static void push_geometry(lua_State *L, const prs_geometry *g) {
   lua_newtable(L);
   for (const prs_param_info *pi = prs_geometry_table; pi->name; pi++)
-    if (pi->type == PRS_PT_DOUBLE && strncmp(pi->name, "s_rest", 6))
+    if (pi->type == PRS_PT_DOUBLE)
       lua_pushnumber(L, prs_param_get(pi, g)), lua_setfield(L, -2, pi->name);
 }
 
@@ -308,21 +308,14 @@ static void push_report(lua_State *L, const prs_kcal_result *r, const dset *d, c
   luaL_setmetatable(L, REPORT_MT);
 }
 
-/* The calibrated model: prs.model(m.params + geometry = g). nil and the
- * reason when this prsh's prs.model takes no geometry yet. */
+/* The calibrated model: prs.model(m.params + geometry = g), by the model's
+ * own constructor (its userdata is lmodel.c's alone). */
 static void push_model(lua_State *L, int midx, const prs_geometry *g) {
   lua_getfield(L, LUA_REGISTRYINDEX, CTOR_KEY);
   lua_getfield(L, midx, "params");
   push_geometry(L, g);
   lua_setfield(L, -2, "geometry");
-  if (lua_pcall(L, 1, 1, 0) != LUA_OK) {
-    /* TRANSITIONAL: until prs.model takes geometry = (lmodel.c), nil; any
-     * other failure of the calibrated geometry is the caller's to see */
-    const char *msg = lua_tostring(L, -1);
-    if (!msg || !strstr(msg, "unknown parameter 'geometry'")) lua_error(L);
-    lua_pop(L, 1);
-    lua_pushnil(L);
-  }
+  lua_call(L, 1, 1);
 }
 
 static int l_kinematic(lua_State *L) {
@@ -752,7 +745,7 @@ static const prs_lua_fn calib_fns[] = {
      "encoders) and any of px py pz (m) psi theta phi (rad), the measured pose in the base frame (NaN = not measured). "
      "free: names and groups (geometry A s0 m0 L PB offset scale frames world tool; default geometry, the 33). sigma: "
      "per column (default 1 um, 5 urad). folds: cross-validation (default 5 with >= 10 rows). Returns the calibrated "
-     "model (prs.model with the geometry; nil while prs.model takes no geometry option) and a report: rank, cond, "
+     "model (prs.model with the calibrated geometry, encoder offsets folded into A_i) and a report: rank, cond, "
      "null (unidentifiable combinations in words), values, std, correlations, residuals.before/after/cv (SI), "
      "geometry; print(report) shows it in um and urad.\n  cal, r = prs.calib.kinematic(m, \"cmm.csv\"); print(r)"},
     {"design", l_design, "prs.calib.design(m, n [, {free=, columns=, sigma=, candidates=, dz=, tilt=, random=, seed=}]) -> configs, report",

@@ -43,12 +43,16 @@ for name, delta in pairs(errors) do
   check(math.abs(est - delta) < 4 * r.std[name] + 1e-12, ("%s: %g vs %g (std %g)"):format(name, est, delta, r.std[name]))
 end
 check(tostring(r):find("rank 33 of 33", 1, true) and tostring(r):find("held out", 1, true), "report prints")
-check(cal == nil or tostring(cal):find("prs.model", 1, true), "calibrated model (nil while prs.model takes no geometry)")
+check(tostring(cal):find("as-built geometry", 1, true), "the calibrated model: " .. tostring(cal))
+check(math.abs(cal.geometry.L[1] - (m.params.L + r.values.L1 - r.initial.L1)) < 1e-15, "its L1")
 
 -- new measurements of the same machine: the calibration predicts them
 local d2 = prs.calib.measure(m, c, {errors = errors, seed = 8})
 check(prs.calib.residuals(m, d2, r).pz < 2 * um, "validation on new data")
 check(prs.calib.residuals(m, d2).pz > 5 * um, "the nominal model does not")
+check(math.abs(prs.calib.residuals(cal, d2).pz - prs.calib.residuals(m, d2, r).pz) < 1e-12, "the model predicts as the report")
+local _, again = prs.calib.kinematic(cal, d, {folds = 0})
+check(math.abs(again.residuals.before.pz - r.residuals.after.pz) < 1e-12 and again.iters <= 2, "nothing left to find")
 
 -- partial data: three height probes (pz, psi, theta): 3 null combinations
 local dp = prs.calib.measure(m, c, {errors = errors, columns = {"pz", "psi", "theta"}})
