@@ -136,7 +136,20 @@ elseif mode == "rehearse" then
       if z > worst then worst, name = z, k end
     end
   end
-  print(("largest |estimate - hidden| / std over the identifiable parameters: %.2f (%s)"):format(worst, name or "-"))
+  if #r.null == 0 then
+    print(("largest |estimate - hidden| / std over the parameters: %.2f (%s)"):format(worst, name or "-"))
+  else -- a parameter in an unidentifiable combination keeps its initial part of it: no per-parameter comparison
+    print(("%d combinations are not identifiable: the parameters are not compared one by one"):format(#r.null))
+  end
+  -- recovered: the fresh poses are predicted to the instrument's noise
+  local after = prs.calib.residuals(m, fresh, r)
+  for _, c in ipairs(COLS) do
+    if after[c] and after[c] > 2 * r.sigma[c] then
+      io.stderr:write(("calibrate.lua: not recovered: %s predicted to %.3g, noise %.3g\n"):format(c, after[c], r.sigma[c]))
+      os.exit(1)
+    end
+  end
+  print("recovered: every measured column of the fresh poses within 2 sigma")
 else
   local out = pos[1] or "machine.cal"
   local measure, n = csv_measure(mode)
