@@ -639,8 +639,10 @@ static double (*read_configs(lua_State *L, int idx, int *n, const char *fn))[3] 
   double(*s)[3] = lua_newuserdatauv(L, sizeof(double[3]) * (size_t)k, 0);
   for (int q = 0; q < k; q++) {
     lua_rawgeti(L, idx, q + 1);
-    if (lua_istable(L, -1) && lua_getfield(L, -1, "s") == LUA_TTABLE) lua_remove(L, -2);
-    else if (lua_istable(L, -2)) lua_pop(L, 1);
+    if (lua_istable(L, -1)) { /* {s = {...}, pose = ...} or the triple itself */
+      if (lua_getfield(L, -1, "s") == LUA_TNIL) lua_pop(L, 1);
+      else lua_remove(L, -2);
+    }
     char what[64];
     snprintf(what, sizeof what, "%s: configuration %d", fn, q + 1);
     prs_lua_checkvec3(L, -1, s[q], what);

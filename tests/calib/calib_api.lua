@@ -102,6 +102,8 @@ fails("sigma.pz", prs.calib.kinematic, m, d, {sigma = {pz = -1}})
 fails("no column s_1", prs.calib.kinematic, m, prs.log.new{columns = {"pz"}})
 fails("cannot choose 500 of 400", prs.calib.design, m, 500)
 fails("errors: unknown parameter 'L9'", prs.calib.measure, m, c, {errors = {L9 = 1}})
+fails("configuration 2", prs.calib.measure, m, {c[1].s, 7})
+check(prs.calib.measure(m, {c[1].s, c[2]}):rows() == 2, "triples and design entries alike")
 
 if failures > 0 then
   io.stderr:write(failures, " failures\n")
