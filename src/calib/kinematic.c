@@ -3,8 +3,9 @@
  * and the identification Jacobian, cross-validation.
  *
  * The predicted measurement at a row is the direct kinematics of the
- * candidate geometry (the core's prs_fk, warm-started from the row's
- * previous solution) mapped through the instrument and target frames. The
+ * candidate geometry (the core's prs_fk, started from the starting
+ * geometry's pose at that row: see pose_at) mapped through the instrument
+ * and target frames. The
  * Jacobian is not differenced through the Newton solver: the pose p solves
  * the six constraints g(p, theta, s) = 0 (prs_model.h: bar lengths and bar
  * planes), so by the implicit function theorem dp/dtheta = -(dg/dp)^-1

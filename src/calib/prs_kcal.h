@@ -1,6 +1,6 @@
 /* prs_kcal.h — kinematic calibration of a 3PRS: the error model's
  * parameters, the identification from measured poses, the choice of the
- * poses to measure, and the calibration file.
+ * poses to measure (the calibration file: prs_calfile.h).
  *
  * Parameters (the full vector, PRS_KC_NPAR = 51, by name):
  *   per leg i (11 each, 33 in all; the "geometry"):
@@ -10,8 +10,8 @@
  *                                 e1 = ez x n (horizontal), e2 = ez: two
  *                                 small angles (gnomonic: exact, invertible,
  *                                 ~ rad for small errors), not 3 components
- *     m0_i.t1 m0_i.t2        rad  revolute axis, likewise with e1 = n x ez
- *                                 ... see kinematic.c for the exact basis
+ *     m0_i.t1 m0_i.t2        rad  revolute axis, the same way from its
+ *                                 Table 1 direction n (e1 = ez x n, e2 = ez)
  *     Li                     m    bar length
  *     PBi.u PBi.v PBi.w      m    spherical-joint centre, platform frame
  *   per axis (only when asked, groups "offset", "scale"):
