@@ -12,6 +12,7 @@
  * leg in groups (A = {{x,y,z} x3}, s0, m0, PB likewise, L = {L1, L2, L3},
  * s_rest = {...}) or by the C name table's names ("A1.x" = ..., as a
  * calibration file writes them); m.geometry reads it back in groups. */
+#include "prs_calfile.h" /* prs.model{calibration = file} */
 #include "prs_lua.h"
 #include "prs_model.h"
 
@@ -151,7 +152,7 @@ static int l_model(lua_State *L) {
       if (lua_type(L, -2) != LUA_TSTRING)
         return luaL_error(L, "prs.model: parameter names must be strings, got a %s key", luaL_typename(L, -2));
       const char *k = lua_tostring(L, -2);
-      if (!strcmp(k, "geometry")) {
+      if (!strcmp(k, "geometry") || !strcmp(k, "calibration")) {
         /* read after the parameters: its defaults are Table 1's geometry of a, b, L, alpha0 */
       } else if (!strcmp(k, "elastic")) {
         prs_error e;
@@ -168,7 +169,7 @@ static int l_model(lua_State *L) {
             luaL_addstring(&b, q->name);
             luaL_addchar(&b, ' ');
           }
-          luaL_addstring(&b, "elastic geometry");
+          luaL_addstring(&b, "elastic geometry calibration");
           luaL_pushresult(&b);
           return luaL_error(L, "prs.model: unknown parameter '%s' (known: %s)", k, lua_tostring(L, -1));
         }
@@ -183,13 +184,22 @@ static int l_model(lua_State *L) {
   }
   prs_geometry g;
   int has_g = 0;
+  prs_error e;
+  /* a calibration file (src/calib/calfile.c: a strict key = value parser,
+   * no code runs) gives the as-built geometry of one machine */
+  if (!lua_isnoneornil(L, 1) && lua_getfield(L, 1, "calibration") != LUA_TNIL) {
+    if (lua_type(L, -1) != LUA_TSTRING)
+      return luaL_error(L, "prs.model: calibration must be a file name, got %s", luaL_typename(L, -1));
+    if (prs_calfile_apply(lua_tostring(L, -1), &p, &g, &e)) return prs_lua_raise(L, "prs.model", &e);
+    has_g = 1;
+  }
   if (!lua_isnoneornil(L, 1) && lua_getfield(L, 1, "geometry") != LUA_TNIL) {
+    if (has_g) return luaL_error(L, "prs.model: give calibration = file or geometry = {...}, not both");
     read_geometry(L, -1, &p, &g);
     has_g = 1;
   }
   lmodel *u = lua_newuserdatauv(L, sizeof *u, 0);
   memset(u, 0, sizeof *u);
-  prs_error e;
   if (prs_model_init_geometry(&u->m, &p, has_g ? &g : NULL, &e)) return prs_lua_raise(L, "prs.model", &e);
   luaL_setmetatable(L, PRS_MODEL_MT);
   return 1;

@@ -214,6 +214,7 @@ static int l_lazy(lua_State *L) {
   return 1;
 }
 
+void prs_lua_open_calib(lua_State *L, int prs_table); /* src/lua/lcalib.c */
 static const prs_lua_fn prs_fns[] = {
     {"setdoc", l_setdoc, "prs.setdoc(v, name, sig, doc) -> v",
      "Documents a value (a Lua module's function or table) for help() and prs.doc.\n"
@@ -258,6 +259,7 @@ int luaopen_prs(lua_State *L) {
   prs_lua_open_sim(L, t); /* prs.sim, prs.profile, m:check: src/lua/lsim.c */
   luaopen_prs_can(L), lua_setfield(L, t, "can"); luaopen_prs_drivesim(L), lua_setfield(L, t, "drivesim"); /* src/lua/lcan.c, ldrivesim.c */
   luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
+  prs_lua_open_calib(L, t); /* prs.calib: src/lua/lcalib.c */
 
   lua_newtable(L);
   lua_pushcfunction(L, l_lazy);
