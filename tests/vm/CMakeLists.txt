@@ -56,7 +56,7 @@ endif()
 if(TARGET prsh AND TARGET prsh-drivesim AND NOT PRSH_SANITIZE)
   add_test(NAME vm_faults COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/vm_faults.sh $<TARGET_FILE:prsh> $<TARGET_FILE:prsh-drivesim>
            ${CMAKE_CURRENT_BINARY_DIR}/vm_faults.out)
-  set_tests_properties(vm_faults PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 480 LABELS vm RUN_SERIAL TRUE)
+  set_tests_properties(vm_faults PROPERTIES FIXTURES_REQUIRED vm_kernel TIMEOUT 800 LABELS vm RUN_SERIAL TRUE)
 endif()
 
 # prsh's own socketcan transport on a real kernel (tests/can builds it).

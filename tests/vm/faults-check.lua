@@ -1,7 +1,7 @@
 -- faults-check.lua DIR — the host's reading of vm_faults' captures, on their
 -- own terms (frames written here from CiA 301/402, not from prsh's code):
 --   kill  the host's last heartbeat (0x77F), then from each drive EMCY 0x8130
---         within the consumer time (500 ms) plus one host period (20 ms)
+--         within the consumer time (1000 ms) plus one host period (20 ms)
 --         plus the emulator's slack, its heartbeat going pre-operational,
 --         and, read afterwards, statusword "quick stop active" at standstill
 --   nmt   000#0200: heartbeats "stopped"; after pre-op, nodes 1-2 (0x6007 =
@@ -11,8 +11,14 @@
 --         0x1003:1, and the simulator's log says when it stopped
 --   late  every answer of node 1 at least 400 ms after its request, the
 --         write applied (read back 1234) whatever the master reported
+-- and the rig's scenarios (faults-rig.lua, protection configured by
+-- rig:enable): kill -9, SIGTERM, SIGHUP of a run (each drive's own EMCY
+-- within its configured time; for the signals the host's quick stop on
+-- the wire and the log in the run directory), a stray RPDO, a second SYNC
+-- producer and a flood (foreign_master, the rig recovers), the link down
+-- and up (the rig's stop kind, rig:status working after).
 local dir = assert(arg[1], "usage: faults-check.lua DIR")
-local failures, pending = 0, {}
+local failures = 0
 local function check(c, msg)
   if not c then
     failures = failures + 1
@@ -23,7 +29,10 @@ end
 -- s: the emulated CPU's scheduling (measured 0.001 s on an idle host; the VM
 -- is starved for whole seconds when the host's load is many times its cores)
 local SLACK = 0.25
-local CONSUMER, PERIOD = 0.500, 0.020 -- faults.lua's
+local CONSUMER, PERIOD = 1.000, 0.020 -- faults.lua's and faults-rig.lua's (consumer = RPDO deadline)
+-- with --smp 2 one capture's timestamps step back by up to 25 ms across senders (doc/testing.md):
+-- the early bound allows that much, so that a reaction is never judged early by the capture's skew
+local SKEW = 0.030
 
 local function frames(name)
   local fs = {}
@@ -93,7 +102,7 @@ do
       local em = first_of(fs, function(f) return f.id == 0x80 + n and #f.b == 8 and le(f.b, 1, 2) == 0x8130 end, tk)
       if check(em, ("kill: no EMCY 0x8130 from node %d after the host's last heartbeat"):format(n)) then
         local dt = em.t - tk
-        check(dt >= CONSUMER - 0.005 and dt <= CONSUMER + PERIOD + SLACK,
+        check(dt >= CONSUMER - SKEW and dt <= CONSUMER + PERIOD + SLACK,
               ("kill: node %d stopped %.3f s after the last host heartbeat (consumer %.3f s + period %.3f s + slack %.2f)"):format(n, dt, CONSUMER,
                                                                                                                               PERIOD, SLACK))
         print(("kill: node %d: EMCY 0x8130 %.3f s after the host's last heartbeat"):format(n, dt))
@@ -159,16 +168,15 @@ do
   local wreq = first_of(fs, function(f) return f.id == 0x601 and f.data:sub(1, 8) == "23816000" and f.data:sub(9, 16) == "D2040000" end)
   if check(wreq, "late: no download request 0x6081 = 1234 in the capture") then
     local wans = first_of(fs, function(f) return f.id == 0x581 and f.data == "6081600000000000" end, wreq.t)
-    check(wans and wans.t - wreq.t >= 0.400 - 0.005, ("late: the download's answer came %s s after its request, want >= 0.400"):format(
+    check(wans and wans.t - wreq.t >= 0.400 - SKEW, ("late: the download's answer came %s s after its request, want >= 0.400"):format(
           wans and ("%.3f"):format(wans.t - wreq.t) or "never"))
     if wans then print(("late: the download answered %.3f s after its request (sdo_late 400 ms)"):format(wans.t - wreq.t)) end
   end
-  -- the master's side of the sequence is issue 11 item 7 (h-fsmaster): today an
-  -- answer of the other kind aborts the transfer as a protocol error
+  -- the master's side (issue 11 item 7): a late answer is not a protocol error, and a download
+  -- that timed out is said to be unconfirmed, perhaps applied
   local werr = txt:match("write_err=([^\n]*)") or ""
-  if werr:find("protocol", 1, true) or werr:find("command specifier", 1, true) then
-    pending[#pending + 1] = "late: the master turned a late answer into a protocol error: " .. werr
-  end
+  check(werr:find("may have been applied", 1, true) and not werr:find("command specifier", 1, true),
+        "late: the master's report of the late write: " .. werr)
   print("late: master reported: " .. werr)
 end
 
@@ -205,8 +213,8 @@ do
       if check(em and rp, ("rig kill: node %d: no EMCY 0x8130/0x8250 after the host's last frames"):format(n)) then
         local code = le(em.b, 1, 2)
         local dt = em.t - (code == 0x8250 and rp.t or hb.t)
-        check(dt >= CONSUMER - 0.005 and dt <= CONSUMER + PERIOD + SLACK,
-              ("rig kill: node %d: EMCY 0x%04X %.3f s after the host's last %s (configured 0.500 s, period 0.020 s, slack %.2f)"):format(n, code, dt,
+        check(dt >= CONSUMER - SKEW and dt <= CONSUMER + PERIOD + SLACK,
+              ("rig kill: node %d: EMCY 0x%04X %.3f s after the host's last %s (configured %.3f s, period 0.020 s, slack %.2f)"):format(n, code, dt, CONSUMER,
                 code == 0x8250 and "RPDO" or "heartbeat", SLACK))
         print(("rig kill: node %d stopped by itself: EMCY 0x%04X %.3f s after the host's last %s"):format(n, code, dt,
               code == 0x8250 and "RPDO" or "heartbeat"))
@@ -269,7 +277,6 @@ do
   for n = 1, 3 do stopped_state(fs, n, "rig link") end
 end
 
-for _, p in ipairs(pending) do print("PENDING (issue 11 item 7, the master): " .. p) end
 if failures > 0 then
   io.stderr:write(("vm_faults: %d checks failed\n"):format(failures))
   os.exit(1)

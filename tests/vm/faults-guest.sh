@@ -29,12 +29,12 @@ ask() {
   sleep 1 # answers of a starved guest come late
 }
 start() { # NAME [drivesim args]: capture and simulator up, the simulator answering
-  name=$1; shift
-  candump -D -L vcan0 >"$VM_OUT/cap-$name.log" 2>"$VM_OUT/candump-$name.err" &
+  sname=$1; shift
+  candump -D -L vcan0 >"$VM_OUT/cap-$sname.log" 2>"$VM_OUT/candump-$sname.err" &
   cap=$!
   vm_wait_rx vcan0 1 10
   # a 0.5 ms plant step, as the rig test: the emulated CPU keeps up
-  "$sim" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005 "$@" <"${SIM_STDIN:-/dev/null}" >"$VM_OUT/drivesim-$name.log" 2>&1 &
+  "$sim" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005 "$@" <"${SIM_STDIN:-/dev/null}" >"$VM_OUT/drivesim-$sname.log" 2>&1 &
   drv=$!
   vm_wait_rx vcan0 2 20
 }

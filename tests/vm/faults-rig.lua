@@ -11,8 +11,9 @@
 --   link          the link goes down for 1 s mid-run; the rig's report and
 --                 its retry after the link is back go to link-rig.txt
 -- Timing as vm-rig.lua (20 ms period, wide windows for the emulated CPU);
--- the drives' consumer time and RPDO deadline at 500 ms (25 periods): a
--- stall of the emulated guest must not pass for a dead host.
+-- the drives' consumer time and RPDO deadline at 1000 ms (50 periods): a
+-- stall of the emulated guest on a loaded host must not pass for a dead
+-- host (500 ms tripped during enable on a host loaded 7 times over).
 local scen = assert(arg[1], "usage: faults-rig.lua kill|term|hup|foreign|link")
 local out = os.getenv("VM_OUT") or "."
 local function note(name, text)
@@ -24,8 +25,8 @@ end
 local m = prs.model()
 local home = m:home()
 local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 50,
-                         tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 500,
-                         rpdo_timeout_ms = 500, stop_timeout = 2}
+                         tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 1000,
+                         rpdo_timeout_ms = 1000, stop_timeout = 2}
 rig:enable()
 rig:home{method = 37}
 local function profile(duration)

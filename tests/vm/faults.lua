@@ -14,9 +14,9 @@ local out = os.getenv("VM_OUT") or "."
 local bus = prs.can.open("socketcan:vcan0")
 -- the emulated CPU on a loaded host: an SDO answer can take seconds under TCG
 bus:sdo_timing(3.0, 2)
--- host node, its period (s, the rig's), the drives' consumer time (ms: 25 periods, so that a stall
--- of the emulated guest is not taken for a dead host)
-local HOST, HB, CONSUMER = 0x7F, 0.02, 500
+-- host node, its period (s, the rig's), the drives' consumer time (ms: 50 periods, so that a stall
+-- of the emulated guest on a loaded host is not taken for a dead host; 500 ms tripped during enable)
+local HOST, HB, CONSUMER = 0x7F, 0.02, 1000
 
 local function note(name, text)
   local f = assert(io.open(out .. "/" .. name, "w"))

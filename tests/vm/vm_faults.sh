@@ -14,7 +14,7 @@ strip -o "$out/bin/prsh" "$prsh"
 strip -o "$out/bin/prsh-drivesim" "$sim"
 host_prsh=$prsh
 rc=0
-"$here/run-in-vm" --smp 2 --mem 512 --timeout 420 --out "$out/guest" \
+"$here/run-in-vm" --smp 2 --mem 512 --timeout 720 --out "$out/guest" \
   --with "$out/bin/prsh" "$out/bin/prsh-drivesim" "$src/lua" "$here/faults.lua" "$here/faults-rig.lua" "$here/faults-guest.sh" \
   -- sh "$here/faults-guest.sh" "$out/bin/prsh" "$out/bin/prsh-drivesim" "$here" || rc=$?
 for f in "$out"/guest/drivesim-*.log; do [ -e "$f" ] && { echo "== $(basename "$f")"; tail -12 "$f"; } >&2; done
