@@ -34,6 +34,9 @@ local function profile(duration)
 end
 -- one run, announced by NAME.go (the guest then waits for its first RPDO)
 local function run(name, duration)
+  -- from where the last stop left the axes to the profile's start (a run refuses a jump)
+  local lg, err = rig:move_to({pz = home.pz}, {time = 0.5})
+  if err then error(name .. ": move_to the start: " .. tostring(err)) end
   note(name .. ".go")
   local lg, err, kind = rig:run(profile(duration))
   return lg, err, kind
@@ -46,12 +49,17 @@ if scen == "kill" or scen == "term" or scen == "hup" then
 elseif scen == "foreign" then
   local res = {}
   for k, what in ipairs{"rpdo", "sync", "flood"} do
-    local lg, err, kind = run("foreign-" .. what, 6)
-    res[#res + 1] = ("%s: rows=%d kind=%s err=%s"):format(what, lg and #lg or -1, tostring(kind), tostring(err):gsub("\n", " "))
+    local ok, lg, err, kind = pcall(run, "foreign-" .. what, 6)
+    if ok then
+      res[#res + 1] = ("%s: rows=%d kind=%s err=%s"):format(what, lg and #lg or -1, tostring(kind), (tostring(err):gsub("\n", " ")))
+    else
+      res[#res + 1] = ("%s: failed: %s"):format(what, (tostring(lg):gsub("\n", " ")))
+    end
+    note("foreign.txt", table.concat(res, "\n")) -- as it goes: a later failure keeps the earlier results
     note("foreign-" .. what .. ".done")
     if k < 3 then
-      local ok, e = pcall(rig.enable, rig) -- the rig recovers after a stop
-      res[#res + 1] = ("%s: re-enable %s %s"):format(what, ok and "ok" or "failed", ok and "" or tostring(e))
+      local eok, e = pcall(rig.enable, rig) -- the rig recovers after a stop
+      res[#res + 1] = ("%s: re-enable %s %s"):format(what, eok and "ok" or "failed", eok and "" or tostring(e))
     end
   end
   note("foreign.txt", table.concat(res, "\n"))
