@@ -51,7 +51,7 @@ vm_bg prsh-kill "$prsh" "$dir/faults.lua" kill
 p=$VM_BG_PID
 if wait_file kill.ready 120; then
   sleep 1
-  kill -KILL "$p"
+  kill -KILL "$p" || echo "faults-guest: prsh (kill) had ended before SIGKILL" >&2
   wait "$p" 2>/dev/null || :
   sleep 1.5
   ask
@@ -130,7 +130,7 @@ for sig in KILL TERM HUP; do
   vm_bg "prsh-rig$name" "$prsh" "$dir/faults-rig.lua" "$name"
   p=$VM_BG_PID
   if wait_run "$name"; then
-    kill -"$sig" "$p"
+    kill -"$sig" "$p" || echo "faults-guest: prsh ($name) had ended before SIG$sig" >&2
     rc=0
     vm_wait_exit "$p" 30 || rc=$?
     echo "$rc" >"$VM_OUT/$name.rc"

@@ -33,10 +33,12 @@ local function profile(duration)
   return prs.profile.sine{amp = {1 * mm, 0, 0}, offset = {home.pz, 0, 0}, freq = {0.5, 0, 0}, duration = duration}
 end
 -- one run, announced by NAME.go (the guest then waits for its first RPDO)
-local function run(name, duration)
-  -- from where the last stop left the axes to the profile's start (a run refuses a jump)
-  local lg, err = rig:move_to({pz = home.pz}, {time = 0.5})
-  if err then error(name .. ": move_to the start: " .. tostring(err)) end
+local function run(name, duration, from_stop)
+  if from_stop then
+    -- from where the last stop left the axes to the profile's start (a run refuses a jump)
+    local _, err = rig:move_to({pz = home.pz}, {time = 0.5})
+    if err then error(name .. ": move_to the start: " .. tostring(err)) end
+  end
   note(name .. ".go")
   local lg, err, kind = rig:run(profile(duration))
   return lg, err, kind
@@ -49,7 +51,7 @@ if scen == "kill" or scen == "term" or scen == "hup" then
 elseif scen == "foreign" then
   local res = {}
   for k, what in ipairs{"rpdo", "sync", "flood"} do
-    local ok, lg, err, kind = pcall(run, "foreign-" .. what, 6)
+    local ok, lg, err, kind = pcall(run, "foreign-" .. what, 6, k > 1)
     if ok then
       res[#res + 1] = ("%s: rows=%d kind=%s err=%s"):format(what, lg and #lg or -1, tostring(kind), (tostring(err):gsub("\n", " ")))
     else
