@@ -259,7 +259,14 @@ do
   local fs = frames("rigforeign")
   local txt = read("foreign.txt") or ""
   print("foreign: " .. txt:gsub("\n", "\n foreign: "))
-  check(txt:find("rpdo: rows=%d+ kind=foreign_master"), "foreign: a stray RPDO did not stop the run as a foreign master: " .. txt)
+  -- a run that stopped for another reason before the foreign frame came did not test it: said so
+  local function before(what, id, data)
+    local f = first_of(fs, function(f) return f.id == id and (not data or f.data == data) end)
+    local line = txt:match(what .. ": rows=%d+ kind=[^\n]*") or ""
+    local t = tonumber(line:match("stopped at t = ([%d.]+) s") or "")
+    return f and t and (" (the run had stopped at t = %.2f s for another reason; the frame came later)"):format(t) or ""
+  end
+  check(txt:find("rpdo: rows=%d+ kind=foreign_master"), "foreign: a stray RPDO did not stop the run as a foreign master" .. before("rpdo", 0x201, "0F0034120000") .. ": " .. txt)
   check(txt:find("sync: rows=%d+ kind=foreign_master"), "foreign: a second SYNC producer did not stop the run as a foreign master: " .. txt)
   check(txt:find("flood: rows=%d+ kind="), "foreign: the run under a flood did not return: " .. txt)
   check(not txt:find("re-enable failed", 1, true), "foreign: the rig did not recover after the stop: " .. txt)

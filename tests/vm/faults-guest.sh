@@ -118,10 +118,10 @@ exec 3>&-
 
 # ---- the rig (prs.rig configures the protection at enable) --------------
 # wait_run NAME: the rig announced the run (NAME.go) and its first RPDO is on the bus
-wait_run() {
+wait_run() { # NAME [DELAY_S, default 1]
   wait_file "$1.go" 180 || return 1
   candump -n 1 -T 30000 vcan0,201:7FF >/dev/null 2>&1 || { echo "faults-guest: no RPDO of $1's run" >&2; return 1; }
-  sleep 1
+  sleep "${2:-1}"
 }
 for sig in KILL TERM HUP; do
   name=$(echo "$sig" | tr 'A-Z' 'a-z')
@@ -146,7 +146,8 @@ start rigforeign
 vm_bg prsh-rigforeign "$prsh" "$dir/faults-rig.lua" foreign
 p=$VM_BG_PID
 for what in rpdo sync flood; do
-  wait_run "foreign-$what" || { fail=1; break; }
+  # soon after the start: on a starved guest the run may stop by itself later (missed TPDOs)
+  wait_run "foreign-$what" 0.3 || { fail=1; break; }
   case $what in
     rpdo) cansend vcan0 201#0F0034120000 ;;                    # a stray set-point for node 1: 4660 counts/s
     sync) for i in 1 2 3 4 5 6 7 8 9 10; do cansend vcan0 080#; done ;; # a second SYNC producer

@@ -24,7 +24,9 @@ end
 
 local m = prs.model()
 local home = m:home()
-local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 50,
+-- max_missed 25: half a second of missing feedback at most (50, as vm-rig.lua, let a starved run hold
+-- a velocity command for 1 s, until the drives' 0x607D limits stopped it: EMCY 0x8612)
+local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 25,
                          tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 1000,
                          rpdo_timeout_ms = 1000, stop_timeout = 2}
 rig:enable()
