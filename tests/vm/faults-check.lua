@@ -264,7 +264,7 @@ do
     local f = first_of(fs, function(f) return f.id == id and (not data or f.data == data) end)
     local line = txt:match(what .. ": rows=%d+ kind=[^\n]*") or ""
     local t = tonumber(line:match("stopped at t = ([%d.]+) s") or "")
-    return f and t and (" (the run had stopped at t = %.2f s for another reason; the frame came later)"):format(t) or ""
+    return f and t and (" (it stopped at t = %.2f s into the run for another reason, below)"):format(t) or ""
   end
   check(txt:find("rpdo: rows=%d+ kind=foreign_master"), "foreign: a stray RPDO did not stop the run as a foreign master" .. before("rpdo", 0x201, "0F0034120000") .. ": " .. txt)
   check(txt:find("sync: rows=%d+ kind=foreign_master"), "foreign: a second SYNC producer did not stop the run as a foreign master: " .. txt)
