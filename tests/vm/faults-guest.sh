@@ -29,12 +29,12 @@ ask() {
   sleep 1 # answers of a starved guest come late
 }
 start() { # NAME [drivesim args]: capture and simulator up, the simulator answering
-  name=$1; shift
-  candump -D -L vcan0 >"$VM_OUT/cap-$name.log" 2>"$VM_OUT/candump-$name.err" &
+  sname=$1; shift
+  candump -D -L vcan0 >"$VM_OUT/cap-$sname.log" 2>"$VM_OUT/candump-$sname.err" &
   cap=$!
   vm_wait_rx vcan0 1 10
   # a 0.5 ms plant step, as the rig test: the emulated CPU keeps up
-  "$sim" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005 "$@" <"${SIM_STDIN:-/dev/null}" >"$VM_OUT/drivesim-$name.log" 2>&1 &
+  "$sim" --bus socketcan:vcan0 --nodes 1,2,3 --h 0.0005 "$@" <"${SIM_STDIN:-/dev/null}" >"$VM_OUT/drivesim-$sname.log" 2>&1 &
   drv=$!
   vm_wait_rx vcan0 2 20
 }
@@ -51,7 +51,7 @@ vm_bg prsh-kill "$prsh" "$dir/faults.lua" kill
 p=$VM_BG_PID
 if wait_file kill.ready 120; then
   sleep 1
-  kill -KILL "$p"
+  kill -KILL "$p" || echo "faults-guest: prsh (kill) had ended before SIGKILL" >&2
   wait "$p" 2>/dev/null || :
   sleep 1.5
   ask
@@ -118,10 +118,10 @@ exec 3>&-
 
 # ---- the rig (prs.rig configures the protection at enable) --------------
 # wait_run NAME: the rig announced the run (NAME.go) and its first RPDO is on the bus
-wait_run() {
+wait_run() { # NAME [DELAY_S, default 1]
   wait_file "$1.go" 180 || return 1
   candump -n 1 -T 30000 vcan0,201:7FF >/dev/null 2>&1 || { echo "faults-guest: no RPDO of $1's run" >&2; return 1; }
-  sleep 1
+  sleep "${2:-1}"
 }
 for sig in KILL TERM HUP; do
   name=$(echo "$sig" | tr 'A-Z' 'a-z')
@@ -130,7 +130,7 @@ for sig in KILL TERM HUP; do
   vm_bg "prsh-rig$name" "$prsh" "$dir/faults-rig.lua" "$name"
   p=$VM_BG_PID
   if wait_run "$name"; then
-    kill -"$sig" "$p"
+    kill -"$sig" "$p" || echo "faults-guest: prsh ($name) had ended before SIG$sig" >&2
     rc=0
     vm_wait_exit "$p" 30 || rc=$?
     echo "$rc" >"$VM_OUT/$name.rc"
@@ -146,7 +146,8 @@ start rigforeign
 vm_bg prsh-rigforeign "$prsh" "$dir/faults-rig.lua" foreign
 p=$VM_BG_PID
 for what in rpdo sync flood; do
-  wait_run "foreign-$what" || { fail=1; break; }
+  # soon after the start: on a starved guest the run may stop by itself later (missed TPDOs)
+  wait_run "foreign-$what" 0.3 || { fail=1; break; }
   case $what in
     rpdo) cansend vcan0 201#0F0034120000 ;;                    # a stray set-point for node 1: 4660 counts/s
     sync) for i in 1 2 3 4 5 6 7 8 9 10; do cansend vcan0 080#; done ;; # a second SYNC producer

@@ -11,8 +11,9 @@
 --   link          the link goes down for 1 s mid-run; the rig's report and
 --                 its retry after the link is back go to link-rig.txt
 -- Timing as vm-rig.lua (20 ms period, wide windows for the emulated CPU);
--- the drives' consumer time and RPDO deadline at 500 ms (25 periods): a
--- stall of the emulated guest must not pass for a dead host.
+-- the drives' consumer time and RPDO deadline at 1000 ms (50 periods): a
+-- stall of the emulated guest on a loaded host must not pass for a dead
+-- host (500 ms tripped during enable on a host loaded 7 times over).
 local scen = assert(arg[1], "usage: faults-rig.lua kill|term|hup|foreign|link")
 local out = os.getenv("VM_OUT") or "."
 local function note(name, text)
@@ -23,16 +24,23 @@ end
 
 local m = prs.model()
 local home = m:home()
-local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 50,
-                         tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 500,
-                         rpdo_timeout_ms = 500, stop_timeout = 2}
+-- max_missed 25: half a second of missing feedback at most (50, as vm-rig.lua, let a starved run hold
+-- a velocity command for 1 s, until the drives' 0x607D limits stopped it: EMCY 0x8612)
+local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 25,
+                         tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 1000,
+                         rpdo_timeout_ms = 1000, stop_timeout = 2}
 rig:enable()
 rig:home{method = 37}
 local function profile(duration)
   return prs.profile.sine{amp = {1 * mm, 0, 0}, offset = {home.pz, 0, 0}, freq = {0.5, 0, 0}, duration = duration}
 end
 -- one run, announced by NAME.go (the guest then waits for its first RPDO)
-local function run(name, duration)
+local function run(name, duration, from_stop)
+  if from_stop then
+    -- from where the last stop left the axes to the profile's start (a run refuses a jump)
+    local _, err = rig:move_to({pz = home.pz}, {time = 0.5})
+    if err then error(name .. ": move_to the start: " .. tostring(err)) end
+  end
   note(name .. ".go")
   local lg, err, kind = rig:run(profile(duration))
   return lg, err, kind
@@ -45,12 +53,17 @@ if scen == "kill" or scen == "term" or scen == "hup" then
 elseif scen == "foreign" then
   local res = {}
   for k, what in ipairs{"rpdo", "sync", "flood"} do
-    local lg, err, kind = run("foreign-" .. what, 6)
-    res[#res + 1] = ("%s: rows=%d kind=%s err=%s"):format(what, lg and #lg or -1, tostring(kind), tostring(err):gsub("\n", " "))
+    local ok, lg, err, kind = pcall(run, "foreign-" .. what, 6, k > 1)
+    if ok then
+      res[#res + 1] = ("%s: rows=%d kind=%s err=%s"):format(what, lg and #lg or -1, tostring(kind), (tostring(err):gsub("\n", " ")))
+    else
+      res[#res + 1] = ("%s: failed: %s"):format(what, (tostring(lg):gsub("\n", " ")))
+    end
+    note("foreign.txt", table.concat(res, "\n")) -- as it goes: a later failure keeps the earlier results
     note("foreign-" .. what .. ".done")
     if k < 3 then
-      local ok, e = pcall(rig.enable, rig) -- the rig recovers after a stop
-      res[#res + 1] = ("%s: re-enable %s %s"):format(what, ok and "ok" or "failed", ok and "" or tostring(e))
+      local eok, e = pcall(rig.enable, rig) -- the rig recovers after a stop
+      res[#res + 1] = ("%s: re-enable %s %s"):format(what, eok and "ok" or "failed", eok and "" or tostring(e))
     end
   end
   note("foreign.txt", table.concat(res, "\n"))
