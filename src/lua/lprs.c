@@ -258,6 +258,7 @@ int luaopen_prs(lua_State *L) {
   prs_lua_open_sim(L, t); /* prs.sim, prs.profile, m:check: src/lua/lsim.c */
   luaopen_prs_can(L), lua_setfield(L, t, "can"); luaopen_prs_drivesim(L), lua_setfield(L, t, "drivesim"); /* src/lua/lcan.c, ldrivesim.c */
   luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
+  { int luaopen_prs_opt(lua_State *L); luaopen_prs_opt(L), lua_setfield(L, t, "opt"); } /* src/lua/lopt.c */
 
   lua_newtable(L);
   lua_pushcfunction(L, l_lazy);
