@@ -11,6 +11,8 @@
  * cancel check also stops it between evaluations. */
 #include <math.h>
 #include <string.h>
+#include <time.h>
+#include <unistd.h>
 
 #include "prs_lua.h"
 #include "prs_opt.h"
@@ -244,6 +246,20 @@ static int l_algorithm(lua_State *L) {
   return 1;
 }
 
+/* the study runner's progress line needs a wall clock and to know whether
+ * stdout is a terminal; plain Lua has neither */
+static int l_clock(lua_State *L) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  lua_pushnumber(L, (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec);
+  return 1;
+}
+
+static int l_tty(lua_State *L) {
+  lua_pushboolean(L, isatty((int)luaL_optinteger(L, 1, 1)));
+  return 1;
+}
+
 static const prs_lua_fn opt_fns[] = {
     {"minimize", l_minimize,
      "prs.opt.minimize{f = function(x) return v end, x0 = {...}, lower = {...}, upper = {...}, algorithm = \"LN_BOBYQA\", "
@@ -266,6 +282,12 @@ static const prs_lua_fn opt_fns[] = {
     {"algorithm", l_algorithm, "prs.opt.algorithm(name) -> {global =, constrained =} | nil",
      "Whether name is a derivative-free NLopt algorithm prs.opt.minimize runs, whether it is global (needs finite "
      "bounds) and whether it takes inequality constraints.\n  print(prs.opt.algorithm(\"GN_ISRES\").constrained)"},
+    {"clock", l_clock, "prs.opt.clock() -> s",
+     "Monotonic wall-clock seconds (CLOCK_MONOTONIC): rates and time left of a study (os.clock is CPU time).\n"
+     "  t0 = prs.opt.clock(); f(); print(prs.opt.clock() - t0)"},
+    {"tty", l_tty, "prs.opt.tty([fd = 1]) -> boolean",
+     "Whether file descriptor fd (1 = stdout) is a terminal: progress lines are drawn only then.\n"
+     "  if prs.opt.tty() then io.write(\"\\rworking\") end"},
     {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs_opt(lua_State *L) {

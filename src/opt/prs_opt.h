@@ -65,8 +65,8 @@ const char *prs_opt_nlopt_version(void);
 /* ---- quasi-random sequences (GSL gsl_qrng) ---------------------------
  * kind: "sobol" (dim 1..40), "niederreiter" (1..12), "halton" (1..1229).
  * Fills out[i*dim + j] (row i, coordinate j) with points skip .. skip+n-1 of
- * the sequence in [0,1)^dim. Sobol's first point is the origin; a Sobol
- * design of n = 2^m points after it has exactly one point in each of the 2^m
+ * the sequence in [0,1)^dim. Sobol's first point is the origin; its first
+ * n = 2^m points (skip = 0) have exactly one point in each of the 2^m
  * intervals [k/2^m, (k+1)/2^m) of every coordinate. */
 int prs_qrng_fill(const char *kind, int dim, size_t n, size_t skip, double *out, prs_error *err);
 int prs_qrng_max_dim(const char *kind); /* 0 for an unknown kind */
