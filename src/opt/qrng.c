@@ -40,8 +40,14 @@ int prs_qrng_fill(const char *kind, int dim, size_t n, size_t skip, double *out,
   if (!q) return prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory for a %d-dimensional %s", dim, kind), -1;
   double tmp[1229];
   int bad = 0;
-  for (size_t i = 0; i < skip && !bad; i++) bad = gsl_qrng_get(q, tmp) != GSL_SUCCESS;
-  for (size_t i = 0; i < n && !bad; i++) bad = gsl_qrng_get(q, out + i * (size_t)dim) != GSL_SUCCESS;
+  /* GSL's Sobol and Niederreiter generators start after the origin (their
+   * first point is 0.5, ...); the nets' balance (one point in each 1/2^m of
+   * every coordinate for the first 2^m points) counts it, so it is point 0 here */
+  int net = strcmp(kind, "halton") != 0;
+  size_t i = 0;
+  if (net && skip == 0 && n > 0) memset(out, 0, (size_t)dim * sizeof *out), i = 1;
+  for (size_t k = 0; k + (net ? 1 : 0) < skip && !bad; k++) bad = gsl_qrng_get(q, tmp) != GSL_SUCCESS;
+  for (; i < n && !bad; i++) bad = gsl_qrng_get(q, out + i * (size_t)dim) != GSL_SUCCESS;
   gsl_qrng_free(q);
   if (bad)
     return prs_error_set(err, PRS_DOM_SIM, PRS_ELIMIT, "%s: %zu points after %zu exceed the sequence's length",

@@ -1,0 +1,16 @@
+# tests of studies and optimisation (issue 14): designs, prs.opt, shards,
+# resumption, GNU parallel and a real one-node Slurm (77 = skipped: not root,
+# or the tool is not installed). The Slurm test starts its own munged,
+# slurmctld and slurmd (private ports, state and pid files) and stops them.
+add_test(NAME study_designs COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/designs.lua)
+add_test(NAME study_opt COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/opt.lua)
+foreach(mode shards resume parallel)
+  add_test(NAME study_${mode} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_shards.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR} ${mode})
+  set_tests_properties(study_${mode} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+endforeach()
+# Slurm under ASan: the jobs are prsh runs, slow but fine; the daemons are
+# Debian's. It runs in both builds; RUN_SERIAL because it owns two ports.
+add_test(NAME study_slurm COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR})
+set_tests_properties(study_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL ON)
+add_test(NAME study_tune_gains COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/tune_gains.lua --check)
+set_tests_properties(study_tune_gains PROPERTIES TIMEOUT 300)
