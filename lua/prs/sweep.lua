@@ -831,42 +831,50 @@ local function label(L, c)
   return prs.plot.quote(u ~= "" and (c .. " [" .. u .. "]") or c)
 end
 
--- A 2-D study as a heat map (kind = "heatmap") or contour lines (kind = "contour") of metric z over x, y.
+-- A 2-D study as a heat map (kind = "heatmap") or contour lines (kind =
+-- "contour") of metric z over x, y. A grid is drawn cell by cell (a failed
+-- point is a blank cell); a scattered design (random, lhs, sobol) as points
+-- coloured by z, its contours over gnuplot's dgrid3d interpolation.
 function M.map(L, o)
   if not prs.log.islog(L) or type(o) ~= "table" then fail("prs.sweep.map(log, {x =, y =, z =, file =}) expected") end
   local x, y, z = o.x, o.y, o.z
-  local d = ok_rows(L, { x, y, z })
+  local d = ok_rows(L, { x, y, z }, true)
+  local kind = o.kind or "heatmap"
+  if kind ~= "heatmap" and kind ~= "contour" then fail("kind %q (heatmap or contour)", tostring(kind)) end
   return with_temps(o, function(temps)
     local data = o.script and (o.script .. ".csv") or os.tmpname()
     if not o.script then temps[#temps + 1] = data end
-    -- gnuplot's grid data: rows sorted by x then y, a blank line between x values
-    local rows = {}
-    for r = 1, d:rows() do rows[r] = { d:at(r, x), d:at(r, y), d:at(r, z) } end
+    -- rows sorted by x then y, a blank line between x values (gnuplot's grid data)
+    local rows, xs, ys, nx, ny = {}, {}, {}, 0, 0
+    for r = 1, d:rows() do
+      local okr = not L:has("ok") or L:at(r, "ok") == 1
+      rows[r] = { d:at(r, x), d:at(r, y), okr and d:at(r, z) or 0 / 0 }
+      if not xs[rows[r][1]] then xs[rows[r][1]], nx = true, nx + 1 end
+      if not ys[rows[r][2]] then ys[rows[r][2]], ny = true, ny + 1 end
+    end
+    local grid = nx * ny == #rows and nx > 1 and ny > 1
     table.sort(rows, function(a, b) return a[1] < b[1] or (a[1] == b[1] and a[2] < b[2]) end)
     local f = io.open(data, "w")
     local prev
     for _, r in ipairs(rows) do
-      if prev ~= nil and r[1] ~= prev then f:write("\n") end
-      f:write(num(r[1]), ",", num(r[2]), ",", num(r[3]), "\n")
+      if grid and kind == "contour" and prev ~= nil and r[1] ~= prev then f:write("\n") end
+      f:write(num(r[1]), ",", num(r[2]), ",", r[3] == r[3] and num(r[3]) or "NaN", "\n")
       prev = r[1]
     end
     f:close()
-    local lines = { "set xlabel " .. label(L, x), "set ylabel " .. label(L, y),
+    local q = prs.plot.quote(data)
+    local lines = { "set xlabel " .. label(L, x), "set ylabel " .. label(L, y), "set cblabel " .. label(L, z),
       "set title " .. prs.plot.quote(o.title or (z .. " over " .. x .. ", " .. y)) }
-    if (o.kind or "heatmap") == "contour" then
-      lines[#lines + 1] = "set view map"
-      lines[#lines + 1] = "set contour base"
-      lines[#lines + 1] = "unset surface"
-      lines[#lines + 1] = string.format("set cntrparam levels %d", o.levels or 10)
-      lines[#lines + 1] = "set key outside right"
-      lines[#lines + 1] = "splot " .. prs.plot.quote(data) .. " using 1:2:3 with lines title " .. prs.plot.quote(z)
-    elseif o.kind == nil or o.kind == "heatmap" then
-      lines[#lines + 1] = "set view map"
-      lines[#lines + 1] = "set cblabel " .. label(L, z)
-      lines[#lines + 1] = "set pm3d map corners2color c1"
-      lines[#lines + 1] = "splot " .. prs.plot.quote(data) .. " using 1:2:3 with pm3d notitle"
+    if kind == "contour" then
+      lines[#lines + 1] = "set datafile missing 'NaN'"
+      if not grid then lines[#lines + 1] = "set dgrid3d 40,40 qnorm 2" end
+      for _, l in ipairs { "set view map", "set contour base", "unset surface", "set key outside right",
+        string.format("set cntrparam levels %d", o.levels or 10) } do lines[#lines + 1] = l end
+      lines[#lines + 1] = "splot " .. q .. " using 1:2:3 with lines title " .. prs.plot.quote(z)
+    elseif grid then
+      lines[#lines + 1] = "plot " .. q .. " using 1:2:3 with image notitle"
     else
-      fail("kind %q (heatmap or contour)", tostring(o.kind))
+      lines[#lines + 1] = "plot " .. q .. " using 1:2:3 with points pt 7 ps 1.5 palette notitle"
     end
     return gnuplot(lines, o, temps)
   end)
