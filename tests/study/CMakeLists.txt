@@ -4,6 +4,7 @@
 # slurmctld and slurmd (private ports, state and pid files) and stops them.
 add_test(NAME study_designs COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/designs.lua)
 add_test(NAME study_opt COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/opt.lua)
+add_test(NAME study_plots COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/plots.lua ${CMAKE_CURRENT_BINARY_DIR})
 foreach(mode shards resume parallel)
   add_test(NAME study_${mode} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_shards.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR} ${mode})
   set_tests_properties(study_${mode} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
@@ -14,3 +15,7 @@ add_test(NAME study_slurm COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.sh $
 set_tests_properties(study_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL ON)
 add_test(NAME study_tune_gains COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/tune_gains.lua --check)
 set_tests_properties(study_tune_gains PROPERTIES TIMEOUT 300)
+# doc/studies.md's sessions run and print what the page shows (tests/doc's runner)
+add_test(NAME study_doc_sessions
+  COMMAND $<TARGET_FILE:prsh> -E ${CMAKE_SOURCE_DIR}/tests/doc/sessions.lua $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR}/doc/studies.md)
+set_tests_properties(study_doc_sessions PROPERTIES TIMEOUT 120 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})

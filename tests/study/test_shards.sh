@@ -25,6 +25,12 @@ shards)
   grep -q 'point 6 (seed [0-9]*) failed: .*this point fails on purpose' "$dir/ser.err" || fail "the failing point was not reported: $(cat "$dir/ser.err")"
   grep -q '^6	[0-9]*	.*this point fails on purpose$' "$dir/ser.errors" || fail "no error text in ser.errors"
   grep -q '^6,[0-9]*,55,2,0,NaN,NaN,NaN$' "$dir/ser.csv" || fail "the failed point's row is not ok = 0 with NaN metrics"
+  # progress: silent when stdout is not a terminal, one line redrawn in place on one
+  ! grep -q "$(printf '\r')" "$dir/ser.out" && ! grep -q 'done,' "$dir/ser.out" || fail "progress written to a pipe"
+  if command -v script >/dev/null; then
+    script -qec "'$prsh' '$study' --out '$dir/tty'" /dev/null >"$dir/tty.out" 2>&1 || fail "run on a pty"
+    grep -q "$(printf '\r')small: 12/12 done, 1 failed, [0-9.]* points/s" "$dir/tty.out" || fail "no progress line on a terminal: $(cat -A "$dir/tty.out")"
+  fi
   for i in 1 2 3; do "$prsh" "$study" --out "$dir/sh" --shard $i/3 >/dev/null 2>&1 || fail "shard $i/3"; done
   "$prsh" "$study" --out "$dir/sh" --merge 3 || fail "merge"
   same "$dir/ser.csv" "$dir/sh.csv" "3 shards"
