@@ -401,7 +401,7 @@ end
 -- ---- progress ---------------------------------------------------------------------
 
 local function progress_new(S, total, enabled)
-  local pr = { t0 = prs.opt.clock(), last = -1, done = 0, failed = 0, total = total,
+  local pr = { t0 = prs.opt.clock(), last = -1, done = 0, failed = 0, total = total, resumed = 0,
     on = enabled and prs.opt.tty(1) }
   function pr.step(ok, final)
     if ok ~= nil then
@@ -413,7 +413,7 @@ local function progress_new(S, total, enabled)
     if not final and now - pr.last < 0.2 then return end -- a few redraws per second, whatever the point rate
     pr.last = now
     local el = now - pr.t0
-    local rate = el > 0 and pr.done / el or 0
+    local rate = el > 0 and (pr.done - pr.resumed) / el or 0 -- points from the journal took no time
     local left = rate > 0 and (pr.total - pr.done) / rate or 0
     io.stdout:write(string.format("\r%s: %d/%d done, %d failed, %.1f points/s, %s left\27[K", S.name, pr.done, pr.total,
       pr.failed, rate, left >= 60 and string.format("%dm%02ds", left // 60, math.floor(left % 60)) or string.format("%.0fs", left)))
@@ -532,6 +532,7 @@ function Study:run(o)
   local skipped = #mine - #todo
   local pr = progress_new(self, #mine, self.progress and o.progress ~= false)
   for _, k in ipairs(mine) do if done[k] then pr.step(done[k].ok) end end
+  pr.resumed = pr.done
   local j = journal_open(jpath, self.fingerprint, done, order)
   local ok, err = pcall(function()
     for _, k in ipairs(todo) do
