@@ -9,6 +9,8 @@ foreach(mode shards resume parallel)
   add_test(NAME study_${mode} COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_shards.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR} ${mode})
   set_tests_properties(study_${mode} PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endforeach()
+add_test(NAME study_ctrl_c COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_ctrl_c.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR})
+set_tests_properties(study_ctrl_c PROPERTIES TIMEOUT 60)
 # Slurm under ASan: the jobs are prsh runs, slow but fine; the daemons are
 # Debian's. It runs in both builds; RUN_SERIAL because it owns two ports.
 add_test(NAME study_slurm COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR})
