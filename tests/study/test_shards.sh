@@ -52,6 +52,9 @@ resume)
   "$prsh" "$study" --out "$dir/re" --shard 2/2 >/dev/null 2>&1 || fail "shard 2/2"
   "$prsh" "$study" --out "$dir/re" --merge 2 || fail "merge"
   same "$dir/ser.csv" "$dir/re.csv" "killed and resumed"
+  printf '#prsh-study-journal 1 0123456789abcdef\n1\t1\tok\tx=1\t\t.\n' >"$dir/other.journal" # another study's journal
+  if "$prsh" "$study" --out "$dir/other" >"$dir/other.out" 2>&1; then fail "another study's journal was resumed"; fi
+  grep -q 'is the journal of another study' "$dir/other.out" || fail "other journal: $(cat "$dir/other.out")"
   ;;
 parallel)
   command -v parallel >/dev/null || { echo "SKIP: GNU parallel is not installed (Debian: parallel; ./dev installs it)"; exit 77; }
