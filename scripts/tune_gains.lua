@@ -39,7 +39,7 @@ local STEP = 20*um
 local step = prs.profile.table{t = {0, table1.T_pos, 0.3},
   q = {{home.pz, 0, 0}, {home.pz + STEP, 0, 0}, {home.pz + STEP, 0, 0}}}
 
-local function controller(x) return {kV = x[1], kP = x[2], kI = x[3]} end
+local function controller(x) return {kV = x[1], kP = x[2], kI = x[3], T_pos = 5*ms} end -- T_pos pinned: the limit is at 5 ms
 
 -- every metric of one set of gains; fig8_duration 1 s while tuning, 4 s to verify
 local function evaluate(c, fig8_duration, bw_method)
@@ -102,7 +102,7 @@ local elapsed = prs.opt.clock() - t0
 
 -- verification: fresh simulations of the tuned and of Table 1's gains
 local tuned = controller(res.x)
-local v1 = evaluate({kV = table1.kV, kP = table1.kP, kI = table1.kI}, 4, "sweep")
+local v1 = evaluate({kV = table1.kV, kP = table1.kP, kI = table1.kI, T_pos = 5*ms}, 4, "sweep")
 local v2 = evaluate(tuned, 4, "sweep")
 print(string.format("tune_gains: %s, %d evaluations in %.1f s (%s)", res.algorithm, res.nevals, elapsed, res.reason))
 print(string.format("%-34s %12s %12s %10s", "", "Table 1", "tuned", "limit"))
