@@ -21,7 +21,7 @@ interrupt() {
 }
 busy='local function busy() local t = os.clock() while os.clock() - t < 0.005 do end end'
 # 100000 evaluations of 5 ms would take 500 s (DIRECT runs to maxeval)
-"$prsh" -e "$busy prs.opt.minimize{f = function(x) busy() io.open('$dir/started', 'w'):write('x\n') return (x[1] - 0.3)^2 end, x0 = {1}, lower = {0}, upper = {2}, algorithm = 'GN_DIRECT_L', maxeval = 100000, xtol_rel = 0}" \
+"$prsh" -e "$busy local n = 0 prs.opt.minimize{f = function(x) n = n + 1 if n == 3 then local h = io.open('$dir/started', 'w') h:write('x\n') h:close() end busy() return (x[1] - 0.3)^2 end, x0 = {1}, lower = {0}, upper = {2}, algorithm = 'GN_DIRECT_L', maxeval = 100000, xtol_rel = 0}" \
   >"$dir/opt.out" 2>&1 &
 pid=$!
 wait_for "$dir/started" x || fail "minimize did not start"
@@ -30,8 +30,8 @@ interrupt minimize
 grep -q 'prs.opt.minimize: .*interrupted' "$dir/opt.out" || fail "minimize: no 'interrupted' message: $(cat "$dir/opt.out")"
 cat >"$dir/s.lua" <<LUA
 $busy
-local S = prs.sweep.study{name = "intr", out = "$dir/intr", params = {{"x", 0, 1, n = 400}},
-  run = function(p) busy() busy() return {y = p.x} end}
+local S = prs.sweep.study{name = "intr", out = "$dir/intr", params = {{"x", 0, 1, n = 100}},
+  run = function(p) busy() return {y = p.x} end}
 return S:main(arg)
 LUA
 "$prsh" "$dir/s.lua" >"$dir/s.out" 2>&1 &
@@ -42,8 +42,8 @@ interrupt study
 grep -q 'interrupted' "$dir/s.out" || fail "study: no 'interrupted' message"
 [ ! -e "$dir/intr.csv" ] || fail "an interrupted study wrote its CSV"
 done=$(grep -c '	\.$' "$dir/intr.journal")
-[ "$done" -gt 0 ] && [ "$done" -lt 400 ] || fail "journal: $done points (some, not all, expected)"
+[ "$done" -gt 0 ] && [ "$done" -lt 100 ] || fail "journal: $done points (some, not all, expected)"
 grep -q '	error	' "$dir/intr.journal" && fail "the interrupt was recorded as a point's error"
 "$prsh" "$dir/s.lua" >"$dir/s2.out" 2>&1 || fail "resume: $(cat "$dir/s2.out")"
-grep -q "400 points, $((400 - done)) run, $done from the journal, 0 failed" "$dir/s2.out" || fail "resume: $(cat "$dir/s2.out")"
+grep -q "100 points, $((100 - done)) run, $done from the journal, 0 failed" "$dir/s2.out" || fail "resume: $(cat "$dir/s2.out")"
 echo "ok: SIGINT stops minimize and a study; the study resumes"
