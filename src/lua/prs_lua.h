@@ -136,6 +136,8 @@ void prs_lua_optaxes(lua_State *L, int t, const char *k, int joint, const double
 
 int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
 int luaopen_prs_rig(lua_State *L); /* pushes the prs.rig table (src/lua/lrig.c) */
+void prs_lua_open_calib(lua_State *L, int prs_table); /* prs.calib (src/lua/lcalib.c) */
+int luaopen_prs_opt(lua_State *L); /* pushes the prs.opt table (src/lua/lopt.c) */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);
 
