@@ -22,13 +22,75 @@ typedef struct {
   double *d;
 } log_col;
 
+/* A name -> index table (open addressing, linear probing; slot = index + 1,
+ * 0 = empty) for the column names and for the metadata keys: a header of
+ * 100,000 names or a file of 200,000 metadata lines must read in linear
+ * time, and every add checks the name is new. */
+typedef struct {
+  size_t *slot;
+  size_t mask; /* capacity - 1, capacity a power of two; 0 = no table yet */
+} name_index;
+
 struct prs_log {
   log_col *cols;
   int ncols, capcols;
   size_t rows, cap;
   char **mkey, **mval;
   size_t nmeta, capmeta;
+  name_index colx, metax;
 };
+
+static size_t hash_str(const char *s) {
+  size_t h = 1469598103934665603u; /* FNV-1a */
+  for (; *s; s++) h = (h ^ (unsigned char)*s) * 1099511628211u;
+  return h;
+}
+
+static const char *key_of(const prs_log *log, const name_index *x, size_t i) {
+  return x == &log->colx ? log->cols[i].name : log->mkey[i];
+}
+
+/* Slot of key: its own when present, else the empty slot it would take. */
+static size_t index_slot(const prs_log *log, const name_index *x, const char *key) {
+  size_t j = hash_str(key) & x->mask;
+  while (x->slot[j] && strcmp(key_of(log, x, x->slot[j] - 1), key)) j = (j + 1) & x->mask;
+  return j;
+}
+
+static long index_find(const prs_log *log, const name_index *x, const char *key) {
+  if (!x->mask) return -1;
+  size_t s = x->slot[index_slot(log, x, key)];
+  return s ? (long)(s - 1) : -1;
+}
+
+/* Makes room for n entries (entries 0..count-1 are re-inserted). */
+static int index_grow(prs_log *log, name_index *x, size_t count, size_t n) {
+  if (x->mask && 2 * n <= x->mask + 1) return 0;
+  size_t cap = 16;
+  while (cap < 2 * n) cap *= 2;
+  size_t *slot = calloc(cap, sizeof *slot);
+  if (!slot) return -1;
+  free(x->slot);
+  x->slot = slot;
+  x->mask = cap - 1;
+  for (size_t i = 0; i < count; i++) x->slot[index_slot(log, x, key_of(log, x, i))] = i + 1;
+  return 0;
+}
+
+/* Removes the entry in slot j, moving later entries of its run back. */
+static void index_remove(prs_log *log, name_index *x, size_t j) {
+  size_t i = j;
+  for (;;) {
+    j = (j + 1) & x->mask;
+    if (!x->slot[j]) break;
+    size_t k = hash_str(key_of(log, x, x->slot[j] - 1)) & x->mask;
+    /* can the entry at j move to the hole at i? only if its home k is not in (i, j] */
+    if (i <= j ? (i < k && k <= j) : (i < k || k <= j)) continue;
+    x->slot[i] = x->slot[j];
+    i = j;
+  }
+  x->slot[i] = 0;
+}
 
 static char *dupstr(const char *s) {
   size_t n = strlen(s) + 1;
@@ -53,6 +115,8 @@ void prs_log_free(prs_log *log) {
   }
   free(log->mkey);
   free(log->mval);
+  free(log->colx.slot);
+  free(log->metax.slot);
   free(log);
 }
 
@@ -82,6 +146,9 @@ int prs_log_valid_meta_key(const char *key) {
   return 1;
 }
 
+/* Rows of each of ncols columns that PRS_LOG_PREFAULT_MAX bytes cover. */
+static size_t prefault_rows(int ncols) { return PRS_LOG_PREFAULT_MAX / sizeof(double) / (size_t)(ncols > 0 ? ncols : 1); }
+
 int prs_log_add_column(prs_log *log, const char *name, const char *unit) {
   if (!log || log->rows || !prs_log_valid_name(name) || !prs_log_valid_unit(unit) || prs_log_find(log, name) >= 0)
     return -1;
@@ -93,15 +160,23 @@ int prs_log_add_column(prs_log *log, const char *name, const char *unit) {
     log->capcols = nc;
   }
   log_col col = {dupstr(name), dupstr(unit ? unit : ""), NULL};
-  if (log->cap && (col.d = malloc(sizeof(double) * log->cap)))
-    memset(col.d, 0, sizeof(double) * log->cap); /* pre-faulted, as in reserve */
+  size_t touch = prefault_rows(log->ncols + 1);
+  if (log->cap && (col.d = malloc(sizeof(double) * log->cap))) /* pre-faulted, as in reserve */
+    memset(col.d, 0, sizeof(double) * (log->cap < touch ? log->cap : touch));
   if (!col.name || !col.unit || (log->cap && !col.d)) {
     free(col.name);
     free(col.unit);
     free(col.d);
     return -1;
   }
+  if (index_grow(log, &log->colx, (size_t)log->ncols, (size_t)log->ncols + 1)) {
+    free(col.name);
+    free(col.unit);
+    free(col.d);
+    return -1;
+  }
   log->cols[log->ncols] = col;
+  log->colx.slot[index_slot(log, &log->colx, col.name)] = (size_t)log->ncols + 1;
   return log->ncols++;
 }
 
@@ -120,15 +195,18 @@ int prs_log_rename_column(prs_log *log, int c, const char *name) {
   if (other >= 0) return other == c ? 0 : -1;
   char *n = dupstr(name);
   if (!n) return -1;
+  index_remove(log, &log->colx, index_slot(log, &log->colx, log->cols[c].name));
   free(log->cols[c].name);
   log->cols[c].name = n;
+  log->colx.slot[index_slot(log, &log->colx, n)] = (size_t)c + 1;
   return 0;
 }
 
 int prs_log_reserve(prs_log *log, size_t rows) {
   if (!log) return -1;
   if (rows <= log->cap) return 0;
-  if (rows > ((size_t)-1) / sizeof(double)) return -1;
+  if (rows > PRS_LOG_ROWS_MAX) return -1;
+  size_t touch = prefault_rows(log->ncols);
   /* grow every column; a failure leaves the columns already grown larger,
    * which is harmless because cap is only raised when all succeeded */
   for (int c = 0; c < log->ncols; c++) {
@@ -136,8 +214,10 @@ int prs_log_reserve(prs_log *log, size_t rows) {
     if (!n) return -1;
     /* touch the new memory now: a fresh mapping faults on first write (20 us
      * a page measured on this machine), which must happen here and not in
-     * the real-time loop that appends */
-    memset(n + log->cap, 0, sizeof(double) * (rows - log->cap));
+     * the real-time loop that appends. Only the first PRS_LOG_PREFAULT_MAX
+     * bytes of the log are touched: a large reserve is address space the
+     * kernel maps page by page as rows arrive, not gigabytes written now. */
+    if (touch > log->cap) memset(n + log->cap, 0, sizeof(double) * ((rows < touch ? rows : touch) - log->cap));
     log->cols[c].d = n;
   }
   log->cap = rows;
@@ -145,8 +225,12 @@ int prs_log_reserve(prs_log *log, size_t rows) {
 }
 
 int prs_log_append(prs_log *log, const double *row) {
-  if (!log || (log->ncols && !row)) return -1;
-  if (log->rows == log->cap && prs_log_reserve(log, log->cap ? 2 * log->cap : 256)) return -1;
+  if (!log || (log->ncols && !row) || log->rows >= PRS_LOG_ROWS_MAX) return -1;
+  if (log->rows == log->cap) {
+    size_t grow = log->cap ? 2 * log->cap : 256;
+    if (grow > PRS_LOG_ROWS_MAX) grow = PRS_LOG_ROWS_MAX;
+    if (prs_log_reserve(log, grow)) return -1;
+  }
   size_t r = log->rows;
   for (int c = 0; c < log->ncols; c++) log->cols[c].d[r] = row[c];
   log->rows = r + 1;
@@ -157,12 +241,13 @@ int prs_log_set_meta(prs_log *log, const char *key, const char *value) {
   if (!log || !prs_log_valid_meta_key(key) || !value) return -1;
   char *v = dupstr(value);
   if (!v) return -1;
-  for (size_t k = 0; k < log->nmeta; k++)
-    if (!strcmp(log->mkey[k], key)) {
-      free(log->mval[k]);
-      log->mval[k] = v;
-      return 0;
-    }
+  long have = index_find(log, &log->metax, key);
+  if (have >= 0) {
+    free(log->mval[have]);
+    log->mval[have] = v;
+    return 0;
+  }
+  if (index_grow(log, &log->metax, log->nmeta, log->nmeta + 1)) goto fail;
   if (log->nmeta == log->capmeta) {
     size_t nc = log->capmeta ? 2 * log->capmeta : 8;
     char **nk = realloc(log->mkey, sizeof(char *) * nc);
@@ -177,6 +262,7 @@ int prs_log_set_meta(prs_log *log, const char *key, const char *value) {
   if (!k) goto fail;
   log->mkey[log->nmeta] = k;
   log->mval[log->nmeta] = v;
+  log->metax.slot[index_slot(log, &log->metax, k)] = log->nmeta + 1;
   log->nmeta++;
   return 0;
 fail:
@@ -185,11 +271,11 @@ fail:
 }
 
 const char *prs_log_get_meta(const prs_log *log, const char *key) {
-  if (!log || !key) return NULL;
-  for (size_t k = 0; k < log->nmeta; k++)
-    if (!strcmp(log->mkey[k], key)) return log->mval[k];
-  return NULL;
+  long k = log && key ? index_find(log, &log->metax, key) : -1;
+  return k >= 0 ? log->mval[k] : NULL;
 }
+
+long prs_log_meta_find(const prs_log *log, const char *key) { return log && key ? index_find(log, &log->metax, key) : -1; }
 
 size_t prs_log_meta_count(const prs_log *log) { return log ? log->nmeta : 0; }
 const char *prs_log_meta_key(const prs_log *log, size_t k) { return log && k < log->nmeta ? log->mkey[k] : NULL; }
@@ -198,10 +284,7 @@ size_t prs_log_rows(const prs_log *log) { return log ? log->rows : 0; }
 int prs_log_cols(const prs_log *log) { return log ? log->ncols : 0; }
 
 int prs_log_find(const prs_log *log, const char *name) {
-  if (!log || !name) return -1;
-  for (int c = 0; c < log->ncols; c++)
-    if (!strcmp(log->cols[c].name, name)) return c;
-  return -1;
+  return log && name ? (int)index_find(log, &log->colx, name) : -1;
 }
 
 const char *prs_log_name(const prs_log *log, int c) { return log && c >= 0 && c < log->ncols ? log->cols[c].name : NULL; }

@@ -21,6 +21,7 @@
  * over the target, so a failed save never destroys an existing log. */
 #include "prs_log.h"
 #include "prs_log_schema.h"
+#include "prs_text_lines.h"
 
 #include <errno.h>
 #include <locale.h>
@@ -269,28 +270,21 @@ static int unescape(char *s) {
   return 0;
 }
 
-static prs_log *load(FILE *f, reader *rd) {
+static prs_log *load(prs_text_lines *in, reader *rd) {
   prs_log *log = prs_log_new();
   char *line = NULL, *units = NULL;
-  size_t cap = 0, units_line = 0;
+  size_t units_line = 0;
   double *row = NULL;
   int ncols = -1;
   if (!log) {
     seterr(rd->err, PRS_ENOMEM, 0, "%s: out of memory", rd->path);
     return NULL;
   }
-  ssize_t len;
-  while ((len = getline(&line, &cap, f)) >= 0) {
-    rd->line++;
-    size_t n = (size_t)len;
-    if (n && line[n - 1] == '\n') n--;
-    if (n && line[n - 1] == '\r') n--; /* files that went through Windows */
-    if (memchr(line, 0, n)) FAIL(rd, (const char *)memchr(line, 0, n) - line + 1, "NUL byte: not a text file");
-    line[n] = 0;
-    if (rd->line == 1 && n >= 3 && !memcmp(line, "\xef\xbb\xbf", 3)) { /* UTF-8 byte order mark (Excel) */
-      memmove(line, line + 3, n - 2);
-      n -= 3;
-    }
+  size_t n;
+  int got;
+  /* the line reader checks NUL bytes, line length and file size */
+  while ((got = prs_text_next(in, &line, &n)) > 0) {
+    rd->line = in->line;
     if (n && line[0] == '#') {
       if (ncols >= 0) continue; /* comments among the data are skipped, as gnuplot and pandas do */
       if (!strncmp(line, "# meta ", 7)) {
@@ -409,21 +403,17 @@ static prs_log *load(FILE *f, reader *rd) {
            prs_log_name(log, c));
     if (prs_log_append(log, row)) FAIL(rd, 1, "out of memory");
   }
-  if (ferror(f)) {
-    seterr(rd->err, PRS_EIO, errno, "%s:%zu: read error: %s", rd->path, rd->line + 1, strerror(errno));
-    goto fail;
-  }
+  if (got < 0) goto fail;
+  rd->line = in->line;
   if (ncols < 0) {
     seterr(rd->err, PRS_EINVAL, 0, "%s:%zu: %s", rd->path, rd->line ? rd->line : 1,
            rd->line ? "no header row of column names (only comments and blank lines)" : "empty file, expected a header row of column names");
     goto fail;
   }
-  free(line);
   free(units);
   free(row);
   return log;
 fail:
-  free(line);
   free(units);
   free(row);
   prs_log_free(log);
@@ -435,26 +425,25 @@ prs_log *prs_log_load_csv(const char *path, prs_error *err) {
     seterr(err, PRS_EINVAL, 0, "no file name");
     return NULL;
   }
-  FILE *f = fopen(path, "r");
-  if (!f) {
-    seterr(err, PRS_EIO, errno, "%s: cannot open: %s", path, strerror(errno));
+  prs_text_lines *in = malloc(sizeof *in);
+  if (!in) {
+    seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
     return NULL;
   }
-  struct stat st;
-  if (!fstat(fileno(f), &st) && S_ISDIR(st.st_mode)) {
-    fclose(f);
-    seterr(err, PRS_EIO, EISDIR, "%s: is a directory, not a log file", path);
+  if (prs_text_open(in, path, "log file", err)) {
+    free(in);
     return NULL;
   }
   reader rd = {path, err, 0};
   locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
   if (cloc) old = uselocale(cloc);
-  prs_log *log = load(f, &rd);
+  prs_log *log = load(in, &rd);
   if (cloc) {
     uselocale(old);
     freelocale(cloc);
   }
-  fclose(f);
+  prs_text_close(in);
+  free(in);
   /* a log written before the schema reads with today's names */
   if (log && prs_log_schema_upgrade(log, err)) {
     prs_error_wrap(err, "%s: ", path);

@@ -3,8 +3,13 @@
  *
  * Its own file because reading files is its own concern: the profile kinds
  * and their evaluation live in profile.c, this file only turns text into
- * the arrays that prs_profile_table takes. */
+ * the arrays that prs_profile_table takes. Lines come from the bounded
+ * reader (prs_text_lines.h) that prs.log.load uses, and are classified as
+ * it classifies them ('#' in column 1 is a comment, a line of blanks and
+ * tabs is empty, anything else is a row), so a row prs.log.load refuses is
+ * refused here too, never silently dropped. */
 #include "prs_profile.h"
+#include "prs_text_lines.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -32,34 +37,43 @@ static const colname known_cols[] = {
     {"pz", PRS_WORKSPACE, 0, 1},      {"psi", PRS_WORKSPACE, 1, 1},     {"theta", PRS_WORKSPACE, 2, 1},
     {NULL, PRS_WORKSPACE, 0, 0}};
 
+static int blank_line(const char *s) {
+  for (; *s; s++)
+    if (*s != ' ' && *s != '\t') return 0;
+  return 1;
+}
+
 prs_profile *prs_profile_csv(const char *path, prs_error *err) {
-  FILE *f = fopen(path, "r");
-  if (!f) {
-    prs_fail(err, PRS_EINVAL, "%s: cannot open: %s", path, strerror(errno));
+  prs_text_lines *in = malloc(sizeof *in);
+  if (!in) {
+    prs_fail(err, PRS_ENOMEM, "%s: out of memory", path);
     return NULL;
   }
-  char line[4096];
-  int lineno = 0, ncol = 0, tcol = -1, map[64], found_space = -1;
-  int cand[64]; /* index into known_cols per column, -1 = ignored */
-  size_t cap = 0, n = 0;
+  if (prs_text_open(in, path, "profile CSV file", err)) {
+    free(in);
+    return NULL;
+  }
+  char *line;
+  size_t len;
+  int got, ncol = 0, capcol = 0, tcol = -1, found_space = -1;
+  int *map = NULL;  /* profile axis per column, -1 = ignored */
+  int *cand = NULL; /* index into known_cols per column, -1 = ignored */
+  size_t lineno = 0, cap = 0, n = 0;
   double *tt = NULL, *tq = NULL;
   prs_profile *res = NULL;
   int header = 0;
-  while (fgets(line, sizeof line, f)) {
-    lineno++;
-    size_t len = strlen(line);
-    if (len == sizeof line - 1 && line[len - 1] != '\n') {
-      prs_fail(err, PRS_EINVAL, "%s:%d: line longer than %zu characters", path, lineno, sizeof line - 2);
-      goto done;
-    }
-    while (len && (line[len - 1] == '\n' || line[len - 1] == '\r')) line[--len] = 0;
+  while ((got = prs_text_next(in, &line, &len)) > 0) {
+    lineno = in->line;
     char *c = line;
-    while (isspace((unsigned char)*c)) c++;
-    if (!*c || *c == '#') continue;
+    if (*c == '#' || blank_line(c)) continue;
     if (!header) {
       header = 1;
-      char *save = NULL;
-      for (char *tok = strtok_r(c, ",", &save); tok; tok = strtok_r(NULL, ",", &save)) {
+      /* every comma separates a column, so the columns of the header are
+       * those of the rows (an empty name is refused, not skipped) */
+      for (char *tok = c, *next; tok; tok = next) {
+        char *comma = strchr(tok, ',');
+        next = comma ? comma + 1 : NULL;
+        if (comma) *comma = 0;
         while (isspace((unsigned char)*tok) || *tok == '"') tok++;
         char *e = tok + strlen(tok);
         while (e > tok && (isspace((unsigned char)e[-1]) || e[-1] == '"')) *--e = 0;
@@ -68,15 +82,25 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
           *br = 0;
           for (e = br; e > tok && isspace((unsigned char)e[-1]);) *--e = 0;
         }
-        if (ncol >= 64) {
-          prs_fail(err, PRS_EINVAL, "%s:%d: more than 64 columns", path, lineno);
+        if (!*tok) {
+          prs_fail(err, PRS_EINVAL, "%s:%zu: column %d has an empty name", path, lineno, ncol + 1);
           goto done;
+        }
+        if (ncol == capcol) {
+          capcol = capcol ? 2 * capcol : 16;
+          int *m = realloc(map, sizeof(int) * (size_t)capcol), *k = m ? realloc(cand, sizeof(int) * (size_t)capcol) : NULL;
+          if (m) map = m;
+          if (k) cand = k;
+          if (!m || !k) {
+            prs_fail(err, PRS_ENOMEM, "%s:%zu: out of memory", path, lineno);
+            goto done;
+          }
         }
         cand[ncol] = -1;
         map[ncol] = -1;
         if (!strcmp(tok, "t")) {
           if (tcol >= 0) {
-            prs_fail(err, PRS_EINVAL, "%s:%d: column 't' given twice", path, lineno);
+            prs_fail(err, PRS_EINVAL, "%s:%zu: column 't' given twice", path, lineno);
             goto done;
           }
           tcol = ncol;
@@ -98,7 +122,7 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
         int full[2] = {have[0][0] && have[0][1] && have[0][2], have[1][0] && have[1][1] && have[1][2]};
         if (!full[0] && !full[1]) continue;
         if (dup || (full[0] && full[1])) {
-          prs_fail(err, PRS_EINVAL, "%s:%d: ambiguous header: two sets of %s columns", path, lineno,
+          prs_fail(err, PRS_EINVAL, "%s:%zu: ambiguous header: two sets of %s columns", path, lineno,
                    prio >= 3 ? "commanded" : "position");
           goto done;
         }
@@ -110,7 +134,7 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
       }
       if (tcol < 0 || !best) {
         prs_fail(err, PRS_EINVAL,
-                 "%s:%d: header needs t and either pz,psi,theta (workspace) or s_1,s_2,s_3 (joint)", path, lineno);
+                 "%s:%zu: header needs t and either pz,psi,theta (workspace) or s_1,s_2,s_3 (joint)", path, lineno);
         goto done;
       }
       continue;
@@ -121,7 +145,7 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
       if (a) tt = a;
       if (b) tq = b;
       if (!a || !b) {
-        prs_fail(err, PRS_EINVAL, "%s:%d: out of memory", path, lineno);
+        prs_fail(err, PRS_ENOMEM, "%s:%zu: out of memory", path, lineno);
         goto done;
       }
     }
@@ -132,23 +156,23 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
       double v = strtod(p, &end);
       int colpos = (int)(p - line) + 1;
       if (end == p || errno == ERANGE) {
-        prs_fail(err, PRS_EINVAL, "%s:%d:%d: column %d: expected a number", path, lineno, colpos, col + 1);
+        prs_fail(err, PRS_EINVAL, "%s:%zu:%d: column %d: expected a number", path, lineno, colpos, col + 1);
         goto done;
       }
       if (!isfinite(v)) {
-        prs_fail(err, PRS_EINVAL, "%s:%d:%d: column %d: %g is not finite", path, lineno, colpos, col + 1, v);
+        prs_fail(err, PRS_EINVAL, "%s:%zu:%d: column %d: %g is not finite", path, lineno, colpos, col + 1, v);
         goto done;
       }
       while (isspace((unsigned char)*end)) end++;
       if (col < ncol - 1) {
         if (*end != ',') {
-          prs_fail(err, PRS_EINVAL, "%s:%d:%d: expected ',' after column %d (%d columns in the header)", path, lineno,
+          prs_fail(err, PRS_EINVAL, "%s:%zu:%d: expected ',' after column %d (%d columns in the header)", path, lineno,
                    (int)(end - line) + 1, col + 1, ncol);
           goto done;
         }
         end++;
       } else if (*end) {
-        prs_fail(err, PRS_EINVAL, "%s:%d:%d: more columns than the header's %d", path, lineno, (int)(end - line) + 1, ncol);
+        prs_fail(err, PRS_EINVAL, "%s:%zu:%d: more columns than the header's %d", path, lineno, (int)(end - line) + 1, ncol);
         goto done;
       }
       if (col == tcol) tt[n] = v;
@@ -156,15 +180,12 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
       p = end;
     }
     if (n && !(tt[n] > tt[n - 1])) {
-      prs_fail(err, PRS_EINVAL, "%s:%d: t = %g s does not increase (previous %g s)", path, lineno, tt[n], tt[n - 1]);
+      prs_fail(err, PRS_EINVAL, "%s:%zu: t = %g s does not increase (previous %g s)", path, lineno, tt[n], tt[n - 1]);
       goto done;
     }
     n++;
   }
-  if (ferror(f)) {
-    prs_fail(err, PRS_EINVAL, "%s: read error", path);
-    goto done;
-  }
+  if (got < 0) goto done; /* the reader said file:line what */
   if (!header || n == 0) {
     prs_fail(err, PRS_EINVAL, "%s: no %s", path, header ? "data rows" : "header");
     goto done;
@@ -182,6 +203,9 @@ prs_profile *prs_profile_csv(const char *path, prs_error *err) {
 done:
   free(tt);
   free(tq);
-  fclose(f);
+  free(map);
+  free(cand);
+  prs_text_close(in);
+  free(in);
   return res;
 }

@@ -23,17 +23,29 @@ typedef struct prs_log prs_log;
 prs_log *prs_log_new(void);
 void prs_log_free(prs_log *log);
 
+/* Most rows a log holds: a column must fit one prs.mat (int rows). */
+#define PRS_LOG_ROWS_MAX ((size_t)2147483647)
+/* reserve pre-faults (writes) at most this many bytes of the log, so that
+ * the first 256 MiB of appends take no page fault; room beyond is address
+ * space the kernel maps as rows arrive (a page fault per 512 rows of a
+ * column). Raise it here (compile time) for a larger fault-free reserve. */
+#define PRS_LOG_PREFAULT_MAX ((size_t)256 << 20)
+
 /* Adds a column (before any row is appended); returns its index or -1
- * (duplicate name, rows already present, out of memory). */
+ * (duplicate name, rows already present, out of memory). Names are found
+ * through a hash table: adding n columns is O(n). */
 int prs_log_add_column(prs_log *log, const char *name, const char *unit);
+/* Room for `rows` rows in every column (appends then do not allocate);
+ * -1 when rows > PRS_LOG_ROWS_MAX or out of memory. */
 int prs_log_reserve(prs_log *log, size_t rows);
-/* Appends one row of prs_log_cols() values. */
+/* Appends one row of prs_log_cols() values (-1 at PRS_LOG_ROWS_MAX rows). */
 int prs_log_append(prs_log *log, const double *row);
 /* Metadata: key -> value strings (set replaces). */
 int prs_log_set_meta(prs_log *log, const char *key, const char *value);
 const char *prs_log_get_meta(const prs_log *log, const char *key);
 size_t prs_log_meta_count(const prs_log *log);
 const char *prs_log_meta_key(const prs_log *log, size_t k);
+long prs_log_meta_find(const prs_log *log, const char *key); /* its k, or -1 */
 
 size_t prs_log_rows(const prs_log *log);
 int prs_log_cols(const prs_log *log);
