@@ -11,6 +11,10 @@
 #include "llog.h"
 
 #include "prs_lua.h"
+#include "prs_text_lines.h"
+
+#include <errno.h>
+#include <stdarg.h>
 
 #include <math.h>
 #include <stdio.h>
@@ -26,9 +30,30 @@ prs_log *prs_lua_testlog(lua_State *L, int idx) {
   return u ? u->log : NULL;
 }
 
+#define FREED_MSG "the prs.log was closed or collected (a <close> variable went out of scope, or __gc ran): its rows are gone"
+
 prs_log *prs_lua_checklog(lua_State *L, int idx) {
   log_ud *u = luaL_checkudata(L, idx, PRS_LOG_MT);
-  if (!u->log) luaL_argerror(L, idx, "prs.log already freed");
+  if (!u->log) luaL_argerror(L, idx, FREED_MSG);
+  return u->log;
+}
+
+/* lua_pushfstring with the full printf format; returns the string. */
+static const char *pushf(lua_State *L, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+static const char *pushf(lua_State *L, const char *fmt, ...) {
+  char m[512];
+  va_list ap;
+  va_start(ap, fmt);
+  vsnprintf(m, sizeof m, fmt, ap);
+  va_end(ap);
+  return lua_pushstring(L, m);
+}
+
+/* The log of a log.meta view (its upvalue): not an argument, so no
+ * "bad argument #-1001001" when the log is gone. */
+static prs_log *meta_log(lua_State *L) {
+  log_ud *u = lua_touserdata(L, lua_upvalueindex(1));
+  if (!u || !u->log) luaL_error(L, "log.meta: " FREED_MSG);
   return u->log;
 }
 
@@ -188,9 +213,16 @@ static int l_new(lua_State *L) {
   lua_Integer reserve = 0;
   if (lua_getfield(L, 1, "reserve") != LUA_TNIL) {
     int ok;
-    reserve = lua_tointegerx(L, -1, &ok);
-    if (!ok || reserve < 0) return luaL_argerror(L, 1, "reserve: a non-negative number of rows");
-    if (prs_log_reserve(log, (size_t)reserve)) return luaL_error(L, "prs.log.new: cannot reserve %d rows", (int)reserve);
+    lua_Number fr = lua_tonumberx(L, -1, &ok);
+    if (!ok || !(fr >= 0) || fr != floor(fr))
+      return luaL_argerror(L, 1, "reserve: a non-negative whole number of rows");
+    if (fr > (lua_Number)PRS_LOG_ROWS_MAX)
+      return luaL_argerror(L, 1, pushf(L, "reserve = %.17g rows: a log holds at most %zu rows (PRS_LOG_ROWS_MAX, "
+                                                  "the rows of one prs.mat)", fr, PRS_LOG_ROWS_MAX));
+    reserve = (lua_Integer)fr;
+    if (prs_log_reserve(log, (size_t)reserve))
+      return prs_lua_errorf(L, "prs.log.new: cannot reserve %lld rows x %d columns (%.3g GB): out of memory",
+                            (long long)reserve, prs_log_cols(log), (double)reserve * 8 * prs_log_cols(log) / 1e9);
   }
   lua_pop(L, 1);
   return 1; /* the log pushed above is below the temporaries popped */
@@ -202,6 +234,38 @@ static int l_load(lua_State *L) {
   prs_log *log = prs_log_load_csv(path, &e);
   if (!log) return prs_lua_raise(L, "prs.log.load", &e);
   prs_lua_pushlog(L, log);
+  return 1;
+}
+
+/* prs.log.read_limits([{max_line = n, max_size = n}]) -> {max_line, max_size} */
+static int l_read_limits(lua_State *L) {
+  prs_text_limits lim = prs_text_limits_get();
+  if (!lua_isnoneornil(L, 1)) {
+    luaL_checktype(L, 1, LUA_TTABLE);
+    lua_pushnil(L);
+    while (lua_next(L, 1)) {
+      const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
+      int is_line = !strcmp(k, "max_line"), is_size = !strcmp(k, "max_size");
+      if (!is_line && !is_size)
+        return luaL_argerror(L, 1, lua_pushfstring(L, "unknown option '%s' (known: max_line, max_size)", k));
+      int ok;
+      lua_Number v = lua_tonumberx(L, -1, &ok);
+      if (!ok || !(v >= 1) || v != floor(v) || v > 9007199254740992.0 || (is_line && v > 1073741824.0))
+        return luaL_argerror(L, 1, lua_pushfstring(L, "%s: a whole number of bytes, 1 .. %s", k,
+                                                   is_line ? "2^30" : "2^53"));
+      if (is_line)
+        lim.max_line = (size_t)v;
+      else
+        lim.max_size = (uint64_t)v;
+      lua_pop(L, 1);
+    }
+    prs_text_limits_set(lim);
+  }
+  lua_createtable(L, 0, 2);
+  lua_pushinteger(L, (lua_Integer)lim.max_line);
+  lua_setfield(L, -2, "max_line");
+  lua_pushinteger(L, (lua_Integer)lim.max_size);
+  lua_setfield(L, -2, "max_size");
   return 1;
 }
 
@@ -257,6 +321,21 @@ static int l_append(lua_State *L) {
     }
     (void)given;
   }
+  /* a column t is the time every log operation (slice, resample, compare,
+   * plot) reads as such: finite and strictly increasing, checked here where
+   * the wrong value is typed rather than later where it is found */
+  int tc = prs_log_find(log, "t");
+  size_t nr = prs_log_rows(log);
+  if (tc >= 0) {
+    if (!isfinite(row[tc]))
+      return luaL_argerror(L, 2, lua_pushfstring(L, "t = %f is not a finite time (row %I)", row[tc], (lua_Integer)nr + 1));
+    if (nr && !(row[tc] > prs_log_col(log, tc)[nr - 1]))
+      return prs_lua_errorf(L, "bad argument #2 to 'append' (t = %.17g s at row %zu does not increase: row %zu has t = %.17g s)",
+                            row[tc], nr + 1, nr, prs_log_col(log, tc)[nr - 1]);
+  }
+  if (nr >= PRS_LOG_ROWS_MAX)
+    return luaL_error(L, "log:append: the log is full: %I rows is the most a log holds (PRS_LOG_ROWS_MAX)",
+                      (lua_Integer)PRS_LOG_ROWS_MAX);
   if (prs_log_append(log, row)) return luaL_error(L, "log:append: out of memory");
   lua_settop(L, 1);
   return 1;
@@ -369,11 +448,12 @@ static int l_select(lua_State *L) {
   lua_Integer n = luaL_len(L, 2);
   luaL_argcheck(L, n >= 1 && n <= 100000, 2, "expected a non-empty list of column names");
   int *cols = lua_newuserdatauv(L, sizeof(int) * (size_t)n, 0);
+  unsigned char *seen = lua_newuserdatauv(L, (size_t)prs_log_cols(log) + 1, 0);
+  memset(seen, 0, (size_t)prs_log_cols(log) + 1);
   for (lua_Integer i = 1; i <= n; i++) {
     lua_geti(L, 2, i);
     cols[i - 1] = checkcol(L, log, lua_gettop(L));
-    for (lua_Integer j = 1; j < i; j++)
-      if (cols[j - 1] == cols[i - 1]) return luaL_argerror(L, 2, lua_pushfstring(L, "column \"%s\" listed twice", lua_tostring(L, -1)));
+    if (seen[cols[i - 1]]++) return luaL_argerror(L, 2, lua_pushfstring(L, "column \"%s\" listed twice", lua_tostring(L, -1)));
     lua_pop(L, 1);
   }
   return push_derived(L, prs_log_select(log, cols, (int)n), "log:select", NULL);
@@ -383,6 +463,7 @@ static int l_select(lua_State *L) {
 static int l_with(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
   const char *name = luaL_checkstring(L, 2);
+  if (!lua_isnoneornil(L, 4) && lua_type(L, 4) != LUA_TSTRING) return luaL_typeerror(L, 4, "string (a unit)");
   const char *unit = luaL_optstring(L, 4, "");
   lua_settop(L, 4);
   if (!prs_log_valid_name(name))
@@ -423,7 +504,9 @@ static int l_unit(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
   int c = checkcol(L, log, 2);
   if (!lua_isnoneornil(L, 3)) {
-    const char *u = luaL_checkstring(L, 3);
+    if (lua_type(L, 3) != LUA_TSTRING) /* luaL_checkstring would turn 0/0 into the unit "-nan" */
+      return luaL_typeerror(L, 3, "string (a unit such as \"m\")");
+    const char *u = lua_tostring(L, 3);
     if (prs_log_set_unit(log, c, u))
       return luaL_argerror(L, 3, "a unit has no commas, control characters or blanks at either end");
   }
@@ -452,7 +535,8 @@ static int l_at(lua_State *L) {
   lua_Integer r = luaL_checkinteger(L, 2);
   int c = checkcol(L, log, 3);
   if (r < 1 || (size_t)r > prs_log_rows(log))
-    return luaL_argerror(L, 2, lua_pushfstring(L, "row %d outside 1..%d", (int)r, (int)prs_log_rows(log)));
+    return luaL_argerror(L, 2, lua_pushfstring(L, "row %I is outside the log's rows 1..%I", r,
+                                               (lua_Integer)prs_log_rows(log)));
   lua_pushnumber(L, prs_log_col(log, c)[r - 1]);
   return 1;
 }
@@ -461,7 +545,8 @@ static int l_row(lua_State *L) {
   prs_log *log = prs_lua_checklog(L, 1);
   lua_Integer r = luaL_checkinteger(L, 2);
   if (r < 1 || (size_t)r > prs_log_rows(log))
-    return luaL_argerror(L, 2, lua_pushfstring(L, "row %d outside 1..%d", (int)r, (int)prs_log_rows(log)));
+    return luaL_argerror(L, 2, lua_pushfstring(L, "row %I is outside the log's rows 1..%I", r,
+                                               (lua_Integer)prs_log_rows(log)));
   lua_createtable(L, 0, prs_log_cols(log));
   for (int c = 0; c < prs_log_cols(log); c++) {
     lua_pushnumber(L, prs_log_col(log, c)[r - 1]);
@@ -493,7 +578,7 @@ static int l_compare(lua_State *L) {
 /* ---- log.meta: a live view ---- */
 
 static int meta_index(lua_State *L) {
-  prs_log *log = prs_lua_checklog(L, lua_upvalueindex(1));
+  prs_log *log = meta_log(L);
   const char *v = lua_type(L, 2) == LUA_TSTRING ? prs_log_get_meta(log, lua_tostring(L, 2)) : NULL;
   if (v)
     lua_pushstring(L, v);
@@ -503,7 +588,7 @@ static int meta_index(lua_State *L) {
 }
 
 static int meta_newindex(lua_State *L) {
-  prs_log *log = prs_lua_checklog(L, lua_upvalueindex(1));
+  prs_log *log = meta_log(L);
   if (lua_type(L, 2) != LUA_TSTRING) return luaL_error(L, "log.meta: keys must be strings, got %s", luaL_typename(L, 2));
   if (lua_isnil(L, 3)) return luaL_error(L, "log.meta.%s = nil: metadata cannot be removed (set \"\" instead)", lua_tostring(L, 2));
   set_meta_checked(L, log, lua_tostring(L, 2), 3);
@@ -511,12 +596,12 @@ static int meta_newindex(lua_State *L) {
 }
 
 static int meta_next(lua_State *L) {
-  prs_log *log = prs_lua_checklog(L, lua_upvalueindex(1));
+  prs_log *log = meta_log(L);
   size_t k = 0;
   if (!lua_isnil(L, 2)) {
-    const char *key = lua_tostring(L, 2);
-    while (k < prs_log_meta_count(log) && strcmp(prs_log_meta_key(log, k), key)) k++;
-    k++;
+    long at = lua_type(L, 2) == LUA_TSTRING ? prs_log_meta_find(log, lua_tostring(L, 2)) : -1;
+    if (at < 0) return luaL_error(L, "log.meta: invalid key to 'next'");
+    k = (size_t)at + 1; /* by the key's index, not a scan: pairs over n keys is O(n) */
   }
   if (k >= prs_log_meta_count(log)) return 0;
   lua_pushstring(L, prs_log_meta_key(log, k));
@@ -533,12 +618,12 @@ static int meta_pairs(lua_State *L) {
 }
 
 static int meta_len(lua_State *L) {
-  lua_pushinteger(L, (lua_Integer)prs_log_meta_count(prs_lua_checklog(L, lua_upvalueindex(1))));
+  lua_pushinteger(L, (lua_Integer)prs_log_meta_count(meta_log(L)));
   return 1;
 }
 
 static int meta_tostring(lua_State *L) {
-  prs_log *log = prs_lua_checklog(L, lua_upvalueindex(1));
+  prs_log *log = meta_log(L);
   luaL_Buffer b;
   luaL_buffinit(L, &b);
   luaL_addstring(&b, "log.meta {");
@@ -671,7 +756,8 @@ static int l_len(lua_State *L) { return l_rows(L); }
 
 /* __index: methods first, then the "meta" view */
 static int l_index(lua_State *L) {
-  prs_lua_checklog(L, 1);
+  log_ud *u = luaL_checkudata(L, 1, PRS_LOG_MT);
+  if (!u->log) return luaL_error(L, FREED_MSG);
   const char *k = luaL_checkstring(L, 2);
   if (!strcmp(k, "meta")) {
     push_meta_view(L, 1);
@@ -685,8 +771,10 @@ static int l_index(lua_State *L) {
 
 static const prs_lua_fn log_methods[] = {
     {"append", l_append, "log:append{v1, v2, ...} | log:append{t = , x = , ...} -> log",
-     "Appends one row: values in column order, or by name (every column, no unknown names). Does not allocate once "
-     "rows are reserved (prs.log.new{..., reserve = n})."},
+     "Appends one row: values in column order, or by name (every column, no unknown names). A column t is time: "
+     "it must be finite and strictly increasing (what slice, resample, compare and plot need), so NaN or a time "
+     "that repeats or goes backwards is refused. Does not allocate once rows are reserved (prs.log.new{..., "
+     "reserve = n}). A log holds at most 2^31 - 1 rows (PRS_LOG_ROWS_MAX: one column must fit a prs.mat)."},
     {"save", l_save, "log:save(\"x.csv\") -> log",
      "Writes the log as CSV: '#' lines with format, metadata and units, one row of names, rows of numbers that read "
      "back bit for bit. Atomic: a failed save leaves any previous file as it was."},
@@ -705,7 +793,7 @@ static const prs_lua_fn log_methods[] = {
      "signal: L:with(\"motor_1_rel\", rel, \"rad\")."},
     {"names", l_names, "log:names() -> {\"t\", ...}", "The column names in order."},
     {"units", l_units, "log:units() -> {name = unit}", "The unit of every column."},
-    {"unit", l_unit, "log:unit(name [, new]) -> unit", "The unit of a column; sets it when new is given."},
+    {"unit", l_unit, "log:unit(name [, new]) -> unit", "The unit of a column; sets it when new (a string) is given."},
     {"has", l_has, "log:has(name) -> boolean", "Whether the log has that column."},
     {"rows", l_rows, "log:rows() -> n", "Number of rows (also #log)."},
     {"cols", l_ncols, "log:cols() -> n", "Number of columns."},
@@ -720,10 +808,22 @@ static const prs_lua_fn log_methods[] = {
 
 static const prs_lua_fn log_fns[] = {
     {"new", l_new, "prs.log.new{columns = {\"t\", ...}, units = {\"s\", ...} | {t = \"s\"}, meta = {...}, reserve = n} -> log",
-     "An empty log with named columns (identifiers; COLLAB.md names), units and metadata. Add rows with log:append."},
+     "An empty log with named columns (identifiers; COLLAB.md names), units and metadata. Add rows with log:append. "
+     "reserve is a hint for writers in a hot loop: room for n rows is allocated at once (at most 2^31 - 1, "
+     "PRS_LOG_ROWS_MAX) and the first 256 MiB of it is pre-faulted, so those appends take no page fault; the rest "
+     "is address space the kernel maps as rows arrive (raise PRS_LOG_PREFAULT_MAX in src/sim/prs_log.h for a "
+     "larger fault-free reserve). Any number of columns (names are hashed: 100,000 columns take milliseconds)."},
     {"load", l_load, "prs.log.load(\"x.csv\") -> log",
      "Reads a log saved by log:save (or any CSV with one header row of names and numeric rows). Errors say "
-     "file:line:column and what is wrong."},
+     "file:line:column and what is wrong. Reads regular files and pipes, not directories, devices or /proc, /sys "
+     "files; a NUL byte is an error. Bounded: a line of at most 16 MiB, a file of at most 4 GiB (see "
+     "prs.log.read_limits to raise them); time linear in the file's size."},
+    {"read_limits", l_read_limits, "prs.log.read_limits([{max_line = bytes, max_size = bytes}]) -> {max_line, max_size}",
+     "The limits of the text readers (prs.log.load, prs.profile.csv): the longest line (default 16 MiB = 16777216 "
+     "bytes, at most 2^30) and the largest file (default 4 GiB = 4294967296 bytes) they read; past either the read "
+     "stops with an error naming the limit, so no file (a FIFO of zeros, a runaway log) reads forever. Given a "
+     "table, sets them for the rest of the session; returns the limits in force.\n"
+     "  prs.log.read_limits{max_size = 16 * 2^30}   -- read a 16 GiB log"},
     {"islog", l_islog, "prs.log.islog(x) -> boolean", "Whether x is a prs.log."},
     {NULL, NULL, NULL, NULL}};
 

@@ -30,7 +30,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <linux/magic.h>
 #include <sys/stat.h>
+#include <sys/vfs.h>
 #include <unistd.h>
 
 #define FORMAT_VERSION 1
@@ -142,19 +144,82 @@ int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
     seterr(err, PRS_EINVAL, 0, "%s: the log has no columns; a CSV needs at least one", path);
     return -1;
   }
+  /* why a save cannot work, said before the temporary file's error hides it */
   size_t n = strlen(path);
+  char *dir = malloc(n + 2);
+  if (!dir) {
+    seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
+    return -1;
+  }
+  memcpy(dir, path, n + 1);
+  char *slash = strrchr(dir, '/');
+  if (!slash) strcpy(dir, ".");
+  else if (slash == dir) dir[1] = 0;
+  else *slash = 0;
+  struct stat st;
+  struct statfs fs;
+  int exists = !stat(path, &st);
+  if (exists && S_ISDIR(st.st_mode)) {
+    seterr(err, PRS_EIO, EISDIR, "%s: is a directory; give a file name", path);
+    free(dir);
+    return -1;
+  }
+  if (!statfs(exists ? path : dir, &fs) && (fs.f_type == PROC_SUPER_MAGIC || fs.f_type == SYSFS_MAGIC)) {
+    seterr(err, PRS_EIO, EPERM, "%s: is in the kernel's /proc or /sys file system, which holds no user files", path);
+    free(dir);
+    return -1;
+  }
+  if (exists && (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode))) {
+    /* a device or pipe (/dev/stdout, a FIFO): written in place, there is
+     * nothing to rename over */
+    free(dir);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+      seterr(err, PRS_EIO, errno, "%s: cannot open for writing: %s", path, strerror(errno));
+      return -1;
+    }
+    locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
+    if (cloc) old = uselocale(cloc);
+    int rc = write_all(log, f);
+    if (cloc) {
+      uselocale(old);
+      freelocale(cloc);
+    }
+    int werr = rc ? (errno ? errno : EIO) : 0;
+    if (fclose(f) && !werr) werr = errno ? errno : EIO;
+    if (werr) {
+      seterr(err, PRS_EIO, werr, "%s: write failed: %s", path, strerror(werr));
+      return -1;
+    }
+    return 0;
+  }
+  if (!exists && errno != ENOENT) {
+    seterr(err, PRS_EIO, errno, "%s: %s", path, strerror(errno));
+    free(dir);
+    return -1;
+  }
   char *tmp = malloc(n + 16);
   if (!tmp) {
     seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
+    free(dir);
     return -1;
   }
   snprintf(tmp, n + 16, "%s.tmp-XXXXXX", path);
   int fd = mkstemp(tmp);
   if (fd < 0) {
-    seterr(err, PRS_EIO, errno, "%s: cannot create a file in its folder: %s", path, strerror(errno));
+    int e = errno;
+    struct stat ds;
+    if (stat(dir, &ds))
+      seterr(err, PRS_EIO, errno, "%s: the folder %s: %s", path, dir, strerror(errno));
+    else if (!S_ISDIR(ds.st_mode))
+      seterr(err, PRS_EIO, ENOTDIR, "%s: %s is not a folder", path, dir);
+    else
+      seterr(err, PRS_EIO, e, "%s: cannot create a file in the folder %s: %s", path, dir, strerror(e));
     free(tmp);
+    free(dir);
     return -1;
   }
+  free(dir);
   mode_t um = umask(0);
   umask(um);
   /* mkstemp's 0600 would hide the log from others; best effort */
