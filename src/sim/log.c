@@ -202,11 +202,13 @@ int prs_log_rename_column(prs_log *log, int c, const char *name) {
   return 0;
 }
 
-int prs_log_reserve(prs_log *log, size_t rows) {
+/* Room for rows; prefault: touch the new memory (reserve), or not (append's
+ * own growth, which allocates anyway and would only pay twice). */
+static int grow(prs_log *log, size_t rows, int prefault) {
   if (!log) return -1;
   if (rows <= log->cap) return 0;
   if (rows > PRS_LOG_ROWS_MAX) return -1;
-  size_t touch = prefault_rows(log->ncols);
+  size_t touch = prefault ? prefault_rows(log->ncols) : 0;
   /* grow every column; a failure leaves the columns already grown larger,
    * which is harmless because cap is only raised when all succeeded */
   for (int c = 0; c < log->ncols; c++) {
@@ -224,12 +226,17 @@ int prs_log_reserve(prs_log *log, size_t rows) {
   return 0;
 }
 
+int prs_log_reserve(prs_log *log, size_t rows) { return grow(log, rows, 1); }
+
 int prs_log_append(prs_log *log, const double *row) {
   if (!log || (log->ncols && !row) || log->rows >= PRS_LOG_ROWS_MAX) return -1;
   if (log->rows == log->cap) {
-    size_t grow = log->cap ? 2 * log->cap : 256;
-    if (grow > PRS_LOG_ROWS_MAX) grow = PRS_LOG_ROWS_MAX;
-    if (prs_log_reserve(log, grow)) return -1;
+    /* the first block is 256 rows, or 64 KiB when the log is wide (a
+     * file of 100,000 columns and three rows must not take 200 MB) */
+    size_t wide = (size_t)65536 / sizeof(double) / (size_t)(log->ncols > 0 ? log->ncols : 1);
+    size_t n = log->cap ? 2 * log->cap : (wide < 4 ? 4 : wide > 256 ? 256 : wide);
+    if (n > PRS_LOG_ROWS_MAX) n = PRS_LOG_ROWS_MAX;
+    if (grow(log, n, 0)) return -1;
   }
   size_t r = log->rows;
   for (int c = 0; c < log->ncols; c++) log->cols[c].d[r] = row[c];

@@ -191,3 +191,106 @@ describe("prs.log", function()
     assert.matches("No such file or directory", errmsg(L.save, L, "/nonexistent/dir/x.csv"), 1, true)
   end)
 end)
+
+-- issue 10: bounds and honest errors of the log API
+describe("prs.log bounds and errors", function()
+  it("reserve is a hint with a stated limit, not gigabytes pre-faulted", function()
+    local t0 = os.clock()
+    local L = prs.log.new { columns = { "t", "x" }, reserve = 2 ^ 28 }
+    assert.is_true(os.clock() - t0 < 5) -- pre-faulting 4 GiB took 16 s
+    L:append { 0, 1 }
+    assert.are.equal(1, #L)
+    local m = errmsg(prs.log.new, { columns = { "t" }, reserve = 2 ^ 40 })
+    assert.is_truthy(m:find("reserve = 1099511627776 rows: a log holds at most 2147483647 rows", 1, true), m)
+    m = errmsg(prs.log.new, { columns = { "t" }, reserve = 2 ^ 31 })
+    assert.is_truthy(m:find("reserve = 2147483648 rows", 1, true), m)
+    assert.is_falsy(m:find("-2147483648", 1, true), m)
+  end)
+  it("takes 100,000 columns in linear time", function()
+    local c = {}
+    for i = 1, 100000 do c[i] = "c" .. i end
+    local t0 = os.clock()
+    local L = prs.log.new { columns = c }
+    assert.are.equal(100000, L:cols())
+    assert.is_true(L:has("c99999"))
+    assert.are.equal(100000, #L:select(c):names())
+    assert.is_true(os.clock() - t0 < 5) -- the quadratic name check took over 100 s
+  end)
+  it("names the row and the row count", function()
+    local L = prs.log.new { columns = { "t", "x" } }
+    L:append { 0, 1 }
+    local m = errmsg(L.row, L, math.maxinteger)
+    assert.is_truthy(m:find("row 9223372036854775807 is outside the log's rows 1..1", 1, true), m)
+    m = errmsg(L.at, L, math.mininteger, "x")
+    assert.is_truthy(m:find("row -9223372036854775808 is outside", 1, true), m)
+  end)
+  it("refuses NaN and a time that does not increase", function()
+    local L = prs.log.new { columns = { "t", "x" } }
+    assert.is_truthy(errmsg(L.append, L, { 0 / 0, 1 }):find("is not a finite time (row 1)", 1, true))
+    assert.is_truthy(errmsg(L.append, L, { t = math.huge, x = 1 }):find("not a finite time", 1, true))
+    L:append { 1, 1 }
+    local m = errmsg(L.append, L, { 0.5, 1 })
+    assert.is_truthy(m:find("t = 0.5 s at row 2 does not increase: row 1 has t = 1 s", 1, true), m)
+    assert.is_truthy(errmsg(L.append, L, { 1, 1 }):find("does not increase", 1, true))
+    assert.are.equal(1, #L)
+    -- a log without t takes any values
+    local N = prs.log.new { columns = { "x" } }
+    N:append { 0 / 0 }
+    N:append { -1 }
+    assert.are.equal(2, #N)
+  end)
+  it("takes a unit only as a string", function()
+    local L = prs.log.new { columns = { "t", "x" } }
+    assert.is_truthy(errmsg(L.unit, L, "x", 0 / 0):find("string", 1, true))
+    assert.are.equal("", L:unit("x"))
+    assert.is_truthy(errmsg(L.with, L, "y", {}, 5):find("string", 1, true))
+    assert.are.equal("m", L:unit("x", "m"))
+  end)
+  it("says why a file cannot be saved", function()
+    local L = prs.log.new { columns = { "t" } }
+    local m = errmsg(L.save, L, "/proc/self/mem")
+    assert.is_truthy(m:find("/proc/self/mem: is in the kernel's /proc or /sys file system", 1, true), m)
+    assert.is_falsy(m:find("No such file", 1, true), m)
+    m = errmsg(L.save, L, "/tmp")
+    assert.is_truthy(m:find("/tmp: is a directory", 1, true), m)
+    m = errmsg(L.save, L, "/nonexistent_dir_prs/x.csv")
+    assert.is_truthy(m:find("the folder /nonexistent_dir_prs: No such file or directory", 1, true), m)
+    L:save("/dev/null") -- a device is written in place
+  end)
+  it("says a log was closed, not 'bad argument #-1001001'", function()
+    local L = prs.log.new { columns = { "t" } }
+    local meta = L.meta
+    do
+      local C <close> = L
+    end
+    local m = errmsg(function() return meta.x end)
+    assert.is_truthy(m:find("closed or collected", 1, true), m)
+    assert.is_falsy(m:find("#-1001001", 1, true), m)
+    m = errmsg(function() return L:rows() end)
+    assert.is_truthy(m:find("closed or collected", 1, true), m)
+    assert.are.equal("prs.log (freed)", tostring(L))
+  end)
+  it("reads files within documented limits, raised by read_limits", function()
+    local lim = prs.log.read_limits()
+    assert.are.equal(16777216, lim.max_line)
+    assert.are.equal(4294967296, lim.max_size)
+    local p = tmp(".csv")
+    local f = assert(io.open(p, "w"))
+    f:write("t,pz,psi,theta\n0,0.077,0,0\n1,0.077,0,0\n")
+    f:close()
+    prs.log.read_limits { max_size = 20 }
+    local m1 = errmsg(prs.log.load, p)
+    local m2 = errmsg(prs.profile.csv, p)
+    prs.log.read_limits(lim)
+    assert.is_truthy(m1:find(":2: the file is larger than 20 bytes, the limit (raise it: prs.log.read_limits{max_size = n})", 1, true), m1)
+    assert.is_truthy(m2:find(":2: the file is larger than 20 bytes", 1, true), m2)
+    assert.are.equal(2, #prs.log.load(p))
+    assert.is_truthy(errmsg(prs.log.read_limits, { max_lines = 1 }):find("unknown option 'max_lines'", 1, true))
+    assert.is_truthy(errmsg(prs.log.read_limits, { max_line = 0 }):find("max_line: a whole number of bytes", 1, true))
+    os.remove(p)
+    for _, bad in ipairs { "/dev/zero", "/proc/self/status", "/tmp" } do
+      assert.is_truthy(errmsg(prs.log.load, bad):find(bad .. ": is a ", 1, true))
+      assert.is_truthy(errmsg(prs.profile.csv, bad):find(bad .. ": is a ", 1, true))
+    end
+  end)
+end)

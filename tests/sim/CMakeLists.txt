@@ -1,9 +1,12 @@
 # tests of sim
 # logs, comparison, plots (issue 4 items 5-7): C tests and the Lua specs of tests/lua/log*_spec.lua
-foreach(t log log_compare)
+foreach(t log log_compare log_bounds)
   add_executable(test_${t} test_${t}.c)
   target_link_libraries(test_${t} PRIVATE prs_sim)
 endforeach()
+# the readers end in bounded, linear time whatever the file (issue 10)
+add_test(NAME log_bounds COMMAND test_log_bounds)
+set_tests_properties(log_bounds PROPERTIES TIMEOUT 300)
 add_test(NAME log_csv COMMAND test_log)
 add_test(NAME log_compare COMMAND test_log_compare)
 add_executable(test_log_lua test_log_lua.c)
