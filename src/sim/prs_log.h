@@ -95,7 +95,12 @@ int prs_log_time_check(const prs_log *log, prs_error *err);
  * for bit (NaN as a NaN), every name, unit and metadata string. Errors
  * are "file:line:column: what" in err (PRS_EIO with errno in detail for the
  * system's refusals, PRS_EINVAL for a malformed file). load maps a log
- * written before the schema to today's names (prs_log_schema_upgrade). */
+ * written before the schema to today's names (prs_log_schema_upgrade).
+ * load reads through the bounded line reader (prs_text_lines.h): regular
+ * files and pipes only, no NUL byte, lines up to 16 MiB and files up to
+ * 4 GiB by default (PRS_ELIMIT past them), time linear in the size. save
+ * refuses a directory or a /proc, /sys path by name, and writes a device
+ * or FIFO (/dev/stdout) in place instead of through a temporary file. */
 int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err);
 prs_log *prs_log_load_csv(const char *path, prs_error *err);
 
