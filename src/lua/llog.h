@@ -18,6 +18,7 @@
 
 /* prs.log.schema (llog_schema.c), registered into prs.log by llog.c */
 extern const prs_lua_fn prs_lua_log_schema_fns[];
+extern const prs_lua_fn prs_lua_log_limits_fns[]; /* llog_limits.c */
 /* prs.log.delay, prs.log.score (llog_compare.c) */
 extern const prs_lua_fn prs_lua_log_compare_fns[];
 /* Doubles of a prs.mat vector or a table of numbers at idx; valid while the
