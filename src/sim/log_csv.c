@@ -135,6 +135,20 @@ static int write_all(const prs_log *log, FILE *f) {
   return ferror(f) ? -1 : 0;
 }
 
+/* Writes the log to f in the C locale and closes f: 0 or the errno. */
+static int write_close(const prs_log *log, FILE *f) {
+  locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
+  if (cloc) old = uselocale(cloc);
+  int rc = write_all(log, f);
+  if (cloc) {
+    uselocale(old);
+    freelocale(cloc);
+  }
+  int werr = rc ? (errno ? errno : EIO) : 0;
+  if (fclose(f) && !werr) werr = errno ? errno : EIO;
+  return werr;
+}
+
 int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
   if (!log || !path || !*path) {
     seterr(err, PRS_EINVAL, 0, "no log or no file name");
@@ -178,15 +192,7 @@ int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
       seterr(err, PRS_EIO, errno, "%s: cannot open for writing: %s", path, strerror(errno));
       return -1;
     }
-    locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
-    if (cloc) old = uselocale(cloc);
-    int rc = write_all(log, f);
-    if (cloc) {
-      uselocale(old);
-      freelocale(cloc);
-    }
-    int werr = rc ? (errno ? errno : EIO) : 0;
-    if (fclose(f) && !werr) werr = errno ? errno : EIO;
+    int werr = write_close(log, f);
     if (werr) {
       seterr(err, PRS_EIO, werr, "%s: write failed: %s", path, strerror(werr));
       return -1;
@@ -233,15 +239,7 @@ int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
     free(tmp);
     return -1;
   }
-  locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
-  if (cloc) old = uselocale(cloc);
-  int rc = write_all(log, f);
-  if (cloc) {
-    uselocale(old);
-    freelocale(cloc);
-  }
-  int werr = rc ? (errno ? errno : EIO) : 0;
-  if (fclose(f) && !werr) werr = errno ? errno : EIO;
+  int werr = write_close(log, f);
   if (!werr && rename(tmp, path)) werr = errno;
   if (werr) {
     seterr(err, PRS_EIO, werr, "%s: write failed: %s (any previous file is untouched)", path, strerror(werr));
