@@ -21,6 +21,7 @@
  * over the target, so a failed save never destroys an existing log. */
 #include "prs_log.h"
 #include "prs_log_schema.h"
+#include "prs_text_lines.h"
 
 #include <errno.h>
 #include <locale.h>
@@ -29,7 +30,9 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <linux/magic.h>
 #include <sys/stat.h>
+#include <sys/vfs.h>
 #include <unistd.h>
 
 #define FORMAT_VERSION 1
@@ -132,6 +135,20 @@ static int write_all(const prs_log *log, FILE *f) {
   return ferror(f) ? -1 : 0;
 }
 
+/* Writes the log to f in the C locale and closes f: 0 or the errno. */
+static int write_close(const prs_log *log, FILE *f) {
+  locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
+  if (cloc) old = uselocale(cloc);
+  int rc = write_all(log, f);
+  if (cloc) {
+    uselocale(old);
+    freelocale(cloc);
+  }
+  int werr = rc ? (errno ? errno : EIO) : 0;
+  if (fclose(f) && !werr) werr = errno ? errno : EIO;
+  return werr;
+}
+
 int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
   if (!log || !path || !*path) {
     seterr(err, PRS_EINVAL, 0, "no log or no file name");
@@ -141,19 +158,74 @@ int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
     seterr(err, PRS_EINVAL, 0, "%s: the log has no columns; a CSV needs at least one", path);
     return -1;
   }
+  /* why a save cannot work, said before the temporary file's error hides it */
   size_t n = strlen(path);
+  char *dir = malloc(n + 2);
+  if (!dir) {
+    seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
+    return -1;
+  }
+  memcpy(dir, path, n + 1);
+  char *slash = strrchr(dir, '/');
+  if (!slash) strcpy(dir, ".");
+  else if (slash == dir) dir[1] = 0;
+  else *slash = 0;
+  struct stat st;
+  struct statfs fs;
+  int exists = !stat(path, &st);
+  if (exists && S_ISDIR(st.st_mode)) {
+    seterr(err, PRS_EIO, EISDIR, "%s: is a directory; give a file name", path);
+    free(dir);
+    return -1;
+  }
+  if (!statfs(exists ? path : dir, &fs) && (fs.f_type == PROC_SUPER_MAGIC || fs.f_type == SYSFS_MAGIC)) {
+    seterr(err, PRS_EIO, EPERM, "%s: is in the kernel's /proc or /sys file system, which holds no user files", path);
+    free(dir);
+    return -1;
+  }
+  if (exists && (S_ISCHR(st.st_mode) || S_ISFIFO(st.st_mode))) {
+    /* a device or pipe (/dev/stdout, a FIFO): written in place, there is
+     * nothing to rename over */
+    free(dir);
+    FILE *f = fopen(path, "w");
+    if (!f) {
+      seterr(err, PRS_EIO, errno, "%s: cannot open for writing: %s", path, strerror(errno));
+      return -1;
+    }
+    int werr = write_close(log, f);
+    if (werr) {
+      seterr(err, PRS_EIO, werr, "%s: write failed: %s", path, strerror(werr));
+      return -1;
+    }
+    return 0;
+  }
+  if (!exists && errno != ENOENT) {
+    seterr(err, PRS_EIO, errno, "%s: %s", path, strerror(errno));
+    free(dir);
+    return -1;
+  }
   char *tmp = malloc(n + 16);
   if (!tmp) {
     seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
+    free(dir);
     return -1;
   }
   snprintf(tmp, n + 16, "%s.tmp-XXXXXX", path);
   int fd = mkstemp(tmp);
   if (fd < 0) {
-    seterr(err, PRS_EIO, errno, "%s: cannot create a file in its folder: %s", path, strerror(errno));
+    int e = errno;
+    struct stat ds;
+    if (stat(dir, &ds))
+      seterr(err, PRS_EIO, errno, "%s: the folder %s: %s", path, dir, strerror(errno));
+    else if (!S_ISDIR(ds.st_mode))
+      seterr(err, PRS_EIO, ENOTDIR, "%s: %s is not a folder", path, dir);
+    else
+      seterr(err, PRS_EIO, e, "%s: cannot create a file in the folder %s: %s", path, dir, strerror(e));
     free(tmp);
+    free(dir);
     return -1;
   }
+  free(dir);
   mode_t um = umask(0);
   umask(um);
   /* mkstemp's 0600 would hide the log from others; best effort */
@@ -167,15 +239,7 @@ int prs_log_save_csv(const prs_log *log, const char *path, prs_error *err) {
     free(tmp);
     return -1;
   }
-  locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
-  if (cloc) old = uselocale(cloc);
-  int rc = write_all(log, f);
-  if (cloc) {
-    uselocale(old);
-    freelocale(cloc);
-  }
-  int werr = rc ? (errno ? errno : EIO) : 0;
-  if (fclose(f) && !werr) werr = errno ? errno : EIO;
+  int werr = write_close(log, f);
   if (!werr && rename(tmp, path)) werr = errno;
   if (werr) {
     seterr(err, PRS_EIO, werr, "%s: write failed: %s (any previous file is untouched)", path, strerror(werr));
@@ -269,28 +333,21 @@ static int unescape(char *s) {
   return 0;
 }
 
-static prs_log *load(FILE *f, reader *rd) {
+static prs_log *load(prs_text_lines *in, reader *rd) {
   prs_log *log = prs_log_new();
   char *line = NULL, *units = NULL;
-  size_t cap = 0, units_line = 0;
+  size_t units_line = 0;
   double *row = NULL;
   int ncols = -1;
   if (!log) {
     seterr(rd->err, PRS_ENOMEM, 0, "%s: out of memory", rd->path);
     return NULL;
   }
-  ssize_t len;
-  while ((len = getline(&line, &cap, f)) >= 0) {
-    rd->line++;
-    size_t n = (size_t)len;
-    if (n && line[n - 1] == '\n') n--;
-    if (n && line[n - 1] == '\r') n--; /* files that went through Windows */
-    if (memchr(line, 0, n)) FAIL(rd, (const char *)memchr(line, 0, n) - line + 1, "NUL byte: not a text file");
-    line[n] = 0;
-    if (rd->line == 1 && n >= 3 && !memcmp(line, "\xef\xbb\xbf", 3)) { /* UTF-8 byte order mark (Excel) */
-      memmove(line, line + 3, n - 2);
-      n -= 3;
-    }
+  size_t n;
+  int got;
+  /* the line reader checks NUL bytes, line length and file size */
+  while ((got = prs_text_next(in, &line, &n)) > 0) {
+    rd->line = in->line;
     if (n && line[0] == '#') {
       if (ncols >= 0) continue; /* comments among the data are skipped, as gnuplot and pandas do */
       if (!strncmp(line, "# meta ", 7)) {
@@ -409,21 +466,17 @@ static prs_log *load(FILE *f, reader *rd) {
            prs_log_name(log, c));
     if (prs_log_append(log, row)) FAIL(rd, 1, "out of memory");
   }
-  if (ferror(f)) {
-    seterr(rd->err, PRS_EIO, errno, "%s:%zu: read error: %s", rd->path, rd->line + 1, strerror(errno));
-    goto fail;
-  }
+  if (got < 0) goto fail;
+  rd->line = in->line;
   if (ncols < 0) {
     seterr(rd->err, PRS_EINVAL, 0, "%s:%zu: %s", rd->path, rd->line ? rd->line : 1,
            rd->line ? "no header row of column names (only comments and blank lines)" : "empty file, expected a header row of column names");
     goto fail;
   }
-  free(line);
   free(units);
   free(row);
   return log;
 fail:
-  free(line);
   free(units);
   free(row);
   prs_log_free(log);
@@ -435,26 +488,25 @@ prs_log *prs_log_load_csv(const char *path, prs_error *err) {
     seterr(err, PRS_EINVAL, 0, "no file name");
     return NULL;
   }
-  FILE *f = fopen(path, "r");
-  if (!f) {
-    seterr(err, PRS_EIO, errno, "%s: cannot open: %s", path, strerror(errno));
+  prs_text_lines *in = malloc(sizeof *in);
+  if (!in) {
+    seterr(err, PRS_ENOMEM, 0, "%s: out of memory", path);
     return NULL;
   }
-  struct stat st;
-  if (!fstat(fileno(f), &st) && S_ISDIR(st.st_mode)) {
-    fclose(f);
-    seterr(err, PRS_EIO, EISDIR, "%s: is a directory, not a log file", path);
+  if (prs_text_open(in, path, "log file", err)) {
+    free(in);
     return NULL;
   }
   reader rd = {path, err, 0};
   locale_t cloc = newlocale(LC_NUMERIC_MASK, "C", (locale_t)0), old = (locale_t)0;
   if (cloc) old = uselocale(cloc);
-  prs_log *log = load(f, &rd);
+  prs_log *log = load(in, &rd);
   if (cloc) {
     uselocale(old);
     freelocale(cloc);
   }
-  fclose(f);
+  prs_text_close(in);
+  free(in);
   /* a log written before the schema reads with today's names */
   if (log && prs_log_schema_upgrade(log, err)) {
     prs_error_wrap(err, "%s: ", path);
