@@ -21,6 +21,9 @@ M.CORR_MIN = 0.3      -- below: "none", the signals are not related
 M.DISTINCT_MIN = 0.2  -- below: "ambiguous", several lags fit about as well
 M.CONF_OK = 0.5       -- at or above (and not ambiguous, not on the edge): "ok"
 M.CONF_ALIGN = 0.5    -- align = true only shifts by a delay this confident
+-- Work limits (raise per call with the options of the same name):
+M.MAX_SAMPLES = 1e7   -- samples of the common time base (dt over the common span)
+M.MAX_WORK = 2e10     -- multiply-adds of one channel's delay search (prs.log.delay)
 
 local function verdict(d)
   if d.corr < M.CORR_MIN then return "none" end
@@ -62,7 +65,7 @@ local function channels_of(sim, meas, opts)
 end
 
 -- The two logs on one uniform time base over their common span.
-local function common_base(sim, meas, opts)
+local function common_base(sim, meas, opts, chans)
   for i, L in ipairs { sim, meas } do
     if not L:has("t") then fail("log %d has no time column t", i) end
     if #L < 4 then fail("log %d has %d rows; at least 4 are needed", i, #L) end
@@ -73,7 +76,7 @@ local function common_base(sim, meas, opts)
   if opts.dt == nil and us and um and #ts == #tm and ts == tm then
     return sim, meas, dts, "the logs' own t (identical)"
   end
-  local dt = opts.dt or math.max(dts, dtm)
+  local dt = opts.dt or math.max(dts or 0, dtm or 0)
   if type(dt) ~= "number" or not (dt > 0) or dt ~= dt or dt == math.huge then
     fail("dt: a positive time step in seconds, got %s", tostring(dt))
   end
@@ -82,7 +85,16 @@ local function common_base(sim, meas, opts)
   if not (hi - lo >= 3 * dt) then
     fail("the logs do not overlap in time (sim t = %g .. %g s, meas t = %g .. %g s)", ts[1], ts[#ts], tm[1], tm[#tm])
   end
-  return sim:resample(dt, lo, hi), meas:resample(dt, lo, hi),
+  local max_samples = opts.max_samples or M.MAX_SAMPLES
+  local n = math.floor((hi - lo) / dt) + 1
+  if not (n <= max_samples) then
+    fail("dt = %g s over the common span of %g s is %.4g samples, more than max_samples = %.4g (pass a larger dt, "
+      .. "or raise the option max_samples)", dt, hi - lo, n, max_samples)
+  end
+  -- only t and the compared channels: resampling is linear in columns x rows
+  local cols = { "t" }
+  for _, ch in ipairs(chans) do cols[#cols + 1] = ch end
+  return sim:select(cols):resample(dt, lo, hi), meas:select(cols):resample(dt, lo, hi),
     dt, string.format("resampled (linear) to dt = %g s over the common span", dt)
 end
 
@@ -145,20 +157,46 @@ local result_mt = {
   __index = function(r, k) return methods[k] or rawget(r, "by_name")[k] end,
 }
 
+local known = { channels = "list of names", align = "true|\"each\"|s|false", max_lag = "s", dt = "s",
+  labels = "{a, b}", max_samples = "number", max_work = "number" }
+
+local function check_opts(opts)
+  local names = {}
+  for k in pairs(known) do names[#names + 1] = k end
+  table.sort(names)
+  for k in pairs(opts) do
+    if type(k) ~= "string" or not known[k] then
+      fail("unknown option %s (known: %s)", type(k) == "string" and ("'" .. k .. "'") or tostring(k),
+        table.concat(names, ", "))
+    end
+  end
+  for _, k in ipairs { "max_samples", "max_work" } do
+    local v = opts[k]
+    if v ~= nil and (type(v) ~= "number" or not (v >= 1) or v == math.huge) then
+      fail("%s: a finite number >= 1, got %s", k, tostring(v))
+    end
+  end
+  local lb = opts.labels
+  if lb ~= nil and (type(lb) ~= "table" or type(lb[1]) ~= "string" or type(lb[2]) ~= "string") then
+    fail("labels: two strings {\"sim\", \"meas\"}, got %s", type(lb) == "table" and "a table without them" or type(lb))
+  end
+end
+
 function M.compare(sim, meas, opts)
   if not prs.log.islog(sim) then fail("argument 1 (simulated) is %s, expected a prs.log", type(sim)) end
   if not prs.log.islog(meas) then fail("argument 2 (measured) is %s, expected a prs.log", type(meas)) end
   opts = opts or {}
   if type(opts) ~= "table" then fail("argument 3: options table expected, got %s", type(opts)) end
+  check_opts(opts)
   local chans = channels_of(sim, meas, opts)
-  local S, Mm, dt, base = common_base(sim, meas, opts)
+  local S, Mm, dt, base = common_base(sim, meas, opts, chans)
   local span = S:col("t")
   local n = #span
   local max_lag = opts.max_lag or math.min(1.0, 0.25 * (span[n] - span[1]))
   if type(max_lag) ~= "number" or not (max_lag >= 0) or max_lag == math.huge then
     fail("max_lag: a non-negative time in seconds, got %s", tostring(max_lag))
   end
-  local labels = opts.labels or { sim.meta.source or "sim", meas.meta.source or "meas" }
+  local labels = opts.labels or { tostring(sim.meta.source or "sim"), tostring(meas.meta.source or "meas") }
 
   local r = setmetatable({
     channels = {}, by_name = {}, names = chans, n = n, dt = dt, t0 = span[1], t1 = span[n], base = base,
@@ -168,7 +206,8 @@ function M.compare(sim, meas, opts)
   -- delays and unaligned scores
   for _, ch in ipairs(chans) do
     local ys, ym = S:col(ch), Mm:col(ch)
-    local d = prs.log.delay(ys, ym, dt, max_lag)
+    local ok, d = pcall(prs.log.delay, ys, ym, dt, max_lag, { max_work = opts.max_work or M.MAX_WORK })
+    if not ok then fail("channel %s: %s", ch, (tostring(d):gsub("^prs%.log%.delay: ", ""))) end
     local raw = prs.log.score(ym, ys)
     local c = {
       channel = ch, unit = meas:unit(ch) ~= "" and meas:unit(ch) or sim:unit(ch), delay = d.delay, corr = d.corr, distinct = d.distinct,
@@ -236,7 +275,7 @@ setmetatable(M, { __call = function(_, ...) return M.compare(...) end })
 
 if prs and prs.setdoc then
   local sig = "prs.compare(sim, meas [, {channels = {...}, align = true|\"each\"|delay|false, max_lag = s, dt = s, "
-    .. "labels = {a, b}}]) -> result"
+    .. "labels = {a, b}, max_samples = 1e7, max_work = 2e10}]) -> result"
   local doc = "Scores the simulated log against the measured one per channel: RMS and max of meas - sim, NRMSE fit % "
     .. "= 100(1 - |y - yhat|/|y - mean y|) with y = meas, and the delay of meas behind sim by normalised "
     .. "cross-correlation over +-max_lag (default min(1 s, span/4)), sub-sample by a parabola through the peak, "
@@ -245,7 +284,10 @@ if prs and prs.setdoc then
     .. "are resampled (linearly) onto a common one. align = true shifts sim by the delay of the most confident "
     .. "channel when its confidence >= 0.5 (otherwise result.note says why not); \"each\" aligns channel by channel; "
     .. "a number shifts by that many seconds. print(result) gives a table; result.motor_1.fit one figure; "
-    .. "result:plot{file = ...} overlays what was scored (the simulation shifted by the common delay).\n"
+    .. "result:plot{file = ...} overlays what was scored (the simulation shifted by the common delay). "
+    .. "Limits: a common time base of more than max_samples = 1e7 samples, or a delay search of more than "
+    .. "max_work = 2e10 multiply-adds per channel (samples x lags), is refused before it starts (raise them in "
+    .. "opts); Ctrl-C stops the search.\n"
     .. "  r = prs.compare(sim, meas, {channels = {\"motor_1\"}, align = true}); print(r)"
   prs.setdoc(M, "prs.compare", sig, doc)
   prs.setdoc(M.compare, "prs.compare.compare", sig, doc)

@@ -194,7 +194,19 @@ static int l_sleep(lua_State *L) {
   double dt = luaL_checknumber(L, 2);
   if (!(dt >= 0) || dt > 3600) return prs_lua_errorf(L, "bus:sleep: %f s is not a duration in [0, 3600]", dt);
   prs_error e;
-  if (prs_co_sleep(b->m, dt, &e)) return prs_lcan_raise(L, 1, "bus:sleep", &e);
+  /* in slices of 50 ms of bus time: on the virtual bus a quiet wait is
+   * simulated in one go inside the transport, so the master's cancel check
+   * (Ctrl-C) is polled between slices; at least every 50 ms on a real bus */
+  double end = prs_can_now(b->t) + dt;
+  for (;;) {
+    double left = end - prs_can_now(b->t);
+    if (prs_co_sleep(b->m, left < 0.05 ? left : 0.05, &e)) return prs_lcan_raise(L, 1, "bus:sleep", &e);
+    if (cancel_check(b)) {
+      prs_error_set(&e, PRS_DOM_CAN, PRS_EINTR, "interrupted with %.3f s left", end - prs_can_now(b->t));
+      return prs_lcan_raise(L, 1, "bus:sleep", &e);
+    }
+    if (!(left > 0.05)) break;
+  }
   prs_lcan_dispatch(L, 1);
   return 0;
 }

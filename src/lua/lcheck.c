@@ -7,6 +7,7 @@
  * option reader (prs_limits_table). */
 #include "lcheck.h"
 
+#include <math.h>
 #include <string.h>
 
 #define PRS_PROFILE_MT "prs.profile"
@@ -40,10 +41,15 @@ static int push_verdict(lua_State *L, const prs_violation *v, int n, int total) 
     lua_setfield(L, -2, "t");
     lua_pushnumber(L, v[k].t_worst);
     lua_setfield(L, -2, "t_worst");
-    lua_pushnumber(L, v[k].value);
-    lua_setfield(L, -2, "value");
-    lua_pushnumber(L, v[k].limit);
-    lua_setfield(L, -2, "limit");
+    /* an unreachable pose has no value and no limit: absent, not NaN */
+    if (isfinite(v[k].value)) {
+      lua_pushnumber(L, v[k].value);
+      lua_setfield(L, -2, "value");
+    }
+    if (isfinite(v[k].limit)) {
+      lua_pushnumber(L, v[k].limit);
+      lua_setfield(L, -2, "limit");
+    }
     lua_pushstring(L, v[k].msg);
     lua_setfield(L, -2, "msg");
     lua_rawseti(L, -2, k + 1);
@@ -57,17 +63,25 @@ static int l_profile_check(lua_State *L) {
   const prs_model *m = prs_lua_checkmodel(L, 2);
   prs_limits lim;
   prs_lua_readlimits(L, 3, &lim, "p:check");
-  double dt = 0;
+  prs_check_opts o = {0, 0, NULL, NULL};
   if (!lua_isnoneornil(L, 4)) {
     luaL_checktype(L, 4, LUA_TTABLE);
-    static const char *const keys[] = {"dt", NULL};
+    static const char *const keys[] = {"dt", "max_samples", NULL};
     prs_lua_checkkeys(L, 4, "p:check", keys);
-    dt = prs_lua_optnumfield(L, 4, "dt", 0, "p:check");
-    if (dt < 0) luaL_error(L, "p:check: dt = %f s must be >= 0", dt);
+    o.dt = prs_lua_optnumfield(L, 4, "dt", 0, "p:check");
+    o.max_samples = prs_lua_optnumfield(L, 4, "max_samples", 0, "p:check");
+    if (!(o.dt >= 0) || !isfinite(o.dt)) prs_lua_errorf(L, "p:check: dt = %g s must be finite and >= 0 (0 = 1 ms)", o.dt);
   }
+  prs_lua_cancel cancel;
+  prs_lua_cancel_init(&cancel);
+  o.cancel = prs_lua_cancelled;
+  o.cancel_ud = &cancel;
   prs_violation v[PRS_LUA_MAXV];
-  int n = prs_check_profile(m, &lim, p, dt, v, PRS_LUA_MAXV);
-  if (n < 0) return luaL_error(L, "p:check: bad arguments");
+  prs_error e;
+  prs_profile_ref(p); /* a Lua function profile could drop the last Lua reference */
+  int n = prs_check_profile_opts(m, &lim, p, &o, v, PRS_LUA_MAXV, &e);
+  prs_profile_free(p);
+  if (n < 0) return prs_lua_raise(L, "p:check", &e);
   return push_verdict(L, v, n < PRS_LUA_MAXV ? n : PRS_LUA_MAXV, n);
 }
 
@@ -101,11 +115,14 @@ static int l_model_check(lua_State *L) {
 }
 
 static const prs_lua_fn profile_check_methods[] = {
-    {"check", l_profile_check, "p:check(m [, limits] [, {dt = 1*ms}]) -> true | false, reasons, details",
-     "The virtual move: samples the profile every dt, runs IK and the pose checks (stroke, revolute and spherical "
+    {"check", l_profile_check,
+     "p:check(m [, limits] [, {dt = 1*ms, max_samples = 1e7}]) -> true | false, reasons, details",
+     "The virtual move: samples the profile every dt (at most max_samples samples, default 1e7 = 10^4 s at 1 ms, "
+     "the same limit as p:sample: a longer profile is refused, raise max_samples to check it; Ctrl-C stops the "
+     "check), runs IK and the pose checks (stroke, revolute and spherical "
      "flexure deflection, closeness to a singularity) and slider speed and acceleration (central differences, "
      "starting and ending at rest). reasons: one line per limit and axis naming the first time and the limit; "
-     "details: {kind, axis, t, t_worst, value, limit, msg}. limits overrides prs.sim.params().limits.\n"
+     "details: {kind, axis, t, t_worst, value, limit, msg} (value and limit absent when the pose is not reachable). limits overrides prs.sim.params().limits.\n"
      "  ok, why = p:check(m); if not ok then print(table.concat(why, '\\n')) end"},
     {NULL, NULL, NULL, NULL}};
 

@@ -7,16 +7,28 @@
 
 
 static int l_delay(lua_State *L) {
-  lua_settop(L, 4);
+  lua_settop(L, 5);
   size_t nx, ny;
   const double *x = prs_lua_checkvector(L, 1, &nx, "x");
   const double *y = prs_lua_checkvector(L, 2, &ny, "y");
   double dt = luaL_checknumber(L, 3);
   if (nx != ny) return luaL_error(L, "prs.log.delay: x has %d samples, y has %d", (int)nx, (int)ny);
+  /* the work limit and Ctrl-C (h-bounded, issue 10) */
+  prs_delay_opts o = {0, prs_lua_cancelled, NULL};
+  if (!lua_isnil(L, 5)) {
+    luaL_checktype(L, 5, LUA_TTABLE);
+    static const char *const keys[] = {"max_work", NULL};
+    prs_lua_checkkeys(L, 5, "prs.log.delay", keys);
+    o.max_work = prs_lua_optnumfield(L, 5, "max_work", 0, "prs.log.delay");
+  }
+  prs_lua_cancel cancel;
+  prs_lua_cancel_init(&cancel);
+  o.cancel_ud = &cancel;
   prs_delay d;
   prs_error e;
   double used;
-  if (prs_delay_find(x, y, nx, dt, luaL_optnumber(L, 4, NAN), &d, &used, &e)) return prs_lua_raise(L, "prs.log.delay", &e);
+  if (prs_delay_find_opts(x, y, nx, dt, luaL_optnumber(L, 4, NAN), &o, &d, &used, &e))
+    return prs_lua_raise(L, "prs.log.delay", &e);
   lua_createtable(L, 0, 9);
   lua_pushnumber(L, d.delay);
   lua_setfield(L, -2, "delay");
@@ -60,11 +72,12 @@ static int l_score(lua_State *L) {
 }
 
 const prs_lua_fn prs_lua_log_compare_fns[] = {
-    {"delay", l_delay, "prs.log.delay(x, y, dt [, max_lag]) -> {delay, corr, distinct, confidence, ...}",
+    {"delay", l_delay, "prs.log.delay(x, y, dt [, max_lag] [, {max_work = 2e10}]) -> {delay, corr, distinct, confidence, ...}",
      "Delay (s) of y relative to x (y(t) ~ x(t - delay)) by normalised cross-correlation over +-max_lag s (default "
      "min(1 s, a quarter of the span)), parabolic sub-sample peak. corr = peak correlation, second = best rival "
      "(highest other local maximum, at rival_delay), distinct = 1 - (1 - corr^2)/(1 - second^2) (0 = another lag "
-     "fits as well: ambiguous), confidence = corr*distinct, at_edge = peak on the window's edge."},
+     "fits as well: ambiguous), confidence = corr*distinct, at_edge = peak on the window's edge. A search of more than max_work = 2e10 "
+     "multiply-adds (samples x lags, ~6 s) is refused before it starts (raise max_work); Ctrl-C stops it."},
     {"score", l_score, "prs.log.score(y, yhat) -> {rms, max, fit, n}",
      "RMS and max of y - yhat and the NRMSE fit % 100(1 - |y - yhat|/|y - mean y|); NaN pairs skipped."},
     {NULL, NULL, NULL, NULL}};

@@ -422,11 +422,16 @@ static int l_profile_space(lua_State *L) {
  * s_cmd_i), so a profile can be plotted, saved, and replayed as a CSV */
 static int l_profile_sample(lua_State *L) {
   prs_profile *p = prs_lua_checkprofile(L, 1);
-  double dt = luaL_optnumber(L, 2, 1e-3);
-  double T = prs_profile_duration(p);
-  if (!(dt > 0) || !isfinite(dt)) return luaL_argerror(L, 2, "dt (s) must be > 0");
-  if (T / dt > 5e7) return luaL_error(L, "p:sample: %f s at dt = %f s is too many rows", T, dt);
-  long n = (long)floor(T / dt + 1e-9) + 1;
+  double dt = luaL_optnumber(L, 2, 1e-3), max_samples = 0;
+  if (!lua_isnoneornil(L, 3)) {
+    luaL_checktype(L, 3, LUA_TTABLE);
+    static const char *const keys[] = {"max_samples", NULL};
+    prs_lua_checkkeys(L, 3, "p:sample", keys);
+    max_samples = prs_lua_optnumfield(L, 3, "max_samples", 0, "p:sample");
+  }
+  long n;
+  prs_error e;
+  if (prs_profile_nsamples(p, dt, max_samples, &n, &e)) return prs_lua_raise(L, "p:sample", &e);
   prs_log *lg = prs_log_new();
   if (!lg) return luaL_error(L, "p:sample: out of memory");
   prs_lua_pushlog(L, lg);
@@ -453,9 +458,10 @@ static const prs_lua_fn profile_methods[] = {
      "The commanded coordinates at t (s), held before 0 and after the end."},
     {"duration", l_profile_duration, "p:duration() -> s", "Length of the profile (s)."},
     {"space", l_profile_space, "p:space() -> \"workspace\" | \"joint\"", "The space the profile commands."},
-    {"sample", l_profile_sample, "p:sample([dt = 1*ms]) -> log",
+    {"sample", l_profile_sample, "p:sample([dt = 1*ms] [, {max_samples = 1e7}]) -> log",
      "The profile sampled every dt as a log (t, pz_cmd, psi_cmd, theta_cmd or s_cmd_1..3): plot it before "
-     "running, save it, replay it with prs.profile.csv.\n  p:sample():plot{}"},
+     "running, save it, replay it with prs.profile.csv. At most max_samples rows (default 1e7, the same limit "
+     "as p:check).\n  p:sample():plot{}"},
     {NULL, NULL, NULL, NULL}};
 
 static const prs_lua_fn profile_fns[] = {

@@ -281,14 +281,17 @@ static int l_describe(lua_State *L) {
 static const prs_lua_fn sim_fns[] = {
     {"run", l_run,
      "prs.sim.run(m, profile [, {coupling = \"coupled\"|\"decoupled\", h = 0.5*ms, t_end=, log_dt=, control = true, "
-     "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, actuator = {...}, "
-     "actuators = {{...} x3}, controller = {...}}]) -> log",
+     "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, max_steps = 1e7, "
+     "max_rows = 2e6, actuator = {...}, actuators = {{...} x3}, controller = {...}}]) -> log",
      "The mechatronic simulation of Fig. 4: profile -> IK -> cascaded control (Fig. 6) -> actuators (60) with the "
      "manipulator's forces -> DK. Returns a prs.log in the log schema (prs.log.schema()): t, s_cmd_i, "
      "motor_cmd_i, the true s_i, load_i, force_i, the encoder slider s_enc_i = motor_i/iR, motor_i, motor_vel_i, "
      "current_i, torque_i, pz_cmd.., the true pose pz, psi, theta, px, py, phi and the pose a rig would measure "
      "(FK of s_enc_i) pz_enc, ..., phi_enc; metadata schema, controller.*, actuator<i>.*, model.*, sim.*. The profile is checked first (p:check) and refused with the reasons. Deterministic: the same "
-     "inputs give the same log. prs.sim(m, p, opts) is the same.\n"
+     "inputs give the same log. prs.sim(m, p, opts) is the same. Limits: a run of more than max_steps = 1e7 steps "
+     "(t_end/h: 5000 s at h = 0.5 ms) or a log of more than max_rows = 2e6 rows (~0.74 GB: 1000 s logged every "
+     "step; log_dt = 5*ms logs 10x less) is refused before it starts; raise them in opts. t_end < 0 is refused. "
+     "Ctrl-C stops the check and the run within a position period.\n"
      "  L = prs.sim(m, prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4})"},
     {"bandwidth", l_bandwidth,
      "prs.sim.bandwidth(m [, {method = \"linear\"|\"sweep\", pose = {pz=, psi=, theta=}, amp = {...}, h=, "

@@ -211,8 +211,25 @@ static void merge(agg_t agg[PRS_LIM_NKINDS][4], const prs_violation *v, double t
 
 int prs_check_profile(const prs_model *m, const prs_limits *l, const prs_profile *p, double dt, prs_violation *out,
                       int max) {
-  if (bad_args(m, l, out, max) || !p || !(dt >= 0) || !isfinite(dt)) return -1;
+  prs_check_opts o = {dt, 0, NULL, NULL};
+  return prs_check_profile_opts(m, l, p, &o, out, max, NULL);
+}
+
+int prs_check_profile_opts(const prs_model *m, const prs_limits *l, const prs_profile *p, const prs_check_opts *o,
+                           prs_violation *out, int max, prs_error *err) {
+  static const prs_check_opts defaults = {0, 0, NULL, NULL};
+  if (!o) o = &defaults;
+  double dt = o->dt;
+  if (bad_args(m, l, out, max) || !p) {
+    prs_fail(err, PRS_EINVAL, "missing argument");
+    return -1;
+  }
+  if (!(dt >= 0) || !isfinite(dt)) {
+    prs_fail(err, PRS_EINVAL, "dt = %g s must be finite and >= 0 (0 = 1 ms)", dt);
+    return -1;
+  }
   if (dt == 0) dt = 1e-3;
+  if (prs_profile_nsamples(p, dt, o->max_samples, NULL, err)) return -1;
   static agg_t zero_agg[PRS_LIM_NKINDS][4];
   agg_t agg[PRS_LIM_NKINDS][4];
   memcpy(agg, zero_agg, sizeof agg);
@@ -228,6 +245,10 @@ int prs_check_profile(const prs_model *m, const prs_limits *l, const prs_profile
   /* samples k = 0..N (the last at T), plus one held sample on each side:
    * the machine is at rest before the profile and holds its end after */
   for (long k = -1; k <= N + 1; k++) {
+    if (k > 0 && (k & 4095) == 0 && o->cancel && o->cancel(o->cancel_ud)) {
+      prs_fail(err, PRS_EINTR, "interrupted at t = %.6g s of %.6g s", (double)k * dt, T);
+      return -1;
+    }
     double t = k < 0 ? 0 : (k >= N ? T : (double)k * dt);
     double q[3], s[3];
     prs_error e;

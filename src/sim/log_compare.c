@@ -15,7 +15,11 @@
  * local maximum of the correlation. distinct compares the variance left
  * unexplained at the peak (1 - r^2) with that at the rival; a real delay
  * stands out (distinct near 1), noise and the equal periodic peaks of a
- * pure sine do not (distinct near 0). */
+ * pure sine do not (distinct near 0).
+ *
+ * The search is bounded: its work (samples x lags) is checked against a
+ * documented limit before it starts, and a cancel check is polled while it
+ * runs, so neither a tiny dt nor a long log can hang the shell. */
 #include "prs_log.h"
 
 #include <math.h>
@@ -63,7 +67,9 @@ static double *demean(const double *x, size_t n) {
   return a;
 }
 
-int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, int max_lag, prs_delay *out) {
+/* 0, -1 on bad arguments or out of memory, -2 when cancelled */
+static int estimate(const double *x, const double *y, size_t n, double dt, int max_lag, const prs_delay_opts *o,
+                    prs_delay *out) {
   if (!out || !x || !y || n < 4 || !(dt > 0) || max_lag < 0) return -1;
   memset(out, 0, sizeof *out);
   /* keep at least half of the samples overlapping at every lag */
@@ -81,6 +87,10 @@ int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, in
   }
   /* lag k pairs y[i + k] with x[i]: the peak is where y(t) = x(t - k dt) */
   for (int k = -K; k <= K; k++) {
+    if (o && o->cancel && ((k + K) & 63) == 0 && o->cancel(o->cancel_ud)) {
+      rc = -2;
+      goto done;
+    }
     size_t i0 = k < 0 ? (size_t)(-k) : 0, i1 = k > 0 ? n - (size_t)k : n; /* x indices [i0, i1) */
     size_t m = i1 - i0, j0 = (size_t)((ptrdiff_t)i0 + k); /* y indices [j0, j0 + m) */
     const double *ak = a + i0, *bk = b + j0;
@@ -150,8 +160,17 @@ done:
   return rc;
 }
 
+int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, int max_lag, prs_delay *out) {
+  return estimate(x, y, n, dt, max_lag, NULL, out);
+}
+
 prs_status prs_delay_find(const double *x, const double *y, size_t n, double dt, double max_lag, prs_delay *out,
                           double *max_lag_used, prs_error *err) {
+  return prs_delay_find_opts(x, y, n, dt, max_lag, NULL, out, max_lag_used, err);
+}
+
+prs_status prs_delay_find_opts(const double *x, const double *y, size_t n, double dt, double max_lag,
+                               const prs_delay_opts *o, prs_delay *out, double *max_lag_used, prs_error *err) {
   if (!(dt > 0) || !isfinite(dt)) return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "dt = %g: a positive sample time in seconds", dt);
   if (n < 4) return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "need at least 4 samples, got %zu", n);
   /* default window: a quarter of the span, at most 1 s */
@@ -160,7 +179,18 @@ prs_status prs_delay_find(const double *x, const double *y, size_t n, double dt,
     return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "max_lag = %g: a non-negative time in seconds", max_lag);
   double kl = floor(max_lag / dt + 0.5);
   if (kl > (double)(n / 2)) kl = (double)(n / 2);
-  if (prs_delay_estimate(x, y, n, dt, (int)kl, out)) return prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
+  double max_work = o && o->max_work > 0 ? o->max_work : PRS_DELAY_MAX_WORK;
+  if (!(max_work <= 1e300)) return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "max_work = %g must be finite", max_work);
+  double work = (double)n * (2 * kl + 1);
+  if (!(work <= max_work))
+    return prs_error_set(err, PRS_DOM_SIM, PRS_ELIMIT,
+                         "a delay search over +-%.6g s at dt = %.6g s on %zu samples is %.3g multiply-adds, more than "
+                         "max_work = %.3g (pass a smaller max_lag or a larger dt, or raise the option max_work)",
+                         kl * dt, dt, n, work, max_work);
+  if (kl > 2147483646.0) kl = 2147483646.0;
+  int r = estimate(x, y, n, dt, (int)kl, o, out);
+  if (r == -2) return prs_error_set(err, PRS_DOM_SIM, PRS_EINTR, "interrupted");
+  if (r) return prs_error_set(err, PRS_DOM_SIM, PRS_ENOMEM, "out of memory");
   if (max_lag_used) *max_lag_used = kl * dt;
   return PRS_OK;
 }

@@ -618,6 +618,20 @@ void prs_profile_free(prs_profile *p) {
   free(p);
 }
 
+prs_status prs_profile_nsamples(const prs_profile *p, double dt, double max_samples, long *n, prs_error *err) {
+  if (!p) return prs_fail(err, PRS_EINVAL, "no profile");
+  if (!(dt > 0) || !isfinite(dt)) return prs_fail(err, PRS_EINVAL, "dt (s) must be > 0 and finite, got %g", dt);
+  if (max_samples == 0) max_samples = PRS_PROFILE_MAX_SAMPLES;
+  if (!(max_samples >= 1) || !(max_samples <= 9e15))
+    return prs_fail(err, PRS_EINVAL, "max_samples = %g must be in [1, 9e15]", max_samples);
+  double k = floor(p->duration / dt + 1e-9) + 1;
+  if (!(k <= max_samples))
+    return prs_fail(err, PRS_ELIMIT, "%.6g s at dt = %.6g s is %.4g samples, more than max_samples = %.4g (raise it "
+                    "with the option max_samples, or sample less often)", p->duration, dt, k, max_samples);
+  if (n) *n = (long)k;
+  return PRS_OK;
+}
+
 prs_space prs_profile_space(const prs_profile *p) { return p->space; }
 prs_profile_kind prs_profile_kind_of(const prs_profile *p) { return p->kind; }
 double prs_profile_duration(const prs_profile *p) { return p->duration; }

@@ -68,9 +68,25 @@ int prs_check_pose(const prs_model *m, const prs_limits *lim, double pz, double 
 int prs_check_joint(const prs_model *m, const prs_limits *lim, const double s[3], prs_violation *out, int max);
 
 /* Checks a profile sampled every dt (0 = 1 ms) over [0, duration]: one
- * violation per (kind, axis), with the first time and the worst value. */
+ * violation per (kind, axis), with the first time and the worst value.
+ * At most PRS_PROFILE_MAX_SAMPLES samples; -1 for bad arguments or a
+ * profile over that limit (prs_check_profile_opts says which). */
 int prs_check_profile(const prs_model *m, const prs_limits *lim, const prs_profile *p, double dt,
                       prs_violation *out, int max);
+
+typedef struct {
+  double dt;          /* s: sample period (0 = 1 ms) */
+  double max_samples; /* refuse a profile of more samples (0 = PRS_PROFILE_MAX_SAMPLES) */
+  /* polled every 4096 samples; nonzero stops the check with PRS_EINTR
+   * (Ctrl-C at the prompt). NULL = never. */
+  int (*cancel)(void *ud);
+  void *cancel_ud;
+} prs_check_opts;
+/* prs_check_profile with options (o may be NULL: the defaults). Returns
+ * the number of violations, or -1 with err set: PRS_EINVAL (arguments),
+ * PRS_ELIMIT (more than max_samples samples), PRS_EINTR (cancelled). */
+int prs_check_profile_opts(const prs_model *m, const prs_limits *lim, const prs_profile *p, const prs_check_opts *o,
+                           prs_violation *out, int max, prs_error *err);
 
 #ifdef __cplusplus
 }

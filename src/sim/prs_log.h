@@ -119,6 +119,19 @@ int prs_delay_estimate(const double *x, const double *y, size_t n, double dt, in
 prs_status prs_delay_find(const double *x, const double *y, size_t n, double dt, double max_lag, prs_delay *out,
                           double *max_lag_used, prs_error *err);
 
+/* The work of one delay search is about n x (2 max_lag/dt + 1)
+ * multiply-adds; above max_work it is refused (PRS_ELIMIT) before it
+ * starts. 2e10 is ~6 s of CPU (a 600 s log at 1 kHz over +-1 s is 1.2e9). */
+#define PRS_DELAY_MAX_WORK 2e10
+typedef struct {
+  double max_work;          /* 0 = PRS_DELAY_MAX_WORK */
+  int (*cancel)(void *ud);  /* polled every 64 lags; nonzero: PRS_EINTR. NULL = never */
+  void *cancel_ud;
+} prs_delay_opts;
+/* prs_delay_find with options (o may be NULL: the defaults). */
+prs_status prs_delay_find_opts(const double *x, const double *y, size_t n, double dt, double max_lag,
+                               const prs_delay_opts *o, prs_delay *out, double *max_lag_used, prs_error *err);
+
 #ifdef __cplusplus
 }
 #endif

@@ -89,6 +89,16 @@ double prs_profile_duration(const prs_profile *p);
 /* A one-line description ("sine workspace 2 s: pz 2 mm @ 0.5 Hz ..."). */
 const char *prs_profile_describe(const prs_profile *p, char *buf, size_t n);
 
+/* The one limit on how many samples a profile is cut into (p:sample,
+ * p:check, the simulation's pre-run check): 1e7 samples = 10^4 s at the
+ * default 1 ms, ~20 s of checking and 320 MB as a sampled log. Raised per
+ * call by a max_samples option, never silently. */
+#define PRS_PROFILE_MAX_SAMPLES 1e7
+/* *n = floor(duration / dt) + 1, the samples of p every dt over
+ * [0, duration]; PRS_ELIMIT when that is above max_samples (0 =
+ * PRS_PROFILE_MAX_SAMPLES), PRS_EINVAL for dt not finite and > 0. */
+prs_status prs_profile_nsamples(const prs_profile *p, double dt, double max_samples, long *n, prs_error *err);
+
 /* q at t (clamped to [0, duration]). Fails only for PRS_PROF_FUNC (callback
  * error) or a non-finite result. */
 prs_status prs_profile_eval(const prs_profile *p, double t, double q[3], prs_error *err);

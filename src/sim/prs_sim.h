@@ -45,11 +45,24 @@ typedef struct {
   unsigned long long seed;
   double current_noise;  /* A rms, added to the logged (measured) current */
   double encoder_counts; /* counts per motor turn quantising th1 (0 = ideal) */
+  /* Work limits (0 = the default): a run is refused before it starts when
+   * t_end / h is above max_steps or the log would hold more than max_rows
+   * rows (46 columns of 8 bytes each). */
+  double max_steps; /* default PRS_SIM_MAX_STEPS */
+  double max_rows;  /* default PRS_SIM_MAX_ROWS */
   /* polled at every position sample; nonzero stops the run with an error
    * naming the time (Ctrl-C at the prompt). NULL = never. */
   int (*cancel)(void *ud);
   void *cancel_ud;
 } prs_sim_opts;
+
+/* 1e7 steps = 5000 s at the default h = 0.5 ms, about a minute of CPU */
+#define PRS_SIM_MAX_STEPS 1e7
+/* 2e6 log rows = 1000 s logged every 0.5 ms (or 10^4 s at log_dt = 5 ms),
+ * about 0.74 GB */
+#define PRS_SIM_MAX_ROWS 2e6
+/* the largest current noise accepted (A rms) */
+#define PRS_SIM_MAX_NOISE 1e3
 
 void prs_sim_opts_default(prs_sim_opts *o);
 /* The numeric and boolean fields of prs_sim_opts by name (h, t_end, log_dt,

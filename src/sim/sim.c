@@ -23,17 +23,25 @@ void prs_sim_opts_default(prs_sim_opts *o) {
   o->check = 1;
   prs_limits_default(&o->limits);
   o->seed = 1;
+  o->max_steps = PRS_SIM_MAX_STEPS;
+  o->max_rows = PRS_SIM_MAX_ROWS;
 }
 
 const prs_param_info prs_sim_opts_table[] = {
     {"h", offsetof(prs_sim_opts, h), "s", "simulation step (divides T_vel and T_pos)", PRS_PT_DOUBLE, 0, 0},
-    {"t_end", offsetof(prs_sim_opts, t_end), "s", "end of the run (0 = the profile's duration)", PRS_PT_DOUBLE, 0, 0},
-    {"log_dt", offsetof(prs_sim_opts, log_dt), "s", "log period, a multiple of h (0 = every step)", PRS_PT_DOUBLE, 0, 0},
+    {"t_end", offsetof(prs_sim_opts, t_end), "s", "end of the run (0 = the profile's duration)", PRS_PT_DOUBLE, 0, 1e9},
+    {"log_dt", offsetof(prs_sim_opts, log_dt), "s", "log period, a multiple of h (0 = every step)", PRS_PT_DOUBLE, 0,
+     1e9},
     {"control", offsetof(prs_sim_opts, control), "", "cascaded control on (false: motor torque zero)", PRS_PT_BOOL, 0, 0},
     {"check", offsetof(prs_sim_opts, check), "", "refuse a profile that fails p:check", PRS_PT_BOOL, 0, 0},
-    {"current_noise", offsetof(prs_sim_opts, current_noise), "A", "rms noise on the logged current", PRS_PT_DOUBLE, 0, 0},
+    {"current_noise", offsetof(prs_sim_opts, current_noise), "A", "rms noise on the logged current (at most 1e3 A)",
+     PRS_PT_DOUBLE, 0, PRS_SIM_MAX_NOISE},
     {"encoder_counts", offsetof(prs_sim_opts, encoder_counts), "", "encoder counts per motor turn (0 = ideal)",
-     PRS_PT_DOUBLE, 0, 0},
+     PRS_PT_DOUBLE, 0, 4294967296.0},
+    {"max_steps", offsetof(prs_sim_opts, max_steps), "",
+     "refuse a run of more steps t_end/h (default 1e7 = 5000 s at h = 0.5 ms)", PRS_PT_DOUBLE, 1, 9e15},
+    {"max_rows", offsetof(prs_sim_opts, max_rows), "",
+     "refuse a run whose log has more rows (default 2e6, ~0.74 GB; set log_dt to log less)", PRS_PT_DOUBLE, 1, 9e15},
     {NULL, 0, NULL, NULL, 0, 0, 0}};
 
 /* splitmix64 + Box-Muller: a seeded, portable noise source */
@@ -128,6 +136,26 @@ static prs_status command(const prs_model *m, const prs_profile *p, double t, do
   return PRS_OK;
 }
 
+/* the log's rows, reserved before the loop in doubling chunks so that a
+ * large reservation (pre-faulted memory) can be cancelled */
+static prs_status reserve(prs_log *lg, size_t rows, const prs_sim_opts *o, prs_error *err) {
+  for (size_t r = 1 << 16;; r *= 2) {
+    if (r > rows) r = rows;
+    if (prs_log_reserve(lg, r))
+      return prs_fail(err, PRS_ENOMEM, "cannot reserve the log's %zu rows (out of memory)", rows);
+    if (r == rows) return PRS_OK;
+    if (o->cancel && o->cancel(o->cancel_ud)) return prs_fail(err, PRS_EINTR, "interrupted before the run started");
+  }
+}
+
+/* the first logged value that is not finite (the encoder pose may be NaN by
+ * design, when its FK fails), -1 if none */
+static int nonfinite(const double *row, const sim_cols *col) {
+  for (int k = 0; k < col->n; k++)
+    if (!isfinite(row[k]) && !(k >= col->pose_enc && k < col->pose_enc + 6)) return k;
+  return -1;
+}
+
 prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                        const prs_profile *p, const prs_sim_opts *o, prs_log **out, prs_violation *viol,
                        int max_viol, int *nviol, prs_error *err) {
@@ -140,16 +168,36 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   if ((rc = prs_ctl_ratio(c->T_pos, o->h, "controller T_pos", &n_pos, err))) return rc;
   if ((rc = prs_ctl_ratio(c->T_vel, o->h, "controller T_vel", &n_vel, err))) return rc;
   if ((rc = prs_ctl_ratio(o->log_dt, o->h, "sim log_dt", &n_log, err))) return rc;
+  if (!(o->t_end >= 0) || !isfinite(o->t_end))
+    return prs_fail(err, PRS_EINVAL, "t_end = %g s must be finite and >= 0 (0 = the profile's duration)", o->t_end);
   double t_end = o->t_end > 0 ? o->t_end : prs_profile_duration(p);
-  if (!isfinite(t_end) || !(t_end > 0)) return prs_fail(err, PRS_EINVAL, "t_end = %g s must be > 0", t_end);
-  if (t_end / o->h > 2e9) return prs_fail(err, PRS_EINVAL, "%g s at h = %g s is too many steps", t_end, o->h);
-  if (!isfinite(o->current_noise) || o->current_noise < 0 || !isfinite(o->encoder_counts) || o->encoder_counts < 0)
-    return prs_fail(err, PRS_EINVAL, "current_noise and encoder_counts must be finite and >= 0");
+  if (!isfinite(t_end) || !(t_end > 0))
+    return prs_fail(err, PRS_EINVAL, "t_end = %g s must be > 0 (the profile lasts %g s)", t_end, prs_profile_duration(p));
+  double max_steps = o->max_steps > 0 ? o->max_steps : PRS_SIM_MAX_STEPS;
+  double max_rows = o->max_rows > 0 ? o->max_rows : PRS_SIM_MAX_ROWS;
+  if (!isfinite(max_steps) || !isfinite(max_rows) || max_steps > 9e15 || max_rows > 9e15)
+    return prs_fail(err, PRS_EINVAL, "max_steps = %g and max_rows = %g must be finite (at most 9e15)", max_steps, max_rows);
+  double steps = floor(t_end / o->h + 0.5);
+  if (!(steps <= max_steps))
+    return prs_fail(err, PRS_ELIMIT, "t_end = %.6g s at h = %.6g s is %.4g steps, more than max_steps = %.4g (raise the "
+                    "option max_steps, or shorten t_end)", t_end, o->h, steps, max_steps);
+  double rows = floor(steps / (double)n_log) + 1;
+  if (!(rows <= max_rows))
+    return prs_fail(err, PRS_ELIMIT, "the log would hold %.4g rows (t_end = %.6g s every %.6g s), more than max_rows = "
+                    "%.4g (set log_dt to log less often, or raise the option max_rows)", rows, t_end,
+                    (double)n_log * o->h, max_rows);
+  if (!isfinite(o->current_noise) || o->current_noise < 0 || o->current_noise > PRS_SIM_MAX_NOISE)
+    return prs_fail(err, PRS_EINVAL, "current_noise = %g A must be in [0, %g] A", o->current_noise, PRS_SIM_MAX_NOISE);
+  if (!isfinite(o->encoder_counts) || o->encoder_counts < 0 || o->encoder_counts > 4294967296.0)
+    return prs_fail(err, PRS_EINVAL, "encoder_counts = %g must be in [0, 2^32]", o->encoder_counts);
   if (o->check) {
     if ((rc = prs_limits_validate(&o->limits, err))) return rc;
     prs_violation v[16];
-    int nv = prs_check_profile(m, &o->limits, p, 0, v, 16);
-    if (nv < 0) return prs_fail(err, PRS_EINVAL, "the profile check refused its arguments");
+    /* the whole profile is checked, at 1 ms: as many samples as the run
+     * may take steps, at least the profile's own limit */
+    prs_check_opts co = {0, fmax(max_steps, PRS_PROFILE_MAX_SAMPLES), o->cancel, o->cancel_ud};
+    int nv = prs_check_profile_opts(m, &o->limits, p, &co, v, 16, err);
+    if (nv < 0) return prs_error_wrap(err, "profile check: ");
     if (nv > 0) {
       if (nviol) *nviol = nv;
       if (viol)
@@ -190,11 +238,15 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   }
 
   prs_log *lg = prs_log_new();
-  long N = lround(t_end / o->h);
+  long N = (long)steps;
   sim_cols col;
-  if (!lg || make_columns(lg, &col) || meta_all(lg, m, act, c, p, o) || prs_log_reserve(lg, (size_t)(N / n_log + 1))) {
+  if (!lg || make_columns(lg, &col) || meta_all(lg, m, act, c, p, o)) {
     prs_log_free(lg);
     return prs_fail(err, PRS_ENOMEM, "cannot build the log (out of memory)");
+  }
+  if ((rc = reserve(lg, (size_t)rows, o, err))) {
+    prs_log_free(lg);
+    return rc;
   }
   unsigned long long rng = o->seed;
   double q_enc = o->encoder_counts > 0 ? 6.28318530717958647692 / o->encoder_counts : 0;
@@ -260,6 +312,13 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         enc_off[0] = qe.pz - q->pz, enc_off[1] = qe.psi - q->psi, enc_off[2] = qe.theta - q->theta;
       }
       pe[0] = qe.pz, pe[1] = qe.psi, pe[2] = qe.theta, pe[3] = qe.px, pe[4] = qe.py, pe[5] = qe.phi;
+      int bad = nonfinite(row, &col);
+      if (bad >= 0) {
+        rc = prs_fail(err, PRS_EINVAL, "t = %.6f s: %s = %g: the simulation diverged (h = %g s may be too large for "
+                      "the actuator's stiffness and the controller's gains, or a parameter is extreme)", t,
+                      prs_log_name(lg, bad), row[bad], o->h);
+        goto fail;
+      }
       if (prs_log_append(lg, row)) {
         rc = prs_fail(err, PRS_ENOMEM, "log append failed at t = %g s (out of memory)", t);
         goto fail;

@@ -162,11 +162,46 @@ static void test_cancel(void) {
   prs_sim_opts o;
   prs_sim_opts_default(&o);
   int left = 100; /* 100 position samples = 0.5 s */
+  o.check = 0;    /* the pre-run check polls the same callback (test_cancel_check) */
   o.cancel = cancel_after;
   o.cancel_ud = &left;
   prs_log *lg = (prs_log *)1;
   CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINTR, "cancelled: PRS_EINTR (was PRS_EINVAL before the one error type)");
   CHECK(lg == NULL && strstr(e.msg, "interrupted at t = 0.500000 s"), "%s", e.msg);
+  prs_profile_free(p);
+}
+
+/* the pre-run check is cancelled too: every 4096 samples, before the run */
+static void test_cancel_check(void) {
+  prs_error e;
+  double amp[3] = {1e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {1, 1, 1};
+  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 3000, &e);
+  prs_controller_params c;
+  prs_controller_params_default(&c);
+  prs_sim_opts o;
+  prs_sim_opts_default(&o);
+  o.log_dt = 5e-3;
+  int left = 2;
+  o.cancel = cancel_after;
+  o.cancel_ud = &left;
+  prs_log *lg = (prs_log *)1;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINTR, "check cancelled: %s", e.msg);
+  CHECK(lg == NULL && strstr(e.msg, "profile check: interrupted at t = 12.288"), "%s", e.msg);
+  /* and the limits: refused before any work, naming the option */
+  o.cancel = NULL;
+  o.h = 1e-9;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_ELIMIT && strstr(e.msg, "max_steps = 1e+07"), "%s",
+        e.msg);
+  prs_sim_opts_default(&o);
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_ELIMIT && strstr(e.msg, "max_rows = 2e+06"), "%s",
+        e.msg);
+  o.t_end = -1;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINVAL && strstr(e.msg, "t_end = -1"), "%s", e.msg);
+  prs_sim_opts_default(&o);
+  o.current_noise = 1e308;
+  o.t_end = 0.1;
+  CHECK(prs_sim_run(&M, A, &c, p, &o, &lg, NULL, 0, NULL, &e) == PRS_EINVAL && strstr(e.msg, "current_noise"), "%s",
+        e.msg);
   prs_profile_free(p);
 }
 
@@ -182,5 +217,6 @@ int main(void) {
   RUN(test_sampling_instants);
   RUN(test_holds);
   RUN(test_cancel);
+  RUN(test_cancel_check);
   return CHECK_DONE();
 }
