@@ -33,7 +33,7 @@ typedef struct {
 
 prs_profile *prs_lua_checkprofile(lua_State *L, int idx) {
   lprofile *u = luaL_checkudata(L, idx, PRS_PROFILE_MT);
-  if (!u->p) luaL_argerror(L, idx, "prs.profile already freed");
+  if (!u->p) luaL_error(L, "prs.profile: used after it was freed (its __gc has run; keep a reference to it)");
   return u->p;
 }
 
@@ -304,7 +304,23 @@ static int l_concat(lua_State *L) {
   return concat_n(L, 1, lua_gettop(L), "prs.profile.concat");
 }
 
-static int l_profile_concat_mm(lua_State *L) { return concat_n(L, 1, 2, "profile .. profile"); }
+static int l_profile_concat_mm(lua_State *L) {
+  for (int i = 1; i <= 2; i++)
+    if (!luaL_testudata(L, i, PRS_PROFILE_MT))
+      return luaL_error(L, "profile .. profile: the %s operand is %s, not a prs.profile", i == 1 ? "left" : "right",
+                        luaL_typename(L, i));
+  prs_error e;
+  prs_profile *a = prs_lua_checkprofile(L, 1), *b = prs_lua_checkprofile(L, 2);
+  prs_profile *p = prs_profile_join(a, b, &e);
+  if (!p) {
+    /* no position prefix (luaL_where): Debian's Lua 5.4.4 reads freed
+     * memory when it names the line of a failing __concat inside a
+     * three-operand concatenation (valgrind, tests/sim/sim_api.lua) */
+    lua_pushfstring(L, "profile .. profile: %s", e.msg);
+    return lua_error(L);
+  }
+  return push_profile(L, p, &e, "profile .. profile");
+}
 
 /* Lua function profiles */
 typedef struct {

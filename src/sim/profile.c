@@ -182,6 +182,37 @@ static double lim_ratio(const double lim[3], const double dq[3]) {
   return r;
 }
 
+/* Why a shape cannot use limit k (0 vmax, 1 amax, 2 jmax): none given on a
+ * moving axis, or one so large against the distance that the ratio
+ * overflows. NULL when usable. */
+static const char *lim_problem(const double lim[3], const double dq[3], double ratio, char *buf, size_t n) {
+  if (isfinite(ratio) && ratio > 0) return NULL;
+  for (int i = 0; i < 3; i++)
+    if (lim && lim[i] > 0 && dq[i] != 0) {
+      snprintf(buf, n, "= %g on axis %d, too large for a distance of %g (the ratio overflows)", lim[i], i + 1,
+               fabs(dq[i]));
+      return buf;
+    }
+  return "is not given (0 = no limit) on any moving axis";
+}
+
+static prs_profile *move_needs(prs_profile *p, const char *shape, const double *const lims[3], const double ratio[3],
+                               int nneed, const double dq[3], double duration, prs_error *err) {
+  static const char *const ln[3] = {"vmax", "amax", "jmax"};
+  char buf[160];
+  for (int k = 0; k < nneed; k++) {
+    const char *why = lim_problem(lims[k], dq, ratio[k], buf, sizeof buf);
+    if (why) {
+      free(p);
+      prs_fail(err, PRS_EINVAL, "move (%s) needs %s > 0 on the moving axes: %s %s%s", shape,
+               nneed == 2 ? "vmax and amax" : "vmax, amax and jmax", ln[k], why,
+               duration > 0 ? " (a duration is used by shape = 'quintic' only)" : "");
+      return NULL;
+    }
+  }
+  return p;
+}
+
 prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[3], prs_move_shape shape,
                               const double vmax[3], const double amax[3], const double jmax[3], double duration,
                               prs_error *err) {
@@ -214,11 +245,8 @@ prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[
   }
   switch (shape) {
   case PRS_MOVE_TRAPEZOID: {
-    if (!isfinite(V) || !isfinite(A)) {
-      free(p);
-      prs_fail(err, PRS_EINVAL, "move (trapezoid): needs vmax and amax on the moving axes");
-      return NULL;
-    }
+    const double r[3] = {V, A, J};
+    if (!move_needs(p, "trapezoid", lims, r, 2, dq, duration, err)) return NULL;
     double Ta = V / A, Tv;
     if (V * V / A <= 1) Tv = 1 / V - V / A;
     else {
@@ -231,11 +259,8 @@ prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[
     break;
   }
   case PRS_MOVE_SCURVE: {
-    if (!isfinite(V) || !isfinite(A) || !isfinite(J)) {
-      free(p);
-      prs_fail(err, PRS_EINVAL, "move (scurve): needs vmax, amax and jmax on the moving axes");
-      return NULL;
-    }
+    const double r[3] = {V, A, J};
+    if (!move_needs(p, "scurve", lims, r, 3, dq, duration, err)) return NULL;
     /* double-S, rest to rest, unit distance (Biagiotti & Melchiorri 3.4) */
     double Tj, Ta, Tv;
     if (V * J >= A * A) {
@@ -274,9 +299,16 @@ prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[
       if (isfinite(J)) T = fmax(T, cbrt(60 / J));
       if (!(T > 0)) {
         free(p);
-        prs_fail(err, PRS_EINVAL, "move (quintic): needs a duration or vmax/amax/jmax on the moving axes");
+        prs_fail(err, PRS_EINVAL, "move (quintic): duration = %g s and no vmax, amax or jmax on the moving axes: give "
+                 "a duration > 0 or limits", duration);
         return NULL;
       }
+    }
+    if (!(T <= PRS_PROFILE_MAX_DURATION)) {
+      free(p);
+      prs_fail(err, PRS_EINVAL, "move (quintic): the limits give a duration of %g s (at most %g s): a limit is too "
+               "small", T, PRS_PROFILE_MAX_DURATION);
+      return NULL;
     }
     p->duration = T;
     return p;
@@ -288,6 +320,21 @@ prs_profile *prs_profile_move(prs_space sp, const double q0[3], const double q1[
   }
   seg *s = &p->segs[p->nseg - 1];
   p->duration = s->t0 + s->T;
+  /* tiny limits (jmax = 1e-300) overflow the segment times: refuse, never
+   * return a profile that evaluates to NaN */
+  int ok = p->duration <= PRS_PROFILE_MAX_DURATION;
+  for (int k = 0; k < p->nseg && ok; k++) {
+    const seg *g = &p->segs[k];
+    ok = isfinite(g->T) && g->T >= 0 && isfinite(g->u0) && isfinite(g->v0) && isfinite(g->a0) && isfinite(g->j);
+  }
+  if (!ok) {
+    double d = p->duration;
+    free(p);
+    prs_fail(err, PRS_EINVAL, "move (%s): vmax = %g, amax = %g, jmax = %g (per unit of distance) give a duration of "
+             "%g s (at most %g s): a limit is too small", shape == PRS_MOVE_SCURVE ? "scurve" : "trapezoid", V, A,
+             J, d, PRS_PROFILE_MAX_DURATION);
+    return NULL;
+  }
   return p;
 }
 
@@ -518,7 +565,10 @@ done:
 
 static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *err);
 
-prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err) {
+/* open = 1 (prs_profile_join): leading dwells without a position stay
+ * unresolved, waiting for a part before them; the joins after them are
+ * checked once that part comes. */
+static prs_profile *concat(int n, prs_profile *const *parts, int open, prs_error *err) {
   if (n < 1) {
     prs_fail(err, PRS_EINVAL, "needs at least one part");
     return NULL;
@@ -529,7 +579,7 @@ prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err
                parts[k] ? space_name(parts[k]->space) : "missing", space_name(parts[0]->space));
       return NULL;
     }
-  if (parts[0]->kind == PRS_PROF_DWELL && parts[0]->hold_prev) {
+  if (!open && parts[0]->kind == PRS_PROF_DWELL && parts[0]->hold_prev) {
     prs_fail(err, PRS_EINVAL, "part 1 is a dwell without a position (nothing before it to hold)");
     return NULL;
   }
@@ -546,9 +596,11 @@ prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err
   }
   p->n = n;
   double t = 0, prev_end[3];
+  int known = 0; /* prev_end holds the end of the previous part */
   for (int k = 0; k < n; k++) {
     prs_profile *c = parts[k];
-    if (k && c->kind == PRS_PROF_DWELL && c->hold_prev) {
+    int hold = c->kind == PRS_PROF_DWELL && c->hold_prev;
+    if (hold && known) {
       c = prs_profile_dwell(p->space, prev_end, c->duration, err);
       if (!c) goto fail;
     } else {
@@ -556,14 +608,26 @@ prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err
     }
     p->parts[k] = c;
     p->starts[k] = t;
+    t += c->duration;
+    if (hold && !known) continue; /* open: resolved when joined after a part */
     double q0[3];
     if (eval(c, 0, q0, err)) {
       prs_error_wrap(err, "part %d: ", k + 1);
       goto fail;
     }
-    if (k)
+    if (known)
       for (int i = 0; i < 3; i++)
         if (fabs(q0[i] - prev_end[i]) > 1e-9 * fmax(1, fabs(prev_end[i]))) {
+          if (open) { /* a .. b: Lua groups from the right, so name the parts, not their numbers */
+            char da[200], db[200];
+            prs_profile_describe(p->parts[k - 1], da, sizeof da);
+            prs_profile_describe(c, db, sizeof db);
+            prs_fail(err, PRS_EINVAL,
+                     "the part ending at axis %d = %.9g (%s) is followed by one starting at %.9g (%s): a jump is an "
+                     "infinite velocity (insert a move)",
+                     i + 1, prev_end[i], da, q0[i], db);
+            goto fail;
+          }
           prs_fail(err, PRS_EINVAL,
                    "part %d starts at axis %d = %.9g but part %d ends at %.9g: a jump is an infinite velocity "
                    "(insert a move)",
@@ -574,13 +638,48 @@ prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err
       prs_error_wrap(err, "part %d: ", k + 1);
       goto fail;
     }
-    t += c->duration;
+    known = 1;
   }
   p->duration = t;
   return p;
 fail:
   prs_profile_free(p);
   return NULL;
+}
+
+prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err) { return concat(n, parts, 0, err); }
+
+/* the leaves of a concatenation, in order */
+static int count_leaves(const prs_profile *p) {
+  if (p->kind != PRS_PROF_CONCAT) return 1;
+  int n = 0;
+  for (int k = 0; k < p->n; k++) n += count_leaves(p->parts[k]);
+  return n;
+}
+static void leaves(prs_profile *p, prs_profile **out, int *n) {
+  if (p->kind != PRS_PROF_CONCAT) {
+    out[(*n)++] = p;
+    return;
+  }
+  for (int k = 0; k < p->n; k++) leaves(p->parts[k], out, n);
+}
+
+prs_profile *prs_profile_join(prs_profile *a, prs_profile *b, prs_error *err) {
+  if (!a || !b) {
+    prs_fail(err, PRS_EINVAL, "missing part");
+    return NULL;
+  }
+  int na = count_leaves(a), nb = count_leaves(b), n = 0;
+  prs_profile **parts = malloc((size_t)(na + nb) * sizeof *parts);
+  if (!parts) {
+    prs_fail(err, PRS_ENOMEM, "out of memory");
+    return NULL;
+  }
+  leaves(a, parts, &n);
+  leaves(b, parts, &n);
+  prs_profile *p = concat(n, parts, 1, err);
+  free(parts);
+  return p;
 }
 
 prs_profile *prs_profile_func(prs_space sp, double duration, prs_profile_fn fn, void *ud, void (*free_ud)(void *),
@@ -724,6 +823,9 @@ static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *e
     break;
   }
   case PRS_PROF_DWELL:
+    if (p->hold_prev)
+      return prs_fail(err, PRS_EINVAL, "a dwell without a position holds the end of the part before it: use it "
+                      "inside a concatenation (a .. prs.profile.dwell(T) .. b) or give it 'at'");
     memcpy(q, p->offset, 3 * sizeof(double));
     break;
   case PRS_PROF_TABLE: {

@@ -76,6 +76,12 @@ prs_profile *prs_profile_table(prs_space sp, int n, const double *t, const doubl
 prs_profile *prs_profile_csv(const char *path, prs_error *err);
 /* Parts are referenced (not copied); same space; continuous at the joins. */
 prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err);
+/* a .. b: the concatenation of the parts of a and of b, flattened, so the
+ * parts are numbered left to right as written whatever the grouping (Lua's
+ * .. groups from the right). A dwell without a position at the start stays
+ * open: it holds the end of whatever a later join puts before it (an open
+ * profile fails when evaluated). */
+prs_profile *prs_profile_join(prs_profile *a, prs_profile *b, prs_error *err);
 /* free_ud (may be NULL) is called when the last reference goes. */
 prs_profile *prs_profile_func(prs_space sp, double duration, prs_profile_fn fn, void *ud, void (*free_ud)(void *),
                               prs_error *err);
@@ -94,6 +100,10 @@ const char *prs_profile_describe(const prs_profile *p, char *buf, size_t n);
  * default 1 ms, ~20 s of checking and 320 MB as a sampled log. Raised per
  * call by a max_samples option, never silently. */
 #define PRS_PROFILE_MAX_SAMPLES 1e7
+/* A move whose limits give a longer duration is refused (1e9 s, ~32 years:
+ * such a move comes from a mistyped limit, and its segment times overflow
+ * long before they mean anything). */
+#define PRS_PROFILE_MAX_DURATION 1e9
 /* *n = floor(duration / dt) + 1, the samples of p every dt over
  * [0, duration]; PRS_ELIMIT when that is above max_samples (0 =
  * PRS_PROFILE_MAX_SAMPLES), PRS_EINVAL for dt not finite and > 0. */

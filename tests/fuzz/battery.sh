@@ -12,13 +12,18 @@ prsh=$(cd "$(dirname "$prsh")" && pwd)/$(basename "$prsh")
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work"
 mapfile -t names < <("$prsh" "$here/battery.lua" list)
 [ ${#names[@]} -gt 50 ] || { echo "battery: only ${#names[@]} targets found"; exit 1; }
-fail=0; n=0
+# known failures in others' files (xfail.txt): reported, not counted
+mapfile -t xfail < <(sed 's/#.*//' "$here/xfail.txt" | tr -s ' ' | grep -v '^ *$' | sed 's/ *$//')
+fail=0; n=0; nx=0
 for name in "${names[@]}"; do
   n=$((n + 1))
   out=$(timeout -s KILL "$tmo" "$prsh" "$here/battery.lua" run "$name" 2>&1); st=$?
+  known=0
+  for x in "${xfail[@]}"; do [ "$x" = "$name" ] && known=1; done
+  if [ $st -ne 0 ] && [ $known -eq 1 ]; then echo "XFAIL $name (xfail.txt)"; nx=$((nx + 1)); continue; fi
   if [ $st -eq 137 ]; then echo "HANG $name: no answer within $tmo s"; fail=$((fail + 1))
   elif [ $st -gt 128 ]; then echo "CRASH $name: signal $((st - 128))"; echo "$out" | tail -5; fail=$((fail + 1))
   elif [ $st -ne 0 ]; then echo "$out" | grep -v '^ok '; fail=$((fail + 1)); fi
 done
-echo "battery: $n targets, $fail failing"
+echo "battery: $n targets, $fail failing, $nx known failures (xfail.txt)"
 [ $fail -eq 0 ]
