@@ -30,3 +30,7 @@ foreach(s fig8 fig9)
   add_test(NAME sim_script_${s} COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/${s}.lua ${CMAKE_CURRENT_BINARY_DIR}/${s}) # the README's scripts run
 endforeach()
 add_test(NAME sim_script_bandwidth COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/bandwidth.lua ${CMAKE_CURRENT_BINARY_DIR}/bandwidth sweep=0) # sweep itself: sim_run
+# issue 10: work limits, honest errors, workspace queries; Ctrl-C during long C calls
+add_test(NAME sim_bounded COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/bounded.lua)
+add_test(NAME sim_interrupt_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_interrupt_long.sh $<TARGET_FILE:prsh>)
+set_tests_properties(sim_interrupt_long PROPERTIES TIMEOUT 120)
