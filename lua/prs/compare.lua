@@ -25,7 +25,13 @@ M.CONF_ALIGN = 0.5    -- align = true only shifts by a delay this confident
 M.MAX_SAMPLES = 1e7   -- samples of the common time base (dt over the common span)
 M.MAX_WORK = 2e10     -- multiply-adds of one channel's delay search (prs.log.delay)
 
+local fail
+
 local function verdict(d)
+  if type(d) ~= "table" then fail("verdict: a delay estimate {corr=, distinct=, confidence=, at_edge=} expected, got %s", type(d)) end
+  for _, k in ipairs { "corr", "distinct", "confidence" } do
+    if type(d[k]) ~= "number" then fail("verdict: %s must be a number, got %s", k, type(d[k])) end
+  end
   if d.corr < M.CORR_MIN then return "none" end
   if d.distinct < M.DISTINCT_MIN then return "ambiguous" end
   if d.at_edge then return "edge" end
@@ -36,7 +42,7 @@ M.verdict = verdict
 
 -- Errors point at the user's line (the first caller outside this file and
 -- outside C, such as log:compare).
-local fail = require("prs.errors").reporter("prs.compare", debug.getinfo(1, "S").source)
+fail = require("prs.errors").reporter("prs.compare", debug.getinfo(1, "S").source)
 
 local function channels_of(sim, meas, opts)
   local list = opts.channels

@@ -79,6 +79,8 @@ local function methods(tname, make)
   end
 end
 
+-- the Lua modules prs loads on first use (compare, plot, workspace, ...)
+for _, mod in ipairs(prs.lua_modules()) do local _ = prs[mod] end
 walk(prs, "prs.", 0, {})
 local tnames = {}
 for k in pairs(objects) do tnames[#tnames + 1] = k end
