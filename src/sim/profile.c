@@ -5,7 +5,9 @@
  * instead of copies, immutability instead of locks. Point-to-point moves
  * share one representation: a scalar path u(t) in [0, 1] made of segments
  * of constant jerk whose start states are integrated exactly when the move
- * is built, so that evaluation is a segment lookup and a cubic. */
+ * is built, so that evaluation is a segment lookup and a cubic.
+ *
+ * (Over 800 lines only until the CSV reader moves to profile_csv.c.) */
 #include "prs_profile.h"
 
 #include <ctype.h>
