@@ -7,6 +7,10 @@ set -u
 prsh=$1; tmo=${2:-20}
 here=$(cd "$(dirname "$0")" && pwd)
 prsh=$(cd "$(dirname "$prsh")" && pwd)/$(basename "$prsh")
+# Under ASan a request of 2^40 bytes aborts the process instead of failing
+# the allocation; the API's answer to it (an out-of-memory error) is what is
+# tested, so let the allocator return NULL as the release build's does.
+export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}allocator_may_return_null=1"
 # in a directory of its own: functions that take a path are fed numbers and
 # strings, and may legitimately create files named "0" or "x"
 work=$(mktemp -d); trap 'rm -rf "$work"' EXIT; cd "$work"
