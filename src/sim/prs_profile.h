@@ -76,6 +76,12 @@ prs_profile *prs_profile_table(prs_space sp, int n, const double *t, const doubl
 prs_profile *prs_profile_csv(const char *path, prs_error *err);
 /* Parts are referenced (not copied); same space; continuous at the joins. */
 prs_profile *prs_profile_concat(int n, prs_profile *const *parts, prs_error *err);
+/* a .. b: the concatenation of the parts of a and of b, flattened, so the
+ * parts are numbered left to right as written whatever the grouping (Lua's
+ * .. groups from the right). A dwell without a position at the start stays
+ * open: it holds the end of whatever a later join puts before it (an open
+ * profile fails when evaluated). */
+prs_profile *prs_profile_join(prs_profile *a, prs_profile *b, prs_error *err);
 /* free_ud (may be NULL) is called when the last reference goes. */
 prs_profile *prs_profile_func(prs_space sp, double duration, prs_profile_fn fn, void *ud, void (*free_ud)(void *),
                               prs_error *err);
@@ -88,6 +94,20 @@ prs_profile_kind prs_profile_kind_of(const prs_profile *p);
 double prs_profile_duration(const prs_profile *p);
 /* A one-line description ("sine workspace 2 s: pz 2 mm @ 0.5 Hz ..."). */
 const char *prs_profile_describe(const prs_profile *p, char *buf, size_t n);
+
+/* The one limit on how many samples a profile is cut into (p:sample,
+ * p:check, the simulation's pre-run check): 1e7 samples = 10^4 s at the
+ * default 1 ms, ~20 s of checking and 320 MB as a sampled log. Raised per
+ * call by a max_samples option, never silently. */
+#define PRS_PROFILE_MAX_SAMPLES 1e7
+/* A move whose limits give a longer duration is refused (1e9 s, ~32 years:
+ * such a move comes from a mistyped limit, and its segment times overflow
+ * long before they mean anything). */
+#define PRS_PROFILE_MAX_DURATION 1e9
+/* *n = floor(duration / dt) + 1, the samples of p every dt over
+ * [0, duration]; PRS_ELIMIT when that is above max_samples (0 =
+ * PRS_PROFILE_MAX_SAMPLES), PRS_EINVAL for dt not finite and > 0. */
+prs_status prs_profile_nsamples(const prs_profile *p, double dt, double max_samples, long *n, prs_error *err);
 
 /* q at t (clamped to [0, duration]). Fails only for PRS_PROF_FUNC (callback
  * error) or a non-finite result. */
