@@ -1,13 +1,21 @@
 # Lua bindings: one file per module (l<module>.c), assembled by lprs.c into
-# `prs`. Every .c file here is part of the library; the C libraries of the
-# other layers are linked when they exist.
-file(GLOB PRS_LUA_SRC CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.c)
-add_library(prs_lua STATIC ${PRS_LUA_SRC})
+# `prs`. Sources are listed (one way to list sources in every folder), and
+# the layers the bindings reach are stated, not guessed.
+add_library(prs_lua STATIC
+  lprs.c         # the prs module, lazy loader of lua/prs, the doc registry
+  lopts.c        # option tables and errors, the one reader
+  lintr.c        # Ctrl-C parking around protected pushes, cancel checks
+  lmat.c         # prs.mat
+  lmodel.c       # prs.model
+  lprofile.c     # prs.profile
+  lcheck.c       # m:check, p:check
+  lsim.c         # prs.sim: runs, bandwidth, frequency response
+  llog.c llog_compare.c llog_limits.c llog_schema.c  # prs.log
+  lcan.c lcan_sdo.c lcan_nmt.c lcan_pdo.c lcan_drive.c lcan_candump.c  # prs.can
+  ldrivesim.c    # prs.drivesim
+  lrig.c lrig_report.c  # prs.rig
+  lcalib.c       # prs.calib
+  lopt.c)        # prs.opt
 target_include_directories(prs_lua PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(prs_lua PUBLIC prs_core PkgConfig::LUA prs_interrupt)
-target_link_libraries(prs_lua PUBLIC prs_calib) # prs.calib (lcalib.c)
-foreach(lib prs_rig prs_sim prs_can prs_drivesim prs_opt)
-  if(TARGET ${lib})
-    target_link_libraries(prs_lua PUBLIC ${lib})
-  endif()
-endforeach()
+target_link_libraries(prs_lua PUBLIC prs_core prs_sim prs_can prs_drivesim prs_rig prs_calib prs_opt
+                      PkgConfig::LUA prs_interrupt)
