@@ -64,6 +64,9 @@ end
 -- The seed of point i of a study with seed s: 1 .. 2^31 - 1 (fits every
 -- seed option of prsh, e.g. prs.sim.run's).
 function M.point_seed(s, i)
+  s, i = math.tointeger(s) or s, math.tointeger(i) or i
+  if math.type(s) ~= "integer" then fail("point_seed: seed must be an integer, got %s", tostring(s)) end
+  if math.type(i) ~= "integer" then fail("point_seed: point index must be an integer, got %s", tostring(i)) end
   return (mix(mix(s * 0x100000001 + GOLDEN) + i * GOLDEN) >> 33) % 0x7fffffff + 1
 end
 
@@ -632,6 +635,8 @@ end
 function M.shard_of(args, env)
   env = env or os.getenv
   args = args or {}
+  if type(args) ~= "table" then fail("shard_of: args must be a table (the script's arg), got %s", type(args)) end
+  if type(env) ~= "function" then fail("shard_of: env must be a function like os.getenv, got %s", type(env)) end
   local shards
   for k = 1, #args do
     local a = args[k]
@@ -759,7 +764,14 @@ end
 
 -- Non-dominated rows of two metrics; sense = {"min"|"max", "min"|"max"}.
 function M.front(L, x, y, sense)
+  if not prs.log.islog(L) then fail("front: a prs.log of study results expected, got %s", type(L)) end
+  for _, c in ipairs { { "x", x }, { "y", y } } do
+    if type(c[2]) ~= "string" or not L:has(c[2]) then
+      fail("front: %s = %s is not a column of the results (columns: %s)", c[1], tostring(c[2]), table.concat(L:names(), " "))
+    end
+  end
   sense = sense or { "min", "min" }
+  if type(sense) ~= "table" then fail("front: sense must be {\"min\"|\"max\", \"min\"|\"max\"}, got %s", type(sense)) end
   local sx, sy = sense[1] == "max" and -1 or 1, sense[2] == "max" and -1 or 1
   local pts = {}
   for r = 1, L:rows() do
