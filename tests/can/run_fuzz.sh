@@ -10,7 +10,7 @@ secs=${1:-30}
 out=${FUZZ_OUT:-$root/build-fuzz}
 command -v clang >/dev/null || { echo "run_fuzz.sh: clang not installed (Debian: clang libclang-rt-14-dev)" >&2; exit 1; }
 mkdir -p "$out/corpus"
-src="describe.c can_frame.c vbus.c socketcan.c sdo_client.c sdo_value.c emcy.c pdo.c od.c cia402.c master.c"
+src="describe.c can_frame.c vbus.c socketcan.c sdo_client.c sdo_value.c emcy.c pdo.c od.c cia402.c master.c sdo_master.c"
 clang -std=c11 -D_POSIX_C_SOURCE=200809L -D_DEFAULT_SOURCE -g -O1 -fsanitize=fuzzer,address,undefined \
   -fno-sanitize-recover=all -I"$root/src/can" -I"$root/src/core" \
   "$here/fuzz_can.c" $(for f in $src; do echo "$root/src/can/$f"; done) "$root/src/core/error.c" -lm -o "$out/fuzz_can"
