@@ -129,7 +129,7 @@ static const prs_lua_fn profile_check_methods[] = {
 static const prs_lua_fn model_methods[] = {
     {"check", l_model_check, "m:check(pose | s [, limits]) -> true | false, reasons, details",
      "Would this pose be refused? pose = {pz=, psi=, theta=} (workspace) or s (3 slider positions, m). Checks "
-     "reachability, actuator stroke, revolute flexure |alpha - alpha0|, spherical flexure bending and torsion, "
+     "reachability, actuator stroke, revolute flexure |alpha - alpha_rest| (alpha0 for Table 1), spherical flexure bending and torsion, "
      "and cond(J_plat) (angular rows scaled by b) against prs.sim.params().limits overridden by limits.\n"
      "  ok, why = m:check{pz = 80*mm}; print(ok, why and why[1])"},
     {NULL, NULL, NULL, NULL}};
