@@ -289,9 +289,9 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
                   prs_error *err) {
   for (int i = 0; i < 3; i++)
     if (!isfinite(s[i]))
-      return prs_fail(err, PRS_EINVAL, "fk: s[%d] = %g is not a finite number", i + 1, s[i]);
+      return prs_fail(err, PRS_EINVAL, "s[%d] = %g is not a finite number", i + 1, s[i]);
   if (guess && (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta)))
-    return prs_fail(err, PRS_EINVAL, "fk: initial guess is not finite");
+    return prs_fail(err, PRS_EINVAL, "initial guess is not finite");
   if (!m->symmetric) return fk_general(m, s, guess ? guess : &m->home, out, iters, err);
   double pz = m->pz_home, psi = 0, theta = 0;
   if (guess) {
@@ -310,7 +310,7 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
     fk_residual(m, s, pz, &t, f, J, CB);
     if (!m3_inv((const double(*)[3])J, Ji))
       return prs_fail(err, PRS_ESINGULAR,
-                      "fk: loop-closure Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
+                      "loop-closure Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
                       "(s = %g, %g, %g mm)",
                       pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
     m3_mulv((const double(*)[3])Ji, f, dq);
@@ -330,7 +330,7 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   double res = fmax(fabs(f[0]), fmax(fabs(f[1]), fabs(f[2])));
   if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
-                    "fk: no convergence after %d Newton steps for s = (%g, %g, %g) mm "
+                    "no convergence after %d Newton steps for s = (%g, %g, %g) mm "
                     "(residual %.3g mm); the slider positions may be outside the workspace, "
                     "or try another initial guess",
                     it, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3, res * 1e3);
@@ -338,7 +338,7 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   for (int i = 0; i < 3; i++)
     if (!(CB[i][2] > 0 && v3_dot(CB[i], m->s0[i]) > 0))
       return prs_fail(err, PRS_ENOCONV,
-                      "fk: converged to another assembly mode (bar %d points %s) for s = (%g, %g, %g) mm; "
+                      "converged to another assembly mode (bar %d points %s) for s = (%g, %g, %g) mm; "
                       "give an initial guess near the expected pose",
                       i + 1, CB[i][2] > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
   prs_pose q = {0, 0, pz, psi, theta, 0};
@@ -433,7 +433,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
     fk_residual6(m, C, x, f, g, F, G, CB);
     if (!fk_step(f, g, (const double(*)[6])F, (const double(*)[6])G, dx, dq))
       return prs_fail(err, PRS_ESINGULAR,
-                      "fk: constraint Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
+                      "constraint Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
                       "(s = %g, %g, %g mm)",
                       x[3] * 1e3, x[4] * 180 / PRS_PI, x[5] * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
     double step = 0;
@@ -454,7 +454,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
   for (int k = 0; k < 3; k++) res = fmax(res, fmax(fabs(f[k]), fabs(g[k])));
   if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
-                    "fk: no convergence after %d Newton steps for s = (%g, %g, %g) mm "
+                    "no convergence after %d Newton steps for s = (%g, %g, %g) mm "
                     "(residual %.3g mm); the slider positions may be outside the workspace, "
                     "or try another initial guess",
                     it, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3, res * 1e3);
@@ -462,7 +462,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
     double h = v3_dot(CB[i], m->up[i]);
     if (!(h > 0 && v3_dot(CB[i], m->sp[i]) > 0))
       return prs_fail(err, PRS_ENOCONV,
-                      "fk: converged to another assembly mode (bar %d points %s) for s = (%g, %g, %g) mm; "
+                      "converged to another assembly mode (bar %d points %s) for s = (%g, %g, %g) mm; "
                       "give an initial guess near the expected pose",
                       i + 1, h > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
   }

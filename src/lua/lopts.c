@@ -28,30 +28,16 @@ int prs_lua_errorf(lua_State *L, const char *fmt, ...) {
   return lua_error(L);
 }
 
-/* TRANSITIONAL: a C message that still names its own function ("sim: ...")
- * loses that word here, so "prs.sim: sim: ..." does not stutter. The rule
- * (prs_error.h) is that C messages do not name their function; once no
- * C layer does, this strip goes. */
-static const char *strip_self(const char *fn, const char *msg) {
-  const char *tail = strrchr(fn, ':');
-  tail = tail ? tail + 1 : fn;
-  const char *dot = strrchr(tail, '.');
-  if (dot) tail = dot + 1;
-  size_t n = strlen(tail);
-  if (n && !strncmp(msg, tail, n) && msg[n] == ':' && msg[n + 1] == ' ') msg += n + 2;
-  return msg;
-}
-
 int prs_lua_raise(lua_State *L, const char *fn, const prs_error *e) {
   /* The C layers say what failed; the binding's name goes in front once.
    * The error value is a string, as every Lua error of prsh; prs_lua_fail
    * returns the code as well, for nil, msg, code. */
-  return prs_lua_errorf(L, "%s: %s", fn, strip_self(fn, e->msg));
+  return prs_lua_errorf(L, "%s: %s", fn, e->msg);
 }
 
 int prs_lua_fail(lua_State *L, const char *fn, const prs_error *e) {
   lua_pushnil(L);
-  lua_pushfstring(L, "%s: %s", fn, strip_self(fn, e->msg));
+  lua_pushfstring(L, "%s: %s", fn, e->msg);
   lua_pushstring(L, prs_status_name(e->code));
   return 3;
 }

@@ -120,7 +120,9 @@ static void test_errors(void) {
   double far[3] = {60 * MM, -60 * MM, 0};
   prs_status rc = prs_fk(&m, far, NULL, &q, NULL, &e);
   CHECK(rc == PRS_ENOCONV || rc == PRS_ESINGULAR, "impossible s gives an error, rc = %d", (int)rc);
-  CHECK(strlen(e.msg) > 20 && strstr(e.msg, "fk"), "message: %s", e.msg);
+  /* says what failed and for which input, without naming its own function
+   * (the binding adds "m:fk: " once) */
+  CHECK(strstr(e.msg, "(60, -60, 0) mm") && strncmp(e.msg, "fk", 2) != 0, "message: %s", e.msg);
   double nan_s[3] = {0, NAN, 0};
   CHECK(prs_fk(&m, nan_s, NULL, &q, NULL, &e) == PRS_EINVAL && strstr(e.msg, "s[2]"), "NaN s: %s", e.msg);
 }
