@@ -442,6 +442,37 @@ local function render(logs, panels, opts, x, xs, extra)
   return res
 end
 
+-- The one way prsh runs gnuplot, for the other plotting front ends
+-- (prs.sweep's maps and fronts): lines is a script without its terminal,
+-- which opts.file and opts.size choose here exactly as for prs.plot (PNG
+-- through pngcairo when gnuplot has it); opts.script only writes the
+-- script, opts.keep keeps the temporaries, opts.gnuplot names the program.
+-- Returns the file name, or a text plot's text (also written to stdout
+-- unless opts.quiet). Everything a caller puts in lines must already be
+-- data-safe (M.quote for strings).
+function M.run_script(lines, opts)
+  local gp = opts.gnuplot or "gnuplot"
+  if not opts.script and not exists(gp) then
+    fail("gnuplot not found (command %q); install the Debian package gnuplot-nox (./dev does)", gp)
+  end
+  local temps = {}
+  local ok, res = pcall(function()
+    local term, kind = terminal(opts, gp)
+    local all = { term, "set encoding utf8", "set datafile separator comma" }
+    for _, l in ipairs(lines) do all[#all + 1] = l end
+    local script = opts.script
+    if not script then
+      script = os.tmpname()
+      temps[#temps + 1] = script
+    end
+    return run(all, opts, kind, temps, script)
+  end)
+  cleanup(temps, opts.keep)
+  if not ok then error(res, 0) end
+  if not opts.file and not opts.quiet and not opts.script then io.write(res) end
+  return res
+end
+
 -- the x column in every log, resolved
 local function x_axis(logs, x, opts)
   if type(x) ~= "string" then fail("x: a column name expected, got %s", type(x)) end
@@ -634,6 +665,11 @@ if prs and prs.setdoc then
     "Text as one gnuplot single-quoted string literal: ' doubled, control characters (newlines) as blanks; "
       .. "gnuplot expands no backtick or @macro inside. How prs.plot puts every title, label and name in its script.\n"
       .. "  print(prs.plot.quote(\"it's\\nsystem 'x'\"))  --> 'it''s system ''x'''")
+  prs.setdoc(M.run_script, "prs.plot.run_script", "prs.plot.run_script(lines, {file =, size =, script =, keep =, quiet =, gnuplot =}) -> file | text",
+    "Runs a gnuplot script given as a list of lines without a terminal: the terminal and size come from file "
+      .. "(.png, .svg, .pdf; none = a text plot) and size exactly as for prs.plot, the script is fed no terminal input, "
+      .. "and a failure raises gnuplot's own message. The lines must be data-safe: every string through prs.plot.quote. "
+      .. "What prs.sweep's maps and Pareto fronts draw with.")
 end
 
 return M

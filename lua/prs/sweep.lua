@@ -786,49 +786,12 @@ function M.front(L, x, y, sense)
   return front
 end
 
-local function gnuplot(lines, o, temps)
-  local gp = o.gnuplot or "gnuplot"
-  local script = o.script or os.tmpname()
-  if not o.script then temps[#temps + 1] = script end
-  local out = o.file
-  local term
-  if out then
-    local ext = out:match("%.(%w+)$")
-    ext = ext and ext:lower()
-    local w, h = o.size and o.size[1] or 900, o.size and o.size[2] or 650
-    term = ext == "svg" and string.format("set terminal svg noenhanced size %d,%d dynamic background '#ffffff'", w, h)
-      or ext == "pdf" and string.format("set terminal pdfcairo noenhanced size %gin,%gin", w / 100, h / 100)
-      or ext == "png" and string.format("set terminal pngcairo noenhanced size %d,%d font 'sans,10'", w, h)
-      or fail("file %q: .png, .svg or .pdf (or no file for a text plot)", out)
-  else
-    out = os.tmpname()
-    temps[#temps + 1] = out
-    term = string.format("set terminal dumb noenhanced size %d,%d", o.size and o.size[1] or 100, o.size and o.size[2] or 30)
-  end
-  table.insert(lines, 1, term)
-  table.insert(lines, 2, "set output " .. prs.plot.quote(out))
-  table.insert(lines, 3, "set datafile separator comma")
-  local f = io.open(script, "w")
-  if not f then fail("cannot write the gnuplot script %s", script) end
-  f:write(table.concat(lines, "\n"), "\n")
-  f:close()
-  if o.script then return script end
-  local errf = os.tmpname()
-  temps[#temps + 1] = errf
-  local cmd = shq(gp) .. " " .. shq(script) .. " </dev/null 2>" .. shq(errf)
-  local ok = os.execute(cmd)
-  if not ok then
-    local ef = io.open(errf)
-    local e = ef and ef:read("a") or ""
-    if ef then ef:close() end
-    fail("gnuplot failed running %s\n%s", cmd, e)
-  end
-  if o.file then return o.file end
-  local rf = io.open(out)
-  local text = rf and rf:read("a") or ""
-  if rf then rf:close() end
-  if not o.quiet then io.write(text) end
-  return text
+-- gnuplot is run by prs.plot's runner (one terminal choice, one way to
+-- run it); the default size of a study plot is a little squarer than a
+-- time plot's
+local function gnuplot(lines, o)
+  if o.file and o.size == nil then o = setmetatable({ size = { 900, 650 } }, { __index = o }) end
+  return prs.plot.run_script(lines, o)
 end
 
 local function with_temps(o, f)
@@ -889,7 +852,7 @@ function M.map(L, o)
     else
       lines[#lines + 1] = "plot " .. q .. " using 1:2:3 with points pt 7 ps 1.5 palette notitle"
     end
-    return gnuplot(lines, o, temps)
+    return gnuplot(lines, o)
   end)
 end
 
@@ -937,7 +900,7 @@ function M.pareto(L, o)
       string.format("plot %s using 1:2 with points pt 7 ps 0.6 lc rgb '%s' title 'points', "
         .. "%s using 1:2 with linespoints pt 7 lw 2 lc rgb '%s' title 'Pareto front (%d)'",
         prs.plot.quote(all), "#808080", prs.plot.quote(fr), prs.plot.palette[2], #front) }
-    return gnuplot(lines, o, temps)
+    return gnuplot(lines, o)
   end)
 end
 
