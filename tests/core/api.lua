@@ -1,18 +1,7 @@
 -- api.lua — the Lua API of the model exactly as issue 2 writes it, and its
 -- error paths. Run by ctest through prsh; any failed check raises.
-local failures = 0
-local function check(cond, msg)
-  if not cond then
-    failures = failures + 1
-    io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n")
-  end
-end
-local function near(a, b, tol, msg) check(math.abs(a - b) <= tol, ("%s: %.17g vs %.17g"):format(msg, a, b)) end
-local function fails(pattern, f, ...)
-  local ok, err = pcall(f, ...)
-  check(not ok, "expected an error matching '" .. pattern .. "'")
-  if not ok then check(tostring(err):find(pattern, 1, true) ~= nil, ("error '%s' lacks '%s'"):format(err, pattern)) end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("api.lua")
+local check, near, fails = kit.check, kit.near, kit.fails
 
 -- units
 near(mm, 1e-3, 0, "mm"); near(um, 1e-6, 0, "um"); near(deg, math.pi / 180, 1e-18, "deg")
@@ -187,5 +176,4 @@ fails("inner dimensions differ", function() return A * prs.mat{1, 2, 3} end)
 fails("singular", function() return prs.mat{{1, 2}, {2, 4}}:inv() end)
 fails("m:at(i, j)", function() return A[1] end)
 
-if failures > 0 then error(failures .. " API checks failed") end
-print("api.lua: all checks passed")
+kit.done()

@@ -3,14 +3,8 @@
 -- safety stop that keeps the log, and the option checks. Each check
 -- compares against an independent figure (the IK, the period, the fault
 -- injected), never against the rig's own output alone.
-local failures = 0
-local function check(cond, msg)
-  if not cond then failures = failures + 1; io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n") end
-end
-local function fails(pattern, f, ...)
-  local ok, err = pcall(f, ...)
-  check(not ok and tostring(err):find(pattern, 1, true), ("expected error '%s', got %s"):format(pattern, tostring(err)))
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("rig_api.lua")
+local check, fails = kit.check, kit.fails
 
 local m = prs.model()
 local home = m:home()
@@ -100,5 +94,4 @@ check(not ok and msg:find("rig:enable: axis 1 (node 1) does not answer: SDO read
 rig:close()
 fails("closed", rig.status, rig)
 
-if failures > 0 then error(failures .. " rig API checks failed") end
-print("rig_api.lua: all checks passed")
+kit.done()

@@ -5,10 +5,8 @@
 -- prompt. Each check compares with an independent figure (the fault
 -- injected, the period, the number of samples) and fails on the code
 -- before the issue.
-local failures = 0
-local function check(cond, msg)
-  if not cond then failures = failures + 1; io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n") end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("rig_safety.lua")
+local check = kit.check
 
 local m = prs.model()
 local home = m:home()
@@ -161,5 +159,4 @@ local okm, em = pcall(rig.measure, rig, {sigma = {pzz = 1}})
 check(not okm and tostring(em):find("pzz", 1, true), "sigma keys checked: " .. tostring(em))
 rig:close()
 
-if failures > 0 then error(failures .. " rig safety checks failed") end
-print("rig_safety.lua: all checks passed")
+kit.done()

@@ -1,12 +1,8 @@
 -- bounded.lua — issue 10: accepted input gives bounded work and honest
 -- errors (each naming the option that limits it), never NaN; workspace
 -- queries in one call.
-local n = 0
-local function fails(pat, f, ...)
-  local ok, e = pcall(f, ...)
-  n = n + 1
-  if ok or not tostring(e):find(pat, 1, true) then error(("expected an error with %q, got %s"):format(pat, tostring(e)), 2) end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("bounded.lua")
+local fails = kit.fails
 local m = prs.model()
 local p = prs.profile.sine { amp = { pz = 0.1 * mm }, freq = 1, duration = 0.2 }
 -- 1. work limits, one limit for p:check and p:sample
@@ -52,4 +48,4 @@ assert(#B == 13 and B:has("psi") and B:has("theta"), "closed boundary")
 local G = prs.workspace.map(m, "psi", "theta", {}, { n = 5 })
 assert(#G == 25 and G:has("ok"), "map")
 fails("argument 2", prs.workspace.limits, m, "x", {})
-print(("bounded.lua: %d error checks ok"):format(n))
+kit.done()

@@ -2,19 +2,8 @@
 -- independent truths (IK amplitudes, a replayed log, a Lua function equal
 -- to a C sine) and every error path naming what is wrong. Run by ctest
 -- through prsh; any failed check makes the script exit non-zero.
-local failures = 0
-local function check(cond, msg)
-  if not cond then
-    failures = failures + 1
-    io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n")
-  end
-end
-local function near(a, b, tol, msg) check(math.abs(a - b) <= tol, ("%s: %.17g vs %.17g"):format(msg, a, b)) end
-local function fails(pattern, f, ...)
-  local ok, err = pcall(f, ...)
-  check(not ok, "expected an error matching '" .. pattern .. "'")
-  if not ok then check(tostring(err):find(pattern, 1, true) ~= nil, ("error '%s' lacks '%s'"):format(err, pattern)) end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("sim_api")
+local check, near, fails = kit.check, kit.near, kit.fails
 
 local m = prs.model()
 local home = 77.2267 * mm
@@ -148,8 +137,4 @@ for _, n in ipairs{"prs.sim.run", "prs.sim.bandwidth", "prs.sim.freqresp", "prs.
 end
 check(prs.sim.describe():find("ASSUMED"), "kt marked assumed in help")
 
-if failures > 0 then
-  io.stderr:write(failures, " failure(s)\n")
-  os.exit(1)
-end
-print("sim_api: all checks passed")
+kit.done()
