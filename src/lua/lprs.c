@@ -260,6 +260,7 @@ int luaopen_prs(lua_State *L) {
   luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
   prs_lua_open_calib(L, t); /* prs.calib: src/lua/lcalib.c */
   luaopen_prs_opt(L), lua_setfield(L, t, "opt"); /* src/lua/lopt.c */
+  prs_lua_open_progress(L, t); /* prs.progress: src/lua/lprogress.c */
 
   lua_newtable(L);
   lua_pushcfunction(L, l_lazy);

@@ -137,6 +137,21 @@ void prs_lua_optaxes(lua_State *L, int t, const char *k, int joint, const double
 int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
 int luaopen_prs_rig(lua_State *L); /* pushes the prs.rig table (src/lua/lrig.c) */
 void prs_lua_open_calib(lua_State *L, int prs_table); /* prs.calib (src/lua/lcalib.c) */
+
+/* ---- the progress line of long work (src/lua/lprogress.c) --------------
+ * On stderr, redrawn in place at most 5 times a second, only on a
+ * terminal and after 0.5 s of work; erased by prs_progress_end. A binding
+ * begins it, updates it from the work's own callback (the simulation's
+ * cancel poll, a loop's iteration) and ends it on every exit path. */
+typedef struct {
+  char what[64], unit[16];
+  double t0, last, total;
+  int on, drawn;
+} prs_progress;
+void prs_progress_begin(prs_progress *p, const char *what, double total, const char *unit);
+void prs_progress_update(prs_progress *p, double done, const char *extra); /* extra may be NULL */
+void prs_progress_end(prs_progress *p);
+void prs_lua_open_progress(lua_State *L, int prs_table); /* prs.progress */
 int luaopen_prs_opt(lua_State *L); /* pushes the prs.opt table (src/lua/lopt.c) */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);
