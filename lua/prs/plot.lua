@@ -451,6 +451,13 @@ end
 -- unless opts.quiet). Everything a caller puts in lines must already be
 -- data-safe (M.quote for strings).
 function M.run_script(lines, opts)
+  if type(lines) ~= "table" then fail("bad argument #1 to prs.plot.run_script (a list of script lines expected, got %s)", type(lines)) end
+  for i, l in ipairs(lines) do
+    if type(l) ~= "string" or l:find("[\r\n]") then fail("lines[%d]: one line of gnuplot script (a string without newlines), got %s", i, type(l)) end
+  end
+  if opts == nil then opts = {} end
+  if type(opts) ~= "table" then fail("bad argument #2 to prs.plot.run_script (an options table expected, got %s)", type(opts)) end
+  check_options(opts, {})
   local gp = opts.gnuplot or "gnuplot"
   if not opts.script and not exists(gp) then
     fail("gnuplot not found (command %q); install the Debian package gnuplot-nox (./dev does)", gp)

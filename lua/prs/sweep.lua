@@ -790,8 +790,10 @@ end
 -- run it); the default size of a study plot is a little squarer than a
 -- time plot's
 local function gnuplot(lines, o)
-  if o.file and o.size == nil then o = setmetatable({ size = { 900, 650 } }, { __index = o }) end
-  return prs.plot.run_script(lines, o)
+  local size = o.size
+  if o.file and size == nil then size = { 900, 650 } end
+  return prs.plot.run_script(lines,
+    { file = o.file, size = size, script = o.script, keep = o.keep, quiet = o.quiet, gnuplot = o.gnuplot })
 end
 
 local function with_temps(o, f)
