@@ -1,0 +1,7 @@
+pkg_check_modules(GSL REQUIRED IMPORTED_TARGET gsl)
+add_executable(test_ident_regressor test_regressor.c)
+target_link_libraries(test_ident_regressor PRIVATE prs_ident PkgConfig::GSL ${MATH_LIB})
+add_test(NAME ident_regressor COMMAND test_ident_regressor)
+add_executable(test_ident_dynamic test_dynamic.c)
+target_link_libraries(test_ident_dynamic PRIVATE prs_ident PkgConfig::GSL ${MATH_LIB})
+add_test(NAME ident_dynamic COMMAND test_ident_dynamic)
