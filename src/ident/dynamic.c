@@ -16,10 +16,17 @@
  *    averaged but NOT truncated: it is a nonlinear function of the motion
  *    and has every harmonic;
  *  - otherwise: GSL's Gaussian filter (gsl_filter_gaussian, a symmetric
- *    kernel, so zero phase; its orders 1 and 2 are the derivatives of the
- *    smoothed signal), of -3 dB frequency fcut, applied alike to the motor
- *    angles and to the torques so that both see the same filter; the ends
- *    (half a window) are dropped. Why not forward-backward Butterworth: no
+ *    kernel, so zero phase), of -3 dB frequency fcut, applied alike to the motor
+ *    angles and to the torques so that both see the same filter; the
+ *    smoothed angles are differentiated by central differences (symmetric,
+ *    so still zero phase; relative error (w h)^2/6, 4e-5 at 2.5 Hz and 1 kHz).
+ *    GSL's own derivative orders are not used: their kernels are not scaled
+ *    as derivatives (order 2 of t^2/2 gives -1.56, not 1; GSL 2.7). The ends
+ *    (half a window) are dropped. The torque is used raw: filtering it as
+ *    well ("parallel filtering") biases the nonlinear terms (the Coulomb
+ *    step above all: 7 of 20 base parameters moved by more than 4 sigma in
+ *    the test), while raw it keeps white noise, so the covariance is honest
+ *    without decimation. Why not forward-backward Butterworth: no
  *    Debian library designs one for C (GSL has none; liquid-dsp does not
  *    filtfilt), and a Gaussian has no overshoot and gives the derivatives
  *    from the same kernel.
@@ -267,14 +274,14 @@ static prs_status prepare(const prs_ident_cfg *c, const prs_ident_data *d, const
     return prs_fail(err, PRS_EINVAL, "fcut = %g Hz must be in (0, %g) (half the sampling rate)", o->fcut, 0.5 / dt);
   double sig = 0.1325 / (o->fcut * dt); /* samples: exp(-(2 pi f sigma)^2 / 2) = 1/sqrt2 at fcut */
   const double alpha = 3;
-  size_t K = 2 * (size_t)ceil(alpha * sig) + 1, half = K / 2;
-  if (avail < K + 16)
+  size_t K = 2 * (size_t)ceil(alpha * sig) + 1, half = K / 2 + 1;
+  if (avail < K + 18)
     return prs_fail(err, PRS_EINVAL, "%zu samples after skip are too few for a %zu-sample filter window (fcut %g Hz)",
                     avail, K, o->fcut);
-  int dec = o->decimate > 0 ? o->decimate : (int)fmax(1, ceil(2 * sig));
+  int dec = o->decimate > 0 ? o->decimate : 1;
   size_t use = avail - 2 * half, rows = (use + (size_t)dec - 1) / (size_t)dec;
   p->rows = rows;
-  p->gain2 = 1 / (2 * sig * sqrt(PI_)); /* sum of the squared Gaussian kernel */
+  p->gain2 = 1; /* the torque is used raw */
   p->buf = malloc((12 * rows + 2 * avail) * sizeof(double));
   gsl_filter_gaussian_workspace *gw = gsl_filter_gaussian_alloc(K);
   if (!p->buf || !gw) {
@@ -282,18 +289,22 @@ static prs_status prepare(const prs_ident_cfg *c, const prs_ident_data *d, const
     return prs_fail(err, PRS_ENOMEM, "out of memory for %zu samples", avail);
   }
   double *x = p->buf + 12 * rows, *y = x + avail;
+  
   gsl_vector_view xv = gsl_vector_view_array(x, avail), yv = gsl_vector_view_array(y, avail);
   double a = (double)(K - 1) / (2 * sig);
   for (int i = 0; i < 3; i++) {
     double *dst[4];
     for (int q = 0; q < 4; q++) dst[q] = p->buf + (4 * i + q) * rows;
     p->s[i] = dst[0], p->sd[i] = dst[1], p->sdd[i] = dst[2], p->tau[i] = dst[3];
-    for (int ord = 0; ord < 4; ord++) {
-      const double *src = ord == 3 ? d->tau[i] + k0 : d->th[i] + k0;
-      memcpy(x, src, avail * sizeof *x);
-      gsl_filter_gaussian(GSL_FILTER_END_PADVALUE, a, ord == 3 ? 0 : (size_t)ord, &xv.vector, &yv.vector, gw);
-      double sc = ord == 3 ? 1 : pow(dt, -ord) / c->iR[i];
-      for (size_t r = 0; r < rows; r++) dst[ord][r] = y[half + r * (size_t)dec] * sc;
+    memcpy(x, d->th[i] + k0, avail * sizeof *x);
+    gsl_filter_gaussian(GSL_FILTER_END_PADVALUE, a, 0, &xv.vector, &yv.vector, gw);
+    double sc = 1 / c->iR[i];
+    for (size_t r = 0; r < rows; r++) {
+      size_t k = half + r * (size_t)dec;
+      dst[0][r] = y[k] * sc;
+      dst[1][r] = (y[k + 1] - y[k - 1]) / (2 * dt) * sc;
+      dst[2][r] = (y[k + 1] - 2 * y[k] + y[k - 1]) / (dt * dt) * sc;
+      dst[3][r] = d->tau[i][k0 + k]; /* raw: white noise, honest covariance */
     }
   }
   gsl_filter_gaussian_free(gw);

@@ -163,8 +163,7 @@ typedef struct {
   double fcut;        /* Hz: non-periodic: the filter's -3 dB frequency (20) */
   double skip;        /* s: dropped at the start (a start transient; 0) */
   double sigma[3];    /* N m: torque noise per axis per sample (0 = from the residuals) */
-  int decimate;       /* non-periodic: every k-th filtered sample is a row (0 = 2 sigma of the
-                       * kernel, so the rows' noise is nearly uncorrelated and the covariance honest) */
+  int decimate;       /* non-periodic: every k-th sample is a row (0 = 1) */
 } prs_ident_opts;
 void prs_ident_opts_default(prs_ident_opts *o);
 

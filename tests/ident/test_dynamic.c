@@ -187,7 +187,7 @@ static void test_validation_fit(void) {
   /* the non-periodic path (Gaussian zero-phase filter) on the same log agrees */
   prs_ident_opts og;
   prs_ident_opts_default(&og);
-  og.fcut = 10;
+  og.fcut = 20;
   prs_ident_result rg;
   CHECK(prs_ident_dynamic(&M0, &CFG, &B, &d, &og, &rg, &e) == PRS_OK, "%s", e.msg);
   int agree = 0;
