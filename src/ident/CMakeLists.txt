@@ -5,7 +5,7 @@
 # differentiation with GSL's FFT, or GSL's zero-phase Gaussian filter;
 # weighted least squares) and the friction curve (friction.c).
 pkg_check_modules(GSL REQUIRED IMPORTED_TARGET gsl)
-add_library(prs_ident STATIC regressor.c base.c dynamic.c excitation.c)
+add_library(prs_ident STATIC regressor.c base.c dynamic.c excitation.c friction.c)
 target_include_directories(prs_ident PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(prs_ident PUBLIC prs_core prs_sim PRIVATE prs_opt PkgConfig::GSL ${MATH_LIB})
 set_target_properties(prs_ident PROPERTIES POSITION_INDEPENDENT_CODE ON)

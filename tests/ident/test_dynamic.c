@@ -262,10 +262,63 @@ static void test_input_errors(void) {
   prs_log_free(L);
 }
 
+/* friction from constant-velocity moves: plateaus of +-1..3 mm/s, truth
+ * fc sign(w) + c w + tau0 on top of the core's inverse dynamics */
+static void test_friction(void) {
+  size_t n = 6000;
+  double dt = 1e-3, lv[6] = {1e-3, -1e-3, 2e-3, -2e-3, 3e-3, -3e-3}, fc[3] = {0.01, 0.015, 0.008},
+         cv[3] = {2e-4, 1e-4, 3e-4}, t0[3] = {0.002, -0.001, 0};
+  double *buf = malloc(7 * n * 8), *t = buf, *th[3], *tau[3];
+  for (int i = 0; i < 3; i++) th[i] = buf + (1 + i) * n, tau[i] = buf + (4 + i) * n;
+  gsl_rng *r = gsl_rng_alloc(gsl_rng_mt19937);
+  gsl_rng_set(r, 11);
+  double s[3], prev = 0;
+  for (int i = 0; i < 3; i++) s[i] = M0.g.s_rest[i];
+  prs_state st;
+  memset(&st, 0, sizeof st);
+  prs_error e;
+  for (size_t k = 0; k < n; k++) {
+    double tk = k * dt;
+    int seg = (int)(tk / 1.0);
+    double u = tk - seg, v0 = seg ? lv[seg - 1] : 0, v1 = lv[seg];
+    double ramp = u < 0.2 ? 0.5 - 0.5 * cos(PI_ * u / 0.2) : 1, v = v0 + (v1 - v0) * ramp;
+    double a = u < 0.2 ? (v1 - v0) * 0.5 * PI_ / 0.2 * sin(PI_ * u / 0.2) : 0;
+    double sd[3] = {v, -0.5 * v, 0.8 * v}, sdd[3] = {a, -0.5 * a, 0.8 * a};
+    if (k) for (int i = 0; i < 3; i++) s[i] += 0.5 * (sd[i] + (i == 0 ? prev : i == 1 ? -0.5 * prev : 0.8 * prev)) * dt;
+    prev = v;
+    CHECK(prs_state_update(&M0, &st, s, sd, NULL, &e) == PRS_OK, "%s", e.msg);
+    double F[3];
+    prs_inverse_dynamics(&M0, &st, sdd, NULL, F, NULL);
+    t[k] = tk;
+    for (int i = 0; i < 3; i++) {
+      double iR = CFG.iR[i], w = iR * sd[i];
+      th[i][k] = iR * s[i];
+      tau[i][k] = F[i] / iR + NOM[PRS_PI_JA + 4 * i] * iR * sdd[i] + cv[i] * w + (w > 0 ? fc[i] : w < 0 ? -fc[i] : 0) +
+                  t0[i] + gsl_ran_gaussian(r, 5e-4);
+    }
+  }
+  prs_ident_data d = {.n = n, .t = t};
+  for (int i = 0; i < 3; i++) d.th[i] = th[i], d.tau[i] = tau[i];
+  prs_ident_friction_result fr;
+  CHECK(prs_ident_friction(&M0, &CFG, &d, 0, 0, &fr, &e) == PRS_OK, "%s", e.msg);
+  for (int i = 0; i < 3; i++) {
+    fprintf(stderr, "  axis %d: fc %.5g +- %.2g (truth %g), c %.4g +- %.2g (truth %g), %d plateaus\n", i + 1, fr.fc[i],
+            fr.sd_fc[i], fc[i], fr.c[i], fr.sd_c[i], cv[i], fr.plateaus[i]);
+    CHECK(fabs(fr.fc[i] - fc[i]) < 4 * fr.sd_fc[i] + 0.01 * fc[i], "axis %d fc %g vs %g", i + 1, fr.fc[i], fc[i]);
+    CHECK(fabs(fr.c[i] - cv[i]) < 4 * fr.sd_c[i] + 0.01 * cv[i], "axis %d c %g vs %g", i + 1, fr.c[i], cv[i]);
+  }
+  /* one direction only: refused, naming the axis */
+  for (size_t k = 0; k < n; k++) th[0][k] = CFG.iR[0] * (M0.g.s_rest[0] + 1e-3 * k * dt / 6);
+  CHECK(prs_ident_friction(&M0, &CFG, &d, 0, 0, &fr, &e) == PRS_EINVAL && strstr(e.msg, "axis 1"), "%s", e.msg);
+  gsl_rng_free(r);
+  free(buf);
+}
+
 int main(void) {
   setup();
   RUN(test_statistics);
   RUN(test_validation_fit);
   RUN(test_input_errors);
+  RUN(test_friction);
   return CHECK_DONE();
 }
