@@ -15,7 +15,8 @@ add_library(prs_lua STATIC
   ldrivesim.c    # prs.drivesim
   lrig.c lrig_report.c  # prs.rig
   lcalib.c       # prs.calib
+  lident.c       # prs.ident
   lopt.c)        # prs.opt
 target_include_directories(prs_lua PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(prs_lua PUBLIC prs_core prs_sim prs_can prs_drivesim prs_rig prs_calib prs_opt
+target_link_libraries(prs_lua PUBLIC prs_core prs_sim prs_can prs_drivesim prs_rig prs_calib prs_ident prs_opt
                       PkgConfig::LUA prs_interrupt)

@@ -45,6 +45,13 @@ static int push_profile(lua_State *L, prs_profile *p, const prs_error *e, const 
   return 1;
 }
 
+/* For other bindings (prs.ident.excitation): takes ownership of owned. */
+void prs_lua_pushprofile(lua_State *L, prs_profile *owned) {
+  lprofile *u = lua_newuserdatauv(L, sizeof *u, 0);
+  u->p = owned;
+  luaL_setmetatable(L, PRS_PROFILE_MT);
+}
+
 static const char *const ws_names[3] = {"pz", "psi", "theta"};
 static const char *const js_names[3] = {"s1", "s2", "s3"};
 

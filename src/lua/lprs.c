@@ -259,6 +259,7 @@ int luaopen_prs(lua_State *L) {
   luaopen_prs_can(L), lua_setfield(L, t, "can"); luaopen_prs_drivesim(L), lua_setfield(L, t, "drivesim"); /* src/lua/lcan.c, ldrivesim.c */
   luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
   prs_lua_open_calib(L, t); /* prs.calib: src/lua/lcalib.c */
+  prs_lua_open_ident(L, t); /* prs.ident: src/lua/lident.c */
   luaopen_prs_opt(L), lua_setfield(L, t, "opt"); /* src/lua/lopt.c */
 
   lua_newtable(L);

@@ -63,6 +63,8 @@ void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, c
 void prs_lua_pushpose(lua_State *L, const prs_pose *q);
 struct prs_profile;
 struct prs_profile *prs_lua_checkprofile(lua_State *L, int idx); /* prs.profile */
+/* Pushes a prs.profile that takes ownership of owned (lprofile.c). */
+void prs_lua_pushprofile(lua_State *L, struct prs_profile *owned);
 struct prs_log;
 struct prs_log *prs_lua_checklog(lua_State *L, int idx); /* prs.log */
 struct prs_log *prs_lua_testlog(lua_State *L, int idx);  /* or NULL */
@@ -137,6 +139,7 @@ void prs_lua_optaxes(lua_State *L, int t, const char *k, int joint, const double
 int luaopen_prs_can(lua_State *L); int luaopen_prs_drivesim(lua_State *L); /* src/lua/lcan.c, ldrivesim.c */
 int luaopen_prs_rig(lua_State *L); /* pushes the prs.rig table (src/lua/lrig.c) */
 void prs_lua_open_calib(lua_State *L, int prs_table); /* prs.calib (src/lua/lcalib.c) */
+void prs_lua_open_ident(lua_State *L, int prs_table); /* prs.ident (src/lua/lident.c) */
 int luaopen_prs_opt(lua_State *L); /* pushes the prs.opt table (src/lua/lopt.c) */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);

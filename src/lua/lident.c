@@ -1,0 +1,546 @@
+/* lident.c — prs.ident: the dynamic identification (src/ident) from Lua.
+ * A thin binding: options in, C numerics, result tables out. The result of
+ * prs.ident.dynamic carries its report (r:report(), tostring(r)), written
+ * here because it is text for a person, not numerics. */
+#include "prs_ident.h"
+#include "prs_lua.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define RESULT_MT "prs.ident.result"
+#define BASE_MT "prs.ident.base"
+
+/* actuator = {...} (all axes) or actuators = {{...} x 3}: only iR matters
+ * to the regressor; J1, J2, c1 give the nominal Ja, c */
+static void read_actuators(lua_State *L, int t, prs_actuator_params act[3], const char *fn) {
+  for (int i = 0; i < 3; i++) prs_actuator_params_default(&act[i]);
+  if (lua_isnoneornil(L, t)) return;
+  lua_getfield(L, t, "actuator");
+  for (int i = 0; i < 3; i++) prs_lua_readparams(L, -1, prs_actuator_param_table, &act[i], fn, "actuator");
+  lua_pop(L, 1);
+  if (lua_getfield(L, t, "actuators") == LUA_TTABLE)
+    for (int i = 0; i < 3; i++) {
+      lua_rawgeti(L, -1, i + 1);
+      prs_lua_readparams(L, -1, prs_actuator_param_table, &act[i], fn, "actuators[i]");
+      lua_pop(L, 1);
+    }
+  lua_pop(L, 1);
+}
+
+static void read_limits(lua_State *L, int t, prs_limits *lim, const char *fn) {
+  prs_limits_default(lim);
+  if (lua_isnoneornil(L, t)) return;
+  lua_getfield(L, t, "limits");
+  prs_lua_readparams(L, -1, prs_limits_table, lim, fn, "limits");
+  lua_pop(L, 1);
+}
+
+/* the model, its config, its base: everything a call needs */
+typedef struct {
+  const prs_model *m;
+  prs_actuator_params act[3];
+  prs_ident_cfg c;
+  prs_limits lim;
+  prs_ident_base b;
+  double nom[PRS_IDENT_NP];
+} ictx;
+
+static void setup(lua_State *L, int t, ictx *x, const char *fn) {
+  read_actuators(L, t, x->act, fn);
+  read_limits(L, t, &x->lim, fn);
+  prs_ident_cfg_default(&x->c, x->act);
+  if (!lua_isnoneornil(L, t)) x->c.w_coulomb = prs_lua_optnumfield(L, t, "w_coulomb", x->c.w_coulomb, fn);
+  if (!(x->c.w_coulomb > 0)) luaL_error(L, "%s: w_coulomb = %f rad/s must be > 0", fn, x->c.w_coulomb);
+  prs_ident_params_of(x->m, x->act, x->nom);
+  int states = lua_isnoneornil(L, t) ? 200 : (int)prs_lua_optnumfield(L, t, "states", 200, fn);
+  unsigned seed = lua_isnoneornil(L, t) ? 1u : (unsigned)prs_lua_optnumfield(L, t, "seed", 1, fn);
+  double tol = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "tol", 0, fn);
+  prs_error e;
+  if (prs_ident_base_compute(x->m, &x->c, &x->lim, states, seed, tol, &x->b, &e)) prs_lua_raise(L, fn, &e);
+}
+
+static void push_base(lua_State *L, const prs_ident_base *b) {
+  lua_createtable(L, b->nb, 3);
+  for (int j = 0; j < b->nb; j++) {
+    char buf[512];
+    lua_createtable(L, 0, 3);
+    lua_pushstring(L, prs_ident_base_describe(b, j, buf, sizeof buf));
+    lua_setfield(L, -2, "name");
+    lua_pushstring(L, prs_ident_base_unit(b, j));
+    lua_setfield(L, -2, "unit");
+    lua_pushstring(L, prs_ident_param_names[b->ind[j]]);
+    lua_setfield(L, -2, "lead");
+    lua_rawseti(L, -2, j + 1);
+  }
+  lua_pushinteger(L, b->nb);
+  lua_setfield(L, -2, "rank");
+  lua_pushinteger(L, PRS_IDENT_NP);
+  lua_setfield(L, -2, "np");
+  lua_createtable(L, b->nd, 0);
+  for (int k = 0; k < b->nd; k++) {
+    lua_pushstring(L, prs_ident_param_names[b->dep[k]]);
+    lua_rawseti(L, -2, k + 1);
+  }
+  lua_setfield(L, -2, "dependent");
+  luaL_setmetatable(L, BASE_MT);
+}
+
+static int base_tostring(lua_State *L) {
+  luaL_Buffer B;
+  luaL_buffinit(L, &B);
+  lua_getfield(L, 1, "rank");
+  lua_getfield(L, 1, "np");
+  char line[640];
+  snprintf(line, sizeof line, "%d base parameters of %d:\n", (int)lua_tointeger(L, -2), (int)lua_tointeger(L, -1));
+  lua_pop(L, 2);
+  luaL_addstring(&B, line);
+  for (int j = 1; lua_rawgeti(L, 1, j) == LUA_TTABLE; j++) {
+    lua_getfield(L, -1, "name");
+    lua_getfield(L, -2, "unit");
+    snprintf(line, sizeof line, "  %2d  %s  [%s]\n", j, lua_tostring(L, -2), lua_tostring(L, -1));
+    lua_pop(L, 3);
+    luaL_addstring(&B, line);
+  }
+  lua_pop(L, 1);
+  luaL_pushresult(&B);
+  return 1;
+}
+
+/* prs.ident.params(m [, opts]) */
+static int l_params(lua_State *L) {
+  const char *fn = "prs.ident.params";
+  ictx x;
+  x.m = prs_lua_checkmodel(L, 1);
+  static const char *const keys[] = {"actuator", "actuators", NULL};
+  if (!lua_isnoneornil(L, 2)) prs_lua_checkkeys(L, 2, fn, keys);
+  read_actuators(L, 2, x.act, fn);
+  prs_ident_params_of(x.m, x.act, x.nom);
+  lua_createtable(L, 0, PRS_IDENT_NP);
+  for (int j = 0; j < PRS_IDENT_NP; j++) {
+    lua_pushnumber(L, x.nom[j]);
+    lua_setfield(L, -2, prs_ident_param_names[j]);
+  }
+  return 1;
+}
+
+/* prs.ident.regressor(m, s, sd, sdd [, opts]) -> 3 x 22 prs.mat */
+static int l_regressor(lua_State *L) {
+  const char *fn = "prs.ident.regressor";
+  const prs_model *m = prs_lua_checkmodel(L, 1);
+  double s[3], sd[3], sdd[3];
+  prs_lua_checkvec3(L, 2, s, "s");
+  prs_lua_checkvec3(L, 3, sd, "sd");
+  prs_lua_checkvec3(L, 4, sdd, "sdd");
+  static const char *const keys[] = {"actuator", "actuators", "w_coulomb", NULL};
+  if (!lua_isnoneornil(L, 5)) prs_lua_checkkeys(L, 5, fn, keys);
+  prs_actuator_params act[3];
+  read_actuators(L, 5, act, fn);
+  prs_ident_cfg c;
+  prs_ident_cfg_default(&c, act);
+  if (!lua_isnoneornil(L, 5)) c.w_coulomb = prs_lua_optnumfield(L, 5, "w_coulomb", c.w_coulomb, fn);
+  prs_state st;
+  memset(&st, 0, sizeof st);
+  prs_error e;
+  if (prs_state_update(m, &st, s, sd, NULL, &e)) return prs_lua_raise(L, fn, &e);
+  double Y[3][PRS_IDENT_NP];
+  prs_ident_regressor(m, &c, &st, sdd, Y);
+  prs_mat_pushrm(L, 3, PRS_IDENT_NP, &Y[0][0]);
+  return 1;
+}
+
+static const char *const base_keys[] = {"actuator", "actuators", "limits", "states", "seed", "tol", "w_coulomb", NULL};
+
+/* prs.ident.base(m [, opts]) */
+static int l_base(lua_State *L) {
+  const char *fn = "prs.ident.base";
+  ictx x;
+  x.m = prs_lua_checkmodel(L, 1);
+  if (!lua_isnoneornil(L, 2)) prs_lua_checkkeys(L, 2, fn, base_keys);
+  setup(L, 2, &x, fn);
+  push_base(L, &x.b);
+  return 1;
+}
+
+/* prs.ident.excitation(m [, opts]) -> profile, info */
+static int l_excitation(lua_State *L) {
+  const char *fn = "prs.ident.excitation";
+  ictx x;
+  x.m = prs_lua_checkmodel(L, 1);
+  static const char *const keys[] = {"actuator", "actuators", "limits", "states", "seed", "tol", "w_coulomb",
+                                     "harmonics", "f0", "periods", "nstates", "maxeval", "tau_max", "margin",
+                                     "algorithm", NULL};
+  if (!lua_isnoneornil(L, 2)) prs_lua_checkkeys(L, 2, fn, keys);
+  setup(L, 2, &x, fn);
+  prs_ident_excite_opts o;
+  prs_ident_excite_opts_default(&o);
+  o.lim = x.lim;
+  if (!lua_isnoneornil(L, 2)) {
+    o.harmonics = (int)prs_lua_optnumfield(L, 2, "harmonics", o.harmonics, fn);
+    o.f0 = prs_lua_optnumfield(L, 2, "f0", o.f0, fn);
+    o.periods = (int)prs_lua_optnumfield(L, 2, "periods", o.periods, fn);
+    o.nstates = (int)prs_lua_optnumfield(L, 2, "nstates", o.nstates, fn);
+    o.maxeval = (int)prs_lua_optnumfield(L, 2, "maxeval", o.maxeval, fn);
+    o.tau_max = prs_lua_optnumfield(L, 2, "tau_max", o.tau_max, fn);
+    o.margin = prs_lua_optnumfield(L, 2, "margin", o.margin, fn);
+    o.seed = (unsigned)prs_lua_optnumfield(L, 2, "seed", o.seed, fn);
+    if (lua_getfield(L, 2, "algorithm") == LUA_TSTRING) o.algorithm = lua_tostring(L, -1);
+    lua_pop(L, 1); /* the string stays alive in the options table */
+  }
+  prs_ident_excite_result r;
+  prs_error e;
+  prs_profile *p = prs_ident_excitation(x.m, &x.c, &x.b, x.nom, &o, &r, &e);
+  if (!p) return prs_lua_raise(L, fn, &e);
+  prs_lua_pushprofile(L, p);
+  lua_createtable(L, 0, 8);
+  lua_pushnumber(L, r.cond0);
+  lua_setfield(L, -2, "cond0");
+  lua_pushnumber(L, r.cond);
+  lua_setfield(L, -2, "cond");
+  lua_pushnumber(L, r.tau_peak);
+  lua_setfield(L, -2, "tau_peak");
+  lua_pushinteger(L, r.nevals);
+  lua_setfield(L, -2, "nevals");
+  lua_pushnumber(L, 1 / o.f0);
+  lua_setfield(L, -2, "period");
+  lua_pushinteger(L, o.harmonics);
+  lua_setfield(L, -2, "harmonics");
+  lua_pushstring(L, r.reason);
+  lua_setfield(L, -2, "reason");
+  return 2;
+}
+
+static void read_iopts(lua_State *L, int t, prs_ident_opts *o, double *kT, const char *fn) {
+  prs_ident_opts_default(o);
+  *kT = 0;
+  if (lua_isnoneornil(L, t)) return;
+  o->period = prs_lua_optnumfield(L, t, "period", 0, fn);
+  o->harmonics = (int)prs_lua_optnumfield(L, t, "harmonics", 0, fn);
+  o->fcut = prs_lua_optnumfield(L, t, "fcut", o->fcut, fn);
+  o->skip = prs_lua_optnumfield(L, t, "skip", 0, fn);
+  o->decimate = (int)prs_lua_optnumfield(L, t, "decimate", 0, fn);
+  *kT = prs_lua_optnumfield(L, t, "kT", 0, fn);
+  int ty = lua_getfield(L, t, "sigma");
+  if (ty == LUA_TNUMBER) o->sigma[0] = o->sigma[1] = o->sigma[2] = lua_tonumber(L, -1);
+  else if (ty != LUA_TNIL) prs_lua_checkvec3(L, lua_gettop(L), o->sigma, "sigma");
+  lua_pop(L, 1);
+}
+
+static void data_of(lua_State *L, const prs_log *log, double kT, prs_ident_data *d, const char *fn, const char *what) {
+  prs_error e;
+  if (prs_ident_data_from_log(log, kT, d, &e)) {
+    prs_error_wrap(&e, what);
+    prs_lua_raise(L, fn, &e);
+  }
+}
+
+/* the physical-consistency check of base parameter j: when every term is a
+ * parameter that must be positive, with a positive coefficient, the sum must
+ * be positive too */
+static int violation(const prs_ident_base *b, int j, double v, double sd, char *buf, size_t n) {
+  int need = prs_ident_param_sign[b->ind[j]];
+  if (!need) return 0;
+  for (int k = 0; k < b->nd; k++)
+    if (b->beta[j][k] != 0 && (b->beta[j][k] < 0 || !prs_ident_param_sign[b->dep[k]])) return 0;
+  if ((need == 1 && v > 0) || (need == 2 && v >= 0)) return 0;
+  char name[512];
+  prs_ident_base_describe(b, j, name, sizeof name);
+  snprintf(buf, n, "%s = %.4g +- %.2g %s must be %s (it sums positive quantities)%s", name, v, sd,
+           prs_ident_base_unit(b, j), need == 1 ? "> 0" : ">= 0",
+           fabs(v) < 2 * sd ? "; within 2 sigma of 0: not identified by this excitation" : "");
+  return 1;
+}
+
+static void push_fit3(lua_State *L, const double f[3]) {
+  lua_createtable(L, 3, 0);
+  for (int i = 0; i < 3; i++) lua_pushnumber(L, f[i]), lua_rawseti(L, -2, i + 1);
+}
+
+/* prs.ident.dynamic(m, log [, opts]) -> result */
+static int l_dynamic(lua_State *L) {
+  const char *fn = "prs.ident.dynamic";
+  ictx x;
+  x.m = prs_lua_checkmodel(L, 1);
+  const prs_log *log = prs_lua_checklog(L, 2);
+  static const char *const keys[] = {"actuator", "actuators", "limits", "states", "seed", "tol", "w_coulomb",
+                                     "period", "harmonics", "fcut", "skip", "decimate", "kT", "sigma",
+                                     "validate", NULL};
+  if (!lua_isnoneornil(L, 3)) prs_lua_checkkeys(L, 3, fn, keys);
+  setup(L, 3, &x, fn);
+  prs_ident_opts o;
+  double kT;
+  read_iopts(L, 3, &o, &kT, fn);
+  prs_ident_data d;
+  data_of(L, log, kT, &d, fn, "");
+  prs_ident_result r;
+  prs_error e;
+  prs_status rc = prs_ident_dynamic(x.m, &x.c, &x.b, &d, &o, &r, &e);
+  prs_ident_data_free(&d);
+  if (rc) return prs_lua_raise(L, fn, &e);
+  /* validation on a second log */
+  double fv[3] = {NAN, NAN, NAN}, fn0[3] = {NAN, NAN, NAN};
+  int have_val = 0;
+  if (!lua_isnoneornil(L, 3) && lua_getfield(L, 3, "validate") != LUA_TNIL) {
+    const prs_log *vl = prs_lua_checklog(L, lua_gettop(L));
+    prs_ident_data dv;
+    data_of(L, vl, kT, &dv, fn, "validate: ");
+    double *buf = malloc(9 * dv.n * sizeof(double)), pibn[PRS_IDENT_NP];
+    if (!buf) {
+      prs_ident_data_free(&dv);
+      return luaL_error(L, "%s: out of memory", fn);
+    }
+    double *pred[3], *used[3], *nom[3];
+    for (int i = 0; i < 3; i++) pred[i] = buf + i * dv.n, used[i] = buf + (3 + i) * dv.n, nom[i] = buf + (6 + i) * dv.n;
+    prs_ident_base_params(&x.b, x.nom, pibn);
+    size_t rows;
+    rc = prs_ident_predict(x.m, &x.c, &x.b, r.pib, &dv, &o, pred, used, &rows, &e);
+    if (!rc) rc = prs_ident_predict(x.m, &x.c, &x.b, pibn, &dv, &o, nom, used, &rows, &e);
+    prs_ident_data_free(&dv);
+    if (rc) {
+      free(buf);
+      prs_error_wrap(&e, "validate: ");
+      return prs_lua_raise(L, fn, &e);
+    }
+    for (int i = 0; i < 3; i++) {
+      prs_fit a, b;
+      prs_fit_score(used[i], pred[i], rows, &a);
+      prs_fit_score(used[i], nom[i], rows, &b);
+      fv[i] = a.fit, fn0[i] = b.fit;
+    }
+    free(buf);
+    have_val = 1;
+  }
+  lua_settop(L, 3);
+  /* the result */
+  lua_createtable(L, 0, 16);
+  int R = lua_gettop(L);
+  lua_createtable(L, r.nb, 0);
+  double pibn[PRS_IDENT_NP];
+  prs_ident_base_params(&x.b, x.nom, pibn);
+  for (int j = 0; j < r.nb; j++) {
+    char buf[512];
+    lua_createtable(L, 0, 6);
+    lua_pushstring(L, prs_ident_base_describe(&x.b, j, buf, sizeof buf));
+    lua_setfield(L, -2, "name");
+    lua_pushnumber(L, r.pib[j]);
+    lua_setfield(L, -2, "value");
+    lua_pushnumber(L, r.sd[j]);
+    lua_setfield(L, -2, "sd");
+    lua_pushnumber(L, pibn[j]);
+    lua_setfield(L, -2, "nominal");
+    lua_pushstring(L, prs_ident_base_unit(&x.b, j));
+    lua_setfield(L, -2, "unit");
+    lua_pushboolean(L, r.physical[j]);
+    lua_setfield(L, -2, "physical");
+    lua_rawseti(L, -2, j + 1);
+  }
+  lua_setfield(L, R, "base");
+  lua_newtable(L); /* physical parameters identified alone */
+  for (int j = 0; j < r.nb; j++)
+    if (r.physical[j]) {
+      lua_createtable(L, 0, 2);
+      lua_pushnumber(L, r.pib[j]);
+      lua_setfield(L, -2, "value");
+      lua_pushnumber(L, r.sd[j]);
+      lua_setfield(L, -2, "sd");
+      lua_setfield(L, -2, prs_ident_param_names[x.b.ind[j]]);
+    }
+  lua_setfield(L, R, "params");
+  lua_newtable(L);
+  int nv = 0;
+  for (int j = 0; j < r.nb; j++) {
+    char buf[800];
+    if (violation(&x.b, j, r.pib[j], r.sd[j], buf, sizeof buf)) lua_pushstring(L, buf), lua_rawseti(L, -2, ++nv);
+  }
+  lua_setfield(L, R, "violations");
+  push_fit3(L, r.sigma_raw);
+  lua_setfield(L, R, "sigma");
+  push_fit3(L, r.fit);
+  lua_setfield(L, R, "fit");
+  if (have_val) {
+    lua_createtable(L, 0, 2);
+    push_fit3(L, fv);
+    lua_setfield(L, -2, "fit");
+    push_fit3(L, fn0);
+    lua_setfield(L, -2, "fit_nominal");
+    lua_setfield(L, R, "validation");
+  }
+  lua_pushnumber(L, r.cond);
+  lua_setfield(L, R, "cond");
+  lua_pushinteger(L, (lua_Integer)r.rows);
+  lua_setfield(L, R, "rows");
+  lua_pushinteger(L, r.periods);
+  lua_setfield(L, R, "periods");
+  lua_pushinteger(L, r.harmonics);
+  lua_setfield(L, R, "harmonics");
+  lua_pushstring(L, r.periodic ? "periodic" : "gaussian");
+  lua_setfield(L, R, "method");
+  /* the report */
+  luaL_Buffer B;
+  luaL_buffinit(L, &B);
+  char line[1024];
+  if (r.periodic)
+    snprintf(line, sizeof line,
+             "dynamic identification: %d periods of %g s averaged, %d harmonics differentiated spectrally, %zu rows x 3 "
+             "axes\n",
+             r.periods, o.period, r.harmonics, r.rows);
+  else
+    snprintf(line, sizeof line,
+             "dynamic identification: zero-phase Gaussian smoothing at %g Hz, central differences, %zu rows x 3 axes\n",
+             o.fcut, r.rows);
+  luaL_addstring(&B, line);
+  snprintf(line, sizeof line,
+           "residual sigma per sample %.3g %.3g %.3g N m, fit %.1f %.1f %.1f %%, condition number %.3g\n",
+           r.sigma_raw[0], r.sigma_raw[1], r.sigma_raw[2], r.fit[0], r.fit[1], r.fit[2], r.cond);
+  luaL_addstring(&B, line);
+  snprintf(line, sizeof line, "base parameters (%d of %d; the rest enter only through these):\n", r.nb, PRS_IDENT_NP);
+  luaL_addstring(&B, line);
+  for (int j = 0; j < r.nb; j++) {
+    char name[512];
+    prs_ident_base_describe(&x.b, j, name, sizeof name);
+    double rel = r.pib[j] != 0 ? 100 * r.sd[j] / fabs(r.pib[j]) : INFINITY;
+    snprintf(line, sizeof line, "  %2d  %-36s %12.5g +- %-9.2g %-10s (nominal %.4g)%s\n", j + 1, name, r.pib[j], r.sd[j],
+             prs_ident_base_unit(&x.b, j), pibn[j], rel > 50 ? "  poorly determined" : "");
+    luaL_addstring(&B, line);
+  }
+  if (nv) {
+    luaL_addstring(&B, "physical consistency: VIOLATED\n");
+    lua_getfield(L, R, "violations");
+    for (int k = 1; k <= nv; k++) {
+      lua_rawgeti(L, -1, k);
+      snprintf(line, sizeof line, "  %s\n", lua_tostring(L, -1));
+      lua_pop(L, 1);
+      luaL_addstring(&B, line);
+    }
+    lua_pop(L, 1);
+  } else {
+    luaL_addstring(&B, "physical consistency: ok (every combination of positive quantities is positive)\n");
+  }
+  if (have_val) {
+    snprintf(line, sizeof line, "validation: torque fit nominal %.1f %.1f %.1f %%, identified %.1f %.1f %.1f %%\n",
+             fn0[0], fn0[1], fn0[2], fv[0], fv[1], fv[2]);
+    luaL_addstring(&B, line);
+  }
+  luaL_pushresult(&B);
+  lua_setfield(L, R, "text");
+  luaL_setmetatable(L, RESULT_MT);
+  return 1;
+}
+
+static int result_report(lua_State *L) {
+  luaL_checktype(L, 1, LUA_TTABLE);
+  lua_getfield(L, 1, "text");
+  return 1;
+}
+
+/* prs.ident.friction(m, log [, opts]) -> {{fc=, c=, fs=, vs=, sd_fc=, sd_c=, plateaus=} x 3} */
+static int l_friction(lua_State *L) {
+  const char *fn = "prs.ident.friction";
+  const prs_model *m = prs_lua_checkmodel(L, 1);
+  const prs_log *log = prs_lua_checklog(L, 2);
+  static const char *const keys[] = {"actuator", "actuators", "kT", "stribeck", "accel_tol", NULL};
+  int t = 3;
+  if (!lua_isnoneornil(L, t)) prs_lua_checkkeys(L, t, fn, keys);
+  prs_actuator_params act[3];
+  read_actuators(L, t, act, fn);
+  prs_ident_cfg c;
+  prs_ident_cfg_default(&c, act);
+  double kT = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "kT", 0, fn);
+  double atol = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "accel_tol", 0, fn);
+  int stribeck = 0;
+  if (!lua_isnoneornil(L, t)) {
+    lua_getfield(L, t, "stribeck");
+    stribeck = lua_toboolean(L, -1);
+    lua_pop(L, 1);
+  }
+  prs_ident_data d;
+  data_of(L, log, kT, &d, fn, "");
+  prs_ident_friction_result r;
+  prs_error e;
+  prs_status rc = prs_ident_friction(m, &c, &d, atol, stribeck, &r, &e);
+  prs_ident_data_free(&d);
+  if (rc) return prs_lua_raise(L, fn, &e);
+  lua_createtable(L, 3, 0);
+  for (int i = 0; i < 3; i++) {
+    lua_createtable(L, 0, 7);
+    const struct { const char *k; double v; } f[] = {{"fc", r.fc[i]}, {"c", r.c[i]}, {"sd_fc", r.sd_fc[i]},
+                                                     {"sd_c", r.sd_c[i]}, {"fs", r.fs[i]}, {"vs", r.vs[i]}};
+    for (size_t q = 0; q < sizeof f / sizeof f[0]; q++) {
+      if (!stribeck && (q == 4 || q == 5)) continue;
+      lua_pushnumber(L, f[q].v);
+      lua_setfield(L, -2, f[q].k);
+    }
+    lua_pushinteger(L, r.plateaus[i]);
+    lua_setfield(L, -2, "plateaus");
+    lua_rawseti(L, -2, i + 1);
+  }
+  return 1;
+}
+
+static const prs_lua_fn ident_fns[] = {
+    {"params", l_params, "prs.ident.params(m [, {actuator=, actuators=}]) -> {Mplat=, ..., Ja_1=, c_1=, fc_1=, tau0_1=, ...}",
+     "The 22 dynamic parameters of the model and its actuators as the regressor orders them: Mplat, Iu, Iv, Iw, Mb, "
+     "IbG, Mi, kr, ksf, kst (Table 1) and per axis Ja_i = J1 + J2 (kg m^2, rigid transmission), c_i = c1 (N m s/rad), "
+     "fc_i = 0 (Coulomb, N m), tau0_i = 0 (offset, N m). Example: prs.ident.params(prs.model()).Mplat"},
+    {"regressor", l_regressor, "prs.ident.regressor(m, s, sd, sdd [, {actuator=, w_coulomb = 0.5}]) -> mat 3 x 22",
+     "Y with motor torques tau = Y pi for a rigid transmission: tau_i = (Y_m pi_m)_i / iR + Ja_i iR sdd_i + c_i iR sd_i "
+     "+ fc_i tanh(iR sd_i / w_coulomb) + tau0_i, where Y_m pi_m is the inverse dynamics (59) (see "
+     "src/ident/prs_ident.h for each column's equation). s, sd, sdd in m, m/s, m/s^2; columns in the order of "
+     "prs.ident.params. Example: Y = prs.ident.regressor(m, m:ik{}, {0.01, 0, 0}, {0, 0, 0})"},
+    {"base", l_base, "prs.ident.base(m [, {states = 200, seed = 1, tol = 1e-8, limits=, actuator=}]) -> base",
+     "The base parameters: the combinations of the 22 that the motor torques determine, from Y stacked on random "
+     "states inside the limits (pivoted QR, columns scaled). base[j] = {name = 'Mplat + 3/2 Mb', unit=, lead=}; "
+     "base.rank, base.dependent (the parameters that only enter through others). print(base) lists them."},
+    {"excitation", l_excitation,
+     "prs.ident.excitation(m [, {harmonics = 5, f0 = 0.5, periods = 5, nstates = 60, maxeval = 400, tau_max = 0.3, "
+     "margin = 0.9, seed = 1, algorithm = 'LN_SBPLX', limits=, actuator=}]) -> profile, info",
+     "An optimal periodic excitation: per slider a Fourier series of `harmonics` harmonics of f0 (Hz) about the "
+     "assembly configuration, a joint-space multisine profile of periods/f0 s, its coefficients chosen by NLopt for "
+     "the condition number of the stacked base regressor (columns scaled to unit norm) inside the checks (stroke, "
+     "flexures, singularity, v_max, a_max of the limits, and the nominal motor torque <= tau_max N m), each at "
+     "`margin`. The profile passes p:check. info = {cond0, cond, tau_peak, nevals, period, harmonics, reason}."},
+    {"dynamic", l_dynamic,
+     "prs.ident.dynamic(m, log [, {period=, harmonics=, skip = 0, fcut = 20, decimate = 1, sigma=, kT=, validate = "
+     "log2, actuator=, limits=, states=, seed=}]) -> result",
+     "Identifies the base parameters from a log with t, motor_1..3 (rad) and torque_1..3 (N m; or current_1..3 with "
+     "kT). period (s) > 0: whole periods after skip are averaged and the motor angles differentiated spectrally up "
+     "to `harmonics` (0 = from the spectrum); no period: zero-phase Gaussian smoothing at fcut Hz and central "
+     "differences. Weighted least squares (weights from each axis's residual sigma, or sigma N m per sample). "
+     "result.base[j] = {name, value, sd, nominal, unit, physical}, result.params (physical parameters identified "
+     "alone), result.violations (physical consistency), result.sigma, result.fit (%), result.validation = {fit, "
+     "fit_nominal} with validate = a second log. r:report() or tostring(r) is the report."},
+    {"friction", l_friction, "prs.ident.friction(m, log [, {stribeck = false, accel_tol=, kT=, actuator=}]) -> {{fc=, c=, sd_fc=, sd_c=, plateaus=} x 3}",
+     "The friction curve per axis from constant-velocity moves in both directions: on the samples whose motor "
+     "acceleration is below accel_tol (rad/s^2, default 2 % of the largest), the torque minus the model's static and "
+     "velocity forces is fitted as fc sign(w) + c w + offset (+ fs exp(-(w/vs)^2) sign(w) with stribeck = true)."},
+    {NULL, NULL, NULL, NULL}};
+
+static const prs_lua_fn result_fns[] = {
+    {"report", result_report, "r:report() -> string",
+     "The identification report: method, residuals, the base parameters in words with values, standard deviations "
+     "and nominal values, the physical-consistency check, the validation fit."},
+    {NULL, NULL, NULL, NULL}};
+
+void prs_lua_open_ident(lua_State *L, int t) {
+  t = lua_absindex(L, t);
+  luaL_newmetatable(L, RESULT_MT);
+  lua_newtable(L);
+  prs_lua_register(L, -1, "r:", result_fns);
+  lua_setfield(L, -2, "__index");
+  lua_pushcfunction(L, result_report);
+  lua_setfield(L, -2, "__tostring");
+  lua_pop(L, 1);
+  luaL_newmetatable(L, BASE_MT);
+  lua_pushcfunction(L, base_tostring);
+  lua_setfield(L, -2, "__tostring");
+  lua_pop(L, 1);
+  lua_newtable(L);
+  prs_lua_register(L, -1, "prs.ident.", ident_fns);
+  prs_lua_doc_value(L, -1, "prs.ident", "prs.ident.params, regressor, base, excitation, dynamic, friction",
+                    "Dynamic identification: the regressor of (59) with the rigid actuator, the base parameters, an "
+                    "optimal excitation, the parameters from a log with standard deviations, the friction curve. See "
+                    "doc/identification.md.");
+  lua_setfield(L, t, "ident");
+}
