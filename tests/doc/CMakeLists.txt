@@ -9,7 +9,8 @@ set_tests_properties(doc_api PROPERTIES TIMEOUT 60 WORKING_DIRECTORY ${CMAKE_SOU
 add_test(NAME doc_sessions
   COMMAND $<TARGET_FILE:prsh> -E ${CMAKE_CURRENT_SOURCE_DIR}/sessions.lua $<TARGET_FILE:prsh>
           ${CMAKE_SOURCE_DIR}/README.md ${CMAKE_SOURCE_DIR}/doc/guide.md ${CMAKE_SOURCE_DIR}/doc/design.md
-          ${CMAKE_SOURCE_DIR}/doc/testing.md ${CMAKE_SOURCE_DIR}/doc/calibration.md)
+          ${CMAKE_SOURCE_DIR}/doc/testing.md ${CMAKE_SOURCE_DIR}/doc/calibration.md
+          ${CMAKE_SOURCE_DIR}/doc/identification.md)
 set_tests_properties(doc_sessions PROPERTIES TIMEOUT 300 WORKING_DIRECTORY ${CMAKE_SOURCE_DIR})
 
 # The runner itself: its masks match (the first block of drift.md passes)
