@@ -63,6 +63,8 @@ void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, c
 void prs_lua_pushpose(lua_State *L, const prs_pose *q);
 struct prs_profile;
 struct prs_profile *prs_lua_checkprofile(lua_State *L, int idx); /* prs.profile */
+/* Pushes a prs.profile that takes ownership of owned (lprofile.c). */
+void prs_lua_pushprofile(lua_State *L, struct prs_profile *owned);
 struct prs_log;
 struct prs_log *prs_lua_checklog(lua_State *L, int idx); /* prs.log */
 struct prs_log *prs_lua_testlog(lua_State *L, int idx);  /* or NULL */
@@ -152,6 +154,7 @@ void prs_progress_begin(prs_progress *p, const char *what, double total, const c
 void prs_progress_update(prs_progress *p, double done, const char *extra); /* extra may be NULL */
 void prs_progress_end(prs_progress *p);
 void prs_lua_open_progress(lua_State *L, int prs_table); /* prs.progress */
+void prs_lua_open_ident(lua_State *L, int prs_table); /* prs.ident (src/lua/lident.c) */
 int luaopen_prs_opt(lua_State *L); /* pushes the prs.opt table (src/lua/lopt.c) */
 /* The whole prs module; also sets the unit globals. */
 int luaopen_prs(lua_State *L);
