@@ -13,6 +13,7 @@
 #include "prs_kcal.h"
 #include "prs_log.h"
 #include "prs_lua.h"
+#include "prs_rig.h" /* prs.calib.rig_options: the rig's defaults */
 
 #include <math.h>
 #include <stdint.h>
@@ -661,6 +662,21 @@ static double gauss(uint64_t *st) {
   return sqrt(-2 * log(u1)) * cos(2 * M_PI * u2);
 }
 
+/* errors = {name = delta}: calibration parameter deltas (SI) added to th */
+static void read_errors(lua_State *L, int idx, const char *fn, double th[PRS_KC_NPAR]) {
+  idx = lua_absindex(L, idx);
+  luaL_checktype(L, idx, LUA_TTABLE);
+  lua_pushnil(L);
+  while (lua_next(L, idx)) {
+    int k = lua_type(L, -2) == LUA_TSTRING ? prs_kcal_find(lua_tostring(L, -2)) : -1;
+    if (k < 0) luaL_error(L, "%s: errors: unknown parameter '%s' (see prs.calib.params())", fn, lua_tostring(L, -2));
+    if (lua_type(L, -1) != LUA_TNUMBER || !isfinite(lua_tonumber(L, -1)))
+      luaL_error(L, "%s: errors.%s must be a finite number (%s)", fn, prs_kcal_name(k), prs_kcal_unit(k));
+    th[k] += lua_tonumber(L, -1);
+    lua_pop(L, 1);
+  }
+}
+
 /* prs.calib.measure: a virtual instrument on a machine with hidden errors */
 static int l_measure(lua_State *L) {
   static const char *fn = "prs.calib.measure";
@@ -687,18 +703,7 @@ static int l_measure(lua_State *L) {
       memcpy(noise, &sg, sizeof sg);
     }
     lua_pop(L, 1);
-    if (lua_getfield(L, 3, "errors") != LUA_TNIL) {
-      luaL_checktype(L, -1, LUA_TTABLE);
-      lua_pushnil(L);
-      while (lua_next(L, -2)) {
-        int k = lua_type(L, -2) == LUA_TSTRING ? prs_kcal_find(lua_tostring(L, -2)) : -1;
-        if (k < 0) luaL_error(L, "%s: errors: unknown parameter '%s' (see prs.calib.params())", fn, lua_tostring(L, -2));
-        if (lua_type(L, -1) != LUA_TNUMBER || !isfinite(lua_tonumber(L, -1)))
-          luaL_error(L, "%s: errors.%s must be a finite number (%s)", fn, prs_kcal_name(k), prs_kcal_unit(k));
-        th[k] += lua_tonumber(L, -1);
-        lua_pop(L, 1);
-      }
-    }
+    if (lua_getfield(L, 3, "errors") != LUA_TNIL) read_errors(L, -1, fn, th);
     lua_pop(L, 1);
     read_columns(L, 3, fn, mask);
     seed += (uint64_t)prs_lua_optnumfield(L, 3, "seed", 0, fn) * 0x9E3779B97F4A7C15ull;
@@ -726,6 +731,112 @@ static int l_measure(lua_State *L) {
     ok &= prs_log_append(lg, row) == 0;
   }
   if (!ok) return luaL_error(L, "%s: out of memory", fn);
+  return 1;
+}
+
+/* prs.calib.perturb(m, errors): the as-built machine of m plus errors */
+static int l_perturb(lua_State *L) {
+  static const char *fn = "prs.calib.perturb";
+  const prs_model *m = prs_lua_checkmodel(L, 1);
+  double th[PRS_KC_NPAR];
+  prs_kcal_from_geometry(&m->p, &m->g, th);
+  read_errors(L, 2, fn, th);
+  for (int k = PRS_KC_SCALE; k < PRS_KC_NPAR; k++)
+    if (th[k] != (k < PRS_KC_WORLD ? 1 : 0))
+      return luaL_error(L, "%s: %s is not geometry (an encoder scale belongs to the rig's counts-to-slider "
+                           "conversion, a frame to the instrument)", fn, prs_kcal_name(k));
+  prs_geometry g;
+  prs_kcal_to_geometry(&m->p, th, &m->g, 1, &g);
+  push_model(L, 1, &g);
+  return 1;
+}
+
+/* three numbers of option k of table t (a number is all three) */
+static void opt3(lua_State *L, int t, const char *k, double v[3], const char *fn) {
+  int ty = lua_getfield(L, t, k);
+  if (ty == LUA_TNUMBER) v[0] = v[1] = v[2] = lua_tonumber(L, -1);
+  else if (ty == LUA_TTABLE) prs_lua_checkvec3(L, -1, v, k);
+  else if (ty != LUA_TNIL) luaL_error(L, "%s: option %s must be a number or {a1, a2, a3}, got %s", fn, k, luaL_typename(L, -1));
+  lua_pop(L, 1);
+}
+
+/* prs.calib.rig_options(cal [, opts]): prs.rig.open's options with the
+ * calibration's encoder scales applied where the rig turns counts into a
+ * slider position. The rig reads s = s_home + (sign c 2 pi / cpr + offset)
+ * / i_R (prs_rig.h, "Home"); the calibration says the slider is scale x
+ * that reading (offsets folded into A_i). So cpr / scale and offset
+ * scale offset + i_R (scale - 1) s_home give scale x the old reading
+ * exactly, for every count; the limits, the following-error window and
+ * rig:pose() then use the corrected slider too. */
+static int l_rig_options(lua_State *L) {
+  static const char *fn = "prs.calib.rig_options";
+  prs_params p;
+  prs_params_default(&p);
+  prs_geometry nom;
+  prs_geometry_nominal(&p, &nom);
+  double th[PRS_KC_NPAR];
+  prs_kcal_from_geometry(&p, &nom, th);
+  int is_path = lua_type(L, 1) == LUA_TSTRING;
+  if (is_path) {
+    prs_calfile *cf;
+    prs_error e;
+    if (prs_calfile_read(lua_tostring(L, 1), &cf, &e)) return prs_lua_raise(L, fn, &e);
+    prs_status rc = prs_calfile_kinematic(cf, th, NULL, NULL, &e);
+    prs_calfile_free(cf);
+    if (rc) return prs_lua_raise(L, fn, &e);
+  } else if (lua_istable(L, 1) && lua_getfield(L, 1, "values") == LUA_TTABLE) {
+    for (int i = 0; i < 3; i++) {
+      if (lua_getfield(L, -1, prs_kcal_name(PRS_KC_SCALE + i)) == LUA_TNUMBER) th[PRS_KC_SCALE + i] = lua_tonumber(L, -1);
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  } else {
+    return luaL_argerror(L, 1, "prs.calib.rig_options: a calibration file or a calibration report expected");
+  }
+  if (!lua_isnoneornil(L, 2)) luaL_checktype(L, 2, LUA_TTABLE);
+  lua_settop(L, 2);
+  lua_newtable(L); /* 3: the copy */
+  if (lua_istable(L, 2)) {
+    lua_pushnil(L);
+    while (lua_next(L, 2)) {
+      lua_pushvalue(L, -2);
+      lua_insert(L, -2);
+      lua_settable(L, 3);
+    }
+  }
+  if (lua_getfield(L, 3, "model") == LUA_TNIL && is_path) { /* the file's machine */
+    lua_pop(L, 1);
+    lua_getfield(L, LUA_REGISTRYINDEX, CTOR_KEY);
+    lua_createtable(L, 0, 1);
+    lua_pushvalue(L, 1);
+    lua_setfield(L, -2, "calibration");
+    lua_call(L, 1, 1);
+    lua_pushvalue(L, -1);
+    lua_setfield(L, 3, "model");
+  }
+  const prs_model *m = lua_isnil(L, -1) ? NULL : prs_lua_checkmodel(L, -1);
+  lua_pop(L, 1);
+  prs_rig_cfg *c = malloc(sizeof *c); /* holds a prs_model: not on the stack */
+  if (!c) return luaL_error(L, "%s: out of memory", fn);
+  prs_rig_cfg_default(c);
+  double cpr[3], off[3] = {0, 0, 0}, gear = c->gear, pitch = c->pitch;
+  for (int i = 0; i < 3; i++) cpr[i] = c->units[i].counts_per_rev;
+  free(c);
+  opt3(L, 3, "counts_per_rev", cpr, fn);
+  opt3(L, 3, "offset", off, fn);
+  gear = prs_lua_optnumfield(L, 3, "gear", gear, fn);
+  pitch = prs_lua_optnumfield(L, 3, "pitch", pitch, fn);
+  double iR = 2 * M_PI * gear / pitch, s_home = m ? m->s_home : p.a - p.b - p.L * cos(p.alpha0);
+  lua_createtable(L, 3, 0);
+  lua_createtable(L, 3, 0);
+  for (int i = 0; i < 3; i++) {
+    double k = th[PRS_KC_SCALE + i];
+    if (!(k > 0.5 && k < 2)) return luaL_error(L, "%s: scale%d = %g is not an encoder scale near 1", fn, i + 1, k);
+    lua_pushnumber(L, cpr[i] / k), lua_rawseti(L, -3, i + 1);
+    lua_pushnumber(L, k * off[i] + iR * (k - 1) * s_home), lua_rawseti(L, -2, i + 1);
+  }
+  lua_setfield(L, 3, "offset");
+  lua_setfield(L, 3, "counts_per_rev");
   return 1;
 }
 
@@ -773,6 +884,17 @@ static const prs_lua_fn calib_fns[] = {
      "(default 1 um, 5 urad; 0 allowed), as a data set for prs.calib.kinematic (columns s_1..s_3 and the measured "
      "ones). For rehearsing a calibration without the machine.\n"
      "  d = prs.calib.measure(m, c, {errors = {L1 = 0.2*mm, [\"A2.z\"] = -0.1*mm}})"},
+    {"perturb", l_perturb, "prs.calib.perturb(m, errors) -> model",
+     "The as-built machine of m plus errors (calibration parameter deltas by name, SI: prs.calib.params(); encoder "
+     "offsets folded into A_i; scales and frames are not geometry and are refused): a plant for "
+     "prs.rig.open{plant = ...} or prs.sim, hidden from the calibration.\n"
+     "  hidden = prs.calib.perturb(m, {L1 = 0.3*mm, [\"PB2.w\"] = -0.2*mm})"},
+    {"rig_options", l_rig_options, "prs.calib.rig_options(path | report [, opts]) -> opts",
+     "prs.rig.open's options (a copy of opts) with the calibration's encoder scales applied where the rig turns "
+     "counts into slider positions: counts_per_rev_i / scale_i and offset_i such that the rig reads scale_i x what it "
+     "read during the calibration (s_home of opts.model). From a file, model defaults to "
+     "prs.model{calibration = path}. Scales of 1 leave counts_per_rev and offset as they were.\n"
+     "  rig = prs.rig.open(prs.calib.rig_options(\"machine.cal\", {bus = \"socketcan:can0\"}))"},
     {"params", l_params, "prs.calib.params() -> list",
      "The calibration parameters in order: {name, unit, typical} (typical: the scaling, 0.5 mm, 0.5 deg, 1e-3).\n"
      "  for _, p in ipairs(prs.calib.params()) do print(p.name) end"},
