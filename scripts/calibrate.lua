@@ -8,14 +8,32 @@
 --       identify from a CSV of real measurements (s_1..s_3 as the encoders
 --       read them, px..phi as measured, NaN or absent = not measured),
 --       validate, and save the calibration file (default machine.cal)
+--   prsh scripts/calibrate.lua rig [bus] [out.cal] [key=value ...]
+--       the routine on the machine: enable, move to each designed
+--       configuration, settle, read the encoders, measure, identify,
+--       validate on held-out configurations, save, disable. bus "virtual"
+--       (default): the simulated rig, whose plant is a hidden as-built
+--       machine with random errors; rig:measure() is its virtual
+--       instrument, and the recovered errors are printed against the
+--       hidden ones. A real bus ("socketcan:can0") has no built-in
+--       instrument: give poses=cmm.csv (the instrument's results, rows in
+--       the designed order, read after the last configuration); the
+--       script waits at each configuration for the operator
 --   prsh scripts/calibrate.lua rehearse [out.cal] [key=value ...]
 --       the whole routine on a virtual instrument: a machine with hidden
 --       random errors (0.1-0.5 mm, 0.1-0.5 deg), then the recovered errors
 --       against the hidden ones
--- keys: n=30 (rehearse), free=geometry (e.g. free=geometry,offset),
+-- keys: n=30 (rehearse, rig), free=geometry (e.g. free=geometry,offset),
 --       columns=px,py,pz,psi,theta,phi (what the instrument measures),
 --       folds=5, validate=other.csv (a second data set the fit has not seen),
---       seed=1 (rehearse)
+--       seed=1 (rehearse, rig)
+--   rig only: held=10 (held-out configurations for the validation, measured
+--       after the fit's), move=0.5 and settle=0.5 (s per move and hold), belt=torque|none
+--       (the encoder correction for the belt's stretch, below), noise=1e-6
+--       (the virtual instrument's sigma, m; 5x that in rad), hidden=geometry
+--       (virtual: what the hidden machine gets wrong: geometry, scale or
+--       geometry,scale), scale_error=0.005 (hidden=scale: up to that on the
+--       encoder scale of axes 2 and 3), poses=cmm.csv (real bus)
 --
 -- The measuring step is one function, measure(config, k) -> row, so that the
 -- routine is the same whoever measures: the CSV implementation below returns
@@ -27,7 +45,7 @@
 -- does not measure} — see doc/calibration.md, "On the machine".
 local mode = arg and arg[1]
 if not mode then
-  io.stderr:write("usage: prsh scripts/calibrate.lua design N poses.csv | measured.csv [out.cal] | rehearse [out.cal]\n")
+  io.stderr:write("usage: prsh scripts/calibrate.lua design N poses.csv | measured.csv [out.cal] | rig [bus] [out.cal] | rehearse [out.cal]\n")
   os.exit(2)
 end
 local opts = {n = 30, free = "geometry", folds = 5, seed = 1}
@@ -35,7 +53,8 @@ local pos = {}
 for i = 2, #arg do
   local k, v = arg[i]:match("^([%w_]+)=(.*)$")
   if k then
-    if opts[k] == nil and k ~= "columns" and k ~= "validate" then error("calibrate.lua: unknown key " .. k) end
+    local known = {cpr = 1, columns = 1, validate = 1, held = 1, move = 1, settle = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1}
+    if opts[k] == nil and not known[k] then error("calibrate.lua: unknown key " .. k) end
     opts[k] = tonumber(v) or v
   else
     pos[#pos + 1] = arg[i]
@@ -83,6 +102,23 @@ local function virtual_measure(errors, seed)
   end
 end
 
+-- hidden errors of realistic size (0.1-0.5 mm, 0.1-0.5 deg, random signs);
+-- the routine never reads them
+local function hidden_errors(seed)
+  math.randomseed(seed)
+  local hidden = {}
+  local function pm(lo, hi) local v = lo + (hi - lo) * math.random(); return math.random() < 0.5 and -v or v end
+  for i = 1, 3 do
+    for _, a in ipairs{"x", "y", "z"} do hidden["A" .. i .. "." .. a] = pm(0.1, 0.5) * mm end
+    for _, a in ipairs{"u", "v", "w"} do hidden["PB" .. i .. "." .. a] = pm(0.1, 0.5) * mm end
+    hidden["L" .. i] = pm(0.1, 0.5) * mm
+    for _, t in ipairs{"s0_" .. i .. ".t1", "s0_" .. i .. ".t2", "m0_" .. i .. ".t1", "m0_" .. i .. ".t2"} do
+      hidden[t] = pm(0.1, 0.5) * deg
+    end
+  end
+  return hidden
+end
+
 local function identify_validate_save(data, out, validate)
   local cal, r = prs.calib.kinematic(m, data, {free = free, folds = opts.folds})
   print(r)
@@ -110,18 +146,7 @@ if mode == "design" then
   print(("wrote %d configurations to %s"):format(n, out))
 elseif mode == "rehearse" then
   local out = pos[1] or os.tmpname()
-  -- hidden errors of realistic size; the routine never reads them
-  math.randomseed(opts.seed)
-  local hidden = {}
-  local function pm(lo, hi) local v = lo + (hi - lo) * math.random(); return math.random() < 0.5 and -v or v end
-  for i = 1, 3 do
-    for _, a in ipairs{"x", "y", "z"} do hidden["A" .. i .. "." .. a] = pm(0.1, 0.5) * mm end
-    for _, a in ipairs{"u", "v", "w"} do hidden["PB" .. i .. "." .. a] = pm(0.1, 0.5) * mm end
-    hidden["L" .. i] = pm(0.1, 0.5) * mm
-    for _, t in ipairs{"s0_" .. i .. ".t1", "s0_" .. i .. ".t2", "m0_" .. i .. ".t1", "m0_" .. i .. ".t2"} do
-      hidden[t] = pm(0.1, 0.5) * deg
-    end
-  end
+  local hidden = hidden_errors(opts.seed)
   local configs, rep = prs.calib.design(m, opts.n, {free = free, columns = columns})
   print(rep)
   local data = collect(configs, virtual_measure(hidden, opts.seed))
@@ -150,6 +175,165 @@ elseif mode == "rehearse" then
     end
   end
   print("recovered: every measured column of the fresh poses within 2 sigma")
+elseif mode == "rig" then
+  -- The routine on the machine. Encoders: the rig's s_enc are the motor
+  -- encoders over i_R; between motor and slider is the belt, which the
+  -- flexures' static load stretches (k_belt = kt i_R^2 = 2e5 N/m ASSUMED:
+  -- up to 0.6 mm in this workspace, far above what a calibration can
+  -- absorb). At rest the motor torque is the belt's, so the slider is
+  -- s_enc - torque i_R / k_belt (belt=torque, the default); belt=none takes
+  -- the encoders as they are.
+  local bus, out = pos[1] or "virtual", pos[2] or os.tmpname()
+  local virtual = bus == "virtual"
+  local held, tmove, tsettle = opts.held or 10, opts.move or 0.5, opts.settle or 0.5
+  local belt = opts.belt or "torque"
+  if belt ~= "torque" and belt ~= "none" then error("calibrate.lua: belt must be torque or none") end
+  local act = prs.sim.params().actuator
+  local iR, kbelt = act.iR, act.kt * act.iR ^ 2
+  local noise = opts.noise or 1e-6
+  local sigma = {px = noise, py = noise, pz = noise, psi = 5 * noise, theta = 5 * noise, phi = 5 * noise}
+  local measured = {}
+  for _, c in ipairs(columns or COLS) do measured[c] = true end
+  local ropts = {bus = bus, model = m, counts_per_rev = opts.cpr}
+  local hidden, hidden_scale = {}, {1, 1, 1}
+  if virtual then
+    local what = tostring(opts.hidden or "geometry")
+    for w in what:gmatch("[^,]+") do
+      if w == "geometry" then
+        hidden = hidden_errors(opts.seed)
+        ropts.plant = prs.calib.perturb(m, hidden)
+      elseif w == "scale" then
+        -- the rig converts counts with its own counts_per_rev; the simulated
+        -- drives count with axis 1's (rig_virtual.c), so a rig that believes
+        -- another resolution on axes 2 and 3 reads their sliders with a
+        -- scale error: true s - s_home = (cpr_i / cpr_1) (s_enc - s_home)
+        math.randomseed(opts.seed + 7)
+        local e = opts.scale_error or 0.005
+        local c0 = opts.cpr or 4096
+        local cpr = {c0, c0, c0}
+        for i = 2, 3 do
+          hidden_scale[i] = 1 + (math.random() < 0.5 and -1 or 1) * e * (0.5 + 0.5 * math.random())
+          cpr[i] = c0 * hidden_scale[i]
+        end
+        ropts.counts_per_rev = cpr
+      else
+        error("calibrate.lua: hidden must be geometry, scale or geometry,scale, not " .. w)
+      end
+    end
+  end
+  local rig = prs.rig.open(ropts)
+  print(rig)
+  rig:enable()
+  -- the instrument: the virtual rig's (the hidden plant's true pose plus
+  -- noise); a real bus has none, so the measurements come from a file
+  local inst_ok, inst_err = pcall(rig.measure, rig)
+  local poses
+  if not inst_ok then
+    if not opts.poses then
+      rig:disable()
+      rig:close()
+      io.stderr:write(("calibrate.lua: %s\n  this bus has no built-in instrument: measure each configuration with the "
+        .. "CMM when the script asks, and give its results as poses=cmm.csv (px..phi, rows in the designed order; read "
+        .. "after the last configuration). Nothing was measured.\n"):format(tostring(inst_err)))
+      os.exit(2)
+    end
+    poses = opts.poses
+  end
+  local function settle_read(c)
+    local lg = rig:move_to(c.pose, {time = tsettle}) -- the hold: same pose
+    local n = lg:rows()
+    local s = {}
+    for i = 1, 3 do
+      local a, t, w = 0, 0, 0
+      for r = math.max(1, n // 2), n do
+        a, t, w = a + lg:at(r, "s_enc_" .. i), t + lg:at(r, "torque_" .. i), w + 1
+      end
+      s[i] = a / w - (belt == "torque" and t / w * iR / kbelt or 0)
+    end
+    return s
+  end
+  local k_meas = 0
+  local function rig_measure(config)
+    local ok, why = m:check(config.pose)
+    if ok == false then
+      print(("  skipped: %s"):format(type(why) == "table" and table.concat(why, "; ") or tostring(why)))
+      return nil
+    end
+    local lg, err = rig:move_to(config.pose, {time = tmove})
+    if not lg or err then error("calibrate.lua: move failed: " .. tostring(err)) end
+    local s = settle_read(config)
+    k_meas = k_meas + 1
+    local row = {s = s}
+    if poses then
+      io.stderr:write(("configuration %d reached and settled: measure it, then press Enter\n"):format(k_meas))
+      io.read("l")
+    else
+      local p = rig:measure{sigma = sigma, seed = opts.seed * 100000 + k_meas}
+      for _, c in ipairs(COLS) do if measured[c] then row[c] = p[c] end end
+    end
+    return row
+  end
+  local function rig_collect(configs, first)
+    local rows = {}
+    for _, c in ipairs(configs) do
+      local r = rig_measure(c)
+      if r then rows[#rows + 1] = r end
+    end
+    if poses then -- the instrument's file, matched by row
+      local lg = prs.log.load(poses)
+      for q, r in ipairs(rows) do
+        local k = first + q - 1
+        if k > lg:rows() then error(("calibrate.lua: %s has %d rows, configuration %d has none"):format(poses, lg:rows(), k)) end
+        local v = lg:row(k)
+        for _, c in ipairs(COLS) do r[c] = v[c] end
+      end
+    end
+    return collect(rows, function(row) return row end)
+  end
+  local configs, rep = prs.calib.design(m, opts.n, {free = free, columns = columns})
+  print(rep)
+  local t0 = os.clock()
+  local data = rig_collect(configs, 1)
+  local vconf = prs.calib.design(m, held, {free = free, columns = columns, seed = opts.seed + 1})
+  local fresh = rig_collect(vconf, data:rows() + 1)
+  rig:disable()
+  print(("measured %d + %d configurations (%.1f s of CPU)"):format(data:rows(), fresh:rows(), os.clock() - t0))
+  local sg = {}
+  for c, v in pairs(sigma) do if measured[c] then sg[c] = v end end
+  local cal, r = prs.calib.kinematic(m, data, {free = free, folds = opts.folds, sigma = sg})
+  print(r)
+  local before, after = prs.calib.residuals(m, fresh), prs.calib.residuals(m, fresh, r)
+  print(("validation on %d held-out configurations (RMS, um / urad; instrument noise %.3g um):"):format(fresh:rows(), noise * 1e6))
+  for _, c in ipairs(COLS) do
+    if after[c] then print(("  %-6s %10.3f -> %8.3f"):format(c, before[c] * 1e6, after[c] * 1e6)) end
+  end
+  prs.calib.save(r, out, {data = "calibrate.lua rig " .. bus})
+  print("saved " .. out)
+  if virtual then
+    print("recovered - hidden, in standard deviations (the identification never saw the hidden machine):")
+    local worst, wname, shown = 0, "-", 0
+    local names = {}
+    for k in pairs(r.std) do names[#names + 1] = k end
+    table.sort(names, function(a, b) return prs.calib.params()[1] and a < b end)
+    for _, k in ipairs(names) do
+      local std = r.std[k]
+      local truth = k:match("^scale(%d)$") and hidden_scale[tonumber(k:match("%d"))] - 1 or hidden[k] or 0
+      local est = r.values[k] - r.initial[k]
+      if std > 0 then
+        local z = (est - truth) / std
+        if math.abs(z) > worst then worst, wname = math.abs(z), k end
+        if k == "L1" or k == "PB3.u" or k:match("^scale") then
+          local u = k:match("^scale") and 1 or 1e6
+          print(("  %-8s hidden %+10.3f  recovered %+10.3f +- %.3f  (%+.2f sigma)"):format(k, truth * u, est * u, std * u, z))
+        end
+      end
+    end
+    print(("  largest |recovered - hidden| / std: %.2f (%s), %d combinations not identifiable"):format(worst, wname, #r.null))
+    rig:close()
+    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, before = before, after = after,
+            sigma = sigma, cal = cal, out = out}
+  end
+  rig:close()
 else
   local out = pos[1] or "machine.cal"
   local measure, n = csv_measure(mode)
