@@ -53,7 +53,7 @@ local pos = {}
 for i = 2, #arg do
   local k, v = arg[i]:match("^([%w_]+)=(.*)$")
   if k then
-    local known = {cpr = 1, columns = 1, validate = 1, held = 1, move = 1, settle = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1}
+    local known = {enc_sigma = 1, cpr = 1, columns = 1, validate = 1, held = 1, move = 1, settle = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1}
     if opts[k] == nil and not known[k] then error("calibrate.lua: unknown key " .. k) end
     opts[k] = tonumber(v) or v
   else
@@ -298,8 +298,33 @@ elseif mode == "rig" then
   local fresh = rig_collect(vconf, data:rows() + 1)
   rig:disable()
   print(("measured %d + %d configurations (%.1f s of CPU)"):format(data:rows(), fresh:rows(), os.clock() - t0))
-  local sg = {}
-  for c, v in pairs(sigma) do if measured[c] then sg[c] = v end end
+  -- the encoders' own uncertainty enters every measured column: the belt
+  -- correction reads the torque in steps of 1/1000 of the rated torque
+  -- (0.177 mN m: 1.1 um of belt stretch) and the drive's loop holds within
+  -- a few increments; on the simulated rig the corrected slider scatters
+  -- by 0.6 um RMS about the plant's (measured: enc_sigma, m). Through the
+  -- kinematics (df/ds, RMS over the configurations) that is ~15 urad on
+  -- the angles, more than the instrument's noise. The identification
+  -- weighs each column by the combined sigma, so that its standard
+  -- deviations stay honest.
+  local sig_s = opts.enc_sigma or 0.6e-6
+  local sg, acc = {}, {}
+  for _, c in ipairs(COLS) do acc[c] = 0 end
+  for _, c in ipairs(configs) do
+    local p0 = m:fk(c.s)
+    for i = 1, 3 do
+      local s1 = {c.s[1], c.s[2], c.s[3]}
+      s1[i] = s1[i] + 1e-6
+      local p1 = m:fk(s1, p0)
+      for _, col in ipairs(COLS) do acc[col] = acc[col] + ((p1[col] - p0[col]) / 1e-6 * sig_s) ^ 2 / #configs end
+    end
+  end
+  for c, v in pairs(sigma) do if measured[c] then sg[c] = math.sqrt(v ^ 2 + acc[c]) end end
+  print(("sigma per column (instrument and encoders, um / urad): %s"):format((function()
+    local t = {}
+    for _, c in ipairs(COLS) do if sg[c] then t[#t + 1] = ("%s %.2f"):format(c, sg[c] * 1e6) end end
+    return table.concat(t, ", ")
+  end)()))
   local cal, r = prs.calib.kinematic(m, data, {free = free, folds = opts.folds, sigma = sg})
   print(r)
   local before, after = prs.calib.residuals(m, fresh), prs.calib.residuals(m, fresh, r)
@@ -311,16 +336,17 @@ elseif mode == "rig" then
   print("saved " .. out)
   if virtual then
     print("recovered - hidden, in standard deviations (the identification never saw the hidden machine):")
-    local worst, wname, shown = 0, "-", 0
+    local worst, wname, z2, nz = 0, "-", 0, 0
     local names = {}
     for k in pairs(r.std) do names[#names + 1] = k end
-    table.sort(names, function(a, b) return prs.calib.params()[1] and a < b end)
+    table.sort(names)
     for _, k in ipairs(names) do
       local std = r.std[k]
       local truth = k:match("^scale(%d)$") and hidden_scale[tonumber(k:match("%d"))] - 1 or hidden[k] or 0
       local est = r.values[k] - r.initial[k]
       if std > 0 then
         local z = (est - truth) / std
+        z2, nz = z2 + z * z, nz + 1
         if math.abs(z) > worst then worst, wname = math.abs(z), k end
         if k == "L1" or k == "PB3.u" or k:match("^scale") then
           local u = k:match("^scale") and 1 or 1e6
@@ -328,9 +354,11 @@ elseif mode == "rig" then
         end
       end
     end
-    print(("  largest |recovered - hidden| / std: %.2f (%s), %d combinations not identifiable"):format(worst, wname, #r.null))
+    local zrms = math.sqrt(z2 / math.max(nz, 1))
+    print(("  over the %d estimated parameters: RMS %.2f, largest %.2f (%s); %d combinations not identifiable"):format(
+      nz, zrms, worst, wname, #r.null))
     rig:close()
-    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, before = before, after = after,
+    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, zrms = zrms, sg = sg, before = before, after = after,
             sigma = sigma, cal = cal, out = out}
   end
   rig:close()

@@ -1,0 +1,72 @@
+-- calib_rig.lua — the calibration routine end to end on the simulated rig
+-- recovers a hidden as-built geometry (scripts/calibrate.lua rig): the
+-- truth is the rig's plant, which the identification never sees; it only
+-- gets the encoders (belt-corrected) and rig:measure()'s noisy poses.
+local script = arg[1]
+local function run(...)
+  arg = {[0] = script, ...}
+  return dofile(script)
+end
+local function check(cond, msg) if not cond then error("calib_rig: " .. msg, 2) end end
+
+-- 1. hidden geometry (random 0.1-0.5 mm, 0.1-0.5 deg on all 33 parameters)
+local out = os.tmpname()
+local r = run("rig", "virtual", out, "seed=1", "n=30", "held=10")
+check(r and r.report, "the rig mode returned no result")
+local rep = r.report
+check(rep.rank == 33 and #rep.null == 0, "all 33 geometric parameters identifiable")
+-- the estimates against the hidden truth, in their reported standard deviations
+-- (33 normalised errors: RMS near 1, none beyond 4)
+check(r.zrms < 1.5, ("RMS of (recovered - hidden)/std = %.2f, not honest"):format(r.zrms))
+check(r.worst < 4, ("largest |recovered - hidden|/std = %.2f"):format(r.worst))
+-- the held-out configurations: before far above the noise, after at it
+for _, c in ipairs{"px", "py", "pz", "psi", "theta", "phi"} do
+  check(r.before[c] > 50 * r.sg[c], ("%s before %.3g is not far above sigma %.3g"):format(c, r.before[c], r.sg[c]))
+  check(r.after[c] < 3 * r.sg[c], ("%s after %.3g above 3 sigma %.3g"):format(c, r.after[c], r.sg[c]))
+end
+for _, c in ipairs{"px", "py", "pz"} do
+  check(r.after[c] < 3 * 1e-6, ("%s after %.3g above 3x the instrument's 1 um"):format(c, r.after[c]))
+end
+-- the file is written and loads into the calibrated machine
+local cal = prs.model{calibration = out}
+check(math.abs(cal.geometry.L[1] - r.cal.geometry.L[1]) < 1e-9, "the saved file is the calibration")
+os.remove(out)
+
+-- 2. an encoder scale applied where the rig turns counts into s
+-- (prs.calib.rig_options): a rig that believes the wrong resolution on axes
+-- 2 and 3 (-1.1 %, +0.8 %) misreads the plant's sliders; with the scales
+-- applied it reads them. (Identifying the scale on the simulated rig is
+-- not asserted: the belt correction is not scaled with the motor angle
+-- there, which biases it; see doc/calibration.md.)
+local r2 = {hidden_scale = {1, 0.989, 1.008}, report = {values = {scale1 = 1, scale2 = 0.989, scale3 = 1.008}}}
+-- applied: the rig with prs.calib.rig_options reads the plant's sliders; without, it does not
+local m = prs.model()
+local function slider_error(o)
+  local rig = prs.rig.open(o)
+  rig:enable()
+  local pose = {pz = m:home().pz + 2 * mm, psi = 1.5 * deg, theta = -1 * deg}
+  rig:move_to(pose, {time = 0.5})
+  local lg = rig:move_to(pose, {time = 0.5})
+  local truth = m:ik(rig:measure()) -- the plant is the nominal geometry here
+  local worst = 0
+  for i = 2, 3 do
+    local n, a, t, w = lg:rows(), 0, 0, 0
+    for k = n // 2, n do a, t, w = a + lg:at(k, "s_enc_" .. i), t + lg:at(k, "torque_" .. i), w + 1 end
+    local act = prs.sim.params().actuator
+    local s = a / w - t / w / (act.kt * act.iR)
+    worst = math.max(worst, math.abs(s - truth[i]))
+  end
+  rig:close()
+  return worst
+end
+local cpr = {4096, 4096 * r2.hidden_scale[2], 4096 * r2.hidden_scale[3]}
+local e0 = slider_error{model = m, counts_per_rev = cpr}
+local opts = prs.calib.rig_options(r2.report, {model = m, counts_per_rev = cpr})
+local e1 = slider_error(opts)
+print(("slider error at a pose 2 mm up: %.2f um before applying the scales, %.2f um after"):format(e0 * 1e6, e1 * 1e6))
+check(e0 > 10e-6, "the hidden scale shows before")
+-- what remains: the homing zeroed a loaded belt (-3 um on every axis) and the
+-- belt term is not scaled (1 % of ~200 um)
+check(e1 < 8e-6 and e1 < e0 / 3, "the applied scale corrects the rig's sliders")
+os.remove(out)
+print("calib_rig: ok")
