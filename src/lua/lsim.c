@@ -78,6 +78,14 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
   if (prs_controller_params_validate(&s->c, &e)) prs_lua_raise(L, fn, &e);
 }
 
+/* The linearised loop (freqresp.c) is Fig. 4's: it has no SYNC delay, so
+ * it refuses cia402_timing rather than answer for another loop. */
+static void refuse_timing(lua_State *L, const sim_setup *s, const char *fn, const char *what) {
+  if (s->o.cia402_timing)
+    luaL_error(L, "%s: cia402_timing is not modelled by %s (the linearised loop applies the set-point at once); "
+               "use method = \"sweep\", which simulates it", fn, what);
+}
+
 static void stamp_date(prs_log *lg) {
   char buf[40];
   time_t now = time(NULL);
@@ -161,6 +169,7 @@ static int l_bandwidth(lua_State *L) {
   }
   if (!method || (strcmp(method, "linear") && strcmp(method, "sweep")))
     return luaL_error(L, "%s: method must be 'linear' or 'sweep'", fn);
+  if (!strcmp(method, "linear")) refuse_timing(L, &s, fn, "method = \"linear\"");
   double bw[3], g0[3];
   prs_error e;
   prs_lua_cancel cancel;
@@ -191,6 +200,7 @@ static int l_freqresp(lua_State *L) {
   static const char *const extra[] = {"pose", "f", "fmin", "fmax", "n", NULL};
   sim_setup s;
   read_setup(L, 2, &s, fn, extra);
+  refuse_timing(L, &s, fn, "the frequency response");
   double pose[3] = {m->pz_home, 0, 0};
   double fmin = 0.5, fmax = 0, nn = 200;
   int nf = 0;
@@ -281,13 +291,19 @@ static int l_describe(lua_State *L) {
 static const prs_lua_fn sim_fns[] = {
     {"run", l_run,
      "prs.sim.run(m, profile [, {coupling = \"coupled\"|\"decoupled\", h = 0.5*ms, t_end=, log_dt=, control = true, "
-     "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, max_steps = 1e7, "
+     "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, cia402_timing = false, "
+     "sync_period = T_pos, max_steps = 1e7, "
      "max_rows = 2e6, actuator = {...}, actuators = {{...} x3}, controller = {...}}]) -> log",
      "The mechatronic simulation of Fig. 4: profile -> IK -> cascaded control (Fig. 6) -> actuators (60) with the "
      "manipulator's forces -> DK. Returns a prs.log in the log schema (prs.log.schema()): t, s_cmd_i, "
      "motor_cmd_i, the true s_i, load_i, force_i, the encoder slider s_enc_i = motor_i/iR, motor_i, motor_vel_i, "
      "current_i, torque_i, pz_cmd.., the true pose pz, psi, theta, px, py, phi and the pose a rig would measure "
-     "(FK of s_enc_i) pz_enc, ..., phi_enc; metadata schema, controller.*, actuator<i>.*, model.*, sim.*. The profile is checked first (p:check) and refused with the reasons. Deterministic: the same "
+     "(FK of s_enc_i) pz_enc, ..., phi_enc; metadata schema, controller.*, actuator<i>.*, model.*, sim.*. The profile is checked first (p:check) and refused with the reasons. "
+     "cia402_timing = true runs the loop as the rig does on CiA 402 drives in CSV: the velocity set-point the "
+     "position loop computes from the feedback at SYNC k takes effect at SYNC k+1 (every sync_period, default "
+     "T_pos, which it must divide), and torque_i and current_i are logged as a TPDO samples them at the SYNC "
+     "(the value held over the step before t); use it to compare with rig:run (torque fit 98 % on the virtual "
+     "rig, 79 % without). Deterministic: the same "
      "inputs give the same log. prs.sim(m, p, opts) is the same. Limits: a run of more than max_steps = 1e7 steps "
      "(t_end/h: 5000 s at h = 0.5 ms) or a log of more than max_rows = 2e6 rows (~0.74 GB: 1000 s logged every "
      "step; log_dt = 5*ms logs 10x less) is refused before it starts; raise them in opts. t_end < 0 is refused. "
@@ -298,13 +314,14 @@ static const prs_lua_fn sim_fns[] = {
      "actuator=, controller=, coupling=}]) -> {pz=, psi=, theta= (Hz), gain0 = {...}}",
      "-3 dB bandwidth of each DOF, commanded to reached, relative to the static gain gain0: from the linearised "
      "sampled-data loop (exact ZOH, lifted over the position period) or from simulated small sines (amp default "
-     "1 um / 10 urad). The two agree within 0.1 % with Table 1's values."},
+     "1 um / 10 urad). The two agree within 0.1 % with Table 1's values. cia402_timing = true (see prs.sim.run) "
+     "only with method = \"sweep\": the linearised loop has no SYNC delay."},
     {"freqresp", l_freqresp,
      "prs.sim.freqresp(m [, {f = {...} | fmin = 0.5, fmax = 0.45/T_pos, n = 200, pose=, actuator=, controller=}]) -> log",
      "Frequency response of the linearised closed loop as a log: f (Hz), mag_pz, mag_psi, mag_theta (dB), "
      "phase_pz, ... (deg): the fundamental of the sampled loop's response, as a sine fit to a simulation "
      "measures it (meaningless at the position loop's Nyquist 1/(2 T_pos), where aliases coincide). "
-     "prs.plot.bode(log) draws it."},
+     "prs.plot.bode(log) draws it. Refuses cia402_timing (the linearised loop has no SYNC delay)."},
     {"params", l_params, "prs.sim.params() -> {actuator = {...}, controller = {...}, limits = {...}}",
      "The defaults (SI). Actuator kt is ASSUMED (not in Table 1): belt 2e5 N/m reflected to the motor."},
     {"describe", l_describe, "prs.sim.describe() -> text", "Every simulation parameter with its default, unit and meaning."},

@@ -20,6 +20,16 @@
  * current held over [t, t + h). The run starts at rest in static
  * equilibrium at the profile's first pose (the integrators hold the
  * static load), as a machine that has settled there.
+ *
+ * With cia402_timing (the rig in CSV on CiA 402 drives: the host closes
+ * the position loop on the TPDO feedback of a SYNC, the drive closes the
+ * velocity loop), a position sample at t_j (a SYNC: T_pos is a multiple
+ * of the SYNC period T_sync, default T_pos) computes
+ *   w_j = k_V (i_R s_cmd(t_j) - th1(t_j)) + k_ff w_ff,j
+ * and the velocity loop uses w_j from the next SYNC, t_j + T_sync, on: one
+ * SYNC period later than Fig. 4's loop. Torque and current are logged as
+ * the drive reports them at the SYNC: tau(t - h), the value held over the
+ * step before t.
  */
 #ifndef PRS_SIM_H
 #define PRS_SIM_H
@@ -45,6 +55,14 @@ typedef struct {
   unsigned long long seed;
   double current_noise;  /* A rms, added to the logged (measured) current */
   double encoder_counts; /* counts per motor turn quantising th1 (0 = ideal) */
+  /* CiA 402 cyclic synchronous timing, as the rig drives the machine in
+   * CSV (see the top of this file): the host's position loop runs at SYNC
+   * k on the feedback sampled at SYNC k, its velocity set-point (a
+   * synchronous RPDO) takes effect at SYNC k+1; torque and current are
+   * logged as the drive reports them in the TPDO at the SYNC: the value
+   * acting over the step before t. 0 = Fig. 4's loop (applied at once). */
+  int cia402_timing;
+  double sync_period; /* s: SYNC period with cia402_timing (0 = T_pos; T_pos is a multiple of it) */
   /* Work limits (0 = the default): a run is refused before it starts when
    * t_end / h is above max_steps or the log would hold more than max_rows
    * rows (46 columns of 8 bytes each). */
@@ -66,7 +84,8 @@ typedef struct {
 
 void prs_sim_opts_default(prs_sim_opts *o);
 /* The numeric and boolean fields of prs_sim_opts by name (h, t_end, log_dt,
- * control, check, current_noise, encoder_counts) for option readers;
+ * control, check, current_noise, encoder_counts, cia402_timing,
+ * sync_period, max_steps, max_rows) for option readers;
  * coupling, seed and limits are not plain numbers and are read by the
  * caller. */
 extern const prs_param_info prs_sim_opts_table[];

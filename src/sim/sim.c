@@ -38,6 +38,11 @@ const prs_param_info prs_sim_opts_table[] = {
      PRS_PT_DOUBLE, 0, PRS_SIM_MAX_NOISE},
     {"encoder_counts", offsetof(prs_sim_opts, encoder_counts), "", "encoder counts per motor turn (0 = ideal)",
      PRS_PT_DOUBLE, 0, 4294967296.0},
+    {"cia402_timing", offsetof(prs_sim_opts, cia402_timing), "",
+     "CiA 402 timing of the rig in CSV: the velocity set-point from SYNC k's feedback acts from SYNC k+1; torque "
+     "logged as sampled at the SYNC (the value before t)", PRS_PT_BOOL, 0, 0},
+    {"sync_period", offsetof(prs_sim_opts, sync_period), "s",
+     "SYNC period with cia402_timing (0 = T_pos; a multiple of h that divides T_pos)", PRS_PT_DOUBLE, 0, 1},
     {"max_steps", offsetof(prs_sim_opts, max_steps), "",
      "refuse a run of more steps t_end/h (default 1e7 = 5000 s at h = 0.5 ms)", PRS_PT_DOUBLE, 1, 9e15},
     {"max_rows", offsetof(prs_sim_opts, max_rows), "",
@@ -95,6 +100,12 @@ static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params a
   rc |= prs_log_set_meta(lg, "sim.current_noise", buf);
   snprintf(buf, sizeof buf, "%.17g", o->encoder_counts);
   rc |= prs_log_set_meta(lg, "sim.encoder_counts", buf);
+  snprintf(buf, sizeof buf, "%d", o->cia402_timing);
+  rc |= prs_log_set_meta(lg, "sim.cia402_timing", buf);
+  if (o->cia402_timing) {
+    snprintf(buf, sizeof buf, "%.17g", o->sync_period > 0 ? o->sync_period : c->T_pos);
+    rc |= prs_log_set_meta(lg, "sim.sync_period", buf);
+  }
   rc |= prs_log_set_meta(lg, "profile", prs_profile_describe(p, buf, sizeof buf));
   rc |= prs_log_set_meta(lg, "model.elastic", prs_elastic_name(m->p.elastic));
   rc |= prs_log_schema_params(lg, "model.", prs_param_table, &m->p);
@@ -168,6 +179,16 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   if ((rc = prs_ctl_ratio(c->T_pos, o->h, "controller T_pos", &n_pos, err))) return rc;
   if ((rc = prs_ctl_ratio(c->T_vel, o->h, "controller T_vel", &n_vel, err))) return rc;
   if ((rc = prs_ctl_ratio(o->log_dt, o->h, "sim log_dt", &n_log, err))) return rc;
+  long n_sync = n_pos; /* steps per SYNC with cia402_timing */
+  if (!o->cia402_timing && o->sync_period != 0)
+    return prs_fail(err, PRS_EINVAL, "sync_period = %g s is used only with cia402_timing (set it true, or drop "
+                    "sync_period)", o->sync_period);
+  if (o->cia402_timing && o->sync_period != 0) {
+    if ((rc = prs_ctl_ratio(o->sync_period, o->h, "sim sync_period", &n_sync, err))) return rc;
+    if (n_pos % n_sync)
+      return prs_fail(err, PRS_EINVAL, "sync_period = %g s does not divide the position period T_pos = %g s (the host "
+                      "computes a set-point at a SYNC)", o->sync_period, c->T_pos);
+  }
   if (!(o->t_end >= 0) || !isfinite(o->t_end))
     return prs_fail(err, PRS_EINVAL, "t_end = %g s must be finite and >= 0 (0 = the profile's duration)", o->t_end);
   double t_end = o->t_end > 0 ? o->t_end : prs_profile_duration(p);
@@ -253,6 +274,10 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
   double row[64], enc_off[3] = {0, 0, 0};
+  /* cia402_timing: the set-point sent in the RPDO, waiting for the next
+   * SYNC, and the torque a TPDO samples at t (the one held before t) */
+  double w_rpdo[3], tau_fb[3];
+  for (int i = 0; i < 3; i++) w_rpdo[i] = cs[i].w_cmd;
   if (col.n > 64) {
     prs_log_free(lg);
     return prs_fail(err, PRS_ELIMIT, "%d log columns, at most 64", col.n);
@@ -262,7 +287,10 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
     for (int i = 0; i < 3; i++) {
       double th = w.x[i][PRS_TH1];
       th_meas[i] = q_enc > 0 ? q_enc * floor(th / q_enc + 0.5) : th;
+      tau_fb[i] = tau[i];
     }
+    if (o->control && o->cia402_timing && k % n_sync == 0)
+      for (int i = 0; i < 3; i++) cs[i].w_cmd = w_rpdo[i]; /* the synchronous RPDO takes effect at the SYNC */
     if (k % n_pos == 0) {
       if (o->cancel && o->cancel(o->cancel_ud)) {
         rc = prs_fail(err, PRS_EINTR, "interrupted at t = %.6f s of %.6g s", t, t_end);
@@ -271,7 +299,14 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       if ((rc = command(m, p, t, s_cmd, pose_cmd, &st_cmd, err))) goto fail;
       for (int i = 0; i < 3; i++) {
         double iR = act[i].iR;
-        if (o->control) prs_ctl_position(c, &cs[i], iR * s_cmd[i], iR * (s_cmd[i] - s_prev[i]) / c->T_pos, th_meas[i]);
+        if (o->control) {
+          double in_force = cs[i].w_cmd;
+          prs_ctl_position(c, &cs[i], iR * s_cmd[i], iR * (s_cmd[i] - s_prev[i]) / c->T_pos, th_meas[i]);
+          if (o->cia402_timing) { /* sent now, applied at the next SYNC */
+            w_rpdo[i] = cs[i].w_cmd;
+            cs[i].w_cmd = in_force;
+          }
+        }
         s_prev[i] = s_cmd[i];
       }
     }
@@ -293,8 +328,9 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         row[col.s_enc + i] = s_enc[i];
         row[col.motor + i] = th_meas[i];
         row[col.motor_vel + i] = w.x[i][PRS_W1];
-        row[col.current + i] = tau[i] / c->kT + (o->current_noise > 0 ? o->current_noise * gauss(&rng) : 0);
-        row[col.torque + i] = tau[i];
+        double tq = o->cia402_timing ? tau_fb[i] : tau[i];
+        row[col.current + i] = tq / c->kT + (o->current_noise > 0 ? o->current_noise * gauss(&rng) : 0);
+        row[col.torque + i] = tq;
         row[col.pose_cmd + i] = pose_cmd[i];
       }
       const prs_pose *q = &w.st.pose;
