@@ -7,6 +7,8 @@ add_test(NAME rig_virtual COMMAND test_rig)
 add_test(NAME rig_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_api.lua)
 # issue 11 on the virtual bus: protection read back, confirmed stops, recovery, stale feedback, one sampling
 add_test(NAME rig_safety COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_safety.lua)
+# issue 13 item 2: prs.sim{cia402_timing = true} against its definition and the virtual rig (fit, lag)
+add_test(NAME rig_sim_timing COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/rig_sim_timing.lua)
 # The rig on a real kernel's SocketCAN: in a qemu VM (tests/vm/run-in-vm),
 # prsh-drivesim on vcan0, Fig. 8 and an EMCY stop, the capture checked.
 # Not in sanitizer builds: the emulated guest runs several times slower than
