@@ -5,7 +5,10 @@
  * samples at exactly 0, 5, 10 ms for hours; the log is reserved before the
  * loop so that the loop allocates nothing; the start is the static
  * equilibrium a settled machine would be in, so the first seconds of a log
- * show the profile's response and not a start-up transient. */
+ * show the profile's response and not a start-up transient. With
+ * cia402_timing the position loop's output waits in w_rpdo for the next
+ * SYNC, as a synchronous RPDO does on the drive, and the logged torque is
+ * the one before the step, as a TPDO samples it (prs_sim.h). */
 #include "prs_sim.h"
 
 #include "prs_log_schema.h"
