@@ -94,6 +94,12 @@ static void stamp_date(prs_log *lg) {
 }
 
 
+static void sim_progress(void *ud, double t, double t_end) {
+  prs_progress *line = ud;
+  line->total = t_end;
+  prs_progress_update(line, t, NULL);
+}
+
 /* prs.sim.run(m, profile [, opts]) -> log */
 static int l_run(lua_State *L) {
   const char *fn = "prs.sim.run";
@@ -109,8 +115,13 @@ static int l_run(lua_State *L) {
   prs_lua_cancel_init(&cancel);
   s.o.cancel = prs_lua_cancelled;
   s.o.cancel_ud = &cancel;
+  prs_progress line;
+  prs_progress_begin(&line, "prs.sim", 0, "s simulated");
+  s.o.progress = sim_progress;
+  s.o.progress_ud = &line;
   prs_profile_ref(p); /* a Lua callback could drop the last Lua reference */
   prs_status rc = prs_sim_run(m, s.act, &s.c, p, &s.o, &lg, v, PRS_LUA_MAXV, &nv, &e);
+  prs_progress_end(&line);
   prs_profile_free(p);
   if (rc) {
     if (nv > 0) {

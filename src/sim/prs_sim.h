@@ -72,6 +72,10 @@ typedef struct {
    * naming the time (Ctrl-C at the prompt). NULL = never. */
   int (*cancel)(void *ud);
   void *cancel_ud;
+  /* called beside cancel with the simulated time reached and the end (a
+   * progress line); it must not touch the run. NULL = never. */
+  void (*progress)(void *ud, double t, double t_end);
+  void *progress_ud;
 } prs_sim_opts;
 
 /* 1e7 steps = 5000 s at the default h = 0.5 ms, about a minute of CPU */

@@ -299,6 +299,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         rc = prs_fail(err, PRS_EINTR, "interrupted at t = %.6f s of %.6g s", t, t_end);
         goto fail;
       }
+      if (o->progress) o->progress(o->progress_ud, t, t_end);
       if ((rc = command(m, p, t, s_cmd, pose_cmd, &st_cmd, err))) goto fail;
       for (int i = 0; i < 3; i++) {
         double iR = act[i].iR;
