@@ -45,6 +45,10 @@ typedef struct {
   prs_log *last_log;  /* the last run's log, owned by the Lua log in user value 1 (valid until lua_close) */
   int last_saved;     /* it is on disk already */
   char last_path[512];
+  prs_progress line;  /* the progress line of a run or move (rig_progress_*) */
+  int line_on;
+  uint64_t line_c0, line_missed0;
+  double line_period;
 } lrig;
 
 static lrig *checkrig(lua_State *L) {
@@ -248,8 +252,34 @@ static int l_home(lua_State *L) {
   return 0;
 }
 
+/* The progress line of a run: the loop's cycles since the start at the
+ * period are the run's own clock (on the lockstep virtual bus it runs
+ * faster than the wall clock), and missed TPDOs are said as they come. */
+static void rig_progress_begin(lrig *u, const char *what, double duration) {
+  prs_rig_stats st;
+  prs_rig_stats_get(u->r, &st);
+  u->line_c0 = st.cycles;
+  u->line_missed0 = st.missed_tpdo;
+  u->line_period = prs_rig_config(u->r)->period;
+  prs_progress_begin(&u->line, what, duration, "s");
+  u->line_on = 1;
+}
+
+static void rig_progress_end(lrig *u) {
+  if (u->line_on) prs_progress_end(&u->line);
+  u->line_on = 0;
+}
+
 static int poll_interrupt(void *ud) {
   lrig *u = ud;
+  if (u->line_on && u->line.on) {
+    prs_rig_stats st;
+    prs_rig_stats_get(u->r, &st);
+    char extra[64] = "";
+    if (st.missed_tpdo > u->line_missed0)
+      snprintf(extra, sizeof extra, "%llu missed TPDO cycles", (unsigned long long)(st.missed_tpdo - u->line_missed0));
+    prs_progress_update(&u->line, (double)(st.cycles - u->line_c0) * u->line_period, *extra ? extra : NULL);
+  }
   return prs_interrupt_count() != u->intr_seen;
 }
 
@@ -337,7 +367,9 @@ static int l_run(lua_State *L) {
   prs_error e;
   u->intr_seen = prs_interrupt_count();
   u->in_run = 1;
+  rig_progress_begin(u, "rig:run", prs_profile_duration(p));
   prs_status rc = prs_rig_run(u->r, p, poll_interrupt, u, &lg, &e);
+  rig_progress_end(u);
   return finish_run(L, rc, lg, &e, "rig:run", opts);
 }
 
@@ -359,7 +391,9 @@ static int l_move_to(lua_State *L) {
   prs_error e;
   u->intr_seen = prs_interrupt_count();
   u->in_run = 1;
+  rig_progress_begin(u, "rig:move_to", time);
   prs_status rc = prs_rig_move_to(u->r, q, time, poll_interrupt, u, &lg, &e);
+  rig_progress_end(u);
   return finish_run(L, rc, lg, &e, "rig:move_to", 0);
 }
 
