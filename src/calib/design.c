@@ -203,6 +203,7 @@ prs_status prs_design_select(const double *blocks, int ncand, int rows, int npar
       rc = prs_error_set(err, PRS_DOM_SIM, PRS_EINTR, "design interrupted after %d of %d picks", q, nsel);
       goto out;
     }
+    if (o->progress) o->progress(o->progress_ud, q, (double)nsel * (1 + o->max_passes));
     logdet_inv(P, rows, r, sel, q, -1, ridge, Ai);
     int best = -1;
     double bg = -INFINITY;
@@ -224,6 +225,7 @@ prs_status prs_design_select(const double *blocks, int ncand, int rows, int npar
         rc = prs_error_set(err, PRS_DOM_SIM, PRS_EINTR, "design interrupted in exchange pass %d", pass + 1);
         goto out;
       }
+      if (o->progress) o->progress(o->progress_ud, (double)nsel * (1 + pass) + q, (double)nsel * (1 + o->max_passes));
       double ld_without = logdet_inv(P, rows, r, sel, nsel, q, ridge, Ai);
       double g_cur = gain(P + (size_t)sel[q] * rows * r, rows, r, Ai, tmp);
       int best = -1;

@@ -125,6 +125,11 @@ typedef struct {
   int max_passes;   /* exchange passes (default 4) */
   int (*cancel)(void *ud);
   void *cancel_ud;
+  /* beside cancel: steps done of the most there can be (the greedy picks,
+   * then nsel per exchange pass; the passes stop early when no swap
+   * improves). NULL = never. */
+  void (*progress)(void *ud, double done, double total);
+  void *progress_ud;
 } prs_design_opts;
 void prs_design_opts_default(prs_design_opts *o);
 prs_status prs_design_select(const double *blocks, int ncand, int rows, int npar, int nsel, const prs_design_opts *o,

@@ -402,6 +402,12 @@ static int l_residuals(lua_State *L) {
   return 1;
 }
 
+static void design_progress(void *ud, double done, double total) {
+  prs_progress *line = ud;
+  line->total = total;
+  prs_progress_update(line, done, NULL);
+}
+
 static int l_design(lua_State *L) {
   static const char *fn = "prs.calib.design";
   const prs_model *m = prs_lua_checkmodel(L, 1);
@@ -422,7 +428,17 @@ static int l_design(lua_State *L) {
   o.ncand = dop.ncand, o.nrandom = dop.nrandom, o.dz = dop.dz, o.tilt = dop.tilt, o.seed = (unsigned long long)dop.seed + 1;
   prs_kcal_design d;
   prs_error e;
-  if (prs_kcal_design_run(m, (int)n, &o, &d, &e)) return prs_lua_raise(L, fn, &e);
+  prs_lua_cancel cancel;
+  prs_lua_cancel_init(&cancel);
+  o.design.cancel = prs_lua_cancelled; /* Ctrl-C stops a long design */
+  o.design.cancel_ud = &cancel;
+  prs_progress line;
+  prs_progress_begin(&line, fn, 0, "steps");
+  o.design.progress = design_progress;
+  o.design.progress_ud = &line;
+  prs_status rc = prs_kcal_design_run(m, (int)n, &o, &d, &e);
+  prs_progress_end(&line);
+  if (rc) return prs_lua_raise(L, fn, &e);
   lua_createtable(L, d.n, 0);
   for (int q = 0; q < d.n; q++) {
     lua_createtable(L, 0, 2);
