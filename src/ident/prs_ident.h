@@ -226,6 +226,63 @@ typedef struct {
 prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const prs_ident_data *d, double accel_tol,
                               int stribeck, prs_ident_friction_result *r, prs_error *err);
 
+/* ---- belt stiffness from a swept sine (kt.c) ------------------------
+ * Per axis the two-inertia system of (60) with the manipulator's load:
+ *   J1 th1'' = tau_m - c1 th1' - k_t (th1 - th2) - c_t (th1' - th2')
+ *   J_L th2'' = k_t (th1 - th2) + c_t (th1' - th2') - k_L th2
+ * J_L = J2 + M/iR^2, k_L = K/iR^2 (row sums of the manipulator's M and K at
+ * the mean position when all three axes are driven together, the diagonal
+ * when one is). Torque -> motor angle has an anti-resonance at
+ * w_a^2 = (k_t + k_L)/J_L and a resonance w_r, with, undamped,
+ * k_t = J1 (w_r^2 + w_0^2 - w_a^2) (w_0 the low mode on k_L), i.e.
+ * k_t = J1 (w_r^2 - w_a^2) when k_L = 0. The estimate is a fit of the exact
+ * zero-order-hold discretisation of that model to the Welch-averaged H1
+ * frequency response (torque -> motor angle) over the coherent bins. */
+typedef struct {
+  int axis;        /* 0: all three driven together (pz), 1..3: only that axis */
+  double f0, f1;   /* Hz: the set-point's lines (1 and 95: below the 5 ms position loop's Nyquist) */
+  double period;   /* s: one period of the multisine (1: lines every 1 Hz) */
+  int periods;     /* periods (4; the first is dropped by the estimate's skip) */
+  double amp;      /* m: rms of the set-point at the slider (20e-6) */
+} prs_ident_kt_excite_opts;
+void prs_ident_kt_excite_opts_default(prs_ident_kt_excite_opts *o);
+/* A joint-space multisine (Schroeder phases, flat amplitude) on the axis or
+ * all three about s_home. */
+prs_profile *prs_ident_kt_excitation(const prs_model *m, const prs_ident_kt_excite_opts *o, prs_error *err);
+
+typedef struct {
+  int axis;          /* 0: all three were driven together; 1..3: only that axis (the only one fitted) */
+  double period;     /* s: > 0 = periodic excitation: segments are whole periods, no window; 0 = Welch, Hann, 50 % */
+  double resolution; /* Hz: Welch segment length 1/resolution (1) when period = 0 */
+  double skip;       /* s: dropped at the start (0) */
+  double f_lo, f_hi; /* Hz: band fitted (5; 0 = 0.9 x Nyquist) */
+  double coherence_min; /* bins below are not fitted (0.9) */
+  double kt0;        /* N m/rad: start of the fit (0 = scan) */
+} prs_ident_kt_opts;
+void prs_ident_kt_opts_default(prs_ident_kt_opts *o);
+
+typedef struct {
+  int fitted[3];
+  double kt[3], sd_kt[3];       /* N m/rad */
+  double JL[3], sd_JL[3];       /* kg m^2 at the motor */
+  double J1[3], c1[3], ct[3];   /* fitted too */
+  double kL[3];                 /* N m/rad: the manipulator's stiffness at the motor (model, fixed) */
+  double f_anti[3], f_res[3];   /* Hz: of the fitted model, undamped */
+  double coherence[3];          /* mean coherence over the fitted bins */
+  double coh_res[3];            /* coherence at the bin nearest f_res */
+  double rms[3];                /* rms of the complex log residual over the fitted bins */
+  int bins[3];                  /* bins fitted */
+  int segments;
+  double df, f_nyq;             /* Hz */
+} prs_ident_kt_result;
+
+/* act: the nominal actuators (NULL: defaults): J1, J2, c1, ct start the fit
+ * and kt predicts where the resonance lies; errors are PRS_EINVAL (too
+ * short, no excitation in the band, the pair above the band: PRS_ELIMIT)
+ * naming the value. */
+prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act[3], const prs_ident_data *d,
+                        const prs_ident_kt_opts *o, prs_ident_kt_result *r, prs_error *err);
+
 #ifdef __cplusplus
 }
 #endif

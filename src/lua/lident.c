@@ -12,6 +12,7 @@
 
 #define RESULT_MT "prs.ident.result"
 #define BASE_MT "prs.ident.base"
+#define KT_MT "prs.ident.kt"
 
 /* actuator = {...} (all axes) or actuators = {{...} x 3}: only iR matters
  * to the regressor; J1, J2, c1 give the nominal Ja, c */
@@ -479,6 +480,114 @@ static int l_friction(lua_State *L) {
   return 1;
 }
 
+/* prs.ident.kt_excitation(m [, opts]) -> profile */
+static int l_kt_excitation(lua_State *L) {
+  const char *fn = "prs.ident.kt_excitation";
+  const prs_model *m = prs_lua_checkmodel(L, 1);
+  static const char *const keys[] = {"axis", "f0", "f1", "period", "periods", "amp", NULL};
+  prs_ident_kt_excite_opts o;
+  prs_ident_kt_excite_opts_default(&o);
+  if (!lua_isnoneornil(L, 2)) {
+    prs_lua_checkkeys(L, 2, fn, keys);
+    o.axis = (int)prs_lua_optnumfield(L, 2, "axis", o.axis, fn);
+    o.f0 = prs_lua_optnumfield(L, 2, "f0", o.f0, fn);
+    o.f1 = prs_lua_optnumfield(L, 2, "f1", o.f1, fn);
+    o.period = prs_lua_optnumfield(L, 2, "period", o.period, fn);
+    o.periods = (int)prs_lua_optnumfield(L, 2, "periods", o.periods, fn);
+    o.amp = prs_lua_optnumfield(L, 2, "amp", o.amp, fn);
+  }
+  prs_error e;
+  prs_profile *p = prs_ident_kt_excitation(m, &o, &e);
+  if (!p) return prs_lua_raise(L, fn, &e);
+  prs_lua_pushprofile(L, p);
+  return 1;
+}
+
+static void push_axes(lua_State *L, const int fitted[3], const double v[3]) {
+  lua_createtable(L, 3, 0);
+  for (int i = 0; i < 3; i++)
+    if (fitted[i]) lua_pushnumber(L, v[i]), lua_rawseti(L, -2, i + 1);
+}
+
+/* prs.ident.kt(m, log [, opts]) -> {kt=, sigma=, f_res=, f_anti=, coherence=, ..., report=} */
+static int l_kt(lua_State *L) {
+  const char *fn = "prs.ident.kt";
+  const prs_model *m = prs_lua_checkmodel(L, 1);
+  const prs_log *log = prs_lua_checklog(L, 2);
+  static const char *const keys[] = {"actuator", "actuators", "axis", "period", "resolution", "skip", "f_lo",
+                                     "f_hi", "coherence_min", "kt0", "kT", NULL};
+  int t = 3;
+  if (!lua_isnoneornil(L, t)) prs_lua_checkkeys(L, t, fn, keys);
+  prs_actuator_params act[3];
+  read_actuators(L, t, act, fn);
+  prs_ident_kt_opts o;
+  prs_ident_kt_opts_default(&o);
+  double kT = 0;
+  if (!lua_isnoneornil(L, t)) {
+    o.axis = (int)prs_lua_optnumfield(L, t, "axis", o.axis, fn);
+    o.period = prs_lua_optnumfield(L, t, "period", o.period, fn);
+    o.resolution = prs_lua_optnumfield(L, t, "resolution", o.resolution, fn);
+    o.skip = prs_lua_optnumfield(L, t, "skip", o.skip, fn);
+    o.f_lo = prs_lua_optnumfield(L, t, "f_lo", o.f_lo, fn);
+    o.f_hi = prs_lua_optnumfield(L, t, "f_hi", o.f_hi, fn);
+    o.coherence_min = prs_lua_optnumfield(L, t, "coherence_min", o.coherence_min, fn);
+    o.kt0 = prs_lua_optnumfield(L, t, "kt0", o.kt0, fn);
+    kT = prs_lua_optnumfield(L, t, "kT", 0, fn);
+  }
+  prs_ident_data d;
+  data_of(L, log, kT, &d, fn, "");
+  prs_ident_kt_result r;
+  prs_error e;
+  prs_status rc = prs_ident_kt(m, act, &d, &o, &r, &e);
+  prs_ident_data_free(&d);
+  if (rc) return prs_lua_raise(L, fn, &e);
+  lua_createtable(L, 0, 16);
+  const struct { const char *k; const double *v; } f[] = {
+      {"kt", r.kt},       {"sigma", r.sd_kt},         {"f_res", r.f_res}, {"f_anti", r.f_anti},
+      {"coherence", r.coherence}, {"coherence_res", r.coh_res}, {"JL", r.JL}, {"sigma_JL", r.sd_JL},
+      {"J1", r.J1},       {"c1", r.c1}, {"ct", r.ct}, {"kL", r.kL}, {"rms", r.rms}};
+  for (size_t q = 0; q < sizeof f / sizeof f[0]; q++) {
+    push_axes(L, r.fitted, f[q].v);
+    lua_setfield(L, -2, f[q].k);
+  }
+  double bins[3] = {r.bins[0], r.bins[1], r.bins[2]};
+  push_axes(L, r.fitted, bins);
+  lua_setfield(L, -2, "bins");
+  lua_pushinteger(L, r.segments);
+  lua_setfield(L, -2, "segments");
+  lua_pushnumber(L, r.df);
+  lua_setfield(L, -2, "df");
+  lua_pushnumber(L, r.f_nyq);
+  lua_setfield(L, -2, "f_nyquist");
+  luaL_Buffer B;
+  luaL_buffinit(L, &B);
+  char line[512];
+  snprintf(line, sizeof line,
+           "belt stiffness from the frequency response torque -> motor angle: H1 over %d %s, %.3g Hz bins, "
+           "Nyquist %g Hz\n",
+           r.segments, o.period > 0 ? "whole periods" : "Welch segments (Hann, 50 %)", r.df, r.f_nyq);
+  luaL_addstring(&B, line);
+  for (int i = 0; i < 3; i++) {
+    if (!r.fitted[i]) continue;
+    snprintf(line, sizeof line,
+             "  axis %d: kt = %.4g +- %.2g N m/rad (belt %.4g N/m at the slider), J_L = %.4g +- %.2g kg m^2, "
+             "anti-resonance %.1f Hz, resonance %.1f Hz, coherence %.3f (%.3f at the resonance), %d bins, "
+             "rms residual %.2g\n",
+             i + 1, r.kt[i], r.sd_kt[i], r.kt[i] * act[i].iR * act[i].iR, r.JL[i], r.sd_JL[i], r.f_anti[i], r.f_res[i],
+             r.coherence[i], r.coh_res[i], r.bins[i], r.rms[i]);
+    luaL_addstring(&B, line);
+  }
+  luaL_pushresult(&B);
+  lua_setfield(L, -2, "report");
+  luaL_setmetatable(L, KT_MT);
+  return 1;
+}
+
+static int kt_tostring(lua_State *L) {
+  lua_getfield(L, 1, "report");
+  return 1;
+}
+
 static const prs_lua_fn ident_fns[] = {
     {"params", l_params, "prs.ident.params(m [, {actuator=, actuators=}]) -> {Mplat=, ..., Ja_1=, c_1=, fc_1=, tau0_1=, ...}",
      "The 22 dynamic parameters of the model and its actuators as the regressor orders them: Mplat, Iu, Iv, Iw, Mb, "
@@ -515,6 +624,26 @@ static const prs_lua_fn ident_fns[] = {
      "The friction curve per axis from constant-velocity moves in both directions: on the samples whose motor "
      "acceleration is below accel_tol (rad/s^2, default 2 % of the largest), the torque minus the model's static and "
      "velocity forces is fitted as fc sign(w) + c w + offset (+ fs exp(-(w/vs)^2) sign(w) with stribeck = true)."},
+    {"kt", l_kt,
+     "prs.ident.kt(m, log [, {axis = 0, period=, resolution = 1, skip = 0, f_lo = 5, f_hi=, coherence_min = 0.9, "
+     "kt0=, kT=, actuator=}]) -> {kt=, sigma=, f_res=, f_anti=, coherence=, JL=, report=, ...}",
+     "The belt stiffness k_t per axis (N m/rad at the motor) from a log of a swept sine or multisine (t, motor_i, "
+     "torque_i or current_i with kT): the frequency response torque -> motor angle H1 = S_yu/S_uu (whole periods "
+     "without a window when period (s) is given, else Welch with Hann windows of 1/resolution s), and a least-squares "
+     "fit of the two-inertia model (60) with the manipulator's load (J1, J_L, c1, c_t, k_t; k_L = K/iR^2 of the "
+     "model) discretised exactly at the log's period, over the bins in f_lo..f_hi (default 0.9 x Nyquist) whose "
+     "coherence is >= coherence_min. axis = 0: all three axes were driven together (the load is the row sums of M "
+     "and K); 1..3: only that axis (and only it is fitted). Per-axis tables kt, sigma (standard deviations from the "
+     "residual scatter), f_anti, f_res (Hz, undamped, of the fitted model), coherence (mean over the fitted bins), "
+     "coherence_res, JL, sigma_JL, J1, c1, ct, kL, rms, bins; report (also tostring(r)). Errors: no excitation, too "
+     "short, missing columns, a pair outside the coherent band (the log is too slow: see doc/identification.md)."},
+    {"kt_excitation", l_kt_excitation,
+     "prs.ident.kt_excitation(m [, {axis = 0, f0 = 1, f1 = 95, period = 1, periods = 4, amp = 20e-6}]) -> profile",
+     "The excitation for prs.ident.kt: a joint-space multisine set-point (Schroeder phases, lines every 1/period Hz "
+     "from f0 to f1, amp m rms) about the assembly configuration on every slider (axis = 0, all in phase: a pz "
+     "motion) or on one. A position set-point because the machine runs with its position loop closed; f1 stays "
+     "below the 5 ms position loop's Nyquist frequency, and the loop's staircase carries the torque's spectrum up to "
+     "three times higher. Example: prs.sim(m, prs.ident.kt_excitation(m), {check = false})"},
     {NULL, NULL, NULL, NULL}};
 
 static const prs_lua_fn result_fns[] = {
@@ -532,15 +661,19 @@ void prs_lua_open_ident(lua_State *L, int t) {
   lua_pushcfunction(L, result_report);
   lua_setfield(L, -2, "__tostring");
   lua_pop(L, 1);
+  luaL_newmetatable(L, KT_MT);
+  lua_pushcfunction(L, kt_tostring);
+  lua_setfield(L, -2, "__tostring");
+  lua_pop(L, 1);
   luaL_newmetatable(L, BASE_MT);
   lua_pushcfunction(L, base_tostring);
   lua_setfield(L, -2, "__tostring");
   lua_pop(L, 1);
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.ident.", ident_fns);
-  prs_lua_doc_value(L, -1, "prs.ident", "prs.ident.params, regressor, base, excitation, dynamic, friction",
+  prs_lua_doc_value(L, -1, "prs.ident", "prs.ident.params, regressor, base, excitation, dynamic, friction, kt, kt_excitation",
                     "Dynamic identification: the regressor of (59) with the rigid actuator, the base parameters, an "
-                    "optimal excitation, the parameters from a log with standard deviations, the friction curve. See "
+                    "optimal excitation, the parameters from a log with standard deviations, the friction curve, the belt stiffness from a swept sine. See "
                     "doc/identification.md.");
   lua_setfield(L, t, "ident");
 }
