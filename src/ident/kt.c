@@ -132,8 +132,15 @@ static prs_status residual(void *ctx, const double *th, double *r, prs_error *er
   const fitctx *c = ctx;
   double *g = malloc(2 * (size_t)c->nb * sizeof(double));
   if (!g) return prs_fail(err, PRS_ENOMEM, "out of memory for %d bins", c->nb);
-  prs_status rc = model_frf(c, th, g, g + c->nb, err);
-  for (int k = 0; k < c->nb && !rc; k++) {
+  prs_error e2;
+  if (model_frf(c, th, g, g + c->nb, &e2)) {
+    /* a trial far from the data (a pole on the unit circle): steer away */
+    for (int k = 0; k < 2 * c->nb; k++) r[k] = 1e3;
+    free(g);
+    return PRS_OK;
+  }
+  (void)err;
+  for (int k = 0; k < c->nb; k++) {
     /* log(G / H) */
     double hr = c->hre[k], hi = c->him[k], d = hr * hr + hi * hi;
     double qr = (g[k] * hr + g[c->nb + k] * hi) / d, qi = (g[c->nb + k] * hr - g[k] * hi) / d;
@@ -141,7 +148,7 @@ static prs_status residual(void *ctx, const double *th, double *r, prs_error *er
     r[2 * k + 1] = atan2(qi, qr);
   }
   free(g);
-  return rc;
+  return PRS_OK;
 }
 
 static double cost_of(fitctx *c, const double *th, double *r) {
