@@ -277,6 +277,19 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
       if (!o->axis || j == i) Ksum += K[i][j], Msum += M[i][j];
     r->kL[i] = Ksum / iR2;
     double JL0 = act[i].J2 + Msum / iR2;
+    { /* an absolute floor: 1e-6 N m rms is 33 uA at Table 1's k_T, below any drive's resolution */
+      double mu = 0, v = 0;
+      for (size_t k = k0; k < n0; k++) mu += d->tau[i][k];
+      mu /= (double)n;
+      for (size_t k = k0; k < n0; k++) v += (d->tau[i][k] - mu) * (d->tau[i][k] - mu);
+      if (!(sqrt(v / (double)n) > 1e-6)) {
+        rc = prs_fail(err, PRS_EINVAL,
+                      "axis %d: no excitation: the torque varies by %.3g N m rms (at least 1e-6 is needed; run a swept "
+                      "sine, prs.ident.kt_excitation)",
+                      i + 1, sqrt(v / (double)n));
+        break;
+      }
+    }
     if ((rc = welch(d->tau[i] + k0, d->th[i] + k0, n, N, periodic, &S, wt, ws, buf, err))) break;
     r->segments = S.segs;
     double smax = 0;
