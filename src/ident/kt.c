@@ -22,10 +22,11 @@
  * aliasing or ZOH correction is approximated; k_L is the model's and
  * fixed.
  *
- * The measured response is H1 = S_yu / S_uu per axis (GSL's mixed-radix
- * real FFT), averaged over whole periods without a window when the
- * excitation is periodic (exact lines, no leakage) or by Welch (Hann, 50 %
- * overlap). The coherence |S_yu|^2 / (S_uu S_yy) selects the bins and is
+ * The measured response per axis (GSL's mixed-radix real FFT) is, for a
+ * periodic excitation, Y/U of the spectra averaged over whole periods
+ * without a window (exact lines, no leakage; noise on the measured torque
+ * or current averages out, where it would bias H1 low), otherwise
+ * H1 = S_yu / S_uu by Welch (Hann, 50 % overlap). The coherence |S_yu|^2 / (S_uu S_yy) selects the bins and is
  * reported; in closed loop on a coupled machine what spoils the coherence
  * is the other axes and the nonlinearity, not noise, so the bins are
  * weighted equally in relative terms (the residual is log H_model/H), not
@@ -94,6 +95,7 @@ static const char *const pnames[NP] = {"log J1", "log J_L", "log k_t", "log c_t"
 
 typedef struct {
   double dt, iR, kL;
+  double wr;                   /* residual weight: 1 / their rms at the start, so the fit runs in ~sigmas */
   int nb;
   const double *w;             /* rad/s per bin */
   const double *hre, *him;     /* measured H */
@@ -144,8 +146,8 @@ static prs_status residual(void *ctx, const double *th, double *r, prs_error *er
     /* log(G / H) */
     double hr = c->hre[k], hi = c->him[k], d = hr * hr + hi * hi;
     double qr = (g[k] * hr + g[c->nb + k] * hi) / d, qi = (g[c->nb + k] * hr - g[k] * hi) / d;
-    r[2 * k] = 0.5 * log(qr * qr + qi * qi);
-    r[2 * k + 1] = atan2(qi, qr);
+    r[2 * k] = c->wr * 0.5 * log(qr * qr + qi * qi);
+    r[2 * k + 1] = c->wr * atan2(qi, qr);
   }
   free(g);
   return PRS_OK;
@@ -172,6 +174,7 @@ typedef struct {
   size_t N;       /* segment length */
   int segs;
   double *suu, *syy, *syr, *syi; /* N/2 + 1 each */
+  double *usr, *usi, *ysr, *ysi; /* periodic: the sums of the spectra themselves */
 } spectra;
 
 static prs_status welch(const double *u, const double *y, size_t n, size_t N, int periodic, spectra *S,
@@ -179,7 +182,7 @@ static prs_status welch(const double *u, const double *y, size_t n, size_t N, in
   size_t nh = N / 2 + 1, step = periodic ? N : N / 2;
   double *U = buf, *Y = buf + N, *cu = buf + 2 * N, *cy = buf + 4 * N, *win = buf + 6 * N;
   for (size_t j = 0; j < N; j++) win[j] = periodic ? 1 : 0.5 - 0.5 * cos(TWO_PI * (double)j / (double)N);
-  memset(S->suu, 0, 4 * nh * sizeof(double));
+  memset(S->suu, 0, 8 * nh * sizeof(double));
   S->segs = 0;
   /* periodic: the last whole periods (the start holds the transient) */
   size_t start = periodic ? n % N : 0;
@@ -198,6 +201,7 @@ static prs_status welch(const double *u, const double *y, size_t n, size_t N, in
       S->syy[k] += yr * yr + yi * yi;
       S->syr[k] += yr * ur + yi * ui; /* Y conj(U) */
       S->syi[k] += yi * ur - yr * ui;
+      S->usr[k] += ur, S->usi[k] += ui, S->ysr[k] += yr, S->ysi[k] += yi;
     }
     S->segs++;
   }
@@ -245,7 +249,7 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
 
   size_t nh = N / 2 + 1;
   spectra S = {.N = N};
-  double *mem = malloc((4 * nh + 7 * N + 4 * nh) * sizeof(double));
+  double *mem = malloc((8 * nh + 7 * N + 4 * nh) * sizeof(double));
   gsl_fft_real_wavetable *wt = gsl_fft_real_wavetable_alloc(N);
   gsl_fft_real_workspace *ws = gsl_fft_real_workspace_alloc(N);
   if (!mem || !wt || !ws) {
@@ -253,7 +257,8 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
     return prs_fail(err, PRS_ENOMEM, "out of memory for segments of %zu samples", N);
   }
   S.suu = mem, S.syy = mem + nh, S.syr = mem + 2 * nh, S.syi = mem + 3 * nh;
-  double *buf = mem + 4 * nh, *bw = buf + 7 * N, *bhr = bw + nh, *bhi = bhr + nh, *bc = bhi + nh;
+  S.usr = mem + 4 * nh, S.usi = mem + 5 * nh, S.ysr = mem + 6 * nh, S.ysi = mem + 7 * nh;
+  double *buf = mem + 8 * nh, *bw = buf + 7 * N, *bhr = bw + nh, *bhi = bhr + nh, *bc = bhi + nh;
   /* the manipulator's load at the mean position */
   double smean[3];
   for (int i = 0; i < 3; i++) {
@@ -306,7 +311,12 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
       double coh = (S.syr[k] * S.syr[k] + S.syi[k] * S.syi[k]) / (S.suu[k] * S.syy[k]);
       if (coh < o->coherence_min) continue;
       bw[nb] = TWO_PI * f;
-      bhr[nb] = S.syr[k] / S.suu[k], bhi[nb] = S.syi[k] / S.suu[k];
+      if (periodic) { /* the averaged period's Y / U: noise on the torque averages out instead of biasing H1 */
+        double ur = S.usr[k], ui = S.usi[k], yr = S.ysr[k], yi = S.ysi[k], uu = ur * ur + ui * ui;
+        bhr[nb] = (yr * ur + yi * ui) / uu, bhi[nb] = (yi * ur - yr * ui) / uu;
+      } else {
+        bhr[nb] = S.syr[k] / S.suu[k], bhi[nb] = S.syi[k] / S.suu[k];
+      }
       bc[nb] = coh;
       csum += coh;
       nb++;
@@ -325,7 +335,7 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
                     i + 1, nb, nexc, f_lo, f_hi, o->coherence_min);
       break;
     }
-    fitctx c = {.dt = dt, .iR = act[i].iR, .kL = r->kL[i], .nb = nb, .w = bw, .hre = bhr, .him = bhi};
+    fitctx c = {.dt = dt, .iR = act[i].iR, .kL = r->kL[i], .wr = 1, .nb = nb, .w = bw, .hre = bhr, .him = bhi};
     double th[NP] = {log(act[i].J1), log(JL0), log(o->kt0 > 0 ? o->kt0 : act[i].kt), log(fmax(act[i].ct, 1e-12)),
                      log(fmax(act[i].c1, 1e-12))};
     double *rr = malloc(2 * (size_t)nb * sizeof(double));
@@ -344,6 +354,7 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
       }
       th[P_KT] = bk;
     }
+    c.wr = 1 / sqrt(fmax(cost_of(&c, th, rr), 1e-300) / (2.0 * nb));
     free(rr);
     static const double scale[NP] = {0.1, 0.3, 0.3, 1, 1};
     prs_lsq_problem pb = {.n_par = NP, .n_res = 2 * nb, .residual = residual, .ctx = &c, .scale = scale,
@@ -351,6 +362,9 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
     prs_lsq_opts lo;
     prs_lsq_opts_default(&lo);
     lo.max_iter = 200;
+    /* the residuals are in units of their rms at the start, not of a known
+     * noise: stop when a step gains less than 1e-8 of that */
+    lo.dec_tol = 1e-8;
     prs_lsq_result lr;
     rc = prs_lsq_solve(&pb, th, &lo, &lr, err);
     if (rc) {
@@ -358,11 +372,11 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
       prs_error_wrap(err, "axis %d: the fit: ", i + 1);
       break;
     }
-    double s2 = 2 * lr.cost / (double)(2 * nb - NP);
+    double s2 = 2 * lr.cost / (double)(2 * nb - NP) / (c.wr * c.wr);
     r->J1[i] = exp(lr.theta[P_J1]), r->JL[i] = exp(lr.theta[P_JL]), r->kt[i] = exp(lr.theta[P_KT]);
     r->ct[i] = exp(lr.theta[P_CT]), r->c1[i] = exp(lr.theta[P_C1]);
-    r->sd_kt[i] = r->kt[i] * lr.std[P_KT] * sqrt(s2);
-    r->sd_JL[i] = r->JL[i] * lr.std[P_JL] * sqrt(s2);
+    r->sd_kt[i] = r->kt[i] * lr.std[P_KT] * sqrt(s2) * c.wr;
+    r->sd_JL[i] = r->JL[i] * lr.std[P_JL] * sqrt(s2) * c.wr;
     r->rms[i] = sqrt(s2 * (double)(2 * nb - NP) / (double)nb);
     prs_lsq_result_free(&lr);
     r->bins[i] = nb;

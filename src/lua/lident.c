@@ -563,9 +563,10 @@ static int l_kt(lua_State *L) {
   luaL_buffinit(L, &B);
   char line[512];
   snprintf(line, sizeof line,
-           "belt stiffness from the frequency response torque -> motor angle: H1 over %d %s, %.3g Hz bins, "
+           "belt stiffness from the frequency response torque -> motor angle: %s %d %s, %.3g Hz bins, "
            "Nyquist %g Hz\n",
-           r.segments, o.period > 0 ? "whole periods" : "Welch segments (Hann, 50 %)", r.df, r.f_nyq);
+           o.period > 0 ? "Y/U averaged over" : "H1 over", r.segments,
+           o.period > 0 ? "whole periods" : "Welch segments (Hann, 50 %)", r.df, r.f_nyq);
   luaL_addstring(&B, line);
   for (int i = 0; i < 3; i++) {
     if (!r.fitted[i]) continue;
@@ -628,8 +629,9 @@ static const prs_lua_fn ident_fns[] = {
      "prs.ident.kt(m, log [, {axis = 0, period=, resolution = 1, skip = 0, f_lo = 5, f_hi=, coherence_min = 0.9, "
      "kt0=, kT=, actuator=}]) -> {kt=, sigma=, f_res=, f_anti=, coherence=, JL=, report=, ...}",
      "The belt stiffness k_t per axis (N m/rad at the motor) from a log of a swept sine or multisine (t, motor_i, "
-     "torque_i or current_i with kT): the frequency response torque -> motor angle H1 = S_yu/S_uu (whole periods "
-     "without a window when period (s) is given, else Welch with Hann windows of 1/resolution s), and a least-squares "
+     "torque_i or current_i with kT): the frequency response torque -> motor angle (Y/U of the spectra averaged over "
+     "whole periods without a window when period (s) is given, else H1 = S_yu/S_uu by Welch with Hann windows of "
+     "1/resolution s), and a least-squares "
      "fit of the two-inertia model (60) with the manipulator's load (J1, J_L, c1, c_t, k_t; k_L = K/iR^2 of the "
      "model) discretised exactly at the log's period, over the bins in f_lo..f_hi (default 0.9 x Nyquist) whose "
      "coherence is >= coherence_min. axis = 0: all three axes were driven together (the load is the row sums of M "
