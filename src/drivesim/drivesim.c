@@ -200,7 +200,7 @@ const prs_param_info prs_dsim_param_table[] = {
     D(counts_per_rev, PRS_PT_DOUBLE, 4, 1e9, "increments", "encoder increments per motor turn"),
     D(rated_torque, PRS_PT_U32, 1, 1e9, "mN m", "0x6076 motor rated torque"),
     D(rated_current, PRS_PT_U32, 1, 1e9, "mA", "0x6075 motor rated current"),
-    D(stroke, PRS_PT_DOUBLE, 1e-4, 0.05, "m", "hard stops at s_home -/+ stroke"),
+    D(stroke, PRS_PT_DOUBLE, 1e-4, 0.05, "m", "hard stops at the plant's s_rest -/+ stroke"),
     D(heartbeat_ms, PRS_PT_U16, 0, 65535, "ms", "0x1017 producer heartbeat time at power-on"),
     D(coulomb, PRS_PT_DOUBLE, 0, 10, "N m", "Coulomb friction at the motor"),
     D(kt_neg, PRS_PT_DOUBLE, 0.01, 10, "-", "belt stiffness factor moving in -s"),
@@ -279,18 +279,27 @@ prs_dsim *prs_dsim_new(const prs_dsim_config *c, prs_can_transport *t, prs_can_e
     prs_params_default(&p);
     if (prs_model_init(&s->model, &p, &pe)) goto fail_pe;
   }
-  s->plant_m = c->plant ? *c->plant : s->model;
-  s->nplants = c->kt_neg != 1 ? 8 : 1;
-  for (int k = 0; k < s->nplants; k++) {
-    prs_actuator_params act[3];
-    for (int i = 0; i < 3; i++) {
-      act[i] = c->act;
-      if (k & (1 << i)) act[i].kt *= c->kt_neg;
+  {
+    /* one plant: the description given, or the model with the options */
+    static prs_plant_desc zero_desc;
+    prs_plant_desc d = zero_desc;
+    if (c->plant_desc) d = *c->plant_desc;
+    else {
+      const prs_actuator_params act[3] = {c->act, c->act, c->act};
+      prs_plant_desc_from_model(&d, c->plant ? c->plant : &s->model, act);
     }
-    if (prs_plant_init(&s->plant[k], &s->plant_m, act, PRS_COUPLED, c->h, NULL, &pe)) goto fail_pe;
+    for (int i = 0; i < 3; i++) {
+      prs_plant_effects *fx = &d.fx[i];
+      if (c->coulomb > 0 && fx->motor.coulomb == 0 && fx->motor.stribeck == 0) fx->motor.coulomb = c->coulomb;
+      if (fx->kt_neg == 1) fx->kt_neg = c->kt_neg;
+      if (fx->stroke == 0) fx->stroke = c->stroke;
+    }
+    if (d.torque_noise == 0) d.torque_noise = c->torque_noise;
+    if (d.encoder_counts == 0 && c->quantise) d.encoder_counts = c->counts_per_rev;
+    if (prs_plant_model_init(&s->pm, &d, PRS_COUPLED, c->h, NULL, &pe)) goto fail_pe;
   }
   double tau0[3];
-  if (prs_plant_reset(&s->plant[0], &s->ws, NULL, tau0, &pe)) goto fail_pe;
+  if (prs_plant_model_reset(&s->pm, &s->ws, NULL, tau0, &pe)) goto fail_pe;
   for (int i = 0; i < 3; i++) {
     s->has[i] = c->nodes[i] != 0;
     s->hold_th[i] = s->ws.x[i][PRS_TH1];
@@ -310,7 +319,7 @@ prs_dsim *prs_dsim_new(const prs_dsim_config *c, prs_can_transport *t, prs_can_e
     dsim_update_sw(n);
   }
   for (int i = 0; i < 3; i++)
-    if (s->has[i]) dsim_update_actuals(s, &s->node[i], s->c.torque_noise > 0 ? s->c.torque_noise * dsim_nrand(s) : 0);
+    if (s->has[i]) dsim_update_actuals(s, &s->node[i], s->pm.d.torque_noise > 0 ? s->pm.d.torque_noise * dsim_nrand(s) : 0);
   return s;
 fail_pe:
   if (e) *e = pe;
@@ -340,7 +349,8 @@ int prs_dsim_axis_get(const prs_dsim *s, int axis, prs_dsim_axis *o) {
 
 double prs_dsim_time(const prs_dsim *s) { return s->tphys; }
 const prs_model *prs_dsim_model(const prs_dsim *s) { return &s->model; }
-const prs_model *prs_dsim_plant(const prs_dsim *s) { return &s->plant_m; }
+const prs_model *prs_dsim_plant(const prs_dsim *s) { return &s->pm.d.model; }
+const prs_plant_desc *prs_dsim_plant_desc(const prs_dsim *s) { return &s->pm.d; }
 
 int prs_dsim_plant_pose(const prs_dsim *s, prs_pose *out) {
   /* the plant's state holds the direct kinematics of its own geometry at the reached sliders,

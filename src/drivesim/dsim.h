@@ -95,9 +95,8 @@ typedef struct {
 struct prs_dsim {
   prs_dsim_config c;
   prs_model model;    /* the controller's model (what prs_dsim_model returns) */
-  prs_model plant_m;  /* the mechanism the physics integrates (c->plant, default = model) */
-  prs_plant plant[8]; /* [direction bits] when kt_neg != 1, else only [0] */
-  int nplants;
+  prs_plant_model pm; /* the simulated machine (prs_plant.h): c->plant_desc, or c->plant (default the
+                       * model) with c->act, the perturbation options folded in as its effects */
   prs_plant_ws ws;
   prs_can_transport *t;
   prs_vbus *vbus;

@@ -1,18 +1,19 @@
-/* physics.c — the plant under the drives: the three actuators (60) and
- * the manipulator of the simulation layer (prs_plant of prs_actuator.h,
- * coupled through M(s)), stepped in fixed steps h, plus what the prototype
- * has and the nominal model lacks (the paper's Section 6).
+/* physics.c — the plant under the drives: the simulated machine of
+ * prs_plant.h (the three actuators (60) and the manipulator of the
+ * simulation layer coupled through M(s), with the plant's effects:
+ * friction, belt law and direction, backlash, current lag, saturation,
+ * hard stops at the plant's s_rest -/+ stroke), stepped in fixed steps h,
+ * and what the drives measure of it.
  *
- * Not a second copy of the physics: the mechanism, the actuator dynamics
- * and the drive loops are src/sim's; this file adds only the simulator's
- * own effects, which act on the motor shaft because the plant takes motor
- * torques: hard stops at s_home -/+ stroke, Coulomb friction (tanh
- * regularised), belt stiffness depending on the direction of motion (one
- * plant per direction pattern, kt scaled by kt_neg), encoder quantisation
- * in the loops, and noise on the reported torque from a private xorshift
- * generator seeded from the config, so a run is a pure function of its
- * inputs. Axes without a drive are held where they started by a loop of
- * the same gains (something must hold them: the mechanism is coupled). */
+ * Not a second copy of the physics: the mechanism, the actuators, the
+ * effects and the drive loops are src/sim's, the same code prs.sim steps.
+ * This file only samples the drives' loops on the plant's time grid and
+ * measures: the encoder in whole increments (the plant's encoder_counts,
+ * set by quantise) and noise on the reported torque from a private
+ * xorshift generator seeded from the config, so a run is a pure function
+ * of its inputs. Axes without a drive are held where they started by a
+ * loop of the same gains (something must hold them: the mechanism is
+ * coupled). */
 #include "dsim.h"
 
 #include <math.h>
@@ -41,12 +42,7 @@ double dsim_nrand(prs_dsim *s) {
 }
 
 double dsim_meas_th(prs_dsim *s, int i) {
-  double th = s->ws.x[i][PRS_TH1];
-  if (s->c.quantise) {
-    double q = 2 * M_PI / s->c.counts_per_rev;
-    th = floor(th / q + 0.5) * q;
-  }
-  return th;
+  return prs_plant_model_angle(&s->pm, &s->ws, i, 0);
 }
 
 /* The velocity-loop sample of axis i: the encoder as the drive sees it,
@@ -55,7 +51,7 @@ static void velocity_sample(prs_dsim *s, int i, double dt) {
   const prs_controller_params *c = &s->c.ctl;
   double th = dsim_meas_th(s, i);
   double w = s->ws.x[i][PRS_W1];
-  if (s->c.quantise) {
+  if (s->pm.d.encoder_counts > 0) {
     dnode *n = &s->node[i];
     w = (th - n->thq_prev) / dt;
     n->thq_prev = th;
@@ -82,21 +78,9 @@ void dsim_advance(prs_dsim *s, double t) {
   while (s->t0 + (double)(s->k + 1) * h <= t + 1e-12) {
     if (s->k % s->nvel == 0)
       for (int i = 0; i < 3; i++) velocity_sample(s, i, h * (double)s->nvel);
-    double tau[3];
-    int dirbits = 0;
-    for (int i = 0; i < 3; i++) {
-      tau[i] = s->tau[i];
-      double w1 = s->ws.x[i][PRS_W1];
-      if (s->c.coulomb > 0) tau[i] -= s->c.coulomb * tanh(w1 / 0.05);
-      /* hard stops at s_home -/+ stroke, seen through the motor shaft */
-      double sl = s->ws.s[i] - s->plant_m.s_home, lim = s->c.stroke; /* the machine's stops: the plant's home */
-      double over = sl > lim ? sl - lim : sl < -lim ? sl + lim : 0;
-      if (over != 0) tau[i] -= (2e5 * over + 200 * s->ws.sd[i]) / s->c.act.iR;
-      if (s->ws.sd[i] < 0) dirbits |= 1 << i;
-    }
-    const prs_plant *pl = &s->plant[s->nplants > 1 ? dirbits : 0];
+    /* the plant's effects and its step: prs_plant.h, the code prs.sim steps */
     prs_error pe;
-    if (prs_plant_step(pl, &s->ws, tau, &pe)) {
+    if (prs_plant_model_step(&s->pm, &s->ws, s->tau, &pe)) {
       plant_fail(s, pe.msg);
       return;
     }
@@ -106,6 +90,6 @@ void dsim_advance(prs_dsim *s, double t) {
       if (s->has[i]) dsim_check_following(s, &s->node[i]);
   }
   for (int i = 0; i < 3; i++)
-    if (s->has[i]) dsim_update_actuals(s, &s->node[i], s->c.torque_noise > 0 ? s->c.torque_noise * dsim_nrand(s) : 0);
+    if (s->has[i]) dsim_update_actuals(s, &s->node[i], s->pm.d.torque_noise > 0 ? s->pm.d.torque_noise * dsim_nrand(s) : 0);
 }
 

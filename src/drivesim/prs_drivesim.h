@@ -35,6 +35,7 @@
 #include "prs_can.h"
 #include "prs_controller.h"
 #include "prs_model.h"
+#include "prs_plant.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -45,15 +46,20 @@ typedef struct {
   const prs_model *model; /* NULL: Table 1 defaults (copied either way) */
   const prs_model *plant; /* the as-built mechanism the physics integrates (forces, true pose, hard
                            * stops about its home); NULL = model. Copied. */
+  const prs_plant_desc *plant_desc; /* the whole simulated machine (prs_plant.h: geometry, actuators,
+                           * effects); NULL = plant (or model) with act and no effect. Copied. When
+                           * given, plant and act are not used; an effect the plant leaves off
+                           * (coulomb, kt_neg, stroke, torque_noise, quantise below) takes the
+                           * simulator's option, so the stops stay unless stroke is set. */
   prs_actuator_params act;
   prs_controller_params ctl; /* kV used by CSP/PP/HM inside the drive */
   double h;            /* s: plant step (default 0.25 ms; T_vel must be a multiple) */
   double counts_per_rev;   /* encoder increments per motor turn (default 4096) */
   uint32_t rated_torque;   /* 0x6076, mN m (default 177, RE-40) */
   uint32_t rated_current;  /* 0x6075, mA (default 5860) */
-  double stroke;       /* m: hard stops at s_home -/+ stroke (default 5 mm) */
+  double stroke;       /* m: hard stops at the plant's s_rest -/+ stroke (default 5 mm) */
   uint16_t heartbeat_ms;   /* 0x1017 at power-on (default 0, as EPOS4) */
-  /* perturbations */
+  /* perturbations: spellings of the plant's effects (prs_plant.h) for a plant without them */
   double coulomb;      /* N m at the motor, Coulomb friction (0 = off) */
   double kt_neg;       /* belt stiffness factor when the slider moves in -s (1 = off) */
   int quantise;        /* drive loops see the encoder in whole increments */
@@ -121,6 +127,7 @@ int prs_dsim_axis_get(const prs_dsim *s, int axis, prs_dsim_axis *out);
 double prs_dsim_time(const prs_dsim *s); /* plant time */
 const prs_model *prs_dsim_model(const prs_dsim *s); /* the controller's model (config.model) */
 const prs_model *prs_dsim_plant(const prs_dsim *s); /* the plant's (config.plant, or the model) */
+const prs_plant_desc *prs_dsim_plant_desc(const prs_dsim *s); /* the whole plant it steps, effects folded in */
 /* The true platform pose: the plant geometry's direct kinematics at the
  * true slider positions (not the encoders', not the controller's model):
  * what a virtual instrument measures. 0, or -1 when the plant has no

@@ -10,6 +10,7 @@ add_library(prs_lua STATIC
   lprofile.c     # prs.profile
   lcheck.c       # m:check, p:check
   lsim.c         # prs.sim: runs, bandwidth, frequency response
+  lplant.c       # prs.plant: the simulated machine
   llog.c llog_compare.c llog_limits.c llog_schema.c  # prs.log
   lcan.c lcan_sdo.c lcan_nmt.c lcan_pdo.c lcan_drive.c lcan_candump.c  # prs.can
   ldrivesim.c    # prs.drivesim
@@ -17,5 +18,5 @@ add_library(prs_lua STATIC
   lcalib.c       # prs.calib
   lopt.c)        # prs.opt
 target_include_directories(prs_lua PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(prs_lua PUBLIC prs_core prs_sim prs_can prs_drivesim prs_rig prs_calib prs_opt
+target_link_libraries(prs_lua PUBLIC prs_core prs_sim prs_can prs_drivesim prs_rig prs_calib prs_plant_file prs_opt
                       PkgConfig::LUA prs_interrupt)

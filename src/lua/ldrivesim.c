@@ -60,6 +60,7 @@ static int l_attach(lua_State *L) {
                           fn, bt->name, bt->name);
   prs_dsim_config c;
   prs_dsim_config_default(&c);
+  prs_plant_desc plant;
   if (!lua_isnoneornil(L, 2)) {
     luaL_checktype(L, 2, LUA_TTABLE);
     /* one name table per struct the options fill; the simulator's own,
@@ -71,8 +72,14 @@ static int l_attach(lua_State *L) {
     if (lua_getfield(L, 2, "model") != LUA_TNIL) c.model = prs_lua_checkmodel(L, -1);
     lua_pop(L, 1);
     if (lua_getfield(L, 2, "plant") != LUA_TNIL) {
+      /* a prs.model is the as-built mechanism with attach's actuator; a prs.plant the whole machine */
       c.plant = prs_lua_testmodel(L, -1);
-      if (!c.plant) return prs_lua_errorf(L, "%s: plant must be a prs.model (the as-built machine), got %s", fn, luaL_typename(L, -1));
+      if (!c.plant) {
+        prs_lua_toplant(L, -1, NULL, &plant, fn, "plant");
+        c.plant_desc = &plant;
+        if (lua_getfield(L, 2, "seed") == LUA_TNIL) c.seed = plant.seed; /* the plant's noise seed unless given */
+        lua_pop(L, 1);
+      }
     }
     lua_pop(L, 1);
     if (lua_getfield(L, 2, "seed") != LUA_TNIL) {
@@ -188,8 +195,11 @@ static const prs_lua_fn fns[] = {
     {"attach", l_attach,
      "prs.drivesim.attach(bus, {nodes = {1,2,3}, model = m, plant = m2, heartbeat_ms =, stroke =, coulomb =, kt_neg =, quantise =, torque_noise =, seed =, ...}) -> sim",
      "Simulated CiA 402 drives (EPOS4-like) on a virtual bus, one per axis, sharing one manipulator (the model m, default Table 1) "
-     "with the actuators (60) and drive loops of prs.sim; they run in lockstep with the bus clock. plant (a prs.model, default m) is "
-     "the as-built mechanism the physics integrates (forces, hard stops, the true pose of sim:pose()). The drives guard themselves as "
+     "with the actuators (60) and drive loops of prs.sim; they run in lockstep with the bus clock. plant is the simulated machine "
+     "the physics integrates, the same plant code as prs.sim{plant = ...}: a prs.plant (geometry, actuators and effects; "
+     "coulomb, kt_neg, stroke, torque_noise and quantise here apply where the plant leaves that effect off, its seed "
+     "unless seed is given) or a prs.model (the as-built mechanism with these actuator options); default m. Its "
+     "geometry gives the forces, the hard stops at its s_rest -/+ stroke and the true pose of sim:pose(). The drives guard themselves as "
      "real ones: heartbeat consumer 0x1016 with 0x1029:1 and 0x6007, RPDO deadlines 0x1400+n:5, software limits 0x607D "
      "(doc/guide.md, the drive simulator). Perturbations are off by default: "
      "coulomb (N m at the motor), kt_neg (belt stiffness factor moving in -s), quantise (drive loops see whole encoder counts), "

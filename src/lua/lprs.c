@@ -256,6 +256,7 @@ int luaopen_prs(lua_State *L) {
   lua_setfield(L, t, "model");
   luaopen_prs_log(L), lua_setfield(L, t, "log"); /* src/lua/llog.c */
   prs_lua_open_sim(L, t); /* prs.sim, prs.profile, m:check: src/lua/lsim.c */
+  prs_lua_open_plant(L, t); /* prs.plant: src/lua/lplant.c */
   luaopen_prs_can(L), lua_setfield(L, t, "can"); luaopen_prs_drivesim(L), lua_setfield(L, t, "drivesim"); /* src/lua/lcan.c, ldrivesim.c */
   luaopen_prs_rig(L), lua_setfield(L, t, "rig"); /* src/lua/lrig.c */
   prs_lua_open_calib(L, t); /* prs.calib: src/lua/lcalib.c */

@@ -180,11 +180,6 @@ static int l_open(lua_State *L) {
     lua_pop(L, 1);
     if (lua_getfield(L, 1, "model") != LUA_TNIL) model = *prs_lua_checkmodel(L, -1);
     lua_pop(L, 1);
-    if (lua_getfield(L, 1, "plant") != LUA_TNIL) {
-      c.plant = *prs_lua_checkmodel(L, -1);
-      c.has_plant = 1;
-    }
-    lua_pop(L, 1);
     double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
     double sg[3] = {1, 1, 1}, off[3] = {0, 0, 0}, rt[3] = {c.units[0].rated_torque, c.units[1].rated_torque, c.units[2].rated_torque};
     num3_field(L, 1, "counts_per_rev", cpr, fn);
@@ -202,6 +197,13 @@ static int l_open(lua_State *L) {
     read_sub(L, 1, "sim", prs_dsim_param_table, &c.sim, fn);
     c.sim.seed = (uint64_t)prs_lua_optnumfield(L, 1, "seed", (double)c.sim.seed, fn);
     if (lua_getfield(L, 1, "quantise") != LUA_TNIL) c.sim.quantise = lua_toboolean(L, -1);
+    lua_pop(L, 1);
+    /* after sim = {...}: a prs.model as plant takes the simulated actuator */
+    if (lua_getfield(L, 1, "plant") != LUA_TNIL) {
+      const prs_actuator_params act[3] = {c.sim.act, c.sim.act, c.sim.act};
+      prs_lua_toplant(L, -1, act, &c.plant, fn, "plant");
+      c.has_plant = 1;
+    }
     lua_pop(L, 1);
   }
   lrig *u = lua_newuserdatauv(L, sizeof *u, 1); /* user value 1: the last run's log */
@@ -728,7 +730,7 @@ static const prs_lua_fn funcs[] = {
     {"open", l_open,
      "prs.rig.open{bus=, nodes = {1,2,3}, mode = \"csv\"|\"csp\"|\"cst\", period = 5*ms, model = m, counts_per_rev=, gear=, "
      "pitch=, sign=, offset=, rated_torque=, kV=, kff=, limits = {...}, fe_window=, hb_ms=, hb_timeout=, bitrate=, busload_max=, max_missed=, tpdo_window=, sdo_timeout=, rt_priority=, realtime=, "
-     "host_node = 127, host_hb_ms = 20, drive_hb_timeout_ms = 100, rpdo_timeout_ms = 100, stop_option = 3, accept_unprotected = false, stop_timeout = 0.5, max_duration = 600, sim = {...}, plant = model} -> rig",
+     "host_node = 127, host_hb_ms = 20, drive_hb_timeout_ms = 100, rpdo_timeout_ms = 100, stop_option = 3, accept_unprotected = false, stop_timeout = 0.5, max_duration = 600, sim = {...}, plant = p} -> rig",
      "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus "
      "(sim = {coulomb=, kt_neg=, torque_noise=, stroke=, quantise=, h=, ...}: prs.drivesim.attach's names); the "
      "real bus is named explicitly (\"socketcan:can0\"). Drive position 0 is the model's home pose (offset = the "
@@ -736,8 +738,10 @@ static const prs_lua_fn funcs[] = {
      "(rig:enable): the host heartbeats as node host_node every host_hb_ms; each drive stops by itself "
      "(stop_option: 0 none, 1 fault, 2 disable voltage, 3 quick stop) drive_hb_timeout_ms after the host's last "
      "heartbeat, and after rpdo_timeout_ms without a setpoint (0: not configured). A quick stop is confirmed "
-     "within stop_timeout s. Runs longer than max_duration s are refused. plant (virtual bus): the as-built "
-     "mechanism the simulated drives move, hidden from the controller's model (rig:measure sees it).\n"
+     "within stop_timeout s. Runs longer than max_duration s are refused. plant (virtual bus): the simulated "
+     "machine the drives move, hidden from the controller's model (rig:measure sees its true pose): a prs.plant "
+     "(geometry, actuators, effects; the same plant code as prs.sim{plant = p}) or a prs.model (the as-built "
+     "mechanism with sim's actuator).\n"
      "  rig = prs.rig.open{model = prs.model()}; rig:enable()"},
     {NULL, NULL, NULL, NULL}};
 

@@ -92,7 +92,14 @@ static int l_run(lua_State *L) {
   const prs_model *m = prs_lua_checkmodel(L, 1);
   prs_profile *p = prs_lua_checkprofile(L, 2);
   sim_setup s;
-  read_setup(L, 3, &s, fn, NULL);
+  static const char *const plant_key[] = {"plant", NULL};
+  read_setup(L, 3, &s, fn, plant_key);
+  prs_plant_desc plant; /* plant = a prs.plant, or a prs.model with the run's actuators */
+  if (lua_istable(L, 3) && lua_getfield(L, 3, "plant") != LUA_TNIL) {
+    prs_lua_toplant(L, -1, s.act, &plant, fn, "plant");
+    s.o.plant = &plant;
+  }
+  lua_settop(L, 3);
   prs_log *lg = NULL;
   prs_error e;
   prs_violation v[PRS_LUA_MAXV];
@@ -282,13 +289,14 @@ static const prs_lua_fn sim_fns[] = {
     {"run", l_run,
      "prs.sim.run(m, profile [, {coupling = \"coupled\"|\"decoupled\", h = 0.5*ms, t_end=, log_dt=, control = true, "
      "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, max_steps = 1e7, "
-     "max_rows = 2e6, actuator = {...}, actuators = {{...} x3}, controller = {...}}]) -> log",
+     "max_rows = 2e6, actuator = {...}, actuators = {{...} x3}, controller = {...}, plant = p}]) -> log",
      "The mechatronic simulation of Fig. 4: profile -> IK -> cascaded control (Fig. 6) -> actuators (60) with the "
      "manipulator's forces -> DK. Returns a prs.log in the log schema (prs.log.schema()): t, s_cmd_i, "
      "motor_cmd_i, the true s_i, load_i, force_i, the encoder slider s_enc_i = motor_i/iR, motor_i, motor_vel_i, "
      "current_i, torque_i, pz_cmd.., the true pose pz, psi, theta, px, py, phi and the pose a rig would measure "
      "(FK of s_enc_i) pz_enc, ..., phi_enc; metadata schema, controller.*, actuator<i>.*, model.*, sim.*. The profile is checked first (p:check) and refused with the reasons. Deterministic: the same "
-     "inputs give the same log. prs.sim(m, p, opts) is the same. Limits: a run of more than max_steps = 1e7 steps "
+     "inputs give the same log. prs.sim(m, p, opts) is the same. plant: the simulated machine (a prs.plant with its effects, or a prs.model "
+     "with the run's actuators; default m with no effect): m, the IK and the checks stay the controller's. Limits: a run of more than max_steps = 1e7 steps "
      "(t_end/h: 5000 s at h = 0.5 ms) or a log of more than max_rows = 2e6 rows (~0.74 GB: 1000 s logged every "
      "step; log_dt = 5*ms logs 10x less) is refused before it starts; raise them in opts. t_end < 0 is refused. "
      "Ctrl-C stops the check and the run within a position period.\n"

@@ -61,6 +61,16 @@ const prs_model *prs_lua_testmodel(lua_State *L, int idx);  /* or NULL */
  * fn. pushpose pushes the full pose with the metatable that prints it. */
 void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn);
 void prs_lua_pushpose(lua_State *L, const prs_pose *q);
+/* prs.plant (lplant.c): the simulated machine. toplant reads a prs.plant,
+ * or a prs.model as the plant without effects with the actuators act
+ * (NULL: Table 1's); anything else is an error "fn: key must be a
+ * prs.model or a prs.plant". Returns 1 for a prs.plant, 0 for a model. */
+#include "prs_plant.h"
+const prs_plant_desc *prs_lua_checkplant(lua_State *L, int idx);
+const prs_plant_desc *prs_lua_testplant(lua_State *L, int idx); /* or NULL */
+int prs_lua_toplant(lua_State *L, int idx, const prs_actuator_params act[3], prs_plant_desc *out, const char *fn,
+                    const char *key);
+void prs_lua_open_plant(lua_State *L, int prs_table);
 struct prs_profile;
 struct prs_profile *prs_lua_checkprofile(lua_State *L, int idx); /* prs.profile */
 struct prs_log;

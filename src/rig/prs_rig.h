@@ -109,9 +109,10 @@ typedef struct {
   int accept_unprotected;/* enable although a drive refused a protection object (default 0) */
   double stop_timeout;   /* s to wait for the drives to confirm a quick stop (default 0.5 s) */
   double max_duration;   /* s: longest run or move accepted (default 600 s) */
-  /* virtual bus: the as-built mechanism the simulated drives move (its true
-   * pose is what rig:measure's instrument sees); has_plant = 0: the model */
-  prs_model plant;
+  /* virtual bus: the simulated machine the drives move (prs_plant.h: its
+   * as-built geometry, whose true pose is what rig:measure's instrument
+   * sees, its actuators and effects); has_plant = 0: the model */
+  prs_plant_desc plant;
   int has_plant;
 } prs_rig_cfg;
 

@@ -138,7 +138,7 @@ prs_status rig_bus_open(rig_bus *b, const prs_rig_cfg *c, const prs_model *m, pr
   prs_dsim_config sc = c->sim;
   for (int i = 0; i < 3; i++) sc.nodes[i] = c->nodes[i];
   sc.model = m;
-  if (c->has_plant) sc.plant = &c->plant; /* copied by the simulator */
+  if (c->has_plant) sc.plant_desc = &c->plant; /* copied by the simulator */
   sc.counts_per_rev = c->units[0].counts_per_rev; /* the drives count as the rig converts */
   if (!(v->sim = prs_dsim_new(&sc, v->t_sim, &ce)) || prs_dsim_attach_vbus(v->sim, &ce)) {
     prs_error_wrap(&ce, "drive simulator: ");

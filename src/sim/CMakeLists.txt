@@ -3,6 +3,7 @@
 # frequency response, and the shared log type with its schema.
 add_library(prs_sim STATIC
   actuator.c controller.c  # (60) and Fig. 6
+  plant.c plant_effects.c  # the simulated machine: one plant with its effects
   sim.c                    # the time loop of Fig. 4
   profile.c profile_csv.c  # set-point profiles; CSV replay
   check.c                  # pre-run checks

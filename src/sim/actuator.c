@@ -326,7 +326,7 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
       const prs_actuator_params *a = &pl->act[i];
       M[i][i] += a->J2 * a->iR * a->iR;
       f[i] = trans_force(a, w->x[i]);
-      rhs[i] = f[i] - hv[i];
+      rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
     if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
     for (int i = 0; i < 3; i++) {
@@ -335,9 +335,9 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
       double mb = 0;
       for (int j = 0; j < 3; j++) mb += pl->Mbar[i][j] * sdd[j];
       w->q_prev[i] = w->q[i];
-      w->q[i] = mb - lin;
+      w->q[i] = mb - lin - w->f_ext[i];
       w->sdd[i] = sdd[i];
-      w->F[i] = f[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
+      w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
     }
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
@@ -382,6 +382,13 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
   return PRS_OK;
 }
 
+prs_status prs_plant_refresh(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
+  prs_status rc = evaluate(pl, w, err);
+  if (rc) return rc;
+  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i];
+  return PRS_OK;
+}
+
 prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err) {
   for (int i = 0; i < 3; i++) {
     if (!isfinite(tau_m[i])) return prs_fail(err, PRS_EINVAL, "motor torque %d = %g is not finite", i + 1, tau_m[i]);
@@ -391,7 +398,7 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
     for (int i = 0; i < 3; i++) {
       /* the axis's own inertia and stiffness are in its model; the rest of
        * (59) is the disturbance, extrapolated over the step */
-      double tau = (1.5 * w->q[i] - 0.5 * w->q_prev[i]) / pl->act[i].iR;
+      double tau = (1.5 * w->q[i] - 0.5 * w->q_prev[i] - w->f_ext[i]) / pl->act[i].iR;
       prs_actuator_step(&pl->disc[i], w->x[i], tau_m[i], tau);
     }
   } else {
@@ -403,7 +410,7 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
       z[6 + i] = w->x[i][PRS_TH2] / a->iR - pl->s_ref[i];
       z[9 + i] = w->x[i][PRS_W2] / a->iR;
       u[i] = tau_m[i];
-      u[3 + i] = 1.5 * w->q[i] - 0.5 * w->q_prev[i];
+      u[3 + i] = 1.5 * w->q[i] - 0.5 * w->q_prev[i] + w->f_ext[i];
     }
     for (int r = 0; r < 12; r++) {
       double acc = 0;

@@ -120,6 +120,14 @@ typedef struct {
                            * LTI model (N), last two (held by extrapolation) */
   int have_prev;
   prs_state st;      /* manipulator workspace at (s, sd) */
+  /* set by the caller before a step, held over it (0 after reset): an
+   * external force on each slider along +s (N) that the forward dynamics
+   * take in beside the transmission's (prs_plant.h puts friction and the
+   * belt's nonlinear part here) */
+  double f_ext[3];
+  /* prs_plant.h's effect state: the drive's torque after saturation and
+   * current lag over the last step (N m), and the lag's state */
+  double tau_drive[3], tau_lag[3];
 } prs_plant_ws;
 
 /* s_ref: the reference slider position (the decoupled coupling's constant
@@ -132,6 +140,11 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
  * that hold this equilibrium. */
 prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0[3], double tau0[3],
                            prs_error *err);
+
+/* Re-evaluates the manipulator after the caller changed a state at rest
+ * (prs_plant.h moves the motor through the belt's backlash): the
+ * remainder's history restarts there. */
+prs_status prs_plant_refresh(const prs_plant *pl, prs_plant_ws *w, prs_error *err);
 
 /* One step h with the motor torques tau_m held (zero-order hold). Fails
  * (PRS_ENOCONV / PRS_EUNREACHABLE) if the manipulator leaves its workspace. */

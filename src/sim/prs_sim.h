@@ -25,6 +25,7 @@
 #define PRS_SIM_H
 
 #include "prs_actuator.h"
+#include "prs_plant.h"
 #include "prs_check.h"
 #include "prs_controller.h"
 #include "prs_log.h"
@@ -45,6 +46,9 @@ typedef struct {
   unsigned long long seed;
   double current_noise;  /* A rms, added to the logged (measured) current */
   double encoder_counts; /* counts per motor turn quantising th1 (0 = ideal) */
+  /* the simulated machine (prs_plant.h; copied at the start of the run):
+   * NULL = the model m with the actuators act and no effect */
+  const prs_plant_desc *plant;
   /* Work limits (0 = the default): a run is refused before it starts when
    * t_end / h is above max_steps or the log would hold more than max_rows
    * rows (46 columns of 8 bytes each). */

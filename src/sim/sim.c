@@ -9,6 +9,7 @@
 #include "prs_sim.h"
 
 #include "prs_log_schema.h"
+#include "prs_plant.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -212,24 +213,31 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   memset(&st_cmd, 0, sizeof st_cmd);
   double s_cmd[3], pose_cmd[3];
   if ((rc = command(m, p, 0, s_cmd, pose_cmd, &st_cmd, err))) return rc;
-  prs_plant pl;
+  /* the simulated machine: o->plant, or the model with no effects */
+  prs_plant_desc model_plant;
+  prs_plant_model pl;
   static prs_plant_ws zero_ws;
   prs_plant_ws w = zero_ws;
-  if ((rc = prs_plant_init(&pl, m, act, o->coupling, o->h, s_cmd, err))) return rc;
+  const prs_plant_desc *pd = o->plant;
+  if (!pd) {
+    prs_plant_desc_from_model(&model_plant, m, act);
+    pd = &model_plant;
+  }
+  if ((rc = prs_plant_model_init(&pl, pd, o->coupling, o->h, s_cmd, err))) return rc;
   /* settled under position control on the motor angle: th1 = iR s_cmd and
    * the belt stretched by the static force, s0 = s_cmd - F0/(kt iR^2) */
   double s0[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, tau0[3];
   for (int it = 0; it < 50; it++) {
-    if ((rc = prs_plant_reset(&pl, &w, s0, tau0, err))) return rc;
-    double dmax = 0;
+    if ((rc = prs_plant_model_reset(&pl, &w, s0, tau0, err))) return rc;
+    double dmax = 0, sn[3];
+    prs_plant_model_settle_step(&pl, s_cmd, tau0, sn);
     for (int i = 0; i < 3; i++) {
-      double sn = s_cmd[i] - tau0[i] / (act[i].kt * act[i].iR);
-      dmax = fmax(dmax, fabs(sn - s0[i]));
-      s0[i] = sn;
+      dmax = fmax(dmax, fabs(sn[i] - s0[i]));
+      s0[i] = sn[i];
     }
     if (!o->control || dmax < 1e-13) break;
   }
-  if ((rc = prs_plant_reset(&pl, &w, o->control ? s0 : s_cmd, tau0, err))) return rc;
+  if ((rc = prs_plant_model_reset(&pl, &w, o->control ? s0 : s_cmd, tau0, err))) return rc;
   prs_ctl_state cs[3];
   double tau[3] = {0, 0, 0};
   for (int i = 0; i < 3; i++) {
@@ -324,7 +332,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         goto fail;
       }
     }
-    if (k < N && (rc = prs_plant_step(&pl, &w, tau, err))) {
+    if (k < N && (rc = prs_plant_model_step(&pl, &w, tau, err))) {
       at_time(err, rc, t, "");
       goto fail;
     }
