@@ -37,3 +37,5 @@ add_test(NAME sim_script_bandwidth COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/band
 add_test(NAME sim_bounded COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/bounded.lua)
 add_test(NAME sim_interrupt_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_interrupt_long.sh $<TARGET_FILE:prsh>)
 set_tests_properties(sim_interrupt_long PROPERTIES TIMEOUT 120)
+# issue 13: the plant separate from the model, its effects against their truths, sim = drive simulator, the plant file
+add_test(NAME sim_plant_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/plant.lua)
