@@ -10,4 +10,4 @@ target_link_libraries(prs_drivesim PUBLIC prs_can prs_sim prs_core ${MATH_LIB})
 
 # The simulated drives as a standalone process on a real CAN interface.
 add_executable(prsh-drivesim drivesim_main.c)
-target_link_libraries(prsh-drivesim PRIVATE prs_drivesim)
+target_link_libraries(prsh-drivesim PRIVATE prs_drivesim prs_plant_file)

@@ -18,6 +18,7 @@
 #include "prs_cia402.h"
 #include "prs_drivesim.h"
 #include "prs_names.h"
+#include "prs_plant_file.h"
 
 #include <errno.h>
 #include <math.h>
@@ -88,7 +89,10 @@ static void usage(FILE *f) {
           "  --quantise           = --opt quantise=1: drive loops see whole encoder increments\n"
           "  --h s                = --opt h=s: plant step (default 0.00025; T_vel 0.0005 must be a multiple)\n"
           "  --torque-noise Nm    = --opt torque_noise=Nm: std of the reported torque (default 0)\n"
-          "  --seed n             seed of the perturbations (default 1)\n"
+          "  --seed n             seed of the perturbations (default 1, or the plant file's)\n"
+          "  --plant FILE         the simulated machine from a plant file (prs.plant's plant:save):\n"
+          "                       geometry, actuators and effects; the options above apply where\n"
+          "                       the plant leaves an effect off\n"
           "  --inject n:fault[:code][@t]  at t s after start (default 0): no_heartbeat, no_sdo,\n"
           "                       silent, emcy (code = EMCY code), following_error, stuck_fault,\n"
           "                       clear, sdo_late (code = answer delay in ms, default 200) (repeatable)\n"
@@ -137,6 +141,8 @@ int main(int argc, char **argv) {
   double duration = INFINITY;
   prs_dsim_config c;
   prs_dsim_config_default(&c);
+  static prs_plant_desc plant; /* --plant FILE */
+  int seed_given = 0;
   inj_t inj[32];
   int ninj = 0;
   for (int i = 1; i < argc; i++) {
@@ -203,6 +209,15 @@ int main(int argc, char **argv) {
     } else if (!strcmp(a, "--seed")) {
       NEED();
       c.seed = strtoull(v, NULL, 0);
+      seed_given = 1;
+    } else if (!strcmp(a, "--plant")) {
+      NEED();
+      prs_error pe;
+      if (prs_plant_load(v, &plant, &pe)) {
+        fprintf(stderr, "prsh-drivesim: --plant: %s\n", pe.msg);
+        return 2;
+      }
+      c.plant_desc = &plant;
     } else if (!strcmp(a, "--duration")) {
       NEED();
       duration = atof(v);
@@ -222,6 +237,7 @@ int main(int argc, char **argv) {
       return 2;
     }
   }
+  if (c.plant_desc && !seed_given) c.seed = plant.seed;
   if (!bus) {
     fprintf(stderr, "prsh-drivesim: --bus socketcan:<ifname> is required\n");
     usage(stderr);

@@ -20,3 +20,9 @@ add_test(NAME can_drivesim_protection COMMAND test_dsim_protection)
 if(TARGET prsh)
   add_test(NAME can_drivesim_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_dsim_lua.lua)
 endif()
+
+# issue 13: prsh-drivesim --plant FILE reads a plant file (an out-of-range value names file:line; a good one
+# gets as far as the bus)
+if(TARGET prsh-drivesim)
+  add_test(NAME can_drivesim_plant_file COMMAND sh -c "d=$(mktemp -d); printf '[dynamic]\\naxis1.backlash = 9\\n' > $d/bad.cal; printf '[dynamic]\\naxis1.backlash = 0.01\\n[drive]\\nplant.seed = 7\\n' > $d/ok.cal; $<TARGET_FILE:prsh-drivesim> --plant $d/bad.cal --bus socketcan:x 2>&1 | grep -q 'bad.cal:2: axis1.backlash: backlash = 9 is outside 0..0.5' && $<TARGET_FILE:prsh-drivesim> --plant $d/ok.cal --bus socketcan:prsnocan0 2>&1 | grep -q 'socketcan:prsnocan0'; rc=$?; rm -rf $d; exit $rc")
+endif()

@@ -139,6 +139,15 @@ local same = max_diff(pe)
 check(sag > 1e-6 and same < 1e-9 * (1 + sag), ("sim and drive simulator agree: |ds| <= %.3g m over a sag of %.3g m"):format(same, sag))
 check(max_diff(m) > 1e-3 * sag, "and a plant without the effects does not (the comparison can fail)")
 
+-- the rig's virtual bus takes the same plant: its instrument sees the plant's geometry
+local pb2 = prs.plant{model = prs.model{L = 0.1092 * 1.002}, friction = {motor = {coulomb = 0.002}}, current_bw = 500}
+local rig = prs.rig.open{model = m, plant = pb2}
+rig:enable()
+local truth = rig:measure()
+rig:disable()
+rig:close()
+check(math.abs(truth.pz - prs.model{L = 0.1092 * 1.002}:home().pz) < 5e-6, ("the rig runs the plant's geometry: pz %.6f mm"):format(truth.pz / mm))
+
 -- 5. the plant file: save, load, the same plant
 local tmp = os.tmpname()
 local pa = prs.plant{model = prs.model{L = 0.1092 * 1.001}, axes = {{backlash = 0.01}, {tau_max = 0.2, kt = 0.11}, {current_bw = 400}},
