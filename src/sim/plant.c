@@ -148,7 +148,7 @@ prs_status prs_plant_model_init(prs_plant_model *pm, const prs_plant_desc *d, pr
     if (km > 1)
       return prs_fail(err, PRS_EINVAL,
                       "plant axis %d: motor friction slope (Fs/eps + Fv) = %g N m s/rad is too steep for h = %g s "
-                      "(h slope / J1 = %.3g > 1): raise motor_eps or lower h",
+                      "(h slope / J1 = %.3g > 1): raise motor_eps (prs.plant{friction = {motor = {eps = ...}}}) or lower h",
                       i + 1, prs_friction_slope0(&fx->motor), h, km);
     if (ks > 1)
       return prs_fail(err, PRS_EINVAL,
