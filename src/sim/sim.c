@@ -9,7 +9,6 @@
 #include "prs_sim.h"
 
 #include "prs_log_schema.h"
-#include "prs_plant.h"
 
 #include <math.h>
 #include <stddef.h>
