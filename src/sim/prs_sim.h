@@ -35,6 +35,7 @@
 #define PRS_SIM_H
 
 #include "prs_actuator.h"
+#include "prs_plant.h"
 #include "prs_check.h"
 #include "prs_controller.h"
 #include "prs_log.h"
@@ -63,6 +64,9 @@ typedef struct {
    * acting over the step before t. 0 = Fig. 4's loop (applied at once). */
   int cia402_timing;
   double sync_period; /* s: SYNC period with cia402_timing (0 = T_pos; T_pos is a multiple of it) */
+  /* the simulated machine (prs_plant.h; copied at the start of the run):
+   * NULL = the model m with the actuators act and no effect */
+  const prs_plant_desc *plant;
   /* Work limits (0 = the default): a run is refused before it starts when
    * t_end / h is above max_steps or the log would hold more than max_rows
    * rows (46 columns of 8 bytes each). */

@@ -16,7 +16,7 @@ foreach(s log log_compare log_plot log_schema)
   add_test(NAME log_lua_${s} COMMAND test_log_lua ${CMAKE_SOURCE_DIR}/tests/lua/${s}_spec.lua)
 endforeach()
 # simulation core (issue 4 items 1-4, 8): actuators, control, plant, profiles, checks, bandwidth
-foreach(t actuator control plant profile check run)
+foreach(t actuator control plant profile check run plant_effects)
   add_executable(test_sim_${t} test_sim_${t}.c)
   target_link_libraries(test_sim_${t} PRIVATE prs_sim)
   target_include_directories(test_sim_${t} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
@@ -37,3 +37,5 @@ add_test(NAME sim_script_bandwidth COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/band
 add_test(NAME sim_bounded COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/bounded.lua)
 add_test(NAME sim_interrupt_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_interrupt_long.sh $<TARGET_FILE:prsh>)
 set_tests_properties(sim_interrupt_long PROPERTIES TIMEOUT 120)
+# issue 13: the plant separate from the model, its effects against their truths, sim = drive simulator, the plant file
+add_test(NAME sim_plant_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/plant.lua)
