@@ -136,6 +136,8 @@ static void on_heartbeat(prs_co_master *m, uint8_t id, const prs_can_frame *f) {
   n->hb_last = f->t;
   if (st == PRS_NMT_S_BOOTUP) {
     n->bootups++;
+    n->nowed = 0; /* a rebooted server owes nothing */
+    n->nmt_stopped = 0;
     ev.type = PRS_CO_EV_BOOTUP;
     emit(m, &ev);
   } else if (st != n->nmt && n->nmt != PRS_NMT_S_UNKNOWN) {
@@ -206,7 +208,17 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
     on_emcy(m, node, f);
   } else if (fn == PRS_CO_SDO_TX) {
     co_node *n = &m->node[node];
-    if (n->sdo.state != PRS_SDO_BUSY) {
+    /* an answer owed to a request given up on is late, unless it is an
+     * earlier try of the transfer in progress (a retry asks the same) */
+    int64_t owed = co_sdo_owed_take(m, n, f);
+    int busy = n->sdo.state == PRS_SDO_BUSY;
+    if (owed >= 0 && (!busy || (uint32_t)owed != n->xfer)) {
+      m->stats.sdo_late++;
+      if (!busy) seen_node(m, node, f);
+      return;
+    }
+    if (owed >= 0) co_sdo_owe(m, n); /* taken for the try in flight: its own answer is owed now */
+    if (!busy) {
       /* nothing in progress: the answer to a transfer that timed out or was
        * cancelled (or to another client) */
       m->stats.sdo_late++;
@@ -220,7 +232,8 @@ static void dispatch(prs_co_master *m, const prs_can_frame *f) {
       m->stats.sdo_late++; /* not this transfer's: its deadline stands */
       return;
     }
-    n->known = 1; /* it answered */
+    if (owed < 0) n->nowed = 0; /* an answer to the request in flight: the server is past every older one */
+    n->known = 1;                 /* it answered */
     if (n->sdo.state == PRS_SDO_BUSY) n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
   }
 }
@@ -233,6 +246,7 @@ static void check_deadlines(prs_co_master *m, double now) {
     prs_can_frame ab;
     prs_sdo_abort_frame(&n->sdo, PRS_SDO_AB_TIMEOUT, &ab);
     prs_can_send(m->t, &ab, NULL);
+    co_sdo_owe(m, n); /* the server may be busy, not gone: its answer can still come */
     if (n->sdo_tries < m->sdo_retries) {
       /* restart the whole transfer: a segment cannot be safely re-sent */
       prs_sdo_xfer x = n->sdo;
@@ -325,7 +339,16 @@ int prs_co_nmt(prs_co_master *m, uint8_t node, uint8_t cmd, prs_can_err *e) {
   f.data[0] = cmd;
   f.data[1] = node;
   claim(m, f.id);
-  return prs_can_send(m->t, &f, e);
+  int r = prs_can_send(m->t, &f, e);
+  if (r) return r;
+  /* stop or reset: the node's SDO server drops what it held and answers
+   * nothing while stopped, so no answer is owed any more */
+  for (int id = node ? node : 1; id <= (node ? node : 127); id++) {
+    co_node *n = &m->node[id];
+    if (cmd == PRS_NMT_STOP || cmd == PRS_NMT_RESET || cmd == PRS_NMT_RESET_COMM) n->nowed = 0;
+    n->nmt_stopped = cmd == PRS_NMT_STOP;
+  }
+  return 0;
 }
 
 void prs_co_set_sync_overflow(prs_co_master *m, int overflow) {

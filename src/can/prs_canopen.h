@@ -236,6 +236,7 @@ typedef struct {
   uint64_t sdo_cancelled;   /* transfers abandoned by prs_co_sdo_cancel (or taken over by a blocking call) */
   uint64_t sdo_unconfirmed; /* downloads that timed out: may have been applied */
   uint64_t sdo_readback_ok; /* of those, read back holding the value written (reported done) */
+  uint64_t sdo_fences;      /* fence reads before a blocking transfer of an object with answers still owed */
   uint64_t foreign;         /* frames with one of this master's own COB-IDs from another sender */
   uint64_t unknown_node;    /* heartbeat / EMCY / SDO frames from nodes the master does not know */
   uint64_t rx_bounded;      /* prs_co_process calls that stopped at PRS_CO_PROCESS_MAX frames */
@@ -343,7 +344,14 @@ int prs_co_sdo_cancel(prs_co_master *m, uint8_t node);
  * device holds in the message, or detail PRS_CO_SDO_UNCONFIRMED ("may have
  * been applied") when the object cannot be read back (write-only, no
  * answer either). The read-back uses the same timeout and retries, so a
- * silent node costs twice the SDO timeout x tries on a write. */
+ * silent node costs twice the SDO timeout x tries on a write.
+ * A late answer is never taken for a later transfer's: requests given up
+ * on are remembered as owed (per node, up to 16, for 10 x timeout x tries,
+ * at least 1 s), their answers ignored when they come; before a blocking
+ * transfer of a service and object the node still owes an answer of, a
+ * fence upload of an object nobody owes (0x1000:00 first) is sent, and
+ * the transfer fails with PRS_ETIMEOUT, unsent, when neither the fence's
+ * answer nor the owed ones come (stats sdo_fences). See sdo_master.c. */
 int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
                     size_t *len, prs_can_err *e);
 int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,

@@ -9,12 +9,98 @@
  * transfer somebody left behind before it starts its own. And a write that
  * timed out is not called failed when it may have been applied: it is read
  * back, and reported done when the device holds the value written, or
- * "not confirmed" with what the device holds. The answers that arrive after
- * their transfer ended are the engine's business (master.c counts them). */
+ * "not confirmed" with what the device holds.
+ *
+ * A late answer is never taken for a later transfer's. Each request given
+ * up on (timed out, retried, cancelled) stays on the node's list of owed
+ * answers; an answer from the server is first matched to the oldest owed
+ * request of the same service and object (CiA 301 numbers no transaction,
+ * and a server answers in order), and ignored as late when it belongs to an
+ * earlier transfer. An answer to a later request, or one taken by the
+ * transfer in progress, proves the server past the older ones: they are
+ * forgotten; so is an owed answer after owed_horizon(), and every one when
+ * the node boots or is sent NMT stop or reset (its server drops what it
+ * held; a stopped node answers nothing).
+ *
+ * That leaves one ambiguity: a new transfer of the same service and object
+ * as an owed request, whose owed answer may never come (the server took our
+ * abort, or the request never arrived: a silent node, a link down). Its
+ * answer would be taken as the owed one, and an owed answer coming after
+ * all would be taken as its. So a blocking call fences first: it reads an
+ * object nobody owes (0x1000:00, the device type every device has), and
+ * the fence's answer, which a server sends after those of all older
+ * requests, clears the list. A fence that is not answered fails the call:
+ * no value is better than one that may be an earlier one. The non-blocking
+ * calls do not fence (the real-time loop's quick stop must go at once);
+ * for them a dropped owed request costs a try, never a wrong answer.
+ * The price of a
+ * fence is one upload; the price of guessing would be the wrong value
+ * (issue 11: a read-back after a timed-out write took the held answer of
+ * an earlier read of the object and called it what the device holds). */
 #include "co_master_internal.h"
 
 #include <math.h>
 #include <string.h>
+
+/* ---- owed answers ------------------------------------------------------- */
+/* how long an owed answer is waited for: ten times a transfer's whole time
+ * (timeout x tries), at least 1 s, at most 60 s */
+static double owed_horizon(const prs_co_master *m) {
+  return fmin(60.0, fmax(1.0, 10.0 * m->sdo_timeout * (m->sdo_retries + 1)));
+}
+
+void co_sdo_owe(prs_co_master *m, co_node *n) {
+  /* a stopped node ignores SDO (CiA 301): nothing will come */
+  if (n->nmt_stopped || n->nmt == PRS_NMT_S_STOPPED) return;
+  const prs_can_frame *r = &n->sdo.req;
+  co_owed o = {0};
+  switch (r->data[0] >> 5) { /* the client command specifier */
+  case 1: o.kind = CO_OWED_DL_INIT; break;
+  case 2: o.kind = CO_OWED_UL_INIT; break;
+  case 0: o.kind = CO_OWED_DL_SEG; break;
+  case 3: o.kind = CO_OWED_UL_SEG; break;
+  default: return; /* an abort is not answered */
+  }
+  o.toggle = (uint8_t)(r->data[0] >> 4 & 1);
+  o.index = n->sdo.index;
+  o.sub = n->sdo.sub;
+  o.xfer = n->xfer;
+  o.expire = prs_can_now(m->t) + owed_horizon(m);
+  if (n->nowed == CO_OWED_MAX) memmove(n->owed, n->owed + 1, (size_t)(--n->nowed) * sizeof n->owed[0]);
+  n->owed[n->nowed++] = o;
+}
+
+static int owed_match(const co_owed *o, const prs_can_frame *f) {
+  uint8_t cs = f->data[0];
+  uint16_t ix = (uint16_t)(f->data[1] | f->data[2] << 8);
+  int mux = ix == o->index && f->data[3] == o->sub;
+  int seg = o->kind == CO_OWED_DL_SEG || o->kind == CO_OWED_UL_SEG;
+  if (cs == 0x80) return mux || (seg && !f->data[1] && !f->data[2] && !f->data[3]); /* an abort names the object */
+  switch (cs >> 5) { /* the server command specifier */
+  case 3: return o->kind == CO_OWED_DL_INIT && mux;
+  case 2: return o->kind == CO_OWED_UL_INIT && mux;
+  case 1: return o->kind == CO_OWED_DL_SEG && (cs >> 4 & 1) == o->toggle;
+  case 0: return o->kind == CO_OWED_UL_SEG && (cs >> 4 & 1) == o->toggle;
+  default: return 0;
+  }
+}
+
+int64_t co_sdo_owed_take(prs_co_master *m, co_node *n, const prs_can_frame *f) {
+  if (!n->nowed || f->len < 8) return -1;
+  double now = prs_can_now(m->t);
+  int k = 0;
+  for (int i = 0; i < n->nowed; i++)
+    if (n->owed[i].expire >= now) n->owed[k++] = n->owed[i];
+  n->nowed = k;
+  for (int i = 0; i < n->nowed; i++) {
+    if (!owed_match(&n->owed[i], f)) continue;
+    uint32_t x = n->owed[i].xfer;
+    memmove(n->owed, n->owed + i + 1, (size_t)(n->nowed - i - 1) * sizeof n->owed[0]);
+    n->nowed -= i + 1;
+    return x;
+  }
+  return -1;
+}
 
 /* ---- SDO -------------------------------------------------------------- */
 static int sdo_idle(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, prs_can_err *e) {
@@ -31,6 +117,7 @@ int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint
   co_node *n = &m->node[node];
   prs_can_frame req;
   if (prs_sdo_upload_begin(&n->sdo, node, index, sub, buf, cap, &req, e)) return PRS_CAN_EINVAL;
+  n->xfer = ++n->xfer_seq;
   n->sdo_tries = 0;
   n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
   int r = prs_can_send(m->t, &req, e);
@@ -44,6 +131,7 @@ int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, ui
   co_node *n = &m->node[node];
   prs_can_frame req;
   if (prs_sdo_download_begin(&n->sdo, node, index, sub, data, len, &req, e)) return PRS_CAN_EINVAL;
+  n->xfer = ++n->xfer_seq;
   n->sdo_tries = 0;
   n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
   int r = prs_can_send(m->t, &req, e);
@@ -76,6 +164,7 @@ int prs_co_sdo_cancel(prs_co_master *m, uint8_t node) {
     prs_can_frame ab;
     prs_sdo_abort_frame(&n->sdo, PRS_SDO_AB_GENERAL, &ab);
     prs_can_send(m->t, &ab, NULL); /* best effort: the link may be down */
+    co_sdo_owe(m, n);              /* a server that did not take the abort still answers */
     m->stats.sdo_cancelled++;
   }
   n->sdo.state = PRS_SDO_IDLE;
@@ -89,6 +178,7 @@ static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *
     if (r < 0) {
       /* the link failed under the transfer: nothing can be sent, leave the
        * client idle so that the next call starts afresh */
+      if (n->sdo.state == PRS_SDO_BUSY) co_sdo_owe(m, n);
       n->sdo.state = PRS_SDO_IDLE;
       return e ? e->code : PRS_CAN_EIO;
     }
@@ -100,10 +190,60 @@ static int sdo_finish(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *
   }
 }
 
+static int owes(const co_node *n, uint8_t kind, uint16_t index, uint8_t sub) {
+  for (int i = 0; i < n->nowed; i++)
+    if (n->owed[i].kind == kind && n->owed[i].index == index && n->owed[i].sub == sub) return 1;
+  return 0;
+}
+
+/* Before a transfer of (kind, index, sub) that the node owes an answer of:
+ * uploads of an object it owes none of, until nothing of (kind, index,
+ * sub) is owed. An answer to the fence comes after every older one and
+ * clears the list (master.c); an answer that is a late one of an earlier
+ * fence still proves the server past everything before it. Any object
+ * will do, present or not: an abort answers too. There are more of them
+ * than the list holds, so one is always free. */
+static const struct { uint16_t index; uint8_t sub; } fence_obj[] = {
+    {0x1000, 0}, {0x1001, 0}, {0x1018, 1}, {0x1018, 0}, {0x1018, 2}, {0x1018, 3}, {0x1018, 4}, {0x1000, 1}, {0x1000, 2},
+    {0x1000, 3}, {0x1000, 4}, {0x1000, 5}, {0x1000, 6}, {0x1000, 7}, {0x1000, 8}, {0x1000, 9}, {0x1000, 10}};
+_Static_assert(sizeof fence_obj / sizeof fence_obj[0] > CO_OWED_MAX, "a fence object is always free");
+
+static int fence(prs_co_master *m, uint8_t node, uint8_t kind, uint16_t index, uint8_t sub, prs_can_err *e) {
+  co_node *n = &m->node[node];
+  if (!owes(n, kind, index, sub)) return 0;
+  size_t k = 0;
+  while (owes(n, CO_OWED_UL_INIT, fence_obj[k].index, fence_obj[k].sub)) k++;
+  int owed = n->nowed;
+  uint8_t b[8];
+  prs_can_err fe;
+  m->stats.sdo_fences++;
+  int r = prs_co_sdo_upload_start(m, node, fence_obj[k].index, fence_obj[k].sub, b, sizeof b, &fe);
+  while (!r && owes(n, kind, index, sub)) {
+    if (prs_co_process(m, &fe) < 0) {
+      r = fe.code;
+      break;
+    }
+    prs_sdo_state s = prs_co_sdo_poll(m, node, NULL, &fe);
+    if (s == PRS_SDO_DONE || (s == PRS_SDO_FAILED && fe.code == PRS_CAN_EABORT)) break; /* its own answer */
+    if (s == PRS_SDO_FAILED) r = fe.code;
+    else co_wait_until(m, n->sdo_deadline);
+  }
+  prs_co_sdo_cancel(m, node); /* still waiting for its own answer: not needed any more */
+  if (!r || !owes(n, kind, index, sub)) return 0;
+  prs_can_fail(e, r, "node %u: SDO %s 0x%04X:%02X: not sent: the node has not answered %d earlier request%s (of this object too), "
+               "and a fence read of 0x%04X:%02X to tell their late answers from this one's failed: %s", node,
+               kind == CO_OWED_UL_INIT ? "read" : "write", index, sub, owed, owed == 1 ? "" : "s", fence_obj[k].index,
+               fence_obj[k].sub, r == PRS_CAN_ETIMEOUT ? "no answer" : fe.msg);
+  return r;
+}
+
 int prs_co_sdo_read(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
                     size_t *len, prs_can_err *e) {
+  if (co_node_ok(node, e)) return PRS_CAN_EINVAL;
   prs_co_sdo_cancel(m, node); /* a transfer left in progress by a non-blocking caller */
-  int r = prs_co_sdo_upload_start(m, node, index, sub, buf, cap, e);
+  int r = fence(m, node, CO_OWED_UL_INIT, index, sub, e);
+  if (r) return r;
+  r = prs_co_sdo_upload_start(m, node, index, sub, buf, cap, e);
   return r ? r : sdo_finish(m, node, len, e);
 }
 
@@ -133,9 +273,12 @@ static int same_value(const uint8_t *a, size_t na, const uint8_t *b, size_t nb) 
 
 int prs_co_sdo_write(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data, size_t len,
                      prs_can_err *e) {
+  if (co_node_ok(node, e)) return PRS_CAN_EINVAL;
   prs_co_sdo_cancel(m, node);
   prs_can_err le;
-  int r = prs_co_sdo_download_start(m, node, index, sub, data, len, e);
+  int r = fence(m, node, CO_OWED_DL_INIT, index, sub, e);
+  if (r) return r;
+  r = prs_co_sdo_download_start(m, node, index, sub, data, len, e);
   if (r) return r;
   r = sdo_finish(m, node, NULL, &le);
   if (!r) return 0;

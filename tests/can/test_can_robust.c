@@ -27,6 +27,7 @@ typedef struct {
   double delay, fast;
   int nslow, nreq;
   int silent_uploads; /* uploads are never answered */
+  int inorder;        /* answers in the order of the requests, as a CiA 301 server does */
   struct { prs_can_frame f; double at; } q[MAXQ];
   int nq;
   struct { uint16_t index; uint8_t sub; uint32_t v; } obj[8];
@@ -79,6 +80,7 @@ static void slow_step(void *c, double now) {
     if (p->nq < MAXQ) {
       p->q[p->nq].f = r;
       p->q[p->nq].at = now + d;
+      if (p->inorder && p->nq && p->q[p->nq].at < p->q[p->nq - 1].at) p->q[p->nq].at = p->q[p->nq - 1].at;
       p->nq++;
     }
   }
@@ -232,6 +234,117 @@ static void test_late_answer_other_kind(void) {
   for (int i = 0; i < r.p.nseen; i++)
     if (r.p.seen[i].data[0] == 0x80 && r.p.seen[i].data[4] == 0x01 && r.p.seen[i].data[7] == 0x05) aborts_cs++;
   CHECK(aborts_cs == 0, "%d aborts 0x05040001 sent", aborts_cs);
+  teardown(&r);
+}
+
+/* what the server saw from frame k on, against CiA 301 frames written by hand */
+static int saw(const slow_t *p, int k, const char *const *want, int n) {
+  int ok = 1;
+  for (int i = 0; i < n; i++) {
+    prs_can_frame w = fr(0x600u + p->node, want[i]);
+    if (k + i >= p->nseen) {
+      CHECK(0, "request %d: none, expected %s", k + i, ftxt(&w));
+      return 0;
+    }
+    if (!same(&p->seen[k + i], &w)) ok = 0;
+    CHECK_FRAME(p->seen[k + i], w);
+  }
+  return ok;
+}
+
+/* issue 11, as vm_faults stages it against prsh-drivesim: every answer
+ * comes 0.4 s late and in order, the master gives up after 2 x 0.1 s. A
+ * read of 0x6081 times out, the write of 1234 that follows too; its
+ * read-back must not take the read's held answer (100) for what the
+ * device holds: it fences with an upload of 0x1000:00, whose answer would
+ * come after the held ones, and says the write is not confirmed. */
+static void test_late_readback_not_earlier_read(void) {
+  bench_t r;
+  setup(&r, 1);
+  r.p.delay = 0.4, r.p.nslow = 1000, r.p.inorder = 1;
+  *slot(&r.p, 0x6081, 0) = 100;
+  prs_co_set_sdo_timing(r.m, 0.1, 1);
+  prs_can_err e;
+  uint32_t v = 0;
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6081, 0, 4, &v, &e) == PRS_CAN_ETIMEOUT, "the read should time out: %s", e.msg);
+  int rc = prs_co_sdo_write_uint(r.m, 1, 0x6081, 0, 4, 1234, &e);
+  CHECK(rc == PRS_CAN_ETIMEOUT && e.detail == PRS_CO_SDO_UNCONFIRMED, "rc %d detail %u: %s", rc, e.detail, e.msg);
+  CHECK(strstr(e.msg, "may have been applied") && strstr(e.msg, "Read-back failed"), "%s", e.msg);
+  CHECK(!strstr(e.msg, "0x00000064") && !strstr(e.msg, "not the value written"), "an earlier read's answer taken as the read-back: %s", e.msg);
+  CHECK(*slot(&r.p, 0x6081, 0) == 1234, "the device applied the write: holds %u", *slot(&r.p, 0x6081, 0));
+  static const char *const want[] = {
+      "40 81 60 00 00 00 00 00", "80 81 60 00 00 00 04 05", /* read, timed out: abort 0x05040000 */
+      "40 81 60 00 00 00 00 00", "80 81 60 00 00 00 04 05", /* its retry */
+      "23 81 60 00 D2 04 00 00", "80 81 60 00 00 00 04 05", /* write 1234 */
+      "23 81 60 00 D2 04 00 00", "80 81 60 00 00 00 04 05", /* its retry */
+      "40 00 10 00 00 00 00 00", "80 00 10 00 00 00 04 05", /* the read-back's fence: 0x1000:00 */
+      "40 00 10 00 00 00 00 00",                            /* its retry; the read's two answers come, */
+      "80 00 10 00 00 00 00 08",                            /* so nothing of 0x6081 is owed: cancelled */
+      "40 81 60 00 00 00 00 00", "80 81 60 00 00 00 04 05", /* the read-back, answered after the */
+      "40 81 60 00 00 00 00 00",                            /* write's and the fence's held answers: */
+  };
+  int nwant = (int)(sizeof want / sizeof want[0]);
+  saw(&r.p, 0, want, nwant);
+  for (int i = nwant; i < r.p.nseen; i++) /* nothing after but the read-back's last abort */
+    CHECK(r.p.seen[i].data[0] == 0x80, "request %d after the read-back: %s", i, ftxt(&r.p.seen[i]));
+  CHECK(prs_co_get_stats(r.m)->sdo_fences == 1, "fences %llu", (unsigned long long)prs_co_get_stats(r.m)->sdo_fences);
+  /* the held answers drain (0x4B 100, 100, 0x60, 0x60, then the fences'),
+   * each ignored as late; then the device is asked afresh, answering fast */
+  r.p.fast = 0.001, r.p.nslow = 0;
+  prs_co_sleep(r.m, 3.0, &e);
+  CHECK(prs_co_get_stats(r.m)->sdo_late >= 6, "late answers counted: %llu", (unsigned long long)prs_co_get_stats(r.m)->sdo_late);
+  v = 0;
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6081, 0, 4, &v, &e) == 0 && v == 1234, "read after the drain: %u (%s)", v, e.msg);
+  teardown(&r);
+}
+
+/* the same with the answers still coming while the next read of the object
+ * waits: the fence is answered after the held answers, so the value read
+ * is the one asked for (200, written behind the master's back between) */
+static void test_late_answer_same_object_fenced(void) {
+  bench_t r;
+  setup(&r, 1);
+  r.p.delay = 0.25, r.p.nslow = 2, r.p.fast = 0.001, r.p.inorder = 1;
+  *slot(&r.p, 0x6064, 0) = 100;
+  prs_co_set_sdo_timing(r.m, 0.1, 0);
+  prs_can_err e;
+  uint32_t v = 0;
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6064, 0, 4, &v, &e) == PRS_CAN_ETIMEOUT, "the read should time out: %s", e.msg);
+  *slot(&r.p, 0x6064, 0) = 200; /* the device moved; its answer of 100 is still held */
+  prs_co_set_sdo_timing(r.m, 0.5, 0);
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6064, 0, 4, &v, &e) == 0, "%s", e.msg);
+  CHECK(v == 200, "the read took the earlier read's held answer: %u, want 200", v);
+  static const char *const want[] = {"40 64 60 00 00 00 00 00", "80 64 60 00 00 00 04 05", /* timed out */
+                                     "40 00 10 00 00 00 00 00",                            /* fence */
+                                     "80 00 10 00 00 00 00 08", /* cancelled when the held answer came */
+                                     "40 64 60 00 00 00 00 00"};
+  saw(&r.p, 0, want, 5);
+  teardown(&r);
+}
+
+/* a node that dropped requests (silent, then back): the owed answers never
+ * come, the fence's does, and the next read of the same object works at
+ * its first try instead of taking a phantom's place */
+static void test_dropped_requests_fenced(void) {
+  bench_t r;
+  setup(&r, 1);
+  r.p.silent_uploads = 1, r.p.fast = 0.001;
+  *slot(&r.p, 0x6041, 0) = 0x0237;
+  prs_can_err e;
+  uint32_t v = 0;
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6041, 0, 2, &v, &e) == PRS_CAN_ETIMEOUT, "silent: %s", e.msg);
+  r.p.silent_uploads = 0;
+  uint64_t ret0 = prs_co_get_stats(r.m)->sdo_retries;
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6041, 0, 4, &v, &e) == 0 && v == 0x0237, "after the node came back: %s", e.msg);
+  CHECK(prs_co_get_stats(r.m)->sdo_retries == ret0, "%llu retries", (unsigned long long)(prs_co_get_stats(r.m)->sdo_retries - ret0));
+  CHECK(prs_co_get_stats(r.m)->sdo_fences == 1, "fences %llu", (unsigned long long)prs_co_get_stats(r.m)->sdo_fences);
+  /* NMT reset forgets what was owed: no fence after it */
+  r.p.silent_uploads = 1;
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6041, 0, 2, &v, &e) == PRS_CAN_ETIMEOUT, "silent: %s", e.msg);
+  r.p.silent_uploads = 0;
+  CHECK(prs_co_nmt(r.m, 1, PRS_NMT_RESET_COMM, &e) == 0, "%s", e.msg);
+  CHECK(prs_co_sdo_read_uint(r.m, 1, 0x6041, 0, 4, &v, &e) == 0, "%s", e.msg);
+  CHECK(prs_co_get_stats(r.m)->sdo_fences == 1, "fence after NMT reset communication: %llu", (unsigned long long)prs_co_get_stats(r.m)->sdo_fences);
   teardown(&r);
 }
 
@@ -475,6 +588,9 @@ int main(void) {
   RUN(test_late_write_not_applied);
   RUN(test_late_write_unconfirmed);
   RUN(test_late_answer_other_kind);
+  RUN(test_late_readback_not_earlier_read);
+  RUN(test_late_answer_same_object_fenced);
+  RUN(test_dropped_requests_fenced);
   RUN(test_codec_late_kinds);
   RUN(test_cancel);
   RUN(test_foreign);

@@ -177,12 +177,15 @@ do
   local werr = txt:match("write_err=([^\n]*)") or ""
   check(not werr:find("command specifier", 1, true) and not werr:find("protocol error", 1, true),
         "late: the master turned a late answer into a protocol error: " .. werr)
-  if not werr:find("may have been applied", 1, true) then
-    -- KNOWN (reported to the master's owner): its read-back after the timed-out download takes
-    -- the held answer of the earlier read of the same object (expedited SDO carries no
-    -- transaction id) and states that old value as what the device holds
-    print("late: KNOWN master issue: the read-back after the unconfirmed write is not reliable while answers are late: " .. werr)
-  end
+  -- its read-back after the timed-out download must not take the held answer of the earlier read
+  -- of the same object (expedited SDO carries no transaction id) for what the device holds: the
+  -- drive applied 1234 (above), so "holds <other value>" is wrong; "may have been applied" (the
+  -- read-back fenced and found no answer in time) or a confirmed write are right
+  local wok = txt:match("write_ok=(%a+)") == "true"
+  check(wok or werr:find("may have been applied", 1, true),
+        "late: the write of 1234 (applied by the drive) is neither confirmed nor said to be possibly applied: " .. werr)
+  check(not werr:find("not the value written", 1, true),
+        "late: the master's read-back took an earlier read's held answer for what the device holds: " .. werr)
   print("late: master reported: " .. werr)
 end
 
