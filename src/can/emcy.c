@@ -1,6 +1,8 @@
 /* emcy.c — EMCY frame decoding and error-code text (CiA 301 standard codes,
  * CiA 402 / EPOS4 drive codes, and the class of anything else), so that a
- * drive's emergency reaches the engineer as words, not hex. */
+ * drive's emergency reaches the engineer as words, not hex. Every code
+ * prsh-drivesim raises has a text of its own here (tests/can/
+ * test_emcy_texts.lua reads them out of src/drivesim and checks). */
 #include "prs_canopen.h"
 
 #include <string.h>
@@ -18,6 +20,7 @@ static const struct {
     {0x5113, "logic supply voltage too low"},
     {0x6100, "internal software error"},
     {0x7320, "position sensor error"},
+    {0x8100, "communication error (generic)"}, /* CiA 301; prsh-drivesim: an NMT command took it out of operational while enabled */
     {0x8110, "CAN overrun (objects lost)"},
     {0x8120, "CAN in error passive mode"},
     {0x8130, "life guard or heartbeat error"},
@@ -29,7 +32,14 @@ static const struct {
     {0x8240, "unexpected SYNC data length"},
     {0x8250, "RPDO timeout"},
     {0x8611, "following error"},
+    /* CiA 402 (IEC 61800-7-201) error code table: 0x8612 "reference limit".
+     * That it means the software position limit 0x607D (a position past
+     * it, or a target outside it refused) is prsh-drivesim's choice, as
+     * it is of most drives; a real drive's manual says what it flags. */
+    {0x8612, "reference limit (software position limit 0x607D)"},
     {0xFF00, "device specific"},
+    /* device specific, so a real drive's 0xFF01 means what its vendor says */
+    {0xFF01, "device specific (prsh-drivesim: its simulated plant failed)"},
 };
 
 const char *prs_emcy_text(uint16_t code) {

@@ -11,6 +11,7 @@ if(TARGET prsh)
   add_test(NAME can_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_can_lua.lua)
   add_test(NAME can_events COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_can_events.lua)
   add_test(NAME can_candump COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_candump.lua)
+  add_test(NAME can_emcy_texts COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_emcy_texts.lua ${CMAKE_SOURCE_DIR})
   add_test(NAME can_demo COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/can_demo.lua)
 endif()
 # the SocketCAN program: full mode runs in the qemu VM (tests/vm) on vcan0;
