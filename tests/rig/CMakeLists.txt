@@ -28,3 +28,7 @@ set_tests_properties(rig_signals PROPERTIES TIMEOUT 120)
 add_executable(test_rig_safety test_rig_safety.c)
 target_link_libraries(test_rig_safety PRIVATE prs_rig)
 add_test(NAME rig_safety_c COMMAND test_rig_safety)
+# the "nmt" stop: a drive taken out of NMT operational mid-run, judged by the simulator's state
+add_executable(test_rig_nmt test_rig_nmt.c)
+target_link_libraries(test_rig_nmt PRIVATE prs_rig)
+add_test(NAME rig_nmt COMMAND test_rig_nmt)
