@@ -232,7 +232,7 @@ do
     end
   end
 end
-for _, sig in ipairs{"term", "hup"} do
+for _, sig in ipairs{"term", "hup", "quit"} do
   local what = "SIG" .. sig:upper()
   local fs = frames("rig" .. sig)
   local rc = tonumber(read(sig .. ".rc") or "")
@@ -255,6 +255,49 @@ for _, sig in ipairs{"term", "hup"} do
     check(rows > 25, ("%s: the log %s has %d lines: a run of 1 s at 20 ms has 50 rows"):format(what, name, rows))
     print(("%s: quick stop on the wire, log %s with %d lines"):format(what, name, rows))
   end
+end
+
+-- ---- the rig: os.exit with the drives enabled, the shell closed mid-run --
+local function run_log(sub, pat, min_rows, what)
+  local p = io.popen("ls " .. dir .. "/" .. sub .. "/ 2>/dev/null")
+  local files = p:read("a")
+  p:close()
+  local name = files:match("[^\n]*" .. pat .. "%.csv")
+  if check(name, ("%s: no log *%s.csv in %s/ (%s)"):format(what, pat, sub, files:gsub("\n", " "))) then
+    local rows = 0
+    for _ in io.lines(dir .. "/" .. sub .. "/" .. name) do rows = rows + 1 end
+    check(rows > min_rows, ("%s: the log %s has %d lines, want > %d"):format(what, name, rows, min_rows))
+    return name, rows
+  end
+end
+do
+  local fs = frames("rigexit")
+  local rc = tonumber(read("exit.rc") or "")
+  check(rc == 3, ("os.exit: prsh's exit status %s, want 3 (os.exit(3))"):format(tostring(rc)))
+  check(read("exit.ran"), "os.exit: the run before it did not return")
+  for n = 1, 3 do stopped_state(fs, n, "os.exit") end
+  -- enabled until the exit: the host's last controlword to each drive takes it out of operation enabled
+  -- (quick stop 0x0002 or disable voltage / shutdown), on the wire after the run's last set-point
+  local last_rpdo = last_of(fs, function(f) return f.id == 0x201 end)
+  for n = 1, 3 do
+    local cw = last_rpdo and first_of(fs, function(f)
+      return f.id == 0x600 + n and #f.b == 8 and f.b[1] == 0x2B and le(f.b, 2, 2) == 0x6040 and le(f.b, 5, 2) & 0x0F ~= 0x0F
+    end, last_rpdo.t)
+    check(cw, ("os.exit: no controlword leaving operation enabled to node %d after the run"):format(n))
+  end
+  local name, rows = run_log("runs-exit", "exit", 50, "os.exit") -- 2 s at 20 ms: 100 rows
+  if name then print(("os.exit: status 3, drives stopped, log %s with %d lines"):format(name, rows)) end
+end
+do
+  local fs = frames("rigclose")
+  local rc = tonumber(read("close.rc") or "")
+  check(rc == 0, ("shell closed: prsh's exit status %s, want 0 (end of input)"):format(tostring(rc)))
+  check(read("close.ran"), "shell closed: the run did not go on to its end after the input closed: " .. tostring(read("prsh-rigclose.err")))
+  for n = 1, 3 do stopped_state(fs, n, "shell closed") end
+  local name, rows = run_log("runs-close", "close", 100, "shell closed") -- 3 s at 20 ms: 150 rows
+  local err = read("prsh-rigclose.err") or ""
+  check(err:find("closed while enabled: drives disabled", 1, true), "shell closed: prsh did not say it disabled the drives: " .. err)
+  if name then print(("shell closed mid-run: the run ended, drives disabled, log %s with %d lines"):format(name, rows)) end
 end
 
 -- ---- the rig: foreign traffic ------------------------------------------

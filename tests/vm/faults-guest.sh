@@ -123,7 +123,7 @@ wait_run() { # NAME [DELAY_S, default 1]
   candump -n 1 -T 30000 vcan0,201:7FF >/dev/null 2>&1 || { echo "faults-guest: no RPDO of $1's run" >&2; return 1; }
   sleep "${2:-1}"
 }
-for sig in KILL TERM HUP; do
+for sig in KILL TERM HUP QUIT; do
   name=$(echo "$sig" | tr 'A-Z' 'a-z')
   start "rig$name"
   export PRSH_RUN_DIR="$VM_OUT/runs-$name"
@@ -140,6 +140,43 @@ for sig in KILL TERM HUP; do
   vm_stop "$p" >/dev/null 2>&1 || :
   finish
 done
+
+# os.exit(3) with the drives enabled, right after a run
+start rigexit
+export PRSH_RUN_DIR="$VM_OUT/runs-exit"
+vm_bg prsh-rigexit "$prsh" "$dir/faults-rig.lua" exit
+p=$VM_BG_PID
+if wait_run exit 0; then
+  rc=0
+  vm_wait_exit "$p" 120 || rc=$?
+  echo "$rc" >"$VM_OUT/exit.rc"
+  sleep 1
+  ask
+else fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
+
+# the shell closed mid-run: `prsh -i` reads its commands from a pipe whose
+# writer goes away while the run streams
+start rigclose
+export PRSH_RUN_DIR="$VM_OUT/runs-close"
+cfifo=/tmp/prsh-close-in
+mkfifo "$cfifo"
+"$prsh" -i <"$cfifo" >"$VM_OUT/prsh-rigclose.out" 2>"$VM_OUT/prsh-rigclose.err" &
+p=$!
+exec 4>"$cfifo"
+printf 'arg = {[0] = "faults-rig.lua", "close"}\ndofile("%s/faults-rig.lua")\n' "$dir" >&4
+if wait_run close 0.5; then
+  exec 4>&- # end of input, mid-run
+  : >"$VM_OUT/close.eof"
+  rc=0
+  vm_wait_exit "$p" 120 || rc=$?
+  echo "$rc" >"$VM_OUT/close.rc"
+  sleep 1
+  ask
+else exec 4>&-; fail=1; fi
+vm_stop "$p" >/dev/null 2>&1 || :
+finish
 unset PRSH_RUN_DIR
 
 start rigforeign

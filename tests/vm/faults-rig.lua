@@ -3,8 +3,16 @@
 -- rig:enable): a run of a few seconds during which the guest script
 -- (faults-guest.sh) brings the fault, told when by files in $VM_OUT:
 --   kill          the guest kills this process with SIGKILL mid-run
---   term, hup     the guest sends SIGTERM / SIGHUP mid-run: quick stop,
---                 disable, the log so far in $PRSH_RUN_DIR
+--   term, hup, quit  the guest sends SIGTERM / SIGHUP / SIGQUIT mid-run:
+--                 quick stop, disable, the log so far in $PRSH_RUN_DIR
+--   exit          os.exit(3) with the drives enabled, holding, right after a
+--                 run (no Lua runs during a run, so this is as close to
+--                 mid-run as os.exit gets): quick stop, disable, the run's log
+--   close         an interactive prsh (`prsh -i`) fed by a pipe that the
+--                 guest closes mid-run, as an ssh session or a here-document
+--                 ends: the run goes on to its end (input is read between
+--                 commands), then end of input closes the shell and the
+--                 rig's __gc disables the drives and writes the log
 --   foreign       three runs, each met by foreign traffic: a stray RPDO for
 --                 node 1, a second SYNC producer, a flood of frames; what
 --                 each run returned goes to foreign.txt
@@ -14,7 +22,7 @@
 -- the drives' consumer time and RPDO deadline at 1000 ms (50 periods): a
 -- stall of the emulated guest on a loaded host must not pass for a dead
 -- host (500 ms tripped during enable on a host loaded 7 times over).
-local scen = assert(arg[1], "usage: faults-rig.lua kill|term|hup|foreign|link")
+local scen = assert(arg[1], "usage: faults-rig.lua kill|term|hup|quit|exit|close|foreign|link")
 local out = os.getenv("VM_OUT") or "."
 local function note(name, text)
   local f = assert(io.open(out .. "/" .. name, "w"))
@@ -26,7 +34,7 @@ local m = prs.model()
 local home = m:home()
 -- max_missed 25: half a second of missing feedback at most (50, as vm-rig.lua, let a starved run hold
 -- a velocity command for 1 s, until the drives' 0x607D limits stopped it: EMCY 0x8612)
-local rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 25,
+rig = prs.rig.open{bus = "socketcan:vcan0", model = m, period = 20 * ms, kV = 15, fe_window = 6, max_missed = 25,
                          tpdo_window = 0.8, sdo_timeout = 2, hb_timeout = 1.5, host_hb_ms = 20, drive_hb_timeout_ms = 1000,
                          rpdo_timeout_ms = 1000, stop_timeout = 2}
 rig:enable()
@@ -46,10 +54,18 @@ local function run(name, duration, from_stop)
   return lg, err, kind
 end
 
-if scen == "kill" or scen == "term" or scen == "hup" then
+if scen == "kill" or scen == "term" or scen == "hup" or scen == "quit" then
   local lg, err, kind = run(scen, 8)
   -- reached only if the signal did not end the process (it must: the guest checks)
   note(scen .. ".returned", ("rows=%d\nerr=%s\nkind=%s"):format(lg and #lg or -1, tostring(err), tostring(kind)))
+elseif scen == "exit" then
+  local lg, err, kind = run("exit", 2)
+  note("exit.ran", ("rows=%d\nerr=%s\nkind=%s"):format(lg and #lg or -1, tostring(err), tostring(kind)))
+  os.exit(3)
+elseif scen == "close" then
+  local lg = run("close", 3)
+  note("close.ran", ("rows=%d"):format(lg and #lg or -1))
+  return -- the rig stays open and enabled: the end of input closes the shell
 elseif scen == "foreign" then
   local res = {}
   for k, what in ipairs{"rpdo", "sync", "flood"} do
