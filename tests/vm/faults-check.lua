@@ -276,14 +276,16 @@ do
   check(rc == 3, ("os.exit: prsh's exit status %s, want 3 (os.exit(3))"):format(tostring(rc)))
   check(read("exit.ran"), "os.exit: the run before it did not return")
   for n = 1, 3 do stopped_state(fs, n, "os.exit") end
-  -- enabled until the exit: the host's last controlword to each drive takes it out of operation enabled
-  -- (quick stop 0x0002 or disable voltage / shutdown), on the wire after the run's last set-point
-  local last_rpdo = last_of(fs, function(f) return f.id == 0x201 end)
+  -- enabled until the exit: after the host's last RPDO enabling operation (controlword 0x000F), its
+  -- next controlword to each drive (RPDO or SDO 0x6040) takes it out of operation enabled
+  local cw_of = function(f, n)
+    if f.id == 0x200 + n and #f.b >= 2 then return le(f.b, 1, 2) end
+    if f.id == 0x600 + n and #f.b == 8 and f.b[1] == 0x2B and le(f.b, 2, 2) == 0x6040 then return le(f.b, 5, 2) end
+  end
   for n = 1, 3 do
-    local cw = last_rpdo and first_of(fs, function(f)
-      return f.id == 0x600 + n and #f.b == 8 and f.b[1] == 0x2B and le(f.b, 2, 2) == 0x6040 and le(f.b, 5, 2) & 0x0F ~= 0x0F
-    end, last_rpdo.t)
-    check(cw, ("os.exit: no controlword leaving operation enabled to node %d after the run"):format(n))
+    local last_on = last_of(fs, function(f) local cw = cw_of(f, n); return cw and cw & 0x0F == 0x0F end)
+    local off = last_on and first_of(fs, function(f) local cw = cw_of(f, n); return cw and cw & 0x0F ~= 0x0F end, last_on.t)
+    check(off, ("os.exit: no controlword from the host taking node %d out of operation enabled at the exit"):format(n))
   end
   local name, rows = run_log("runs-exit", "exit", 50, "os.exit") -- 2 s at 20 ms: 100 rows
   if name then print(("os.exit: status 3, drives stopped, log %s with %d lines"):format(name, rows)) end
@@ -334,6 +336,18 @@ do
   check(txt:find("status_ok=true", 1, true), "rig link: rig:status failed after the link came back: " .. txt)
   check(not txt:find("operation_enabled", 1, true), "rig link: an axis still enabled after the link came back: " .. txt)
   for n = 1, 3 do stopped_state(fs, n, "rig link") end
+  -- rig:status after the link came back tells the truth: the statusword it reports is one the drive
+  -- sent in an SDO answer (before the cut they were all 0x0237, operation enabled), and its retry
+  -- confirmed every axis
+  for n = 1, 3 do
+    local sw = tonumber(txt:match("sw" .. n .. "=(%-?%d+)") or "")
+    if check(sw and sw >= 0, ("rig link: rig:status gave no statusword for axis %d: %s"):format(n, txt)) then
+      local seen = false
+      for _, a in ipairs(answers(fs, n, 0x6041, 0)) do seen = seen or a.v == sw end
+      check(seen, ("rig link: rig:status said axis %d has statusword 0x%04X, which node %d never answered"):format(n, sw, n))
+    end
+  end
+  check(txt:find("unconfirmed=0", 1, true), "rig link: the stop still unconfirmed after rig:status with the link back: " .. txt)
 end
 
 if failures > 0 then

@@ -190,6 +190,7 @@ for what in rpdo sync flood; do
     sync) for i in 1 2 3 4 5 6 7 8 9 10; do cansend vcan0 080#; done ;; # a second SYNC producer
     flood) cangen vcan0 -I 7F0 -L 8 -D i -g 0 -n 3000 || : ;;  # 3000 frames of an id no node uses, back to back
   esac
+  : >"$VM_OUT/foreign-$what.sent" # the burst is over: the rig may go on once its run returned
   wait_file "foreign-$what.done" 120 || { fail=1; break; }
 done
 vm_wait_exit "$p" 120 || fail=1

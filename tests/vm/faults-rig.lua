@@ -61,10 +61,14 @@ if scen == "kill" or scen == "term" or scen == "hup" or scen == "quit" then
 elseif scen == "exit" then
   local lg, err, kind = run("exit", 2)
   note("exit.ran", ("rows=%d\nerr=%s\nkind=%s"):format(lg and #lg or -1, tostring(err), tostring(kind)))
+  -- a run that a starved guest stopped by itself left the drives disabled: enabled again, so that
+  -- os.exit meets what it must handle (the log kept is still that run's)
+  if err then rig:enable() end
   os.exit(3)
 elseif scen == "close" then
-  local lg = run("close", 3)
-  note("close.ran", ("rows=%d"):format(lg and #lg or -1))
+  local lg, err, kind = run("close", 3)
+  note("close.ran", ("rows=%d\nerr=%s\nkind=%s"):format(lg and #lg or -1, tostring(err), tostring(kind)))
+  if err then rig:enable() end -- as for exit: the end of input must meet an enabled rig
   return -- the rig stays open and enabled: the end of input closes the shell
 elseif scen == "foreign" then
   local res = {}
@@ -78,6 +82,11 @@ elseif scen == "foreign" then
     note("foreign.txt", table.concat(res, "\n")) -- as it goes: a later failure keeps the earlier results
     note("foreign-" .. what .. ".done")
     if k < 3 then
+      -- the guest's burst is over before the rig goes on: frames of it still coming would stop the
+      -- next move (ordered by what the guest did, not by a sleep)
+      local t0 = os.time()
+      local function sent() local f = io.open(out .. "/foreign-" .. what .. ".sent"); if f then f:close() end; return f ~= nil end
+      while not sent() and os.time() - t0 < 120 do os.execute("sleep 0.05") end
       local eok, e = pcall(rig.enable, rig) -- the rig recovers after a stop
       res[#res + 1] = ("%s: re-enable %s %s"):format(what, eok and "ok" or "failed", eok and "" or tostring(e))
     end
@@ -95,7 +104,7 @@ elseif scen == "link" then
   local ok, st = pcall(rig.status, rig)
   lines[#lines + 1] = ("status_ok=%s"):format(tostring(ok))
   if ok then
-    for i = 1, 3 do lines[#lines + 1] = ("axis%d=%s"):format(i, tostring(st[i].state)) end
+    for i = 1, 3 do lines[#lines + 1] = ("axis%d=%s sw%d=%d"):format(i, tostring(st[i].state), i, st[i].statusword or -1) end
     lines[#lines + 1] = ("unconfirmed=%s"):format(st.unconfirmed and #st.unconfirmed or 0)
   else
     lines[#lines + 1] = "status_err=" .. tostring(st)
