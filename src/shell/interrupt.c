@@ -81,6 +81,7 @@ const char *prs_interrupt_reason_name(int why) {
   case SIGQUIT: return "SIGQUIT";
   case SIGTERM: return "SIGTERM";
   case PRS_INTERRUPT_EXIT: return "os.exit";
+  case PRS_INTERRUPT_CLOSE: return "close";
   default: return "a signal";
   }
 }

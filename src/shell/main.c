@@ -25,7 +25,13 @@ int main(int argc, char **argv) {
     return PRSH_EXIT_ERROR;
   }
   int rc = prsh_main(L, argc, argv);
-  lua_close(L); /* __gc of open rigs: drives disabled, logs written */
+  /* an open, enabled rig is stopped and its last run's log written while
+   * the log still exists (lua_close would collect it first), as os.exit does */
+  if (!prsh_terminating()) {
+    prs_interrupt_terminate(PRS_INTERRUPT_CLOSE);
+    prs_interrupt_settle();
+  }
+  lua_close(L); /* __gc of open rigs: drives disabled */
   if (prsh_terminating()) {
     fprintf(stderr, "prsh: terminated by %s\n", prs_interrupt_reason_name(prsh_terminating()));
     prsh_terminate_exit();

@@ -57,9 +57,14 @@ int prs_interrupt_settle(void);
  * on_return why it runs: 0 for Ctrl-C, else the signal number, or
  * PRS_INTERRUPT_EXIT for os.exit. Async-signal-safe. */
 #define PRS_INTERRUPT_EXIT 256
+/* the shell closing normally (end of input, the end of a script, a Lua
+ * error): main() fires the registry with it before lua_close, because
+ * lua_close finalizes in reverse order of creation and a run's log is
+ * collected before the rig that should save it */
+#define PRS_INTERRUPT_CLOSE 257
 void prs_interrupt_terminate(int why);
 int prs_interrupt_reason(void);
-/* "SIGTERM", "SIGHUP", "SIGQUIT", "os.exit", "Ctrl-C" (static strings). */
+/* "SIGTERM", "SIGHUP", "SIGQUIT", "os.exit", "close", "Ctrl-C" (static strings). */
 const char *prs_interrupt_reason_name(int why);
 
 #endif
