@@ -298,7 +298,7 @@ do
   for n = 1, 3 do stopped_state(fs, n, "shell closed") end
   local name, rows = run_log("runs-close", "close", 100, "shell closed") -- 3 s at 20 ms: 150 rows
   local err = read("prsh-rigclose.err") or ""
-  check(err:find("closed while enabled: drives disabled", 1, true), "shell closed: prsh did not say it disabled the drives: " .. err)
+  check(err:find("drives disabled", 1, true) and err:find("close.csv", 1, true), "shell closed: prsh did not say it disabled the drives and where the log is: " .. err)
   if name then print(("shell closed mid-run: the run ended, drives disabled, log %s with %d lines"):format(name, rows)) end
 end
 
