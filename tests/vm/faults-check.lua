@@ -177,12 +177,15 @@ do
   local werr = txt:match("write_err=([^\n]*)") or ""
   check(not werr:find("command specifier", 1, true) and not werr:find("protocol error", 1, true),
         "late: the master turned a late answer into a protocol error: " .. werr)
-  if not werr:find("may have been applied", 1, true) then
-    -- KNOWN (reported to the master's owner): its read-back after the timed-out download takes
-    -- the held answer of the earlier read of the same object (expedited SDO carries no
-    -- transaction id) and states that old value as what the device holds
-    print("late: KNOWN master issue: the read-back after the unconfirmed write is not reliable while answers are late: " .. werr)
-  end
+  -- its read-back after the timed-out download must not take the held answer of the earlier read
+  -- of the same object (expedited SDO carries no transaction id) for what the device holds: the
+  -- drive applied 1234 (above), so "holds <other value>" is wrong; "may have been applied" (the
+  -- read-back fenced and found no answer in time) or a confirmed write are right
+  local wok = txt:match("write_ok=(%a+)") == "true"
+  check(wok or werr:find("may have been applied", 1, true),
+        "late: the write of 1234 (applied by the drive) is neither confirmed nor said to be possibly applied: " .. werr)
+  check(not werr:find("not the value written", 1, true),
+        "late: the master's read-back took an earlier read's held answer for what the device holds: " .. werr)
   print("late: master reported: " .. werr)
 end
 
@@ -229,7 +232,7 @@ do
     end
   end
 end
-for _, sig in ipairs{"term", "hup"} do
+for _, sig in ipairs{"term", "hup", "quit"} do
   local what = "SIG" .. sig:upper()
   local fs = frames("rig" .. sig)
   local rc = tonumber(read(sig .. ".rc") or "")
@@ -252,6 +255,51 @@ for _, sig in ipairs{"term", "hup"} do
     check(rows > 25, ("%s: the log %s has %d lines: a run of 1 s at 20 ms has 50 rows"):format(what, name, rows))
     print(("%s: quick stop on the wire, log %s with %d lines"):format(what, name, rows))
   end
+end
+
+-- ---- the rig: os.exit with the drives enabled, the shell closed mid-run --
+local function run_log(sub, pat, min_rows, what)
+  local p = io.popen("ls " .. dir .. "/" .. sub .. "/ 2>/dev/null")
+  local files = p:read("a")
+  p:close()
+  local name = files:match("[^\n]*" .. pat .. "%.csv")
+  if check(name, ("%s: no log *%s.csv in %s/ (%s)"):format(what, pat, sub, files:gsub("\n", " "))) then
+    local rows = 0
+    for _ in io.lines(dir .. "/" .. sub .. "/" .. name) do rows = rows + 1 end
+    check(rows > min_rows, ("%s: the log %s has %d lines, want > %d"):format(what, name, rows, min_rows))
+    return name, rows
+  end
+end
+do
+  local fs = frames("rigexit")
+  local rc = tonumber(read("exit.rc") or "")
+  check(rc == 3, ("os.exit: prsh's exit status %s, want 3 (os.exit(3))"):format(tostring(rc)))
+  check(read("exit.ran"), "os.exit: the run before it did not return")
+  for n = 1, 3 do stopped_state(fs, n, "os.exit") end
+  -- enabled until the exit: after the host's last RPDO enabling operation (controlword 0x000F), its
+  -- next controlword to each drive (RPDO or SDO 0x6040) takes it out of operation enabled
+  local cw_of = function(f, n)
+    if f.id == 0x200 + n and #f.b >= 2 then return le(f.b, 1, 2) end
+    if f.id == 0x600 + n and #f.b == 8 and f.b[1] == 0x2B and le(f.b, 2, 2) == 0x6040 then return le(f.b, 5, 2) end
+  end
+  for n = 1, 3 do
+    local last_on = last_of(fs, function(f) local cw = cw_of(f, n); return cw and cw & 0x0F == 0x0F end)
+    local off = last_on and first_of(fs, function(f) local cw = cw_of(f, n); return cw and cw & 0x0F ~= 0x0F end, last_on.t)
+    check(off, ("os.exit: no controlword from the host taking node %d out of operation enabled at the exit"):format(n))
+  end
+  local name, rows = run_log("runs-exit", "exit", 50, "os.exit") -- 2 s at 20 ms: 100 rows
+  if name then print(("os.exit: status 3, drives stopped, log %s with %d lines"):format(name, rows)) end
+end
+do
+  local fs = frames("rigclose")
+  local rc = tonumber(read("close.rc") or "")
+  check(rc == 0, ("shell closed: prsh's exit status %s, want 0 (end of input)"):format(tostring(rc)))
+  check(read("close.ran"), "shell closed: the run did not go on to its end after the input closed: " .. tostring(read("prsh-rigclose.err")))
+  for n = 1, 3 do stopped_state(fs, n, "shell closed") end
+  local name, rows = run_log("runs-close", "close", 100, "shell closed") -- 3 s at 20 ms: 150 rows
+  local err = read("prsh-rigclose.err") or ""
+  check(err:find("drives disabled", 1, true) and err:find("close.csv", 1, true), "shell closed: prsh did not say it disabled the drives and where the log is: " .. err)
+  if name then print(("shell closed mid-run: the run ended, drives disabled, log %s with %d lines"):format(name, rows)) end
 end
 
 -- ---- the rig: foreign traffic ------------------------------------------
@@ -288,6 +336,18 @@ do
   check(txt:find("status_ok=true", 1, true), "rig link: rig:status failed after the link came back: " .. txt)
   check(not txt:find("operation_enabled", 1, true), "rig link: an axis still enabled after the link came back: " .. txt)
   for n = 1, 3 do stopped_state(fs, n, "rig link") end
+  -- rig:status after the link came back tells the truth: the statusword it reports is one the drive
+  -- sent in an SDO answer (before the cut they were all 0x0237, operation enabled), and its retry
+  -- confirmed every axis
+  for n = 1, 3 do
+    local sw = tonumber(txt:match("sw" .. n .. "=(%-?%d+)") or "")
+    if check(sw and sw >= 0, ("rig link: rig:status gave no statusword for axis %d: %s"):format(n, txt)) then
+      local seen = false
+      for _, a in ipairs(answers(fs, n, 0x6041, 0)) do seen = seen or a.v == sw end
+      check(seen, ("rig link: rig:status said axis %d has statusword 0x%04X, which node %d never answered"):format(n, sw, n))
+    end
+  end
+  check(txt:find("unconfirmed=0", 1, true), "rig link: the stop still unconfirmed after rig:status with the link back: " .. txt)
 end
 
 if failures > 0 then
