@@ -33,7 +33,9 @@ LUA
   wait $pid; st=$?
   want=$((128 + $(kill -l $sig))); [ $sig = INT ] && want=1
   [ $st -eq $want ] || { echo "SIG$sig: exit status $st, want $want"; fail=1; }
-  grep -q "NOT STOPPED" "$tmp/out.$sig" && { echo "SIG$sig: the script went on after the signal"; fail=1; }
+  # (a run the rig itself stopped before the signal, e.g. for overruns on
+  # an overloaded machine, also lands here: its reason is printed)
+  grep -q "NOT STOPPED" "$tmp/out.$sig" && { echo "SIG$sig: the script went on after the signal:"; cat "$tmp/out.$sig" "$tmp/err.$sig"; fail=1; }
   file=$(ls "$dir"/*-SIG$sig.csv 2>/dev/null | head -1)
   if [ -z "$file" ]; then
     echo "SIG$sig: no log in $dir; stderr:"; cat "$tmp/err.$sig"; fail=1; continue
