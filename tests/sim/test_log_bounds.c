@@ -4,7 +4,9 @@
  *
  * Truths used: files whose faulty line and column are known; the kernel's
  * own files (/dev/zero never ends, /proc/self/status is a pseudo-file); a
- * FIFO fed zeros, a line and a file just over a lowered limit; wall-clock
+ * FIFO fed zeros, a line and a file just over a lowered limit; page faults
+ * for the reserve (at most the pre-fault cap, where the old one touched all
+ * of it); wall-clock
  * bounds that a linear reader meets 20x over and the quadratic one missed by
  * minutes (200k metadata lines: > 120 s; 100k columns: 34 s). A hang fails
  * the test through alarm(), not through ctest's timeout. */
@@ -19,6 +21,7 @@
 #include <string.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -218,10 +221,17 @@ static void test_reserve(void) {
   alarm(30);
   prs_log *L = prs_log_new();
   prs_log_add_column(L, "t", "s");
-  double t0 = now();
+  /* counted in page faults, not seconds (a loaded machine makes any wall
+   * bound flaky): the reserve may touch PRS_LOG_PREFAULT_MAX, the old one
+   * touched all 2 GiB (16 s) */
+  struct rusage r0, r1;
+  getrusage(RUSAGE_SELF, &r0);
   CHECK(prs_log_reserve(L, (size_t)1 << 28) == 0, "reserve 2^28");
-  double dt = now() - t0;
-  CHECK(dt < 3, "reserve 2^28 rows took %.2f s (pre-faulting 2 GiB took 16 s)", dt);
+  getrusage(RUSAGE_SELF, &r1);
+  long faults = r1.ru_minflt - r0.ru_minflt, page = sysconf(_SC_PAGESIZE);
+  long most = (long)(PRS_LOG_PREFAULT_MAX / (size_t)page) + 1024;
+  CHECK(faults <= most, "reserve 2^28 rows took %ld page faults (%.0f MiB), at most %ld expected", faults,
+        (double)faults * (double)page / (1 << 20), most);
   double row[1] = {0};
   CHECK(prs_log_append(L, row) == 0 && prs_log_rows(L) == 1, "append after reserve");
   CHECK(prs_log_reserve(L, PRS_LOG_ROWS_MAX + 1) == -1, "over PRS_LOG_ROWS_MAX");
