@@ -47,7 +47,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PI_ 3.14159265358979323846
 
 void prs_ident_opts_default(prs_ident_opts *o) {
   memset(o, 0, sizeof *o);
@@ -158,7 +157,7 @@ static void spectral(const double *x, size_t n, int K, double period, double *y0
     memset(y, 0, n * sizeof *y);
     if (ord == 0) y[0] = tmp[0];
     for (size_t k = 1; k <= (size_t)K && 2 * k - 1 < n; k++) {
-      double re = tmp[2 * k - 1], im = 2 * k < n ? tmp[2 * k] : 0, w = 2 * PI_ * (double)k / period;
+      double re = tmp[2 * k - 1], im = 2 * k < n ? tmp[2 * k] : 0, w = 2 * M_PI * (double)k / period;
       double a, b; /* (re + i im) (i w)^ord */
       if (ord == 0) a = re, b = im;
       else if (ord == 1) a = -w * im, b = w * re;

@@ -29,7 +29,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define PI_ 3.14159265358979323846
 
 void prs_ident_excite_opts_default(prs_ident_excite_opts *o) {
   memset(o, 0, sizeof *o);
@@ -59,7 +58,7 @@ typedef struct {
 
 static void motion(const ectx *e, const double *x, double t, double s[3], double sd[3], double sdd[3]) {
   int H = e->o->harmonics;
-  double w0 = 2 * PI_ * e->o->f0;
+  double w0 = 2 * M_PI * e->o->f0;
   for (int i = 0; i < 3; i++) {
     s[i] = e->m->g.s_rest[i], sd[i] = sdd[i] = 0;
     for (int k = 1; k <= H; k++) {

@@ -42,7 +42,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define TWO_PI 6.28318530717958647692
 
 void prs_ident_kt_excite_opts_default(prs_ident_kt_excite_opts *o) {
   o->axis = 0;
@@ -75,7 +74,7 @@ prs_profile *prs_ident_kt_excitation(const prs_model *m, const prs_ident_kt_exci
       q->amp = a;
       q->freq = (k0 + k) / o->period;
       /* Schroeder: a flat spectrum with a low crest factor */
-      q->phase = fmod(-M_PI * (double)k * (k + 1) / K, TWO_PI);
+      q->phase = fmod(-M_PI * (double)k * (k + 1) / K, (2 * M_PI));
     }
   prs_profile *p = prs_profile_multisine(PRS_JOINT, m->g.s_rest, K * na, c, o->periods * o->period, err);
   free(c);
@@ -124,7 +123,7 @@ static prs_status model_frf(const fitctx *c, const double *th, double *gre, doub
       br[i] = E[i * 5 + 4];
     }
     if (prs_la_csolve(4, 1, Mr, Mi, br, bi, xr, xi, msg, sizeof msg))
-      return prs_fail(err, PRS_ESINGULAR, "the model's response at %g Hz: %s", c->w[k] / TWO_PI, msg);
+      return prs_fail(err, PRS_ESINGULAR, "the model's response at %g Hz: %s", c->w[k] / (2 * M_PI), msg);
     gre[k] = xr[0], gim[k] = xi[0];
   }
   return PRS_OK;
@@ -164,9 +163,9 @@ static double cost_of(fitctx *c, const double *th, double *r) {
 /* the undamped frequencies of the fitted axis: anti-resonance and the
  * higher root of J1 J_L l^2 - (J1 (kt + kL) + J_L kt) l + kt kL = 0 */
 static void pair(double J1, double JL, double kt, double kL, double *fa, double *fr) {
-  *fa = sqrt((kt + kL) / JL) / TWO_PI;
+  *fa = sqrt((kt + kL) / JL) / (2 * M_PI);
   double b = J1 * (kt + kL) + JL * kt, disc = b * b - 4 * J1 * JL * kt * kL;
-  *fr = sqrt((b + sqrt(fmax(disc, 0))) / (2 * J1 * JL)) / TWO_PI;
+  *fr = sqrt((b + sqrt(fmax(disc, 0))) / (2 * J1 * JL)) / (2 * M_PI);
 }
 
 /* ---- the spectra ----------------------------------------------------- */
@@ -181,7 +180,7 @@ static prs_status welch(const double *u, const double *y, size_t n, size_t N, in
                         gsl_fft_real_wavetable *wt, gsl_fft_real_workspace *ws, double *buf, prs_error *err) {
   size_t nh = N / 2 + 1, step = periodic ? N : N / 2;
   double *U = buf, *Y = buf + N, *cu = buf + 2 * N, *cy = buf + 4 * N, *win = buf + 6 * N;
-  for (size_t j = 0; j < N; j++) win[j] = periodic ? 1 : 0.5 - 0.5 * cos(TWO_PI * (double)j / (double)N);
+  for (size_t j = 0; j < N; j++) win[j] = periodic ? 1 : 0.5 - 0.5 * cos((2 * M_PI) * (double)j / (double)N);
   memset(S->suu, 0, 8 * nh * sizeof(double));
   S->segs = 0;
   /* periodic: the last whole periods (the start holds the transient) */
@@ -310,7 +309,7 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
       nexc++;
       double coh = (S.syr[k] * S.syr[k] + S.syi[k] * S.syi[k]) / (S.suu[k] * S.syy[k]);
       if (coh < o->coherence_min) continue;
-      bw[nb] = TWO_PI * f;
+      bw[nb] = (2 * M_PI) * f;
       if (periodic) { /* the averaged period's Y / U: noise on the torque averages out instead of biasing H1 */
         double ur = S.usr[k], ui = S.usi[k], yr = S.ysr[k], yi = S.ysi[k], uu = ur * ur + ui * ui;
         bhr[nb] = (yr * ur + yi * ui) / uu, bhi[nb] = (yi * ur - yr * ui) / uu;
@@ -384,8 +383,8 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
     pair(r->J1[i], r->JL[i], r->kt[i], r->kL[i], &r->f_anti[i], &r->f_res[i]);
     double bd = INFINITY;
     for (int k = 0; k < nb; k++)
-      if (fabs(bw[k] / TWO_PI - r->f_res[i]) < bd) bd = fabs(bw[k] / TWO_PI - r->f_res[i]), r->coh_res[i] = bc[k];
-    double fmin_b = bw[0] / TWO_PI, fmax_b = bw[nb - 1] / TWO_PI;
+      if (fabs(bw[k] / (2 * M_PI) - r->f_res[i]) < bd) bd = fabs(bw[k] / (2 * M_PI) - r->f_res[i]), r->coh_res[i] = bc[k];
+    double fmin_b = bw[0] / (2 * M_PI), fmax_b = bw[nb - 1] / (2 * M_PI);
     if (!(r->f_anti[i] > fmin_b && r->f_res[i] < fmax_b)) {
       double fa0, fr0;
       pair(act[i].J1, JL0, act[i].kt, r->kL[i], &fa0, &fr0);

@@ -15,7 +15,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#define DEG (3.14159265358979323846 / 180.0)
+#define DEG (M_PI / 180.0)
 
 #define P(field, u_, d_) {.name = #field, .offset = offsetof(prs_limits, field), .unit = u_, .doc = d_}
 const prs_param_info prs_limits_table[] = {

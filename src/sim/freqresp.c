@@ -23,7 +23,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define TWO_PI 6.28318530717958647692
 #define NX 18 /* z (12) + velocity integrators (3) + held currents (3) */
 
 static void matmul(int n, int m, int k, const double *A, const double *B, double *C) {
@@ -150,7 +149,7 @@ static prs_status build(const prs_model *m, const prs_actuator_params act[3], co
 static prs_status respond(const lifted *L, const prs_controller_params *c, double h, double f, double Hre[9],
                           double Him[9], prs_error *err) {
   int N = L->N;
-  double T = N * h, w = TWO_PI * f;
+  double T = N * h, w = (2 * M_PI) * f;
   const double *Phi = L->Phi + (size_t)N * NX * NX, *Gam = L->Gam + (size_t)N * NX * 3;
   double Are[NX * NX], Aim[NX * NX], bre[NX * 3], bim[NX * 3], xre[NX * 3], xim[NX * 3];
   double cz = cos(w * T), sz = sin(w * T);
@@ -325,7 +324,7 @@ prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], c
   size_t n = prs_log_rows(lg);
   /* least squares y = a + b cos wt + c sin wt over t >= t_fit */
   double S[3][3] = {{0}}, r[3] = {0};
-  double w = TWO_PI * f;
+  double w = (2 * M_PI) * f;
   for (size_t k = 0; k < n; k++) {
     if (t[k] < t_fit - 1e-12 || t[k] >= t_end - 1e-12) continue;
     double b[3] = {1, cos(w * t[k]), sin(w * t[k])};

@@ -38,7 +38,7 @@ prs_status prs_freqresp_log(const prs_model *m, const prs_actuator_params act[3]
     row[0] = f[k];
     for (int j = 0; j < 3; j++) {
       double re = H[9 * k + 4 * j], im = H[9 * nf + 9 * k + 4 * j];
-      double ph = atan2(im, re) * 180 / 3.14159265358979323846;
+      double ph = atan2(im, re) * 180 / M_PI;
       if (k) ph += 360.0 * round((prev[j] - ph) / 360.0);
       prev[j] = ph;
       row[1 + 2 * j] = 20 * log10(hypot(re, im));
