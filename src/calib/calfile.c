@@ -285,3 +285,36 @@ prs_status prs_calfile_apply(const char *path, const prs_params *p, prs_geometry
   prs_kcal_to_geometry(p, th, &nom, 1, g);
   return PRS_OK;
 }
+
+/* ---- [dynamic] model.* ------------------------------------------------------
+ * The machine's dynamic parameters as the plant file writes them
+ * (src/plant/plant_file.c: model.<name> of prs_param_table, model.elastic):
+ * a plant saved as the truth, or an identification (scripts/
+ * identify_dynamics.lua), loads into a model with the same names. The other
+ * keys of [dynamic] (axis<i>.* the actuators, geometry.*, ident.* the
+ * identification's records) belong to the plant and are left alone here. */
+prs_status prs_calfile_apply_params(const char *path, prs_params *p, prs_error *err) {
+  prs_calfile *cf;
+  prs_status rc = prs_calfile_read(path, &cf, err);
+  if (rc) return rc;
+  for (int i = 0; !rc && i < cf->n; i++) {
+    const prs_cal_entry *e = &cf->e[i];
+    if (e->section != PRS_CAL_DYNAMIC || strncmp(e->key, "model.", 6)) continue;
+    const char *n = e->key + 6;
+    if (!strcmp(n, "elastic")) {
+      rc = prs_elastic_parse(e->value, &p->elastic, err);
+      continue;
+    }
+    const prs_param_info *pi = prs_param_find(prs_param_table, n);
+    double v;
+    const char *end;
+    if (!pi) rc = prs_error_set(err, PRS_DOM_IO, PRS_EINVAL, "unknown model parameter '%s' in [dynamic]", e->key);
+    else if (!number(e->value, &v, &end) || *end)
+      rc = prs_error_set(err, PRS_DOM_IO, PRS_EINVAL, "%s = '%s' is not a finite number", e->key, e->value);
+    else rc = prs_param_set(pi, p, v, NULL, err);
+    if (rc) prs_error_wrap(err, "%s:%d: ", path, e->line);
+  }
+  prs_calfile_free(cf);
+  if (!rc && (rc = prs_params_validate(p, err))) prs_error_wrap(err, "%s: ", path);
+  return rc;
+}

@@ -84,6 +84,11 @@ prs_status prs_calfile_set_kinematic(prs_calfile *cf, const double theta[PRS_KC_
  * encoder scales and the frames are not geometry: read them with
  * prs_calfile_kinematic (a scale belongs with the actuator's i_R). */
 prs_status prs_calfile_apply(const char *path, const prs_params *p, prs_geometry *g, prs_error *err);
+/* The [dynamic] section's model.<name> (prs_param_table) and model.elastic
+ * into p, range-checked, then prs_params_validate; a model.* key that is not
+ * a parameter is an error naming file:line; other keys are left alone.
+ * prs.model{calibration = path} calls it before prs_calfile_apply. */
+prs_status prs_calfile_apply_params(const char *path, prs_params *p, prs_error *err);
 
 #ifdef __cplusplus
 }

@@ -145,6 +145,14 @@ static void push_geometry(lua_State *L, const prs_model *m) {
 static int l_model(lua_State *L) {
   prs_params p;
   prs_params_default(&p);
+  /* the machine file's [dynamic] model.* (an identification, a saved plant)
+   * first, so that parameters given by name below override it */
+  if (lua_istable(L, 1)) {
+    prs_error e;
+    if (lua_getfield(L, 1, "calibration") == LUA_TSTRING && prs_calfile_apply_params(lua_tostring(L, -1), &p, &e))
+      return prs_lua_raise(L, "prs.model", &e);
+    lua_pop(L, 1);
+  }
   if (!lua_isnoneornil(L, 1)) {
     luaL_checktype(L, 1, LUA_TTABLE);
     lua_pushnil(L);
@@ -615,7 +623,10 @@ int luaopen_prs_model(lua_State *L) {
                     "(spherical joints from P), L = {L1,L2,L3}, s_rest (sliders where the flexures are at rest, "
                     "default Table 1's home), or single numbers by name (\"A1.x\", \"L2\", \"PB3.w\", ...); "
                     "missing entries are Table 1's. m.geometry reads it back (plus alpha_rest and symmetric: "
-                    "whether the closed forms apply).\n  m = prs.model{L = 0.11, elastic = \"paper\"}\n"
+                    "whether the closed forms apply). calibration = \"file\" reads a machine parameter file instead "
+                    "(runs no code): the geometry of its [kinematic] section and the parameters of its [dynamic] "
+                    "model.* keys (a dynamic identification, a saved plant); parameters given by name override the "
+                    "file's.\n  m = prs.model{L = 0.11, elastic = \"paper\"}\n"
                     "  mg = prs.model{geometry = {L = {0.1093, 0.1092, 0.1091}}}");
   return 1;
 }
