@@ -81,7 +81,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     for (int k = 0; k < 3; k++) CB[k] = st->B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
     v3_scale(CB, 1.0 / m->Lb[i], st->l[i]);
     v3_cross(st->l[i], m->m0[i], st->n0[i]);
-    if (m->symmetric) st->alpha[i] = acos(fmin(1.0, fmax(-1.0, v3_dot(st->l[i], m->s0[i])))); /* (A18) */
+    if (m->symmetric) st->alpha[i] = acos(prs_clamp1(v3_dot(st->l[i], m->s0[i]))); /* (A18) */
     else st->alpha[i] = atan2(v3_dot(st->l[i], m->up[i]), v3_dot(st->l[i], m->sp[i]));
     st->zG[i] = 0.5 * (st->B[i][2] + m->OA[i][2] + s[i] * m->s0[i][2]);
     for (int k = 0; k < 3; k++) {
@@ -99,7 +99,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     m3_mul((const double(*)[3])st->R, (const double(*)[3])Rim, Ri);
     m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])Ri, Rrel);
     st->beta[i][0] = atan2(-Rrel[1][2], Rrel[2][2]);             /* (A26) */
-    st->beta[i][1] = asin(fmin(1.0, fmax(-1.0, Rrel[0][2])));
+    st->beta[i][1] = asin(prs_clamp1(Rrel[0][2]));
     st->beta[i][2] = atan2(-Rrel[0][1], Rrel[0][0]);
   }
 

@@ -190,7 +190,7 @@ static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_e
       s[i] = c - r;
       for (int j = 0; j < 3; j++) CB[i][j] = AB[j] - s[i] * m->s0[i][j];
       g[i] = v3_dot(CB[i], m->m0[i]);
-      gmax = fmax(gmax, fabs(g[i]));
+      gmax = prs_fmax(gmax, fabs(g[i]));
       double kk = m->ms[i] / r;
       for (int j = 0; j < 3; j++) k[j] = m->m0[i][j] - kk * CB[i][j];
       v3_cross(w, PB, wPB);
@@ -318,7 +318,7 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
     psi -= dq[1];
     theta -= dq[2];
     it++;
-    double step = fmax(fabs(dq[0]), fmax(fabs(dq[1]), fabs(dq[2])));
+    double step = prs_fmax(fabs(dq[0]), prs_fmax(fabs(dq[1]), fabs(dq[2])));
     if (!isfinite(step)) break;
     if (step < 1e-9) {
       done = 1;
@@ -327,7 +327,7 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   }
   orient(psi, theta, &t);
   fk_residual(m, s, pz, &t, f, NULL, CB);
-  double res = fmax(fabs(f[0]), fmax(fabs(f[1]), fabs(f[2])));
+  double res = prs_fmax(fabs(f[0]), prs_fmax(fabs(f[1]), fabs(f[2])));
   if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
                     "no convergence after %d Newton steps for s = (%g, %g, %g) mm "
@@ -440,7 +440,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
     for (int k = 0; k < 3; k++) {
       x[k] -= dx[k];
       x[3 + k] -= dq[k];
-      step = fmax(step, fmax(fabs(dx[k]), fabs(dq[k])));
+      step = prs_fmax(step, prs_fmax(fabs(dx[k]), fabs(dq[k])));
     }
     it++;
     if (!isfinite(step)) break;
@@ -451,7 +451,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
   }
   fk_residual6(m, C, x, f, g, NULL, NULL, CB);
   double res = 0;
-  for (int k = 0; k < 3; k++) res = fmax(res, fmax(fabs(f[k]), fabs(g[k])));
+  for (int k = 0; k < 3; k++) res = prs_fmax(res, prs_fmax(fabs(f[k]), fabs(g[k])));
   if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
                     "no convergence after %d Newton steps for s = (%g, %g, %g) mm "

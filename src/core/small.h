@@ -21,6 +21,14 @@
 #define PRS_HOT_INLINE static inline
 #endif
 
+/* fmax and fmin with their NaN rule (a NaN argument is ignored) but inline:
+ * without -ffinite-math-only GCC calls libm for fmax/fmin, ~10 instructions
+ * each, and m3_inv's norm alone made nine such calls. */
+static inline double prs_fmax(double a, double b) { return (a >= b || b != b) ? a : b; }
+static inline double prs_fmin(double a, double b) { return (a <= b || b != b) ? a : b; }
+/* fmin(1, fmax(-1, x)) exactly, NaN included (-1) */
+static inline double prs_clamp1(double x) { return prs_fmin(1.0, prs_fmax(-1.0, x)); }
+
 static inline void v3_copy(const double a[3], double o[3]) { o[0] = a[0]; o[1] = a[1]; o[2] = a[2]; }
 static inline double v3_dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 static inline void v3_cross(const double a[3], const double b[3], double o[3]) {
@@ -70,7 +78,7 @@ static inline int m3_inv(const double A[3][3], double O[3][3]) {
   double d = m3_det(A);
   double nrm = 0;
   for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++) nrm = fmax(nrm, fabs(A[i][j]));
+    for (int j = 0; j < 3; j++) nrm = prs_fmax(nrm, fabs(A[i][j]));
   if (!(fabs(d) > 1e-300) || !(fabs(d) > 1e-14 * nrm * nrm * nrm)) return 0;
   double id = 1.0 / d;
   O[0][0] = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) * id;
