@@ -28,6 +28,7 @@
  *   - the spherical rest frame's first axis m_im is R_rest^T m_i0, not m_i0;
  *   - C_i need not lie at z = 0 (the bar centre's height).
  * The symmetric model keeps the (A18) expressions exactly. */
+#include "kinematics.h"
 #include "prs_model.h"
 #include "small.h"
 
@@ -44,8 +45,14 @@ static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
   }
 }
 
-static void E_matrix(double bm, double bn, double E[3][3]) {
-  double cm = cos(bm), sm = sin(bm), cn = cos(bn), sn = sin(bn);
+static void fill_nan(double *x, int n) {
+  for (int k = 0; k < n; k++) x[k] = NAN;
+}
+static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
+                const double Wi[3][3], double cps, double sps, double cph, double sph);
+
+/* E of (25) from the cosines and sines of beta_m, beta_n */
+static void E_matrix(double cm, double sm, double cn, double sn, double E[3][3]) {
   E[0][0] = 1; E[0][1] = 0;  E[0][2] = sn;
   E[1][0] = 0; E[1][1] = cm; E[1][2] = -sm * cn;
   E[2][0] = 0; E[2][1] = sm; E[2][2] = cm * cn;
@@ -53,10 +60,21 @@ static void E_matrix(double bm, double bn, double E[3][3]) {
 
 prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                             const prs_pose *guess, prs_error *err) {
+  return prs_state_update_parts(m, st, s, sd, guess, PRS_STATE_ALL, err);
+}
+
+/* The sines and cosines of the passive angles come from the vectors they
+ * are the angles of (alpha: l_i in its plane; beta: R_rel's entries), and
+ * those of the pose from the direct kinematics: a transcendental call is
+ * made only where the angle itself is needed (the flexures' elastic terms),
+ * 30 calls fewer per update than cos(acos(x)) and the like. */
+prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
+                                  const prs_pose *guess, unsigned parts, prs_error *err) {
   prs_pose q;
   const prs_pose *g = guess ? guess : (st->valid ? &st->pose : NULL);
   int iters = 0;
-  prs_status rc = prs_fk(m, s, g, &q, &iters, err);
+  prs_fk_frame fr;
+  prs_status rc = prs_fk_frame_solve(m, s, g, &q, &iters, &fr, err);
   if (rc) return rc;
   if (sd)
     for (int i = 0; i < 3; i++)
@@ -69,20 +87,29 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
   }
   st->pose = q;
   st->fk_iters = iters;
-  prs_rotation(q.psi, q.theta, q.phi, st->R);
+  memcpy(st->R, fr.R, sizeof st->R);
+  memcpy(st->PB, fr.PB, sizeof st->PB);
   const double OP[3] = {q.px, q.py, q.pz};
 
   /* --- position level: points, bar frames, passive coordinates --- */
   double Ri0[3][3][3]; /* columns m0, n0, l */
+  double sal[3], cal[3];                  /* sin, cos alpha_i */
+  double cbm[3], sbm[3], cbn[3], sbn[3];  /* cos, sin beta_m, beta_n */
   for (int i = 0; i < 3; i++) {
-    m3_mulv((const double(*)[3])st->R, m->PBm[i], st->PB[i]);
     v3_add(OP, st->PB[i], st->B[i]);
-    double CB[3];
-    for (int k = 0; k < 3; k++) CB[k] = st->B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
-    v3_scale(CB, 1.0 / m->Lb[i], st->l[i]);
+    v3_scale(fr.CB[i], 1.0 / m->Lb[i], st->l[i]);
     v3_cross(st->l[i], m->m0[i], st->n0[i]);
-    if (m->symmetric) st->alpha[i] = acos(prs_clamp1(v3_dot(st->l[i], m->s0[i]))); /* (A18) */
-    else st->alpha[i] = atan2(v3_dot(st->l[i], m->up[i]), v3_dot(st->l[i], m->sp[i]));
+    if (m->symmetric) { /* (A18); sin from cos: alpha is far from 0 and 180 deg */
+      double c = prs_clamp1(v3_dot(st->l[i], m->s0[i]));
+      st->alpha[i] = acos(c);
+      cal[i] = c;
+      sal[i] = sqrt((1 - c) * (1 + c));
+    } else {
+      double y = v3_dot(st->l[i], m->up[i]), x = v3_dot(st->l[i], m->sp[i]), r = sqrt(x * x + y * y);
+      st->alpha[i] = atan2(y, x);
+      cal[i] = x / r; /* r ~ 1: l_i is a unit vector in the bar's plane */
+      sal[i] = y / r;
+    }
     st->zG[i] = 0.5 * (st->B[i][2] + m->OA[i][2] + s[i] * m->s0[i][2]);
     for (int k = 0; k < 3; k++) {
       Ri0[i][k][0] = m->m0[i][k];
@@ -99,8 +126,18 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     m3_mul((const double(*)[3])st->R, (const double(*)[3])Rim, Ri);
     m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])Ri, Rrel);
     st->beta[i][0] = atan2(-Rrel[1][2], Rrel[2][2]);             /* (A26) */
-    st->beta[i][1] = asin(prs_clamp1(Rrel[0][2]));
+    double sn = prs_clamp1(Rrel[0][2]), rm = sqrt(Rrel[1][2] * Rrel[1][2] + Rrel[2][2] * Rrel[2][2]);
+    st->beta[i][1] = asin(sn);
     st->beta[i][2] = atan2(-Rrel[0][1], Rrel[0][0]);
+    if (rm > 0) {
+      cbm[i] = Rrel[2][2] / rm;
+      sbm[i] = -Rrel[1][2] / rm;
+    } else { /* atan2(0, 0) = 0 */
+      cbm[i] = 1;
+      sbm[i] = 0;
+    }
+    sbn[i] = sn;
+    cbn[i] = sqrt((1 - sn) * (1 + sn));
   }
 
   /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
@@ -144,17 +181,17 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
         JB[i][k][j] = JT[k][j] - t[k][j];
         Jl[i][k][j] = (JB[i][k][j] - (j == i ? m->s0[i][k] : 0.0)) * iL;
       }
-    double sa = sin(st->alpha[i]), isa = 1.0 / sa;
+    double sa = sal[i], isa = 1.0 / sa;
     if (m->symmetric)
       for (int j = 0; j < 3; j++)
         st->Jalpha[i][j] = -(m->s0[i][0] * Jl[i][0][j] + m->s0[i][1] * Jl[i][1][j] + m->s0[i][2] * Jl[i][2][j]) * isa;
     else {
-      double ca = cos(st->alpha[i]), a[3];
+      double ca = cal[i], a[3];
       for (int k = 0; k < 3; k++) a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
       for (int j = 0; j < 3; j++) st->Jalpha[i][j] = a[0] * Jl[i][0][j] + a[1] * Jl[i][1][j] + a[2] * Jl[i][2][j];
     }
     cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb[i]);
-    E_matrix(st->beta[i][0], st->beta[i][1], E[i]);
+    E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E[i]);
     if (!m3_inv((const double(*)[3])E[i], Ei[i]))
       return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
                       st->beta[i][1] * 180 / PRS_PI);
@@ -169,7 +206,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
   }
 
   /* --- J_q = W^-1 R^T J_plat,R (40, 41) --- */
-  double cps = cos(q.psi), sps = sin(q.psi), cph = cos(q.phi), sph = sin(q.phi);
+  double cps = fr.cps, sps = fr.sps, cph = fr.cph, sph = fr.sph;
   double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3], RtJR[3][3];
   if (!m3_inv((const double(*)[3])W, Wi))
     return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / PRS_PI);
@@ -178,6 +215,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
 
   st->valid = 1;
   st->rates = sd != NULL;
+  st->parts = parts & PRS_STATE_ALL;
   if (!sd) {
     memset(st->dJplat, 0, sizeof st->dJplat);
     memset(st->dJalpha, 0, sizeof st->dJalpha);
@@ -247,7 +285,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
         dJB[k][j] = dJT[k][j] - t1[k][j] - t2[k][j];
         dJl[k][j] = dJB[k][j] * iL;
       }
-    double sa = sin(st->alpha[i]), ca = cos(st->alpha[i]), isa = 1.0 / sa;
+    double sa = sal[i], ca = cal[i], isa = 1.0 / sa;
     if (m->symmetric)
       for (int j = 0; j < 3; j++) {
         double sdl = m->s0[i][0] * dJl[0][j] + m->s0[i][1] * dJl[1][j] + m->s0[i][2] * dJl[2][j];
@@ -264,6 +302,10 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
         st->dJalpha[i][j] = a[0] * dJl[0][j] + a[1] * dJl[1][j] + a[2] * dJl[2][j] + b[0] * Jl[i][0][j] +
                             b[1] * Jl[i][1][j] + b[2] * Jl[i][2][j];
     }
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) st->dJbar[i][k][j] = 0.5 * dJB[k][j];
+    for (int j = 0; j < 3; j++) st->dJbar[i][3][j] = st->dJalpha[i][j];
+    if (!(parts & PRS_STATE_DJBETA)) continue;
     /* dJ_wbar = [ld]x Jl + [l]x dJl */
     double dJwb[3][3];
     cross_mat(ld[i], (const double(*)[3])Jl[i], t1);
@@ -271,8 +313,8 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
     /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX) */
-    double bm = st->beta[i][0], bn = st->beta[i][1], bmd = st->betad[i][0], bnd = st->betad[i][1];
-    double cm = cos(bm), sm = sin(bm), cn = cos(bn), sn = sin(bn);
+    double bmd = st->betad[i][0], bnd = st->betad[i][1];
+    double cm = cbm[i], sm = sbm[i], cn = cbn[i], sn = sbn[i];
     double dE[3][3] = {{0, 0, cn * bnd},
                        {0, -sm * bmd, -cm * cn * bmd + sm * sn * bnd},
                        {0, cm * bmd, -sm * cn * bmd - cm * sn * bnd}};
@@ -293,12 +335,31 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
     m3_mul((const double(*)[3])Ei[i], (const double(*)[3])S, st->dJbeta[i]);
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) st->dJbar[i][k][j] = 0.5 * dJB[k][j];
-    for (int j = 0; j < 3; j++) st->dJbar[i][3][j] = st->dJalpha[i][j];
   }
+  if (!(parts & PRS_STATE_DJBETA)) fill_nan(&st->dJbeta[0][0][0], 27);
+  if (parts & PRS_STATE_DJQ) djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, (const double(*)[3])Wi, cps, sps, cph, sph);
+  else fill_nan(&st->dJq[0][0], 9);
+  /* every derivative is quadratic in sd: a huge sd overflows them all.
+   * Independent compares (no chain of dependent additions: that cost 80 ns) */
+  int bad = 0;
+  for (int k = 0; k < 18; k++) bad |= !(fabs((&st->dJplat[0][0])[k]) <= 1.79e308);
+  for (int k = 0; k < 9; k++) bad |= !(fabs((&st->dJalpha[0][0])[k]) <= 1.79e308);
+  if (parts & PRS_STATE_DJBETA)
+    for (int k = 0; k < 27; k++) bad |= !(fabs((&st->dJbeta[0][0][0])[k]) <= 1.79e308);
+  if (parts & PRS_STATE_DJQ)
+    for (int k = 0; k < 9; k++) bad |= !(fabs((&st->dJq[0][0])[k]) <= 1.79e308);
+  if (bad) {
+    st->rates = 0;
+    return prs_fail(err, PRS_EINVAL,
+                    "slider velocity sd = (%g, %g, %g) m/s is too large: the Jacobian derivatives overflow", sd[0],
+                    sd[1], sd[2]);
+  }
+  return PRS_OK;
+}
 
-  /* dJ_q = W^-1 (-dW J_q + dR^T J_R + R^T dJ_R), dR^T = -R^T [w]x */
+/* dJ_q = W^-1 (-dW J_q + dR^T J_R + R^T dJ_R), dR^T = -R^T [w]x */
+static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
+                const double Wi[3][3], double cps, double sps, double cph, double sph) {
   double qd[3];
   m3_mulv((const double(*)[3])st->Jq, sd, qd);
   double psd = qd[0], phd = qd[2];
@@ -307,24 +368,10 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
                      {0, -cps * psd, 0}};
   double A1[3][3], wJR[3][3], A2[3][3], A3[3][3], S[3][3];
   m3_mul((const double(*)[3])dW, (const double(*)[3])st->Jq, A1);
-  cross_mat(st->wp, (const double(*)[3])JR, wJR);
+  cross_mat(st->wp, JR, wJR);
   m3_tmul((const double(*)[3])st->R, (const double(*)[3])wJR, A2);
-  m3_tmul((const double(*)[3])st->R, (const double(*)[3])dJR, A3);
+  m3_tmul((const double(*)[3])st->R, dJR, A3);
   for (int k = 0; k < 3; k++)
     for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] - A2[k][j] + A3[k][j];
-  m3_mul((const double(*)[3])Wi, (const double(*)[3])S, st->dJq);
-  /* every derivative is quadratic in sd: a huge sd overflows them all.
-   * Independent compares (no chain of dependent additions: that cost 80 ns) */
-  int bad = 0;
-  for (int k = 0; k < 18; k++) bad |= !(fabs((&st->dJplat[0][0])[k]) <= 1.79e308);
-  for (int k = 0; k < 27; k++) bad |= !(fabs((&st->dJbeta[0][0][0])[k]) <= 1.79e308);
-  for (int k = 0; k < 9; k++)
-    bad |= !(fabs((&st->dJq[0][0])[k]) <= 1.79e308) | !(fabs((&st->dJalpha[0][0])[k]) <= 1.79e308);
-  if (bad) {
-    st->rates = 0;
-    return prs_fail(err, PRS_EINVAL,
-                    "slider velocity sd = (%g, %g, %g) m/s is too large: the Jacobian derivatives overflow", sd[0],
-                    sd[1], sd[2]);
-  }
-  return PRS_OK;
+  m3_mul(Wi, (const double(*)[3])S, st->dJq);
 }

@@ -27,6 +27,7 @@
  * centre), because Newton can land on a mirror configuration from a poor
  * guess, and a pose of the mirror mode (below the base) has the same IK
  * roots: it is refused, not silently mapped to the upper mode. */
+#include "kinematics.h"
 #include "prs_model.h"
 #include "small.h"
 
@@ -244,10 +245,11 @@ prs_status prs_ik_pose(const prs_model *m, prs_pose *pose, double s[3], prs_erro
 }
 
 /* Residual (scaled to metres) and, when J != NULL, its Jacobian
- * d f / d(pz, psi, theta). CB receives C_i -> B_i. */
+ * d f / d(pz, psi, theta). R, PB and CB receive the rotation, R PB_im and
+ * C_i -> B_i. */
 static void fk_residual(const prs_model *m, const double s[3], double pz, const trig_t *t, double f[3],
-                        double J[3][3], double CB[3][3]) {
-  double R[3][3], PB[3][3], B[3][3], L = m->p.L;
+                        double J[3][3], double R[3][3], double PB[3][3], double CB[3][3]) {
+  double B[3][3], L = m->p.L;
   spherical_points(m, pz, t, R, PB, B);
   for (int i = 0; i < 3; i++) {
     for (int k = 0; k < 3; k++) CB[i][k] = B[i][k] - m->OA[i][k] - s[i] * m->s0[i][k];
@@ -283,16 +285,22 @@ static void fk_residual(const prs_model *m, const double s[3], double pz, const 
 }
 
 PRS_NOINLINE static prs_status fk_general(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out,
-                                          int *iters, prs_error *err);
+                                          int *iters, prs_fk_frame *fr, prs_error *err);
 
 prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, prs_pose *out, int *iters,
                   prs_error *err) {
+  prs_fk_frame fr;
+  return prs_fk_frame_solve(m, s, guess, out, iters, &fr, err);
+}
+
+prs_status prs_fk_frame_solve(const prs_model *m, const double s[3], const prs_pose *guess, prs_pose *out,
+                              int *iters, prs_fk_frame *fr, prs_error *err) {
   for (int i = 0; i < 3; i++)
     if (!isfinite(s[i]))
       return prs_fail(err, PRS_EINVAL, "s[%d] = %g is not a finite number", i + 1, s[i]);
   if (guess && (!isfinite(guess->pz) || !isfinite(guess->psi) || !isfinite(guess->theta)))
     return prs_fail(err, PRS_EINVAL, "initial guess is not finite");
-  if (!m->symmetric) return fk_general(m, s, guess ? guess : &m->home, out, iters, err);
+  if (!m->symmetric) return fk_general(m, s, guess ? guess : &m->home, out, iters, fr, err);
   double pz = m->pz_home, psi = 0, theta = 0;
   if (guess) {
     pz = guess->pz;
@@ -304,10 +312,11 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   const int maxit = 40;
   int it = 0, done = 0;
   trig_t t;
-  double f[3], J[3][3], Ji[3][3], dq[3], CB[3][3];
+  double f[3], J[3][3], Ji[3][3], dq[3];
+  double(*CB)[3] = fr->CB;
   while (it < maxit) {
     orient(psi, theta, &t);
-    fk_residual(m, s, pz, &t, f, J, CB);
+    fk_residual(m, s, pz, &t, f, J, fr->R, fr->PB, CB);
     if (!m3_inv((const double(*)[3])J, Ji))
       return prs_fail(err, PRS_ESINGULAR,
                       "loop-closure Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
@@ -326,7 +335,7 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
     }
   }
   orient(psi, theta, &t);
-  fk_residual(m, s, pz, &t, f, NULL, CB);
+  fk_residual(m, s, pz, &t, f, NULL, fr->R, fr->PB, CB);
   double res = prs_fmax(fabs(f[0]), prs_fmax(fabs(f[1]), fabs(f[2])));
   if (!done || !(res < 1e-12))
     return prs_fail(err, PRS_ENOCONV,
@@ -346,6 +355,12 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
   q.phi = atan2(t.sps * t.sth, t.cps + t.cth);
   *out = q;
   if (iters) *iters = it;
+  fr->cps = t.cps;
+  fr->sps = t.sps;
+  fr->cth = t.cth;
+  fr->sth = t.sth;
+  fr->cph = t.cph;
+  fr->sph = t.sph;
   return PRS_OK;
 }
 
@@ -356,14 +371,20 @@ prs_status prs_fk(const prs_model *m, const double s[3], const prs_pose *guess, 
  * angular velocity per unit rate of each angle (w_psi = Ry e_x, w_theta =
  * e_y, w_phi = R e_z). */
 static void fk_residual6(const prs_model *m, const double C[3][3], const double x[6], double f[3], double g[3],
-                         double F[3][6], double G[3][6], double CB[3][3]) {
+                         double F[3][6], double G[3][6], prs_fk_frame *fr) {
   trig_t t = {cos(x[4]), sin(x[4]), cos(x[5]), sin(x[5]), cos(x[2]), sin(x[2])};
-  double R[3][3];
+  double(*R)[3] = fr->R, (*CB)[3] = fr->CB;
   rot_from(&t, R);
   const double P[3] = {x[0], x[1], x[3]};
   const double wps[3] = {t.cth, 0, -t.sth}, wph[3] = {R[0][2], R[1][2], R[2][2]};
+  fr->cps = t.cps;
+  fr->sps = t.sps;
+  fr->cth = t.cth;
+  fr->sth = t.sth;
+  fr->cph = t.cph;
+  fr->sph = t.sph;
   for (int i = 0; i < 3; i++) {
-    double PB[3];
+    double *PB = fr->PB[i];
     m3_mulv((const double(*)[3])R, m->PBm[i], PB);
     for (int k = 0; k < 3; k++) CB[i][k] = P[k] + PB[k] - C[i][k];
     double L = m->Lb[i];
@@ -415,7 +436,7 @@ static int fk_step(const double f[3], const double g[3], const double F[3][6], c
 }
 
 static prs_status fk_general(const prs_model *m, const double s[3], const prs_pose *start, prs_pose *out, int *iters,
-                             prs_error *err) {
+                             prs_fk_frame *fr, prs_error *err) {
   double C[3][3];
   for (int i = 0; i < 3; i++)
     for (int k = 0; k < 3; k++) C[i][k] = m->OA[i][k] + s[i] * m->s0[i][k];
@@ -428,9 +449,10 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
   /* Same stopping rule as the symmetric solver: a step below 1e-9. */
   const int maxit = 40;
   int it = 0, done = 0;
-  double f[3], g[3], F[3][6], G[3][6], CB[3][3], dx[3], dq[3];
+  double f[3], g[3], F[3][6], G[3][6], dx[3], dq[3];
+  double(*CB)[3] = fr->CB;
   while (it < maxit) {
-    fk_residual6(m, C, x, f, g, F, G, CB);
+    fk_residual6(m, C, x, f, g, F, G, fr);
     if (!fk_step(f, g, (const double(*)[6])F, (const double(*)[6])G, dx, dq))
       return prs_fail(err, PRS_ESINGULAR,
                       "constraint Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
@@ -449,7 +471,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
       break;
     }
   }
-  fk_residual6(m, C, x, f, g, NULL, NULL, CB);
+  fk_residual6(m, C, x, f, g, NULL, NULL, fr);
   double res = 0;
   for (int k = 0; k < 3; k++) res = prs_fmax(res, prs_fmax(fabs(f[k]), fabs(g[k])));
   if (!done || !(res < 1e-12))

@@ -224,6 +224,7 @@ typedef struct {
   int fk_iters;
   int valid;   /* set once a configuration has been computed (warm start) */
   int rates;   /* derivatives were computed (sd given) */
+  unsigned parts; /* the optional parts computed (PRS_STATE_*) */
 } prs_state;
 
 /* Computes everything at (s, sd). sd may be NULL (zero; derivatives skipped
@@ -233,6 +234,27 @@ typedef struct {
 prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3],
                             const double sd[3], const prs_pose *guess,
                             prs_error *err);
+
+/* The optional parts of a state update. What the dynamics read
+ * (prs_inverse_dynamics, prs_mass, prs_energy, prs_forward_dynamics) and
+ * the warm start of the next step (pose, Jplat, Jq) are always computed;
+ * two derivatives nothing of the dynamics reads are optional:
+ *   PRS_STATE_DJBETA  dJbeta (prs_stiffness and the Lua state read it)
+ *   PRS_STATE_DJQ     dJq
+ * PRS_STATE_DYNAMICS (none of them) is what a simulation step needs. */
+#define PRS_STATE_DJBETA 1u
+#define PRS_STATE_DJQ 2u
+#define PRS_STATE_ALL (PRS_STATE_DJBETA | PRS_STATE_DJQ)
+#define PRS_STATE_DYNAMICS 0u
+
+/* prs_state_update computing only the given parts beyond the dynamics'
+ * (PRS_STATE_ALL: prs_state_update itself). Every field computed is
+ * bit-identical to prs_state_update's; an optional part not computed is
+ * NaN (so that a reader that needed it fails loudly), zero when sd is NULL
+ * as every derivative; st->parts says which were. The overflow check of a
+ * huge sd covers the derivatives computed. */
+prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
+                                  const prs_pose *guess, unsigned parts, prs_error *err);
 
 /* External wrench on the platform: force f in platform axes (UVW) applied at
  * point D, PD = at (platform axes, relative to P). (34) */
