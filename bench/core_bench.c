@@ -129,7 +129,7 @@ static void b_mass(void) {
 }
 
 /* what the coupled plant step calls: state (warm), h = ID(sdd = 0), M */
-static void plant_step(unsigned parts) {
+static void plant_step(int light) {
   static prs_state st;
   static const double zero[3] = {0, 0, 0};
   memset(&st, 0, sizeof st);
@@ -140,10 +140,10 @@ static void plant_step(unsigned parts) {
     const prs_pose *g = predict(&st, SS[CUR][k], &guess);
     prs_status rc;
 #ifdef PRS_STATE_DYNAMICS
-    rc = parts ? prs_state_update_parts(&MODEL[CUR], &st, SS[CUR][k], SDS[CUR][k], g, parts, &e)
+    rc = light ? prs_state_update_parts(&MODEL[CUR], &st, SS[CUR][k], SDS[CUR][k], g, PRS_STATE_DYNAMICS, &e)
                : prs_state_update(&MODEL[CUR], &st, SS[CUR][k], SDS[CUR][k], g, &e);
 #else
-    (void)parts;
+    (void)light;
     rc = prs_state_update(&MODEL[CUR], &st, SS[CUR][k], SDS[CUR][k], g, &e);
 #endif
     if (rc) die(&e);
@@ -155,7 +155,7 @@ static void plant_step(unsigned parts) {
 }
 static void b_plant(void) { plant_step(0); }
 #ifdef PRS_STATE_DYNAMICS
-static void b_plant_dyn(void) { plant_step(PRS_STATE_DYNAMICS); }
+static void b_plant_dyn(void) { plant_step(1); }
 #endif
 
 static double median_ns(void (*f)(void)) {
