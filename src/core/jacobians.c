@@ -260,10 +260,16 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     }
   }
   double rhs[6][3];
-  for (int r = 0; r < 6; r++)
+  for (int r = 0; r < 3; r++)
     for (int j = 0; j < 3; j++) {
-      double acc = (r < 3 && r == j) ? v3_dot(m->s0[r], ld[r]) : 0.0;
+      double acc = r == j ? v3_dot(m->s0[r], ld[r]) : 0.0;
       for (int k = 0; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
+      rhs[r][j] = acc;
+    }
+  for (int r = 3; r < 6; r++) /* dJP[3 + i][0..2] = 0: the same sums */
+    for (int j = 0; j < 3; j++) {
+      double acc = 0.0;
+      for (int k = 3; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
       rhs[r][j] = acc;
     }
   m6_lu_solve3((const double(*)[6])JP, piv, rhs);
