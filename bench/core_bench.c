@@ -16,7 +16,9 @@
  * on Table 1's model, --once-general on the as-built one, so that the
  * inclusive Ir of each b_* function / 8000 is the cost per step). Both geometries: Table 1's (symmetric closed forms) and an
  * as-built one (the general path, errors of 0.1-0.5 mm / deg).
- * Usage: core_bench [--once | --once-general] [filter] */
+ * --fig8: Fig. 8's own trajectory, pz alone (no tilt): the plant's first-
+ * order warm start then leaves one Newton step per FK instead of two.
+ * Usage: core_bench [--fig8] [--once | --once-general] [filter] */
 #include "prs_model.h"
 
 #include <math.h>
@@ -32,6 +34,7 @@ static prs_model MODEL[2];
 static double SS[2][NSTEP][3], SDS[2][NSTEP][3];
 static int CUR;
 static volatile double sink;
+static long fk_iters; /* Newton steps of the state updates of b_state */
 
 static double now(void) {
   struct timespec t;
@@ -88,6 +91,7 @@ static void b_state(void) {
   for (int k = 0; k < NSTEP; k++) {
     if (prs_state_update(&MODEL[CUR], &st, SS[CUR][k], SDS[CUR][k], predict(&st, SS[CUR][k], &guess), &e)) die(&e);
     acc += st.dJplat[2][1];
+    fk_iters += st.fk_iters;
   }
   sink = acc;
 }
@@ -192,6 +196,8 @@ static void as_built(const prs_params *p, prs_geometry *g) {
 }
 
 int main(int argc, char **argv) {
+  int pure_pz = argc > 1 && !strcmp(argv[1], "--fig8");
+  if (pure_pz) argc--, argv++;
   int once = argc > 1 && !strcmp(argv[1], "--once") ? 1 : argc > 1 && !strcmp(argv[1], "--once-general") ? 2 : 0;
   const char *filter = argc > 1 + !!once ? argv[1 + !!once] : "";
   prs_params p;
@@ -203,7 +209,7 @@ int main(int argc, char **argv) {
   const double h = 0.5e-3;
   for (int c = 0; c < 2; c++) {
     for (int k = 0; k < NSTEP; k++) {
-      double t = k * h, w = 2 * M_PI * 0.5, w2 = 2 * M_PI * 3, a = 0.5 * M_PI / 180;
+      double t = k * h, w = 2 * M_PI * 0.5, w2 = 2 * M_PI * 3, a = pure_pz ? 0 : 0.5 * M_PI / 180;
       double q[3] = {MODEL[c].pz_home + 2e-3 * sin(w * t), a * sin(w2 * t), 0.5 * a * cos(w2 * t)};
       double qd[3] = {2e-3 * w * cos(w * t), a * w2 * cos(w2 * t), -0.5 * a * w2 * sin(w2 * t)};
       if (prs_ik(&MODEL[c], q[0], q[1], q[2], SS[c][k], &e)) die(&e);
@@ -248,6 +254,15 @@ int main(int argc, char **argv) {
     double ns[2];
     for (CUR = 0; CUR < 2; CUR++) ns[CUR] = median_ns(B[i].f);
     printf("%-40s %10.1f %10.1f\n", B[i].name, ns[0], ns[1]);
+    if (B[i].f == b_state) {
+      double it[2];
+      for (CUR = 0; CUR < 2; CUR++) {
+        fk_iters = 0;
+        b_state();
+        it[CUR] = (double)fk_iters / NSTEP;
+      }
+      printf("%-40s %10.2f %10.2f\n", "  its FK's Newton steps per call", it[0], it[1]);
+    }
   }
   return 0;
 }
