@@ -166,6 +166,74 @@ static void constraints(prs_model m) {
   }
 }
 
+/* prs_state_update_parts(PRS_STATE_DYNAMICS), the plant's lighter update:
+ * every field it computes is bit-identical to the full update's, the parts
+ * it skips are NaN, and the dynamics read from it are bit-identical: on
+ * fresh states and along a warm-started sequence (each state continuing
+ * from its own previous pose, as a simulation does). */
+static void state_parts(const prs_model *m) {
+  prs_state full = {0}, light = {0};
+  prs_error e;
+  for (int k = 0; k < 200; k++) {
+    double s[3], sd[3], sdd[3];
+    random_s(m, s);
+    for (int j = 0; j < 3; j++) {
+      sd[j] = urand(-0.05, 0.05);
+      sdd[j] = urand(-5, 5);
+    }
+    if (k % 2) { /* fresh: no warm start */
+      memset(&full, 0, sizeof full);
+      memset(&light, 0, sizeof light);
+    }
+    CHECK(!prs_state_update(m, &full, s, sd, NULL, &e), "full: %s", e.msg);
+    CHECK(!prs_state_update_parts(m, &light, s, sd, NULL, PRS_STATE_DYNAMICS, &e), "light: %s", e.msg);
+    CHECK(full.parts == PRS_STATE_ALL && light.parts == PRS_STATE_DYNAMICS, "parts %u %u", full.parts, light.parts);
+    int nan = 1;
+    for (int q = 0; q < 27; q++) nan &= isnan((&light.dJbeta[0][0][0])[q]);
+    for (int q = 0; q < 9; q++) nan &= isnan((&light.dJq[0][0])[q]);
+    CHECK(nan, "the parts not computed are NaN");
+    prs_state t = light;
+    memcpy(t.dJbeta, full.dJbeta, sizeof t.dJbeta);
+    memcpy(t.dJq, full.dJq, sizeof t.dJq);
+    t.parts = full.parts;
+    CHECK(!memcmp(&t, &full, sizeof t), "state %d: a computed field differs from the full update's", k);
+    prs_wrench w = {{urand(-5, 5), urand(-5, 5), urand(-5, 5)}, {urand(-0.05, 0.05), urand(-0.05, 0.05), 0.01}};
+    double F1[3], F2[3], M1[3][3], M2[3][3], T1, V1, T2, V2, a1[3], a2[3];
+    prs_inverse_dynamics(m, &full, sdd, &w, F1, NULL);
+    prs_inverse_dynamics(m, &light, sdd, &w, F2, NULL);
+    prs_mass(m, &full, M1);
+    prs_mass(m, &light, M2);
+    prs_energy(m, &full, &T1, &V1);
+    prs_energy(m, &light, &T2, &V2);
+    CHECK(!prs_forward_dynamics(m, &full, F1, &w, a1, &e) && !prs_forward_dynamics(m, &light, F1, &w, a2, &e), "%s",
+          e.msg);
+    CHECK(!memcmp(F1, F2, sizeof F1) && !memcmp(M1, M2, sizeof M1) && T1 == T2 && V1 == V2 && !memcmp(a1, a2, sizeof a1),
+          "state %d: the dynamics differ", k);
+  }
+  /* without sd every derivative is zero, as with the full update */
+  double s[3];
+  random_s(m, s);
+  CHECK(!prs_state_update_parts(m, &light, s, NULL, NULL, PRS_STATE_DYNAMICS, &e), "%s", e.msg);
+  CHECK(light.dJbeta[1][2][0] == 0 && light.dJq[2][1] == 0 && !light.rates, "no rates: zeros");
+  /* a huge sd still fails on the derivatives computed (linear in sd: they
+   * overflow near 1e305 m/s; the full update's dJbeta a little earlier) */
+  double big[3] = {1e306, -1e306, 1e306};
+  CHECK(prs_state_update_parts(m, &light, s, big, NULL, PRS_STATE_DYNAMICS, &e) == PRS_EINVAL &&
+            strstr(e.msg, "too large"),
+        "overflow of the derivatives: %s", e.msg);
+}
+
+static void test_state_parts(void) {
+  prs_model m = default_model();
+  state_parts(&m);
+  for (int k = 0; k < 3; k++) {
+    m = perturbed_model();
+    state_parts(&m);
+  }
+  m = general_model(PRS_ELASTIC_ENERGY);
+  state_parts(&m);
+}
+
 static void test_jacobians_fd(void) {
   jacobians_fd(default_model());
   for (int k = 0; k < 3; k++) jacobians_fd(perturbed_model());
@@ -187,5 +255,6 @@ int main(void) {
   RUN(test_jacobians_fd);
   RUN(test_derivatives_fd);
   RUN(test_constraints);
+  RUN(test_state_parts);
   return CHECK_DONE();
 }
