@@ -27,7 +27,14 @@
  *     up - sin(alpha) sp)^T dl/ds, which is (A18)'s form when sp = s_i0;
  *   - the spherical rest frame's first axis m_im is R_rest^T m_i0, not m_i0;
  *   - C_i need not lie at z = 0 (the bar centre's height).
- * The symmetric model keeps the (A18) expressions exactly. */
+ * The symmetric model keeps the (A18) expressions exactly.
+ *
+ * Speed (issue 14): this is most of a simulation step. The FK hands over
+ * its last evaluation (R, R PB_im, C_i -> B_i and the pose's sines and
+ * cosines, kinematics.h); the other sines and cosines come from the vectors
+ * (no sin(acos(x))); prs_state_update_parts leaves out the two derivatives
+ * no dynamics function reads (dJbeta, dJq). bench/core_bench.c measures it
+ * as the plant calls it. */
 #include "kinematics.h"
 #include "prs_model.h"
 #include "small.h"
