@@ -56,7 +56,6 @@ static void static_forces(const prs_model *m, const prs_state *st, double rev[3]
 void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double sdd[3], const prs_wrench *ext,
                           double F[3], prs_id_terms *terms) {
   const prs_params *p = &m->p;
-  const double *sd = st->sd;
   prs_id_terms t;
   memset(&t, 0, sizeof t);
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
@@ -66,8 +65,8 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   for (int i = 0; i < 3; i++) {
     double f[4];
     for (int r = 0; r < 4; r++) {
-      double a = 0;
-      for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j] + st->dJbar[i][r][j] * sd[j];
+      double a = st->abar[i][r]; /* dJbar sd */
+      for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
       f[r] = Mbi[r] * a;
     }
     add_AtX(4, (const double(*)[3])st->Jbar[i], f, t.bars);
@@ -75,10 +74,11 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
 
   double ap[3], aw[3];
   for (int k = 0; k < 3; k++) {
-    ap[k] = aw[k] = 0;
+    ap[k] = st->aplat[k]; /* dJplat sd */
+    aw[k] = st->aplat[3 + k];
     for (int j = 0; j < 3; j++) {
-      ap[k] += st->Jplat[k][j] * sdd[j] + st->dJplat[k][j] * sd[j];
-      aw[k] += st->Jplat[3 + k][j] * sdd[j] + st->dJplat[3 + k][j] * sd[j];
+      ap[k] += st->Jplat[k][j] * sdd[j];
+      aw[k] += st->Jplat[3 + k][j] * sdd[j];
     }
     ap[k] *= p->Mplat;
   }

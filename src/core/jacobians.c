@@ -32,9 +32,10 @@
  * Speed (issue 14): this is most of a simulation step. The FK hands over
  * its last evaluation (R, R PB_im, C_i -> B_i and the pose's sines and
  * cosines, kinematics.h); the other sines and cosines come from the vectors
- * (no sin(acos(x))); prs_state_update_parts leaves out the two derivatives
- * no dynamics function reads (dJbeta, dJq). bench/core_bench.c measures it
- * as the plant calls it. */
+ * (no sin(acos(x))); the dynamics read the derivatives only as the vectors
+ * dJ sd (aplat, abar), computed directly; prs_state_update_parts leaves out
+ * the derivative matrices, which only the stiffness and the Lua state read.
+ * bench/core_bench.c measures it as the plant calls it. */
 #include "kinematics.h"
 #include "prs_model.h"
 #include "small.h"
@@ -222,7 +223,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
 
   st->valid = 1;
   st->rates = sd != NULL;
-  st->parts = parts & PRS_STATE_ALL;
+  st->parts = parts & PRS_STATE_ALL ? (parts & PRS_STATE_ALL) | PRS_STATE_DJ : 0;
   if (!sd) {
     memset(st->dJplat, 0, sizeof st->dJplat);
     memset(st->dJalpha, 0, sizeof st->dJalpha);
@@ -234,6 +235,8 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     memset(st->wb, 0, sizeof st->wb);
     memset(st->alphad, 0, sizeof st->alphad);
     memset(st->betad, 0, sizeof st->betad);
+    memset(st->aplat, 0, sizeof st->aplat);
+    memset(st->abar, 0, sizeof st->abar);
     return PRS_OK;
   }
 
@@ -251,103 +254,151 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     m3_mulv((const double(*)[3])st->Jbeta[i], sd, st->betad[i]);
   }
 
-  /* dJ_plat = J_P^-1 (dJ_S - dJ_P J_plat) */
-  double dJP[6][6];
-  for (int i = 0; i < 3; i++) {
-    double a1[3], a2[3], c1[3], c2[3];
-    v3_cross(PBd[i], st->l[i], a1);
-    v3_cross(st->PB[i], ld[i], a2);
-    v3_add(a1, a2, c1);
-    v3_cross(PBd[i], m->m0[i], c2);
-    for (int k = 0; k < 3; k++) {
-      dJP[i][k] = ld[i][k];
-      dJP[i][3 + k] = c1[k];
-      dJP[3 + i][k] = 0;
-      dJP[3 + i][3 + k] = c2[k];
+  /* the velocity-product accelerations dJ sd, all the dynamics read of the
+   * derivatives, straight from their definitions as vectors (one solve with
+   * J_P's factors instead of dJ_plat's three, no 3x3 products):
+   *   J_P a_plat = dJ_S sd - dJ_P (v_P, w),  a_B,i = a_T - PBd_i x w - PB_i x a_R
+   * computed the same way on every path, so the dynamics are bit-identical
+   * whichever parts are asked for. */
+  {
+    double a[6];
+    for (int i = 0; i < 3; i++) {
+      double a1[3], a2[3], c1[3], c2[3];
+      v3_cross(PBd[i], st->l[i], a1);
+      v3_cross(st->PB[i], ld[i], a2);
+      v3_add(a1, a2, c1);
+      v3_cross(PBd[i], m->m0[i], c2);
+      a[i] = v3_dot(m->s0[i], ld[i]) * sd[i] - (v3_dot(ld[i], st->vp) + v3_dot(c1, st->wp));
+      a[3 + i] = -v3_dot(c2, st->wp);
+    }
+    m6_lu_solve1((const double(*)[6])JP, piv, a);
+    memcpy(st->aplat, a, sizeof a);
+    for (int i = 0; i < 3; i++) {
+      double t1[3], t2[3], aB[3], iL = 1.0 / m->Lb[i];
+      v3_cross(PBd[i], st->wp, t1);
+      v3_cross(st->PB[i], &a[3], t2);
+      for (int k = 0; k < 3; k++) {
+        aB[k] = a[k] - t1[k] - t2[k];
+        st->abar[i][k] = 0.5 * aB[k];
+      }
+      double sa = sal[i], ca = cal[i], ad = st->alphad[i];
+      if (m->symmetric) st->abar[i][3] = -(v3_dot(m->s0[i], aB) * iL + ad * ca * ad) / sa;
+      else {
+        double u[3], b[3];
+        for (int k = 0; k < 3; k++) {
+          u[k] = ca * m->up[i][k] - sa * m->sp[i][k];
+          b[k] = -ad * (sa * m->up[i][k] + ca * m->sp[i][k]);
+        }
+        st->abar[i][3] = v3_dot(u, aB) * iL + v3_dot(b, ld[i]);
+      }
     }
   }
-  double rhs[6][3];
-  for (int r = 0; r < 3; r++)
-    for (int j = 0; j < 3; j++) {
-      double acc = r == j ? v3_dot(m->s0[r], ld[r]) : 0.0;
-      for (int k = 0; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
-      rhs[r][j] = acc;
-    }
-  for (int r = 3; r < 6; r++) /* dJP[3 + i][0..2] = 0: the same sums */
-    for (int j = 0; j < 3; j++) {
-      double acc = 0.0;
-      for (int k = 3; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
-      rhs[r][j] = acc;
-    }
-  m6_lu_solve3((const double(*)[6])JP, piv, rhs);
-  memcpy(st->dJplat, rhs, sizeof rhs);
-  double dJT[3][3], dJR[3][3];
-  for (int k = 0; k < 3; k++)
-    for (int j = 0; j < 3; j++) {
-      dJT[k][j] = rhs[k][j];
-      dJR[k][j] = rhs[3 + k][j];
-    }
 
-  for (int i = 0; i < 3; i++) {
-    /* dJB = dJT - [PBd]x JR - [PB]x dJR ; dJl = dJB / L */
-    double t1[3][3], t2[3][3], dJB[3][3], dJl[3][3], iL = 1.0 / m->Lb[i];
-    cross_mat(PBd[i], (const double(*)[3])JR, t1);
-    cross_mat(st->PB[i], (const double(*)[3])dJR, t2);
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) {
-        dJB[k][j] = dJT[k][j] - t1[k][j] - t2[k][j];
-        dJl[k][j] = dJB[k][j] * iL;
-      }
-    double sa = sal[i], ca = cal[i], isa = 1.0 / sa;
-    if (m->symmetric)
-      for (int j = 0; j < 3; j++) {
-        double sdl = m->s0[i][0] * dJl[0][j] + m->s0[i][1] * dJl[1][j] + m->s0[i][2] * dJl[2][j];
-        st->dJalpha[i][j] = -(sdl + st->Jalpha[i][j] * ca * st->alphad[i]) * isa;
-      }
-    else {
-      /* d/dt (ca up - sa sp) = -alphad (sa up + ca sp) */
-      double a[3], b[3];
+  double dJR[3][3];
+  const int need_dj = (parts & PRS_STATE_ALL) != 0;
+  if (need_dj) {
+    /* dJ_plat = J_P^-1 (dJ_S - dJ_P J_plat) */
+    double dJP[6][6];
+    for (int i = 0; i < 3; i++) {
+      double a1[3], a2[3], c1[3], c2[3];
+      v3_cross(PBd[i], st->l[i], a1);
+      v3_cross(st->PB[i], ld[i], a2);
+      v3_add(a1, a2, c1);
+      v3_cross(PBd[i], m->m0[i], c2);
       for (int k = 0; k < 3; k++) {
-        a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
-        b[k] = -st->alphad[i] * (sa * m->up[i][k] + ca * m->sp[i][k]);
+        dJP[i][k] = ld[i][k];
+        dJP[i][3 + k] = c1[k];
+        dJP[3 + i][k] = 0;
+        dJP[3 + i][3 + k] = c2[k];
       }
-      for (int j = 0; j < 3; j++)
-        st->dJalpha[i][j] = a[0] * dJl[0][j] + a[1] * dJl[1][j] + a[2] * dJl[2][j] + b[0] * Jl[i][0][j] +
-                            b[1] * Jl[i][1][j] + b[2] * Jl[i][2][j];
     }
+    double rhs[6][3];
+    for (int r = 0; r < 3; r++)
+      for (int j = 0; j < 3; j++) {
+        double acc = r == j ? v3_dot(m->s0[r], ld[r]) : 0.0;
+        for (int k = 0; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
+        rhs[r][j] = acc;
+      }
+    for (int r = 3; r < 6; r++) /* dJP[3 + i][0..2] = 0: the same sums */
+      for (int j = 0; j < 3; j++) {
+        double acc = 0.0;
+        for (int k = 3; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
+        rhs[r][j] = acc;
+      }
+    m6_lu_solve3((const double(*)[6])JP, piv, rhs);
+    memcpy(st->dJplat, rhs, sizeof rhs);
+    double dJT[3][3];
     for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) st->dJbar[i][k][j] = 0.5 * dJB[k][j];
-    for (int j = 0; j < 3; j++) st->dJbar[i][3][j] = st->dJalpha[i][j];
-    if (!(parts & PRS_STATE_DJBETA)) continue;
-    /* dJ_wbar = [ld]x Jl + [l]x dJl */
-    double dJwb[3][3];
-    cross_mat(ld[i], (const double(*)[3])Jl[i], t1);
-    cross_mat(st->l[i], (const double(*)[3])dJl, t2);
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
-    /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX) */
-    double bmd = st->betad[i][0], bnd = st->betad[i][1];
-    double cm = cbm[i], sm = sbm[i], cn = cbn[i], sn = sbn[i];
-    double dE[3][3] = {{0, 0, cn * bnd},
-                       {0, -sm * bmd, -cm * cn * bmd + sm * sn * bnd},
-                       {0, cm * bmd, -sm * cn * bmd - cm * sn * bnd}};
-    double nd[3];
-    v3_cross(ld[i], m->m0[i], nd);
-    double dRi0[3][3];
-    for (int k = 0; k < 3; k++) {
-      dRi0[k][0] = 0;
-      dRi0[k][1] = nd[k];
-      dRi0[k][2] = ld[i][k];
+      for (int j = 0; j < 3; j++) {
+        dJT[k][j] = rhs[k][j];
+        dJR[k][j] = rhs[3 + k][j];
+      }
+
+    for (int i = 0; i < 3; i++) {
+      /* dJB = dJT - [PBd]x JR - [PB]x dJR ; dJl = dJB / L */
+      double t1[3][3], t2[3][3], dJB[3][3], dJl[3][3], iL = 1.0 / m->Lb[i];
+      cross_mat(PBd[i], (const double(*)[3])JR, t1);
+      cross_mat(st->PB[i], (const double(*)[3])dJR, t2);
+      for (int k = 0; k < 3; k++)
+        for (int j = 0; j < 3; j++) {
+          dJB[k][j] = dJT[k][j] - t1[k][j] - t2[k][j];
+          dJl[k][j] = dJB[k][j] * iL;
+        }
+      double sa = sal[i], ca = cal[i], isa = 1.0 / sa;
+      if (m->symmetric)
+        for (int j = 0; j < 3; j++) {
+          double sdl = m->s0[i][0] * dJl[0][j] + m->s0[i][1] * dJl[1][j] + m->s0[i][2] * dJl[2][j];
+          st->dJalpha[i][j] = -(sdl + st->Jalpha[i][j] * ca * st->alphad[i]) * isa;
+        }
+      else {
+        /* d/dt (ca up - sa sp) = -alphad (sa up + ca sp) */
+        double a[3], b[3];
+        for (int k = 0; k < 3; k++) {
+          a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
+          b[k] = -st->alphad[i] * (sa * m->up[i][k] + ca * m->sp[i][k]);
+        }
+        for (int j = 0; j < 3; j++)
+          st->dJalpha[i][j] = a[0] * dJl[0][j] + a[1] * dJl[1][j] + a[2] * dJl[2][j] + b[0] * Jl[i][0][j] +
+                              b[1] * Jl[i][1][j] + b[2] * Jl[i][2][j];
+      }
+      for (int k = 0; k < 3; k++)
+        for (int j = 0; j < 3; j++) st->dJbar[i][k][j] = 0.5 * dJB[k][j];
+      for (int j = 0; j < 3; j++) st->dJbar[i][3][j] = st->dJalpha[i][j];
+      if (!(parts & PRS_STATE_DJBETA)) continue;
+      /* dJ_wbar = [ld]x Jl + [l]x dJl */
+      double dJwb[3][3];
+      cross_mat(ld[i], (const double(*)[3])Jl[i], t1);
+      cross_mat(st->l[i], (const double(*)[3])dJl, t2);
+      for (int k = 0; k < 3; k++)
+        for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
+      /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX) */
+      double bmd = st->betad[i][0], bnd = st->betad[i][1];
+      double cm = cbm[i], sm = sbm[i], cn = cbn[i], sn = sbn[i];
+      double dE[3][3] = {{0, 0, cn * bnd},
+                         {0, -sm * bmd, -cm * cn * bmd + sm * sn * bnd},
+                         {0, cm * bmd, -sm * cn * bmd - cm * sn * bnd}};
+      double nd[3];
+      v3_cross(ld[i], m->m0[i], nd);
+      double dRi0[3][3];
+      for (int k = 0; k < 3; k++) {
+        dRi0[k][0] = 0;
+        dRi0[k][1] = nd[k];
+        dRi0[k][2] = ld[i][k];
+      }
+      double dX[3][3], A1[3][3], A2[3][3], A3[3][3], S[3][3];
+      for (int k = 0; k < 3; k++)
+        for (int j = 0; j < 3; j++) dX[k][j] = dJR[k][j] - dJwb[k][j];
+      m3_mul((const double(*)[3])dE, (const double(*)[3])st->Jbeta[i], A1);
+      m3_tmul((const double(*)[3])dRi0, (const double(*)[3])X[i], A2);
+      m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])dX, A3);
+      for (int k = 0; k < 3; k++)
+        for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
+      m3_mul((const double(*)[3])Ei[i], (const double(*)[3])S, st->dJbeta[i]);
     }
-    double dX[3][3], A1[3][3], A2[3][3], A3[3][3], S[3][3];
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) dX[k][j] = dJR[k][j] - dJwb[k][j];
-    m3_mul((const double(*)[3])dE, (const double(*)[3])st->Jbeta[i], A1);
-    m3_tmul((const double(*)[3])dRi0, (const double(*)[3])X[i], A2);
-    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])dX, A3);
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
-    m3_mul((const double(*)[3])Ei[i], (const double(*)[3])S, st->dJbeta[i]);
+  } else {
+    fill_nan(&st->dJplat[0][0], 18);
+    fill_nan(&st->dJalpha[0][0], 9);
+    fill_nan(&st->dJbar[0][0][0], 36);
   }
   if (!(parts & PRS_STATE_DJBETA)) fill_nan(&st->dJbeta[0][0][0], 27);
   if (parts & PRS_STATE_DJQ) djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, (const double(*)[3])Wi, cps, sps, cph, sph);
@@ -355,8 +406,13 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   /* every derivative is quadratic in sd: a huge sd overflows them all.
    * Independent compares (no chain of dependent additions: that cost 80 ns) */
   int bad = 0;
-  for (int k = 0; k < 18; k++) bad |= !(fabs((&st->dJplat[0][0])[k]) <= 1.79e308);
-  for (int k = 0; k < 9; k++) bad |= !(fabs((&st->dJalpha[0][0])[k]) <= 1.79e308);
+  if (need_dj) { /* the matrices, linear in sd (aplat, abar may overflow first: the dynamics say so) */
+    for (int k = 0; k < 18; k++) bad |= !(fabs((&st->dJplat[0][0])[k]) <= 1.79e308);
+    for (int k = 0; k < 9; k++) bad |= !(fabs((&st->dJalpha[0][0])[k]) <= 1.79e308);
+  } else { /* without them, the vectors dJ sd the dynamics would read */
+    for (int k = 0; k < 6; k++) bad |= !(fabs(st->aplat[k]) <= 1.79e308);
+    for (int k = 0; k < 12; k++) bad |= !(fabs((&st->abar[0][0])[k]) <= 1.79e308);
+  }
   if (parts & PRS_STATE_DJBETA)
     for (int k = 0; k < 27; k++) bad |= !(fabs((&st->dJbeta[0][0][0])[k]) <= 1.79e308);
   if (parts & PRS_STATE_DJQ)

@@ -220,6 +220,10 @@ typedef struct {
   double wb[3];         /* platform angular velocity in UVW (40) */
   double alphad[3];
   double betad[3][3];
+  /* velocity-product accelerations: dJplat sd and dJbar_i sd, what the
+   * dynamics read of the derivatives (zero without sd) */
+  double aplat[6];
+  double abar[3][4];
 
   int fk_iters;
   int valid;   /* set once a configuration has been computed (warm start) */
@@ -236,23 +240,30 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
                             prs_error *err);
 
 /* The optional parts of a state update. What the dynamics read
- * (prs_inverse_dynamics, prs_mass, prs_energy, prs_forward_dynamics) and
- * the warm start of the next step (pose, Jplat, Jq) are always computed;
- * two derivatives nothing of the dynamics reads are optional:
- *   PRS_STATE_DJBETA  dJbeta (prs_stiffness and the Lua state read it)
- *   PRS_STATE_DJQ     dJq
+ * (prs_inverse_dynamics, prs_mass, prs_energy, prs_forward_dynamics: the
+ * pose, passive coordinates, Jacobians, rates and aplat, abar) and the warm
+ * start of the next step (pose, Jplat, Jq) are always computed; the
+ * Jacobians' time derivatives, which only prs_stiffness and the Lua state
+ * read, are optional:
+ *   PRS_STATE_DJ      dJplat, dJalpha, dJbar
+ *   PRS_STATE_DJBETA  dJbeta (implies PRS_STATE_DJ)
+ *   PRS_STATE_DJQ     dJq (implies PRS_STATE_DJ)
  * PRS_STATE_DYNAMICS (none of them) is what a simulation step needs. */
 #define PRS_STATE_DJBETA 1u
 #define PRS_STATE_DJQ 2u
-#define PRS_STATE_ALL (PRS_STATE_DJBETA | PRS_STATE_DJQ)
+#define PRS_STATE_DJ 4u
+#define PRS_STATE_ALL (PRS_STATE_DJ | PRS_STATE_DJBETA | PRS_STATE_DJQ)
 #define PRS_STATE_DYNAMICS 0u
 
 /* prs_state_update computing only the given parts beyond the dynamics'
  * (PRS_STATE_ALL: prs_state_update itself). Every field computed is
  * bit-identical to prs_state_update's; an optional part not computed is
  * NaN (so that a reader that needed it fails loudly), zero when sd is NULL
- * as every derivative; st->parts says which were. The overflow check of a
- * huge sd covers the derivatives computed. */
+ * as every derivative; st->parts says which were. The check of a huge sd
+ * covers the derivatives computed: the matrices (linear in sd, |sd| ~ 1e305)
+ * when any is asked for, as prs_state_update, else aplat and abar
+ * (quadratic, |sd| ~ 1e154), whose overflow the dynamics would otherwise
+ * meet as forces that are not finite (prs_id_check). */
 prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                                   const prs_pose *guess, unsigned parts, prs_error *err);
 

@@ -6,7 +6,10 @@
  * OG_i = (OC_i + OB_i)/2, alpha (A18), beta (A26) and (psi, theta, phi).
  * Derivatives: dJ along sd equals (J(s + h sd) - J(s - h sd)) / 2h.
  * Each test runs on Table 1's model and on as-built models with random
- * errors of realistic size (issue 12: 0.1-0.5 mm, 0.1-0.5 deg). */
+ * errors of realistic size (issue 12: 0.1-0.5 mm, 0.1-0.5 deg).
+ * The lighter state update of a simulation step (prs_state_update_parts)
+ * is bit-identical to the full one in what it computes and in the
+ * dynamics, and its dJ sd vectors equal the matrices times sd. */
 #include "../check.h"
 #include "fixtures.h"
 
@@ -188,15 +191,37 @@ static void state_parts(const prs_model *m) {
     CHECK(!prs_state_update(m, &full, s, sd, NULL, &e), "full: %s", e.msg);
     CHECK(!prs_state_update_parts(m, &light, s, sd, NULL, PRS_STATE_DYNAMICS, &e), "light: %s", e.msg);
     CHECK(full.parts == PRS_STATE_ALL && light.parts == PRS_STATE_DYNAMICS, "parts %u %u", full.parts, light.parts);
+    if (full.parts != PRS_STATE_ALL) break;
     int nan = 1;
+    for (int q = 0; q < 18; q++) nan &= isnan((&light.dJplat[0][0])[q]);
+    for (int q = 0; q < 9; q++) nan &= isnan((&light.dJalpha[0][0])[q]);
+    for (int q = 0; q < 36; q++) nan &= isnan((&light.dJbar[0][0][0])[q]);
     for (int q = 0; q < 27; q++) nan &= isnan((&light.dJbeta[0][0][0])[q]);
     for (int q = 0; q < 9; q++) nan &= isnan((&light.dJq[0][0])[q]);
     CHECK(nan, "the parts not computed are NaN");
     prs_state t = light;
+    memcpy(t.dJplat, full.dJplat, sizeof t.dJplat);
+    memcpy(t.dJalpha, full.dJalpha, sizeof t.dJalpha);
+    memcpy(t.dJbar, full.dJbar, sizeof t.dJbar);
     memcpy(t.dJbeta, full.dJbeta, sizeof t.dJbeta);
     memcpy(t.dJq, full.dJq, sizeof t.dJq);
     t.parts = full.parts;
+    /* the vectors the dynamics read are the matrices times sd */
+    double worst = 0, big = 0;
+    for (int r = 0; r < 6; r++) {
+      double v = full.dJplat[r][0] * sd[0] + full.dJplat[r][1] * sd[1] + full.dJplat[r][2] * sd[2];
+      worst = fmax(worst, fabs(v - full.aplat[r]));
+      big = fmax(big, fabs(v));
+    }
+    for (int i = 0; i < 3; i++)
+      for (int r = 0; r < 4; r++) {
+        double v = full.dJbar[i][r][0] * sd[0] + full.dJbar[i][r][1] * sd[1] + full.dJbar[i][r][2] * sd[2];
+        worst = fmax(worst, fabs(v - full.abar[i][r]));
+        big = fmax(big, fabs(v));
+      }
+    CHECK(worst <= 1e-12 * big, "state %d: aplat, abar differ from dJ sd by %.3g of %.3g", k, worst, big);
     CHECK(!memcmp(&t, &full, sizeof t), "state %d: a computed field differs from the full update's", k);
+    if (memcmp(&t, &full, sizeof t)) break; /* one report, not 200 */
     prs_wrench w = {{urand(-5, 5), urand(-5, 5), urand(-5, 5)}, {urand(-0.05, 0.05), urand(-0.05, 0.05), 0.01}};
     double F1[3], F2[3], M1[3][3], M2[3][3], T1, V1, T2, V2, a1[3], a2[3];
     prs_inverse_dynamics(m, &full, sdd, &w, F1, NULL);
@@ -214,13 +239,19 @@ static void state_parts(const prs_model *m) {
   double s[3];
   random_s(m, s);
   CHECK(!prs_state_update_parts(m, &light, s, NULL, NULL, PRS_STATE_DYNAMICS, &e), "%s", e.msg);
-  CHECK(light.dJbeta[1][2][0] == 0 && light.dJq[2][1] == 0 && !light.rates, "no rates: zeros");
-  /* a huge sd still fails on the derivatives computed (linear in sd: they
-   * overflow near 1e305 m/s; the full update's dJbeta a little earlier) */
-  double big[3] = {1e306, -1e306, 1e306};
+  CHECK(light.dJbeta[1][2][0] == 0 && light.dJq[2][1] == 0 && light.dJplat[4][1] == 0 && light.aplat[2] == 0 &&
+            light.abar[1][3] == 0 && !light.rates,
+        "no rates: zeros");
+  /* a huge sd fails where aplat and abar overflow (quadratic in sd:
+   * ~1e154 m/s), where the full update's forces would not be finite */
+  double big[3] = {1e160, -1e160, 1e160};
   CHECK(prs_state_update_parts(m, &light, s, big, NULL, PRS_STATE_DYNAMICS, &e) == PRS_EINVAL &&
             strstr(e.msg, "too large"),
         "overflow of the derivatives: %s", e.msg);
+  CHECK(!prs_state_update(m, &full, s, big, NULL, &e), "%s", e.msg);
+  double F[3], z[3] = {0, 0, 0};
+  prs_inverse_dynamics(m, &full, z, NULL, F, NULL);
+  CHECK(prs_id_check(&full, z, NULL, F, &e) == PRS_EINVAL, "the full update's forces overflow there");
 }
 
 static void test_state_parts(void) {
