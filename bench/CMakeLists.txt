@@ -2,6 +2,8 @@
 # Each layer adds its own bench program here, one line each.
 add_executable(prs_bench prs_bench.c)
 target_link_libraries(prs_bench PRIVATE prs_lua)
+add_executable(core_bench core_bench.c)
+target_link_libraries(core_bench PRIVATE prs_core) # per-step work of a simulation: state, ID, M, FK as the plant calls them (bench/core_bench.c)
 add_executable(bench_log bench_log.c)
 target_link_libraries(bench_log PRIVATE prs_sim) # logs: append, CSV, delay (bench/bench_log.c)
 add_executable(sim_bench sim_bench.c)
