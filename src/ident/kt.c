@@ -368,7 +368,21 @@ prs_status prs_ident_kt(const prs_model *m, const prs_actuator_params act_in[3],
     rc = prs_lsq_solve(&pb, th, &lo, &lr, err);
     if (rc) {
       prs_lsq_result_free(&lr);
-      prs_error_wrap(err, "axis %d: the fit: ", i + 1);
+      double fa0, fr0, fmin_b = bw[0] / (2 * M_PI), fmax_b = bw[nb - 1] / (2 * M_PI);
+      pair(act[i].J1, JL0, act[i].kt, r->kL[i], &fa0, &fr0);
+      if (!(fa0 > fmin_b && fr0 < fmax_b) && rc != PRS_ENOMEM && rc != PRS_EINTR) {
+        /* a fit that leaves the model's domain on a band without the
+         * resonance is the unresolved belt, whichever way it failed */
+        char why[sizeof err->msg];
+        snprintf(why, sizeof why, "%.200s", err->msg);
+        rc = prs_fail(err, PRS_ELIMIT,
+                      "axis %d: the two-mass fit found no resonance pair inside the coherent band %.4g..%.4g Hz "
+                      "(Nyquist %g Hz at one row per %g ms; the fit stopped: %s): the log does not resolve the belt "
+                      "(the nominal k_t = %.4g N m/rad puts it at %.4g Hz); log faster, e.g. with the drives' recorder",
+                      i + 1, fmin_b, fmax_b, r->f_nyq, 1e3 * dt, why, act[i].kt, fa0);
+      } else {
+        prs_error_wrap(err, "axis %d: the fit: ", i + 1);
+      }
       break;
     }
     double s2 = 2 * lr.cost / (double)(2 * nb - NP) / (c.wr * c.wr);

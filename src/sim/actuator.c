@@ -314,7 +314,7 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     }
     g = &guess;
   }
-  prs_status rc = prs_state_update(m, &w->st, s, sd, g, err);
+  prs_status rc = prs_state_update_parts(m, &w->st, s, sd, g, PRS_STATE_DYNAMICS, err); /* what the step reads: ID, M, energy, the warm start */
   if (rc) return rc;
   static const double zero[3] = {0, 0, 0};
   double hv[3];
@@ -364,7 +364,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
     if (!isfinite(s[i])) return prs_fail(err, PRS_EINVAL, "initial s[%d] = %g is not finite", i + 1, s[i]);
   }
   static const double zero[3] = {0, 0, 0};
-  prs_status rc = prs_state_update(pl->m, &w->st, s, zero, NULL, err);
+  prs_status rc = prs_state_update_parts(pl->m, &w->st, s, zero, NULL, PRS_STATE_DYNAMICS, err);
   if (rc) return rc;
   double F0[3];
   prs_inverse_dynamics(pl->m, &w->st, zero, NULL, F0, NULL);
