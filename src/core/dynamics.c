@@ -232,7 +232,7 @@ prs_status prs_modes(const prs_model *m, const double s[3], double freq[3], doub
                     "oscillating; kr, ksf, kst too small against gravity?)",
                     s[0] * 1e3, s[1] * 1e3, s[2] * 1e3, lam[0], sqrt(-lam[0]));
   for (int c = 0; c < 3; c++) {
-    freq[c] = sqrt(fmax(lam[c], 0.0)) / (2 * PRS_PI);
+    freq[c] = sqrt(fmax(lam[c], 0.0)) / (2 * M_PI);
     int bi = 0;
     for (int r = 1; r < 3; r++)
       if (fabs(V[r * 3 + c]) > fabs(V[bi * 3 + c])) bi = r;

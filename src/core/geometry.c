@@ -127,9 +127,9 @@ static prs_status rest_general(prs_model *m, prs_error *err) {
     m3_tmulv((const double(*)[3])R, n, m->nm[i]);
     m3_tmulv((const double(*)[3])R, l, m->lm[i]);
     m->alpha_rest[i] = atan2(v3_dot(l, m->up[i]), v3_dot(l, m->sp[i]));
-    if (!(m->alpha_rest[i] > 0 && m->alpha_rest[i] < PRS_PI / 2))
+    if (!(m->alpha_rest[i] > 0 && m->alpha_rest[i] < M_PI / 2))
       return prs_fail(err, PRS_EINVAL, "geometry: bar %d's rest angle is %g deg, outside (0, 90) deg", i + 1,
-                      m->alpha_rest[i] * 180 / PRS_PI);
+                      m->alpha_rest[i] * 180 / M_PI);
   }
   m->home = q;
   m->pz_home = q.pz;
@@ -160,10 +160,10 @@ prs_status prs_model_init_geometry(prs_model *m, const prs_params *p, const prs_
         return st;
     }
     m->ms[i] = v3_dot(m->m0[i], m->s0[i]);
-    if (!(fabs(m->ms[i]) < sin(10 * PRS_PI / 180)))
+    if (!(fabs(m->ms[i]) < sin(10 * M_PI / 180)))
       return prs_fail(err, PRS_EINVAL,
                       "geometry: revolute axis m0_%d is %g deg from perpendicular to slider s0_%d (at most 10 deg)",
-                      i + 1, asin(fmin(1, fabs(m->ms[i]))) * 180 / PRS_PI, i + 1);
+                      i + 1, asin(fmin(1, fabs(m->ms[i]))) * 180 / M_PI, i + 1);
     double sp[3];
     for (int k = 0; k < 3; k++) sp[k] = m->s0[i][k] - m->ms[i] * m->m0[i][k];
     v3_scale(sp, m->symmetric ? 1.0 : 1.0 / sqrt(v3_dot(sp, sp)), m->sp[i]);

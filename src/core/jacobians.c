@@ -202,7 +202,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E[i]);
     if (!m3_inv((const double(*)[3])E[i], Ei[i]))
       return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
-                      st->beta[i][1] * 180 / PRS_PI);
+                      st->beta[i][1] * 180 / M_PI);
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) X[i][k][j] = JR[k][j] - Jwb[i][k][j];
     double Y[3][3];
@@ -217,7 +217,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   double cps = fr.cps, sps = fr.sps, cph = fr.cph, sph = fr.sph;
   double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3], RtJR[3][3];
   if (!m3_inv((const double(*)[3])W, Wi))
-    return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / PRS_PI);
+    return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
   m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, RtJR);
   m3_mul((const double(*)[3])Wi, (const double(*)[3])RtJR, st->Jq);
 

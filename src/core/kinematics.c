@@ -129,7 +129,7 @@ static prs_status unreachable(int i, double dist, double L, double pz, double ps
   return prs_fail(err, PRS_EUNREACHABLE,
                   "pose unreachable by actuator %d: B_%d is %.6g mm from the slider line, "
                   "more than L = %.6g mm (pz = %.6g mm, psi = %.6g deg, theta = %.6g deg)",
-                  i + 1, i + 1, dist * 1e3, L * 1e3, pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI);
+                  i + 1, i + 1, dist * 1e3, L * 1e3, pz * 1e3, psi * 180 / M_PI, theta * 180 / M_PI);
 }
 
 /* The mirror assembly below the base solves (A13) too, with the bar
@@ -139,7 +139,7 @@ static prs_status mirror(int i, double h, double pz, double psi, double theta, p
                   "pose belongs to the other assembly mode: bar %d would point %s from its slider (B_%d %.6g mm "
                   "%s C_%d; the mirror configuration below the base) (pz = %.6g mm, psi = %.6g deg, theta = %.6g deg)",
                   i + 1, h < 0 ? "downward" : "sideways", i + 1, fabs(h) * 1e3, h < 0 ? "below" : "level with", i + 1,
-                  pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI);
+                  pz * 1e3, psi * 180 / M_PI, theta * 180 / M_PI);
 }
 
 static prs_status ik_symmetric(const prs_model *m, double pz, double psi, double theta, double s[3], prs_error *err) {
@@ -205,7 +205,7 @@ static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_e
       return prs_fail(err, PRS_ENOCONV,
                       "the planarity conditions did not converge for pz = %.6g mm, psi = %.6g deg, theta = %.6g deg "
                       "(residual %.3g mm after %d steps)",
-                      pz * 1e3, q->psi * 180 / PRS_PI, q->theta * 180 / PRS_PI, gmax * 1e3, it);
+                      pz * 1e3, q->psi * 180 / M_PI, q->theta * 180 / M_PI, gmax * 1e3, it);
     m3_mulv((const double(*)[3])Ji, g, dx);
     px -= dx[0];
     py -= dx[1];
@@ -321,7 +321,7 @@ prs_status prs_fk_frame_solve(const prs_model *m, const double s[3], const prs_p
       return prs_fail(err, PRS_ESINGULAR,
                       "loop-closure Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
                       "(s = %g, %g, %g mm)",
-                      pz * 1e3, psi * 180 / PRS_PI, theta * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
+                      pz * 1e3, psi * 180 / M_PI, theta * 180 / M_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
     m3_mulv((const double(*)[3])Ji, f, dq);
     pz -= dq[0];
     psi -= dq[1];
@@ -457,7 +457,7 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
       return prs_fail(err, PRS_ESINGULAR,
                       "constraint Jacobian singular at pz = %g mm, psi = %g deg, theta = %g deg "
                       "(s = %g, %g, %g mm)",
-                      x[3] * 1e3, x[4] * 180 / PRS_PI, x[5] * 180 / PRS_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
+                      x[3] * 1e3, x[4] * 180 / M_PI, x[5] * 180 / M_PI, s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
     double step = 0;
     for (int k = 0; k < 3; k++) {
       x[k] -= dx[k];

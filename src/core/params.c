@@ -106,7 +106,7 @@ void prs_params_default(prs_params *p) {
   p->Mb = 0.028;
   p->IbG = 2.36e-5;
   p->Mplat = 0.153;
-  p->alpha0 = 45.0 * PRS_PI / 180.0;
+  p->alpha0 = 45.0 * M_PI / 180.0;
   p->Iu = 6.834e-5;
   p->Iv = 6.834e-5;
   p->Iw = 1.309e-5;
@@ -155,9 +155,9 @@ prs_status prs_params_validate(const prs_params *p, prs_error *err) {
   if (!(p->Iu > 0 && p->Iv > 0 && p->Iw > 0))
     return prs_fail(err, PRS_EINVAL, "platform inertias Iu, Iv, Iw = %g, %g, %g kg m^2 must be positive",
                     p->Iu, p->Iv, p->Iw);
-  if (!(p->alpha0 > 0 && p->alpha0 < PRS_PI / 2))
+  if (!(p->alpha0 > 0 && p->alpha0 < M_PI / 2))
     return prs_fail(err, PRS_EINVAL, "parameter alpha0 = %g rad (%g deg) must lie in (0, 90) deg",
-                    p->alpha0, p->alpha0 * 180 / PRS_PI);
+                    p->alpha0, p->alpha0 * 180 / M_PI);
   /* Home: the slider sits at s = a - b - L cos(alpha0), which must be ahead of
    * A_i (s >= 0 would be the natural stroke origin, but the paper's home is
    * 0.3 mm; we only demand that C_i stays between A_i and the centre). */

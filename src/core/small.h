@@ -9,7 +9,6 @@
 #include <math.h>
 #include <string.h>
 
-#define PRS_PI 3.14159265358979323846
 
 /* Keeps a cold path (the general geometry's solvers) out of the symmetric
  * fast path's function body, where inlining it would cost the fast path. */
