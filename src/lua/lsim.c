@@ -100,13 +100,50 @@ static void sim_progress(void *ud, double t, double t_end) {
   prs_progress_update(line, t, NULL);
 }
 
-/* prs.sim.run(m, profile [, opts]) -> log */
+/* a metrics-only run's result: one flat table of numbers, so that a study's
+ * point function can return it as its metrics (prs.sweep wants numbers) */
+static void push_metrics(lua_State *L, const prs_sim_metrics *mt) {
+  lua_createtable(L, 0, 40);
+  lua_pushnumber(L, mt->t_end);
+  lua_setfield(L, -2, "t_end");
+  lua_pushnumber(L, mt->samples);
+  lua_setfield(L, -2, "samples");
+  char k[32];
+  for (int j = 0; j < 3; j++) {
+    snprintf(k, sizeof k, "err_rms_%s", ws_names[j]);
+    lua_pushnumber(L, mt->err_rms[j]);
+    lua_setfield(L, -2, k);
+    snprintf(k, sizeof k, "err_max_%s", ws_names[j]);
+    lua_pushnumber(L, mt->err_max[j]);
+    lua_setfield(L, -2, k);
+  }
+  const struct {
+    const char *name;
+    const double *v;
+  } ax[] = {{"motor_err_rms", mt->motor_err_rms}, {"motor_err_max", mt->motor_err_max},
+            {"torque_rms", mt->torque_rms},       {"torque_peak", mt->torque_peak},
+            {"current_rms", mt->current_rms},     {"current_peak", mt->current_peak},
+            {"force_peak", mt->force_peak}};
+  for (size_t a = 0; a < sizeof ax / sizeof ax[0]; a++)
+    for (int i = 0; i < 3; i++) {
+      snprintf(k, sizeof k, "%s_%d", ax[a].name, i + 1);
+      lua_pushnumber(L, ax[a].v[i]);
+      lua_setfield(L, -2, k);
+    }
+  /* the largest over the axes, as a study ranks them */
+  lua_pushnumber(L, fmax(mt->torque_peak[0], fmax(mt->torque_peak[1], mt->torque_peak[2])));
+  lua_setfield(L, -2, "torque_peak");
+  lua_pushnumber(L, fmax(mt->current_peak[0], fmax(mt->current_peak[1], mt->current_peak[2])));
+  lua_setfield(L, -2, "current_peak");
+}
+
+/* prs.sim.run(m, profile [, opts]) -> log | metrics */
 static int l_run(lua_State *L) {
   const char *fn = "prs.sim.run";
   const prs_model *m = prs_lua_checkmodel(L, 1);
   prs_profile *p = prs_lua_checkprofile(L, 2);
   sim_setup s;
-  static const char *const plant_key[] = {"plant", NULL};
+  static const char *const plant_key[] = {"plant", "into", NULL};
   read_setup(L, 3, &s, fn, plant_key);
   prs_plant_desc plant; /* plant = a prs.plant, or a prs.model with the run's actuators */
   if (lua_istable(L, 3) && lua_getfield(L, 3, "plant") != LUA_TNIL) {
@@ -114,6 +151,13 @@ static int l_run(lua_State *L) {
     s.o.plant = &plant;
   }
   lua_settop(L, 3);
+  /* into = L: the run refills L's memory (index 4 keeps it) */
+  if (lua_istable(L, 3) && lua_getfield(L, 3, "into") != LUA_TNIL) {
+    if (!(s.o.into = prs_lua_testlog(L, 4)))
+      return luaL_error(L, "%s: into must be a prs.log of an earlier run (got %s)", fn, luaL_typename(L, 4));
+  }
+  prs_sim_metrics mt;
+  if (s.o.metrics_only) s.o.metrics = &mt;
   prs_log *lg = NULL;
   prs_error e;
   prs_violation v[PRS_LUA_MAXV];
@@ -145,8 +189,13 @@ static int l_run(lua_State *L) {
     }
     return prs_lua_raise(L, fn, &e);
   }
+  if (s.o.metrics_only) {
+    push_metrics(L, &mt);
+    return 1;
+  }
   stamp_date(lg);
-  prs_lua_pushlog(L, lg);
+  if (s.o.into) lua_pushvalue(L, 4);
+  else prs_lua_pushlog(L, lg);
   return 1;
 }
 
@@ -311,7 +360,8 @@ static const prs_lua_fn sim_fns[] = {
      "prs.sim.run(m, profile [, {coupling = \"coupled\"|\"decoupled\", h = 0.5*ms, t_end=, log_dt=, control = true, "
      "check = true, limits = {...}, seed = 1, current_noise = 0, encoder_counts = 0, cia402_timing = false, "
      "sync_period = T_pos, max_steps = 1e7, "
-     "max_rows = 2e6, actuator = {...}, actuators = {{...} x3}, controller = {...}, plant = p}]) -> log",
+     "max_rows = 2e6, actuator = {...}, actuators = {{...} x3}, controller = {...}, plant = p, fast = false, "
+     "manipulator_every = T_pos/h, metrics_only = false, into = L}]) -> log | metrics",
      "The mechatronic simulation of Fig. 4: profile -> IK -> cascaded control (Fig. 6) -> actuators (60) with the "
      "manipulator's forces -> DK. Returns a prs.log in the log schema (prs.log.schema()): t, s_cmd_i, "
      "motor_cmd_i, the true s_i, load_i, force_i, the encoder slider s_enc_i = motor_i/iR, motor_i, motor_vel_i, "
@@ -326,8 +376,20 @@ static const prs_lua_fn sim_fns[] = {
      "with the run's actuators; default m with no effect): m, the IK and the checks stay the controller's. Limits: a run of more than max_steps = 1e7 steps "
      "(t_end/h: 5000 s at h = 0.5 ms) or a log of more than max_rows = 2e6 rows (~0.74 GB: 1000 s logged every "
      "step; log_dt = 5*ms logs 10x less) is refused before it starts; raise them in opts. t_end < 0 is refused. "
-     "Ctrl-C stops the check and the run within a position period.\n"
-     "  L = prs.sim(m, prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4})"},
+     "Ctrl-C stops the check and the run within a position period. "
+     "fast = true: the fast mode (>= 1000x real time on Fig. 8): the manipulator's kinematics and dynamics are "
+     "evaluated every manipulator_every steps (default T_pos/h = 10) and held between (the LTI core and the "
+     "belt stay exact), the pose and encoder pose come from the Jacobians; on Fig. 8 it differs from the exact "
+     "mode by < 1e-9 rad of motor angle and < 1e-4 N m of torque (doc/guide.md, 'Fast mode'). "
+     "metrics_only = true keeps no log and returns a flat table of numbers computed during the run at the "
+     "instants a log would hold (every log_dt): t_end, samples, err_rms_pz/psi/theta and err_max_* (true pose "
+     "minus commanded), motor_err_rms_i, motor_err_max_i (encoder minus commanded motor angle), torque_rms_i, "
+     "torque_peak_i, current_rms_i, current_peak_i, force_peak_i, and torque_peak, current_peak over the axes; "
+     "a prs.sweep point can return it. into = L refills the log L of an earlier run in place (its memory "
+     "reused: a study does not fault in a new log per point) and returns L; L's columns must be the "
+     "simulation's, its rows and metadata are replaced (and emptied when the run fails).\n"
+     "  L = prs.sim(m, prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4})\n"
+     "  r = prs.sim(m, p, {fast = true, metrics_only = true}) --> r.err_rms_pz, r.current_peak"},
     {"bandwidth", l_bandwidth,
      "prs.sim.bandwidth(m [, {method = \"linear\"|\"sweep\", pose = {pz=, psi=, theta=}, amp = {...}, h=, "
      "actuator=, controller=, coupling=}]) -> {pz=, psi=, theta= (Hz), gain0 = {...}}",

@@ -286,23 +286,57 @@ static double trans_force(const prs_actuator_params *a, const double x[4]) {
   return a->iR * (a->kt * (x[PRS_TH1] - x[PRS_TH2]) + a->ct * (x[PRS_W1] - x[PRS_W2]));
 }
 
-/* Evaluate the manipulator at the axes' (th2, w2): s, sd, the exact sdd of
- * the coupled equations (or the decoupled finite-difference sdd), F, and the
- * coupled remainder q. */
-static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
-  const prs_model *m = pl->m;
-  double s[3], sd[3];
+/* the reached slider motion from the axes' (th2, w2) */
+static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, double s[3], double sd[3],
+                                prs_error *err) {
   for (int i = 0; i < 3; i++) {
     s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
     sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
     if (!isfinite(s[i]) || !isfinite(sd[i]))
       return prs_fail(err, PRS_EINVAL, "axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
   }
+  return PRS_OK;
+}
+
+/* coupled: the remainder q outside the LTI model for the reached sdd, and
+ * the slider force F, from the transmission forces f */
+static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double s[3], const double f[3],
+                              const double sdd[3]) {
+  for (int i = 0; i < 3; i++) {
+    double lin = f[i];
+    for (int j = 0; j < 3; j++) lin -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
+    double mb = 0;
+    for (int j = 0; j < 3; j++) mb += pl->Mbar[i][j] * sdd[j];
+    w->q_prev[i] = w->q[i];
+    w->q[i] = mb - lin - w->f_ext[i];
+    w->sdd[i] = sdd[i];
+    w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
+  }
+}
+
+/* decoupled: the disturbance outside each axis's own model */
+static void decoupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double s[3]) {
+  for (int i = 0; i < 3; i++) {
+    w->q_prev[i] = w->q[i];
+    w->q[i] = w->F[i] - pl->Mref_diag[i] * w->sdd[i] - pl->Kref[i][i] * s[i];
+  }
+}
+
+/* Evaluate the manipulator at the axes' (th2, w2): s, sd, the exact sdd of
+ * the coupled equations (or the decoupled finite-difference sdd), F, and the
+ * coupled remainder q. */
+static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
+  const prs_model *m = pl->m;
+  double s[3], sd[3];
+  prs_status rc = slider_motion(pl, w, s, sd, err);
+  if (rc) return rc;
   /* warm start the direct kinematics from the previous pose moved along
-   * the Jacobians: the Newton iteration then stops after one step */
+   * the Jacobians: the Newton iteration then stops after one step (in the
+   * fast mode the state is some steps old: move it from its own s) */
   prs_pose guess, *g = NULL;
   if (w->st.valid) {
-    double ds[3] = {s[0] - w->s[0], s[1] - w->s[1], s[2] - w->s[2]};
+    const double *sp = pl->every > 1 ? w->st.s : w->s;
+    double ds[3] = {s[0] - sp[0], s[1] - sp[1], s[2] - sp[2]};
     guess = w->st.pose;
     for (int j = 0; j < 3; j++) {
       guess.px += w->st.Jplat[0][j] * ds[j];
@@ -314,11 +348,12 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     }
     g = &guess;
   }
-  prs_status rc = prs_state_update(m, &w->st, s, sd, g, err);
+  rc = prs_state_update(m, &w->st, s, sd, g, err);
   if (rc) return rc;
   static const double zero[3] = {0, 0, 0};
   double hv[3];
   prs_inverse_dynamics(m, &w->st, zero, NULL, hv, NULL);
+  int hold = pl->every > 1;
   if (pl->coupling == PRS_COUPLED) {
     double M[3][3], f[3], rhs[3], sdd[3];
     prs_mass(m, &w->st, M);
@@ -329,30 +364,90 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
       rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
     if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
-    for (int i = 0; i < 3; i++) {
-      double lin = f[i];
-      for (int j = 0; j < 3; j++) lin -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
-      double mb = 0;
-      for (int j = 0; j < 3; j++) mb += pl->Mbar[i][j] * sdd[j];
-      w->q_prev[i] = w->q[i];
-      w->q[i] = mb - lin - w->f_ext[i];
-      w->sdd[i] = sdd[i];
-      w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
-    }
+    coupled_remainder(pl, w, s, f, sdd);
+    if (hold) /* the full mass matrix's inverse, for the steps until the next evaluation */
+      for (int c = 0; c < 3; c++) {
+        double e[3] = {0, 0, 0}, col[3];
+        e[c] = 1;
+        solve3(M, e, col);
+        for (int r = 0; r < 3; r++) w->Mh[r][c] = col[r];
+      }
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
     prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
+    decoupled_remainder(pl, w, s);
+    if (hold) prs_mass(m, &w->st, w->Mh);
+  }
+  if (hold) memcpy(w->hv_e, hv, sizeof hv);
+  for (int i = 0; i < 3; i++) {
+    w->s[i] = s[i];
+    w->sd[i] = sd[i];
+  }
+  w->since = 0;
+  w->have_prev = 1;
+  return PRS_OK;
+}
+
+/* Fast mode. Between two evaluations of the manipulator (every n steps)
+ * the step stays the exact LTI core and the remainder q is still computed
+ * after every step, from the present transmission forces (which carry the
+ * belt's fast dynamics) but with the last evaluation's mass matrix M(s_e)
+ * and forces h(s_e, sd_e), the flexures' and gravity's change moved by the
+ * reference stiffness: h(s, sd) ~ h(s_e, sd_e) + K(s_ref) (s - s_e). What
+ * is left out over n steps is the change of M with s and of the velocity
+ * terms with sd, and K(s_e) - K(s_ref): slow in s. The pose is moved along
+ * the Jacobians of the evaluation (prs_plant_pose). The error against the
+ * exact plant is measured in tests/sim/fast_mode.lua and stated in
+ * doc/guide.md. */
+static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
+  double s[3], sd[3], hv[3], sdd[3];
+  prs_status rc = slider_motion(pl, w, s, sd, err);
+  if (rc) return rc;
+  for (int i = 0; i < 3; i++) {
+    hv[i] = w->hv_e[i];
+    for (int j = 0; j < 3; j++) hv[i] += pl->Kref[i][j] * (s[j] - w->st.s[j]);
+  }
+  if (pl->coupling == PRS_COUPLED) {
+    double f[3], rhs[3];
     for (int i = 0; i < 3; i++) {
-      w->q_prev[i] = w->q[i];
-      w->q[i] = w->F[i] - pl->Mref_diag[i] * w->sdd[i] - pl->Kref[i][i] * s[i];
+      f[i] = trans_force(&pl->act[i], w->x[i]);
+      rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
+    for (int i = 0; i < 3; i++) sdd[i] = w->Mh[i][0] * rhs[0] + w->Mh[i][1] * rhs[1] + w->Mh[i][2] * rhs[2];
+    coupled_remainder(pl, w, s, f, sdd);
+  } else {
+    for (int i = 0; i < 3; i++) w->sdd[i] = (sd[i] - w->sd[i]) / pl->h;
+    for (int i = 0; i < 3; i++)
+      w->F[i] = w->Mh[i][0] * w->sdd[0] + w->Mh[i][1] * w->sdd[1] + w->Mh[i][2] * w->sdd[2] + hv[i];
+    decoupled_remainder(pl, w, s);
   }
   for (int i = 0; i < 3; i++) {
     w->s[i] = s[i];
     w->sd[i] = sd[i];
   }
-  w->have_prev = 1;
+  w->since++;
   return PRS_OK;
+}
+
+void prs_plant_set_every(prs_plant *pl, int n) { pl->every = n > 1 ? n : 1; }
+
+void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out) {
+  const prs_state *st = &w->st;
+  double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
+  *out = st->pose;
+  for (int j = 0; j < 3; j++) {
+    out->px += st->Jplat[0][j] * ds[j];
+    out->py += st->Jplat[1][j] * ds[j];
+    out->pz += st->Jplat[2][j] * ds[j];
+    out->psi += st->Jq[0][j] * ds[j];
+    out->theta += st->Jq[1][j] * ds[j];
+    out->phi += st->Jq[2][j] * ds[j];
+  }
+}
+
+void prs_plant_pose(const prs_plant_ws *w, prs_pose *out) {
+  if (w->since == 0) *out = w->st.pose;
+  else prs_plant_pose_at(w, w->s, out);
 }
 
 prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0[3], double tau0[3],
@@ -426,6 +521,7 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
       w->x[i][PRS_W2] = a->iR * zn[9 + i];
     }
   }
+  if (pl->every > 1 && w->since + 1 < pl->every) return evaluate_held(pl, w, err);
   return evaluate(pl, w, err);
 }
 

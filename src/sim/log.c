@@ -228,6 +228,18 @@ static int grow(prs_log *log, size_t rows, int prefault) {
 
 int prs_log_reserve(prs_log *log, size_t rows) { return grow(log, rows, 1); }
 
+int prs_log_clear(prs_log *log) {
+  if (!log) return -1;
+  for (size_t k = 0; k < log->nmeta; k++) {
+    free(log->mkey[k]);
+    free(log->mval[k]);
+  }
+  log->nmeta = 0;
+  if (log->metax.mask) memset(log->metax.slot, 0, sizeof(size_t) * (log->metax.mask + 1));
+  log->rows = 0;
+  return 0;
+}
+
 int prs_log_append(prs_log *log, const double *row) {
   if (!log || (log->ncols && !row) || log->rows >= PRS_LOG_ROWS_MAX) return -1;
   if (log->rows == log->cap) {

@@ -235,6 +235,10 @@ prs_status prs_plant_model_step(const prs_plant_model *pm, prs_plant_ws *w, cons
   return prs_plant_step(core, w, tau, err);
 }
 
+void prs_plant_model_set_every(prs_plant_model *pm, int n) {
+  for (int k = 0; k < pm->ncores; k++) prs_plant_set_every(&pm->core[k], n);
+}
+
 double prs_plant_model_angle(const prs_plant_model *pm, const prs_plant_ws *w, int i, double counts) {
   double n = counts > 0 ? counts : pm->d.encoder_counts, th = w->x[i][PRS_TH1];
   if (!(n > 0)) return th;

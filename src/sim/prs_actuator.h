@@ -109,6 +109,10 @@ typedef struct {
   prs_actuator_disc disc[3];
   /* coupled: the 12-state LTI part (dth1, w1, ds, sd), inputs (tau_m, q) */
   double Ad[12][12], Bd[12][6];
+  /* The fast mode (prs_plant_set_every): the manipulator's kinematics and
+   * dynamics are evaluated every `every` steps (0 or 1 = every step, the
+   * exact plant); see actuator.c, "Fast mode", for what is held between. */
+  int every;
 } prs_plant;
 
 typedef struct {
@@ -128,6 +132,12 @@ typedef struct {
   /* prs_plant.h's effect state: the drive's torque after saturation and
    * current lag over the last step (N m), and the lag's state */
   double tau_drive[3], tau_lag[3];
+  /* fast mode (every > 1): steps since the last full evaluation (0 = st is
+   * at the present s), and what that evaluation left to hold: the inverse
+   * of the full mass matrix (coupled) or M(s) (decoupled), and the
+   * velocity, elastic and gravity forces h(s_e, sd_e) */
+  int since;
+  double Mh[3][3], hv_e[3];
 } prs_plant_ws;
 
 /* s_ref: the reference slider position (the decoupled coupling's constant
@@ -149,6 +159,22 @@ prs_status prs_plant_refresh(const prs_plant *pl, prs_plant_ws *w, prs_error *er
 /* One step h with the motor torques tau_m held (zero-order hold). Fails
  * (PRS_ENOCONV / PRS_EUNREACHABLE) if the manipulator leaves its workspace. */
 prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err);
+
+/* The fast mode: evaluate the manipulator (kinematics, mass matrix,
+ * inverse dynamics) only every n steps (n <= 1: every step, the exact
+ * plant). Between two evaluations the step keeps the LTI core exact and
+ * computes the remainder q from the last evaluation's mass matrix and
+ * forces, the flexures' and gravity's change linearised by K(s_ref)
+ * (actuator.c, "Fast mode"). Set it after prs_plant_init, before reset. */
+void prs_plant_set_every(prs_plant *pl, int n);
+
+/* The platform pose at the present s: the manipulator state's when it is
+ * current (always in the exact plant), else moved from the last
+ * evaluation along its Jacobians (first order in s - s_e). */
+void prs_plant_pose(const prs_plant_ws *w, prs_pose *out);
+/* The same linear map for other slider positions s near the present ones
+ * (the encoder's sliders, th1/iR): the pose at s to first order. */
+void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out);
 
 /* Total energy: manipulator T + V (prs_energy) + the actuators' energies. */
 double prs_plant_energy(const prs_plant *pl, const prs_plant_ws *w);

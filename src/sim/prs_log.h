@@ -38,6 +38,9 @@ int prs_log_add_column(prs_log *log, const char *name, const char *unit);
 /* Room for `rows` rows in every column (appends then do not allocate);
  * -1 when rows > PRS_LOG_ROWS_MAX or out of memory. */
 int prs_log_reserve(prs_log *log, size_t rows);
+/* Drops the rows and the metadata, keeping the columns, their units and
+ * the reserved memory (a writer refills it without allocating). */
+int prs_log_clear(prs_log *log);
 /* Appends one row of prs_log_cols() values (-1 at PRS_LOG_ROWS_MAX rows). */
 int prs_log_append(prs_log *log, const double *row);
 /* Metadata: key -> value strings (set replaces). */

@@ -158,6 +158,9 @@ void prs_plant_model_settle_step(const prs_plant_model *pm, const double s_cmd[3
  * the linear core of the present direction pattern. */
 prs_status prs_plant_model_step(const prs_plant_model *pm, prs_plant_ws *w, const double tau_cmd[3],
                                 prs_error *err);
+/* The fast mode of every core (prs_plant_set_every: the manipulator
+ * evaluated every n steps; n <= 1 = exact). Call before reset. */
+void prs_plant_model_set_every(prs_plant_model *pm, int n);
 /* The motor angle of axis i as its encoder reports it (whole increments
  * when encoder_counts > 0). counts > 0 overrides the plant's. */
 double prs_plant_model_angle(const prs_plant_model *pm, const prs_plant_ws *w, int i, double counts);

@@ -45,6 +45,21 @@
 extern "C" {
 #endif
 
+/* What a study asks of a run, computed in C at the instants the log would
+ * hold a row (every log_dt), so that a metrics-only run needs no log. The
+ * errors are the true pose minus the commanded (pz m, psi and theta rad),
+ * the motor angle's as the encoder reports it minus the commanded; torque
+ * and current as logged (the current with its noise). */
+typedef struct {
+  double t_end;                            /* s: time of the last sample */
+  double samples;                          /* samples taken (= the log's rows) */
+  double err_rms[3], err_max[3];           /* pz, psi, theta */
+  double motor_err_rms[3], motor_err_max[3]; /* rad, per axis */
+  double torque_rms[3], torque_peak[3];    /* N m, per axis */
+  double current_rms[3], current_peak[3];  /* A, per axis */
+  double force_peak[3];                    /* N: the slider force the manipulator needs */
+} prs_sim_metrics;
+
 typedef struct {
   prs_coupling coupling; /* default PRS_COUPLED */
   double h;              /* s: step (default 0.5 ms; divides T_vel and T_pos) */
@@ -72,6 +87,22 @@ typedef struct {
    * rows (46 columns of 8 bytes each). */
   double max_steps; /* default PRS_SIM_MAX_STEPS */
   double max_rows;  /* default PRS_SIM_MAX_ROWS */
+  /* Fast mode (doc/guide.md "Fast mode", error measured there): the
+   * manipulator's kinematics and dynamics evaluated every
+   * manipulator_every steps (0 = T_pos / h) and held between
+   * (prs_plant_set_every), the logged pose and encoder pose moved along
+   * the last evaluation's Jacobians instead of a direct kinematics.
+   * manipulator_every > 1 needs fast. */
+  int fast;
+  double manipulator_every;
+  /* Metrics only: no log is kept (*out = NULL, max_rows does not apply),
+   * the encoder pose is not computed, *metrics is filled. */
+  int metrics_only;
+  prs_sim_metrics *metrics; /* filled when not NULL (with or without a log) */
+  /* Reuse this log's memory (a study's points): it must have the
+   * simulation's columns (a log of an earlier run); its rows and metadata
+   * are replaced and *out = into. NULL = a new log. Not with metrics_only. */
+  prs_log *into;
   /* polled at every position sample; nonzero stops the run with an error
    * naming the time (Ctrl-C at the prompt). NULL = never. */
   int (*cancel)(void *ud);
@@ -93,13 +124,14 @@ typedef struct {
 void prs_sim_opts_default(prs_sim_opts *o);
 /* The numeric and boolean fields of prs_sim_opts by name (h, t_end, log_dt,
  * control, check, current_noise, encoder_counts, cia402_timing,
- * sync_period, max_steps, max_rows) for option readers;
+ * sync_period, max_steps, max_rows, fast, manipulator_every,
+ * metrics_only) for option readers;
  * coupling, seed and limits are not plain numbers and are read by the
  * caller. */
 extern const prs_param_info prs_sim_opts_table[];
 
 /* Runs the simulation and returns a new log in *out (caller frees with
- * prs_log_free). When the check refuses the profile, returns PRS_EINVAL
+ * prs_log_free; with into, *out = into; with metrics_only, NULL). When the check refuses the profile, returns PRS_EINVAL
  * with the first reasons in err and, when viol != NULL, up to max_viol of
  * them in viol with their count in *nviol. */
 prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,

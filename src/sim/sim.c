@@ -50,6 +50,15 @@ const prs_param_info prs_sim_opts_table[] = {
      "refuse a run of more steps t_end/h (default 1e7 = 5000 s at h = 0.5 ms)", PRS_PT_DOUBLE, 1, 9e15},
     {"max_rows", offsetof(prs_sim_opts, max_rows), "",
      "refuse a run whose log has more rows (default 2e6, ~0.74 GB; set log_dt to log less)", PRS_PT_DOUBLE, 1, 9e15},
+    {"fast", offsetof(prs_sim_opts, fast), "",
+     "fast mode: the manipulator evaluated every manipulator_every steps and held between, poses from its "
+     "Jacobians (error stated in the guide, 'Fast mode')", PRS_PT_BOOL, 0, 0},
+    {"manipulator_every", offsetof(prs_sim_opts, manipulator_every), "",
+     "fast mode: steps between evaluations of the manipulator (0 = T_pos/h; > 1 needs fast = true)", PRS_PT_DOUBLE,
+     0, 1e6},
+    {"metrics_only", offsetof(prs_sim_opts, metrics_only), "",
+     "keep no log: return the run's metrics (tracking errors, peak torque and current) computed during the run",
+     PRS_PT_BOOL, 0, 0},
     {NULL, 0, NULL, NULL, 0, 0, 0}};
 
 /* splitmix64 + Box-Muller: a seeded, portable noise source */
@@ -108,6 +117,10 @@ static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params a
   if (o->cia402_timing) {
     snprintf(buf, sizeof buf, "%.17g", o->sync_period > 0 ? o->sync_period : c->T_pos);
     rc |= prs_log_set_meta(lg, "sim.sync_period", buf);
+  }
+  if (o->fast) {
+    snprintf(buf, sizeof buf, "%.17g", o->manipulator_every);
+    rc |= prs_log_set_meta(lg, "sim.manipulator_every", buf);
   }
   rc |= prs_log_set_meta(lg, "profile", prs_profile_describe(p, buf, sizeof buf));
   rc |= prs_log_set_meta(lg, "model.elastic", prs_elastic_name(m->p.elastic));
@@ -170,6 +183,44 @@ static int nonfinite(const double *row, const sim_cols *col) {
   return -1;
 }
 
+/* the metrics' running sums, taken on the row a log would hold */
+static void metrics_add(prs_sim_metrics *mt, const double *row, const sim_cols *col) {
+  for (int j = 0; j < 3; j++) {
+    double e = row[col->pose + j] - row[col->pose_cmd + j];
+    double em = row[col->motor + j] - row[col->motor_cmd + j];
+    double tq = row[col->torque + j], cu = row[col->current + j];
+    mt->err_rms[j] += e * e;
+    mt->err_max[j] = fmax(mt->err_max[j], fabs(e));
+    mt->motor_err_rms[j] += em * em;
+    mt->motor_err_max[j] = fmax(mt->motor_err_max[j], fabs(em));
+    mt->torque_rms[j] += tq * tq;
+    mt->torque_peak[j] = fmax(mt->torque_peak[j], fabs(tq));
+    mt->current_rms[j] += cu * cu;
+    mt->current_peak[j] = fmax(mt->current_peak[j], fabs(cu));
+    mt->force_peak[j] = fmax(mt->force_peak[j], fabs(row[col->force + j]));
+  }
+  mt->t_end = row[col->t];
+  mt->samples += 1;
+}
+
+static void metrics_end(prs_sim_metrics *mt) {
+  double n = mt->samples > 0 ? mt->samples : 1;
+  for (int j = 0; j < 3; j++) {
+    mt->err_rms[j] = sqrt(mt->err_rms[j] / n);
+    mt->motor_err_rms[j] = sqrt(mt->motor_err_rms[j] / n);
+    mt->torque_rms[j] = sqrt(mt->torque_rms[j] / n);
+    mt->current_rms[j] = sqrt(mt->current_rms[j] / n);
+  }
+}
+
+/* 1 when lg has exactly the columns of ref, in order */
+static int same_columns(const prs_log *lg, const prs_log *ref) {
+  if (prs_log_cols(lg) != prs_log_cols(ref)) return 0;
+  for (int k = 0; k < prs_log_cols(ref); k++)
+    if (strcmp(prs_log_name(lg, k), prs_log_name(ref, k))) return 0;
+  return 1;
+}
+
 prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                        const prs_profile *p, const prs_sim_opts *o, prs_log **out, prs_violation *viol,
                        int max_viol, int *nviol, prs_error *err) {
@@ -192,6 +243,15 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       return prs_fail(err, PRS_EINVAL, "sync_period = %g s does not divide the position period T_pos = %g s (the host "
                       "computes a set-point at a SYNC)", o->sync_period, c->T_pos);
   }
+  if (!(o->manipulator_every >= 0) || o->manipulator_every > 1e6 || o->manipulator_every != floor(o->manipulator_every))
+    return prs_fail(err, PRS_EINVAL, "manipulator_every = %g must be a whole number of steps in [0, 1e6]",
+                    o->manipulator_every);
+  if (!o->fast && o->manipulator_every > 1)
+    return prs_fail(err, PRS_EINVAL, "manipulator_every = %g is the fast mode's: set fast = true as well",
+                    o->manipulator_every);
+  if (o->metrics_only && o->into)
+    return prs_fail(err, PRS_EINVAL, "into: a metrics-only run keeps no log to fill");
+  int every = o->fast ? (o->manipulator_every > 0 ? (int)o->manipulator_every : (int)n_pos) : 1;
   if (!(o->t_end >= 0) || !isfinite(o->t_end))
     return prs_fail(err, PRS_EINVAL, "t_end = %g s must be finite and >= 0 (0 = the profile's duration)", o->t_end);
   double t_end = o->t_end > 0 ? o->t_end : prs_profile_duration(p);
@@ -206,7 +266,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
     return prs_fail(err, PRS_ELIMIT, "t_end = %.6g s at h = %.6g s is %.4g steps, more than max_steps = %.4g (raise the "
                     "option max_steps, or shorten t_end)", t_end, o->h, steps, max_steps);
   double rows = floor(steps / (double)n_log) + 1;
-  if (!(rows <= max_rows))
+  if (!o->metrics_only && !(rows <= max_rows))
     return prs_fail(err, PRS_ELIMIT, "the log would hold %.4g rows (t_end = %.6g s every %.6g s), more than max_rows = "
                     "%.4g (set log_dt to log less often, or raise the option max_rows)", rows, t_end,
                     (double)n_log * o->h, max_rows);
@@ -247,6 +307,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
     pd = &model_plant;
   }
   if ((rc = prs_plant_model_init(&pl, pd, o->coupling, o->h, s_cmd, err))) return rc;
+  prs_plant_model_set_every(&pl, every);
   /* settled under position control on the motor angle: th1 = iR s_cmd and
    * the belt stretched by the static force, s0 = s_cmd - F0/(kt iR^2) */
   double s0[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, tau0[3];
@@ -268,28 +329,52 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
     if (o->control) tau[i] = prs_ctl_torque(c, &cs[i]);
   }
 
-  prs_log *lg = prs_log_new();
+  /* the log: new, or into's memory; a metrics-only run builds the
+   * columns only, to lay out its rows */
+  prs_log *lg = prs_log_new(), *keep = NULL;
   long N = (long)steps;
   sim_cols col;
-  if (!lg || make_columns(lg, &col) || meta_all(lg, m, act, c, p, o)) {
+  if (!lg || make_columns(lg, &col)) {
     prs_log_free(lg);
     return prs_fail(err, PRS_ENOMEM, "cannot build the log (out of memory)");
   }
-  if ((rc = reserve(lg, (size_t)rows, o, err))) {
+  if (o->into) {
+    if (!same_columns(o->into, lg)) {
+      prs_log_free(lg);
+      return prs_fail(err, PRS_EINVAL, "into: the log has %d columns, not the simulation's %d (pass a log of an "
+                      "earlier run)", prs_log_cols(o->into), col.n);
+    }
     prs_log_free(lg);
+    lg = keep = o->into;
+    prs_log_clear(lg);
+  }
+  if (!o->metrics_only && meta_all(lg, m, act, c, p, o)) {
+    if (lg != keep) prs_log_free(lg);
+    return prs_fail(err, PRS_ENOMEM, "cannot build the log (out of memory)");
+  }
+  if (!o->metrics_only && (rc = reserve(lg, (size_t)rows, o, err))) {
+    if (lg != keep) prs_log_free(lg);
     return rc;
   }
+  prs_sim_metrics mt;
+  memset(&mt, 0, sizeof mt);
   unsigned long long rng = o->seed;
   double q_enc = o->encoder_counts > 0 ? 6.28318530717958647692 / o->encoder_counts : 0;
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
   double row[64], enc_off[3] = {0, 0, 0};
+  /* the fast mode: encoder-minus-true pose and slider offsets at the last
+   * direct kinematics of the encoder sliders (at an evaluation) */
+  int have_enc = 0;
+  double enc_ds[3] = {0, 0, 0};
+  prs_pose enc_dq;
+  memset(&enc_dq, 0, sizeof enc_dq);
   /* cia402_timing: the set-point sent in the RPDO, waiting for the next
    * SYNC, and the torque a TPDO samples at t (the one held before t) */
   double w_rpdo[3], tau_fb[3];
   for (int i = 0; i < 3; i++) w_rpdo[i] = cs[i].w_cmd;
   if (col.n > 64) {
-    prs_log_free(lg);
+    if (lg != keep) prs_log_free(lg);
     return prs_fail(err, PRS_ELIMIT, "%d log columns, at most 64", col.n);
   }
   for (long k = 0; k <= N; k++) {
@@ -344,19 +429,45 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         row[col.torque + i] = tq;
         row[col.pose_cmd + i] = pose_cmd[i];
       }
+      prs_pose qf;
       const prs_pose *q = &w.st.pose;
+      if (every > 1) { /* the fast mode: the state may be some steps old */
+        prs_plant_pose(&w, &qf);
+        q = &qf;
+      }
       double *pt = row + col.pose, *pe = row + col.pose_enc;
       pt[0] = q->pz, pt[1] = q->psi, pt[2] = q->theta, pt[3] = q->px, pt[4] = q->py, pt[5] = q->phi;
       /* what a rig would log: the FK of the encoder sliders. Started from
        * the true pose plus the previous row's encoder-minus-true offset (the
-       * belt's stretch changes slowly), Newton stops after its first step. */
+       * belt's stretch changes slowly), Newton stops after its first step.
+       * The fast mode takes the first order of it (the belt stretches by
+       * micrometres); a metrics-only run needs none. */
       prs_pose qe, guess = *q;
-      guess.pz += enc_off[0], guess.psi += enc_off[1], guess.theta += enc_off[2];
-      if (prs_fk(m, s_enc, &guess, &qe, NULL, NULL)) {
+      if (o->metrics_only) {
         qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
-        enc_off[0] = enc_off[1] = enc_off[2] = 0;
+      } else if (every > 1 && w.since > 0 && have_enc) {
+        /* between evaluations: the offset of the last one, moved along the
+         * Jacobians by the change of the belt's stretch since */
+        double ds[3];
+        for (int i = 0; i < 3; i++) ds[i] = w.st.s[i] + (s_enc[i] - w.s[i]) - enc_ds[i];
+        prs_plant_pose_at(&w, ds, &qe);
+        qe.pz += q->pz - w.st.pose.pz + enc_dq.pz, qe.psi += q->psi - w.st.pose.psi + enc_dq.psi;
+        qe.theta += q->theta - w.st.pose.theta + enc_dq.theta, qe.px += q->px - w.st.pose.px + enc_dq.px;
+        qe.py += q->py - w.st.pose.py + enc_dq.py, qe.phi += q->phi - w.st.pose.phi + enc_dq.phi;
       } else {
-        enc_off[0] = qe.pz - q->pz, enc_off[1] = qe.psi - q->psi, enc_off[2] = qe.theta - q->theta;
+        guess.pz += enc_off[0], guess.psi += enc_off[1], guess.theta += enc_off[2];
+        if (prs_fk(m, s_enc, &guess, &qe, NULL, NULL)) {
+          qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
+          enc_off[0] = enc_off[1] = enc_off[2] = 0;
+        } else {
+          enc_off[0] = qe.pz - q->pz, enc_off[1] = qe.psi - q->psi, enc_off[2] = qe.theta - q->theta;
+          if (every > 1) { /* the fast mode's offset, until the next evaluation */
+            have_enc = 1;
+            for (int i = 0; i < 3; i++) enc_ds[i] = s_enc[i] - w.s[i];
+            enc_dq.pz = qe.pz - q->pz, enc_dq.psi = qe.psi - q->psi, enc_dq.theta = qe.theta - q->theta;
+            enc_dq.px = qe.px - q->px, enc_dq.py = qe.py - q->py, enc_dq.phi = qe.phi - q->phi;
+          }
+        }
       }
       pe[0] = qe.pz, pe[1] = qe.psi, pe[2] = qe.theta, pe[3] = qe.px, pe[4] = qe.py, pe[5] = qe.phi;
       int bad = nonfinite(row, &col);
@@ -366,7 +477,8 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
                       prs_log_name(lg, bad), row[bad], o->h);
         goto fail;
       }
-      if (prs_log_append(lg, row)) {
+      if (o->metrics) metrics_add(&mt, row, &col);
+      if (!o->metrics_only && prs_log_append(lg, row)) {
         rc = prs_fail(err, PRS_ENOMEM, "log append failed at t = %g s (out of memory)", t);
         goto fail;
       }
@@ -376,9 +488,18 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       goto fail;
     }
   }
+  if (o->metrics) {
+    metrics_end(&mt);
+    *o->metrics = mt;
+  }
+  if (o->metrics_only) {
+    prs_log_free(lg);
+    lg = NULL;
+  }
   *out = lg;
   return PRS_OK;
 fail:
-  prs_log_free(lg);
+  if (lg != keep) prs_log_free(lg);
+  else prs_log_clear(lg);
   return rc;
 }
