@@ -2,12 +2,16 @@
  * wall-clock second for the paper's Fig. 8 experiment (pz sine 2 mm,
  * 0.5 Hz, 4 s) at the default step (0.5 ms), both couplings, on one core.
  *
- * Each figure is the median over 15 runs (CLOCK_MONOTONIC around
- * prs_sim_run, log included), after one warm-up run. The pre-run profile
+ * Each figure is the median over 15 runs (CLOCK_MONOTONIC and the
+ * process's CPU clock around prs_sim_run, log included), after one warm-up
+ * run. Today's figure (the exact mode) runs beside the fast mode (fast =
+ * true), the metrics-only mode (no log), both, and the reuse of one log
+ * across runs (into), each with its speed-up over the exact run. The pre-run profile
  * check (a virtual move sampled every 1 ms) is timed separately because a
  * sweep of many runs of one profile checks it once. Also: the linearised
  * bandwidth and the lifted frequency response per frequency.
- * Usage: sim_bench [filter] */
+ * Usage: sim_bench [filter], e.g. sim_bench "fig8 coupled" (the six modes of
+ * one coupling), sim_bench "fig8 modes" (both couplings). */
 #include "prs_sim.h"
 
 #include <malloc.h>
@@ -46,28 +50,48 @@ static double median(double *t, int n) {
   return t[n / 2];
 }
 
-static void run_fig8(const char *name, prs_coupling c, int check, double log_dt, const prs_profile *p) {
+typedef struct {
+  double wall, cpu; /* s, medians */
+} timing;
+
+/* mode: 0 exact, bit 1 fast, bit 2 metrics only, bit 4 into (one log reused) */
+enum { FAST = 1, METRICS = 2, INTO = 4 };
+
+static timing run_fig8(const char *name, prs_coupling c, int check, double log_dt, int mode, const prs_profile *p,
+                       const timing *ref) {
   prs_sim_opts o;
   prs_sim_opts_default(&o);
   o.coupling = c;
   o.check = check;
   o.log_dt = log_dt;
+  o.fast = (mode & FAST) != 0;
+  o.metrics_only = (mode & METRICS) != 0;
+  prs_sim_metrics mt;
+  o.metrics = &mt;
   double t[RUNS], tc[RUNS];
   prs_error e;
+  prs_log *keep = NULL;
   for (int r = -1; r < RUNS; r++) {
     prs_log *lg;
+    o.into = (mode & INTO) ? keep : NULL;
     double t0 = now(), c0 = cpu();
     if (prs_sim_run(&M, A, &C, p, &o, &lg, NULL, 0, NULL, &e)) {
       fprintf(stderr, "sim_bench: %s\n", e.msg);
       exit(1);
     }
     double dt = now() - t0, dc = cpu() - c0;
-    prs_log_free(lg);
+    if (mode & INTO) keep = lg;
+    else prs_log_free(lg);
     if (r >= 0) t[r] = dt, tc[r] = dc;
   }
-  double med = median(t, RUNS), medc = median(tc, RUNS), simt = prs_profile_duration(p);
-  printf("%-30s wall %7.2f ms = %5.0fx real time | cpu %7.2f ms = %5.0fx | %5.2f us/step (cpu)\n", name, med * 1e3,
-         simt / med, medc * 1e3, simt / medc, medc / (simt / o.h) * 1e6);
+  prs_log_free(keep);
+  timing m = {median(t, RUNS), median(tc, RUNS)};
+  double simt = prs_profile_duration(p);
+  printf("%-36s wall %7.2f ms = %5.0fx real time | cpu %7.2f ms = %5.0fx | %5.2f us/step", name, m.wall * 1e3,
+         simt / m.wall, m.cpu * 1e3, simt / m.cpu, m.cpu / (simt / o.h) * 1e6);
+  if (ref) printf(" | %4.1fx faster (cpu)", ref->cpu / m.cpu);
+  printf("\n");
+  return m;
 }
 
 int main(int argc, char **argv) {
@@ -81,10 +105,30 @@ int main(int argc, char **argv) {
   double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
   prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 4.0, &e);
   printf("sim_bench: Fig. 8 (4 s simulated, h = 0.5 ms, log every step, 37 columns), median of %d runs\n", RUNS);
-  if (strstr("fig8 coupled", filter) && !strstr(filter, "checked")) run_fig8("fig8 coupled", PRS_COUPLED, 0, 0, p);
-  if (strstr("fig8 decoupled", filter)) run_fig8("fig8 decoupled", PRS_DECOUPLED, 0, 0, p);
-  if (strstr("fig8 coupled log1ms", filter)) run_fig8("fig8 coupled, log every 1 ms", PRS_COUPLED, 0, 1e-3, p);
-  if (strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled + pre-run check", PRS_COUPLED, 1, 0, p);
+  /* today's figure (exact) beside the fast and metrics-only modes, each
+   * with its speed-up over the exact run of the same coupling */
+  const struct {
+    const char *name, *key;
+    prs_coupling c;
+  } cps[] = {{"coupled", "fig8 coupled", PRS_COUPLED}, {"decoupled", "fig8 decoupled", PRS_DECOUPLED}};
+  for (int k = 0; k < 2; k++) {
+    if (!strstr(cps[k].key, filter) && !strstr("fig8 modes", filter)) continue;
+    char nm[80];
+    snprintf(nm, sizeof nm, "fig8 %s (exact)", cps[k].name);
+    timing ref = run_fig8(nm, cps[k].c, 0, 0, 0, p, NULL);
+    snprintf(nm, sizeof nm, "fig8 %s, one log reused (into)", cps[k].name);
+    run_fig8(nm, cps[k].c, 0, 0, INTO, p, &ref);
+    snprintf(nm, sizeof nm, "fig8 %s, fast", cps[k].name);
+    run_fig8(nm, cps[k].c, 0, 0, FAST, p, &ref);
+    snprintf(nm, sizeof nm, "fig8 %s, fast + into", cps[k].name);
+    run_fig8(nm, cps[k].c, 0, 0, FAST | INTO, p, &ref);
+    snprintf(nm, sizeof nm, "fig8 %s, metrics only", cps[k].name);
+    run_fig8(nm, cps[k].c, 0, 0, METRICS, p, &ref);
+    snprintf(nm, sizeof nm, "fig8 %s, fast + metrics only", cps[k].name);
+    run_fig8(nm, cps[k].c, 0, 0, FAST | METRICS, p, &ref);
+  }
+  if (strstr("fig8 coupled log1ms", filter)) run_fig8("fig8 coupled, log every 1 ms", PRS_COUPLED, 0, 1e-3, 0, p, NULL);
+  if (strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled + pre-run check", PRS_COUPLED, 1, 0, 0, p, NULL);
   if (strstr("check", filter)) {
     prs_limits l;
     prs_limits_default(&l);
@@ -114,7 +158,7 @@ int main(int argc, char **argv) {
      * simulations can keep freed memory instead; this is that figure. */
     mallopt(M_MMAP_THRESHOLD, 256 << 20);
     mallopt(M_TRIM_THRESHOLD, 512 << 20);
-    run_fig8("fig8 coupled, memory kept", PRS_COUPLED, 0, 0, p);
+    run_fig8("fig8 coupled, memory kept", PRS_COUPLED, 0, 0, 0, p, NULL);
   }
   prs_profile_free(p);
   return 0;

@@ -97,7 +97,7 @@ static int make_columns(prs_log *lg, sim_cols *c) {
 }
 
 static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
-                    const prs_profile *p, const prs_sim_opts *o) {
+                    const prs_profile *p, const prs_sim_opts *o, int every) {
   char buf[600];
   int rc = prs_log_schema_stamp(lg, "simulation");
   rc |= prs_log_set_meta(lg, "prsh_version", prs_version());
@@ -119,7 +119,7 @@ static int meta_all(prs_log *lg, const prs_model *m, const prs_actuator_params a
     rc |= prs_log_set_meta(lg, "sim.sync_period", buf);
   }
   if (o->fast) {
-    snprintf(buf, sizeof buf, "%.17g", o->manipulator_every);
+    snprintf(buf, sizeof buf, "%d", every);
     rc |= prs_log_set_meta(lg, "sim.manipulator_every", buf);
   }
   rc |= prs_log_set_meta(lg, "profile", prs_profile_describe(p, buf, sizeof buf));
@@ -348,7 +348,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
     lg = keep = o->into;
     prs_log_clear(lg);
   }
-  if (!o->metrics_only && meta_all(lg, m, act, c, p, o)) {
+  if (!o->metrics_only && meta_all(lg, m, act, c, p, o, every)) {
     if (lg != keep) prs_log_free(lg);
     return prs_fail(err, PRS_ENOMEM, "cannot build the log (out of memory)");
   }
