@@ -365,20 +365,22 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     }
     if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
     coupled_remainder(pl, w, s, f, sdd);
-    if (hold) /* the full mass matrix's inverse, for the steps until the next evaluation */
-      for (int c = 0; c < 3; c++) {
-        double e[3] = {0, 0, 0}, col[3];
-        e[c] = 1;
-        solve3(M, e, col);
-        for (int r = 0; r < 3; r++) w->Mh[r][c] = col[r];
-      }
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
     prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
     decoupled_remainder(pl, w, s);
-    if (hold) prs_mass(m, &w->st, w->Mh);
   }
-  if (hold) memcpy(w->hv_e, hv, sizeof hv);
+  if (hold) { /* the lines the fast mode follows until the next evaluation */
+    for (int i = 0; i < 3; i++) {
+      w->dq_e[i] = w->q[i] - w->q_e[i];
+      w->q_e[i] = w->q[i];
+      w->dhv_e[i] = hv[i] - w->hv_e[i];
+      w->hv_e[i] = hv[i];
+      w->ds_e[i] = s[i] - w->s_e[i];
+      w->s_e[i] = s[i];
+    }
+    if (pl->coupling == PRS_DECOUPLED) prs_mass(m, &w->st, w->Mh);
+  }
   for (int i = 0; i < 3; i++) {
     w->s[i] = s[i];
     w->sd[i] = sd[i];
@@ -389,47 +391,72 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
 }
 
 /* Fast mode. Between two evaluations of the manipulator (every n steps)
- * the step stays the exact LTI core and the remainder q is still computed
- * after every step, from the present transmission forces (which carry the
- * belt's fast dynamics) but with the last evaluation's mass matrix M(s_e)
- * and forces h(s_e, sd_e), the flexures' and gravity's change moved by the
- * reference stiffness: h(s, sd) ~ h(s_e, sd_e) + K(s_ref) (s - s_e). What
- * is left out over n steps is the change of M with s and of the velocity
- * terms with sd, and K(s_e) - K(s_ref): slow in s. The pose is moved along
- * the Jacobians of the evaluation (prs_plant_pose). The error against the
- * exact plant is measured in tests/sim/fast_mode.lua and stated in
- * doc/guide.md. */
+ * the step stays the exact LTI core (the belt, the actuators, the
+ * mechanism's linearised inertia and stiffness) and only the remainder q
+ * is not recomputed: it is extrapolated linearly from the last two
+ * evaluations, q(t_e + j h) = q_e + (q_e - q_e-n) j / n, so that the
+ * step's own 1.5 q_j - 0.5 q_j-1 is q at the step's middle, as in the
+ * exact plant. The reached sdd and F follow from the LTI part with that q
+ * (coupled: Mbar sdd = f + f_ext - K_ref ds + q; decoupled: F = q +
+ * M_ii sdd + K_ii s). What is left out is q's variation within n steps
+ * beyond a straight line: the change of M(s) times the belt's fast
+ * transmission force, and the curvature of the slow nonlinear forces. (A
+ * variant that recomputed q every step from the held M(s_e) and h(s_e, sd_e)
+ * moved by K(s_ref) was 30 times further off on Fig. 8: its jumps at each
+ * evaluation excite the belt.) The pose is moved along the Jacobians of the
+ * evaluation (prs_plant_pose). The error against the exact plant is
+ * measured in tests/sim/fast_mode.lua and stated in doc/guide.md. */
 static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
-  double s[3], sd[3], hv[3], sdd[3];
+  double s[3], sd[3];
   prs_status rc = slider_motion(pl, w, s, sd, err);
   if (rc) return rc;
-  for (int i = 0; i < 3; i++) {
-    hv[i] = w->hv_e[i];
-    for (int j = 0; j < 3; j++) hv[i] += pl->Kref[i][j] * (s[j] - w->st.s[j]);
-  }
+  w->since++;
+  double frac = (double)w->since / pl->every;
   if (pl->coupling == PRS_COUPLED) {
-    double f[3], rhs[3];
+    for (int i = 0; i < 3; i++) {
+      w->q_prev[i] = w->q[i];
+      w->q[i] = w->q_e[i] + w->dq_e[i] * frac;
+    }
+    double rhs[3], f[3];
     for (int i = 0; i < 3; i++) {
       f[i] = trans_force(&pl->act[i], w->x[i]);
-      rhs[i] = f[i] + w->f_ext[i] - hv[i];
+      rhs[i] = f[i] + w->f_ext[i] + w->q[i];
+      for (int j = 0; j < 3; j++) rhs[i] -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
     }
-    for (int i = 0; i < 3; i++) sdd[i] = w->Mh[i][0] * rhs[0] + w->Mh[i][1] * rhs[1] + w->Mh[i][2] * rhs[2];
-    coupled_remainder(pl, w, s, f, sdd);
+    for (int i = 0; i < 3; i++) {
+      const prs_actuator_params *a = &pl->act[i];
+      w->sdd[i] = pl->Mbar_inv[i][0] * rhs[0] + pl->Mbar_inv[i][1] * rhs[1] + pl->Mbar_inv[i][2] * rhs[2];
+      w->F[i] = f[i] + w->f_ext[i] - a->J2 * a->iR * a->iR * w->sdd[i];
+    }
   } else {
+    /* the disturbance holds the other axes' inertia, M_ij sdd_j, which
+     * moves with the belt, and the flexures' force, which each axis's
+     * model balances at once: F = M(s_e) sdd + h, h moved by K(s_ref)
+     * from s_e and the rest of it on its line */
     for (int i = 0; i < 3; i++) w->sdd[i] = (sd[i] - w->sd[i]) / pl->h;
-    for (int i = 0; i < 3; i++)
-      w->F[i] = w->Mh[i][0] * w->sdd[0] + w->Mh[i][1] * w->sdd[1] + w->Mh[i][2] * w->sdd[2] + hv[i];
+    for (int i = 0; i < 3; i++) {
+      w->F[i] = w->hv_e[i] + w->dhv_e[i] * frac;
+      for (int j = 0; j < 3; j++)
+        w->F[i] += w->Mh[i][j] * w->sdd[j] + pl->Kref[i][j] * (s[j] - w->st.s[j] - w->ds_e[j] * frac);
+    }
     decoupled_remainder(pl, w, s);
   }
   for (int i = 0; i < 3; i++) {
     w->s[i] = s[i];
     w->sd[i] = sd[i];
   }
-  w->since++;
   return PRS_OK;
 }
 
-void prs_plant_set_every(prs_plant *pl, int n) { pl->every = n > 1 ? n : 1; }
+void prs_plant_set_every(prs_plant *pl, int n) {
+  pl->every = n > 1 ? n : 1;
+  for (int c = 0; c < 3; c++) {
+    double e[3] = {0, 0, 0}, col[3];
+    e[c] = 1;
+    solve3(pl->Mbar, e, col);
+    for (int r = 0; r < 3; r++) pl->Mbar_inv[r][c] = col[r];
+  }
+}
 
 void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out) {
   const prs_state *st = &w->st;
@@ -472,7 +499,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
   }
   rc = evaluate(pl, w, err);
   if (rc) return rc;
-  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i];
+  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i], w->dq_e[i] = w->dhv_e[i] = w->ds_e[i] = 0;
   w->have_prev = 1;
   return PRS_OK;
 }
@@ -480,7 +507,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
 prs_status prs_plant_refresh(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
   prs_status rc = evaluate(pl, w, err);
   if (rc) return rc;
-  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i];
+  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i], w->dq_e[i] = w->dhv_e[i] = w->ds_e[i] = 0;
   return PRS_OK;
 }
 

@@ -113,6 +113,7 @@ typedef struct {
    * dynamics are evaluated every `every` steps (0 or 1 = every step, the
    * exact plant); see actuator.c, "Fast mode", for what is held between. */
   int every;
+  double Mbar_inv[3][3]; /* fast mode: Mbar^-1 (set by prs_plant_set_every) */
 } prs_plant;
 
 typedef struct {
@@ -133,11 +134,12 @@ typedef struct {
    * current lag over the last step (N m), and the lag's state */
   double tau_drive[3], tau_lag[3];
   /* fast mode (every > 1): steps since the last full evaluation (0 = st is
-   * at the present s), and what that evaluation left to hold: the inverse
-   * of the full mass matrix (coupled) or M(s) (decoupled), and the
-   * velocity, elastic and gravity forces h(s_e, sd_e) */
+   * at the present s), and the lines that evaluation and the one before
+   * draw until the next: the remainder q_e and its change dq_e (coupled),
+   * the forces h(s, sd) at zero sdd, hv_e and dhv_e, the slider positions
+   * s_e and ds_e, with M(s_e) in Mh (decoupled) */
   int since;
-  double Mh[3][3], hv_e[3];
+  double q_e[3], dq_e[3], hv_e[3], dhv_e[3], s_e[3], ds_e[3], Mh[3][3];
 } prs_plant_ws;
 
 /* s_ref: the reference slider position (the decoupled coupling's constant
@@ -163,9 +165,9 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
 /* The fast mode: evaluate the manipulator (kinematics, mass matrix,
  * inverse dynamics) only every n steps (n <= 1: every step, the exact
  * plant). Between two evaluations the step keeps the LTI core exact and
- * computes the remainder q from the last evaluation's mass matrix and
- * forces, the flexures' and gravity's change linearised by K(s_ref)
- * (actuator.c, "Fast mode"). Set it after prs_plant_init, before reset. */
+ * extrapolates the remainder q along the line through the last two
+ * evaluations (actuator.c, "Fast mode"). Set it after prs_plant_init,
+ * before reset. */
 void prs_plant_set_every(prs_plant *pl, int n);
 
 /* The platform pose at the present s: the manipulator state's when it is

@@ -39,3 +39,5 @@ add_test(NAME sim_interrupt_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_interr
 set_tests_properties(sim_interrupt_long PROPERTIES TIMEOUT 120)
 # issue 13: the plant separate from the model, its effects against their truths, sim = drive simulator, the plant file
 add_test(NAME sim_plant_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/plant.lua)
+# issue 14 item 4: the fast mode's error against the exact mode (the bounds doc/guide.md states), metrics-only runs, into = L
+add_test(NAME sim_fast_mode COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/fast_mode.lua)

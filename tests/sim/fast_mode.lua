@@ -26,7 +26,7 @@ local function maxdiff(A, B, names)
 end
 
 -- the bounds of doc/guide.md, per quantity
-local BOUND = {motor = 1e-5, torque = 3e-5, pz = 3e-7, pz_enc = 3e-7, fit = 99.9}
+local BOUND = {motor = 4e-7, torque = 1.5e-6, pz = 5e-8, pz_enc = 3e-7, force = 3e-3, fit = 99.99}
 for _, cp in ipairs{"coupled", "decoupled"} do
   local E = prs.sim(m, fig8, {coupling = cp, check = false})
   local F = prs.sim(m, fig8, {coupling = cp, check = false, fast = true})
@@ -37,10 +37,12 @@ for _, cp in ipairs{"coupled", "decoupled"} do
   local dt = maxdiff(E, F, {"torque_1", "torque_2", "torque_3"})
   local dp = maxdiff(E, F, {"pz"})
   local de = maxdiff(E, F, {"pz_enc"})
+  local df = maxdiff(E, F, {"force_1", "force_2", "force_3"})
   check(dm > 0, "%s: the fast mode is on (motor angles differ from the exact run by %.3g rad)", cp, dm)
   check(dm < BOUND.motor, "%s: max |motor angle fast - exact| = %.3g rad < %g", cp, dm, BOUND.motor)
   check(dt < BOUND.torque, "%s: max |torque fast - exact| = %.3g N m < %g", cp, dt, BOUND.torque)
   check(dp < BOUND.pz, "%s: max |pz fast - exact| = %.3g m < %g", cp, dp, BOUND.pz)
+  check(df < BOUND.force, "%s: max |slider force fast - exact| = %.3g N < %g", cp, df, BOUND.force)
   check(de < BOUND.pz_enc, "%s: max |pz_enc fast - exact| = %.3g m < %g", cp, de, BOUND.pz_enc)
   local r = prs.compare(F, E, {channels = {"motor_1", "torque_1", "torque_2", "pz", "current_1"}})
   for _, c in ipairs(r.channels) do
