@@ -106,7 +106,7 @@ static void push_metrics(lua_State *L, const prs_sim_metrics *mt) {
   lua_createtable(L, 0, 40);
   lua_pushnumber(L, mt->t_end);
   lua_setfield(L, -2, "t_end");
-  lua_pushnumber(L, mt->samples);
+  lua_pushinteger(L, (lua_Integer)mt->samples);
   lua_setfield(L, -2, "samples");
   char k[32];
   for (int j = 0; j < 3; j++) {
@@ -380,7 +380,8 @@ static const prs_lua_fn sim_fns[] = {
      "fast = true: the fast mode (>= 1000x real time on Fig. 8): the manipulator's kinematics and dynamics are "
      "evaluated every manipulator_every steps (default T_pos/h = 10) and held between (the LTI core and the "
      "belt stay exact), the pose and encoder pose come from the Jacobians; on Fig. 8 it differs from the exact "
-     "mode by < 1e-9 rad of motor angle and < 1e-4 N m of torque (doc/guide.md, 'Fast mode'). "
+     "mode by 8e-8 rad of motor angle and 3e-7 N m of torque at most (doc/guide.md, 'Fast mode, metrics "
+     "only, one log for many runs'). "
      "metrics_only = true keeps no log and returns a flat table of numbers computed during the run at the "
      "instants a log would hold (every log_dt): t_end, samples, err_rms_pz/psi/theta and err_max_* (true pose "
      "minus commanded), motor_err_rms_i, motor_err_max_i (encoder minus commanded motor angle), torque_rms_i, "
