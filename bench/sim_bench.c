@@ -104,7 +104,7 @@ int main(int argc, char **argv) {
   prs_controller_params_default(&C);
   double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
   prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 4.0, &e);
-  printf("sim_bench: Fig. 8 (4 s simulated, h = 0.5 ms, log every step, 37 columns), median of %d runs\n", RUNS);
+  printf("sim_bench: Fig. 8 (4 s simulated, h = 0.5 ms, every column logged every step), median of %d runs\n", RUNS);
   /* today's figure (exact) beside the fast and metrics-only modes, each
    * with its speed-up over the exact run of the same coupling */
   const struct {

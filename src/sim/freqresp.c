@@ -312,6 +312,7 @@ prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], c
   prs_profile *p = prs_profile_sine(PRS_WORKSPACE, a3, pose, ph, fr, t_end, err);
   if (!p) return PRS_EINVAL;
   prs_sim_opts oo = *o;
+  oo.metrics_only = 0, oo.metrics = NULL, oo.into = NULL; /* these runs need their own logs */
   oo.check = 0;
   oo.t_end = t_end;
   oo.log_dt = 0;
@@ -376,6 +377,7 @@ prs_status prs_static_gain(const prs_model *m, const prs_actuator_params act[3],
   prs_profile_free(parts[1]);
   if (!p) return PRS_EINVAL;
   prs_sim_opts oo = *o;
+  oo.metrics_only = 0, oo.metrics = NULL, oo.into = NULL; /* these runs need their own logs */
   oo.check = 0;
   oo.t_end = 0;
   oo.log_dt = 0;

@@ -183,21 +183,27 @@ static int nonfinite(const double *row, const sim_cols *col) {
   return -1;
 }
 
-/* the metrics' running sums, taken on the row a log would hold */
+/* the metrics' running sums, taken on the row a log would hold (finite:
+ * after the divergence check); not fmax, which is a libm call per value */
+static inline void peak(double *m, double v) {
+  v = fabs(v);
+  if (v > *m) *m = v;
+}
+
 static void metrics_add(prs_sim_metrics *mt, const double *row, const sim_cols *col) {
   for (int j = 0; j < 3; j++) {
     double e = row[col->pose + j] - row[col->pose_cmd + j];
     double em = row[col->motor + j] - row[col->motor_cmd + j];
     double tq = row[col->torque + j], cu = row[col->current + j];
     mt->err_rms[j] += e * e;
-    mt->err_max[j] = fmax(mt->err_max[j], fabs(e));
+    peak(&mt->err_max[j], e);
     mt->motor_err_rms[j] += em * em;
-    mt->motor_err_max[j] = fmax(mt->motor_err_max[j], fabs(em));
+    peak(&mt->motor_err_max[j], em);
     mt->torque_rms[j] += tq * tq;
-    mt->torque_peak[j] = fmax(mt->torque_peak[j], fabs(tq));
+    peak(&mt->torque_peak[j], tq);
     mt->current_rms[j] += cu * cu;
-    mt->current_peak[j] = fmax(mt->current_peak[j], fabs(cu));
-    mt->force_peak[j] = fmax(mt->force_peak[j], fabs(row[col->force + j]));
+    peak(&mt->current_peak[j], cu);
+    peak(&mt->force_peak[j], row[col->force + j]);
   }
   mt->t_end = row[col->t];
   mt->samples += 1;
