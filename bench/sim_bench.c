@@ -5,8 +5,9 @@
  * Each figure is the median over 15 runs (CLOCK_MONOTONIC and the
  * process's CPU clock around prs_sim_run, log included), after one warm-up
  * run. Today's figure (the exact mode) runs beside the fast mode (fast =
- * true), the metrics-only mode (no log), both, and the reuse of one log
- * across runs (into), each with its speed-up over the exact run. The pre-run profile
+ * true), the metrics-only mode (no log), both (also with the manipulator
+ * evaluated every 20 steps, "fast/20"), and the reuse of one log across
+ * runs (into), each with its speed-up over the exact run. The pre-run profile
  * check (a virtual move sampled every 1 ms) is timed separately because a
  * sweep of many runs of one profile checks it once. Also: the linearised
  * bandwidth and the lifted frequency response per frequency.
@@ -54,8 +55,9 @@ typedef struct {
   double wall, cpu; /* s, medians */
 } timing;
 
-/* mode: 0 exact, bit 1 fast, bit 2 metrics only, bit 4 into (one log reused) */
-enum { FAST = 1, METRICS = 2, INTO = 4 };
+/* mode: 0 exact, bit 1 fast, bit 2 metrics only, bit 4 into (one log
+ * reused), bit 8 the manipulator every 20 steps (fast) */
+enum { FAST = 1, METRICS = 2, INTO = 4, EVERY20 = 8 };
 
 static timing run_fig8(const char *name, prs_coupling c, int check, double log_dt, int mode, const prs_profile *p,
                        const timing *ref) {
@@ -66,6 +68,7 @@ static timing run_fig8(const char *name, prs_coupling c, int check, double log_d
   o.log_dt = log_dt;
   o.fast = (mode & FAST) != 0;
   o.metrics_only = (mode & METRICS) != 0;
+  if (mode & EVERY20) o.manipulator_every = 20;
   prs_sim_metrics mt;
   o.metrics = &mt;
   double t[RUNS], tc[RUNS];
@@ -126,6 +129,8 @@ int main(int argc, char **argv) {
     run_fig8(nm, cps[k].c, 0, 0, METRICS, p, &ref);
     snprintf(nm, sizeof nm, "fig8 %s, fast + metrics only", cps[k].name);
     run_fig8(nm, cps[k].c, 0, 0, FAST | METRICS, p, &ref);
+    snprintf(nm, sizeof nm, "fig8 %s, fast/20 + metrics only", cps[k].name);
+    run_fig8(nm, cps[k].c, 0, 0, FAST | METRICS | EVERY20, p, &ref);
   }
   if (strstr("fig8 coupled log1ms", filter)) run_fig8("fig8 coupled, log every 1 ms", PRS_COUPLED, 0, 1e-3, 0, p, NULL);
   if (strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled + pre-run check", PRS_COUPLED, 1, 0, 0, p, NULL);

@@ -178,6 +178,12 @@ static prs_status reserve(prs_log *lg, size_t rows, const prs_sim_opts *o, prs_e
 /* the first logged value that is not finite (the encoder pose may be NaN by
  * design, when its FK fails), -1 if none */
 static int nonfinite(const double *row, const sim_cols *col) {
+  /* the common case in one branch-free pass (x - x is 0 when x is finite,
+   * NaN otherwise): a third of a fast step's own work was this search */
+  double acc = 0;
+  for (int k = 0; k < col->pose_enc; k++) acc += row[k] - row[k];
+  for (int k = col->pose_enc + 6; k < col->n; k++) acc += row[k] - row[k];
+  if (acc == 0) return -1;
   for (int k = 0; k < col->n; k++)
     if (!isfinite(row[k]) && !(k >= col->pose_enc && k < col->pose_enc + 6)) return k;
   return -1;
