@@ -286,23 +286,57 @@ static double trans_force(const prs_actuator_params *a, const double x[4]) {
   return a->iR * (a->kt * (x[PRS_TH1] - x[PRS_TH2]) + a->ct * (x[PRS_W1] - x[PRS_W2]));
 }
 
-/* Evaluate the manipulator at the axes' (th2, w2): s, sd, the exact sdd of
- * the coupled equations (or the decoupled finite-difference sdd), F, and the
- * coupled remainder q. */
-static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
-  const prs_model *m = pl->m;
-  double s[3], sd[3];
+/* the reached slider motion from the axes' (th2, w2) */
+static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, double s[3], double sd[3],
+                                prs_error *err) {
   for (int i = 0; i < 3; i++) {
     s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
     sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
     if (!isfinite(s[i]) || !isfinite(sd[i]))
       return prs_fail(err, PRS_EINVAL, "axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
   }
+  return PRS_OK;
+}
+
+/* coupled: the remainder q outside the LTI model for the reached sdd, and
+ * the slider force F, from the transmission forces f */
+static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double s[3], const double f[3],
+                              const double sdd[3]) {
+  for (int i = 0; i < 3; i++) {
+    double lin = f[i];
+    for (int j = 0; j < 3; j++) lin -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
+    double mb = 0;
+    for (int j = 0; j < 3; j++) mb += pl->Mbar[i][j] * sdd[j];
+    w->q_prev[i] = w->q[i];
+    w->q[i] = mb - lin - w->f_ext[i];
+    w->sdd[i] = sdd[i];
+    w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
+  }
+}
+
+/* decoupled: the disturbance outside each axis's own model */
+static void decoupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double s[3]) {
+  for (int i = 0; i < 3; i++) {
+    w->q_prev[i] = w->q[i];
+    w->q[i] = w->F[i] - pl->Mref_diag[i] * w->sdd[i] - pl->Kref[i][i] * s[i];
+  }
+}
+
+/* Evaluate the manipulator at the axes' (th2, w2): s, sd, the exact sdd of
+ * the coupled equations (or the decoupled finite-difference sdd), F, and the
+ * coupled remainder q. */
+static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
+  const prs_model *m = pl->m;
+  double s[3], sd[3];
+  prs_status rc = slider_motion(pl, w, s, sd, err);
+  if (rc) return rc;
   /* warm start the direct kinematics from the previous pose moved along
-   * the Jacobians: the Newton iteration then stops after one step */
+   * the Jacobians: the Newton iteration then stops after one step (in the
+   * fast mode the state is some steps old: move it from its own s) */
   prs_pose guess, *g = NULL;
   if (w->st.valid) {
-    double ds[3] = {s[0] - w->s[0], s[1] - w->s[1], s[2] - w->s[2]};
+    const double *sp = pl->every > 1 ? w->st.s : w->s;
+    double ds[3] = {s[0] - sp[0], s[1] - sp[1], s[2] - sp[2]};
     guess = w->st.pose;
     for (int j = 0; j < 3; j++) {
       guess.px += w->st.Jplat[0][j] * ds[j];
@@ -314,11 +348,12 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     }
     g = &guess;
   }
-  prs_status rc = prs_state_update_parts(m, &w->st, s, sd, g, PRS_STATE_DYNAMICS, err); /* what the step reads: ID, M, energy, the warm start */
+  rc = prs_state_update_parts(m, &w->st, s, sd, g, PRS_STATE_DYNAMICS, err); /* what the step reads: ID, M, energy, the warm start */
   if (rc) return rc;
   static const double zero[3] = {0, 0, 0};
   double hv[3];
   prs_inverse_dynamics(m, &w->st, zero, NULL, hv, NULL);
+  int hold = pl->every > 1;
   if (pl->coupling == PRS_COUPLED) {
     double M[3][3], f[3], rhs[3], sdd[3];
     prs_mass(m, &w->st, M);
@@ -329,30 +364,117 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
       rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
     if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
-    for (int i = 0; i < 3; i++) {
-      double lin = f[i];
-      for (int j = 0; j < 3; j++) lin -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
-      double mb = 0;
-      for (int j = 0; j < 3; j++) mb += pl->Mbar[i][j] * sdd[j];
-      w->q_prev[i] = w->q[i];
-      w->q[i] = mb - lin - w->f_ext[i];
-      w->sdd[i] = sdd[i];
-      w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
-    }
+    coupled_remainder(pl, w, s, f, sdd);
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
     prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
+    decoupled_remainder(pl, w, s);
+  }
+  if (hold) { /* the lines the fast mode follows until the next evaluation */
     for (int i = 0; i < 3; i++) {
-      w->q_prev[i] = w->q[i];
-      w->q[i] = w->F[i] - pl->Mref_diag[i] * w->sdd[i] - pl->Kref[i][i] * s[i];
+      w->dq_e[i] = w->q[i] - w->q_e[i];
+      w->q_e[i] = w->q[i];
+      w->dhv_e[i] = hv[i] - w->hv_e[i];
+      w->hv_e[i] = hv[i];
+      w->ds_e[i] = s[i] - w->s_e[i];
+      w->s_e[i] = s[i];
     }
+    if (pl->coupling == PRS_DECOUPLED) prs_mass(m, &w->st, w->Mh);
   }
   for (int i = 0; i < 3; i++) {
     w->s[i] = s[i];
     w->sd[i] = sd[i];
   }
+  w->since = 0;
   w->have_prev = 1;
   return PRS_OK;
+}
+
+/* Fast mode. Between two evaluations of the manipulator (every n steps)
+ * the step stays the exact LTI core (the belt, the actuators, the
+ * mechanism's linearised inertia and stiffness) and only the remainder q
+ * is not recomputed: it is extrapolated linearly from the last two
+ * evaluations, q(t_e + j h) = q_e + (q_e - q_e-n) j / n, so that the
+ * step's own 1.5 q_j - 0.5 q_j-1 is q at the step's middle, as in the
+ * exact plant. The reached sdd and F follow from the LTI part with that q
+ * (coupled: Mbar sdd = f + f_ext - K_ref ds + q; decoupled: F = q +
+ * M_ii sdd + K_ii s). What is left out is q's variation within n steps
+ * beyond a straight line: the change of M(s) times the belt's fast
+ * transmission force, and the curvature of the slow nonlinear forces. (A
+ * variant that recomputed q every step from the held M(s_e) and h(s_e, sd_e)
+ * moved by K(s_ref) was 30 times further off on Fig. 8: its jumps at each
+ * evaluation excite the belt.) The pose is moved along the Jacobians of the
+ * evaluation (prs_plant_pose). The error against the exact plant is
+ * measured in tests/sim/fast_mode.lua and stated in doc/guide.md. */
+static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
+  double s[3], sd[3];
+  prs_status rc = slider_motion(pl, w, s, sd, err);
+  if (rc) return rc;
+  w->since++;
+  double frac = (double)w->since / pl->every;
+  if (pl->coupling == PRS_COUPLED) {
+    for (int i = 0; i < 3; i++) {
+      w->q_prev[i] = w->q[i];
+      w->q[i] = w->q_e[i] + w->dq_e[i] * frac;
+    }
+    double rhs[3], f[3];
+    for (int i = 0; i < 3; i++) {
+      f[i] = trans_force(&pl->act[i], w->x[i]);
+      rhs[i] = f[i] + w->f_ext[i] + w->q[i];
+      for (int j = 0; j < 3; j++) rhs[i] -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
+    }
+    for (int i = 0; i < 3; i++) {
+      const prs_actuator_params *a = &pl->act[i];
+      w->sdd[i] = pl->Mbar_inv[i][0] * rhs[0] + pl->Mbar_inv[i][1] * rhs[1] + pl->Mbar_inv[i][2] * rhs[2];
+      w->F[i] = f[i] + w->f_ext[i] - a->J2 * a->iR * a->iR * w->sdd[i];
+    }
+  } else {
+    /* the disturbance holds the other axes' inertia, M_ij sdd_j, which
+     * moves with the belt, and the flexures' force, which each axis's
+     * model balances at once: F = M(s_e) sdd + h, h moved by K(s_ref)
+     * from s_e and the rest of it on its line */
+    for (int i = 0; i < 3; i++) w->sdd[i] = (sd[i] - w->sd[i]) / pl->h;
+    for (int i = 0; i < 3; i++) {
+      w->F[i] = w->hv_e[i] + w->dhv_e[i] * frac;
+      for (int j = 0; j < 3; j++)
+        w->F[i] += w->Mh[i][j] * w->sdd[j] + pl->Kref[i][j] * (s[j] - w->st.s[j] - w->ds_e[j] * frac);
+    }
+    decoupled_remainder(pl, w, s);
+  }
+  for (int i = 0; i < 3; i++) {
+    w->s[i] = s[i];
+    w->sd[i] = sd[i];
+  }
+  return PRS_OK;
+}
+
+void prs_plant_set_every(prs_plant *pl, int n) {
+  pl->every = n > 1 ? n : 1;
+  for (int c = 0; c < 3; c++) {
+    double e[3] = {0, 0, 0}, col[3];
+    e[c] = 1;
+    solve3(pl->Mbar, e, col);
+    for (int r = 0; r < 3; r++) pl->Mbar_inv[r][c] = col[r];
+  }
+}
+
+void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out) {
+  const prs_state *st = &w->st;
+  double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
+  *out = st->pose;
+  for (int j = 0; j < 3; j++) {
+    out->px += st->Jplat[0][j] * ds[j];
+    out->py += st->Jplat[1][j] * ds[j];
+    out->pz += st->Jplat[2][j] * ds[j];
+    out->psi += st->Jq[0][j] * ds[j];
+    out->theta += st->Jq[1][j] * ds[j];
+    out->phi += st->Jq[2][j] * ds[j];
+  }
+}
+
+void prs_plant_pose(const prs_plant_ws *w, prs_pose *out) {
+  if (w->since == 0) *out = w->st.pose;
+  else prs_plant_pose_at(w, w->s, out);
 }
 
 prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0[3], double tau0[3],
@@ -377,7 +499,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
   }
   rc = evaluate(pl, w, err);
   if (rc) return rc;
-  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i];
+  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i], w->dq_e[i] = w->dhv_e[i] = w->ds_e[i] = 0;
   w->have_prev = 1;
   return PRS_OK;
 }
@@ -385,7 +507,7 @@ prs_status prs_plant_reset(const prs_plant *pl, prs_plant_ws *w, const double s0
 prs_status prs_plant_refresh(const prs_plant *pl, prs_plant_ws *w, prs_error *err) {
   prs_status rc = evaluate(pl, w, err);
   if (rc) return rc;
-  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i];
+  for (int i = 0; i < 3; i++) w->q_prev[i] = w->q[i], w->dq_e[i] = w->dhv_e[i] = w->ds_e[i] = 0;
   return PRS_OK;
 }
 
@@ -426,6 +548,7 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
       w->x[i][PRS_W2] = a->iR * zn[9 + i];
     }
   }
+  if (pl->every > 1 && w->since + 1 < pl->every) return evaluate_held(pl, w, err);
   return evaluate(pl, w, err);
 }
 

@@ -16,7 +16,7 @@ foreach(s log log_compare log_plot log_schema)
   add_test(NAME log_lua_${s} COMMAND test_log_lua ${CMAKE_SOURCE_DIR}/tests/lua/${s}_spec.lua)
 endforeach()
 # simulation core (issue 4 items 1-4, 8): actuators, control, plant, profiles, checks, bandwidth
-foreach(t actuator control plant profile check run plant_effects)
+foreach(t actuator control plant profile check run plant_effects fast)
   add_executable(test_sim_${t} test_sim_${t}.c)
   target_link_libraries(test_sim_${t} PRIVATE prs_sim)
   target_include_directories(test_sim_${t} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
@@ -39,3 +39,5 @@ add_test(NAME sim_interrupt_long COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_interr
 set_tests_properties(sim_interrupt_long PROPERTIES TIMEOUT 120)
 # issue 13: the plant separate from the model, its effects against their truths, sim = drive simulator, the plant file
 add_test(NAME sim_plant_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/plant.lua)
+# issue 14 item 4: the fast mode's error against the exact mode (the bounds doc/guide.md states), metrics-only runs, into = L
+add_test(NAME sim_fast_mode COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/fast_mode.lua)
