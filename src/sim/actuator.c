@@ -53,7 +53,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#define PI_ 3.14159265358979323846
 #define KBELT_ASSUMED 2e5
 
 #define P(field, u_, d_) {.name = #field, .offset = offsetof(prs_actuator_params, field), .unit = u_, .doc = d_}
@@ -73,7 +72,7 @@ void prs_actuator_params_default(prs_actuator_params *p) {
   p->J2 = 4.817e-8;
   p->c1 = 0.003;
   p->ct = 1.085e-5;
-  p->iR = 2 * PI_ * 14 / 0.07;
+  p->iR = 2 * M_PI * 14 / 0.07;
   p->kt = KBELT_ASSUMED / (p->iR * p->iR);
 }
 

@@ -109,9 +109,9 @@ static double cond_plat(const prs_model *m, const prs_state *st) {
       for (int j = 0; j < 3; j++) B[i][j] = (A[i][j] - (i == j ? q : 0)) / pp;
     double r = (B[0][0] * (B[1][1] * B[2][2] - B[1][2] * B[2][1]) - B[0][1] * (B[1][0] * B[2][2] - B[1][2] * B[2][0]) +
                 B[0][2] * (B[1][0] * B[2][1] - B[1][1] * B[2][0])) / 2;
-    double phi = r <= -1 ? 3.14159265358979323846 / 3 : (r >= 1 ? 0 : acos(r) / 3);
+    double phi = r <= -1 ? M_PI / 3 : (r >= 1 ? 0 : acos(r) / 3);
     l1 = q + 2 * pp * cos(phi);
-    l3 = q + 2 * pp * cos(phi + 2 * 3.14159265358979323846 / 3);
+    l3 = q + 2 * pp * cos(phi + 2 * M_PI / 3);
   }
   if (!(l3 > 0) || !isfinite(l1)) return INFINITY;
   return sqrt(l1 / l3);

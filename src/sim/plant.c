@@ -19,7 +19,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#define PI_ 3.14159265358979323846
 
 #define E(field, lo_, hi_, u_, d_)                                                                                 \
   {.name = #field, .offset = offsetof(prs_plant_effects, field), .unit = u_, .doc = d_, .type = PRS_PT_DOUBLE,     \
@@ -138,7 +137,7 @@ prs_status prs_plant_model_init(prs_plant_model *pm, const prs_plant_desc *d, pr
     const prs_plant_effects *fx = &d->fx[i];
     const prs_actuator_params *a = &d->act[i];
     if (fx->current_bw > 0) {
-      double wh = 2 * PI_ * fx->current_bw * h;
+      double wh = 2 * M_PI * fx->current_bw * h;
       pm->lag_a[i] = exp(-wh);
       pm->lag_m[i] = -expm1(-wh) / wh;
     }
@@ -242,6 +241,6 @@ void prs_plant_model_set_every(prs_plant_model *pm, int n) {
 double prs_plant_model_angle(const prs_plant_model *pm, const prs_plant_ws *w, int i, double counts) {
   double n = counts > 0 ? counts : pm->d.encoder_counts, th = w->x[i][PRS_TH1];
   if (!(n > 0)) return th;
-  double q = 2 * PI_ / n;
+  double q = 2 * M_PI / n;
   return floor(th / q + 0.5) * q;
 }

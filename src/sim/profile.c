@@ -15,7 +15,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define TWO_PI 6.28318530717958647692
 #define MAXSEG 7
 
 typedef struct {
@@ -625,20 +624,20 @@ static prs_status eval(const prs_profile *p, double t, double q[3], prs_error *e
   if (t > p->duration) t = p->duration;
   switch (p->kind) {
   case PRS_PROF_SINE:
-    for (int i = 0; i < 3; i++) q[i] = p->offset[i] + p->amp[i] * sin(TWO_PI * p->freq[i] * t + p->phase[i]);
+    for (int i = 0; i < 3; i++) q[i] = p->offset[i] + p->amp[i] * sin((2 * M_PI) * p->freq[i] * t + p->phase[i]);
     break;
   case PRS_PROF_MULTISINE:
     memcpy(q, p->offset, 3 * sizeof(double));
     for (int k = 0; k < p->ncomp; k++)
-      q[p->comp[k].axis] += p->comp[k].amp * sin(TWO_PI * p->comp[k].freq * t + p->comp[k].phase);
+      q[p->comp[k].axis] += p->comp[k].amp * sin((2 * M_PI) * p->comp[k].freq * t + p->comp[k].phase);
     break;
   case PRS_PROF_CHIRP: {
     double T = p->duration, ph;
     if (p->logarithmic) {
       double k = p->f1 / p->f0, lk = log(k);
-      ph = TWO_PI * p->f0 * T / lk * (exp(lk * t / T) - 1);
+      ph = (2 * M_PI) * p->f0 * T / lk * (exp(lk * t / T) - 1);
     } else {
-      ph = TWO_PI * (p->f0 * t + (p->f1 - p->f0) * t * t / (2 * T));
+      ph = (2 * M_PI) * (p->f0 * t + (p->f1 - p->f0) * t * t / (2 * T));
     }
     double sn = sin(ph);
     for (int i = 0; i < 3; i++) q[i] = p->offset[i] + p->amp[i] * sn;

@@ -71,7 +71,7 @@ static double gauss(unsigned long long *st) {
     z ^= z >> 31;
     u[k] = ((double)(z >> 11) + 0.5) / 9007199254740992.0;
   }
-  return sqrt(-2 * log(u[0])) * cos(6.28318530717958647692 * u[1]);
+  return sqrt(-2 * log(u[0])) * cos((2 * M_PI) * u[1]);
 }
 
 /* where each quantity goes in a row: the log's columns come from the schema
@@ -371,7 +371,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   prs_sim_metrics mt;
   memset(&mt, 0, sizeof mt);
   unsigned long long rng = o->seed;
-  double q_enc = o->encoder_counts > 0 ? 6.28318530717958647692 / o->encoder_counts : 0;
+  double q_enc = o->encoder_counts > 0 ? (2 * M_PI) / o->encoder_counts : 0;
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
   double row[64], enc_off[3] = {0, 0, 0};
