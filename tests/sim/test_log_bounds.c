@@ -229,7 +229,10 @@ static void test_reserve(void) {
   CHECK(prs_log_reserve(L, (size_t)1 << 28) == 0, "reserve 2^28");
   getrusage(RUSAGE_SELF, &r1);
   long faults = r1.ru_minflt - r0.ru_minflt, page = sysconf(_SC_PAGESIZE);
-  long most = (long)(PRS_LOG_PREFAULT_MAX / (size_t)page) + 1024;
+  /* the cap, twice over for a sanitizer's shadow memory and allocator,
+   * and still far below the 2 GiB (524288 pages of 4 KiB) the old reserve
+   * touched */
+  long most = 2 * (long)(PRS_LOG_PREFAULT_MAX / (size_t)page) + 16384;
   CHECK(faults <= most, "reserve 2^28 rows took %ld page faults (%.0f MiB), at most %ld expected", faults,
         (double)faults * (double)page / (1 << 20), most);
   double row[1] = {0};
