@@ -297,7 +297,10 @@ elseif mode == "rig" then
   local vconf = prs.calib.design(m, held, {free = free, columns = columns, seed = opts.seed + 1})
   local fresh = rig_collect(vconf, data:rows() + 1)
   rig:disable()
-  print(("measured %d + %d configurations (%.1f s of CPU)"):format(data:rows(), fresh:rows(), os.clock() - t0))
+  print(("measured %d + %d configurations"):format(data:rows(), fresh:rows()))
+  -- the time taken only on a terminal: what the script prints otherwise is
+  -- a pure function of its inputs (the doc session compares it)
+  if prs.opt.tty(2) then io.stderr:write(("(%.1f s of CPU)\n"):format(os.clock() - t0)) end
   -- the encoders' own uncertainty enters every measured column: the belt
   -- correction reads the torque in steps of 1/1000 of the rated torque
   -- (0.177 mN m: 1.1 um of belt stretch) and the drive's loop holds within
