@@ -359,13 +359,33 @@ local function num(v) return string.format("%.17g", v) end
 
 -- panels: {{ylabel=, series = {{log=, col=, title=, factor=} | {const=, title=}}}};
 -- x: the x column, xs[li] = resolve() of it in log li
-local function render(logs, panels, opts, x, xs, extra)
+-- What every front end shares: build(temps, gp) returns the script's
+-- lines and the terminal's kind (data files it writes go in temps); the
+-- script is written and run, the temporaries removed whatever happens, and
+-- a text plot written out unless quiet.
+local function draw(opts, build)
   local gp = opts.gnuplot or "gnuplot"
   if not opts.script and not exists(gp) then
     fail("gnuplot not found (command %q); install the Debian package gnuplot-nox (./dev does)", gp)
   end
   local temps = {}
   local ok, res = pcall(function()
+    local lines, kind = build(temps, gp)
+    local script = opts.script
+    if not script then
+      script = os.tmpname()
+      temps[#temps + 1] = script
+    end
+    return run(lines, opts, kind, temps, script)
+  end)
+  cleanup(temps, opts.keep)
+  if not ok then error(res, 0) end
+  if not opts.file and not opts.quiet and not opts.script then io.write(res) end
+  return res
+end
+
+local function render(logs, panels, opts, x, xs, extra)
+  return draw(opts, function(temps, gp)
     local term, kind = terminal(opts, gp)
     -- legends below the axes: long labels ("motor_1 (sim, shifted +12.064 ms)")
     -- never cover a curve or squeeze the axes; "height 1" keeps the x label
@@ -429,17 +449,8 @@ local function render(logs, panels, opts, x, xs, extra)
       for _, l in ipairs(p.post or {}) do lines[#lines + 1] = l end
     end
     if #panels > 1 then lines[#lines + 1] = "unset multiplot" end
-    local script = opts.script
-    if not script then
-      script = os.tmpname()
-      temps[#temps + 1] = script
-    end
-    return run(lines, opts, kind, temps, script)
+    return lines, kind
   end)
-  cleanup(temps, opts.keep)
-  if not ok then error(res, 0) end
-  if not opts.file and not opts.quiet and not opts.script then io.write(res) end
-  return res
 end
 
 -- The one way prsh runs gnuplot, for the other plotting front ends
@@ -458,26 +469,12 @@ function M.run_script(lines, opts)
   if opts == nil then opts = {} end
   if type(opts) ~= "table" then fail("bad argument #2 to prs.plot.run_script (an options table expected, got %s)", type(opts)) end
   check_options(opts, {})
-  local gp = opts.gnuplot or "gnuplot"
-  if not opts.script and not exists(gp) then
-    fail("gnuplot not found (command %q); install the Debian package gnuplot-nox (./dev does)", gp)
-  end
-  local temps = {}
-  local ok, res = pcall(function()
+  return draw(opts, function(_, gp)
     local term, kind = terminal(opts, gp)
     local all = { term, "set encoding utf8", "set datafile separator comma" }
     for _, l in ipairs(lines) do all[#all + 1] = l end
-    local script = opts.script
-    if not script then
-      script = os.tmpname()
-      temps[#temps + 1] = script
-    end
-    return run(all, opts, kind, temps, script)
+    return all, kind
   end)
-  cleanup(temps, opts.keep)
-  if not ok then error(res, 0) end
-  if not opts.file and not opts.quiet and not opts.script then io.write(res) end
-  return res
 end
 
 -- the x column in every log, resolved
