@@ -5,6 +5,7 @@
 #include "prs_ident.h"
 #include "prs_lua.h"
 
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -56,8 +57,8 @@ static void setup(lua_State *L, int t, ictx *x, const char *fn) {
   if (!lua_isnoneornil(L, t)) x->c.w_coulomb = prs_lua_optnumfield(L, t, "w_coulomb", x->c.w_coulomb, fn);
   if (!(x->c.w_coulomb > 0)) luaL_error(L, "%s: w_coulomb = %f rad/s must be > 0", fn, x->c.w_coulomb);
   prs_ident_params_of(x->m, x->act, x->nom);
-  int states = lua_isnoneornil(L, t) ? 200 : (int)prs_lua_optnumfield(L, t, "states", 200, fn);
-  unsigned seed = lua_isnoneornil(L, t) ? 1u : (unsigned)prs_lua_optnumfield(L, t, "seed", 1, fn);
+  int states = lua_isnoneornil(L, t) ? 200 : prs_lua_optintfield(L, t, "states", 200, INT_MIN + 1, INT_MAX, fn);
+  unsigned seed = lua_isnoneornil(L, t) ? 1u : (unsigned)prs_lua_optintfield(L, t, "seed", 1, 0, INT_MAX, fn);
   double tol = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "tol", 0, fn);
   prs_error e;
   if (prs_ident_base_compute(x->m, &x->c, &x->lim, states, seed, tol, &x->b, &e)) prs_lua_raise(L, fn, &e);
@@ -179,14 +180,14 @@ static int l_excitation(lua_State *L) {
   prs_ident_excite_opts_default(&o);
   o.lim = x.lim;
   if (!lua_isnoneornil(L, 2)) {
-    o.harmonics = (int)prs_lua_optnumfield(L, 2, "harmonics", o.harmonics, fn);
+    o.harmonics = prs_lua_optintfield(L, 2, "harmonics", o.harmonics, INT_MIN + 1, INT_MAX, fn);
     o.f0 = prs_lua_optnumfield(L, 2, "f0", o.f0, fn);
-    o.periods = (int)prs_lua_optnumfield(L, 2, "periods", o.periods, fn);
-    o.nstates = (int)prs_lua_optnumfield(L, 2, "nstates", o.nstates, fn);
-    o.maxeval = (int)prs_lua_optnumfield(L, 2, "maxeval", o.maxeval, fn);
+    o.periods = prs_lua_optintfield(L, 2, "periods", o.periods, INT_MIN + 1, INT_MAX, fn);
+    o.nstates = prs_lua_optintfield(L, 2, "nstates", o.nstates, INT_MIN + 1, INT_MAX, fn);
+    o.maxeval = prs_lua_optintfield(L, 2, "maxeval", o.maxeval, INT_MIN + 1, INT_MAX, fn);
     o.tau_max = prs_lua_optnumfield(L, 2, "tau_max", o.tau_max, fn);
     o.margin = prs_lua_optnumfield(L, 2, "margin", o.margin, fn);
-    o.seed = (unsigned)prs_lua_optnumfield(L, 2, "seed", o.seed, fn);
+    o.seed = (unsigned)prs_lua_optintfield(L, 2, "seed", (int)o.seed, 0, INT_MAX, fn);
     if (lua_getfield(L, 2, "algorithm") == LUA_TSTRING) o.algorithm = lua_tostring(L, -1);
     lua_pop(L, 1); /* the string stays alive in the options table */
   }
@@ -218,10 +219,10 @@ static void read_iopts(lua_State *L, int t, prs_ident_opts *o, double *kT, const
   *kT = 0;
   if (lua_isnoneornil(L, t)) return;
   o->period = prs_lua_optnumfield(L, t, "period", 0, fn);
-  o->harmonics = (int)prs_lua_optnumfield(L, t, "harmonics", 0, fn);
+  o->harmonics = prs_lua_optintfield(L, t, "harmonics", 0, INT_MIN + 1, INT_MAX, fn);
   o->fcut = prs_lua_optnumfield(L, t, "fcut", o->fcut, fn);
   o->skip = prs_lua_optnumfield(L, t, "skip", 0, fn);
-  o->decimate = (int)prs_lua_optnumfield(L, t, "decimate", 0, fn);
+  o->decimate = prs_lua_optintfield(L, t, "decimate", 0, INT_MIN + 1, INT_MAX, fn);
   *kT = prs_lua_optnumfield(L, t, "kT", 0, fn);
   int ty = lua_getfield(L, t, "sigma");
   if (ty == LUA_TNUMBER) o->sigma[0] = o->sigma[1] = o->sigma[2] = lua_tonumber(L, -1);
@@ -489,11 +490,11 @@ static int l_kt_excitation(lua_State *L) {
   prs_ident_kt_excite_opts_default(&o);
   if (!lua_isnoneornil(L, 2)) {
     prs_lua_checkkeys(L, 2, fn, keys);
-    o.axis = (int)prs_lua_optnumfield(L, 2, "axis", o.axis, fn);
+    o.axis = prs_lua_optintfield(L, 2, "axis", o.axis, INT_MIN + 1, INT_MAX, fn);
     o.f0 = prs_lua_optnumfield(L, 2, "f0", o.f0, fn);
     o.f1 = prs_lua_optnumfield(L, 2, "f1", o.f1, fn);
     o.period = prs_lua_optnumfield(L, 2, "period", o.period, fn);
-    o.periods = (int)prs_lua_optnumfield(L, 2, "periods", o.periods, fn);
+    o.periods = prs_lua_optintfield(L, 2, "periods", o.periods, INT_MIN + 1, INT_MAX, fn);
     o.amp = prs_lua_optnumfield(L, 2, "amp", o.amp, fn);
   }
   prs_error e;
@@ -524,7 +525,7 @@ static int l_kt(lua_State *L) {
   prs_ident_kt_opts_default(&o);
   double kT = 0;
   if (!lua_isnoneornil(L, t)) {
-    o.axis = (int)prs_lua_optnumfield(L, t, "axis", o.axis, fn);
+    o.axis = prs_lua_optintfield(L, t, "axis", o.axis, INT_MIN + 1, INT_MAX, fn);
     o.period = prs_lua_optnumfield(L, t, "period", o.period, fn);
     o.resolution = prs_lua_optnumfield(L, t, "resolution", o.resolution, fn);
     o.skip = prs_lua_optnumfield(L, t, "skip", o.skip, fn);

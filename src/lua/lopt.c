@@ -9,6 +9,7 @@
  * NLopt has returned, with the point that raised it. Ctrl-C: the shell's
  * hook raises "interrupted" inside f, which stops the run the same way; a
  * cancel check also stops it between evaluations. */
+#include <limits.h>
 #include <math.h>
 #include <string.h>
 #include <time.h>
@@ -139,15 +140,15 @@ static int l_minimize(lua_State *L) {
   p.algorithm = lua_isnil(L, -2) ? "LN_BOBYQA" : lua_tostring(L, -2);
   if (!p.algorithm) return prs_lua_errorf(L, "%s: algorithm must be a string such as \"LN_BOBYQA\"", fn);
   p.local_algorithm = lua_tostring(L, -1);
-  p.maxeval = (int)prs_lua_optnumfield(L, 1, "maxeval", 0, fn);
+  p.maxeval = prs_lua_optintfield(L, 1, "maxeval", 0, INT_MIN + 1, INT_MAX, fn);
   p.maxtime = prs_lua_optnumfield(L, 1, "maxtime", 0, fn);
   if (p.maxeval <= 0 && !(p.maxtime > 0)) p.maxeval = 1000 * n; /* never unbounded: the documented default */
   p.xtol_rel = prs_lua_optnumfield(L, 1, "xtol_rel", 1e-8, fn);
   p.ftol_rel = prs_lua_optnumfield(L, 1, "ftol_rel", 0, fn);
   p.ftol_abs = prs_lua_optnumfield(L, 1, "ftol_abs", 0, fn);
   p.stopval = prs_lua_optnumfield(L, 1, "stopval", 0, fn);
-  p.population = (unsigned)prs_lua_optnumfield(L, 1, "population", 0, fn);
-  p.seed = (unsigned)prs_lua_optnumfield(L, 1, "seed", 1, fn);
+  p.population = (unsigned)prs_lua_optintfield(L, 1, "population", 0, 0, INT_MAX, fn);
+  p.seed = (unsigned)prs_lua_optintfield(L, 1, "seed", 1, 0, INT_MAX, fn);
   p.cons_tol = prs_lua_optnumfield(L, 1, "constraint_tol", 1e-8, fn);
   p.lower = has_lo ? lo : NULL;
   p.upper = has_hi ? hi : NULL;

@@ -129,6 +129,15 @@ double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const
   return v;
 }
 
+/* An integer option: a whole number in lo..hi, checked before the cast (a
+ * double outside int's range has no int value: 1e308 must be an error that
+ * says 1e308, not whatever the conversion makes of it). */
+int prs_lua_optintfield(lua_State *L, int t, const char *k, int def, int lo, int hi, const char *fn) {
+  double v = prs_lua_optnumfield(L, t, k, def, fn);
+  if (!(v >= lo && v <= hi) || v != floor(v)) luaL_error(L, "%s: %s = %f must be a whole number in %d..%d", fn, k, v, lo, hi);
+  return (int)v;
+}
+
 void prs_lua_pushparams(lua_State *L, const prs_param_info *table, const void *base) {
   lua_newtable(L);
   for (const prs_param_info *pi = table; pi->name; pi++) {

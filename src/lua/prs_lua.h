@@ -130,6 +130,8 @@ int prs_lua_pcall_parked(lua_State *L, int nargs, int nresults);
 /* Special cases of prs_lua_readopts: only the keys in allowed; one table. */
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed);
 double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const char *fn);
+/* A whole number in lo..hi (checked before the cast to int). */
+int prs_lua_optintfield(lua_State *L, int t, const char *k, int def, int lo, int hi, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
                         const char *what);
 
