@@ -5,15 +5,14 @@
  * model's parameters) is the friction (+ offset), fitted per axis by GSL's
  * linear least squares:
  *     tau_f = fc sign(w) + c w + tau0                  (Coulomb + viscous)
- *     tau_f += fs exp(-(w/vs)^2) sign(w)               (Stribeck, vs fixed
- *                                                       by a scan of 12 values)
- * The velocities come from the same zero-phase differentiation as dynamic.c
- * (smoothing, central differences). */
+ *     tau_f += fs exp(-(w/vs)^2) sign(w)               (Stribeck, vs by a
+ *                                                       scan, then Brent)
+ * The velocities are central differences over +-10 ms (see below). */
 #include "prs_ident.h"
 
 #include <gsl/gsl_errno.h>
+#include <gsl/gsl_min.h>
 #include <gsl/gsl_multifit.h>
-#include <gsl/gsl_filter.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -42,6 +41,43 @@ static int fit(const double *w, const double *tf, size_t n, double vs, int nc, d
   return rc;
 }
 
+enum { NGRID = 12 };
+
+typedef struct {
+  const double *w, *tf;
+  size_t n;
+} stribeck_fn;
+
+/* chi^2 of the Stribeck fit at vs = exp(lv) */
+static double stribeck_chi(double lv, void *ud) {
+  const stribeck_fn *f = ud;
+  double x[4], sd[4], chi;
+  return fit(f->w, f->tf, f->n, exp(lv), 4, x, sd, &chi) ? INFINITY : chi;
+}
+
+/* the vs of least chi^2 in exp(lo..hi), from the grid's best exp(mid) */
+static double refine_vs(stribeck_fn *f, double lo, double mid, double hi, double chi_mid) {
+  gsl_function F = {stribeck_chi, f};
+  double flo = stribeck_chi(lo, f), fhi = stribeck_chi(hi, f);
+  /* Brent needs f(mid) below both ends; at the grid's edge it is not */
+  if (!(chi_mid < flo && chi_mid < fhi)) return exp(mid);
+  gsl_min_fminimizer *s = gsl_min_fminimizer_alloc(gsl_min_fminimizer_brent);
+  if (!s) return exp(mid);
+  gsl_error_handler_t *old = gsl_set_error_handler_off();
+  double best = mid;
+  if (gsl_min_fminimizer_set_with_values(s, &F, mid, chi_mid, lo, flo, hi, fhi) == GSL_SUCCESS) {
+    for (int it = 0; it < 60; it++) {
+      if (gsl_min_fminimizer_iterate(s) != GSL_SUCCESS) break;
+      best = gsl_min_fminimizer_x_minimum(s);
+      if (gsl_min_test_interval(gsl_min_fminimizer_x_lower(s), gsl_min_fminimizer_x_upper(s), 1e-6, 0) == GSL_SUCCESS)
+        break;
+    }
+  }
+  gsl_set_error_handler(old);
+  gsl_min_fminimizer_free(s);
+  return exp(best);
+}
+
 prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const prs_ident_data *d, double accel_tol,
                               int stribeck, prs_ident_friction_result *r, prs_error *err) {
   memset(r, 0, sizeof *r);
@@ -49,43 +85,57 @@ prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const 
   size_t n = d->n;
   if (n < 64) return prs_fail(err, PRS_EINVAL, "%zu samples: at least 64 are needed", n);
   double dt = (d->t[n - 1] - d->t[0]) / (double)(n - 1);
-  size_t K = 15, half = K / 2 + 1;
+  /* Velocity and acceleration as central differences over +-W samples
+   * (W = 10 ms): an encoder's quantisation q makes a one-sample second
+   * difference q / dt^2 (~1500 rad/s^2 at 0.5 ms), which drowned the ramps
+   * and let accelerating samples in; over 10 ms it is 2e-3 of that. A
+   * sample is on a plateau when |a| <= tol there and everywhere within
+   * +-2W, so that no difference straddles a ramp. */
+  size_t W = (size_t)lround(0.01 / dt);
+  if (W < 1) W = 1;
+  if (n < 8 * W + 8) return prs_fail(err, PRS_EINVAL, "%zu samples of %g s: at least %zu are needed", n, dt, 8 * W + 8);
   double *buf = malloc(6 * n * sizeof(double));
-  gsl_filter_gaussian_workspace *gw = gsl_filter_gaussian_alloc(K);
-  if (!buf || !gw) {
-    free(buf), gsl_filter_gaussian_free(gw);
+  size_t *bad = malloc((n + 1) * sizeof *bad);
+  if (!buf || !bad) {
+    free(buf), free(bad);
     return prs_fail(err, PRS_ENOMEM, "out of memory for %zu samples", n);
   }
-  double *sm[3], *w = buf + 3 * n, *tf = buf + 4 * n, *acc = buf + 5 * n;
+  double *v[3], *acc = buf + 3 * n, *w = buf + 4 * n, *tf = buf + 5 * n;
   for (int i = 0; i < 3; i++) {
-    sm[i] = buf + i * n;
-    gsl_vector_const_view xv = gsl_vector_const_view_array(d->th[i], n);
-    gsl_vector_view yv = gsl_vector_view_array(sm[i], n);
-    gsl_filter_gaussian(GSL_FILTER_END_PADVALUE, 2.5, 0, &xv.vector, &yv.vector, gw);
+    v[i] = buf + i * n;
+    for (size_t k = 0; k < n; k++)
+      v[i][k] = k >= W && k + W < n ? (d->th[i][k + W] - d->th[i][k - W]) / (2 * W * dt) : NAN;
   }
-  gsl_filter_gaussian_free(gw);
   prs_status rc = PRS_OK;
   prs_state st;
   memset(&st, 0, sizeof st);
+  size_t lo = 2 * W, hi = n - 2 * W; /* where v and a are defined */
   for (int i = 0; i < 3 && !rc; i++) {
     double amax = 0;
-    for (size_t k = half; k + half < n; k++) {
-      acc[k] = (sm[i][k + 1] - 2 * sm[i][k] + sm[i][k - 1]) / (dt * dt);
+    for (size_t k = lo; k < hi; k++) {
+      acc[k] = (v[i][k + W] - v[i][k - W]) / (2 * W * dt);
       amax = fmax(amax, fabs(acc[k]));
     }
-    double tol = accel_tol > 0 ? accel_tol : 0.02 * amax;
+    double tol = accel_tol > 0 ? accel_tol : 0.02 * amax, vmax = 0;
+    for (size_t k = lo; k < hi; k++) vmax = fmax(vmax, fabs(v[i][k]));
+    /* a hold between moves creeps at mrad/s inside the Coulomb band, where
+     * sign(w) is not the law (regularisation, stiction): only velocities
+     * above 5 % of the fastest plateau's are friction at constant velocity */
+    double vmin = fmax(1e-3, 0.05 * vmax);
+    bad[0] = 0; /* bad[k]: samples before k above tol (or undefined) */
+    for (size_t k = 0; k < n; k++) bad[k + 1] = bad[k] + !(k >= lo && k < hi && fabs(acc[k]) <= tol);
     size_t u = 0;
     int seg = 0, in = 0;
-    for (size_t k = half; k + half < n; k++) {
-      double wk = (sm[i][k + 1] - sm[i][k - 1]) / (2 * dt);
-      int ok = fabs(acc[k]) <= tol && fabs(wk) > 1e-3;
-      if (ok && !in) seg++;
-      in = ok;
-      if (!ok) continue;
+    for (size_t k = lo + 2 * W; k + 2 * W < hi; k++) {
+      double wk = v[i][k];
+      int good = bad[k + 2 * W + 1] == bad[k - 2 * W] && fabs(wk) > vmin;
+      if (good && !in) seg++;
+      in = good;
+      if (!good) continue;
       double s[3], sd[3], z[3] = {0, 0, 0};
       for (int a = 0; a < 3; a++) {
-        s[a] = sm[a][k] / c->iR[a];
-        sd[a] = (sm[a][k + 1] - sm[a][k - 1]) / (2 * dt) / c->iR[a];
+        s[a] = d->th[a][k] / c->iR[a];
+        sd[a] = v[a][k] / c->iR[a];
       }
       if ((rc = prs_state_update(m, &st, s, sd, NULL, err))) {
         prs_error_wrap(err, "sample %zu: ", k + 1);
@@ -118,12 +168,23 @@ prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const 
     } else {
       double wmax = 0;
       for (size_t k = 0; k < u; k++) wmax = fmax(wmax, fabs(w[k]));
-      for (int q = 0; q < 12; q++) {
-        double vs = wmax * pow(10, -2 + 2.0 * q / 11);
-        if (fit(w, tf, u, vs, 4, x, sdv, &chi) == 0 && chi < best) {
+      /* chi^2 is linear least squares for a fixed vs: scan log(vs) on a
+       * grid, then refine it between the best point's neighbours with
+       * GSL's Brent minimiser (the grid's step, a factor 1.5, left fc 14 %
+       * off on a simulated machine) */
+      int qb = -1;
+      for (int q = 0; q < NGRID; q++) {
+        double vs = wmax * pow(10, -2 + 2.0 * q / (NGRID - 1));
+        if (fit(w, tf, u, vs, 4, x, sdv, &chi) == 0 && chi < best) best = chi, qb = q;
+      }
+      if (qb >= 0) {
+        double lv = log(wmax) + log(10) * (-2 + 2.0 * qb / (NGRID - 1)), step = log(10) * 2.0 / (NGRID - 1);
+        stribeck_fn sf = {w, tf, u};
+        double v_best = refine_vs(&sf, lv - step, lv, lv + step, best);
+        if (fit(w, tf, u, v_best, 4, x, sdv, &chi) == 0) {
           best = chi;
-          r->fc[i] = x[0], r->c[i] = x[1], r->fs[i] = x[3], r->vs[i] = vs, r->sd_fc[i] = sdv[0], r->sd_c[i] = sdv[1];
-        }
+          r->fc[i] = x[0], r->c[i] = x[1], r->fs[i] = x[3], r->vs[i] = v_best, r->sd_fc[i] = sdv[0], r->sd_c[i] = sdv[1];
+        } else best = INFINITY;
       }
       if (!isfinite(best)) {
         rc = prs_fail(err, PRS_ESINGULAR, "axis %d: the Stribeck fit failed", i + 1);
@@ -132,5 +193,6 @@ prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const 
     }
   }
   free(buf);
+  free(bad);
   return rc;
 }

@@ -221,8 +221,11 @@ typedef struct {
 } prs_ident_friction_result;
 /* tau - F(s, sd, 0)/iR - tau0 against the motor velocity on the
  * constant-velocity segments of d (|acceleration| below accel_tol, rad/s^2,
- * 0 = 2 % of the largest): tau_f = fc sign(w) + c w [+ fs exp(-(w/vs)^2)
- * sign(w) when stribeck]. */
+ * 0 = 2 % of the largest, within +-20 ms; velocities and accelerations as
+ * differences over +-10 ms; velocities below 5 % of the fastest are left
+ * out): tau_f = fc sign(w) + c w [+ fs exp(-(w/vs)^2) sign(w) when
+ * stribeck]. c is the whole viscous term at the motor (the actuator's c1
+ * included). */
 prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const prs_ident_data *d, double accel_tol,
                               int stribeck, prs_ident_friction_result *r, prs_error *err);
 
