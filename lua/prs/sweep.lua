@@ -28,6 +28,11 @@
 local M = {}
 local fail = require("prs.errors").reporter("prs.sweep", debug.getinfo(1, "S").source)
 
+-- A study's points are made before it runs (its fingerprint is over all of
+-- them): 10^7 points are ~2 GB of Lua tables, the most that is still a
+-- mistake to refuse rather than a mistake to try.
+local MAX_POINTS = 10000000
+
 -- ---- column names --------------------------------------------------------
 
 -- The documented mapping from a parameter or metric name to a CSV column
@@ -100,9 +105,12 @@ local function check_params(params, design)
       end
       if q.log and not (q.lo > 0) then fail("params[%d] (%s): log = true needs lo > 0", i, name) end
       if design == "grid" then
-        if math.type(q.n) ~= "integer" or q.n < 1 then
-          fail("params[%d] (%s): a grid needs values = {...} or n = k (points from lo to hi)", i, name)
+        if q.n == nil then fail("params[%d] (%s): a grid needs values = {...} or n = k (points from lo to hi)", i, name) end
+        local n = math.tointeger(q.n)
+        if not n or n < 1 or n > MAX_POINTS then
+          fail("params[%d] (%s): n = %s must be a whole number in 1..%d", i, name, tostring(q.n), MAX_POINTS)
         end
+        q.n = n
         local v = {}
         for k = 0, q.n - 1 do
           local u = q.n == 1 and 0 or k / (q.n - 1)
@@ -156,6 +164,7 @@ end
 
 local Study = {}
 Study.__index = Study
+
 
 local DESIGNS = { grid = true, random = true, lhs = true, sobol = true, table = true }
 
@@ -218,9 +227,12 @@ function M.study(o)
     S.params = check_params(o.params, design)
     if design == "grid" then
       -- every combination once, the first parameter slowest (nested loops in listed order)
-      local total = 1
+      local total = 1.0 -- a float: 10^9 x 10^9 must not wrap around
       for _, q in ipairs(S.params) do total = total * #q.values end
-      if total > 10000000 then fail("a grid of %d points (more than 10^7); use a random, lhs or sobol design", total) end
+      if total > MAX_POINTS then
+        fail("a grid of %.6g points (more than %d); use a random, lhs or sobol design", total, MAX_POINTS)
+      end
+      total = math.tointeger(total)
       for i = 0, total - 1 do
         local v, rest = {}, i
         for j = #S.params, 1, -1 do
@@ -232,7 +244,10 @@ function M.study(o)
       end
     else
       local n = math.tointeger(o.n)
-      if not n or n < 1 then fail("design = %q needs n = the number of points (an integer >= 1)", design) end
+      if not n or n < 1 or n > MAX_POINTS then
+        fail("design = %q needs n = the number of points (a whole number in 1..%d), got %s", design, MAX_POINTS,
+          tostring(o.n))
+      end
       for _, u in ipairs(unit_design(design, #S.params, n, S.seed, o.center)) do
         local v = {}
         for j, q in ipairs(S.params) do v[j] = scale(q, u[j]) end
