@@ -36,6 +36,10 @@ typedef struct {
   prs_ptype type;
   double lo, hi; /* inclusive range, checked when lo < hi */
 } prs_param_info;
+/* An entry for field of struct st, named as the field:
+ *   PRS_PARAM(prs_rig_recover_opts, speed, PRS_PT_DOUBLE, 1e-6, 0.1, "m/s", "slider speed") */
+#define PRS_PARAM(st, field, ty, lo_, hi_, u_, d_) \
+  {.name = #field, .offset = offsetof(st, field), .unit = u_, .doc = d_, .type = ty, .lo = lo_, .hi = hi_}
 /* Find name in a table (NULL if absent); set a field from a number, checking
  * finiteness, integrality and range by the entry's type ("what" names the
  * table in the message: "homing.method = 1e12 is outside 0..65535"); read a

@@ -48,6 +48,16 @@
 #include <string.h>
 
 
+#define X(field, ty, lo, hi, u, d) PRS_PARAM(prs_ident_opts, field, ty, lo, hi, u, d)
+const prs_param_info prs_ident_opts_table[] = {
+    X(period, PRS_PT_DOUBLE, 0, 0, "s", "> 0: periodic excitation, whole periods averaged; 0: Gaussian filtering"),
+    X(harmonics, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "periodic: harmonics of 1/period kept (0 = from the spectrum)"),
+    X(fcut, PRS_PT_DOUBLE, 0, 0, "Hz", "non-periodic: the filter's -3 dB frequency"),
+    X(skip, PRS_PT_DOUBLE, 0, 0, "s", "dropped at the start"),
+    X(decimate, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "non-periodic: every k-th sample is a row (0 = 1)"),
+    {.name = NULL}};
+#undef X
+
 void prs_ident_opts_default(prs_ident_opts *o) {
   memset(o, 0, sizeof *o);
   o->fcut = 20;

@@ -24,11 +24,26 @@
 #include "prs_opt.h"
 
 #include <gsl/gsl_rng.h>
+#include <stdint.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+
+#define X(field, ty, lo, hi, u, d) PRS_PARAM(prs_ident_excite_opts, field, ty, lo, hi, u, d)
+_Static_assert(sizeof(unsigned) == sizeof(uint32_t), "seed is read as a uint32_t");
+const prs_param_info prs_ident_excite_table[] = {
+    X(harmonics, PRS_PT_INT, 1, PRS_IDENT_HMAX, "", "harmonics of f0 per axis"),
+    X(f0, PRS_PT_DOUBLE, 0, 0, "Hz", "base frequency (> 0)"),
+    X(periods, PRS_PT_INT, 1, 2147483647.0, "", "duration = periods / f0"),
+    X(nstates, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "samples per period in the condition number"),
+    X(maxeval, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "NLopt evaluations"),
+    X(tau_max, PRS_PT_DOUBLE, 0, 0, "N m", "largest nominal motor torque (> 0)"),
+    X(margin, PRS_PT_DOUBLE, 0, 0, "", "fraction of every limit used, in (0, 1]"),
+    X(seed, PRS_PT_U32, 0, 2147483647.0, "", "start point"),
+    {.name = NULL}};
+#undef X
 
 void prs_ident_excite_opts_default(prs_ident_excite_opts *o) {
   memset(o, 0, sizeof *o);

@@ -43,6 +43,29 @@
 #include <string.h>
 
 
+#define X(field, ty, lo, hi, u, d) PRS_PARAM(prs_ident_kt_excite_opts, field, ty, lo, hi, u, d)
+const prs_param_info prs_ident_kt_excite_table[] = {
+    X(axis, PRS_PT_INT, 0, 3, "", "0: all sliders in phase (pz), 1..3: that slider only"),
+    X(f0, PRS_PT_DOUBLE, 0, 0, "Hz", "lowest line"),
+    X(f1, PRS_PT_DOUBLE, 0, 0, "Hz", "highest line"),
+    X(period, PRS_PT_DOUBLE, 0, 0, "s", "one period of the multisine (lines every 1/period Hz)"),
+    X(periods, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "periods"),
+    X(amp, PRS_PT_DOUBLE, 0, 0, "m", "rms of the set-point at the slider"),
+    {.name = NULL}};
+#undef X
+#define X(field, ty, lo, hi, u, d) PRS_PARAM(prs_ident_kt_opts, field, ty, lo, hi, u, d)
+const prs_param_info prs_ident_kt_opts_table[] = {
+    X(axis, PRS_PT_INT, 0, 3, "", "0: all three axes were driven together, 1..3: only that one"),
+    X(period, PRS_PT_DOUBLE, 0, 0, "s", "> 0: periodic excitation, segments of whole periods; 0: Welch"),
+    X(resolution, PRS_PT_DOUBLE, 0, 0, "Hz", "Welch segment length 1/resolution"),
+    X(skip, PRS_PT_DOUBLE, 0, 0, "s", "dropped at the start"),
+    X(f_lo, PRS_PT_DOUBLE, 0, 0, "Hz", "lowest frequency fitted"),
+    X(f_hi, PRS_PT_DOUBLE, 0, 0, "Hz", "highest frequency fitted (0 = 0.9 x Nyquist)"),
+    X(coherence_min, PRS_PT_DOUBLE, 0, 0, "", "bins below are not fitted, in [0, 1)"),
+    X(kt0, PRS_PT_DOUBLE, 0, 0, "N m/rad", "start of the fit (0 = scan)"),
+    {.name = NULL}};
+#undef X
+
 void prs_ident_kt_excite_opts_default(prs_ident_kt_excite_opts *o) {
   o->axis = 0;
   o->f0 = 1;

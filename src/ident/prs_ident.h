@@ -70,6 +70,14 @@ typedef struct {
 
 /* iR from act (NULL: the defaults), w_c = 0.5 rad/s */
 void prs_ident_cfg_default(prs_ident_cfg *c, const prs_actuator_params act[3]);
+/* The option names of the structs below (prs_names.h), read by the Lua
+ * binding: w_coulomb; the excitation's; the identification's (sigma, per
+ * axis, is read by the caller); the belt-stiffness excitation's and fit's. */
+extern const prs_param_info prs_ident_cfg_table[];
+extern const prs_param_info prs_ident_excite_table[];
+extern const prs_param_info prs_ident_opts_table[];
+extern const prs_param_info prs_ident_kt_excite_table[];
+extern const prs_param_info prs_ident_kt_opts_table[];
 
 /* The parameters of a model and its actuators as pi (Ja = J1 + J2, c = c1,
  * fc = tau0 = 0). act may be NULL (defaults). */

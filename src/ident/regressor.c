@@ -21,6 +21,10 @@ const char *const prs_ident_param_units[PRS_IDENT_NP] = {
     "N m s/rad", "N m",    "N m",    "kg m^2", "N m s/rad", "N m", "N m",     "kg m^2",  "N m s/rad", "N m", "N m"};
 const int prs_ident_param_sign[PRS_IDENT_NP] = {1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 2, 2, 0, 1, 2, 2, 0, 1, 2, 2, 0};
 
+const prs_param_info prs_ident_cfg_table[] = {
+    PRS_PARAM(prs_ident_cfg, w_coulomb, PRS_PT_DOUBLE, 0, 0, "rad/s", "width of the Coulomb law's tanh (> 0)"),
+    {.name = NULL}};
+
 void prs_ident_cfg_default(prs_ident_cfg *c, const prs_actuator_params act[3]) {
   prs_actuator_params d;
   prs_actuator_params_default(&d);

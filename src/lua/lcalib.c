@@ -767,15 +767,6 @@ static int l_perturb(lua_State *L) {
   return 1;
 }
 
-/* three numbers of option k of table t (a number is all three) */
-static void opt3(lua_State *L, int t, const char *k, double v[3], const char *fn) {
-  int ty = lua_getfield(L, t, k);
-  if (ty == LUA_TNUMBER) v[0] = v[1] = v[2] = lua_tonumber(L, -1);
-  else if (ty == LUA_TTABLE) prs_lua_checkvec3(L, -1, v, k);
-  else if (ty != LUA_TNIL) luaL_error(L, "%s: option %s must be a number or {a1, a2, a3}, got %s", fn, k, luaL_typename(L, -1));
-  lua_pop(L, 1);
-}
-
 /* prs.calib.rig_options(cal [, opts]): prs.rig.open's options with the
  * calibration's encoder scales applied where the rig turns counts into a
  * slider position. The rig reads s = s_home + (sign c 2 pi / cpr + offset)
@@ -838,8 +829,8 @@ static int l_rig_options(lua_State *L) {
   double cpr[3], off[3] = {0, 0, 0}, gear = c->gear, pitch = c->pitch;
   for (int i = 0; i < 3; i++) cpr[i] = c->units[i].counts_per_rev;
   free(c);
-  opt3(L, 3, "counts_per_rev", cpr, fn);
-  opt3(L, 3, "offset", off, fn);
+  prs_lua_optnum3(L, 3, "counts_per_rev", cpr, fn);
+  prs_lua_optnum3(L, 3, "offset", off, fn);
   gear = prs_lua_optnumfield(L, 3, "gear", gear, fn);
   pitch = prs_lua_optnumfield(L, 3, "pitch", pitch, fn);
   double iR = 2 * M_PI * gear / pitch, s_home = m ? m->s_home : p.a - p.b - p.L * cos(p.alpha0);

@@ -5,8 +5,8 @@
 #include "prs_ident.h"
 #include "prs_lua.h"
 
-#include <limits.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -40,28 +40,67 @@ static void read_limits(lua_State *L, int t, prs_limits *lim, const char *fn) {
   lua_pop(L, 1);
 }
 
+/* The arguments of prs_ident_base_compute (no struct in C: they are
+ * arguments there), and the data's options: the names of the options that
+ * are not fields of the src/ident option structs. */
+typedef struct {
+  int states;    /* random states stacked (200) */
+  uint32_t seed; /* (1) */
+  double tol;    /* rank tolerance (0 = 1e-8) */
+} base_opts;
+static const prs_param_info base_table[] = {
+    PRS_PARAM(base_opts, states, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "random states stacked"),
+    PRS_PARAM(base_opts, seed, PRS_PT_U32, 0, 2147483647.0, "", "random states' seed"),
+    PRS_PARAM(base_opts, tol, PRS_PT_DOUBLE, 0, 0, "", "rank tolerance on the scaled R diagonal (0 = 1e-8)"),
+    {.name = NULL}};
+typedef struct {
+  double kT;        /* N m/A: torque from current_i when the log has no torque_i (0: torques) */
+  double accel_tol; /* rad/s^2: friction plateaus (0 = 2 % of the largest) */
+  int stribeck;
+} data_opts;
+static const prs_param_info kT_table[] = {
+    PRS_PARAM(data_opts, kT, PRS_PT_DOUBLE, 0, 0, "N m/A", "torque constant for logs with current_i (0: torque_i)"),
+    {.name = NULL}};
+static const prs_param_info friction_table[] = {
+    PRS_PARAM(data_opts, accel_tol, PRS_PT_DOUBLE, 0, 0, "rad/s^2", "plateau samples: |acceleration| below (0 = 2 % of the largest)"),
+    PRS_PARAM(data_opts, stribeck, PRS_PT_BOOL, 0, 0, "", "fit the Stribeck excess too"),
+    {.name = NULL}};
+
+#define ACT_KEYS "actuator", "actuators"
+
+/* Reads the options at t into the sets (their defaults set by the caller),
+ * w_coulomb into c with the actuators' iR: the config every call needs. */
+static void read_cfg(lua_State *L, int t, prs_actuator_params act[3], prs_ident_cfg *c, prs_lua_optset *sets, int n,
+                     const char *const *extra, const char *fn) {
+  read_actuators(L, t, act, fn);
+  prs_ident_cfg_default(c, act);
+  sets[0] = (prs_lua_optset){prs_ident_cfg_table, c};
+  prs_lua_readopts(L, t, fn, NULL, sets, n, extra);
+}
+
 /* the model, its config, its base: everything a call needs */
 typedef struct {
   const prs_model *m;
   prs_actuator_params act[3];
   prs_ident_cfg c;
   prs_limits lim;
+  base_opts bo;
   prs_ident_base b;
   double nom[PRS_IDENT_NP];
 } ictx;
 
-static void setup(lua_State *L, int t, ictx *x, const char *fn) {
-  read_actuators(L, t, x->act, fn);
+/* sets[0] and sets[1] are filled here (w_coulomb, the base's options);
+ * the caller's own sets follow. */
+static void setup(lua_State *L, int t, ictx *x, prs_lua_optset *sets, int n, const char *const *extra, const char *fn) {
   read_limits(L, t, &x->lim, fn);
-  prs_ident_cfg_default(&x->c, x->act);
-  if (!lua_isnoneornil(L, t)) x->c.w_coulomb = prs_lua_optnumfield(L, t, "w_coulomb", x->c.w_coulomb, fn);
+  x->bo = (base_opts){200, 1, 0};
+  sets[1] = (prs_lua_optset){base_table, &x->bo};
+  read_cfg(L, t, x->act, &x->c, sets, n, extra, fn);
   if (!(x->c.w_coulomb > 0)) luaL_error(L, "%s: w_coulomb = %f rad/s must be > 0", fn, x->c.w_coulomb);
   prs_ident_params_of(x->m, x->act, x->nom);
-  int states = lua_isnoneornil(L, t) ? 200 : prs_lua_optintfield(L, t, "states", 200, INT_MIN + 1, INT_MAX, fn);
-  unsigned seed = lua_isnoneornil(L, t) ? 1u : (unsigned)prs_lua_optintfield(L, t, "seed", 1, 0, INT_MAX, fn);
-  double tol = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "tol", 0, fn);
   prs_error e;
-  if (prs_ident_base_compute(x->m, &x->c, &x->lim, states, seed, tol, &x->b, &e)) prs_lua_raise(L, fn, &e);
+  if (prs_ident_base_compute(x->m, &x->c, &x->lim, x->bo.states, x->bo.seed, x->bo.tol, &x->b, &e))
+    prs_lua_raise(L, fn, &e);
 }
 
 static void push_base(lua_State *L, const prs_ident_base *b) {
@@ -116,8 +155,8 @@ static int l_params(lua_State *L) {
   const char *fn = "prs.ident.params";
   ictx x;
   x.m = prs_lua_checkmodel(L, 1);
-  static const char *const keys[] = {"actuator", "actuators", NULL};
-  if (!lua_isnoneornil(L, 2)) prs_lua_checkkeys(L, 2, fn, keys);
+  static const char *const keys[] = {ACT_KEYS, NULL};
+  prs_lua_checkkeys(L, 2, fn, keys);
   read_actuators(L, 2, x.act, fn);
   prs_ident_params_of(x.m, x.act, x.nom);
   lua_createtable(L, 0, PRS_IDENT_NP);
@@ -136,13 +175,11 @@ static int l_regressor(lua_State *L) {
   prs_lua_checkvec3(L, 2, s, "s");
   prs_lua_checkvec3(L, 3, sd, "sd");
   prs_lua_checkvec3(L, 4, sdd, "sdd");
-  static const char *const keys[] = {"actuator", "actuators", "w_coulomb", NULL};
-  if (!lua_isnoneornil(L, 5)) prs_lua_checkkeys(L, 5, fn, keys);
+  static const char *const keys[] = {ACT_KEYS, NULL};
   prs_actuator_params act[3];
-  read_actuators(L, 5, act, fn);
   prs_ident_cfg c;
-  prs_ident_cfg_default(&c, act);
-  if (!lua_isnoneornil(L, 5)) c.w_coulomb = prs_lua_optnumfield(L, 5, "w_coulomb", c.w_coulomb, fn);
+  prs_lua_optset sets[1];
+  read_cfg(L, 5, act, &c, sets, 1, keys, fn);
   prs_state st;
   memset(&st, 0, sizeof st);
   prs_error e;
@@ -153,15 +190,14 @@ static int l_regressor(lua_State *L) {
   return 1;
 }
 
-static const char *const base_keys[] = {"actuator", "actuators", "limits", "states", "seed", "tol", "w_coulomb", NULL};
-
 /* prs.ident.base(m [, opts]) */
 static int l_base(lua_State *L) {
   const char *fn = "prs.ident.base";
   ictx x;
   x.m = prs_lua_checkmodel(L, 1);
-  if (!lua_isnoneornil(L, 2)) prs_lua_checkkeys(L, 2, fn, base_keys);
-  setup(L, 2, &x, fn);
+  static const char *const keys[] = {ACT_KEYS, "limits", NULL};
+  prs_lua_optset sets[2];
+  setup(L, 2, &x, sets, 2, keys, fn);
   push_base(L, &x.b);
   return 1;
 }
@@ -171,24 +207,17 @@ static int l_excitation(lua_State *L) {
   const char *fn = "prs.ident.excitation";
   ictx x;
   x.m = prs_lua_checkmodel(L, 1);
-  static const char *const keys[] = {"actuator", "actuators", "limits", "states", "seed", "tol", "w_coulomb",
-                                     "harmonics", "f0", "periods", "nstates", "maxeval", "tau_max", "margin",
-                                     "algorithm", NULL};
-  if (!lua_isnoneornil(L, 2)) prs_lua_checkkeys(L, 2, fn, keys);
-  setup(L, 2, &x, fn);
+  static const char *const keys[] = {ACT_KEYS, "limits", "algorithm", NULL};
   prs_ident_excite_opts o;
   prs_ident_excite_opts_default(&o);
+  prs_lua_optset sets[3] = {[2] = {prs_ident_excite_table, &o}};
+  setup(L, 2, &x, sets, 3, keys, fn);
   o.lim = x.lim;
+  o.seed = x.bo.seed; /* one seed: the base's states and the start point (read into the first set) */
   if (!lua_isnoneornil(L, 2)) {
-    o.harmonics = prs_lua_optintfield(L, 2, "harmonics", o.harmonics, INT_MIN + 1, INT_MAX, fn);
-    o.f0 = prs_lua_optnumfield(L, 2, "f0", o.f0, fn);
-    o.periods = prs_lua_optintfield(L, 2, "periods", o.periods, INT_MIN + 1, INT_MAX, fn);
-    o.nstates = prs_lua_optintfield(L, 2, "nstates", o.nstates, INT_MIN + 1, INT_MAX, fn);
-    o.maxeval = prs_lua_optintfield(L, 2, "maxeval", o.maxeval, INT_MIN + 1, INT_MAX, fn);
-    o.tau_max = prs_lua_optnumfield(L, 2, "tau_max", o.tau_max, fn);
-    o.margin = prs_lua_optnumfield(L, 2, "margin", o.margin, fn);
-    o.seed = (unsigned)prs_lua_optintfield(L, 2, "seed", (int)o.seed, 0, INT_MAX, fn);
-    if (lua_getfield(L, 2, "algorithm") == LUA_TSTRING) o.algorithm = lua_tostring(L, -1);
+    int ty = lua_getfield(L, 2, "algorithm");
+    if (ty == LUA_TSTRING) o.algorithm = lua_tostring(L, -1);
+    else if (ty != LUA_TNIL) return luaL_error(L, "%s: algorithm must be an NLopt name like 'LN_SBPLX', got %s", fn, luaL_typename(L, -1));
     lua_pop(L, 1); /* the string stays alive in the options table */
   }
   prs_ident_excite_result r;
@@ -212,22 +241,6 @@ static int l_excitation(lua_State *L) {
   lua_pushstring(L, r.reason);
   lua_setfield(L, -2, "reason");
   return 2;
-}
-
-static void read_iopts(lua_State *L, int t, prs_ident_opts *o, double *kT, const char *fn) {
-  prs_ident_opts_default(o);
-  *kT = 0;
-  if (lua_isnoneornil(L, t)) return;
-  o->period = prs_lua_optnumfield(L, t, "period", 0, fn);
-  o->harmonics = prs_lua_optintfield(L, t, "harmonics", 0, INT_MIN + 1, INT_MAX, fn);
-  o->fcut = prs_lua_optnumfield(L, t, "fcut", o->fcut, fn);
-  o->skip = prs_lua_optnumfield(L, t, "skip", 0, fn);
-  o->decimate = prs_lua_optintfield(L, t, "decimate", 0, INT_MIN + 1, INT_MAX, fn);
-  *kT = prs_lua_optnumfield(L, t, "kT", 0, fn);
-  int ty = lua_getfield(L, t, "sigma");
-  if (ty == LUA_TNUMBER) o->sigma[0] = o->sigma[1] = o->sigma[2] = lua_tonumber(L, -1);
-  else if (ty != LUA_TNIL) prs_lua_checkvec3(L, lua_gettop(L), o->sigma, "sigma");
-  lua_pop(L, 1);
 }
 
 static void data_of(lua_State *L, const prs_log *log, double kT, prs_ident_data *d, const char *fn, const char *what) {
@@ -266,14 +279,14 @@ static int l_dynamic(lua_State *L) {
   ictx x;
   x.m = prs_lua_checkmodel(L, 1);
   const prs_log *log = prs_lua_checklog(L, 2);
-  static const char *const keys[] = {"actuator", "actuators", "limits", "states", "seed", "tol", "w_coulomb",
-                                     "period", "harmonics", "fcut", "skip", "decimate", "kT", "sigma",
-                                     "validate", NULL};
-  if (!lua_isnoneornil(L, 3)) prs_lua_checkkeys(L, 3, fn, keys);
-  setup(L, 3, &x, fn);
+  static const char *const keys[] = {ACT_KEYS, "limits", "sigma", "validate", NULL};
   prs_ident_opts o;
-  double kT;
-  read_iopts(L, 3, &o, &kT, fn);
+  prs_ident_opts_default(&o);
+  data_opts dop = {0, 0, 0};
+  prs_lua_optset sets[4] = {[2] = {prs_ident_opts_table, &o}, [3] = {kT_table, &dop}};
+  setup(L, 3, &x, sets, 4, keys, fn);
+  if (!lua_isnoneornil(L, 3)) prs_lua_optnum3(L, 3, "sigma", o.sigma, fn); /* N m per sample */
+  double kT = dop.kT;
   prs_ident_data d;
   data_of(L, log, kT, &d, fn, "");
   prs_ident_result r;
@@ -442,23 +455,16 @@ static int l_friction(lua_State *L) {
   const char *fn = "prs.ident.friction";
   const prs_model *m = prs_lua_checkmodel(L, 1);
   const prs_log *log = prs_lua_checklog(L, 2);
-  static const char *const keys[] = {"actuator", "actuators", "kT", "stribeck", "accel_tol", NULL};
-  int t = 3;
-  if (!lua_isnoneornil(L, t)) prs_lua_checkkeys(L, t, fn, keys);
+  static const char *const keys[] = {ACT_KEYS, NULL};
   prs_actuator_params act[3];
-  read_actuators(L, t, act, fn);
   prs_ident_cfg c;
-  prs_ident_cfg_default(&c, act);
-  double kT = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "kT", 0, fn);
-  double atol = lua_isnoneornil(L, t) ? 0 : prs_lua_optnumfield(L, t, "accel_tol", 0, fn);
-  int stribeck = 0;
-  if (!lua_isnoneornil(L, t)) {
-    lua_getfield(L, t, "stribeck");
-    stribeck = lua_toboolean(L, -1);
-    lua_pop(L, 1);
-  }
+  data_opts dop = {0, 0, 0};
+  prs_lua_optset sets[3] = {[1] = {kT_table, &dop}, [2] = {friction_table, &dop}};
+  read_cfg(L, 3, act, &c, sets, 3, keys, fn);
+  double atol = dop.accel_tol;
+  int stribeck = dop.stribeck;
   prs_ident_data d;
-  data_of(L, log, kT, &d, fn, "");
+  data_of(L, log, dop.kT, &d, fn, "");
   prs_ident_friction_result r;
   prs_error e;
   prs_status rc = prs_ident_friction(m, &c, &d, atol, stribeck, &r, &e);
@@ -485,18 +491,9 @@ static int l_friction(lua_State *L) {
 static int l_kt_excitation(lua_State *L) {
   const char *fn = "prs.ident.kt_excitation";
   const prs_model *m = prs_lua_checkmodel(L, 1);
-  static const char *const keys[] = {"axis", "f0", "f1", "period", "periods", "amp", NULL};
   prs_ident_kt_excite_opts o;
   prs_ident_kt_excite_opts_default(&o);
-  if (!lua_isnoneornil(L, 2)) {
-    prs_lua_checkkeys(L, 2, fn, keys);
-    o.axis = prs_lua_optintfield(L, 2, "axis", o.axis, INT_MIN + 1, INT_MAX, fn);
-    o.f0 = prs_lua_optnumfield(L, 2, "f0", o.f0, fn);
-    o.f1 = prs_lua_optnumfield(L, 2, "f1", o.f1, fn);
-    o.period = prs_lua_optnumfield(L, 2, "period", o.period, fn);
-    o.periods = prs_lua_optintfield(L, 2, "periods", o.periods, INT_MIN + 1, INT_MAX, fn);
-    o.amp = prs_lua_optnumfield(L, 2, "amp", o.amp, fn);
-  }
+  prs_lua_readparams(L, 2, prs_ident_kt_excite_table, &o, fn, NULL);
   prs_error e;
   prs_profile *p = prs_ident_kt_excitation(m, &o, &e);
   if (!p) return prs_lua_raise(L, fn, &e);
@@ -515,28 +512,16 @@ static int l_kt(lua_State *L) {
   const char *fn = "prs.ident.kt";
   const prs_model *m = prs_lua_checkmodel(L, 1);
   const prs_log *log = prs_lua_checklog(L, 2);
-  static const char *const keys[] = {"actuator", "actuators", "axis", "period", "resolution", "skip", "f_lo",
-                                     "f_hi", "coherence_min", "kt0", "kT", NULL};
-  int t = 3;
-  if (!lua_isnoneornil(L, t)) prs_lua_checkkeys(L, t, fn, keys);
+  static const char *const keys[] = {ACT_KEYS, NULL};
   prs_actuator_params act[3];
-  read_actuators(L, t, act, fn);
+  read_actuators(L, 3, act, fn);
   prs_ident_kt_opts o;
   prs_ident_kt_opts_default(&o);
-  double kT = 0;
-  if (!lua_isnoneornil(L, t)) {
-    o.axis = prs_lua_optintfield(L, t, "axis", o.axis, INT_MIN + 1, INT_MAX, fn);
-    o.period = prs_lua_optnumfield(L, t, "period", o.period, fn);
-    o.resolution = prs_lua_optnumfield(L, t, "resolution", o.resolution, fn);
-    o.skip = prs_lua_optnumfield(L, t, "skip", o.skip, fn);
-    o.f_lo = prs_lua_optnumfield(L, t, "f_lo", o.f_lo, fn);
-    o.f_hi = prs_lua_optnumfield(L, t, "f_hi", o.f_hi, fn);
-    o.coherence_min = prs_lua_optnumfield(L, t, "coherence_min", o.coherence_min, fn);
-    o.kt0 = prs_lua_optnumfield(L, t, "kt0", o.kt0, fn);
-    kT = prs_lua_optnumfield(L, t, "kT", 0, fn);
-  }
+  data_opts dop = {0, 0, 0};
+  prs_lua_optset sets[2] = {{prs_ident_kt_opts_table, &o}, {kT_table, &dop}};
+  prs_lua_readopts(L, 3, fn, NULL, sets, 2, keys);
   prs_ident_data d;
-  data_of(L, log, kT, &d, fn, "");
+  data_of(L, log, dop.kT, &d, fn, "");
   prs_ident_kt_result r;
   prs_error e;
   prs_status rc = prs_ident_kt(m, act, &d, &o, &r, &e);

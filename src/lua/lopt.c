@@ -9,7 +9,6 @@
  * NLopt has returned, with the point that raised it. Ctrl-C: the shell's
  * hook raises "interrupted" inside f, which stops the run the same way; a
  * cancel check also stops it between evaluations. */
-#include <limits.h>
 #include <math.h>
 #include <string.h>
 #include <time.h>
@@ -118,11 +117,14 @@ static const char *const why_names[] = {"converged", "maxeval", "maxtime", "stop
 
 static int l_minimize(lua_State *L) {
   const char *fn = "prs.opt.minimize";
-  static const char *const keys[] = {"f", "x0", "lower", "upper", "algorithm", "constraints", "maxeval", "maxtime",
-                                     "xtol_rel", "ftol_rel", "ftol_abs", "stopval", "step", "population", "seed",
-                                     "local_algorithm", "constraint_tol", NULL};
+  /* the scalars are prs_opt_problem's (prs_opt_problem_table); these are not */
+  static const char *const extra[] = {"f", "x0", "lower", "upper", "algorithm", "constraints", "step",
+                                      "local_algorithm", NULL};
   luaL_checktype(L, 1, LUA_TTABLE);
-  prs_lua_checkkeys(L, 1, fn, keys);
+  prs_opt_problem p;
+  prs_opt_problem_default(&p);
+  prs_lua_optset set = {prs_opt_problem_table, &p};
+  prs_lua_readopts(L, 1, fn, NULL, &set, 1, extra);
   lua_settop(L, 1);
   if (lua_getfield(L, 1, "f") != LUA_TFUNCTION) return prs_lua_errorf(L, "%s: f must be a function (f(x) -> number)", fn);
   int fidx = lua_gettop(L); /* 2 */
@@ -133,23 +135,13 @@ static int l_minimize(lua_State *L) {
   if (!opt_array(L, 1, "x0", x, &n, fn)) return prs_lua_errorf(L, "%s: x0 (the start, a table of numbers) is required", fn);
   int has_lo = opt_array(L, 1, "lower", lo, &n, fn), has_hi = opt_array(L, 1, "upper", hi, &n, fn);
   int has_step = opt_array(L, 1, "step", step, &n, fn);
-  prs_opt_problem p = {0};
   p.n = n;
   lua_getfield(L, 1, "algorithm"); /* both strings stay on the stack for the run */
   lua_getfield(L, 1, "local_algorithm");
-  p.algorithm = lua_isnil(L, -2) ? "LN_BOBYQA" : lua_tostring(L, -2);
+  if (!lua_isnil(L, -2)) p.algorithm = lua_tostring(L, -2);
   if (!p.algorithm) return prs_lua_errorf(L, "%s: algorithm must be a string such as \"LN_BOBYQA\"", fn);
   p.local_algorithm = lua_tostring(L, -1);
-  p.maxeval = prs_lua_optintfield(L, 1, "maxeval", 0, INT_MIN + 1, INT_MAX, fn);
-  p.maxtime = prs_lua_optnumfield(L, 1, "maxtime", 0, fn);
   if (p.maxeval <= 0 && !(p.maxtime > 0)) p.maxeval = 1000 * n; /* never unbounded: the documented default */
-  p.xtol_rel = prs_lua_optnumfield(L, 1, "xtol_rel", 1e-8, fn);
-  p.ftol_rel = prs_lua_optnumfield(L, 1, "ftol_rel", 0, fn);
-  p.ftol_abs = prs_lua_optnumfield(L, 1, "ftol_abs", 0, fn);
-  p.stopval = prs_lua_optnumfield(L, 1, "stopval", 0, fn);
-  p.population = (unsigned)prs_lua_optintfield(L, 1, "population", 0, 0, INT_MAX, fn);
-  p.seed = (unsigned)prs_lua_optintfield(L, 1, "seed", 1, 0, INT_MAX, fn);
-  p.cons_tol = prs_lua_optnumfield(L, 1, "constraint_tol", 1e-8, fn);
   p.lower = has_lo ? lo : NULL;
   p.upper = has_hi ? hi : NULL;
   p.step = has_step ? step : NULL;

@@ -49,6 +49,9 @@ static void push_known(lua_State *L, const prs_lua_optset *sets, int nsets, cons
   int first = 1;
   for (int s = 0; s < nsets; s++)
     for (const prs_param_info *pi = sets[s].table; pi->name; pi++) {
+      int seen = 0; /* a name two sets share (one seed for two structs) is listed once */
+      for (int r = 0; r < s && !seen; r++) seen = prs_param_find(sets[r].table, pi->name) != NULL;
+      if (seen) continue;
       if (!first) luaL_addchar(&b, ' ');
       luaL_addstring(&b, pi->name);
       first = 0;
@@ -136,6 +139,19 @@ int prs_lua_optintfield(lua_State *L, int t, const char *k, int def, int lo, int
   double v = prs_lua_optnumfield(L, t, k, def, fn);
   if (!(v >= lo && v <= hi) || v != floor(v)) luaL_error(L, "%s: %s = %f must be a whole number in %d..%d", fn, k, v, lo, hi);
   return (int)v;
+}
+
+void prs_lua_optnum3(lua_State *L, int t, const char *k, double out[3], const char *fn) {
+  int ty = lua_getfield(L, t, k);
+  if (ty == LUA_TNUMBER) {
+    out[0] = out[1] = out[2] = lua_tonumber(L, -1);
+    if (!isfinite(out[0])) luaL_error(L, "%s: %s = %f is not finite", fn, k, out[0]);
+  } else if (ty == LUA_TTABLE) {
+    prs_lua_checkvec3(L, -1, out, k);
+  } else if (ty != LUA_TNIL) {
+    luaL_error(L, "%s: option %s must be a number or {a1, a2, a3}, got %s", fn, k, luaL_typename(L, -1));
+  }
+  lua_pop(L, 1);
 }
 
 void prs_lua_pushparams(lua_State *L, const prs_param_info *table, const void *base) {

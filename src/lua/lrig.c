@@ -127,20 +127,6 @@ static void on_return(void *ctx) {
 /* ---- options ----------------------------------------------------------- */
 
 
-/* a number or a table of three numbers -> three values */
-static void num3_field(lua_State *L, int t, const char *k, double out[3], const char *fn) {
-  int ty = lua_getfield(L, t, k);
-  if (ty == LUA_TNUMBER) {
-    out[0] = out[1] = out[2] = lua_tonumber(L, -1);
-  } else if (ty == LUA_TTABLE) {
-    prs_lua_checkvec3(L, -1, out, k);
-  } else if (ty != LUA_TNIL) {
-    luaL_error(L, "%s: option %s must be a number or {a1, a2, a3}, got %s", fn, k, luaL_typename(L, -1));
-  }
-  lua_pop(L, 1);
-}
-
-
 static void read_sub(lua_State *L, int t, const char *k, const prs_param_info *table, void *base, const char *fn) {
   lua_getfield(L, t, k);
   prs_lua_optset set = {table, base};
@@ -186,10 +172,10 @@ static int l_open(lua_State *L) {
     lua_pop(L, 1);
     double cpr[3] = {c.units[0].counts_per_rev, c.units[1].counts_per_rev, c.units[2].counts_per_rev};
     double sg[3] = {1, 1, 1}, off[3] = {0, 0, 0}, rt[3] = {c.units[0].rated_torque, c.units[1].rated_torque, c.units[2].rated_torque};
-    num3_field(L, 1, "counts_per_rev", cpr, fn);
-    num3_field(L, 1, "sign", sg, fn);
-    num3_field(L, 1, "offset", off, fn);
-    num3_field(L, 1, "rated_torque", rt, fn);
+    prs_lua_optnum3(L, 1, "counts_per_rev", cpr, fn);
+    prs_lua_optnum3(L, 1, "sign", sg, fn);
+    prs_lua_optnum3(L, 1, "offset", off, fn);
+    prs_lua_optnum3(L, 1, "rated_torque", rt, fn);
     for (int i = 0; i < 3; i++) {
       if (sg[i] != 1 && sg[i] != -1) luaL_error(L, "%s: sign[%d] must be 1 or -1", fn, i + 1);
       c.units[i].counts_per_rev = cpr[i];

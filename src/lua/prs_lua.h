@@ -134,6 +134,9 @@ double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const
 int prs_lua_optintfield(lua_State *L, int t, const char *k, int def, int lo, int hi, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
                         const char *what);
+/* Option k of the table at t, a number (all three) or {a1, a2, a3}; out
+ * is left as it is when k is absent. */
+void prs_lua_optnum3(lua_State *L, int t, const char *k, double out[3], const char *fn);
 
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */

@@ -7,6 +7,7 @@
  * NLOPT_FORCED_STOP and, for some algorithms, leaves x at the last point
  * tried rather than the best. */
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <stdio.h>
 #include <string.h>
@@ -74,6 +75,30 @@ static prs_opt_stop why_of(nlopt_result r) {
   case NLOPT_FORCED_STOP: return PRS_OPT_STOPPED;
   default: return PRS_OPT_CONVERGED;
   }
+}
+
+#define X(field, ty, lo, hi, u, d) PRS_PARAM(prs_opt_problem, field, ty, lo, hi, u, d)
+_Static_assert(sizeof(unsigned) == sizeof(uint32_t), "population and seed are read as uint32_t");
+const prs_param_info prs_opt_problem_table[] = {
+    X(maxeval, PRS_PT_INT, -2147483647.0, 2147483647.0, "", "objective evaluations at most (<= 0 with maxtime = 0: 1000 n)"),
+    X(maxtime, PRS_PT_DOUBLE, 0, 0, "s", "wall time at most (0 = none)"),
+    X(xtol_rel, PRS_PT_DOUBLE, 0, 0, "", "relative tolerance on x (0 = unused)"),
+    X(ftol_rel, PRS_PT_DOUBLE, 0, 0, "", "relative tolerance on f (0 = unused)"),
+    X(ftol_abs, PRS_PT_DOUBLE, 0, 0, "", "absolute tolerance on f (0 = unused)"),
+    X(stopval, PRS_PT_DOUBLE, 0, 0, "", "stop when f <= stopval (0 = unused)"),
+    X(population, PRS_PT_U32, 0, 2147483647.0, "", "stochastic globals' population (0 = NLopt's)"),
+    X(seed, PRS_PT_U32, 0, 2147483647.0, "", "stochastic globals' seed"),
+    {.name = "constraint_tol", .offset = offsetof(prs_opt_problem, cons_tol), .unit = "", .type = PRS_PT_DOUBLE,
+     .doc = "tolerance of each constraint"},
+    {.name = NULL}};
+#undef X
+
+void prs_opt_problem_default(prs_opt_problem *p) {
+  memset(p, 0, sizeof *p);
+  p->algorithm = "LN_BOBYQA";
+  p->xtol_rel = 1e-8;
+  p->cons_tol = 1e-8;
+  p->seed = 1;
 }
 
 int prs_minimize(const prs_opt_problem *p, double *x, prs_opt_result *res, prs_error *err) {

@@ -14,6 +14,7 @@
 #include <stddef.h>
 
 #include "prs_error.h"
+#include "prs_names.h"
 
 /* f(x) -> value; set *stop = 1 to end the run (the value is ignored then). */
 typedef double (*prs_opt_fn)(const double *x, int n, void *ud, int *stop);
@@ -38,6 +39,13 @@ typedef struct {
 } prs_opt_problem;
 
 #define PRS_OPT_NMAX 64
+
+/* The defaults of the scalars (what prs.opt.minimize documents): algorithm
+ * LN_BOBYQA, xtol_rel 1e-8, cons_tol 1e-8, seed 1, the rest 0 / NULL.
+ * The table names the scalars for the Lua binding: maxeval, maxtime,
+ * xtol_rel, ftol_rel, ftol_abs, stopval, population, seed, constraint_tol. */
+void prs_opt_problem_default(prs_opt_problem *p);
+extern const prs_param_info prs_opt_problem_table[];
 
 typedef enum { PRS_OPT_CONVERGED = 0, PRS_OPT_MAXEVAL, PRS_OPT_MAXTIME, PRS_OPT_STOPVAL, PRS_OPT_STOPPED } prs_opt_stop;
 

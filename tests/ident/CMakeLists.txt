@@ -9,3 +9,4 @@ add_executable(test_ident_kt test_kt.c)
 target_link_libraries(test_ident_kt PRIVATE prs_ident PkgConfig::GSL ${MATH_LIB})
 add_test(NAME ident_kt COMMAND test_ident_kt)
 add_test(NAME ident_workflow COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/test_workflow.lua ${PROJECT_SOURCE_DIR})
+add_test(NAME ident_lua_api COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/ident_api.lua) # the option names of prs.ident and prs.opt
