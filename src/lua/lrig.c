@@ -346,9 +346,8 @@ static int l_run(lua_State *L) {
   prs_profile *p = prs_lua_checkprofile(L, 2);
   int opts = 0;
   if (!lua_isnoneornil(L, 3)) {
-    luaL_checktype(L, 3, LUA_TTABLE);
-    static const char *const allowed[] = {"record", NULL};
-    prs_lua_checkkeys(L, 3, "rig:run", allowed);
+    static const char *const extra[] = {"record", NULL}; /* a path: no struct field */
+    prs_lua_checkkeys(L, 3, "rig:run", extra);
     opts = 3;
   }
   prs_log *lg = NULL;
@@ -367,14 +366,11 @@ static int l_move_to(lua_State *L) {
   prs_pose pose;
   prs_lua_checkpose(L, 2, prs_rig_model(u->r), &pose, "rig:move_to");
   double q[3] = {pose.pz, pose.psi, pose.theta};
-  double time = 1.0;
-  if (!lua_isnoneornil(L, 3)) {
-    luaL_checktype(L, 3, LUA_TTABLE);
-    static const char *const allowed[] = {"time", NULL};
-    prs_lua_checkkeys(L, 3, "rig:move_to", allowed);
-    time = prs_lua_optnumfield(L, 3, "time", time, "rig:move_to");
-  }
-  if (!(time > 0) || !isfinite(time)) return luaL_error(L, "rig:move_to: time = %f s, expected a positive number", time);
+  prs_rig_move_opts o;
+  prs_rig_move_opts_default(&o);
+  prs_lua_readparams(L, 3, prs_rig_move_table, &o, "rig:move_to", NULL);
+  double time = o.time;
+  if (!(time > 0)) return luaL_error(L, "rig:move_to: time = %f s, expected a positive number", time);
   prs_log *lg = NULL;
   prs_error e;
   u->intr_seen = prs_interrupt_count();
@@ -542,40 +538,32 @@ static int l_inject(lua_State *L) {
   const char *name = luaL_checkstring(L, 3);
   int f = prs_dsim_fault_parse(name);
   if (f < 0) return luaL_error(L, "rig:inject: unknown fault '%s' (no_heartbeat, no_sdo, silent, emcy, following_error, stuck_fault, clear)", name);
-  double at = 0, code = 0x1000;
-  if (!lua_isnoneornil(L, 4)) {
-    luaL_checktype(L, 4, LUA_TTABLE);
-    static const char *const allowed[] = {"at", "code", NULL};
-    prs_lua_checkkeys(L, 4, "rig:inject", allowed);
-    at = prs_lua_optnumfield(L, 4, "at", at, "rig:inject");
-    code = prs_lua_optnumfield(L, 4, "code", code, "rig:inject");
-  }
+  prs_rig_inject_opts o;
+  prs_rig_inject_opts_default(&o);
+  prs_lua_readparams(L, 4, prs_rig_inject_table, &o, "rig:inject", NULL);
   prs_error e;
-  if (prs_rig_inject_at(u->r, at, node, f, (uint16_t)code, &e)) return prs_lua_raise(L, "rig:inject", &e);
+  if (prs_rig_inject_at(u->r, o.at, node, f, o.code, &e)) return prs_lua_raise(L, "rig:inject", &e);
   return 0;
 }
 
 static int l_measure(lua_State *L) {
   lrig *u = checkrig(L);
-  static const char *const coord[7] = {"pz", "psi", "theta", "px", "py", "phi", NULL};
-  double sigma[6] = {0, 0, 0, 0, 0, 0};
+  prs_rig_measure_sigma sg;
+  prs_rig_measure_sigma_default(&sg);
   uint64_t seed = 0;
   if (!lua_isnoneornil(L, 2)) {
-    luaL_checktype(L, 2, LUA_TTABLE);
     static const char *const allowed[] = {"sigma", "seed", NULL};
     prs_lua_checkkeys(L, 2, "rig:measure", allowed);
-    if (lua_getfield(L, 2, "sigma") == LUA_TTABLE) {
-      int t = lua_gettop(L);
-      prs_lua_checkkeys(L, t, "rig:measure: sigma", coord);
-      for (int k = 0; k < 6; k++) sigma[k] = prs_lua_optnumfield(L, t, coord[k], 0, "rig:measure: sigma");
-    } else if (!lua_isnil(L, -1)) {
+    if (lua_getfield(L, 2, "sigma") == LUA_TTABLE)
+      prs_lua_readparams(L, -1, prs_rig_measure_sigma_table, &sg, "rig:measure", "sigma");
+    else if (!lua_isnil(L, -1))
       return luaL_error(L, "rig:measure: sigma must be a table {pz=, psi=, theta=, px=, py=, phi=} (m, rad)");
-    }
     lua_pop(L, 1);
     double sd = prs_lua_optnumfield(L, 2, "seed", 0, "rig:measure");
     if (!(sd >= 0 && sd < 0x1p63) || sd != floor(sd)) return luaL_error(L, "rig:measure: seed must be an integer >= 0");
     seed = (uint64_t)sd;
   }
+  const double sigma[6] = {sg.pz, sg.psi, sg.theta, sg.px, sg.py, sg.phi};
   prs_pose p;
   prs_error e;
   if (prs_rig_measure(u->r, sigma, seed, &p, &e)) return prs_lua_raise(L, "rig:measure", &e);
@@ -637,20 +625,14 @@ static int l_check_drives(lua_State *L) {
 
 static int l_recover(lua_State *L) {
   lrig *u = checkrig(L);
-  double speed = 1e-3, margin = 0.1e-3, torque = 0.3;
-  if (!lua_isnoneornil(L, 2)) {
-    luaL_checktype(L, 2, LUA_TTABLE);
-    static const char *const allowed[] = {"speed", "margin", "torque", NULL};
-    prs_lua_checkkeys(L, 2, "rig:recover", allowed);
-    speed = prs_lua_optnumfield(L, 2, "speed", speed, "rig:recover");
-    margin = prs_lua_optnumfield(L, 2, "margin", margin, "rig:recover");
-    torque = prs_lua_optnumfield(L, 2, "torque", torque, "rig:recover");
-  }
+  prs_rig_recover_opts o;
+  prs_rig_recover_opts_default(&o);
+  prs_lua_readparams(L, 2, prs_rig_recover_table, &o, "rig:recover", NULL);
   prs_log *lg = NULL;
   prs_error e;
   u->intr_seen = prs_interrupt_count();
   u->in_run = 1;
-  prs_status rc = prs_rig_recover(u->r, speed, margin, torque, poll_interrupt, u, &lg, &e);
+  prs_status rc = prs_rig_recover(u->r, o.speed, o.margin, o.torque, poll_interrupt, u, &lg, &e);
   if (!lg) {
     u->in_run = 0;
     if (rc) return prs_lua_raise(L, "rig:recover", &e);

@@ -276,6 +276,30 @@ prs_status prs_rig_measure(prs_rig *r, const double sigma[6], uint64_t seed, prs
  * Motion away from the stroke is refused. */
 prs_status prs_rig_recover(prs_rig *r, double speed, double margin, double torque_frac, int (*poll)(void *), void *ud,
                            prs_log **out, prs_error *err);
+/* The options of rig:move_to, rig:recover, rig:inject and rig:measure's
+ * sigma, with their name tables (prs_names.h) and defaults: time 1 s;
+ * speed 1 mm/s, margin 0.1 mm, torque 0.3 of rated; at 0 s, code 0x1000;
+ * sigma 0. The tables' ranges are the outer bounds; the calls check the
+ * ones that depend on the configuration (max_duration, the stroke). */
+typedef struct {
+  double time; /* s */
+} prs_rig_move_opts;
+typedef struct {
+  double speed, margin, torque; /* m/s, m, fraction of the rated torque */
+} prs_rig_recover_opts;
+typedef struct {
+  double at;     /* s of the next run (now when not enabled) */
+  uint16_t code; /* EMCY code, or the fault's parameter (sdo_late: ms) */
+} prs_rig_inject_opts;
+typedef struct {
+  double pz, psi, theta, px, py, phi; /* m, rad: the instrument's noise */
+} prs_rig_measure_sigma;
+void prs_rig_move_opts_default(prs_rig_move_opts *o);
+void prs_rig_recover_opts_default(prs_rig_recover_opts *o);
+void prs_rig_inject_opts_default(prs_rig_inject_opts *o);
+void prs_rig_measure_sigma_default(prs_rig_measure_sigma *o);
+extern const prs_param_info prs_rig_move_table[], prs_rig_recover_table[], prs_rig_inject_table[],
+    prs_rig_measure_sigma_table[];
 /* The measured pose through the direct kinematics. */
 prs_status prs_rig_pose(prs_rig *r, prs_pose *pose, prs_error *err);
 void prs_rig_stats_get(prs_rig *r, prs_rig_stats *st);

@@ -269,6 +269,23 @@ int prs_rig_check(prs_rig *r, const prs_profile *p, prs_violation *v, int max) {
   return prs_check_profile(&r->model, &r->cfg.limits, p, 0, v, max);
 }
 
+const prs_param_info prs_rig_move_table[] = {
+    PRS_PARAM(prs_rig_move_opts, time, PRS_PT_DOUBLE, 0, 0, "s", "duration of the move (> 0, <= max_duration)"),
+    {.name = NULL}};
+const prs_param_info prs_rig_recover_table[] = {
+    PRS_PARAM(prs_rig_recover_opts, speed, PRS_PT_DOUBLE, 0, 0.01, "m/s", "slider speed (> 0)"),
+    PRS_PARAM(prs_rig_recover_opts, margin, PRS_PT_DOUBLE, 0, 0.1, "m", "distance inside the stroke to stop at"),
+    PRS_PARAM(prs_rig_recover_opts, torque, PRS_PT_DOUBLE, 0, 1, "", "current limit 0x6072, fraction of rated (> 0)"),
+    {.name = NULL}};
+
+void prs_rig_move_opts_default(prs_rig_move_opts *o) { o->time = 1.0; }
+
+void prs_rig_recover_opts_default(prs_rig_recover_opts *o) {
+  o->speed = 1e-3;
+  o->margin = 0.1e-3;
+  o->torque = 0.3;
+}
+
 prs_status prs_rig_move_to(prs_rig *r, const double q1[3], double time, int (*poll)(void *), void *ud, prs_log **out,
                            prs_error *err) {
   *out = NULL;

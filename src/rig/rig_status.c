@@ -126,6 +126,22 @@ void prs_rig_halt_kind(prs_rig *r, prs_rig_stop_kind k) {
   atomic_compare_exchange_strong(&r->halt, &expect, (int)k);
 }
 
+const prs_param_info prs_rig_inject_table[] = {
+    PRS_PARAM(prs_rig_inject_opts, at, PRS_PT_DOUBLE, 0, 1e9, "s", "when, in the next run's time"),
+    PRS_PARAM(prs_rig_inject_opts, code, PRS_PT_U16, 0, 65535, "", "EMCY error code (sdo_late: answer delay in ms)"),
+    {.name = NULL}};
+#define S(field, u) PRS_PARAM(prs_rig_measure_sigma, field, PRS_PT_DOUBLE, 0, 1, u, "standard deviation of " #field)
+const prs_param_info prs_rig_measure_sigma_table[] = {S(pz, "m"), S(psi, "rad"), S(theta, "rad"), S(px, "m"),
+                                                      S(py, "m"), S(phi, "rad"), {.name = NULL}};
+#undef S
+
+void prs_rig_inject_opts_default(prs_rig_inject_opts *o) {
+  o->at = 0;
+  o->code = 0x1000;
+}
+
+void prs_rig_measure_sigma_default(prs_rig_measure_sigma *o) { *o = (prs_rig_measure_sigma){0, 0, 0, 0, 0, 0}; }
+
 prs_status prs_rig_inject_at(prs_rig *r, double t, int node, int fault, uint16_t code, prs_error *err) {
   prs_dsim *sim = r->bus.sim;
   if (!sim) return prs_fail(err, PRS_EINVAL, "only the simulated drives of a virtual rig take faults");
