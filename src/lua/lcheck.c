@@ -64,14 +64,7 @@ static int l_profile_check(lua_State *L) {
   prs_limits lim;
   prs_lua_readlimits(L, 3, &lim, "p:check");
   prs_check_opts o = {0, 0, NULL, NULL};
-  if (!lua_isnoneornil(L, 4)) {
-    luaL_checktype(L, 4, LUA_TTABLE);
-    static const char *const keys[] = {"dt", "max_samples", NULL};
-    prs_lua_checkkeys(L, 4, "p:check", keys);
-    o.dt = prs_lua_optnumfield(L, 4, "dt", 0, "p:check");
-    o.max_samples = prs_lua_optnumfield(L, 4, "max_samples", 0, "p:check");
-    if (!(o.dt >= 0) || !isfinite(o.dt)) prs_lua_errorf(L, "p:check: dt = %g s must be finite and >= 0 (0 = 1 ms)", o.dt);
-  }
+  prs_lua_readparams(L, 4, prs_check_opts_table, &o, "p:check", NULL);
   prs_lua_cancel cancel;
   prs_lua_cancel_init(&cancel);
   o.cancel = prs_lua_cancelled;

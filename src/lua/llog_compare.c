@@ -15,12 +15,7 @@ static int l_delay(lua_State *L) {
   if (nx != ny) return luaL_error(L, "prs.log.delay: x has %d samples, y has %d", (int)nx, (int)ny);
   /* the work limit and Ctrl-C (h-bounded, issue 10) */
   prs_delay_opts o = {0, prs_lua_cancelled, NULL};
-  if (!lua_isnil(L, 5)) {
-    luaL_checktype(L, 5, LUA_TTABLE);
-    static const char *const keys[] = {"max_work", NULL};
-    prs_lua_checkkeys(L, 5, "prs.log.delay", keys);
-    o.max_work = prs_lua_optnumfield(L, 5, "max_work", 0, "prs.log.delay");
-  }
+  prs_lua_readparams(L, 5, prs_delay_opts_table, &o, "prs.log.delay", NULL);
   prs_lua_cancel cancel;
   prs_lua_cancel_init(&cancel);
   o.cancel_ud = &cancel;

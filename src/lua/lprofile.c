@@ -179,9 +179,10 @@ static int l_multisine(lua_State *L) {
     if (c[k].axis < 0 || c[k].axis > 2)
       luaL_error(L, "%s: components[%d].axis must be %s, %s, %s or 1..3", fn, k + 1, nm[0], nm[1], nm[2]);
     lua_pop(L, 1);
-    c[k].amp = prs_lua_optnumfield(L, t, "amp", 0, fn);
-    c[k].freq = prs_lua_optnumfield(L, t, "freq", 0, fn);
-    c[k].phase = prs_lua_optnumfield(L, t, "phase", 0, fn);
+    c[k].amp = c[k].freq = c[k].phase = 0;
+    static const char *const extra[] = {"axis", NULL};
+    prs_lua_optset set = {prs_sine_comp_table, &c[k]};
+    prs_lua_readopts(L, t, fn, "component", &set, 1, extra);
     lua_pop(L, 1);
   }
   prs_error e;
@@ -441,20 +442,24 @@ static int l_profile_space(lua_State *L) {
   return 1;
 }
 
+/* p:sample's options: the argument of prs_profile_nsamples (no struct in C) */
+typedef struct {
+  double max_samples;
+} sample_opts;
+static const prs_param_info sample_opts_table[] = {
+    PRS_PARAM(sample_opts, max_samples, PRS_PT_DOUBLE, 0, 1e15, "", "refuse a profile of more samples (0 = 1e7)"),
+    {.name = NULL}};
+
 /* p:sample(dt) -> log of t and the commanded columns (pz_cmd, ... or
  * s_cmd_i), so a profile can be plotted, saved, and replayed as a CSV */
 static int l_profile_sample(lua_State *L) {
   prs_profile *p = prs_lua_checkprofile(L, 1);
-  double dt = luaL_optnumber(L, 2, 1e-3), max_samples = 0;
-  if (!lua_isnoneornil(L, 3)) {
-    luaL_checktype(L, 3, LUA_TTABLE);
-    static const char *const keys[] = {"max_samples", NULL};
-    prs_lua_checkkeys(L, 3, "p:sample", keys);
-    max_samples = prs_lua_optnumfield(L, 3, "max_samples", 0, "p:sample");
-  }
+  double dt = luaL_optnumber(L, 2, 1e-3);
+  sample_opts o = {0};
+  prs_lua_readparams(L, 3, sample_opts_table, &o, "p:sample", NULL);
   long n;
   prs_error e;
-  if (prs_profile_nsamples(p, dt, max_samples, &n, &e)) return prs_lua_raise(L, "p:sample", &e);
+  if (prs_profile_nsamples(p, dt, o.max_samples, &n, &e)) return prs_lua_raise(L, "p:sample", &e);
   prs_log *lg = prs_log_new();
   if (!lg) return luaL_error(L, "p:sample: out of memory");
   prs_lua_pushlog(L, lg);

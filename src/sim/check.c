@@ -215,6 +215,11 @@ int prs_check_profile(const prs_model *m, const prs_limits *l, const prs_profile
   return prs_check_profile_opts(m, l, p, &o, out, max, NULL);
 }
 
+const prs_param_info prs_check_opts_table[] = {
+    PRS_PARAM(prs_check_opts, dt, PRS_PT_DOUBLE, 0, 1e9, "s", "sample period (0 = 1 ms)"),
+    PRS_PARAM(prs_check_opts, max_samples, PRS_PT_DOUBLE, 0, 1e15, "", "refuse a profile of more samples (0 = 1e7)"),
+    {.name = NULL}};
+
 int prs_check_profile_opts(const prs_model *m, const prs_limits *l, const prs_profile *p, const prs_check_opts *o,
                            prs_violation *out, int max, prs_error *err) {
   static const prs_check_opts defaults = {0, 0, NULL, NULL};

@@ -169,6 +169,10 @@ prs_status prs_delay_find(const double *x, const double *y, size_t n, double dt,
   return prs_delay_find_opts(x, y, n, dt, max_lag, NULL, out, max_lag_used, err);
 }
 
+const prs_param_info prs_delay_opts_table[] = {
+    PRS_PARAM(prs_delay_opts, max_work, PRS_PT_DOUBLE, 0, 0, "", "multiply-adds allowed (0 = 2e10, about 6 s)"),
+    {.name = NULL}};
+
 prs_status prs_delay_find_opts(const double *x, const double *y, size_t n, double dt, double max_lag,
                                const prs_delay_opts *o, prs_delay *out, double *max_lag_used, prs_error *err) {
   if (!(dt > 0) || !isfinite(dt)) return prs_error_set(err, PRS_DOM_SIM, PRS_EINVAL, "dt = %g: a positive sample time in seconds", dt);

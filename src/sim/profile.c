@@ -103,6 +103,12 @@ prs_profile *prs_profile_sine(prs_space sp, const double amp[3], const double of
   return p;
 }
 
+const prs_param_info prs_sine_comp_table[] = {
+    PRS_PARAM(prs_sine_comp, amp, PRS_PT_DOUBLE, 0, 0, "profile units", "amplitude"),
+    PRS_PARAM(prs_sine_comp, freq, PRS_PT_DOUBLE, 0, 0, "Hz", "frequency"),
+    PRS_PARAM(prs_sine_comp, phase, PRS_PT_DOUBLE, 0, 0, "rad", "phase"),
+    {.name = NULL}};
+
 prs_profile *prs_profile_multisine(prs_space sp, const double offset[3], int n, const prs_sine_comp *c,
                                    double duration, prs_error *err) {
   if (!finite3(offset, "offset", err)) return NULL;

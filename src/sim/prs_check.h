@@ -82,6 +82,8 @@ typedef struct {
   int (*cancel)(void *ud);
   void *cancel_ud;
 } prs_check_opts;
+/* dt, max_samples (prs_names.h), for p:check's options. */
+extern const prs_param_info prs_check_opts_table[];
 /* prs_check_profile with options (o may be NULL: the defaults). Returns
  * the number of violations, or -1 with err set: PRS_EINVAL (arguments),
  * PRS_ELIMIT (more than max_samples samples), PRS_EINTR (cancelled). */

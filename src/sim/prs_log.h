@@ -13,6 +13,7 @@
 #include <stddef.h>
 
 #include "prs_error.h"
+#include "prs_names.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -148,6 +149,7 @@ typedef struct {
   int (*cancel)(void *ud);  /* polled every 64 lags; nonzero: PRS_EINTR. NULL = never */
   void *cancel_ud;
 } prs_delay_opts;
+extern const prs_param_info prs_delay_opts_table[]; /* max_work (prs_names.h), for prs.log.delay */
 /* prs_delay_find with options (o may be NULL: the defaults). */
 prs_status prs_delay_find_opts(const double *x, const double *y, size_t n, double dt, double max_lag,
                                const prs_delay_opts *o, prs_delay *out, double *max_lag_used, prs_error *err);

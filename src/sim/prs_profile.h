@@ -41,6 +41,8 @@ typedef struct {
   int axis;
   double amp, freq, phase; /* profile units, Hz, rad */
 } prs_sine_comp;
+/* amp, freq, phase (prs_names.h); the axis is a name or 1..3, read by the caller */
+extern const prs_param_info prs_sine_comp_table[];
 
 /* Callback of a PRS_PROF_FUNC profile: fill q at t; on failure return the
  * code with err set (the profile adds the time). */

@@ -112,6 +112,22 @@ near(S:at(501, "pz_cmd"), p:eval(0.5).pz, 0, "p:sample values")
 local J = prs.profile.dwell{space = "joint", at = {1*mm, 1*mm, 1*mm}, duration = 0.01}:sample(1*ms)
 check(J:has("s_cmd_3") and #J == 11, "joint profile sample")
 fails("dt (s) must be > 0", p.sample, p, -1)
+-- the options of p:sample, p:check, multisine components and prs.log.delay
+-- are name tables (prs_check_opts_table, prs_sine_comp_table, ...): typos
+-- list the known keys, types and ranges are refused with the option's name
+fails("p:sample: unknown option 'max_sample' (known: max_samples)", p.sample, p, 1*ms, {max_sample = 10})
+fails("p:sample: max_samples = -1 is outside 0..", p.sample, p, 1*ms, {max_samples = -1})
+fails("p:check: unknown option 'step' (known: dt max_samples)", p.check, p, m, nil, {step = 1*ms})
+fails("p:check: dt = -0.001 is outside 0..", p.check, p, m, nil, {dt = -1*ms})
+fails("p:check: dt must be a number (s), got string", p.check, p, m, nil, {dt = "1 ms"})
+fails("p:check: options must be a table, got number", p.check, p, m, nil, 5)
+check(p:check(m, nil, {dt = 0, max_samples = 0}) == p:check(m), "p:check: dt = 0, max_samples = 0 are the defaults")
+fails("prs.profile.multisine: unknown component parameter 'frq' (known: amp freq phase axis)", prs.profile.multisine,
+      {components = {{axis = "pz", amp = 1*mm, frq = 1}}, duration = 1})
+fails("prs.profile.multisine: component.amp must be a number (profile units), got string", prs.profile.multisine,
+      {components = {{axis = "pz", amp = "1 mm", freq = 1}}, duration = 1})
+fails("prs.log.delay: unknown option 'maxwork' (known: max_work)", prs.log.delay, {1, 2, 3}, {1, 2, 3}, 1e-3, nil, {maxwork = 1})
+fails("prs.log.delay: max_work must be a number, got boolean", prs.log.delay, {1, 2, 3}, {1, 2, 3}, 1e-3, nil, {max_work = true})
 
 -- options are checked
 fails("unknown option 'controler'", prs.sim, m, p, {controler = {}})
