@@ -693,12 +693,21 @@ static void read_errors(lua_State *L, int idx, const char *fn, double th[PRS_KC_
   }
 }
 
+/* prs.calib.measure's seed: mixed into the instrument's generator (no C struct) */
+typedef struct {
+  double seed;
+} mopts;
+static const prs_param_info mopts_table[] = {
+    PRS_PARAM(mopts, seed, PRS_PT_DOUBLE, 0, 9007199254740992.0, "", "noise seed (a whole number)"), {.name = NULL}};
+
 /* prs.calib.measure: a virtual instrument on a machine with hidden errors */
 static int l_measure(lua_State *L) {
   static const char *fn = "prs.calib.measure";
   const prs_model *m = prs_lua_checkmodel(L, 1);
-  static const char *const keys[] = {"errors", "noise", "columns", "seed", NULL};
-  prs_lua_checkkeys(L, 3, fn, keys);
+  static const char *const extra[] = {"errors", "noise", "columns", NULL};
+  mopts mo = {0};
+  prs_lua_optset set = {mopts_table, &mo};
+  prs_lua_readopts(L, 3, fn, NULL, &set, 1, extra);
   int n;
   double(*s)[3] = read_configs(L, 2, &n, fn);
   double th[PRS_KC_NPAR], noise[PRS_KC_NCOL];
@@ -722,7 +731,7 @@ static int l_measure(lua_State *L) {
     if (lua_getfield(L, 3, "errors") != LUA_TNIL) read_errors(L, -1, fn, th);
     lua_pop(L, 1);
     read_columns(L, 3, fn, mask);
-    seed += (uint64_t)prs_lua_optnumfield(L, 3, "seed", 0, fn) * 0x9E3779B97F4A7C15ull;
+    seed += (uint64_t)mo.seed * 0x9E3779B97F4A7C15ull;
   }
   double(*y)[PRS_KC_NCOL] = lua_newuserdatauv(L, sizeof(double[6]) * (size_t)n, 0);
   prs_error e;
@@ -823,16 +832,15 @@ static int l_rig_options(lua_State *L) {
   }
   const prs_model *m = lua_isnil(L, -1) ? NULL : prs_lua_checkmodel(L, -1);
   lua_pop(L, 1);
-  prs_rig_cfg *c = malloc(sizeof *c); /* holds a prs_model: not on the stack */
-  if (!c) return luaL_error(L, "%s: out of memory", fn);
+  prs_rig_cfg *c = lua_newuserdatauv(L, sizeof *c, 0); /* holds a prs_model: not on the C stack; freed on errors */
   prs_rig_cfg_default(c);
+  prs_lua_optparam(L, 3, prs_rig_cfg_table, "gear", c, fn); /* checked as prs.rig.open checks them */
+  prs_lua_optparam(L, 3, prs_rig_cfg_table, "pitch", c, fn);
   double cpr[3], off[3] = {0, 0, 0}, gear = c->gear, pitch = c->pitch;
   for (int i = 0; i < 3; i++) cpr[i] = c->units[i].counts_per_rev;
-  free(c);
+  lua_pop(L, 1);
   prs_lua_optnum3(L, 3, "counts_per_rev", cpr, fn);
   prs_lua_optnum3(L, 3, "offset", off, fn);
-  gear = prs_lua_optnumfield(L, 3, "gear", gear, fn);
-  pitch = prs_lua_optnumfield(L, 3, "pitch", pitch, fn);
   double iR = 2 * M_PI * gear / pitch, s_home = m ? m->s_home : p.a - p.b - p.L * cos(p.alpha0);
   lua_createtable(L, 3, 0);
   lua_createtable(L, 3, 0);

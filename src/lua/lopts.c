@@ -70,13 +70,26 @@ static int is_extra(const char *k, const char *const *extra) {
   return 0;
 }
 
+/* The value on top of the stack into the field pi of base, by type and range. */
+static void set_field(lua_State *L, const prs_param_info *pi, void *base, const char *fn, const char *what) {
+  double v = 0;
+  if (pi->type == PRS_PT_BOOL && lua_type(L, -1) == LUA_TBOOLEAN) v = lua_toboolean(L, -1);
+  else if (lua_type(L, -1) == LUA_TNUMBER) v = lua_tonumber(L, -1);
+  else
+    luaL_error(L, "%s: %s%s%s must be a %s%s%s%s, got %s", fn, what, *what ? "." : "", pi->name,
+               pi->type == PRS_PT_BOOL ? "boolean" : pi->type == PRS_PT_DOUBLE ? "number" : "whole number",
+               pi->unit && *pi->unit ? " (" : "", pi->unit ? pi->unit : "", pi->unit && *pi->unit ? ")" : "",
+               luaL_typename(L, -1));
+  prs_error e;
+  if (prs_param_set(pi, base, v, what, &e)) luaL_error(L, "%s: %s", fn, e.msg);
+}
+
 void prs_lua_readopts(lua_State *L, int idx, const char *fn, const char *what, const prs_lua_optset *sets, int nsets,
                       const char *const *extra) {
   idx = lua_absindex(L, idx);
   if (lua_isnoneornil(L, idx)) return;
   if (!lua_istable(L, idx))
     luaL_error(L, "%s: %s must be a table, got %s", fn, what ? what : "options", luaL_typename(L, idx));
-  const char *sep = what ? "." : "";
   if (!what) what = "";
   lua_pushnil(L);
   while (lua_next(L, idx)) {
@@ -98,18 +111,16 @@ void prs_lua_readopts(lua_State *L, int idx, const char *fn, const char *what, c
       lua_pop(L, 1);
       continue;
     }
-    double v = 0;
-    if (pi->type == PRS_PT_BOOL && lua_type(L, -1) == LUA_TBOOLEAN) v = lua_toboolean(L, -1);
-    else if (lua_type(L, -1) == LUA_TNUMBER) v = lua_tonumber(L, -1);
-    else
-      luaL_error(L, "%s: %s%s%s must be a %s%s%s%s, got %s", fn, what, sep, k,
-                 pi->type == PRS_PT_BOOL ? "boolean" : pi->type == PRS_PT_DOUBLE ? "number" : "whole number",
-                 pi->unit && *pi->unit ? " (" : "", pi->unit ? pi->unit : "", pi->unit && *pi->unit ? ")" : "",
-                 luaL_typename(L, -1));
-    prs_error e;
-    if (prs_param_set(pi, base, v, what, &e)) luaL_error(L, "%s: %s", fn, e.msg);
+    set_field(L, pi, base, fn, what);
     lua_pop(L, 1);
   }
+}
+
+void prs_lua_optparam(lua_State *L, int t, const prs_param_info *table, const char *name, void *base, const char *fn) {
+  const prs_param_info *pi = prs_param_find(table, name);
+  if (!pi) luaL_error(L, "%s: no parameter '%s' in the table (a bug)", fn, name);
+  if (lua_getfield(L, t, name) != LUA_TNIL) set_field(L, pi, base, fn, "");
+  lua_pop(L, 1);
 }
 
 void prs_lua_checkkeys(lua_State *L, int idx, const char *fn, const char *const *allowed) {

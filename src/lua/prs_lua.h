@@ -134,6 +134,10 @@ double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const
 int prs_lua_optintfield(lua_State *L, int t, const char *k, int def, int lo, int hi, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
                         const char *what);
+/* The one option name of table (a prs_param_info table) from the table at
+ * t into base, when present, checked as prs_lua_readopts does: for a table
+ * of options that goes on to another reader (prs.calib.rig_options). */
+void prs_lua_optparam(lua_State *L, int t, const prs_param_info *table, const char *name, void *base, const char *fn);
 /* Option k of the table at t, a number (all three) or {a1, a2, a3}; out
  * is left as it is when k is absent. */
 void prs_lua_optnum3(lua_State *L, int t, const char *k, double out[3], const char *fn);
