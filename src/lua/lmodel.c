@@ -120,25 +120,13 @@ static void push_legs(lua_State *L, const double v[3][3]) {
 
 static void push_geometry(lua_State *L, const prs_model *m) {
   const prs_geometry *g = &m->g;
-  lua_createtable(L, 0, 8);
-  push_legs(L, g->A);
-  lua_setfield(L, -2, "A");
-  push_legs(L, g->s0);
-  lua_setfield(L, -2, "s0");
-  push_legs(L, g->m0);
-  lua_setfield(L, -2, "m0");
-  push_legs(L, g->PB);
-  lua_setfield(L, -2, "PB");
-  prs_mat_push3(L, g->L);
-  lua_setfield(L, -2, "L");
-  prs_mat_push3(L, g->s_rest);
-  lua_setfield(L, -2, "s_rest");
-  lua_pushboolean(L, g->force_general);
-  lua_setfield(L, -2, "force_general");
-  prs_mat_push3(L, m->alpha_rest);
-  lua_setfield(L, -2, "alpha_rest");
-  lua_pushboolean(L, m->symmetric);
-  lua_setfield(L, -2, "symmetric");
+  const struct { const char *k; const double (*v)[3]; } legs[] = {{"A", g->A}, {"s0", g->s0}, {"m0", g->m0}, {"PB", g->PB}};
+  const struct { const char *k; const double *v; } vec3[] = {{"L", g->L}, {"s_rest", g->s_rest}, {"alpha_rest", m->alpha_rest}};
+  const struct { const char *k; int v; } flags[] = {{"force_general", g->force_general}, {"symmetric", m->symmetric}};
+  lua_createtable(L, 0, 9);
+  for (size_t k = 0; k < sizeof legs / sizeof legs[0]; k++) push_legs(L, legs[k].v), lua_setfield(L, -2, legs[k].k);
+  for (size_t k = 0; k < sizeof vec3 / sizeof vec3[0]; k++) prs_mat_push3(L, vec3[k].v), lua_setfield(L, -2, vec3[k].k);
+  for (size_t k = 0; k < sizeof flags / sizeof flags[0]; k++) lua_pushboolean(L, flags[k].v), lua_setfield(L, -2, flags[k].k);
 }
 
 /* prs.model([overrides]) */

@@ -8,26 +8,30 @@
 #include <lauxlib.h>
 #include <stdio.h>
 
+/* The fields keys of the per-axis table ax of the table at 1, pushed in
+ * order above it (at t + 1, t + 2, ...); returns t, the axis table's index,
+ * or 0 (nothing pushed) when the table has no axis ax. */
+static int axis_fields(lua_State *L, int ax, const char *const *keys) {
+  if (lua_rawgeti(L, 1, ax) != LUA_TTABLE) {
+    lua_pop(L, 1);
+    return 0;
+  }
+  int t = lua_gettop(L);
+  for (; *keys; keys++) lua_getfield(L, t, *keys);
+  return t;
+}
+
 /* rig:status() at the prompt: one line per axis, statuswords in hex. */
 static int status_tostring(lua_State *L) {
+  static const char *const keys[] = {"node", "state", "statusword", "s", "torque", "nmt", "last_emcy", NULL};
   lua_settop(L, 1);
   lua_getfield(L, 1, "enabled");
   lua_pushstring(L, lua_toboolean(L, -1) ? "rig status: enabled" : "rig status: disabled");
   lua_remove(L, -2);
   int pieces = 1;
   for (int ax = 1; ax <= 3; ax++) {
-    if (lua_rawgeti(L, 1, ax) != LUA_TTABLE) {
-      lua_pop(L, 1);
-      continue;
-    }
-    int t = lua_gettop(L);
-    lua_getfield(L, t, "node");
-    lua_getfield(L, t, "state");
-    lua_getfield(L, t, "statusword");
-    lua_getfield(L, t, "s");
-    lua_getfield(L, t, "torque");
-    lua_getfield(L, t, "nmt");
-    lua_getfield(L, t, "last_emcy");
+    int t = axis_fields(L, ax, keys);
+    if (!t) continue;
     char line[256];
     snprintf(line, sizeof line, "\naxis %d  node %d  %-20s statusword 0x%04X  s = %+.4f mm  torque = %+.4f N m%s%s%s%s",
              ax, (int)lua_tointeger(L, t + 1), lua_tostring(L, t + 2) ? lua_tostring(L, t + 2) : "?",
@@ -66,23 +70,16 @@ static int status_tostring(lua_State *L) {
 }
 
 static int checks_tostring(lua_State *L) {
+  static const char *const keys[] = {"node", "heartbeat_consumer", "comm_error", "abort_option", "rpdo_deadline_ms",
+                                     "missing", NULL};
   lua_settop(L, 1);
   lua_getfield(L, 1, "source");
   lua_pushfstring(L, "drive protection (%s)", lua_tostring(L, -1) ? lua_tostring(L, -1) : "?");
   lua_remove(L, -2);
   int pieces = 1;
   for (int ax = 1; ax <= 3; ax++) {
-    if (lua_rawgeti(L, 1, ax) != LUA_TTABLE) {
-      lua_pop(L, 1);
-      continue;
-    }
-    int t = lua_gettop(L);
-    lua_getfield(L, t, "node");
-    lua_getfield(L, t, "heartbeat_consumer");
-    lua_getfield(L, t, "comm_error");
-    lua_getfield(L, t, "abort_option");
-    lua_getfield(L, t, "rpdo_deadline_ms");
-    lua_getfield(L, t, "missing");
+    int t = axis_fields(L, ax, keys);
+    if (!t) continue;
     lua_pushfstring(L, "\naxis %d (node %d): 0x1016 %s, 0x1029:01 %s, 0x6007 %s, 0x1400:05 %s%s -> %s", ax,
                     (int)lua_tointeger(L, t + 1), lua_isstring(L, t + 2) ? lua_tostring(L, t + 2) : "missing",
                     lua_isstring(L, t + 3) ? lua_tostring(L, t + 3) : "missing",
