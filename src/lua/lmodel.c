@@ -225,13 +225,15 @@ void prs_lua_pushpose(lua_State *L, const prs_pose *q) {
 /* A pose table: pz, psi, theta (px, py, phi accepted and ignored: they follow
  * from the planarity conditions, (A6) when symmetric). Missing pz means home
  * height; missing angles mean 0. */
-void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn) {
+/* pz, psi, theta of the pose table at idx (px, py, phi not yet set) */
+static void read_pose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn) {
   idx = lua_absindex(L, idx);
   if (lua_type(L, idx) != LUA_TTABLE)
     luaL_argerror(L, idx, lua_pushfstring(L, "%s: expected a pose table {pz=, psi=, theta=}, got %s", fn,
                                           luaL_typename(L, idx)));
   q->pz = m->pz_home;
   q->psi = q->theta = 0;
+  q->px = q->py = q->phi = 0; /* set by the completion */
   lua_pushnil(L);
   while (lua_next(L, idx)) {
     const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : NULL;
@@ -250,7 +252,19 @@ void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, c
     }
     lua_pop(L, 1);
   }
+}
+
+void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn) {
+  read_pose(L, idx, m, q, fn);
   prs_pose_complete(m, q);
+}
+
+prs_status prs_lua_checkpose_ik(lua_State *L, int idx, const prs_model *m, prs_pose *q, double s[3], prs_error *err,
+                                const char *fn) {
+  read_pose(L, idx, m, q, fn);
+  prs_status rc = prs_ik_pose(m, q, s, err); /* the IK that completes the pose gives s */
+  if (rc) q->px = q->py = q->phi = NAN;      /* as prs_pose_complete leaves an unreachable pose */
+  return rc;
 }
 
 static void state_at(lua_State *L, lmodel *u, int sidx, int sdidx, const char *fn) {
@@ -261,17 +275,6 @@ static void state_at(lua_State *L, lmodel *u, int sidx, int sdidx, const char *f
   if (prs_state_update(&u->m, &u->st, s, sdidx ? sd : NULL, NULL, &e)) prs_lua_raise(L, fn, &e);
 }
 
-static void check_opts(lua_State *L, int idx, const char *fn, const char *const *allowed) {
-  lua_pushnil(L);
-  while (lua_next(L, idx)) {
-    const char *k = lua_type(L, -2) == LUA_TSTRING ? lua_tostring(L, -2) : "?";
-    const char *const *a = allowed;
-    while (*a && strcmp(*a, k)) a++;
-    if (!*a) luaL_error(L, "%s: unknown option '%s'", fn, k);
-    lua_pop(L, 1);
-  }
-}
-
 /* opts {fext = {Fu,Fv,Fw}, at = {du,dv,dw}, terms = bool}; returns has-wrench */
 static int check_wrench(lua_State *L, int idx, prs_wrench *w, int *terms, const char *fn) {
   memset(w, 0, sizeof *w);
@@ -279,7 +282,7 @@ static int check_wrench(lua_State *L, int idx, prs_wrench *w, int *terms, const 
   if (lua_isnoneornil(L, idx)) return 0;
   luaL_checktype(L, idx, LUA_TTABLE);
   static const char *const allowed[] = {"fext", "at", "terms", NULL};
-  check_opts(L, idx, fn, allowed);
+  prs_lua_checkkeys(L, idx, fn, allowed); /* typos list the known keys */
   int has = prs_lua_optfield3(L, idx, "fext", w->f, "fext");
   int hasat = prs_lua_optfield3(L, idx, "at", w->at, "at");
   if (hasat && !has) luaL_error(L, "%s: option 'at' given without 'fext'", fn);
@@ -294,10 +297,9 @@ static int check_wrench(lua_State *L, int idx, prs_wrench *w, int *terms, const 
 static int l_ik(lua_State *L) {
   lmodel *u = checkmodel(L);
   prs_pose q;
-  prs_lua_checkpose(L, 2, &u->m, &q, "m:ik");
   double s[3];
   prs_error e;
-  if (prs_ik(&u->m, q.pz, q.psi, q.theta, s, &e)) return prs_lua_raise(L, "m:ik", &e);
+  if (prs_lua_checkpose_ik(L, 2, &u->m, &q, s, &e, "m:ik")) return prs_lua_raise(L, "m:ik", &e);
   prs_mat_push3(L, s);
   return 1;
 }

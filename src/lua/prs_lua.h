@@ -61,6 +61,13 @@ const prs_model *prs_lua_testmodel(lua_State *L, int idx);  /* or NULL */
  * fn. pushpose pushes the full pose with the metatable that prints it. */
 void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn);
 void prs_lua_pushpose(lua_State *L, const prs_pose *q);
+/* prs_lua_checkpose that also hands back the pose's slider positions s:
+ * the pose is completed by the inverse kinematics that gives them
+ * (prs_ik_pose), so a caller that needs both (m:ik) runs it once. Returns
+ * its status with err set (then px, py, phi are NaN, as checkpose leaves an
+ * unreachable pose); the table's errors raise as in checkpose. */
+prs_status prs_lua_checkpose_ik(lua_State *L, int idx, const prs_model *m, prs_pose *q, double s[3], prs_error *err,
+                                const char *fn);
 /* prs.plant (lplant.c): the simulated machine. toplant reads a prs.plant,
  * or a prs.model as the plant without effects with the actuators act
  * (NULL: Table 1's); anything else is an error "fn: key must be a

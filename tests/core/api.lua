@@ -160,6 +160,19 @@ fails("geometry.L[3] must be a number", prs.model, {geometry = {L = {0.1, 0.1, "
 fails("L2 = -0.1 m must be positive", prs.model, {geometry = {L = {0.1, -0.1, 0.1}}})
 fails("geometry s0_1", prs.model, {geometry = {s0 = {{0, 0, 0}, {-0.5, -0.8, 0}, {-0.5, 0.8, 0}}}})
 check(prs.model{geometry = {force_general = true}}.geometry.symmetric == false, "force_general")
+-- m:ik on the general geometry: the pose accessor's IK is the one m:ik
+-- returns (run once), the same sliders as the symmetric closed form and as
+-- m:fk back; an unreachable pose is m:ik's error
+local mgen = prs.model{geometry = {force_general = true}}
+local qg = {pz = 77 * mm, psi = 0.5 * deg, theta = -0.3 * deg}
+local sgen, ssym = mgen:ik(qg), m:ik(qg)
+for i = 1, 3 do near(sgen[i], ssym[i], 1e-12, "general m:ik = symmetric m:ik, slider " .. i) end
+local back = mgen:fk(sgen)
+near(back.pz, qg.pz, 1e-12, "m:fk(m:ik(q)).pz, general"); near(back.theta, qg.theta, 1e-12, "m:fk(m:ik(q)).theta, general")
+fails("other assembly mode", mgen.ik, mgen, {pz = -78 * mm})
+fails("unknown pose field 'tehta'", mgen.ik, mgen, {pz = 78 * mm, tehta = 1})
+-- the wrench options list their keys
+fails("m:inverse_dynamics: unknown option 'term' (known: fext at terms)", m.inverse_dynamics, m, s, z, z, {term = true})
 
 -- prs.mat
 local A = prs.mat{{2, 1}, {1, 3}}
