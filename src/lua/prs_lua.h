@@ -61,6 +61,13 @@ const prs_model *prs_lua_testmodel(lua_State *L, int idx);  /* or NULL */
  * fn. pushpose pushes the full pose with the metatable that prints it. */
 void prs_lua_checkpose(lua_State *L, int idx, const prs_model *m, prs_pose *q, const char *fn);
 void prs_lua_pushpose(lua_State *L, const prs_pose *q);
+/* prs_lua_checkpose that also hands back the pose's slider positions s:
+ * the pose is completed by the inverse kinematics that gives them
+ * (prs_ik_pose), so a caller that needs both (m:ik) runs it once. Returns
+ * its status with err set (then px, py, phi are NaN, as checkpose leaves an
+ * unreachable pose); the table's errors raise as in checkpose. */
+prs_status prs_lua_checkpose_ik(lua_State *L, int idx, const prs_model *m, prs_pose *q, double s[3], prs_error *err,
+                                const char *fn);
 /* prs.plant (lplant.c): the simulated machine. toplant reads a prs.plant,
  * or a prs.model as the plant without effects with the actuators act
  * (NULL: Table 1's); anything else is an error "fn: key must be a
@@ -134,6 +141,13 @@ double prs_lua_optnumfield(lua_State *L, int t, const char *k, double def, const
 int prs_lua_optintfield(lua_State *L, int t, const char *k, int def, int lo, int hi, const char *fn);
 void prs_lua_readparams(lua_State *L, int idx, const prs_param_info *table, void *base, const char *fn,
                         const char *what);
+/* The one option name of table (a prs_param_info table) from the table at
+ * t into base, when present, checked as prs_lua_readopts does: for a table
+ * of options that goes on to another reader (prs.calib.rig_options). */
+void prs_lua_optparam(lua_State *L, int t, const prs_param_info *table, const char *name, void *base, const char *fn);
+/* Option k of the table at t, a number (all three) or {a1, a2, a3}; out
+ * is left as it is when k is absent. */
+void prs_lua_optnum3(lua_State *L, int t, const char *k, double out[3], const char *fn);
 
 int luaopen_prs_mat(lua_State *L);   /* pushes the prs.mat constructor table */
 int luaopen_prs_model(lua_State *L); /* pushes the prs.model function */
