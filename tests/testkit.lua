@@ -3,7 +3,9 @@
 --
 --   local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("api.lua")
 --   kit.check(cond, msg)        a failed check is reported with a traceback
---                               and counted; the script goes on
+--                               and counted; the script goes on; returns cond
+--   kit.check(cond, fmt, ...)   the message is string.format(fmt, ...),
+--                               formatted only when it is printed
 --   kit.near(a, b, tol, msg)    |a - b| <= tol, both printed to 17 digits
 --   kit.err_of(f, ...)          f's error message, or nil when f succeeds
 --   kit.has(msg, s1, s2, ...)   msg contains every s (plain text)
@@ -11,16 +13,26 @@
 --   kit.done()                  raises if any check failed, else prints the
 --                               count: the exit status is what ctest reads
 --
+-- ("name", {verbose = true}) also prints every passed check ("ok   msg"):
+-- for the tests whose messages carry the measured values a document quotes.
+--
 -- Why not assert: one run reports every broken check, not the first; and
 -- why one file: the copies of check/fails that grew in the test folders
 -- had drifted (one counted, one raised at once, one lost the traceback).
-return function(name)
+return function(name, opts)
+  local verbose = opts and opts.verbose
   local T = { checks = 0, failures = 0 }
-  function T.check(cond, msg)
+  local function message(msg, ...)
+    if select("#", ...) > 0 then return tostring(msg):format(...) end
+    return tostring(msg)
+  end
+  function T.check(cond, msg, ...)
     T.checks = T.checks + 1
     if not cond then
       T.failures = T.failures + 1
-      io.stderr:write("FAIL: ", tostring(msg), "\n", debug.traceback(nil, 2), "\n")
+      io.stderr:write("FAIL: ", message(msg, ...), "\n", debug.traceback(nil, 2), "\n")
+    elseif verbose then
+      print("ok   " .. message(msg, ...))
     end
     return cond
   end

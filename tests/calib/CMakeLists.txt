@@ -13,4 +13,4 @@ add_test(NAME calib_script COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/calibrate.lu
 set_tests_properties(calib_script PROPERTIES PASS_REGULAR_EXPRESSION "recovered: every measured column")
 # the routine end to end on the simulated rig: hidden as-built plant, rig:measure, identify, validate
 add_test(NAME calib_rig COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/calib_rig.lua ${CMAKE_SOURCE_DIR}/scripts/calibrate.lua)
-set_tests_properties(calib_rig PROPERTIES PASS_REGULAR_EXPRESSION "calib_rig: ok" TIMEOUT 120)
+set_tests_properties(calib_rig PROPERTIES PASS_REGULAR_EXPRESSION "calib_rig: all [0-9]+ checks passed" TIMEOUT 120)

@@ -1,19 +1,8 @@
 -- calib_api.lua — prs.calib from Lua: design, a virtual instrument on a
 -- machine with hidden errors, identification, the report, the calibration
--- file and validation, and the error paths. Run by ctest through prsh; any
--- failed check counts and the script exits non-zero.
-local failures = 0
-local function check(cond, msg)
-  if not cond then
-    failures = failures + 1
-    io.stderr:write("FAIL: ", msg, "\n", debug.traceback(), "\n")
-  end
-end
-local function fails(pattern, f, ...)
-  local ok, err = pcall(f, ...)
-  check(not ok, "expected an error matching '" .. pattern .. "'")
-  if not ok then check(tostring(err):find(pattern, 1, true) ~= nil, ("error '%s' lacks '%s'"):format(err, pattern)) end
-end
+-- file and validation, and the error paths. Run by ctest through prsh.
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("calib_api.lua")
+local check, fails = kit.check, kit.fails
 
 local m = prs.model()
 
@@ -113,8 +102,4 @@ fails("errors: unknown parameter 'L9'", prs.calib.measure, m, c, {errors = {L9 =
 fails("configuration 2", prs.calib.measure, m, {c[1].s, 7})
 check(prs.calib.measure(m, {c[1].s, c[2]}):rows() == 2, "triples and design entries alike")
 
-if failures > 0 then
-  io.stderr:write(failures, " failures\n")
-  os.exit(1)
-end
-print("calib_api: ok")
+kit.done()

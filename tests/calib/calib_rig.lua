@@ -2,12 +2,13 @@
 -- recovers a hidden as-built geometry (scripts/calibrate.lua rig): the
 -- truth is the rig's plant, which the identification never sees; it only
 -- gets the encoders (belt-corrected) and rig:measure()'s noisy poses.
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("calib_rig")
+local check = kit.check
 local script = arg[1]
 local function run(...)
   arg = {[0] = script, ...}
   return dofile(script)
 end
-local function check(cond, msg) if not cond then error("calib_rig: " .. msg, 2) end end
 
 -- 1. hidden geometry (random 0.1-0.5 mm, 0.1-0.5 deg on all 33 parameters)
 local out = os.tmpname()
@@ -69,4 +70,4 @@ check(e0 > 10e-6, "the hidden scale shows before")
 -- belt term is not scaled (1 % of ~200 um)
 check(e1 < 8e-6 and e1 < e0 / 3, "the applied scale corrects the rig's sliders")
 os.remove(out)
-print("calib_rig: ok")
+kit.done()

@@ -3,14 +3,8 @@
 -- COB-IDs (SYNC, NMT, an RPDO) is "foreign"; a node nobody knows is
 -- "unknown_node"; a SYNC flood is a second SYNC producer, not a heartbeat
 -- loss; bus:stats counts it all. Run by ctest through prsh.
-local fails, checks = 0, 0
-local function check(cond, msg)
-  checks = checks + 1
-  if not cond then
-    fails = fails + 1
-    io.stderr:write("FAILED: " .. msg .. "\n")
-  end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_can_events.lua")
+local check = kit.check
 
 local bus = prs.can.open("virtual")
 local sim = prs.drivesim.attach(bus, {nodes = {1}, heartbeat_ms = 50})
@@ -94,5 +88,4 @@ check(not ok, "peer of nothing")
 peer:close()
 sim:detach()
 bus:close()
-io.stderr:write(string.format("%d checks, %d failed\n", checks, fails))
-if fails > 0 then os.exit(1) end
+kit.done()

@@ -1,23 +1,8 @@
 -- test_can_lua.lua — the Lua face of prs.can / prs.drivesim: every error
 -- names the node, the object and the cause; candump record and read back;
 -- callbacks for heartbeat loss and EMCY. Run by ctest through prsh.
-local fails, checks = 0, 0
-local function check(cond, msg)
-  checks = checks + 1
-  if not cond then
-    fails = fails + 1
-    io.stderr:write("FAILED: " .. msg .. "\n")
-  end
-end
-local function err_of(f, ...)
-  local ok, e = pcall(f, ...)
-  return (not ok) and tostring(e) or nil
-end
-local function has(e, ...)
-  if not e then return false end
-  for _, s in ipairs({...}) do if not e:find(s, 1, true) then return false end end
-  return true
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_can_lua.lua")
+local check, err_of, has = kit.check, kit.err_of, kit.has
 
 local bus = prs.can.open("virtual")
 local log = os.tmpname()
@@ -245,5 +230,4 @@ sim:detach()
 bus:close()
 e = err_of(bus.sdo_read, bus, 1, 0x1000, 0)
 check(has(e, "closed"), "closed bus: " .. tostring(e))
-io.stderr:write(string.format("%d checks, %d failed\n", checks, fails))
-if fails > 0 then os.exit(1) end
+kit.done()

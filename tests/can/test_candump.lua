@@ -2,23 +2,8 @@
 -- not candump logs (issue 10): each must be an error naming the file and the
 -- cause, in bounded time, never "0 frames"; and what candump_write refuses
 -- is exactly what the reader could not take back. Run by ctest through prsh.
-local fails, checks = 0, 0
-local function check(cond, msg)
-  checks = checks + 1
-  if not cond then
-    fails = fails + 1
-    io.stderr:write("FAILED: " .. msg .. "\n")
-  end
-end
-local function err_of(f, ...)
-  local ok, e = pcall(f, ...)
-  return (not ok) and tostring(e) or nil
-end
-local function has(e, ...)
-  if not e then return false end
-  for _, s in ipairs({...}) do if not e:find(s, 1, true) then return false end end
-  return true
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_candump.lua")
+local check, err_of, has = kit.check, kit.err_of, kit.has
 local function file(text)
   local p = os.tmpname()
   local f = assert(io.open(p, "wb"))
@@ -89,5 +74,4 @@ check(has(e, "candump_frames", "/dev/zero", "NUL byte"), "iterator error: " .. t
 e = err_of(prs.can.candump_frames, "/nonexistent/x")
 check(has(e, "cannot open"), "iterator open: " .. tostring(e))
 
-io.stderr:write(string.format("%d checks, %d failed\n", checks, fails))
-if fails > 0 then os.exit(1) end
+kit.done()

@@ -2,18 +2,8 @@
 -- issue 11/12: attach{plant = m2} and sim:pose(), sim:axis's states,
 -- sdo_late through sim:inject, and the protection objects read back with
 -- their types through bus:sdo_read. Run by ctest through prsh.
-local fails, checks = 0, 0
-local function check(cond, msg)
-  checks = checks + 1
-  if not cond then
-    fails = fails + 1
-    io.stderr:write("FAILED: " .. msg .. "\n")
-  end
-end
-local function err_of(f, ...)
-  local ok, e = pcall(f, ...)
-  return (not ok) and tostring(e) or nil
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_dsim_lua.lua")
+local check, err_of = kit.check, kit.err_of
 
 local m = prs.model()
 local built = prs.model{L = m.params.L + 0.001}
@@ -49,5 +39,4 @@ check(ok and v == 1234, "the late write was applied: " .. tostring(v))
 e = err_of(sim.inject, sim, 2, "sdo_early")
 check(e and e:find("sdo_late", 1, true), "unknown fault lists sdo_late: " .. tostring(e))
 
-io.write(("%d checks, %d failed\n"):format(checks, fails))
-os.exit(fails == 0 and 0 or 1)
+kit.done()

@@ -3,6 +3,8 @@
 -- from the rig's 5 ms log; the well-determined base parameters within 3
 -- sigma of the hidden truth, the validation fit from the nominal model's to
 -- >= 95 %, and the machine file read back the same.
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("ident_workflow", {verbose = true})
+local check = kit.check
 local src = arg[1] or "."
 local out = os.tmpname()
 local f = io.open(out, "w") -- a machine file with a kinematic section first: it must survive
@@ -10,8 +12,6 @@ f:write("[kinematic]\nnote = kept\n\n[dynamic]\nold.key = 1\n\n[drive]\nnode = 1
 f:close()
 arg = {"rehearse", out, "seed=1", "calibration=" .. out}
 local R = dofile(src .. "/scripts/identify_dynamics.lua")
-local fails = 0
-local function check(ok, what) if not ok then fails = fails + 1; io.stderr:write("FAIL: " .. what .. "\n") else print("ok: " .. what) end end
 local n = 0
 for j, z in pairs(R.zs) do
   n = n + 1
@@ -45,5 +45,4 @@ local ok, err = pcall(prs.model, {calibration = out .. ".bad"})
 check(not ok and tostring(err):find("Mplatt") and tostring(err):find(":2:"), "a misspelt model key names file:line: " .. tostring(err))
 os.remove(out .. ".bad")
 os.remove(out)
-if fails > 0 then os.exit(1) end
-print("ident_workflow: all ok")
+kit.done()

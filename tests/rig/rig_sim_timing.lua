@@ -15,10 +15,8 @@
 -- the option resampled there): on that grid the staircase of the position
 -- loop, sampled once per period at a different phase with and without the
 -- option, turns the 5.5 ms into about 13.5 ms (see doc/guide.md).
-local failures = 0
-local function check(cond, msg)
-  if not cond then failures = failures + 1; io.stderr:write("FAIL: ", msg, "\n") end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("rig_sim_timing")
+local check = kit.check
 
 local m = prs.model()
 local h, T = 0.5e-3, 5e-3 -- the simulation's step, the position (= SYNC) period
@@ -92,8 +90,4 @@ end
 local mot = prs.compare(cia, meas, {channels = {"motor_1", "motor_2", "motor_3"}})
 for i = 1, 3 do check(mot["motor_" .. i].fit > 99.5, "motor_" .. i .. " fit " .. mot["motor_" .. i].fit) end
 
-if failures > 0 then
-  io.stderr:write(failures, " check(s) failed\n")
-  os.exit(1)
-end
-print("rig_sim_timing: ok")
+kit.done()

@@ -3,8 +3,8 @@
 -- SYNC period, PDO lengths and contents, the CiA 301 remap sequence, and the
 -- quick stop after the EMCY. Frames are written here from CiA 301/402.
 local cap, fig8, emcy_csv, emcy_txt, compare_txt = arg[1], arg[2], arg[3], arg[4], arg[5]
-local failures = 0
-local function check(c, msg) if not c then failures = failures + 1; io.stderr:write("FAIL: ", msg, "\n") end end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("vm_rig")
+local check = kit.check
 
 local frames = {}
 for line in io.lines(cap) do
@@ -106,5 +106,4 @@ for i = 1, 3 do
   check(fit and fit > 90, ("prs.compare fit of motor_%d, simulation vs the VM's rig: %s %%"):format(i, tostring(fit)))
 end
 
-if failures > 0 then error(failures .. " checks of the VM rig run failed") end
-print("vm_rig: all checks passed")
+kit.done()

@@ -8,12 +8,10 @@
 -- mode would not be on).
 local m = prs.model()
 local fig8 = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4}
-local failures = 0
-local function check(ok, fmt, ...)
-  local msg = string.format(fmt, ...)
-  print((ok and "ok   " or "FAIL ") .. msg)
-  if not ok then failures = failures + 1 end
-end
+-- verbose: every check prints its measured difference, the numbers the
+-- guide's bounds were set from
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("fast_mode", {verbose = true})
+local check = kit.check
 
 local function maxdiff(A, B, names)
   local d = 0
@@ -135,5 +133,4 @@ check(not ok6 and tostring(e6):find("whole number") ~= nil, "manipulator_every =
 local X = prs.sim(m, fig8, {check = false, fast = false, manipulator_every = 1})
 check(maxdiff(A, X, {"motor_1", "torque_1", "pz", "pz_enc"}) == 0, "fast = false is the exact run, bit for bit")
 
-if failures > 0 then error(failures .. " fast-mode check(s) failed") end
-print("fast_mode: all checks passed")
+kit.done()

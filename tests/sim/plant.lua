@@ -2,18 +2,8 @@
 -- model, each effect against an independent truth, the same plant code in
 -- prs.sim and the drive simulator, and the plant file. Run by ctest
 -- through prsh.
-local fails, checks = 0, 0
-local function check(cond, msg)
-  checks = checks + 1
-  if not cond then
-    fails = fails + 1
-    io.stderr:write("FAILED: " .. msg .. "\n")
-  end
-end
-local function err_of(f, ...)
-  local ok, e = pcall(f, ...)
-  return (not ok) and tostring(e) or nil
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("plant.lua")
+local check, err_of = kit.check, kit.err_of
 local function same_log(a, b)
   if a:rows() ~= b:rows() then return false, "rows" end
   for _, n in ipairs(a:names()) do
@@ -197,5 +187,4 @@ check(e == nil, "a steep law is a description, refused only for a step: " .. tos
 e = err_of(prs.sim, m, p8, {plant = prs.plant{friction = {motor = {coulomb = 5, eps = 1e-4}}}})
 check(e and e:find("motor_eps", 1, true), "refused at the run, naming what to change: " .. tostring(e))
 
-io.write(("%d checks, %d failed\n"):format(checks, fails))
-os.exit(fails == 0 and 0 or 1)
+kit.done()

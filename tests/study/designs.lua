@@ -1,9 +1,7 @@
 -- designs.lua — prs.sweep's designs have the properties they claim, and the
 -- study's rules (columns, seeds, refusals) hold. Run: prsh designs.lua
-local fails = 0
-local function check(ok, msg, ...)
-  if not ok then fails = fails + 1 print("FAIL: " .. string.format(msg, ...)) end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("designs")
+local check = kit.check
 local run = function() return {} end
 
 -- a grid: every combination exactly once, the first parameter slowest
@@ -122,5 +120,4 @@ check(not ok, "PARALLEL_SEQ without --shards refused")
 s = prs.sweep.shard_of({}, env{})
 check(s[1] == 1 and s[2] == 1 and s.from == "serial", "serial")
 
-if fails > 0 then error(fails .. " check(s) failed") end
-print("designs: all checks passed")
+kit.done()

@@ -1,10 +1,8 @@
 -- opt.lua — prs.opt.minimize finds known minima with each family of NLopt
 -- algorithm (local derivative-free, global, constrained), stays bounded,
 -- and reports errors with the point. Run: prsh opt.lua
-local fails = 0
-local function check(ok, msg, ...)
-  if not ok then fails = fails + 1 print("FAIL: " .. string.format(msg, ...)) end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("opt")
+local check = kit.check
 local rosen = function(x) return (1 - x[1])^2 + 100 * (x[2] - x[1]^2)^2 end
 
 -- Rosenbrock, minimum 0 at (1, 1), from (-1.2, 1) inside [-2, 2]^2
@@ -51,5 +49,4 @@ local r = prs.opt.minimize{f = function(x) return -math.abs(math.sin(x[1] * 1e3)
   algorithm = "LN_NELDERMEAD"}
 check(r.nevals <= 1000, "default bound: %d evaluations", r.nevals)
 
-if fails > 0 then error(fails .. " check(s) failed") end
-print("opt: all checks passed")
+kit.done()

@@ -4,10 +4,8 @@
 -- their titles), and prs.sweep.front against a front found by hand.
 -- Run: prsh plots.lua OUTDIR
 local dir = arg[1] or "."
-local fails = 0
-local function check(ok, msg, ...)
-  if not ok then fails = fails + 1 print("FAIL: " .. string.format(msg, ...)) end
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("plots")
+local check = kit.check
 local function png(path, w, h)
   local f = io.open(path, "rb")
   local s = f and f:read(24) or ""
@@ -48,5 +46,4 @@ for r = 1, LR:rows() do
 end
 local ok, err = pcall(prs.sweep.map, L, {x = "a", y = "nope", z = "f"})
 check(not ok and tostring(err):find("nope is not a column"), "unknown column: %s", tostring(err))
-if fails > 0 then error(fails .. " check(s) failed") end
-print("plots: all checks passed")
+kit.done()

@@ -18,14 +18,8 @@
 -- producer and a flood (foreign_master, the rig recovers), the link down
 -- and up (the rig's stop kind, rig:status working after).
 local dir = assert(arg[1], "usage: faults-check.lua DIR")
-local failures = 0
-local function check(c, msg)
-  if not c then
-    failures = failures + 1
-    io.stderr:write("FAIL: ", msg, "\n")
-  end
-  return c
-end
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("vm_faults")
+local check = kit.check
 -- s: the emulated CPU's scheduling (measured 0.001 s on an idle host; the VM
 -- is starved for whole seconds when the host's load is many times its cores)
 local SLACK = 0.25
@@ -350,8 +344,4 @@ do
   check(txt:find("unconfirmed=0", 1, true), "rig link: the stop still unconfirmed after rig:status with the link back: " .. txt)
 end
 
-if failures > 0 then
-  io.stderr:write(("vm_faults: %d checks failed\n"):format(failures))
-  os.exit(1)
-end
-print("vm_faults: ok")
+kit.done()
