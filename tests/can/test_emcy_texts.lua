@@ -3,6 +3,7 @@
 -- communication (class 0x8000)"). The codes are read out of the simulator's
 -- source (its DSIM_EMCY_* names, dsim_enter_fault calls and inject
 -- defaults), so a code added there without a text fails here.
+local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_emcy_texts.lua")
 local src = assert(arg[1], "usage: test_emcy_texts.lua SRCDIR")
 local codes, where = {}, {}
 local function add(hex, file)
@@ -23,14 +24,12 @@ for file in p:lines() do
   for hex in t:gmatch("code%s*%?%s*code%s*:%s*(0x%x+)") do add(hex, file) end -- an inject default
 end
 p:close()
-local failures = 0
-assert(#where >= 8, ("only %d codes found in src/drivesim: the scan is broken"):format(#where))
+kit.check(#where >= 8, "only %d codes found in src/drivesim: the scan is broken", #where)
 table.sort(where, function(a, b) return a[1] < b[1] end)
 for _, w in ipairs(where) do
   local text = prs.can.emcy_text(w[1])
   local generic = text:find("(class 0x", 1, true) or text == "unknown error class"
   print(("0x%04X  %-60s %s"):format(w[1], text, generic and ("GENERIC (raised in " .. w[2]:match("[^/]+$") .. ")") or ""))
-  if generic then failures = failures + 1 end
+  kit.check(not generic, "EMCY 0x%04X of prsh-drivesim has only its class for a text: %s", w[1], text)
 end
-if failures > 0 then error(failures .. " EMCY codes of prsh-drivesim have only their class for a text") end
-print(#where .. " codes, each with its own text")
+kit.done()
