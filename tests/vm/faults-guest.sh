@@ -45,60 +45,67 @@ finish() {
   vm_stop "$cap" >/dev/null 2>&1 || :
 }
 
+# scenario NAME LAUNCH READY ACTION — one scenario in a simulator and capture
+# of its own (start NAME): LAUNCH starts prsh (and sets p), READY (a
+# command) says it is where the scenario wants it, then ACTION does the
+# harm and asks the drives; a READY that fails fails the test. The steps
+# are words, split here on purpose, so that each scenario reads as one line.
+scenario() {
+  start "$1"
+  $2
+  if $3; then $4; else fail=1; fi
+  vm_stop "$p" >/dev/null 2>&1 || :
+  finish
+}
+prsh_bg() { # SCRIPT ARG: prsh runs SCRIPT ARG in the background, its output in prsh-NAME.log
+  vm_bg "prsh-$sname" "$prsh" "$dir/$1" "$2"
+  p=$VM_BG_PID
+}
+link_bounce() { # vcan0 down for 1 s, then up
+  ip link set vcan0 down
+  sleep 1
+  ip link set vcan0 up
+}
+exit_status() { # NAME TIMEOUT_S: prsh's exit status into NAME.rc, then the drives are asked
+  rc=0
+  vm_wait_exit "$p" "$2" || rc=$?
+  echo "$rc" >"$VM_OUT/$1.rc"
+  sleep 1
+  ask
+}
+
 # ---- kill -9 ------------------------------------------------------------
-start kill
-vm_bg prsh-kill "$prsh" "$dir/faults.lua" kill
-p=$VM_BG_PID
-if wait_file kill.ready 120; then
+kill_prsh() {
   sleep 1
   kill -KILL "$p" || echo "faults-guest: prsh (kill) had ended before SIGKILL" >&2
   wait "$p" 2>/dev/null || :
   sleep 1.5
   ask
-else fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+}
+scenario kill "prsh_bg faults.lua kill" "wait_file kill.ready 120" kill_prsh
 
 # ---- NMT stop all -------------------------------------------------------
-start nmt
-vm_bg prsh-nmt "$prsh" "$dir/faults.lua" nmt
-p=$VM_BG_PID
-if wait_file nmt.ready 120; then
+nmt_stop_all() {
   sleep 1
   cansend vcan0 000#0200
   sleep 1
   cansend vcan0 000#8000
   sleep 0.5
   ask
-else fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+}
+scenario nmt "prsh_bg faults.lua nmt" "wait_file nmt.ready 120" nmt_stop_all
 
 # ---- link down, then up -------------------------------------------------
-start link
-vm_bg prsh-link "$prsh" "$dir/faults.lua" link
-p=$VM_BG_PID
-if wait_file link.ready 120; then
+link_down_up() {
   sleep 1
-  ip link set vcan0 down
-  sleep 1
-  ip link set vcan0 up
+  link_bounce
   sleep 0.5
   ask
-else fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+}
+scenario link "prsh_bg faults.lua link" "wait_file link.ready 120" link_down_up
 
 # ---- late SDO answers ---------------------------------------------------
-fifo=/tmp/drivesim-in
-mkfifo "$fifo"
-exec 3<>"$fifo" # opened read-write first, so the simulator's open of its stdin does not block
-SIM_STDIN=$fifo
-start late
-SIM_STDIN=
-vm_bg prsh-late "$prsh" "$dir/faults.lua" late
-p=$VM_BG_PID
-if wait_file late.ready 60; then
+late_answers() {
   echo "1 sdo_late 400" >&3
   sleep 0.3
   : >"$VM_OUT/late.injected"
@@ -111,9 +118,13 @@ if wait_file late.ready 60; then
   sleep 2
   cansend vcan0 601#4081600000000000
   sleep 0.5
-else fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+}
+fifo=/tmp/drivesim-in
+mkfifo "$fifo"
+exec 3<>"$fifo" # opened read-write first, so the simulator's open of its stdin does not block
+SIM_STDIN=$fifo # the simulator's stdin (start reads it; prsh's is /dev/null)
+scenario late "prsh_bg faults.lua late" "wait_file late.ready 60" late_answers
+SIM_STDIN=
 exec 3>&-
 
 # ---- the rig (prs.rig configures the protection at enable) --------------
@@ -123,91 +134,61 @@ wait_run() { # NAME [DELAY_S, default 1]
   candump -n 1 -T 30000 vcan0,201:7FF >/dev/null 2>&1 || { echo "faults-guest: no RPDO of $1's run" >&2; return 1; }
   sleep "${2:-1}"
 }
+signal_run() { # $sig to prsh mid-run
+  kill -"$sig" "$p" || echo "faults-guest: prsh ($name) had ended before SIG$sig" >&2
+  exit_status "$name" 30
+}
 for sig in KILL TERM HUP QUIT; do
   name=$(echo "$sig" | tr 'A-Z' 'a-z')
-  start "rig$name"
   export PRSH_RUN_DIR="$VM_OUT/runs-$name"
-  vm_bg "prsh-rig$name" "$prsh" "$dir/faults-rig.lua" "$name"
-  p=$VM_BG_PID
-  if wait_run "$name"; then
-    kill -"$sig" "$p" || echo "faults-guest: prsh ($name) had ended before SIG$sig" >&2
-    rc=0
-    vm_wait_exit "$p" 30 || rc=$?
-    echo "$rc" >"$VM_OUT/$name.rc"
-    sleep 1
-    ask
-  else fail=1; fi
-  vm_stop "$p" >/dev/null 2>&1 || :
-  finish
+  scenario "rig$name" "prsh_bg faults-rig.lua $name" "wait_run $name" signal_run
 done
 
 # os.exit(3) with the drives enabled, right after a run
-start rigexit
 export PRSH_RUN_DIR="$VM_OUT/runs-exit"
-vm_bg prsh-rigexit "$prsh" "$dir/faults-rig.lua" exit
-p=$VM_BG_PID
-if wait_run exit 0; then
-  rc=0
-  vm_wait_exit "$p" 120 || rc=$?
-  echo "$rc" >"$VM_OUT/exit.rc"
-  sleep 1
-  ask
-else fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+scenario rigexit "prsh_bg faults-rig.lua exit" "wait_run exit 0" "exit_status exit 120"
 
 # the shell closed mid-run: `prsh -i` reads its commands from a pipe whose
 # writer goes away while the run streams
-start rigclose
-export PRSH_RUN_DIR="$VM_OUT/runs-close"
-cfifo=/tmp/prsh-close-in
-mkfifo "$cfifo"
-"$prsh" -i <"$cfifo" >"$VM_OUT/prsh-rigclose.out" 2>"$VM_OUT/prsh-rigclose.err" &
-p=$!
-exec 4>"$cfifo"
-printf 'arg = {[0] = "faults-rig.lua", "close"}\ndofile("%s/faults-rig.lua")\n' "$dir" >&4
-if wait_run close 0.5; then
+shell_from_pipe() {
+  cfifo=/tmp/prsh-close-in
+  mkfifo "$cfifo"
+  "$prsh" -i <"$cfifo" >"$VM_OUT/prsh-rigclose.out" 2>"$VM_OUT/prsh-rigclose.err" &
+  p=$!
+  exec 4>"$cfifo"
+  printf 'arg = {[0] = "faults-rig.lua", "close"}\ndofile("%s/faults-rig.lua")\n' "$dir" >&4
+}
+close_ready() { wait_run close 0.5 || { exec 4>&-; return 1; }; }
+close_input() {
   exec 4>&- # end of input, mid-run
   : >"$VM_OUT/close.eof"
-  rc=0
-  vm_wait_exit "$p" 120 || rc=$?
-  echo "$rc" >"$VM_OUT/close.rc"
-  sleep 1
-  ask
-else exec 4>&-; fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+  exit_status close 120
+}
+export PRSH_RUN_DIR="$VM_OUT/runs-close"
+scenario rigclose shell_from_pipe close_ready close_input
 unset PRSH_RUN_DIR
 
-start rigforeign
-vm_bg prsh-rigforeign "$prsh" "$dir/faults-rig.lua" foreign
-p=$VM_BG_PID
-for what in rpdo sync flood; do
-  # soon after the start: on a starved guest the run may stop by itself later (missed TPDOs)
-  wait_run "foreign-$what" 0.3 || { fail=1; break; }
-  case $what in
-    rpdo) cansend vcan0 201#0F0034120000 ;;                    # a stray set-point for node 1: 4660 counts/s
-    sync) for i in 1 2 3 4 5 6 7 8 9 10; do cansend vcan0 080#; done ;; # a second SYNC producer
-    flood) cangen vcan0 -I 7F0 -L 8 -D i -g 0 -n 3000 || : ;;  # 3000 frames of an id no node uses, back to back
-  esac
-  : >"$VM_OUT/foreign-$what.sent" # the burst is over: the rig may go on once its run returned
-  wait_file "foreign-$what.done" 120 || { fail=1; break; }
-done
-vm_wait_exit "$p" 120 || fail=1
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+foreign_frames() {
+  for what in rpdo sync flood; do
+    # soon after the start: on a starved guest the run may stop by itself later (missed TPDOs)
+    wait_run "foreign-$what" 0.3 || { fail=1; break; }
+    case $what in
+      rpdo) cansend vcan0 201#0F0034120000 ;;                    # a stray set-point for node 1: 4660 counts/s
+      sync) for i in 1 2 3 4 5 6 7 8 9 10; do cansend vcan0 080#; done ;; # a second SYNC producer
+      flood) cangen vcan0 -I 7F0 -L 8 -D i -g 0 -n 3000 || : ;;  # 3000 frames of an id no node uses, back to back
+    esac
+    : >"$VM_OUT/foreign-$what.sent" # the burst is over: the rig may go on once its run returned
+    wait_file "foreign-$what.done" 120 || { fail=1; break; }
+  done
+  vm_wait_exit "$p" 120 || fail=1
+}
+scenario rigforeign "prsh_bg faults-rig.lua foreign" true foreign_frames
 
-start riglink
-vm_bg prsh-riglink "$prsh" "$dir/faults-rig.lua" link
-p=$VM_BG_PID
-if wait_run link; then
-  ip link set vcan0 down
-  sleep 1
-  ip link set vcan0 up
+rig_link_down_up() {
+  link_bounce
   : >"$VM_OUT/link.up"
   vm_wait_exit "$p" 120 || fail=1
   ask
-else fail=1; fi
-vm_stop "$p" >/dev/null 2>&1 || :
-finish
+}
+scenario riglink "prsh_bg faults-rig.lua link" "wait_run link" rig_link_down_up
 exit "$fail"
