@@ -4,12 +4,11 @@
  * asked), and zero-order holds (logged commands change only at samples). */
 #include "check.h"
 #include "prs_sim.h"
+#include "sim_fixture.h"
 
 #include <stdlib.h>
 #include <string.h>
 
-static prs_model M;
-static prs_actuator_params A[3];
 
 static void test_pi_closed_form(void) {
   prs_controller_params c;
@@ -107,8 +106,7 @@ static void test_sampling_instants(void) {
 /* held values change only at their loop's sampling instants */
 static void test_holds(void) {
   prs_error e;
-  double amp[3] = {1e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {2, 2, 2};
-  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 0.5, &e);
+  prs_profile *p = sim_pz_sine(1e-3, 2, 0.5, &e);
   prs_controller_params c;
   prs_controller_params_default(&c);
   c.T_vel = 1e-3; /* 10 steps of 0.1 ms */
@@ -155,8 +153,7 @@ static int cancel_after(void *ud) { return --*(int *)ud < 0; }
 /* a cancel request stops the run at the next position sample, named */
 static void test_cancel(void) {
   prs_error e;
-  double amp[3] = {1e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {1, 1, 1};
-  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 10, &e);
+  prs_profile *p = sim_pz_sine(1e-3, 1, 10, &e);
   prs_controller_params c;
   prs_controller_params_default(&c);
   prs_sim_opts o;
@@ -174,8 +171,7 @@ static void test_cancel(void) {
 /* the pre-run check is cancelled too: every 4096 samples, before the run */
 static void test_cancel_check(void) {
   prs_error e;
-  double amp[3] = {1e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {1, 1, 1};
-  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 3000, &e);
+  prs_profile *p = sim_pz_sine(1e-3, 1, 3000, &e);
   prs_controller_params c;
   prs_controller_params_default(&c);
   prs_sim_opts o;
@@ -206,11 +202,7 @@ static void test_cancel_check(void) {
 }
 
 int main(void) {
-  prs_params pp;
-  prs_params_default(&pp);
-  prs_error e;
-  prs_model_init(&M, &pp, &e);
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&A[i]);
+  sim_fixture_init();
   RUN(test_pi_closed_form);
   RUN(test_antiwindup);
   RUN(test_ratio);

@@ -8,12 +8,11 @@
  * with the Jacobians between). The run-level bounds are tests/sim/fast_mode.lua. */
 #include "check.h"
 #include "prs_sim.h"
+#include "sim_fixture.h"
 
 #include <math.h>
 #include <string.h>
 
-static prs_model M;
-static prs_actuator_params A[3];
 
 static void test_free_vibration(void) {
   for (int c = 0; c < 2; c++) {
@@ -84,11 +83,7 @@ static void test_pose_maps(void) {
 }
 
 int main(void) {
-  prs_params pp;
-  prs_params_default(&pp);
-  prs_error e;
-  prs_model_init(&M, &pp, &e);
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&A[i]);
+  sim_fixture_init();
   RUN(test_free_vibration);
   RUN(test_pose_maps);
   return CHECK_DONE();

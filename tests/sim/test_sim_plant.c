@@ -8,11 +8,10 @@
  * force enters, so agreement at 0.5 Hz is a physical, not a coded, fact). */
 #include "check.h"
 #include "prs_sim.h"
+#include "sim_fixture.h"
 
 #include <string.h>
 
-static prs_model M;
-static prs_actuator_params A[3];
 
 static void zero_damping(prs_actuator_params a[3]) {
   for (int i = 0; i < 3; i++) {
@@ -160,8 +159,7 @@ static void test_against_rk4(void) {
 /* Fig. 8's motion in both couplings: slow, so they must agree */
 static void test_couplings_agree_low_frequency(void) {
   prs_error e;
-  double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
-  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 2.0, &e);
+  prs_profile *p = sim_pz_sine(2e-3, 0.5, 2.0, &e);
   prs_controller_params c;
   prs_controller_params_default(&c);
   prs_log *lg[2];
@@ -243,11 +241,7 @@ static void test_bad_input(void) {
 }
 
 int main(void) {
-  prs_params pp;
-  prs_params_default(&pp);
-  prs_error e;
-  prs_model_init(&M, &pp, &e);
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&A[i]);
+  sim_fixture_init();
   RUN(test_reset_equilibrium);
   RUN(test_energy_coupled);
   RUN(test_against_rk4);

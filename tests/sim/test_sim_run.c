@@ -11,11 +11,10 @@
  * a limit is refused before anything runs. */
 #include "check.h"
 #include "prs_sim.h"
+#include "sim_fixture.h"
 
 #include <string.h>
 
-static prs_model M;
-static prs_actuator_params A[3];
 static prs_controller_params C;
 
 static const double *col(const prs_log *l, const char *n) {
@@ -26,8 +25,7 @@ static const double *col(const prs_log *l, const char *n) {
 
 static prs_profile *fig8(double T) {
   prs_error e;
-  double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
-  return prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, T, &e);
+  return sim_pz_sine(2e-3, 0.5, T, &e);
 }
 
 static void test_fig8(void) {
@@ -127,8 +125,7 @@ static void test_deterministic(void) {
 
 static void test_refused_before_running(void) {
   prs_error e;
-  double amp[3] = {8e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
-  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 2, &e);
+  prs_profile *p = sim_pz_sine(8e-3, 0.5, 2, &e);
   prs_sim_opts o;
   prs_sim_opts_default(&o);
   prs_log *lg = (prs_log *)1;
@@ -230,11 +227,7 @@ static void test_static_gain_and_bandwidth(void) {
 }
 
 int main(void) {
-  prs_params pp;
-  prs_params_default(&pp);
-  prs_error e;
-  prs_model_init(&M, &pp, &e);
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&A[i]);
+  sim_fixture_init();
   prs_controller_params_default(&C);
   RUN(test_fig8);
   RUN(test_deterministic);
