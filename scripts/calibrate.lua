@@ -49,17 +49,9 @@ if not mode then
   os.exit(2)
 end
 local opts = {n = 30, free = "geometry", folds = 5, seed = 1}
-local pos = {}
-for i = 2, #arg do
-  local k, v = arg[i]:match("^([%w_]+)=(.*)$")
-  if k then
-    local known = {enc_sigma = 1, cpr = 1, columns = 1, validate = 1, held = 1, move = 1, settle = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1}
-    if opts[k] == nil and not known[k] then error("calibrate.lua: unknown key " .. k) end
-    opts[k] = tonumber(v) or v
-  else
-    pos[#pos + 1] = arg[i]
-  end
-end
+local args = dofile((debug.getinfo(1, "S").source:match("^@(.*/)") or "./") .. "lib/script_args.lua")
+local pos = args.keys("calibrate.lua", arg, 2, opts, {enc_sigma = 1, cpr = 1, columns = 1, validate = 1, held = 1, move = 1,
+  settle = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1})
 local columns
 if opts.columns then
   columns = {}

@@ -52,17 +52,8 @@ if mode ~= "rig" and mode ~= "rehearse" then
 end
 local opts = {seed = 1, maxeval = 150, harmonics = 5, f0 = 0.5, periods = 5, w_coulomb = 0.05, kt = 1.5, rel = 0.5, iterations = 3,
               belt = "stiff", kt_hidden = 1.5, coulomb = 0.002, Mplat = 1.3, kr = 0.7, J1 = 1.1, c1 = 1.5}
-local extra = {plot = 1, calibration = 1}
-local pos = {}
-for i = 2, #arg do
-  local k, v = arg[i]:match("^([%w_]+)=(.*)$")
-  if k then
-    if opts[k] == nil and not extra[k] then error("identify_dynamics.lua: unknown key " .. k) end
-    opts[k] = tonumber(v) or v
-  else
-    pos[#pos + 1] = arg[i]
-  end
-end
+local args = dofile((debug.getinfo(1, "S").source:match("^@(.*/)") or "./") .. "lib/script_args.lua")
+local pos = args.keys("identify_dynamics.lua", arg, 2, opts, {plot = 1, calibration = 1})
 local bus, out
 if mode == "rehearse" then bus, out = "virtual", pos[1] else bus, out = pos[1] or "virtual", pos[2] end
 out = out or "machine.cal"
