@@ -5,6 +5,7 @@
  * EMCY history, TPDO slots, error frames, 0x1003). */
 #include "../check.h"
 #include "can_test_util.h"
+#include "co_evlog.h"
 #include "prs_canopen.h"
 
 #include <stdio.h>
@@ -64,14 +65,6 @@ static double peer_next(void *c, double now) {
   return 1e300;
 }
 
-typedef struct {
-  prs_co_event ev[32];
-  int n;
-} evlog;
-static void on_ev(void *c, const prs_co_event *ev) {
-  evlog *l = c;
-  if (l->n < 32) l->ev[l->n++] = *ev;
-}
 
 typedef struct {
   prs_vbus *b;

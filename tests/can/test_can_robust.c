@@ -8,6 +8,7 @@
  * foreign frame for its own. */
 #include "../check.h"
 #include "can_test_util.h"
+#include "co_evlog.h"
 #include "prs_canopen.h"
 
 #include <math.h>
@@ -103,19 +104,6 @@ static double slow_next(void *c, double now) {
   return t;
 }
 
-typedef struct {
-  prs_co_event ev[64];
-  int n;
-} evlog;
-static void on_ev(void *c, const prs_co_event *ev) {
-  evlog *l = c;
-  if (l->n < 64) l->ev[l->n++] = *ev;
-}
-static int count_ev(const evlog *l, prs_co_event_type t) {
-  int k = 0;
-  for (int i = 0; i < l->n; i++) k += l->ev[i].type == t;
-  return k;
-}
 
 typedef struct {
   prs_vbus *b;
@@ -424,42 +412,42 @@ static void test_foreign(void) {
   prs_can_frame sync = fr(0x080, "");
   prs_can_send(r.tx, &sync, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 0, "SYNC of a bus without our SYNC");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 0, "SYNC of a bus without our SYNC");
   /* the master's own SYNC and NMT do not come back as foreign */
   prs_co_sync(r.m, &e);
   prs_co_nmt(r.m, 0, PRS_NMT_START, &e);
   prs_co_sleep(r.m, 0.01, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 0, "own frames taken for foreign");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 0, "own frames taken for foreign");
   CHECK(prs_co_is_own_cob(r.m, 0x080) && prs_co_is_own_cob(r.m, 0x000), "claimed");
   /* now another sender's SYNC is a second master */
   prs_can_send(r.tx, &sync, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 1 && r.log.ev[r.log.n - 1].cob == 0x080 && r.log.ev[r.log.n - 1].count == 1, "foreign SYNC");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 1 && r.log.ev[r.log.n - 1].cob == 0x080 && r.log.ev[r.log.n - 1].count == 1, "foreign SYNC");
   /* NMT stop all from elsewhere */
   prs_can_frame stop = fr(0x000, "02 00");
   prs_can_send(r.tx, &stop, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 2 && r.log.ev[r.log.n - 1].cob == 0x000, "foreign NMT");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 2 && r.log.ev[r.log.n - 1].cob == 0x000, "foreign NMT");
   /* an RPDO the master sends (as the rig's loop does) */
   prs_can_frame rp = fr(0x201, "0F 00 00 10 00 00");
   prs_co_send(r.m, &rp, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 2, "own RPDO");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 2, "own RPDO");
   prs_can_send(r.tx, &rp, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 3 && r.log.ev[r.log.n - 1].cob == 0x201 && r.log.ev[r.log.n - 1].node == 1, "foreign RPDO");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 3 && r.log.ev[r.log.n - 1].cob == 0x201 && r.log.ev[r.log.n - 1].node == 1, "foreign RPDO");
   /* an RPDO only configured (claimed before the remap) */
   prs_co_own_cob(r.m, 0x202, 1);
   prs_can_frame rp2 = fr(0x202, "00");
   prs_can_send(r.tx, &rp2, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 4, "configured RPDO");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 4, "configured RPDO");
   CHECK(prs_co_get_stats(r.m)->foreign == 4, "foreign %llu", (unsigned long long)prs_co_get_stats(r.m)->foreign);
   /* SDO requests of another client are not claimed */
   prs_can_frame sdo = fr(0x601, "40 00 10 00 00 00 00 00");
   prs_can_send(r.tx, &sdo, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN) == 4, "SDO request taken for foreign");
+  CHECK(count_ev(&r.log, PRS_CO_EV_FOREIGN, -1) == 4, "SDO request taken for foreign");
   teardown(&r);
 }
 
@@ -480,13 +468,13 @@ static void test_sync_flood(void) {
     for (int i = 0; i < 500; i++) prs_can_send(r.tx, &sync, &e);
     if (k % 5 == 0) prs_can_send(r.tp, &hb, &e);
     prs_co_process(r.m, &e);
-    if (first_foreign < 0 && count_ev(&r.log, PRS_CO_EV_FOREIGN)) first_foreign = k;
-    if (first_lost < 0 && count_ev(&r.log, PRS_CO_EV_HB_LOST)) first_lost = k;
+    if (first_foreign < 0 && count_ev(&r.log, PRS_CO_EV_FOREIGN, -1)) first_foreign = k;
+    if (first_lost < 0 && count_ev(&r.log, PRS_CO_EV_HB_LOST, -1)) first_lost = k;
     prs_co_sleep(r.m, 0.01, &e);
   }
   CHECK(first_foreign == 0, "second SYNC producer seen at cycle %d", first_foreign);
   CHECK(first_lost < 0, "heartbeat loss at cycle %d", first_lost);
-  int nf = count_ev(&r.log, PRS_CO_EV_FOREIGN);
+  int nf = count_ev(&r.log, PRS_CO_EV_FOREIGN, -1);
   CHECK(nf >= 2 && nf <= 3, "%d foreign events in 2 s of flood (once a second)", nf);
   CHECK(prs_co_get_stats(r.m)->foreign == 100000, "counted %llu", (unsigned long long)prs_co_get_stats(r.m)->foreign);
   teardown(&r);
@@ -528,18 +516,18 @@ static void test_unknown_node(void) {
   prs_can_send(r.tx, &em10, &e);
   prs_can_send(r.tx, &hb5, &e);
   prs_co_process(r.m, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE) == 2, "unknown events %d", count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE));
+  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE, -1) == 2, "unknown events %d", count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE, -1));
   CHECK(r.log.ev[0].type == PRS_CO_EV_UNKNOWN_NODE && r.log.ev[0].node == 9 && r.log.ev[0].cob == 0x709, "first: node %d", r.log.ev[0].node);
-  CHECK(count_ev(&r.log, PRS_CO_EV_EMCY) == 1, "the EMCY is still an EMCY");
+  CHECK(count_ev(&r.log, PRS_CO_EV_EMCY, -1) == 1, "the EMCY is still an EMCY");
   CHECK(prs_co_get_stats(r.m)->unknown_node == 3, "%llu", (unsigned long long)prs_co_get_stats(r.m)->unknown_node);
   /* a node that answers an SDO late is reported when it answers */
   r.p.delay = 0.5, r.p.nslow = 10;
   uint32_t v;
   prs_co_set_sdo_timing(r.m, 0.05, 0);
   CHECK(prs_co_sdo_read_uint(r.m, 4, 0x1000, 0, 4, &v, &e) == PRS_CAN_ETIMEOUT, "%s", e.msg);
-  int before = count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE);
+  int before = count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE, -1);
   prs_co_sleep(r.m, 1, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE) == before + 1 && r.log.ev[r.log.n - 1].node == 4 && r.log.ev[r.log.n - 1].cob == 0x584,
+  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE, -1) == before + 1 && r.log.ev[r.log.n - 1].node == 4 && r.log.ev[r.log.n - 1].cob == 0x584,
         "late answer of an unknown node");
   /* an answering node becomes known */
   r.p.delay = 0.001;
@@ -576,9 +564,9 @@ static void test_scan_late(void) {
   memset(want, 0, sizeof want);
   want[7] = 1;
   CHECK(prs_co_scan(r.m, want, 0.1, 2, found, type, &e) == 0 && !found[7], "found too early");
-  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE) == 0, "reported before it answered");
+  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE, -1) == 0, "reported before it answered");
   prs_co_sleep(r.m, 1, &e);
-  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE) == 1 && r.log.ev[0].node == 7 && r.log.ev[0].cob == 0x587, "late scan answer reported");
+  CHECK(count_ev(&r.log, PRS_CO_EV_UNKNOWN_NODE, -1) == 1 && r.log.ev[0].node == 7 && r.log.ev[0].cob == 0x587, "late scan answer reported");
   teardown(&r);
 }
 

@@ -7,19 +7,12 @@
 #define PRS_TEST_DSIM_BENCH_H
 
 #include "../check.h"
+#include "../can/co_evlog.h"
 #include "prs_cia402.h"
 #include "prs_drivesim.h"
 
 #include <string.h>
 
-typedef struct {
-  prs_co_event ev[64];
-  int n;
-} evlog;
-static inline void on_ev(void *c, const prs_co_event *ev) {
-  evlog *l = c;
-  if (l->n < 64) l->ev[l->n++] = *ev;
-}
 
 typedef struct {
   prs_vbus *b;
@@ -57,12 +50,6 @@ static inline void teardown(bench_t *x) {
   prs_can_close(x->tm);
   prs_can_close(x->ts);
   prs_vbus_free(x->b);
-}
-
-static inline int count_ev(const evlog *l, int type, int node) {
-  int k = 0;
-  for (int i = 0; i < l->n; i++) k += (int)l->ev[i].type == type && l->ev[i].node == node;
-  return k;
 }
 
 #endif
