@@ -1,7 +1,7 @@
 -- testkit.lua — the one way prsh's Lua tests check (dofile'd by each test
 -- script; the busted specs in tests/lua use busted's own assertions).
 --
---   local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("api.lua")
+--   local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("api.lua")
 --   kit.check(cond, msg)        a failed check is reported with a traceback
 --                               and counted; the script goes on; returns cond
 --   kit.check(cond, fmt, ...)   the message is string.format(fmt, ...),

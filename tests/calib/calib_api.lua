@@ -1,7 +1,7 @@
 -- calib_api.lua — prs.calib from Lua: design, a virtual instrument on a
 -- machine with hidden errors, identification, the report, the calibration
 -- file and validation, and the error paths. Run by ctest through prsh.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("calib_api.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("calib_api.lua")
 local check, fails = kit.check, kit.fails
 
 local m = prs.model()

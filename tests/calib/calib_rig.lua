@@ -2,7 +2,7 @@
 -- recovers a hidden as-built geometry (scripts/calibrate.lua rig): the
 -- truth is the rig's plant, which the identification never sees; it only
 -- gets the encoders (belt-corrected) and rig:measure()'s noisy poses.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("calib_rig")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("calib_rig")
 local check = kit.check
 local script = arg[1]
 local function run(...)

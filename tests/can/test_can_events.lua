@@ -3,7 +3,7 @@
 -- COB-IDs (SYNC, NMT, an RPDO) is "foreign"; a node nobody knows is
 -- "unknown_node"; a SYNC flood is a second SYNC producer, not a heartbeat
 -- loss; bus:stats counts it all. Run by ctest through prsh.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_can_events.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("test_can_events.lua")
 local check = kit.check
 
 local bus = prs.can.open("virtual")

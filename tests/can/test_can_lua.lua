@@ -1,7 +1,7 @@
 -- test_can_lua.lua — the Lua face of prs.can / prs.drivesim: every error
 -- names the node, the object and the cause; candump record and read back;
 -- callbacks for heartbeat loss and EMCY. Run by ctest through prsh.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_can_lua.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("test_can_lua.lua")
 local check, err_of, has = kit.check, kit.err_of, kit.has
 
 local bus = prs.can.open("virtual")

@@ -2,7 +2,7 @@
 -- not candump logs (issue 10): each must be an error naming the file and the
 -- cause, in bounded time, never "0 frames"; and what candump_write refuses
 -- is exactly what the reader could not take back. Run by ctest through prsh.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_candump.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("test_candump.lua")
 local check, err_of, has = kit.check, kit.err_of, kit.has
 local function file(text)
   local p = os.tmpname()

@@ -3,7 +3,7 @@
 -- communication (class 0x8000)"). The codes are read out of the simulator's
 -- source (its DSIM_EMCY_* names, dsim_enter_fault calls and inject
 -- defaults), so a code added there without a text fails here.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_emcy_texts.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("test_emcy_texts.lua")
 local src = assert(arg[1], "usage: test_emcy_texts.lua SRCDIR")
 local codes, where = {}, {}
 local function add(hex, file)

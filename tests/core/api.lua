@@ -1,6 +1,6 @@
 -- api.lua — the Lua API of the model exactly as issue 2 writes it, and its
 -- error paths. Run by ctest through prsh; any failed check raises.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("api.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("api.lua")
 local check, near, fails = kit.check, kit.near, kit.fails
 
 -- units

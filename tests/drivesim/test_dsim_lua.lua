@@ -2,7 +2,7 @@
 -- issue 11/12: attach{plant = m2} and sim:pose(), sim:axis's states,
 -- sdo_late through sim:inject, and the protection objects read back with
 -- their types through bus:sdo_read. Run by ctest through prsh.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("test_dsim_lua.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("test_dsim_lua.lua")
 local check, err_of = kit.check, kit.err_of
 
 local m = prs.model()

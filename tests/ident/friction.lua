@@ -10,7 +10,7 @@
 -- between moves (mrad/s of creep inside the Coulomb band) and the encoder's
 -- quantisation (one-sample second differences) entered the fit and gave
 -- fc = 0.0018 / -0.0038 / 0.0025 for 0.004.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("friction.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("friction.lua")
 local mm = 1e-3
 
 local m = prs.model()

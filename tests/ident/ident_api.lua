@@ -3,7 +3,7 @@
 -- tables (src/ident/prs_ident.h, src/opt/prs_opt.h), so a typo lists the
 -- known keys, a wrong type or a value outside the field's range is refused
 -- with the option's name, and the defaults are the C defaults.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("ident_api.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("ident_api.lua")
 local check, fails, has = kit.check, kit.fails, kit.has
 
 local m = prs.model()

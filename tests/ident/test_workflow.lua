@@ -3,7 +3,7 @@
 -- from the rig's 5 ms log; the well-determined base parameters within 3
 -- sigma of the hidden truth, the validation fit from the nominal model's to
 -- >= 95 %, and the machine file read back the same.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("ident_workflow", {verbose = true})
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("ident_workflow", {verbose = true})
 local check = kit.check
 local src = arg[1] or "."
 local out = os.tmpname()

@@ -3,7 +3,7 @@
 -- safety stop that keeps the log, and the option checks. Each check
 -- compares against an independent figure (the IK, the period, the fault
 -- injected), never against the rig's own output alone.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("rig_api.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("rig_api.lua")
 local check, fails = kit.check, kit.fails
 
 local m = prs.model()

@@ -5,7 +5,7 @@
 -- prompt. Each check compares with an independent figure (the fault
 -- injected, the period, the number of samples) and fails on the code
 -- before the issue.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("rig_safety.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("rig_safety.lua")
 local check = kit.check
 
 local m = prs.model()

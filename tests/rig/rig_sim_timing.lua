@@ -15,7 +15,7 @@
 -- the option resampled there): on that grid the staircase of the position
 -- loop, sampled once per period at a different phase with and without the
 -- option, turns the 5.5 ms into about 13.5 ms (see doc/guide.md).
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("rig_sim_timing")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("rig_sim_timing")
 local check = kit.check
 
 local m = prs.model()

@@ -3,7 +3,7 @@
 -- SYNC period, PDO lengths and contents, the CiA 301 remap sequence, and the
 -- quick stop after the EMCY. Frames are written here from CiA 301/402.
 local cap, fig8, emcy_csv, emcy_txt, compare_txt = arg[1], arg[2], arg[3], arg[4], arg[5]
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("vm_rig")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("vm_rig")
 local check = kit.check
 
 local frames = {}

@@ -1,7 +1,7 @@
 -- bounded.lua — issue 10: accepted input gives bounded work and honest
 -- errors (each naming the option that limits it), never NaN; workspace
 -- queries in one call.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("bounded.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("bounded.lua")
 local fails = kit.fails
 local m = prs.model()
 local p = prs.profile.sine { amp = { pz = 0.1 * mm }, freq = 1, duration = 0.2 }

@@ -10,7 +10,7 @@ local m = prs.model()
 local fig8 = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4}
 -- verbose: every check prints its measured difference, the numbers the
 -- guide's bounds were set from
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("fast_mode", {verbose = true})
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("fast_mode", {verbose = true})
 local check = kit.check
 
 local function maxdiff(A, B, names)

@@ -2,7 +2,7 @@
 -- model, each effect against an independent truth, the same plant code in
 -- prs.sim and the drive simulator, and the plant file. Run by ctest
 -- through prsh.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("plant.lua")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("plant.lua")
 local check, err_of = kit.check, kit.err_of
 local function same_log(a, b)
   if a:rows() ~= b:rows() then return false, "rows" end

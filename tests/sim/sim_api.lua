@@ -2,7 +2,7 @@
 -- independent truths (IK amplitudes, a replayed log, a Lua function equal
 -- to a C sine) and every error path naming what is wrong. Run by ctest
 -- through prsh; any failed check makes the script exit non-zero.
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("sim_api")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("sim_api")
 local check, near, fails = kit.check, kit.near, kit.fails
 
 local m = prs.model()

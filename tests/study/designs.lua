@@ -1,6 +1,6 @@
 -- designs.lua — prs.sweep's designs have the properties they claim, and the
 -- study's rules (columns, seeds, refusals) hold. Run: prsh designs.lua
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("designs")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("designs")
 local check = kit.check
 local run = function() return {} end
 
@@ -119,5 +119,27 @@ ok = pcall(prs.sweep.shard_of, {}, env{PARALLEL_SEQ = "2"})
 check(not ok, "PARALLEL_SEQ without --shards refused")
 s = prs.sweep.shard_of({}, env{})
 check(s[1] == 1 and s[2] == 1 and s.from == "serial", "serial")
+
+-- sizes: a grid's n and a design's n are whole numbers up to 10^7, refused
+-- before anything is built (n = 1e9 per parameter used to build 10^9 values
+-- first and hang), and the grid's total cannot wrap around
+local function study_err(o)
+  o.name, o.run = "sizes", function() return {} end
+  return kit.err_of(prs.sweep.study, o)
+end
+check(kit.has(study_err{design = "grid", params = {{"a", 0, 1, n = 1e9}}}, "params[1] (a): n = 1000000000.0", "1..10000000"),
+  "a grid's n above 10^7 is refused")
+check(kit.has(study_err{design = "grid", params = {{"a", 0, 1, n = 1e6}, {"b", 0, 1, n = 1e6}}}, "a grid of 1e+12 points"),
+  "a grid of 10^12 points is refused")
+check(kit.has(study_err{design = "grid", params = {{"a", 0, 1, n = 4e6}, {"b", 0, 1, n = 4e6}, {"c", 0, 1, n = 4e6},
+  {"d", 0, 1, n = 4e6}, {"e", 0, 1, n = 4e6}}}, "a grid of"), "a grid whose integer total would wrap is refused")
+check(kit.has(study_err{design = "grid", params = {{"a", 0, 1, n = 2.5}}}, "n = 2.5 must be a whole number"),
+  "a fractional n is refused")
+check(kit.has(study_err{design = "sobol", n = 1e12, params = {{"a", 0, 1}}}, "whole number in 1..10000000"),
+  "a sobol n above 10^7 is refused")
+check(kit.has(study_err{design = "lhs", n = 0 / 0, params = {{"a", 0, 1}}}, "whole number in 1..10000000"),
+  "a NaN n is refused")
+check(prs.sweep.study{name = "sizes", design = "grid", params = {{"a", 0, 1, n = 3.0}}, run = function() return {} end}.n == 3,
+  "n = 3.0 is a whole number")
 
 kit.done()

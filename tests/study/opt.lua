@@ -1,7 +1,7 @@
 -- opt.lua — prs.opt.minimize finds known minima with each family of NLopt
 -- algorithm (local derivative-free, global, constrained), stays bounded,
 -- and reports errors with the point. Run: prsh opt.lua
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("opt")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("opt")
 local check = kit.check
 local rosen = function(x) return (1 - x[1])^2 + 100 * (x[2] - x[1]^2)^2 end
 

@@ -4,7 +4,7 @@
 -- their titles), and prs.sweep.front against a front found by hand.
 -- Run: prsh plots.lua OUTDIR
 local dir = arg[1] or "."
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("plots")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("plots")
 local check = kit.check
 local function png(path, w, h)
   local f = io.open(path, "rb")

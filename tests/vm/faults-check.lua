@@ -18,7 +18,7 @@
 -- producer and a flood (foreign_master, the rig recovers), the link down
 -- and up (the rig's stop kind, rig:status working after).
 local dir = assert(arg[1], "usage: faults-check.lua DIR")
-local kit = dofile(arg[0]:match("^(.*/tests)/") .. "/testkit.lua")("vm_faults")
+local kit = dofile(arg[0]:match("^(.-tests)/[^/]+/[^/]+$") .. "/testkit.lua")("vm_faults")
 local check = kit.check
 -- s: the emulated CPU's scheduling (measured 0.001 s on an idle host; the VM
 -- is starved for whole seconds when the host's load is many times its cores)
