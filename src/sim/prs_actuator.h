@@ -114,6 +114,15 @@ typedef struct {
    * exact plant); see actuator.c, "Fast mode", for what is held between. */
   int every;
   double Mbar_inv[3][3]; /* fast mode: Mbar^-1 (set by prs_plant_set_every) */
+  /* coupled, exact mode: the remainder q carries (Mbar M(s)^-1 - I) times
+   * the belt force, which the explicit extrapolation makes unstable for a
+   * stiff belt (actuator.c, "Stability"). The step was analysed at init:
+   * with the mass mismatch mu = |Mbar M(s)^-1 - I| (max row sum) up to
+   * mu_explicit the explicit remainder adds no growth; up to mu_implicit
+   * the step with the belt part taken implicitly (trapezoid) is stable;
+   * beyond, the step fails, advising h_hint (s; 0 = none found). */
+  double Gb[3][3];       /* belt forces at the step's end per unit remainder input */
+  double mu_explicit, mu_implicit, h_hint, f_belt;  /* f_belt: the belt mode's estimate (Hz) */
 } prs_plant;
 
 typedef struct {
@@ -140,6 +149,13 @@ typedef struct {
    * s_e and ds_e, with M(s_e) in Mh (decoupled) */
   int since;
   double q_e[3], dq_e[3], hv_e[3], dhv_e[3], s_e[3], ds_e[3], Mh[3][3];
+  /* coupled, exact mode: the scheme in use (0 explicit remainder, 1 belt
+   * part implicit, switched to once mu exceeds the plant's mu_explicit and
+   * kept), the last evaluation's D = Mbar M(s)^-1 - I and the one before
+   * (the step takes D at its middle, 1.5 D - 0.5 D_prev), the belt forces
+   * fb (N) and mu = |D| */
+  int implicit;
+  double Dm[3][3], Dm_prev[3][3], fb[3], mu;
 } prs_plant_ws;
 
 /* s_ref: the reference slider position (the decoupled coupling's constant

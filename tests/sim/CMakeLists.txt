@@ -16,7 +16,8 @@ foreach(s log log_compare log_plot log_schema)
   add_test(NAME log_lua_${s} COMMAND test_log_lua ${CMAKE_SOURCE_DIR}/tests/lua/${s}_spec.lua)
 endforeach()
 # simulation core (issue 4 items 1-4, 8): actuators, control, plant, profiles, checks, bandwidth
-foreach(t actuator control plant profile check run plant_effects fast)
+# the coupled plant with a stiff belt at the default step: converges in h, matches RK4, or stops naming the step
+foreach(t actuator control plant profile check run plant_effects fast belt)
   add_executable(test_sim_${t} test_sim_${t}.c)
   target_link_libraries(test_sim_${t} PRIVATE prs_sim)
   target_include_directories(test_sim_${t} PRIVATE ${CMAKE_SOURCE_DIR}/tests)
