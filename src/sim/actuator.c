@@ -17,7 +17,9 @@
  *   Mbar = diag(J2 iR^2) + M(s_ref),
  * where q, the remainder, is recomputed after every step from the exact
  * forward dynamics (J2 iR^2 + M(s)) sdd = iR spring - h(s, sd), and held
- * over the next step by second-order extrapolation (1.5 q_k - 0.5 q_k-1).
+ * over the next step by second-order extrapolation (1.5 q_k - 0.5 q_k-1);
+ * its belt-force part is taken implicitly where that is not stable (a stiff
+ * belt: see "Stability of the coupled step" below).
  * Since q is the exact difference, K_ref and M(s_ref) only set accuracy:
  * with no damping and no control the total energy is conserved to the
  * integration error (tested).
@@ -491,8 +493,11 @@ static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const dou
   if (!w->implicit && mu > pl->mu_explicit && mu <= pl->mu_implicit) w->implicit = restart = 1;
   if (mu > (w->implicit ? pl->mu_implicit : pl->mu_explicit)) {
     double lim = fmax(pl->mu_explicit, pl->mu_implicit);
-    char use[96];
-    if (pl->h_hint > 0) snprintf(use, sizeof use, "use h <= %g s", pl->h_hint);
+    char use[112];
+    if (mu > mu_levels[0])
+      snprintf(use, sizeof use, "a mismatch beyond %g %% is not checked: take the reference pose nearer the motion",
+               100 * mu_levels[0]);
+    else if (pl->h_hint > 0) snprintf(use, sizeof use, "use h <= %g s", pl->h_hint);
     else snprintf(use, sizeof use, "no step down to h/256 is: lower kt or raise ct");
     char upto[64];
     if (lim > 0) snprintf(upto, sizeof upto, "beyond the %.3g %% up to which it is", 100 * lim);
