@@ -244,7 +244,7 @@ static void coupled_ss(const prs_plant *pl, double A[12][12], double B[12][6]) {
  * implicitly, at the mean of the step's two ends (trapezoid): with f' =
  * Cb z' the end's belt force, the step solves a 3x3 system (I - Gb D/2) f' =
  * Cb z_pred (Gb = Cb Bq, constant), and only the slow rest of q stays
- * extrapolated. Measured (tests/sim/belt_convergence.c) this converges in
+ * extrapolated. Measured (tests/sim/test_sim_belt.c) this converges in
  * h for kt = 10 .. 1000 at 0.5 ms.
  *
  * Which scheme and where it is valid is decided once, at init, from the
