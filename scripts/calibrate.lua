@@ -32,8 +32,8 @@
 --       (the encoder correction for the belt's stretch, below), noise=1e-6
 --       (the virtual instrument's sigma, m; 5x that in rad), hidden=geometry
 --       (virtual: what the hidden machine gets wrong: geometry, scale or
---       geometry,scale), scale_error=0.005 (hidden=scale: up to that on the
---       encoder scale of axes 2 and 3), poses=cmm.csv (real bus)
+--       geometry,scale), scale_error=0.005 (hidden=scale: up to that on each
+--       axis's transmission ratio i_R, the plant's), poses=cmm.csv (real bus)
 --
 -- The measuring step is one function, measure(config, k) -> row, so that the
 -- routine is the same whoever measures: the CSV implementation below returns
@@ -190,27 +190,34 @@ elseif mode == "rig" then
   local hidden, hidden_scale = {}, {1, 1, 1}
   if virtual then
     local what = tostring(opts.hidden or "geometry")
+    local plant_model, scaled = m, false
     for w in what:gmatch("[^,]+") do
       if w == "geometry" then
         hidden = hidden_errors(opts.seed)
-        ropts.plant = prs.calib.perturb(m, hidden)
+        plant_model = prs.calib.perturb(m, hidden)
       elseif w == "scale" then
-        -- the rig converts counts with its own counts_per_rev; the simulated
-        -- drives count with axis 1's (rig_virtual.c), so a rig that believes
-        -- another resolution on axes 2 and 3 reads their sliders with a
-        -- scale error: true s - s_home = (cpr_i / cpr_1) (s_enc - s_home)
+        -- the machine's transmission, not the rig's belief: axis i's belt
+        -- pitch or gear ratio is off, so the plant's i_R,i = i_R / scale_i
+        -- while the rig converts with the nominal i_R. The slider the belt
+        -- moves is then scale_i x (the encoder's angle - the belt's
+        -- stretch) / i_R: scale_i multiplies the belt-corrected encoder
+        -- exactly (plus a constant that A_i absorbs), as on a real machine.
         math.randomseed(opts.seed + 7)
         local e = opts.scale_error or 0.005
-        local c0 = opts.cpr or 4096
-        local cpr = {c0, c0, c0}
-        for i = 2, 3 do
+        for i = 1, 3 do
           hidden_scale[i] = 1 + (math.random() < 0.5 and -1 or 1) * e * (0.5 + 0.5 * math.random())
-          cpr[i] = c0 * hidden_scale[i]
         end
-        ropts.counts_per_rev = cpr
+        scaled = true
       else
         error("calibrate.lua: hidden must be geometry, scale or geometry,scale, not " .. w)
       end
+    end
+    if scaled then
+      local a = {}
+      for i = 1, 3 do a[i] = {iR = iR / hidden_scale[i]} end
+      ropts.plant = prs.plant{model = plant_model, actuators = a}
+    elseif plant_model ~= m then
+      ropts.plant = plant_model
     end
   end
   local rig = prs.rig.open(ropts)
@@ -231,8 +238,8 @@ elseif mode == "rig" then
     end
     poses = opts.poses
   end
-  local function settle_read(c)
-    local lg = rig:move_to(c.pose, {time = tsettle}) -- the hold: same pose
+  local function settle_read(pose)
+    local lg = rig:move_to(pose, {time = tsettle}) -- the hold: same pose
     local n = lg:rows()
     local s = {}
     for i = 1, 3 do
@@ -244,6 +251,38 @@ elseif mode == "rig" then
     end
     return s
   end
+  -- Where the rig settles (within an increment or two of the command) is
+  -- the next move's start, which the rig checks as well: a configuration
+  -- within a hair of a limit (the D-optimal design seeks the workspace's
+  -- edge) can settle beyond it and refuse every move from there. Such a
+  -- configuration is commanded a little nearer home, until its sliders pass
+  -- m:check with 2 increments either way on each axis. This changes
+  -- nothing in the identification: it takes the encoders and poses as
+  -- reached, not the commanded ones.
+  local inc = 2 * 2 * math.pi / ((opts.cpr or 4096) * iR)
+  local function settles_inside(s0)
+    for i = 1, 3 do
+      for _, d in ipairs{-inc, inc} do
+        local s = {s0[1], s0[2], s0[3]}
+        s[i] = s[i] + d
+        if m:check(s) == false then return false end
+      end
+    end
+    return true
+  end
+  local home = m:home()
+  local function inside(pose)
+    if settles_inside(m:ik(pose)) then return pose end
+    for _, f in ipairs{1e-4, 3e-4, 1e-3, 3e-3, 1e-2} do
+      local q = {}
+      for _, c in ipairs{"pz", "psi", "theta"} do q[c] = pose[c] + f * (home[c] - pose[c]) end
+      if settles_inside(m:ik(q)) then
+        print(("  at a limit: commanded %.2g %% nearer home"):format(f * 100))
+        return q
+      end
+    end
+    return pose -- left to the rig's own check
+  end
   local k_meas = 0
   local function rig_measure(config)
     local ok, why = m:check(config.pose)
@@ -251,9 +290,10 @@ elseif mode == "rig" then
       print(("  skipped: %s"):format(type(why) == "table" and table.concat(why, "; ") or tostring(why)))
       return nil
     end
-    local lg, err = rig:move_to(config.pose, {time = tmove})
+    local target = inside(config.pose)
+    local lg, err = rig:move_to(target, {time = tmove})
     if not lg or err then error("calibrate.lua: move failed: " .. tostring(err)) end
-    local s = settle_read(config)
+    local s = settle_read(target)
     k_meas = k_meas + 1
     local row = {s = s}
     if poses then
