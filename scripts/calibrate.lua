@@ -337,12 +337,16 @@ elseif mode == "rig" then
   -- correction reads the torque in steps of 1/1000 of the rated torque
   -- (0.177 mN m: 1.1 um of belt stretch) and the drive's loop holds within
   -- a few increments; on the simulated rig the corrected slider scatters
-  -- by 0.6 um RMS about the plant's (measured: enc_sigma, m). Through the
-  -- kinematics (df/ds, RMS over the configurations) that is ~15 urad on
+  -- by 1.0 um RMS about the plant's (enc_sigma, m; measured over 40
+  -- designed configurations x 3 axes, against the plant's true sliders,
+  -- after removing the -3 um offset the homing leaves: 1.01 um). With
+  -- 0.6 um the scales identified with the geometry fixed came out 3-5
+  -- standard deviations off. Through the
+  -- kinematics (df/ds, RMS over the configurations) that is ~20 urad on
   -- the angles, more than the instrument's noise. The identification
   -- weighs each column by the combined sigma, so that its standard
   -- deviations stay honest.
-  local sig_s = opts.enc_sigma or 0.6e-6
+  local sig_s = opts.enc_sigma or 1.0e-6
   local sg, acc = {}, {}
   for _, c in ipairs(COLS) do acc[c] = 0 end
   for _, c in ipairs(configs) do
@@ -371,21 +375,27 @@ elseif mode == "rig" then
   print("saved " .. out)
   if virtual then
     print("recovered - hidden, in standard deviations (the identification never saw the hidden machine):")
+    -- the offsets have no hidden truth: they are where the homing put the
+    -- encoders' zero (the belt's preload, the loop's rest: ~ -3 um on the
+    -- simulated rig), so they are printed, not counted
     local worst, wname, z2, nz = 0, "-", 0, 0
     local names = {}
     for k in pairs(r.std) do names[#names + 1] = k end
     table.sort(names)
     for _, k in ipairs(names) do
       local std = r.std[k]
-      local truth = k:match("^scale(%d)$") and hidden_scale[tonumber(k:match("%d"))] - 1 or hidden[k] or 0
+      local ax = k:match("^scale(%d)$")
+      local truth = ax and hidden_scale[tonumber(ax)] - 1 or hidden[k] or 0
       local est = r.values[k] - r.initial[k]
-      if std > 0 then
+      if std > 0 and k:match("^offset") then
+        print(("  %-8s recovered %+10.3f +- %.3f um  (the homing's zero: not compared)"):format(k, est * 1e6, std * 1e6))
+      elseif std > 0 then
         local z = (est - truth) / std
         z2, nz = z2 + z * z, nz + 1
         if math.abs(z) > worst then worst, wname = math.abs(z), k end
-        if k == "L1" or k == "PB3.u" or k:match("^scale") then
-          local u = k:match("^scale") and 1 or 1e6
-          print(("  %-8s hidden %+10.3f  recovered %+10.3f +- %.3f  (%+.2f sigma)"):format(k, truth * u, est * u, std * u, z))
+        if k == "L1" or k == "PB3.u" or ax then
+          print(("  %-8s hidden %+10.3f  recovered %+10.3f +- %.3f %s  (%+.2f sigma)"):format(k, truth * 1e6, est * 1e6, std * 1e6,
+            ax and "ppm" or "um ", z))
         end
       end
     end

@@ -33,7 +33,54 @@ local cal = prs.model{calibration = out}
 check(math.abs(cal.geometry.L[1] - r.cal.geometry.L[1]) < 1e-9, "the saved file is the calibration")
 os.remove(out)
 
--- 2. an encoder scale applied where the rig turns counts into s
+-- 2. the machine's transmission too (scripts/calibrate.lua hidden=scale: the
+-- plant's i_R of each axis is off by 0.5-1 %, a belt pitch or gear ratio the
+-- drawing does not have; the rig and the identification keep the nominal
+-- i_R). With all 36 free the scales are estimated honestly but poorly in
+-- this workspace (their standard deviations are 8-20 %, measured): the
+-- normalised errors of all 36, scales included, have an RMS near 1.
+local function scales(rr)
+  local t = {}
+  for i = 1, 3 do
+    local k = "scale" .. i
+    t[i] = {est = rr.report.values[k] - rr.report.initial[k], std = rr.report.std[k], truth = rr.hidden_scale[i] - 1}
+  end
+  return t
+end
+local rj = run("rig", "virtual", out, "seed=1", "n=30", "held=10", "hidden=geometry,scale", "free=geometry,scale",
+  "scale_error=0.01")
+check(rj.report.rank == 36 and #rj.report.null == 0, "36 parameters identifiable")
+check(rj.zrms < 1.5, ("geometry and scales: RMS of (recovered - hidden)/std = %.2f, not honest"):format(rj.zrms))
+check(rj.worst < 4, ("geometry and scales: largest |recovered - hidden|/std = %.2f"):format(rj.worst))
+for i, sc in ipairs(scales(rj)) do
+  check(math.abs(sc.truth) >= 0.005 and math.abs(sc.truth) <= 0.01, "the hidden scale error is 0.5-1 %")
+  check(math.abs(sc.est - sc.truth) < 4 * sc.std, ("scale%d: %.4f against the hidden %.4f, std %.4f"):format(i, sc.est, sc.truth, sc.std))
+  check(sc.std > 0.02, ("scale%d: std %.4f: jointly with the geometry the scales are weak here (doc/calibration.md)"):format(i, sc.std))
+end
+for _, c in ipairs{"px", "py", "pz", "psi", "theta", "phi"} do
+  check(rj.after[c] < 3 * rj.sg[c], ("geometry and scales: %s after %.3g above 3 sigma %.3g"):format(c, rj.after[c], rj.sg[c]))
+end
+
+-- 3. the scales with the geometry fixed (free=offset,scale; the plant's
+-- geometry is Table 1's): the 0.5-1 % transmission errors are found to
+-- about 1e-4 (the standard deviation: 91-95 ppm, from the encoders' 1 um
+-- after the belt correction); each within 3 standard deviations and 300 ppm
+-- of the truth it was never given
+local rs = run("rig", "virtual", out, "seed=1", "n=30", "held=10", "hidden=scale", "free=offset,scale", "scale_error=0.01")
+check(rs.report.rank == 6, "offsets and scales identifiable with the geometry fixed")
+for i, sc in ipairs(scales(rs)) do
+  print(("scale%d: hidden %+.0f ppm, recovered %+.0f +- %.0f ppm"):format(i, sc.truth * 1e6, sc.est * 1e6, sc.std * 1e6))
+  check(sc.std < 150e-6, ("scale%d: std %.3g, not ~1e-4"):format(i, sc.std))
+  check(math.abs(sc.est - sc.truth) < 3 * sc.std and math.abs(sc.est - sc.truth) < 300e-6,
+    ("scale%d: %.6f against the hidden %.6f (std %.2g)"):format(i, sc.est, sc.truth, sc.std))
+end
+for _, c in ipairs{"px", "py", "pz", "psi", "theta", "phi"} do
+  check(rs.before[c] > 3 * rs.sg[c] or c == "px" or c == "py" or c == "phi",
+    ("scales: %s before %.3g is not above the noise %.3g"):format(c, rs.before[c], rs.sg[c]))
+  check(rs.after[c] < 3 * rs.sg[c], ("scales: %s after %.3g above 3 sigma %.3g"):format(c, rs.after[c], rs.sg[c]))
+end
+
+-- 4. an encoder scale applied where the rig turns counts into s
 -- (prs.calib.rig_options): a rig that believes the wrong resolution on axes
 -- 2 and 3 (-1.1 %, +0.8 %) misreads the plant's sliders; with the scales
 -- applied it reads them. (Identifying the scale on the simulated rig is
