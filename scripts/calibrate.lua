@@ -33,7 +33,8 @@
 --       (the virtual instrument's sigma, m; 5x that in rad), hidden=geometry
 --       (virtual: what the hidden machine gets wrong: geometry, scale or
 --       geometry,scale), scale_error=0.005 (hidden=scale: up to that on each
---       axis's transmission ratio i_R, the plant's), poses=cmm.csv (real bus)
+--       axis's transmission ratio i_R, the plant's), enc_sigma=1e-6 (m, the
+--       belt-corrected encoders' scatter), poses=cmm.csv (real bus)
 --
 -- The measuring step is one function, measure(config, k) -> row, so that the
 -- routine is the same whoever measures: the CSV implementation below returns

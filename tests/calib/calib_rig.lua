@@ -83,9 +83,10 @@ end
 -- 4. an encoder scale applied where the rig turns counts into s
 -- (prs.calib.rig_options): a rig that believes the wrong resolution on axes
 -- 2 and 3 (-1.1 %, +0.8 %) misreads the plant's sliders; with the scales
--- applied it reads them. (Identifying the scale on the simulated rig is
--- not asserted: the belt correction is not scaled with the motor angle
--- there, which biases it; see doc/calibration.md.)
+-- applied it reads them. (The error is the rig's belief here, not the
+-- machine's as in 2 and 3: the simulated drives count with axis 1's
+-- counts_per_rev, so this is how a misread axis 2 and 3 is made; it is
+-- what rig_options corrects either way.)
 local r2 = {hidden_scale = {1, 0.989, 1.008}, report = {values = {scale1 = 1, scale2 = 0.989, scale3 = 1.008}}}
 -- applied: the rig with prs.calib.rig_options reads the plant's sliders; without, it does not
 local m = prs.model()
