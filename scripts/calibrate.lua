@@ -32,8 +32,9 @@
 --       (the encoder correction for the belt's stretch, below), noise=1e-6
 --       (the virtual instrument's sigma, m; 5x that in rad), hidden=geometry
 --       (virtual: what the hidden machine gets wrong: geometry, scale or
---       geometry,scale), scale_error=0.005 (hidden=scale: up to that on the
---       encoder scale of axes 2 and 3), poses=cmm.csv (real bus)
+--       geometry,scale), scale_error=0.005 (hidden=scale: up to that on each
+--       axis's transmission ratio i_R, the plant's), enc_sigma=1e-6 (m, the
+--       belt-corrected encoders' scatter), poses=cmm.csv (real bus)
 --
 -- The measuring step is one function, measure(config, k) -> row, so that the
 -- routine is the same whoever measures: the CSV implementation below returns
@@ -190,27 +191,34 @@ elseif mode == "rig" then
   local hidden, hidden_scale = {}, {1, 1, 1}
   if virtual then
     local what = tostring(opts.hidden or "geometry")
+    local plant_model, scaled = m, false
     for w in what:gmatch("[^,]+") do
       if w == "geometry" then
         hidden = hidden_errors(opts.seed)
-        ropts.plant = prs.calib.perturb(m, hidden)
+        plant_model = prs.calib.perturb(m, hidden)
       elseif w == "scale" then
-        -- the rig converts counts with its own counts_per_rev; the simulated
-        -- drives count with axis 1's (rig_virtual.c), so a rig that believes
-        -- another resolution on axes 2 and 3 reads their sliders with a
-        -- scale error: true s - s_home = (cpr_i / cpr_1) (s_enc - s_home)
+        -- the machine's transmission, not the rig's belief: axis i's belt
+        -- pitch or gear ratio is off, so the plant's i_R,i = i_R / scale_i
+        -- while the rig converts with the nominal i_R. The slider the belt
+        -- moves is then scale_i x (the encoder's angle - the belt's
+        -- stretch) / i_R: scale_i multiplies the belt-corrected encoder
+        -- exactly (plus a constant that A_i absorbs), as on a real machine.
         math.randomseed(opts.seed + 7)
         local e = opts.scale_error or 0.005
-        local c0 = opts.cpr or 4096
-        local cpr = {c0, c0, c0}
-        for i = 2, 3 do
+        for i = 1, 3 do
           hidden_scale[i] = 1 + (math.random() < 0.5 and -1 or 1) * e * (0.5 + 0.5 * math.random())
-          cpr[i] = c0 * hidden_scale[i]
         end
-        ropts.counts_per_rev = cpr
+        scaled = true
       else
         error("calibrate.lua: hidden must be geometry, scale or geometry,scale, not " .. w)
       end
+    end
+    if scaled then
+      local a = {}
+      for i = 1, 3 do a[i] = {iR = iR / hidden_scale[i]} end
+      ropts.plant = prs.plant{model = plant_model, actuators = a}
+    elseif plant_model ~= m then
+      ropts.plant = plant_model
     end
   end
   local rig = prs.rig.open(ropts)
@@ -231,8 +239,8 @@ elseif mode == "rig" then
     end
     poses = opts.poses
   end
-  local function settle_read(c)
-    local lg = rig:move_to(c.pose, {time = tsettle}) -- the hold: same pose
+  local function settle_read(pose)
+    local lg = rig:move_to(pose, {time = tsettle}) -- the hold: same pose
     local n = lg:rows()
     local s = {}
     for i = 1, 3 do
@@ -244,6 +252,38 @@ elseif mode == "rig" then
     end
     return s
   end
+  -- Where the rig settles (within an increment or two of the command) is
+  -- the next move's start, which the rig checks as well: a configuration
+  -- within a hair of a limit (the D-optimal design seeks the workspace's
+  -- edge) can settle beyond it and refuse every move from there. Such a
+  -- configuration is commanded a little nearer home, until its sliders pass
+  -- m:check with 2 increments either way on each axis. This changes
+  -- nothing in the identification: it takes the encoders and poses as
+  -- reached, not the commanded ones.
+  local inc = 2 * 2 * math.pi / ((opts.cpr or 4096) * iR)
+  local function settles_inside(s0)
+    for i = 1, 3 do
+      for _, d in ipairs{-inc, inc} do
+        local s = {s0[1], s0[2], s0[3]}
+        s[i] = s[i] + d
+        if m:check(s) == false then return false end
+      end
+    end
+    return true
+  end
+  local home = m:home()
+  local function inside(pose)
+    if settles_inside(m:ik(pose)) then return pose end
+    for _, f in ipairs{1e-4, 3e-4, 1e-3, 3e-3, 1e-2} do
+      local q = {}
+      for _, c in ipairs{"pz", "psi", "theta"} do q[c] = pose[c] + f * (home[c] - pose[c]) end
+      if settles_inside(m:ik(q)) then
+        print(("  at a limit: commanded %.2g %% nearer home"):format(f * 100))
+        return q
+      end
+    end
+    return pose -- left to the rig's own check
+  end
   local k_meas = 0
   local function rig_measure(config)
     local ok, why = m:check(config.pose)
@@ -251,9 +291,10 @@ elseif mode == "rig" then
       print(("  skipped: %s"):format(type(why) == "table" and table.concat(why, "; ") or tostring(why)))
       return nil
     end
-    local lg, err = rig:move_to(config.pose, {time = tmove})
+    local target = inside(config.pose)
+    local lg, err = rig:move_to(target, {time = tmove})
     if not lg or err then error("calibrate.lua: move failed: " .. tostring(err)) end
-    local s = settle_read(config)
+    local s = settle_read(target)
     k_meas = k_meas + 1
     local row = {s = s}
     if poses then
@@ -297,12 +338,16 @@ elseif mode == "rig" then
   -- correction reads the torque in steps of 1/1000 of the rated torque
   -- (0.177 mN m: 1.1 um of belt stretch) and the drive's loop holds within
   -- a few increments; on the simulated rig the corrected slider scatters
-  -- by 0.6 um RMS about the plant's (measured: enc_sigma, m). Through the
-  -- kinematics (df/ds, RMS over the configurations) that is ~15 urad on
+  -- by 1.0 um RMS about the plant's (enc_sigma, m; measured over 40
+  -- designed configurations x 3 axes, against the plant's true sliders,
+  -- after removing the -3 um offset the homing leaves: 1.01 um). With
+  -- 0.6 um the scales identified with the geometry fixed came out 3-5
+  -- standard deviations off. Through the
+  -- kinematics (df/ds, RMS over the configurations) that is ~20 urad on
   -- the angles, more than the instrument's noise. The identification
   -- weighs each column by the combined sigma, so that its standard
   -- deviations stay honest.
-  local sig_s = opts.enc_sigma or 0.6e-6
+  local sig_s = opts.enc_sigma or 1.0e-6
   local sg, acc = {}, {}
   for _, c in ipairs(COLS) do acc[c] = 0 end
   for _, c in ipairs(configs) do
@@ -331,21 +376,27 @@ elseif mode == "rig" then
   print("saved " .. out)
   if virtual then
     print("recovered - hidden, in standard deviations (the identification never saw the hidden machine):")
+    -- the offsets have no hidden truth: they are where the homing put the
+    -- encoders' zero (the belt's preload, the loop's rest: ~ -3 um on the
+    -- simulated rig), so they are printed, not counted
     local worst, wname, z2, nz = 0, "-", 0, 0
     local names = {}
     for k in pairs(r.std) do names[#names + 1] = k end
     table.sort(names)
     for _, k in ipairs(names) do
       local std = r.std[k]
-      local truth = k:match("^scale(%d)$") and hidden_scale[tonumber(k:match("%d"))] - 1 or hidden[k] or 0
+      local ax = k:match("^scale(%d)$")
+      local truth = ax and hidden_scale[tonumber(ax)] - 1 or hidden[k] or 0
       local est = r.values[k] - r.initial[k]
-      if std > 0 then
+      if std > 0 and k:match("^offset") then
+        print(("  %-8s recovered %+10.3f +- %.3f um  (the homing's zero: not compared)"):format(k, est * 1e6, std * 1e6))
+      elseif std > 0 then
         local z = (est - truth) / std
         z2, nz = z2 + z * z, nz + 1
         if math.abs(z) > worst then worst, wname = math.abs(z), k end
-        if k == "L1" or k == "PB3.u" or k:match("^scale") then
-          local u = k:match("^scale") and 1 or 1e6
-          print(("  %-8s hidden %+10.3f  recovered %+10.3f +- %.3f  (%+.2f sigma)"):format(k, truth * u, est * u, std * u, z))
+        if k == "L1" or k == "PB3.u" or ax then
+          print(("  %-8s hidden %+10.3f  recovered %+10.3f +- %.3f %s  (%+.2f sigma)"):format(k, truth * 1e6, est * 1e6, std * 1e6,
+            ax and "ppm" or "um ", z))
         end
       end
     end
