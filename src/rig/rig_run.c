@@ -1,7 +1,7 @@
 /* rig_run.c — a run, from the main thread: the profile sampled once at
  * the period, the samples checked with the model before anything moves
- * (the virtual move), its start checked against
- * where the machine stands, then setpoints streamed into the loop's ring
+ * (the virtual move; from outside a flexure limit only a retreat passes,
+ * see is_retreat), its start checked against where the machine stands, then setpoints streamed into the loop's ring
  * and samples drained into the log until the last setpoint or a stop. Also
  * rig:check (the virtual move alone) and rig:move_to (a quintic move from
  * the measured pose, run the same way). */
@@ -63,6 +63,56 @@ static prs_status sample_profile(prs_rig *r, const prs_profile *p, samples *S, i
   return PRS_OK;
 }
 
+/* A retreat: a profile that starts outside a flexure or singularity limit
+ * (where the machine stands: a pose that settled 1e-4 deg past a bending
+ * limit, a limit lowered since) and only ever comes back. Refusing every
+ * move there, the one back included, would leave the machine stuck beyond
+ * its limit; allowing anything would let it go further out. So, sample by
+ * sample of what will be streamed: no other kind of limit is ever
+ * exceeded, the start exceeds at least one, every exceedance (|value| -
+ * limit per flexure and axis, cond - cond_max) never grows, and none
+ * appears that was not there at the previous sample (once inside, the
+ * profile stays inside). Stroke limits are not retreated here: the loop
+ * stops any setpoint outside the stroke, and rig:recover() brings an axis
+ * back into it. Returns 1 and the start's largest exceedance in words. */
+enum { RET_SLOTS = PRS_LIM_NKINDS * 4 };
+
+static int retreat_kind(prs_limit_kind k) {
+  return k == PRS_LIM_REVOLUTE || k == PRS_LIM_SPH_BEND || k == PRS_LIM_SPH_TORSION || k == PRS_LIM_SINGULAR;
+}
+
+/* exceedance per (kind, axis) of one sample; -1 if a kind that cannot be
+ * retreated is exceeded */
+static int sample_excess(prs_rig *r, int ws, const double q[3], double ex[RET_SLOTS], prs_violation *first) {
+  prs_violation v[16];
+  int n = ws ? prs_check_pose(&r->model, &r->cfg.limits, q[0], q[1], q[2], v, 16)
+             : prs_check_joint(&r->model, &r->cfg.limits, q, v, 16);
+  if (n < 0 || n > 16) return -1;
+  for (int i = 0; i < RET_SLOTS; i++) ex[i] = 0;
+  for (int i = 0; i < n; i++) {
+    if (!retreat_kind(v[i].kind) || v[i].axis < 0 || v[i].axis > 3) return -1;
+    double e = v[i].kind == PRS_LIM_SINGULAR ? v[i].value - v[i].limit : fabs(v[i].value) - v[i].limit;
+    ex[v[i].kind * 4 + v[i].axis] = fmax(e, 0);
+    if (first && i == 0) *first = v[i];
+  }
+  return n;
+}
+
+static int is_retreat(prs_rig *r, const samples *S, int ws, const prs_violation *v, int nv, prs_violation *start) {
+  if (nv > 16) return 0; /* the profile's check listed some of them only */
+  for (int i = 0; i < nv; i++)
+    if (!retreat_kind(v[i].kind)) return 0;
+  double prev[RET_SLOTS], cur[RET_SLOTS];
+  if (sample_excess(r, ws, S->q, prev, start) <= 0) return 0; /* it does not start outside: a plain refusal */
+  for (long k = 1; k < S->n; k++) {
+    if (sample_excess(r, ws, S->q + 3 * k, cur, NULL) < 0) return 0;
+    for (int j = 0; j < RET_SLOTS; j++)
+      if (cur[j] > prev[j] + 1e-12 * (1 + prev[j])) return 0;
+    memcpy(prev, cur, sizeof prev);
+  }
+  return 1;
+}
+
 prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), void *ud, prs_log **out,
                        prs_error *err) {
   *out = NULL;
@@ -79,7 +129,8 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
   /* 2. the virtual move: every sample against the model's limits (not
    * when recovering: that profile is the rig's own, monotone from outside
    * the stroke toward it, and the loop allows nothing else) */
-  prs_violation v[16];
+  prs_violation v[16], start;
+  int retreat = 0;
   if (r->recovering) goto checked;
   prs_error te;
   prs_profile *tab = prs_profile_table(prs_profile_space(p), (int)S.n, S.t, S.q, &te);
@@ -94,7 +145,8 @@ prs_status prs_rig_run(prs_rig *r, const prs_profile *p, int (*poll)(void *), vo
     samples_free(&S);
     return prs_fail(err, PRS_EINVAL, "refused: the profile cannot be checked (bad arguments)");
   }
-  if (nv > 0) {
+  retreat = nv > 0 && is_retreat(r, &S, ws, v, nv, &start);
+  if (nv > 0 && !retreat) {
     /* the first reason in full, then every other kind of limit by name
      * (rig:check lists them all) */
     rig_str kinds = {0};
@@ -146,6 +198,11 @@ checked:;
   /* 4. stream and record */
   const long nsp = S.n;
   prs_log *lg = rig_log_new(r, p);
+  if (lg && retreat) { /* said where the run's record is read: it started outside a limit */
+    char why[400];
+    snprintf(why, sizeof why, "started outside a limit and only came back: %s", start.msg);
+    prs_log_set_meta(lg, "rig.retreat", why);
+  }
   if (!lg || prs_log_reserve(lg, (size_t)nsp + 8)) {
     prs_log_free(lg);
     samples_free(&S);
