@@ -23,9 +23,28 @@ wait_for '^> ' 20
 tm send-keys 'm = prs.model(); rig = prs.rig.open{model = m, realtime = true}; rig:enable(); print("ENABLED")' Enter
 wait_for '^ENABLED' 30
 tm send-keys 'p = prs.profile.sine{amp = {2*mm, 0, 0}, offset = {m:home().pz, 0, 0}, freq = {0.5, 0, 0}, duration = 60}' Enter
-tm send-keys 'rig:move_to({pz = m:home().pz}, {time = 0.2}); print("RUNNING"); log, err = rig:run(p); print("NOT INTERRUPTED")' Enter
-wait_for '^RUNNING' 30
-sleep 1.5 # let it record for a while (real time)
+# The run is real time on a kernel that is not PREEMPT_RT: on a loaded
+# machine the loop may stop the run by itself (missed cycles, overruns),
+# as it must, before the Ctrl-C this test is about. Then the stop's reason
+# is printed and the run is tried again (three times at most).
+attempt=1
+while :; do
+  tm send-keys "rig:enable(); rig:move_to({pz = m:home().pz}, {time = 0.2}); print('RUNNING $attempt'); log, err, kind = rig:run(p); print('NOT INTERRUPTED', kind, err)" Enter
+  wait_for "^RUNNING $attempt" 30
+  sleep 1.5 # let it record for a while (real time)
+  if pane | grep -q '^NOT INTERRUPTED'; then
+    why=$(pane | grep '^NOT INTERRUPTED' | tail -1)
+    echo "ctrl_c: attempt $attempt: the run stopped by itself before Ctrl-C: $why" >&2
+    case $why in *overrun*|*underrun*|*missed*) ;; *) echo "ctrl_c: not a timing stop" >&2; exit 1 ;; esac
+    ((attempt < 3)) || { echo "ctrl_c: the machine is too loaded for a real-time run; the screen:" >&2; pane >&2; exit 1; }
+    attempt=$((attempt + 1))
+    tm send-keys C-l # the screen and its history start again, so no old line is read
+    sleep 0.2
+    tm clear-history
+    continue
+  fi
+  break
+done
 tm send-keys C-c
 wait_for 'the log of the interrupted run \([0-9]+ samples\) is rig:last_log\(\)' 20
 wait_for 'interrupted' 10
