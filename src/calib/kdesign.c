@@ -30,6 +30,25 @@ void prs_kcal_design_opts_default(prs_kcal_design_opts *o) {
   prs_design_opts_default(&o->design);
 }
 
+const prs_param_info prs_kcal_design_settings_table[] = {
+    {.name = "candidates", .offset = offsetof(prs_kcal_design_settings, ncand), .type = PRS_PT_INT, .lo = 1, .hi = 100000, .doc = "candidate poses"},
+    {.name = "random", .offset = offsetof(prs_kcal_design_settings, nrandom), .type = PRS_PT_INT, .lo = 0, .hi = 10000, .doc = "random selections compared"},
+    {.name = "dz", .offset = offsetof(prs_kcal_design_settings, dz), .unit = "m", .lo = 0, .hi = 0.05, .doc = "pz range about home"},
+    {.name = "tilt", .offset = offsetof(prs_kcal_design_settings, tilt), .unit = "rad", .lo = 0, .hi = 0.5, .doc = "psi, theta range"},
+    {.name = "seed", .offset = offsetof(prs_kcal_design_settings, seed), .type = PRS_PT_U32, .doc = "random seed"},
+    {0}};
+
+void prs_kcal_design_settings_default(prs_kcal_design_settings *s) {
+  prs_kcal_design_opts o;
+  prs_kcal_design_opts_default(&o);
+  *s = (prs_kcal_design_settings){.ncand = o.ncand, .nrandom = o.nrandom, .dz = o.dz, .tilt = o.tilt, .seed = 12345};
+}
+
+void prs_kcal_design_settings_apply(const prs_kcal_design_settings *s, prs_kcal_design_opts *o) {
+  o->ncand = s->ncand, o->nrandom = s->nrandom, o->dz = s->dz, o->tilt = s->tilt;
+  o->seed = (unsigned long long)s->seed + 1;
+}
+
 void prs_kcal_design_free(prs_kcal_design *d) {
   if (!d) return;
   free(d->s), free(d->pose);

@@ -532,6 +532,19 @@ void prs_kcal_opts_default(prs_kcal_opts *o) {
   prs_lsq_opts_default(&o->lsq);
 }
 
+const prs_param_info prs_kcal_settings_table[] = {
+    {.name = "folds", .offset = offsetof(prs_kcal_settings, folds), .type = PRS_PT_INT, .lo = -1, .hi = 1000, .doc = "cross-validation folds (-1 auto)"},
+    {.name = "max_iter", .offset = offsetof(prs_kcal_settings, max_iter), .type = PRS_PT_INT, .lo = 1, .hi = 100000, .doc = "LM iterations"},
+    {.name = "fd_jacobian", .offset = offsetof(prs_kcal_settings, fd_jacobian), .type = PRS_PT_BOOL, .doc = "central differences"},
+    {.name = "rank_tol", .offset = offsetof(prs_kcal_settings, rank_tol), .lo = 1e-16, .hi = 0.1, .doc = "relative singular-value threshold"},
+    {0}};
+
+void prs_kcal_settings_default(prs_kcal_settings *s) { *s = (prs_kcal_settings){.folds = -1, .max_iter = 200, .fd_jacobian = 0, .rank_tol = 1e-7}; }
+
+void prs_kcal_settings_apply(const prs_kcal_settings *s, prs_kcal_opts *o) {
+  o->folds = s->folds, o->lsq.max_iter = s->max_iter, o->lsq.rank_tol = s->rank_tol, o->fd_jacobian = s->fd_jacobian;
+}
+
 void prs_kcal_result_free(prs_kcal_result *res) {
   if (res) prs_lsq_result_free(&res->lsq);
 }

@@ -37,6 +37,8 @@
 #include "prs_lsq.h"
 #include "prs_model.h"
 
+#include <stdint.h>
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -94,6 +96,23 @@ typedef struct {
 } prs_kcal_opts;
 void prs_kcal_opts_default(prs_kcal_opts *o);
 
+/* What a user sets of an identification by name (prs.calib.kinematic's
+ * options: prs_kcal_settings_table), applied onto a prs_kcal_opts. Its own
+ * struct because its defaults are the shell's, not the engine's: 200
+ * Levenberg-Marquardt iterations where prs_lsq_opts_default gives 100 (the
+ * engine's default is what the C tests fit with; the shell's has always
+ * been 200, and a calibration's result must not change with the layer it
+ * is run from). */
+typedef struct {
+  int folds;       /* as prs_kcal_opts.folds (default -1, auto) */
+  int max_iter;    /* prs_lsq_opts.max_iter (default 200) */
+  int fd_jacobian; /* as prs_kcal_opts.fd_jacobian (default 0) */
+  double rank_tol; /* prs_lsq_opts.rank_tol (default 1e-7) */
+} prs_kcal_settings;
+extern const prs_param_info prs_kcal_settings_table[];
+void prs_kcal_settings_default(prs_kcal_settings *s);
+void prs_kcal_settings_apply(const prs_kcal_settings *s, prs_kcal_opts *o);
+
 #define PRS_KC_MAXCORR 8
 typedef struct {
   int n_free, idx[PRS_KC_NPAR]; /* the free parameters: their indices in the full vector */
@@ -150,6 +169,21 @@ typedef struct {
   prs_design_opts design;
 } prs_kcal_design_opts;
 void prs_kcal_design_opts_default(prs_kcal_design_opts *o);
+
+/* What a user sets of a design by name (prs.calib.design's options:
+ * prs_kcal_design_settings_table), applied onto a prs_kcal_design_opts.
+ * The seed is a 32-bit number a user can type (default 12345), not the
+ * design's 64-bit state: the state is seed + 1, so that seed 0 does not
+ * give the xorshift its one forbidden state. The other defaults are
+ * prs_kcal_design_opts_default's. */
+typedef struct {
+  int ncand, nrandom; /* "candidates", "random" */
+  double dz, tilt;
+  uint32_t seed;
+} prs_kcal_design_settings;
+extern const prs_param_info prs_kcal_design_settings_table[];
+void prs_kcal_design_settings_default(prs_kcal_design_settings *s);
+void prs_kcal_design_settings_apply(const prs_kcal_design_settings *s, prs_kcal_design_opts *o);
 
 typedef struct {
   int n;

@@ -34,30 +34,6 @@ typedef struct {
 static const prs_param_info sigma_table[] = {SG(px, "m"), SG(py, "m"), SG(pz, "m"), SG(psi, "rad"), SG(theta, "rad"), SG(phi, "rad"), {0}};
 #undef SG
 
-typedef struct {
-  int folds, max_iter, fd_jacobian;
-  double rank_tol;
-} kopts;
-static const prs_param_info kopts_table[] = {
-    {.name = "folds", .offset = offsetof(kopts, folds), .type = PRS_PT_INT, .lo = -1, .hi = 1000, .doc = "cross-validation folds (-1 auto)"},
-    {.name = "max_iter", .offset = offsetof(kopts, max_iter), .type = PRS_PT_INT, .lo = 1, .hi = 100000, .doc = "LM iterations"},
-    {.name = "fd_jacobian", .offset = offsetof(kopts, fd_jacobian), .type = PRS_PT_BOOL, .doc = "central differences"},
-    {.name = "rank_tol", .offset = offsetof(kopts, rank_tol), .lo = 1e-16, .hi = 0.1, .doc = "relative singular-value threshold"},
-    {0}};
-
-typedef struct {
-  int ncand, nrandom;
-  double dz, tilt;
-  uint32_t seed;
-} dopts;
-static const prs_param_info dopts_table[] = {
-    {.name = "candidates", .offset = offsetof(dopts, ncand), .type = PRS_PT_INT, .lo = 1, .hi = 100000, .doc = "candidate poses"},
-    {.name = "random", .offset = offsetof(dopts, nrandom), .type = PRS_PT_INT, .lo = 0, .hi = 10000, .doc = "random selections compared"},
-    {.name = "dz", .offset = offsetof(dopts, dz), .unit = "m", .lo = 0, .hi = 0.05, .doc = "pz range about home"},
-    {.name = "tilt", .offset = offsetof(dopts, tilt), .unit = "rad", .lo = 0, .hi = 0.5, .doc = "psi, theta range"},
-    {.name = "seed", .offset = offsetof(dopts, seed), .type = PRS_PT_U32, .doc = "random seed"},
-    {0}};
-
 /* free = "geometry offset" or {"L", "A1.x"} */
 static void read_free(lua_State *L, int t, const char *fn, unsigned char free[PRS_KC_NPAR]) {
   int ty = lua_getfield(L, t, "free");
@@ -323,8 +299,9 @@ static int l_kinematic(lua_State *L) {
   static const char *fn = "prs.calib.kinematic";
   const prs_model *m = prs_lua_checkmodel(L, 1);
   static const char *const extra[] = {"free", "sigma", NULL};
-  kopts ko = {-1, 200, 0, 1e-7};
-  prs_lua_optset set = {kopts_table, &ko};
+  prs_kcal_settings ks;
+  prs_kcal_settings_default(&ks);
+  prs_lua_optset set = {prs_kcal_settings_table, &ks};
   int has = !lua_isnoneornil(L, 3);
   prs_lua_readopts(L, 3, fn, NULL, &set, 1, extra);
   dset *d = read_data(L, 2, fn);
@@ -332,7 +309,7 @@ static int l_kinematic(lua_State *L) {
   prs_kcal_opts_default(&o);
   if (has) read_free(L, 3, fn, o.free);
   read_sigma(L, has ? 3 : 0, fn, o.sigma);
-  o.folds = ko.folds, o.lsq.max_iter = ko.max_iter, o.lsq.rank_tol = ko.rank_tol, o.fd_jacobian = ko.fd_jacobian;
+  prs_kcal_settings_apply(&ks, &o);
   prs_kcal_result *r = lua_newuserdatauv(L, sizeof *r, 0); /* ~10 kB: not on the C stack */
   prs_error e;
   prs_status rc = prs_kcal_identify(m, &(prs_kcal_data){d->n, (const double(*)[3])d->s, (const double(*)[6])d->y}, &o, r, &e);
@@ -414,8 +391,9 @@ static int l_design(lua_State *L) {
   lua_Integer n = luaL_checkinteger(L, 2);
   prs_kcal_design_opts o;
   prs_kcal_design_opts_default(&o);
-  dopts dop = {o.ncand, o.nrandom, o.dz, o.tilt, 12345};
-  prs_lua_optset set = {dopts_table, &dop};
+  prs_kcal_design_settings ds;
+  prs_kcal_design_settings_default(&ds);
+  prs_lua_optset set = {prs_kcal_design_settings_table, &ds};
   static const char *const extra[] = {"free", "sigma", "columns", NULL};
   int has = !lua_isnoneornil(L, 3);
   prs_lua_readopts(L, 3, fn, NULL, &set, 1, extra);
@@ -425,7 +403,7 @@ static int l_design(lua_State *L) {
     read_columns(L, 3, fn, o.mask);
   }
   if (n < 1 || n > 100000) return luaL_argerror(L, 2, "prs.calib.design: n must be 1..100000");
-  o.ncand = dop.ncand, o.nrandom = dop.nrandom, o.dz = dop.dz, o.tilt = dop.tilt, o.seed = (unsigned long long)dop.seed + 1;
+  prs_kcal_design_settings_apply(&ds, &o);
   prs_kcal_design d;
   prs_error e;
   prs_lua_cancel cancel;
