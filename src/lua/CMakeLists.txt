@@ -15,7 +15,7 @@ add_library(prs_lua STATIC
   lcan.c lcan_sdo.c lcan_nmt.c lcan_pdo.c lcan_drive.c lcan_candump.c  # prs.can
   ldrivesim.c    # prs.drivesim
   lrig.c lrig_report.c  # prs.rig
-  lcalib.c       # prs.calib
+  lcalib.c lcalib_kinematic.c lcalib_design.c lcalib_file.c lcalib_measure.c  # prs.calib
   lident.c       # prs.ident
   lopt.c         # prs.opt
   lprogress.c)   # prs.progress: the one progress line of long work
