@@ -11,7 +11,7 @@ add_library(prs_lua STATIC
   lcheck.c       # m:check, p:check
   lsim.c         # prs.sim: runs, bandwidth, frequency response
   lplant.c       # prs.plant: the simulated machine
-  llog.c llog_compare.c llog_limits.c llog_schema.c  # prs.log
+  llog.c llog_derive.c llog_meta.c llog_compare.c llog_limits.c llog_schema.c  # prs.log
   lcan.c lcan_sdo.c lcan_nmt.c lcan_pdo.c lcan_drive.c lcan_candump.c  # prs.can
   ldrivesim.c    # prs.drivesim
   lrig.c lrig_report.c  # prs.rig
