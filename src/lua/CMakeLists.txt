@@ -4,6 +4,7 @@
 add_library(prs_lua STATIC
   lprs.c         # the prs module, lazy loader of lua/prs, the doc registry
   lopts.c        # option tables and errors, the one reader
+  ltable.c       # result tables, class metatables, callable modules
   lintr.c        # Ctrl-C parking around protected pushes, cancel checks
   lmat.c         # prs.mat
   lmodel.c       # prs.model

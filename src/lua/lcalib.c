@@ -189,10 +189,7 @@ void prs_lua_open_calib(lua_State *L, int t) {
   t = lua_absindex(L, t);
   lua_getfield(L, t, "model");
   lua_setfield(L, LUA_REGISTRYINDEX, PRS_LCALIB_CTOR_KEY);
-  luaL_newmetatable(L, PRS_LCALIB_REPORT_MT);
-  lua_pushcfunction(L, report_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
+  prs_lua_newclass(L, PRS_LCALIB_REPORT_MT, NULL, NULL, (const luaL_Reg[]){{"__tostring", report_tostring}, {NULL, NULL}});
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.calib.", calib_fns);
   prs_lua_register(L, -1, "prs.calib.", prs_lcalib_kinematic_fns);

@@ -60,13 +60,9 @@ static int l_design(lua_State *L) {
     lua_rawseti(L, -2, q + 1);
   }
   lua_newtable(L);
-  lua_pushinteger(L, d.n), lua_setfield(L, -2, "n");
-  lua_pushinteger(L, d.ncand), lua_setfield(L, -2, "candidates");
-  lua_pushinteger(L, d.rank), lua_setfield(L, -2, "rank");
-  lua_pushnumber(L, d.index), lua_setfield(L, -2, "index");
-  lua_pushnumber(L, d.smin), lua_setfield(L, -2, "smin");
-  lua_pushnumber(L, d.random_index), lua_setfield(L, -2, "random_index");
-  lua_pushnumber(L, d.random_smin), lua_setfield(L, -2, "random_smin");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_INT("n", d.n), PRS_LUA_INT("candidates", d.ncand),
+      PRS_LUA_INT("rank", d.rank), PRS_LUA_NUM("index", d.index), PRS_LUA_NUM("smin", d.smin),
+      PRS_LUA_NUM("random_index", d.random_index), PRS_LUA_NUM("random_smin", d.random_smin), {0}});
   char buf[640];
   snprintf(buf, sizeof buf,
            "design: %d of %d checked candidate poses (pz +- %.3g mm, tilt +- %.3g deg), rank %d\n"

@@ -67,15 +67,10 @@ static void summary(luaL_Buffer *b, const prs_kcal_result *r, const prs_lcalib_d
 static void push_report(lua_State *L, const prs_kcal_result *r, const prs_lcalib_data *d, const prs_kcal_opts *o) {
   lua_newtable(L);
   int t = lua_gettop(L);
-  lua_pushinteger(L, r->rows), lua_setfield(L, t, "rows");
-  lua_pushstring(L, d->name), lua_setfield(L, t, "data");
-  lua_pushinteger(L, r->n_free), lua_setfield(L, t, "n_free");
-  lua_pushinteger(L, r->lsq.rank), lua_setfield(L, t, "rank");
-  lua_pushnumber(L, r->lsq.cond), lua_setfield(L, t, "cond");
-  lua_pushinteger(L, r->lsq.iters), lua_setfield(L, t, "iters");
-  lua_pushnumber(L, r->lsq.cost0), lua_setfield(L, t, "cost0");
-  lua_pushnumber(L, r->lsq.cost), lua_setfield(L, t, "cost");
-  lua_pushinteger(L, r->folds), lua_setfield(L, t, "folds");
+  prs_lua_setfields(L, t, (const prs_lua_field[]){PRS_LUA_INT("rows", r->rows), PRS_LUA_STR("data", d->name),
+      PRS_LUA_INT("n_free", r->n_free), PRS_LUA_INT("rank", r->lsq.rank), PRS_LUA_NUM("cond", r->lsq.cond),
+      PRS_LUA_INT("iters", r->lsq.iters), PRS_LUA_NUM("cost0", r->lsq.cost0), PRS_LUA_NUM("cost", r->lsq.cost),
+      PRS_LUA_INT("folds", r->folds), {0}});
   luaL_Buffer b;
   luaL_buffinit(L, &b);
   for (int j = 0; j < r->n_free; j++) {

@@ -274,23 +274,17 @@ static int l_stats(lua_State *L) {
   const prs_can_stats *s = &b->t->stats;
   const prs_co_stats *c = prs_co_get_stats(b->m);
   lua_createtable(L, 0, 18);
-  lua_pushinteger(L, (lua_Integer)s->tx); lua_setfield(L, -2, "tx");
-  lua_pushinteger(L, (lua_Integer)s->rx); lua_setfield(L, -2, "rx");
-  lua_pushinteger(L, (lua_Integer)s->tx_dropped); lua_setfield(L, -2, "tx_dropped");
-  lua_pushinteger(L, (lua_Integer)s->rx_dropped); lua_setfield(L, -2, "rx_dropped");
-  lua_pushinteger(L, (lua_Integer)s->err_frames); lua_setfield(L, -2, "error_frames");
-  lua_pushboolean(L, s->bus_off); lua_setfield(L, -2, "bus_off");
-  lua_pushinteger(L, (lua_Integer)s->tx_echo); lua_setfield(L, -2, "tx_echo");
-  lua_pushinteger(L, (lua_Integer)c->sdo_late); lua_setfield(L, -2, "sdo_late");
-  lua_pushinteger(L, (lua_Integer)c->sdo_timeouts); lua_setfield(L, -2, "sdo_timeouts");
-  lua_pushinteger(L, (lua_Integer)c->sdo_retries); lua_setfield(L, -2, "sdo_retries");
-  lua_pushinteger(L, (lua_Integer)c->sdo_cancelled); lua_setfield(L, -2, "sdo_cancelled");
-  lua_pushinteger(L, (lua_Integer)c->sdo_unconfirmed); lua_setfield(L, -2, "sdo_unconfirmed");
-  lua_pushinteger(L, (lua_Integer)c->sdo_readback_ok); lua_setfield(L, -2, "sdo_readback_ok");
-  lua_pushinteger(L, (lua_Integer)c->foreign); lua_setfield(L, -2, "foreign");
-  lua_pushinteger(L, (lua_Integer)c->unknown_node); lua_setfield(L, -2, "unknown_node");
-  lua_pushinteger(L, b->lost_ev); lua_setfield(L, -2, "events_lost");
-  lua_pushstring(L, b->t->name); lua_setfield(L, -2, "bus");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_INT("tx", (lua_Integer)s->tx),
+      PRS_LUA_INT("rx", (lua_Integer)s->rx), PRS_LUA_INT("tx_dropped", (lua_Integer)s->tx_dropped),
+      PRS_LUA_INT("rx_dropped", (lua_Integer)s->rx_dropped), PRS_LUA_INT("error_frames", (lua_Integer)s->err_frames),
+      PRS_LUA_BOOL("bus_off", s->bus_off), PRS_LUA_INT("tx_echo", (lua_Integer)s->tx_echo),
+      PRS_LUA_INT("sdo_late", (lua_Integer)c->sdo_late), PRS_LUA_INT("sdo_timeouts", (lua_Integer)c->sdo_timeouts),
+      PRS_LUA_INT("sdo_retries", (lua_Integer)c->sdo_retries),
+      PRS_LUA_INT("sdo_cancelled", (lua_Integer)c->sdo_cancelled),
+      PRS_LUA_INT("sdo_unconfirmed", (lua_Integer)c->sdo_unconfirmed),
+      PRS_LUA_INT("sdo_readback_ok", (lua_Integer)c->sdo_readback_ok), PRS_LUA_INT("foreign", (lua_Integer)c->foreign),
+      PRS_LUA_INT("unknown_node", (lua_Integer)c->unknown_node), PRS_LUA_INT("events_lost", b->lost_ev),
+      PRS_LUA_STR("bus", b->t->name), {0}});
   return 1;
 }
 

@@ -139,13 +139,9 @@ static int l_axis(lua_State *L) {
   prs_dsim_axis a;
   if (i < 1 || i > 3 || prs_dsim_axis_get(u->s, (int)i - 1, &a)) return prs_lua_errorf(L, "sim:axis: axis %d (1..3)", (int)i);
   lua_createtable(L, 0, 10);
-  lua_pushnumber(L, a.s); lua_setfield(L, -2, "s");
-  lua_pushnumber(L, a.sd); lua_setfield(L, -2, "sd");
-  lua_pushnumber(L, a.th1); lua_setfield(L, -2, "motor");
-  lua_pushnumber(L, a.w1); lua_setfield(L, -2, "motor_vel");
-  lua_pushnumber(L, a.torque); lua_setfield(L, -2, "torque");
-  lua_pushnumber(L, a.force); lua_setfield(L, -2, "force");
-  lua_pushinteger(L, a.mode); lua_setfield(L, -2, "mode");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_NUM("s", a.s), PRS_LUA_NUM("sd", a.sd),
+      PRS_LUA_NUM("motor", a.th1), PRS_LUA_NUM("motor_vel", a.w1), PRS_LUA_NUM("torque", a.torque),
+      PRS_LUA_NUM("force", a.force), PRS_LUA_INT("mode", a.mode), {0}});
   if (a.state >= 0) {
     lua_pushstring(L, prs_402_state_name((prs_402_state)a.state)); lua_setfield(L, -2, "state");
     lua_pushstring(L, prs_nmt_state_name(a.nmt)); lua_setfield(L, -2, "nmt");
@@ -209,14 +205,7 @@ static const prs_lua_fn fns[] = {
     {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs_drivesim(lua_State *L) {
-  if (luaL_newmetatable(L, DSIM_MT)) {
-    lua_newtable(L);
-    prs_lua_register(L, -1, "sim:", sim_fns);
-    lua_setfield(L, -2, "__index");
-    lua_pushcfunction(L, l_detach);
-    lua_setfield(L, -2, "__gc");
-  }
-  lua_pop(L, 1);
+  prs_lua_newclass(L, DSIM_MT, "sim:", sim_fns, (const luaL_Reg[]){{"__gc", l_detach}, {NULL, NULL}});
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.drivesim.", fns);
   return 1;

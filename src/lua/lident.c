@@ -108,12 +108,9 @@ static void push_base(lua_State *L, const prs_ident_base *b) {
   for (int j = 0; j < b->nb; j++) {
     char buf[512];
     lua_createtable(L, 0, 3);
-    lua_pushstring(L, prs_ident_base_describe(b, j, buf, sizeof buf));
-    lua_setfield(L, -2, "name");
-    lua_pushstring(L, prs_ident_base_unit(b, j));
-    lua_setfield(L, -2, "unit");
-    lua_pushstring(L, prs_ident_param_names[b->ind[j]]);
-    lua_setfield(L, -2, "lead");
+    prs_lua_setfields(L, -1, (const prs_lua_field[]){
+        PRS_LUA_STR("name", prs_ident_base_describe(b, j, buf, sizeof buf)),
+        PRS_LUA_STR("unit", prs_ident_base_unit(b, j)), PRS_LUA_STR("lead", prs_ident_param_names[b->ind[j]]), {0}});
     lua_rawseti(L, -2, j + 1);
   }
   lua_pushinteger(L, b->nb);
@@ -226,20 +223,9 @@ static int l_excitation(lua_State *L) {
   if (!p) return prs_lua_raise(L, fn, &e);
   prs_lua_pushprofile(L, p);
   lua_createtable(L, 0, 8);
-  lua_pushnumber(L, r.cond0);
-  lua_setfield(L, -2, "cond0");
-  lua_pushnumber(L, r.cond);
-  lua_setfield(L, -2, "cond");
-  lua_pushnumber(L, r.tau_peak);
-  lua_setfield(L, -2, "tau_peak");
-  lua_pushinteger(L, r.nevals);
-  lua_setfield(L, -2, "nevals");
-  lua_pushnumber(L, 1 / o.f0);
-  lua_setfield(L, -2, "period");
-  lua_pushinteger(L, o.harmonics);
-  lua_setfield(L, -2, "harmonics");
-  lua_pushstring(L, r.reason);
-  lua_setfield(L, -2, "reason");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_NUM("cond0", r.cond0), PRS_LUA_NUM("cond", r.cond),
+      PRS_LUA_NUM("tau_peak", r.tau_peak), PRS_LUA_INT("nevals", r.nevals), PRS_LUA_NUM("period", 1 / o.f0),
+      PRS_LUA_INT("harmonics", o.harmonics), PRS_LUA_STR("reason", r.reason), {0}});
   return 2;
 }
 
@@ -337,18 +323,10 @@ static int l_dynamic(lua_State *L) {
   for (int j = 0; j < r.nb; j++) {
     char buf[512];
     lua_createtable(L, 0, 6);
-    lua_pushstring(L, prs_ident_base_describe(&x.b, j, buf, sizeof buf));
-    lua_setfield(L, -2, "name");
-    lua_pushnumber(L, r.pib[j]);
-    lua_setfield(L, -2, "value");
-    lua_pushnumber(L, r.sd[j]);
-    lua_setfield(L, -2, "sd");
-    lua_pushnumber(L, pibn[j]);
-    lua_setfield(L, -2, "nominal");
-    lua_pushstring(L, prs_ident_base_unit(&x.b, j));
-    lua_setfield(L, -2, "unit");
-    lua_pushboolean(L, r.physical[j]);
-    lua_setfield(L, -2, "physical");
+    prs_lua_setfields(L, -1, (const prs_lua_field[]){
+        PRS_LUA_STR("name", prs_ident_base_describe(&x.b, j, buf, sizeof buf)), PRS_LUA_NUM("value", r.pib[j]),
+        PRS_LUA_NUM("sd", r.sd[j]), PRS_LUA_NUM("nominal", pibn[j]), PRS_LUA_STR("unit", prs_ident_base_unit(&x.b, j)),
+        PRS_LUA_BOOL("physical", r.physical[j]), {0}});
     lua_rawseti(L, -2, j + 1);
   }
   lua_setfield(L, R, "base");
@@ -382,16 +360,9 @@ static int l_dynamic(lua_State *L) {
     lua_setfield(L, -2, "fit_nominal");
     lua_setfield(L, R, "validation");
   }
-  lua_pushnumber(L, r.cond);
-  lua_setfield(L, R, "cond");
-  lua_pushinteger(L, (lua_Integer)r.rows);
-  lua_setfield(L, R, "rows");
-  lua_pushinteger(L, r.periods);
-  lua_setfield(L, R, "periods");
-  lua_pushinteger(L, r.harmonics);
-  lua_setfield(L, R, "harmonics");
-  lua_pushstring(L, r.periodic ? "periodic" : "gaussian");
-  lua_setfield(L, R, "method");
+  prs_lua_setfields(L, R, (const prs_lua_field[]){PRS_LUA_NUM("cond", r.cond), PRS_LUA_INT("rows", (lua_Integer)r.rows),
+      PRS_LUA_INT("periods", r.periods), PRS_LUA_INT("harmonics", r.harmonics),
+      PRS_LUA_STR("method", r.periodic ? "periodic" : "gaussian"), {0}});
   /* the report */
   luaL_Buffer B;
   luaL_buffinit(L, &B);
@@ -539,12 +510,8 @@ static int l_kt(lua_State *L) {
   double bins[3] = {r.bins[0], r.bins[1], r.bins[2]};
   push_axes(L, r.fitted, bins);
   lua_setfield(L, -2, "bins");
-  lua_pushinteger(L, r.segments);
-  lua_setfield(L, -2, "segments");
-  lua_pushnumber(L, r.df);
-  lua_setfield(L, -2, "df");
-  lua_pushnumber(L, r.f_nyq);
-  lua_setfield(L, -2, "f_nyquist");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_INT("segments", r.segments), PRS_LUA_NUM("df", r.df),
+      PRS_LUA_NUM("f_nyquist", r.f_nyq), {0}});
   luaL_Buffer B;
   luaL_buffinit(L, &B);
   char line[512];
@@ -642,21 +609,9 @@ static const prs_lua_fn result_fns[] = {
 
 void prs_lua_open_ident(lua_State *L, int t) {
   t = lua_absindex(L, t);
-  luaL_newmetatable(L, RESULT_MT);
-  lua_newtable(L);
-  prs_lua_register(L, -1, "r:", result_fns);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, result_report);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
-  luaL_newmetatable(L, KT_MT);
-  lua_pushcfunction(L, kt_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
-  luaL_newmetatable(L, BASE_MT);
-  lua_pushcfunction(L, base_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
+  prs_lua_newclass(L, RESULT_MT, "r:", result_fns, (const luaL_Reg[]){{"__tostring", result_report}, {NULL, NULL}});
+  prs_lua_newclass(L, KT_MT, NULL, NULL, (const luaL_Reg[]){{"__tostring", kt_tostring}, {NULL, NULL}});
+  prs_lua_newclass(L, BASE_MT, NULL, NULL, (const luaL_Reg[]){{"__tostring", base_tostring}, {NULL, NULL}});
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.ident.", ident_fns);
   prs_lua_doc_value(L, -1, "prs.ident", "prs.ident.params, regressor, base, excitation, dynamic, friction, kt, kt_excitation",

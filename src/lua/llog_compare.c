@@ -25,24 +25,10 @@ static int l_delay(lua_State *L) {
   if (prs_delay_find_opts(x, y, nx, dt, luaL_optnumber(L, 4, NAN), &o, &d, &used, &e))
     return prs_lua_raise(L, "prs.log.delay", &e);
   lua_createtable(L, 0, 9);
-  lua_pushnumber(L, d.delay);
-  lua_setfield(L, -2, "delay");
-  lua_pushnumber(L, d.corr);
-  lua_setfield(L, -2, "corr");
-  lua_pushnumber(L, d.second);
-  lua_setfield(L, -2, "second");
-  lua_pushnumber(L, d.distinct);
-  lua_setfield(L, -2, "distinct");
-  lua_pushnumber(L, d.confidence);
-  lua_setfield(L, -2, "confidence");
-  lua_pushinteger(L, d.lag);
-  lua_setfield(L, -2, "lag");
-  lua_pushboolean(L, d.at_edge);
-  lua_setfield(L, -2, "at_edge");
-  lua_pushnumber(L, d.rival_delay);
-  lua_setfield(L, -2, "rival_delay");
-  lua_pushnumber(L, used);
-  lua_setfield(L, -2, "max_lag");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_NUM("delay", d.delay), PRS_LUA_NUM("corr", d.corr),
+      PRS_LUA_NUM("second", d.second), PRS_LUA_NUM("distinct", d.distinct), PRS_LUA_NUM("confidence", d.confidence),
+      PRS_LUA_INT("lag", d.lag), PRS_LUA_BOOL("at_edge", d.at_edge), PRS_LUA_NUM("rival_delay", d.rival_delay),
+      PRS_LUA_NUM("max_lag", used), {0}});
   return 1;
 }
 
@@ -55,14 +41,8 @@ static int l_score(lua_State *L) {
   prs_fit f;
   prs_fit_score(y, yh, ny, &f);
   lua_createtable(L, 0, 4);
-  lua_pushnumber(L, f.rms);
-  lua_setfield(L, -2, "rms");
-  lua_pushnumber(L, f.max_abs);
-  lua_setfield(L, -2, "max");
-  lua_pushnumber(L, f.fit);
-  lua_setfield(L, -2, "fit");
-  lua_pushinteger(L, (lua_Integer)f.n);
-  lua_setfield(L, -2, "n");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_NUM("rms", f.rms), PRS_LUA_NUM("max", f.max_abs),
+      PRS_LUA_NUM("fit", f.fit), PRS_LUA_INT("n", (lua_Integer)f.n), {0}});
   return 1;
 }
 

@@ -404,10 +404,7 @@ int luaopen_prs_mat(lua_State *L) {
 
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.mat.", ctor);
-  lua_newtable(L);
-  lua_pushcfunction(L, l_call);
-  lua_setfield(L, -2, "__call");
-  lua_setmetatable(L, -2);
+  prs_lua_setcall(L, -1, l_call);
   prs_lua_doc_value(L, -1, "prs.mat", "prs.mat{{1,2},{3,4}} | prs.mat{x, y, z} | prs.mat(rows, cols [, fill])",
                     "Vectors and matrices: + - * (and by scalars), unary -, :T(), :inv(), :solve(b), #v, v[i], "
                     ":at(i, j), :totable(), :rows(), :cols(). A table of numbers makes a column vector.\n"

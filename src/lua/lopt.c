@@ -192,16 +192,9 @@ static int l_minimize(lua_State *L) {
   lua_createtable(L, 0, 6);
   push_x(L, x, n);
   lua_setfield(L, -2, "x");
-  lua_pushnumber(L, res.f);
-  lua_setfield(L, -2, "f");
-  lua_pushinteger(L, res.nevals);
-  lua_setfield(L, -2, "nevals");
-  lua_pushstring(L, why_names[res.why]);
-  lua_setfield(L, -2, "stop");
-  lua_pushstring(L, res.reason);
-  lua_setfield(L, -2, "reason");
-  lua_pushstring(L, p.algorithm);
-  lua_setfield(L, -2, "algorithm");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_NUM("f", res.f), PRS_LUA_INT("nevals", res.nevals),
+      PRS_LUA_STR("stop", why_names[res.why]), PRS_LUA_STR("reason", res.reason), PRS_LUA_STR("algorithm", p.algorithm),
+      {0}});
   return 1;
 }
 

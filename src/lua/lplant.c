@@ -32,6 +32,21 @@ const prs_plant_desc *prs_lua_testplant(lua_State *L, int idx) {
   return u ? &u->d : NULL;
 }
 
+void prs_lua_readactuators(lua_State *L, int t, prs_actuator_params act[3], const char *fn) {
+  if (lua_getfield(L, t, "actuators") != LUA_TNIL) {
+    if (!lua_istable(L, -1) || luaL_len(L, -1) != 3)
+      luaL_error(L, "%s: actuators must be {{...}, {...}, {...}} (one per axis)", fn);
+    for (int i = 0; i < 3; i++) {
+      lua_geti(L, -1, i + 1);
+      char what[24];
+      snprintf(what, sizeof what, "actuators[%d]", i + 1);
+      prs_lua_readparams(L, -1, prs_actuator_param_table, &act[i], fn, what);
+      lua_pop(L, 1);
+    }
+  }
+  lua_pop(L, 1);
+}
+
 int prs_lua_toplant(lua_State *L, int idx, const prs_actuator_params act[3], prs_plant_desc *out, const char *fn,
                     const char *key) {
   const prs_plant_desc *d = prs_lua_testplant(L, idx);
@@ -137,17 +152,7 @@ static int l_plant(lua_State *L) {
     if (fx_given) d->fx[i] = fx;
     if (act_given) d->act[i] = act;
   }
-  if (lua_getfield(L, 1, "actuators") != LUA_TNIL) {
-    if (!lua_istable(L, -1) || luaL_len(L, -1) != 3) return luaL_error(L, "%s: actuators must be {{...}, {...}, {...}} (one per axis)", fn);
-    for (int i = 0; i < 3; i++) {
-      lua_geti(L, -1, i + 1);
-      char what[24];
-      snprintf(what, sizeof what, "actuators[%d]", i + 1);
-      prs_lua_readparams(L, -1, prs_actuator_param_table, &d->act[i], fn, what);
-      lua_pop(L, 1);
-    }
-  }
-  lua_pop(L, 1);
+  prs_lua_readactuators(L, 1, d->act, fn);
   if (lua_getfield(L, 1, "axes") != LUA_TNIL) {
     if (!lua_istable(L, -1) || luaL_len(L, -1) != 3)
       return luaL_error(L, "%s: axes must be {{...}, {...}, {...}} (the effects and actuator of each axis)", fn);
@@ -278,19 +283,10 @@ static int l_plant_call(lua_State *L) {
 
 void prs_lua_open_plant(lua_State *L, int prs_table) {
   prs_table = lua_absindex(L, prs_table);
-  luaL_newmetatable(L, PLANT_MT);
-  lua_newtable(L);
-  prs_lua_register(L, lua_gettop(L), "plant:", methods);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, l_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
+  prs_lua_newclass(L, PLANT_MT, "plant:", methods, (const luaL_Reg[]){{"__tostring", l_tostring}, {NULL, NULL}});
   lua_newtable(L);
   prs_lua_register(L, lua_gettop(L), "prs.plant.", module_fns);
-  lua_newtable(L);
-  lua_pushcfunction(L, l_plant_call);
-  lua_setfield(L, -2, "__call");
-  lua_setmetatable(L, -2);
+  prs_lua_setcall(L, -1, l_plant_call);
   prs_lua_doc_value(L, -1, "prs.plant",
                     "prs.plant{model = m, friction = {motor = {coulomb =, stribeck =, vs =, viscous =, eps =}, slider = {...}}, "
                     "kt_neg =, kt_k2 =, backlash =, current_bw =, tau_max =, stroke =, stop_k =, stop_c =, actuator = {...}, "

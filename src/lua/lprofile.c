@@ -523,17 +523,9 @@ static const prs_lua_fn profile_fns[] = {
 
 void prs_lua_open_profile(lua_State *L, int t) {
   t = lua_absindex(L, t);
-  luaL_newmetatable(L, PRS_PROFILE_MT);
-  lua_newtable(L);
-  prs_lua_register(L, -1, "p:", profile_methods);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, l_profile_gc);
-  lua_setfield(L, -2, "__gc");
-  lua_pushcfunction(L, l_profile_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pushcfunction(L, l_profile_concat_mm);
-  lua_setfield(L, -2, "__concat");
-  lua_pop(L, 1);
+  static const luaL_Reg mm[] = {
+      {"__gc", l_profile_gc}, {"__tostring", l_profile_tostring}, {"__concat", l_profile_concat_mm}, {NULL, NULL}};
+  prs_lua_newclass(L, PRS_PROFILE_MT, "p:", profile_methods, mm);
 
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.profile.", profile_fns);

@@ -125,15 +125,6 @@ static const prs_lua_fn progress_fns[] = {
     {NULL, NULL, NULL, NULL}};
 
 void prs_lua_open_progress(lua_State *L, int prs) {
-  if (luaL_newmetatable(L, PROGRESS_MT)) {
-    lua_newtable(L);
-    prs_lua_register(L, lua_gettop(L), "line:", line_fns);
-    lua_setfield(L, -2, "__index");
-    lua_pushcfunction(L, l_done);
-    lua_setfield(L, -2, "__gc");
-    lua_pushcfunction(L, l_done);
-    lua_setfield(L, -2, "__close");
-  }
-  lua_pop(L, 1);
+  prs_lua_newclass(L, PROGRESS_MT, "line:", line_fns, (const luaL_Reg[]){{"__gc", l_done}, {"__close", l_done}, {NULL, NULL}});
   prs_lua_register(L, prs, "prs.", progress_fns);
 }

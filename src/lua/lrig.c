@@ -418,22 +418,10 @@ static int l_status(lua_State *L) {
   lua_createtable(L, 3, 2);
   for (int ax = 0; ax < 3; ax++) {
     lua_createtable(L, 0, 10);
-    lua_pushinteger(L, c->nodes[ax]);
-    lua_setfield(L, -2, "node");
-    lua_pushstring(L, prs_402_state_name((prs_402_state)st[ax].state));
-    lua_setfield(L, -2, "state");
-    lua_pushinteger(L, st[ax].status);
-    lua_setfield(L, -2, "statusword");
-    lua_pushnumber(L, st[ax].s);
-    lua_setfield(L, -2, "s");
-    lua_pushnumber(L, st[ax].motor);
-    lua_setfield(L, -2, "motor");
-    lua_pushnumber(L, st[ax].motor_vel);
-    lua_setfield(L, -2, "motor_vel");
-    lua_pushnumber(L, st[ax].torque);
-    lua_setfield(L, -2, "torque");
-    lua_pushinteger(L, st[ax].emcy_count);
-    lua_setfield(L, -2, "emcy_count");
+    prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_INT("node", c->nodes[ax]),
+        PRS_LUA_STR("state", prs_402_state_name((prs_402_state)st[ax].state)), PRS_LUA_INT("statusword", st[ax].status),
+        PRS_LUA_NUM("s", st[ax].s), PRS_LUA_NUM("motor", st[ax].motor), PRS_LUA_NUM("motor_vel", st[ax].motor_vel),
+        PRS_LUA_NUM("torque", st[ax].torque), PRS_LUA_INT("emcy_count", st[ax].emcy_count), {0}});
     if (st[ax].emcy_count) {
       char buf[96];
       snprintf(buf, sizeof buf, "0x%04X %s", st[ax].last_emcy.code, prs_emcy_text(st[ax].last_emcy.code));
@@ -509,16 +497,10 @@ static int l_stats(lua_State *L) {
   prs_rig_stats s;
   prs_rig_stats_get(u->r, &s);
   lua_createtable(L, 0, 10);
-  lua_pushinteger(L, (lua_Integer)s.cycles);
-  lua_setfield(L, -2, "cycles");
-  lua_pushinteger(L, (lua_Integer)s.missed_tpdo);
-  lua_setfield(L, -2, "missed_tpdo");
-  lua_pushinteger(L, (lua_Integer)s.underruns);
-  lua_setfield(L, -2, "underruns");
-  lua_pushinteger(L, (lua_Integer)s.overruns);
-  lua_setfield(L, -2, "missed_cycles");
-  lua_pushinteger(L, (lua_Integer)s.samples_dropped);
-  lua_setfield(L, -2, "samples_dropped");
+  prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_INT("cycles", (lua_Integer)s.cycles),
+      PRS_LUA_INT("missed_tpdo", (lua_Integer)s.missed_tpdo), PRS_LUA_INT("underruns", (lua_Integer)s.underruns),
+      PRS_LUA_INT("missed_cycles", (lua_Integer)s.overruns),
+      PRS_LUA_INT("samples_dropped", (lua_Integer)s.samples_dropped), {0}});
   histo_table(L, &s.jitter);
   lua_setfield(L, -2, "jitter");
   histo_table(L, &s.compute);
@@ -748,17 +730,8 @@ static const prs_lua_fn funcs[] = {
     {NULL, NULL, NULL, NULL}};
 
 int luaopen_prs_rig(lua_State *L) {
-  luaL_newmetatable(L, PRS_RIG_MT);
-  lua_newtable(L);
-  prs_lua_register(L, -1, "rig:", methods);
-  lua_setfield(L, -2, "__index");
-  lua_pushcfunction(L, l_gc);
-  lua_setfield(L, -2, "__gc");
-  lua_pushcfunction(L, l_gc);
-  lua_setfield(L, -2, "__close");
-  lua_pushcfunction(L, l_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
+  static const luaL_Reg mm[] = {{"__gc", l_gc}, {"__close", l_gc}, {"__tostring", l_tostring}, {NULL, NULL}};
+  prs_lua_newclass(L, PRS_RIG_MT, "rig:", methods, mm);
   lrig_report_open(L);
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.rig.", funcs);

@@ -4,6 +4,7 @@
  * pieces are concatenated at the end (lua_concat), never a luaL_Buffer
  * with other values pushed in between. */
 #include "lrig.h"
+#include "prs_lua.h"
 
 #include <lauxlib.h>
 #include <stdio.h>
@@ -150,12 +151,6 @@ void lrig_push_checks(lua_State *L, const prs_rig_cfg *c, const prs_rig_protecti
 }
 
 void lrig_report_open(lua_State *L) {
-  luaL_newmetatable(L, LRIG_STATUS_MT);
-  lua_pushcfunction(L, status_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
-  luaL_newmetatable(L, LRIG_CHECKS_MT);
-  lua_pushcfunction(L, checks_tostring);
-  lua_setfield(L, -2, "__tostring");
-  lua_pop(L, 1);
+  prs_lua_newclass(L, LRIG_STATUS_MT, NULL, NULL, (const luaL_Reg[]){{"__tostring", status_tostring}, {NULL, NULL}});
+  prs_lua_newclass(L, LRIG_CHECKS_MT, NULL, NULL, (const luaL_Reg[]){{"__tostring", checks_tostring}, {NULL, NULL}});
 }

@@ -58,17 +58,7 @@ static void read_setup(lua_State *L, int t, sim_setup *s, const char *fn, const 
   lua_getfield(L, t, "actuator");
   for (int i = 0; i < 3; i++) prs_lua_readparams(L, -1, prs_actuator_param_table, &s->act[i], fn, "actuator");
   lua_pop(L, 1);
-  if (lua_getfield(L, t, "actuators") != LUA_TNIL) {
-    if (!lua_istable(L, -1) || luaL_len(L, -1) != 3) luaL_error(L, "%s: actuators must be {{...}, {...}, {...}} (one per axis)", fn);
-    for (int i = 0; i < 3; i++) {
-      lua_geti(L, -1, i + 1);
-      char what[24];
-      snprintf(what, sizeof what, "actuators[%d]", i + 1);
-      prs_lua_readparams(L, -1, prs_actuator_param_table, &s->act[i], fn, what);
-      lua_pop(L, 1);
-    }
-  }
-  lua_pop(L, 1);
+  prs_lua_readactuators(L, t, s->act, fn);
   lua_getfield(L, t, "controller");
   prs_lua_readparams(L, -1, prs_controller_param_table, &s->c, fn, "controller");
   lua_pop(L, 1);
@@ -306,14 +296,19 @@ static int l_freqresp(lua_State *L) {
   return 1;
 }
 
+/* the parameters prs.sim runs with unless told otherwise */
+static void defaults(prs_actuator_params *a, prs_controller_params *c, prs_limits *l) {
+  prs_actuator_params_default(a);
+  prs_controller_params_default(c);
+  prs_limits_default(l);
+}
+
 /* prs.sim.params() -> {actuator = {...}, controller = {...}, limits = {...}} */
 static int l_params(lua_State *L) {
   prs_actuator_params a;
   prs_controller_params c;
   prs_limits l;
-  prs_actuator_params_default(&a);
-  prs_controller_params_default(&c);
-  prs_limits_default(&l);
+  defaults(&a, &c, &l);
   lua_createtable(L, 0, 3);
   prs_lua_pushparams(L, prs_actuator_param_table, &a);
   lua_setfield(L, -2, "actuator");
@@ -331,9 +326,7 @@ static int l_describe(lua_State *L) {
   prs_actuator_params a;
   prs_controller_params c;
   prs_limits l;
-  prs_actuator_params_default(&a);
-  prs_controller_params_default(&c);
-  prs_limits_default(&l);
+  defaults(&a, &c, &l);
   const struct {
     const char *title;
     const prs_param_info *t;
@@ -414,10 +407,7 @@ void prs_lua_open_sim(lua_State *L, int t) {
   prs_lua_open_profile(L, t);
   lua_newtable(L);
   prs_lua_register(L, -1, "prs.sim.", sim_fns);
-  lua_newtable(L);
-  lua_pushcfunction(L, l_sim_call);
-  lua_setfield(L, -2, "__call");
-  lua_setmetatable(L, -2);
+  prs_lua_setcall(L, -1, l_sim_call);
   prs_lua_doc_value(L, -1, "prs.sim", "prs.sim(m, profile [, opts]) -> log",
                     "The mechatronic simulation (prs.sim.run), its bandwidth, frequency response and parameters.");
   lua_setfield(L, t, "sim");

@@ -78,6 +78,10 @@ const prs_plant_desc *prs_lua_testplant(lua_State *L, int idx); /* or NULL */
 int prs_lua_toplant(lua_State *L, int idx, const prs_actuator_params act[3], prs_plant_desc *out, const char *fn,
                     const char *key);
 void prs_lua_open_plant(lua_State *L, int prs_table);
+/* actuators = {{...}, {...}, {...}} of the table at t (one actuator's
+ * parameters per axis, prs.sim's names) into act; act is left as it is when
+ * absent. For prs.plant{} and prs.sim's options alike. */
+void prs_lua_readactuators(lua_State *L, int t, prs_actuator_params act[3], const char *fn);
 struct prs_profile;
 struct prs_profile *prs_lua_checkprofile(lua_State *L, int idx); /* prs.profile */
 /* Pushes a prs.profile that takes ownership of owned (lprofile.c). */
@@ -107,6 +111,33 @@ void prs_lua_readopts(lua_State *L, int idx, const char *fn, const char *what, c
                       const char *const *extra);
 /* The fields of base as a Lua table {name = value}. */
 void prs_lua_pushparams(lua_State *L, const prs_param_info *table, const void *base);
+/* ---- result tables -----------------------------------------------------
+ * The fields of a result table as one list instead of a run of
+ * push/setfield pairs, so that a result reads as what it holds:
+ *   prs_lua_setfields(L, -1, (const prs_lua_field[]){PRS_LUA_NUM("delay", d.delay),
+ *                     PRS_LUA_INT("lag", d.lag), PRS_LUA_STR("reason", r.reason), {0}});
+ * set in list order into the table at t (a NULL string is nil). */
+typedef struct {
+  const char *name; /* NULL ends the list */
+  enum { PRS_LUA_FNUM, PRS_LUA_FINT, PRS_LUA_FBOOL, PRS_LUA_FSTR } type;
+  double num;
+  lua_Integer i;    /* FINT; FBOOL: 0 or 1 */
+  const char *str;
+} prs_lua_field;
+#define PRS_LUA_NUM(k, v) {.name = (k), .type = PRS_LUA_FNUM, .num = (v)}
+#define PRS_LUA_INT(k, v) {.name = (k), .type = PRS_LUA_FINT, .i = (lua_Integer)(v)}
+#define PRS_LUA_BOOL(k, v) {.name = (k), .type = PRS_LUA_FBOOL, .i = (v) != 0}
+#define PRS_LUA_STR(k, v) {.name = (k), .type = PRS_LUA_FSTR, .str = (v)}
+void prs_lua_setfields(lua_State *L, int t, const prs_lua_field *f);
+/* ---- classes -------------------------------------------------------------
+ * The metatable tname of a userdata type, made (or completed) in one call:
+ * the documented methods (NULL: none), registered under prefix ("rig:"),
+ * as its __index table, and the metamethods mm (luaL_Reg, NULL-terminated;
+ * NULL: none). Leaves nothing on the stack. */
+void prs_lua_newclass(lua_State *L, const char *tname, const char *prefix, const prs_lua_fn *methods, const luaL_Reg *mm);
+/* Makes the table at idx callable: its metatable's __call is fn (prs.sim(m,
+ * p), prs.mat{...}: a module that is also its main function). */
+void prs_lua_setcall(lua_State *L, int idx, lua_CFunction fn);
 /* luaL_error with the full printf format (lua_pushfstring knows no %04X). */
 int prs_lua_errorf(lua_State *L, const char *fmt, ...)
 #if defined(__GNUC__)
