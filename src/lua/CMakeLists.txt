@@ -4,6 +4,7 @@
 add_library(prs_lua STATIC
   lprs.c         # the prs module, lazy loader of lua/prs, the doc registry
   lopts.c        # option tables and errors, the one reader
+  ltable.c       # result tables, class metatables, callable modules
   lintr.c        # Ctrl-C parking around protected pushes, cancel checks
   lmat.c         # prs.mat
   lmodel.c       # prs.model
@@ -11,11 +12,11 @@ add_library(prs_lua STATIC
   lcheck.c       # m:check, p:check
   lsim.c         # prs.sim: runs, bandwidth, frequency response
   lplant.c       # prs.plant: the simulated machine
-  llog.c llog_compare.c llog_limits.c llog_schema.c  # prs.log
+  llog.c llog_derive.c llog_meta.c llog_compare.c llog_limits.c llog_schema.c  # prs.log
   lcan.c lcan_sdo.c lcan_nmt.c lcan_pdo.c lcan_drive.c lcan_candump.c  # prs.can
   ldrivesim.c    # prs.drivesim
   lrig.c lrig_report.c  # prs.rig
-  lcalib.c       # prs.calib
+  lcalib.c lcalib_kinematic.c lcalib_design.c lcalib_file.c lcalib_measure.c  # prs.calib
   lident.c       # prs.ident
   lopt.c         # prs.opt
   lprogress.c)   # prs.progress: the one progress line of long work
