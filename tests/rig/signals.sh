@@ -23,18 +23,28 @@ local f = assert(io.open("$tmp/ready.$sig", "w")); f:close()
 local log, err = rig:run(p)
 print("NOT STOPPED", err)
 LUA
-  rm -f "$tmp/ready.$sig"
-  PRSH_RUN_DIR="$dir" "$prsh" "$tmp/run.lua" 2> "$tmp/err.$sig" > "$tmp/out.$sig" & pid=$!
-  for _ in $(seq 200); do [ -e "$tmp/ready.$sig" ] && break; sleep 0.05; done
-  t0=$(date +%s%N)
-  sleep 1.5
-  t1=$(date +%s%N)
-  kill -$sig $pid
-  wait $pid; st=$?
+  # A real-time run on a kernel that is not PREEMPT_RT: a loaded machine
+  # may make the rig (or the drives' own RPDO deadline) stop the run by
+  # itself before the signal, as it must. That is not what this test is
+  # about: the reason is printed and the scenario runs again (three times
+  # at most; a run that always stops by itself still fails below).
+  for attempt in 1 2 3; do
+    rm -rf "$tmp/ready.$sig" "$dir"
+    PRSH_RUN_DIR="$dir" "$prsh" "$tmp/run.lua" 2> "$tmp/err.$sig" > "$tmp/out.$sig" & pid=$!
+    for _ in $(seq 200); do [ -e "$tmp/ready.$sig" ] && break; sleep 0.05; done
+    t0=$(date +%s%N)
+    sleep 1.5
+    t1=$(date +%s%N)
+    if kill -0 $pid 2>/dev/null; then # still running: the signal is what is judged
+      kill -$sig $pid
+      wait $pid; st=$?
+      break
+    fi
+    wait $pid; st=$?
+    echo "SIG$sig: attempt $attempt: the run stopped by itself before the signal: $(cat "$tmp/out.$sig")"
+  done
   want=$((128 + $(kill -l $sig))); [ $sig = INT ] && want=1
   [ $st -eq $want ] || { echo "SIG$sig: exit status $st, want $want"; fail=1; }
-  # (a run the rig itself stopped before the signal, e.g. for overruns on
-  # an overloaded machine, also lands here: its reason is printed)
   grep -q "NOT STOPPED" "$tmp/out.$sig" && { echo "SIG$sig: the script went on after the signal:"; cat "$tmp/out.$sig" "$tmp/err.$sig"; fail=1; }
   file=$(ls "$dir"/*-SIG$sig.csv 2>/dev/null | head -1)
   if [ -z "$file" ]; then
