@@ -661,7 +661,8 @@ static const prs_lua_fn methods[] = {
     {"run", l_run, "rig:run(profile [, {record = {names}}]) -> log [, err, kind]",
      "Samples the profile once at the SYNC period (a prs.profile.fn is called once per sample), checks every "
      "sample with the model (stroke, flexures, speed, acceleration, singularity), refuses with the reasons, else "
-     "streams exactly those samples and records. Profiles longer than max_duration (default 600 s) are refused. A "
+     "streams exactly those samples and records. From a pose outside a flexure or singularity limit only a "
+     "retreat runs: no exceedance grows or appears at any sample (the log's meta rig.retreat says so). Profiles longer than max_duration (default 600 s) are refused. A "
      "safety stop (following error, EMCY, heartbeat loss, NMT state change, bus-off, missed cycles, Ctrl-C, a "
      "signal) quick-stops all axes; the log up to that moment is returned with the reason (which axes confirmed "
      "the stop, which did not and what still protects them) and its kind: \"emcy\", \"heartbeat\", "
