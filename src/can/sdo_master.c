@@ -111,18 +111,25 @@ static int sdo_idle(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub,
   return 0;
 }
 
+/* the first request of a transfer that prs_sdo_*_begin set up: a new
+ * transfer number (the owed answers of earlier ones are told apart by it),
+ * the tries and the deadline restarted; a failed send leaves the client idle */
+static int sdo_send_first(prs_co_master *m, co_node *n, const prs_can_frame *req, prs_can_err *e) {
+  n->xfer = ++n->xfer_seq;
+  n->sdo_tries = 0;
+  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
+  int r = prs_can_send(m->t, req, e);
+  if (r) n->sdo.state = PRS_SDO_IDLE;
+  return r;
+}
+
 int prs_co_sdo_upload_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, uint8_t *buf, size_t cap,
                             prs_can_err *e) {
   if (sdo_idle(m, node, index, sub, e)) return e ? e->code : PRS_CAN_EINVAL;
   co_node *n = &m->node[node];
   prs_can_frame req;
   if (prs_sdo_upload_begin(&n->sdo, node, index, sub, buf, cap, &req, e)) return PRS_CAN_EINVAL;
-  n->xfer = ++n->xfer_seq;
-  n->sdo_tries = 0;
-  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
-  int r = prs_can_send(m->t, &req, e);
-  if (r) n->sdo.state = PRS_SDO_IDLE;
-  return r;
+  return sdo_send_first(m, n, &req, e);
 }
 
 int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, uint8_t sub, const uint8_t *data,
@@ -131,12 +138,7 @@ int prs_co_sdo_download_start(prs_co_master *m, uint8_t node, uint16_t index, ui
   co_node *n = &m->node[node];
   prs_can_frame req;
   if (prs_sdo_download_begin(&n->sdo, node, index, sub, data, len, &req, e)) return PRS_CAN_EINVAL;
-  n->xfer = ++n->xfer_seq;
-  n->sdo_tries = 0;
-  n->sdo_deadline = prs_can_now(m->t) + m->sdo_timeout;
-  int r = prs_can_send(m->t, &req, e);
-  if (r) n->sdo.state = PRS_SDO_IDLE;
-  return r;
+  return sdo_send_first(m, n, &req, e);
 }
 
 prs_sdo_state prs_co_sdo_poll(prs_co_master *m, uint8_t node, size_t *len, prs_can_err *e) {
