@@ -296,6 +296,29 @@ prs_status prs_bandwidth_linear(const prs_model *m, const prs_actuator_params ac
   return rc;
 }
 
+/* One measuring run of p (freed here) to t_end (0: the profile's end): the
+ * caller's options without its metrics, log target, checks, decimation and
+ * current noise, since these runs need their own full-rate, noise-free
+ * logs. *lg (the caller frees it) with its time column *t and DOF j's *y. */
+static prs_status measure(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
+                          prs_profile *p, const prs_sim_opts *o, double t_end, int j, prs_log **lg, const double **t,
+                          const double **y, prs_error *err) {
+  prs_sim_opts oo = *o;
+  oo.metrics_only = 0, oo.metrics = NULL, oo.into = NULL;
+  oo.check = 0;
+  oo.t_end = t_end;
+  oo.log_dt = 0;
+  oo.current_noise = 0;
+  *lg = NULL;
+  prs_status rc = prs_sim_run(m, act, c, p, &oo, lg, NULL, 0, NULL, err);
+  prs_profile_free(p);
+  if (rc) return rc;
+  static const char *const names[3] = {"pz", "psi", "theta"};
+  *t = prs_log_col(*lg, prs_log_find(*lg, "t"));
+  *y = prs_log_col(*lg, prs_log_find(*lg, names[j]));
+  return PRS_OK;
+}
+
 prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], const prs_controller_params *c,
                          const double pose[3], const prs_sim_opts *o, int j, double amp, double f, double *gain,
                          double *phase, prs_error *err) {
@@ -310,18 +333,10 @@ prs_status prs_sine_gain(const prs_model *m, const prs_actuator_params act[3], c
   a3[j] = amp;
   prs_profile *p = prs_profile_sine(PRS_WORKSPACE, a3, pose, ph, fr, t_end, err);
   if (!p) return PRS_EINVAL;
-  prs_sim_opts oo = *o;
-  oo.metrics_only = 0, oo.metrics = NULL, oo.into = NULL; /* these runs need their own logs */
-  oo.check = 0;
-  oo.t_end = t_end;
-  oo.log_dt = 0;
-  oo.current_noise = 0;
-  prs_log *lg = NULL;
-  prs_status rc = prs_sim_run(m, act, c, p, &oo, &lg, NULL, 0, NULL, err);
-  prs_profile_free(p);
+  prs_log *lg;
+  const double *t, *y;
+  prs_status rc = measure(m, act, c, p, o, t_end, j, &lg, &t, &y, err);
   if (rc) return rc;
-  static const char *const names[3] = {"pz", "psi", "theta"};
-  const double *t = prs_log_col(lg, prs_log_find(lg, "t")), *y = prs_log_col(lg, prs_log_find(lg, names[j]));
   size_t n = prs_log_rows(lg);
   /* least squares y = a + b cos wt + c sin wt over t >= t_fit */
   double S[3][3] = {{0}}, r[3] = {0};
@@ -375,18 +390,10 @@ prs_status prs_static_gain(const prs_model *m, const prs_actuator_params act[3],
   prs_profile_free(parts[0]);
   prs_profile_free(parts[1]);
   if (!p) return PRS_EINVAL;
-  prs_sim_opts oo = *o;
-  oo.metrics_only = 0, oo.metrics = NULL, oo.into = NULL; /* these runs need their own logs */
-  oo.check = 0;
-  oo.t_end = 0;
-  oo.log_dt = 0;
-  oo.current_noise = 0;
-  prs_log *lg = NULL;
-  prs_status rc = prs_sim_run(m, act, c, p, &oo, &lg, NULL, 0, NULL, err);
-  prs_profile_free(p);
+  prs_log *lg;
+  const double *t, *y;
+  prs_status rc = measure(m, act, c, p, o, 0, j, &lg, &t, &y, err);
   if (rc) return rc;
-  static const char *const names[3] = {"pz", "psi", "theta"};
-  const double *t = prs_log_col(lg, prs_log_find(lg, "t")), *y = prs_log_col(lg, prs_log_find(lg, names[j]));
   size_t n = prs_log_rows(lg), cnt = 0;
   double acc = 0, T = t[n - 1];
   for (size_t k = 0; k < n; k++)
