@@ -150,17 +150,25 @@ function M.limits(m, axis, at, opts)
   }
 end
 
--- the plane of coordinates x, y through the start point: n directions,
--- each reached by march and bisection (in units of each axis' scale)
-function M.boundary(m, x, y, at, opts)
+-- the arguments of the queries in the plane of coordinates x, y (boundary
+-- and map) checked the same way: the model, two different coordinates, the
+-- options, n an integer in lo..hi (what: what n counts and that range, as
+-- the message says it), the start point
+local function plane_args(m, x, y, at, opts, n_default, lo, hi, what)
   model_of(m)
   check_axis(x, "argument 2 (x)")
   check_axis(y, "argument 3 (y)")
   if x == y then fail("x and y are both %s: two different coordinates expected", x) end
   local o = check_keys(opts, query_opts, "options")
-  local n = num_opt(o, "n", 72, true)
-  if n ~= math.floor(n) or n < 4 or n > 1e5 then fail("n: an integer number of directions in 4..1e5, got %s", n) end
-  local p = start_point(m, at)
+  local n = num_opt(o, "n", n_default, true)
+  if n ~= math.floor(n) or n < lo or n > hi then fail("n: an integer number of %s, got %s", what, n) end
+  return o, n, start_point(m, at)
+end
+
+-- the plane of coordinates x, y through the start point: n directions,
+-- each reached by march and bisection (in units of each axis' scale)
+function M.boundary(m, x, y, at, opts)
+  local o, n, p = plane_args(m, x, y, at, opts, 72, 4, 1e5, "directions in 4..1e5")
   local ok_at = checker(m, o)
   local ok, why = ok_at(p)
   if not ok then fail("the start point is refused: %s", tostring(why)) end
@@ -187,14 +195,7 @@ end
 
 -- a grid of x, y values: ok = 1 (accepted) or 0; kind = the first reason's kind
 function M.map(m, x, y, at, opts)
-  model_of(m)
-  check_axis(x, "argument 2 (x)")
-  check_axis(y, "argument 3 (y)")
-  if x == y then fail("x and y are both %s: two different coordinates expected", x) end
-  local o = check_keys(opts, query_opts, "options")
-  local n = num_opt(o, "n", 41, true)
-  if n ~= math.floor(n) or n < 2 or n > 3000 then fail("n: an integer number of points per axis in 2..3000, got %s", n) end
-  local p = start_point(m, at)
+  local o, n, p = plane_args(m, x, y, at, opts, 41, 2, 3000, "points per axis in 2..3000")
   local range = o.range
   local r = {}
   if range ~= nil then
