@@ -57,6 +57,16 @@ static int protect_obj(prs_rig *r, int ax, uint16_t idx, uint8_t sub, int size, 
   return (*got & mask) == (v & mask) ? 1 : 0;
 }
 
+/* protect_obj, and a refusal told in miss ("; " between the pieces) as
+ * "<what> (<obj> refused: <the abort>): <lacks>", what the drive then lacks */
+static int protect(prs_rig *r, int ax, uint16_t idx, uint8_t sub, int size, uint32_t v, uint32_t *got, rig_str *miss,
+                   const char *obj, const char *what, const char *lacks, prs_error *err) {
+  const char *why = "";
+  int rc = protect_obj(r, ax, idx, sub, size, v, got, &why, err);
+  if (rc == -1) rig_str_printf(miss, "%s%s (%s refused: %s): %s", miss->n ? "; " : "", what, obj, why, lacks);
+  return rc;
+}
+
 /* The drive's own protection for when the host or the link goes. Missing
  * pieces are described in r->prot[ax].missing. */
 static prs_status configure_protection(prs_rig *r, int ax, prs_error *err) {
@@ -67,52 +77,45 @@ static prs_status configure_protection(prs_rig *r, int ax, prs_error *err) {
   p->qs_option = -1000;
   rig_str miss = {0};
   uint32_t got;
-  const char *why = "";
   int rc;
   uint32_t entry = (uint32_t)c->host_node << 16 | c->drive_hb_timeout_ms;
-  if ((rc = protect_obj(r, ax, 0x1016, 1, 4, entry, &got, &why, err)) < -1) return err ? err->code : PRS_EIO;
+  if ((rc = protect(r, ax, 0x1016, 1, 4, entry, &got, &miss, "0x1016", "no heartbeat consumer",
+                    "the drive does not stop by itself when prsh dies or the link is lost", err)) < -1)
+    goto fail;
   p->hb_ok = rc;
   p->hb_entry = got;
   p->hb_node = (int)(got >> 16 & 0x7F);
   p->hb_ms = (int)(got & 0xFFFF);
-  if (rc < 0)
-    rig_str_printf(&miss, "%sno heartbeat consumer (0x1016 refused: %s): the drive does not stop by itself when prsh "
-                          "dies or the link is lost",
-                   miss.n ? "; " : "", why);
-  else if (rc == 0)
+  if (rc == 0)
     rig_str_printf(&miss, "%s0x1016:01 reads 0x%08X after writing 0x%08X: the host's heartbeat is not watched as set",
                    miss.n ? "; " : "", (unsigned)got, (unsigned)entry);
-  if ((rc = protect_obj(r, ax, 0x1029, 1, 1, 0, &got, &why, err)) < -1) goto fail;
+  if ((rc = protect(r, ax, 0x1029, 1, 1, 0, &got, &miss, "0x1029", "no communication error behaviour",
+                    "after a communication error the drive stays operational", err)) < -1)
+    goto fail;
   p->comm_ok = rc;
   p->comm_error = rc < 0 ? -1 : (int)got;
-  if (rc < 0)
-    rig_str_printf(&miss, "%sno communication error behaviour (0x1029 refused: %s): after a communication error the "
-                          "drive stays operational",
-                   miss.n ? "; " : "", why);
-  else if (rc == 0)
+  if (rc == 0)
     rig_str_printf(&miss, "%s0x1029:01 reads %u, not 0 (pre-operational)", miss.n ? "; " : "", (unsigned)got);
-  if ((rc = protect_obj(r, ax, 0x6007, 0, 2, (uint32_t)(uint16_t)c->stop_option, &got, &why, err)) < -1) goto fail;
+  if ((rc = protect(r, ax, 0x6007, 0, 2, (uint32_t)(uint16_t)c->stop_option, &got, &miss, "0x6007",
+                    "no abort connection option", "what the drive does on a lost connection is its firmware's default",
+                    err)) < -1)
+    goto fail;
   p->abort_ok = rc;
   p->abort_option = rc < 0 ? -1 : (int16_t)got;
-  if (rc < 0)
-    rig_str_printf(&miss, "%sno abort connection option (0x6007 refused: %s): what the drive does on a lost "
-                          "connection is its firmware's default",
-                   miss.n ? "; " : "", why);
-  else if (rc == 0)
+  if (rc == 0)
     rig_str_printf(&miss, "%s0x6007 reads %d, not %d (%s)", miss.n ? "; " : "", (int16_t)got, c->stop_option,
                    stop_option_text(c->stop_option));
   p->rpdo_ok = 1;
   p->rpdo_ms = 0;
   if (c->rpdo_timeout_ms) {
-    if ((rc = protect_obj(r, ax, 0x1400, 5, 2, c->rpdo_timeout_ms, &got, &why, err)) < -1) goto fail;
+    /* optional in CiA 301: a drive without it is warned about, never refused */
+    if ((rc = protect(r, ax, 0x1400, 5, 2, c->rpdo_timeout_ms, &got, &miss, "0x1400:05", "no RPDO deadline",
+                      "a drive that still hears the host's heartbeat but no setpoints holds its last command",
+                      err)) < -1)
+      goto fail;
     p->rpdo_ok = rc;
     p->rpdo_ms = rc < 0 ? -1 : (int)got;
-    /* optional in CiA 301: a drive without it is warned about, never refused */
-    if (rc < 0)
-      rig_str_printf(&miss, "%sno RPDO deadline (0x1400:05 refused: %s): a drive that still hears the host's "
-                            "heartbeat but no setpoints holds its last command",
-                     miss.n ? "; " : "", why);
-    else if (rc == 0)
+    if (rc == 0)
       rig_str_printf(&miss, "%s0x1400:05 reads %u ms, not %u", miss.n ? "; " : "", (unsigned)got, c->rpdo_timeout_ms);
   }
   snprintf(p->missing, sizeof p->missing, "%s", miss.n ? miss.s : "");
