@@ -8,28 +8,27 @@
  *  - convergence in h: Fig. 8 in closed loop at h = 0.5 ms and 0.05 ms
  *    (the controller's periods are the same, the motor torque is held over
  *    them) agrees in torque RMS and in the motor angles;
- *  - the open-loop plant against a fine RK4 integration, written here, of
- *    the coupled equations (J2 iR^2 + M(s)) sdd = iR spring - h(s, sd) and
- *    (60), with the same held motor torques;
+ *  - the open-loop plant against a fine RK4 integration of the coupled
+ *    equations (J2 iR^2 + M(s)) sdd = iR spring - h(s, sd) and (60), with
+ *    the same held motor torques (coupled_rk4.h, written from the equations);
  *  - the default plant keeps the explicit scheme (so it steps as before,
  *    bit for bit: the reference tests of tests/sim say the numbers);
  *  - outside the stable region (no damping at all) the step stops with a
  *    PRS_ELIMIT naming the step to use, and that step runs. */
 #include "check.h"
 #include "prs_sim.h"
+#include "sim_fixture.h"
+#include "coupled_rk4.h"
 
 #include <string.h>
-
-static prs_model M;
 
 static void fig8(double kt, double h, prs_sim_metrics *mt, prs_log **lg) {
   prs_actuator_params a[3];
   prs_controller_params c;
   prs_controller_params_default(&c);
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&a[i]), a[i].kt = kt > 0 ? kt : a[i].kt;
+  for (int i = 0; i < 3; i++) a[i] = A[i], a[i].kt = kt > 0 ? kt : a[i].kt;
   prs_error e;
-  double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
-  prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 4.0, &e);
+  prs_profile *p = sim_pz_sine(2e-3, 0.5, 4.0, &e);
   prs_sim_opts o;
   prs_sim_opts_default(&o);
   o.h = h;
@@ -72,50 +71,12 @@ static void test_fig8_converges(void) {
   }
 }
 
-/* the coupled equations by RK4 (held motor torques), from scratch */
-typedef struct {
-  double th1[3], w1[3], s[3], sd[3];
-} cstate;
-
-static void rhs(const prs_actuator_params *a, const cstate *x, const double tm[3], cstate *d, prs_state *st) {
-  prs_error e;
-  prs_state_update(&M, st, x->s, x->sd, NULL, &e);
-  double Mm[3][3], hv[3], z[3] = {0, 0, 0}, b[3];
-  prs_mass(&M, st, Mm);
-  prs_inverse_dynamics(&M, st, z, NULL, hv, NULL);
-  for (int i = 0; i < 3; i++) {
-    double spring = a[i].kt * (x->th1[i] - a[i].iR * x->s[i]) + a[i].ct * (x->w1[i] - a[i].iR * x->sd[i]);
-    d->th1[i] = x->w1[i];
-    d->w1[i] = (tm[i] - a[i].c1 * x->w1[i] - spring) / a[i].J1;
-    d->s[i] = x->sd[i];
-    b[i] = a[i].iR * spring - hv[i];
-    Mm[i][i] += a[i].J2 * a[i].iR * a[i].iR;
-  }
-  for (int c = 0; c < 3; c++) /* Gaussian elimination */
-    for (int r = c + 1; r < 3; r++) {
-      double f = Mm[r][c] / Mm[c][c];
-      for (int k = c; k < 3; k++) Mm[r][k] -= f * Mm[c][k];
-      b[r] -= f * b[c];
-    }
-  for (int r = 2; r >= 0; r--) {
-    double v = b[r];
-    for (int k = r + 1; k < 3; k++) v -= Mm[r][k] * d->sd[k];
-    d->sd[r] = v / Mm[r][r];
-  }
-}
-
-static void axpy(cstate *o, const cstate *x, double k, const cstate *d) {
-  const double *xv = (const double *)x, *dv = (const double *)d;
-  double *ov = (double *)o;
-  for (int i = 0; i < 12; i++) ov[i] = xv[i] + k * dv[i];
-}
-
 /* open loop, kt = 10: a 2 Hz torque swings the sliders by millimetres
  * (the mass mismatch passes the explicit scheme's level, the step goes
  * implicit), its steps every 0.5 ms ring the ~1 kHz belt mode */
 static void test_open_loop_vs_rk4(void) {
   prs_actuator_params a[3];
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&a[i]), a[i].kt = 10;
+  for (int i = 0; i < 3; i++) a[i] = A[i], a[i].kt = 10;
   prs_plant pl;
   static prs_plant_ws w;
   prs_error e;
@@ -123,7 +84,7 @@ static void test_open_loop_vs_rk4(void) {
   CHECK(prs_plant_init(&pl, &M, a, PRS_COUPLED, h, NULL, &e) == PRS_OK, "%s", e.msg);
   double tau0[3];
   CHECK(prs_plant_reset(&pl, &w, NULL, tau0, &e) == PRS_OK, "%s", e.msg);
-  cstate x;
+  rk4_state x;
   for (int i = 0; i < 3; i++)
     x.th1[i] = w.x[i][PRS_TH1], x.w1[i] = 0, x.s[i] = w.x[i][PRS_TH2] / a[i].iR, x.sd[i] = 0;
   static prs_state st;
@@ -133,19 +94,7 @@ static void test_open_loop_vs_rk4(void) {
     double t = k * h, tm[3];
     for (int i = 0; i < 3; i++) tm[i] = tau0[i] + (0.06 + 0.02 * i) * sin(2 * M_PI * 2 * t);
     CHECK(prs_plant_step(&pl, &w, tm, &e) == PRS_OK, "t = %g: %s", t, e.msg);
-    double hs = h / sub;
-    for (int j = 0; j < sub; j++) {
-      cstate k1, k2, k3, k4, y;
-      rhs(a, &x, tm, &k1, &st);
-      axpy(&y, &x, hs / 2, &k1);
-      rhs(a, &y, tm, &k2, &st);
-      axpy(&y, &x, hs / 2, &k2);
-      rhs(a, &y, tm, &k3, &st);
-      axpy(&y, &x, hs, &k3);
-      rhs(a, &y, tm, &k4, &st);
-      double *xv = (double *)&x, *d1 = (double *)&k1, *d2 = (double *)&k2, *d3 = (double *)&k3, *d4 = (double *)&k4;
-      for (int n = 0; n < 12; n++) xv[n] += hs / 6 * (d1[n] + 2 * d2[n] + 2 * d3[n] + d4[n]);
-    }
+    rk4_coupled_advance(&M, a, &x, tm, h, sub, &st);
     for (int i = 0; i < 3; i++) {
       ds_max = fmax(ds_max, fabs(w.s[i] - x.s[i]));
       dth_max = fmax(dth_max, fabs(w.x[i][PRS_TH1] - x.th1[i]));
@@ -170,7 +119,7 @@ static void test_open_loop_vs_rk4(void) {
  * nothing in it changed; a stiff belt at 0.5 ms does not */
 static void test_default_explicit(void) {
   prs_actuator_params a[3];
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&a[i]);
+  for (int i = 0; i < 3; i++) a[i] = A[i];
   prs_plant pl;
   prs_error e;
   CHECK(prs_plant_init(&pl, &M, a, PRS_COUPLED, 0.5e-3, NULL, &e) == PRS_OK, "%s", e.msg);
@@ -185,7 +134,7 @@ static void test_default_explicit(void) {
  * once M(s) moves off Mbar, and the step says so and which h does */
 static void test_guard(void) {
   prs_actuator_params a[3];
-  for (int i = 0; i < 3; i++) prs_actuator_params_default(&a[i]), a[i].kt = 10, a[i].c1 = a[i].ct = 0;
+  for (int i = 0; i < 3; i++) a[i] = A[i], a[i].kt = 10, a[i].c1 = a[i].ct = 0;
   prs_plant pl;
   static prs_plant_ws w;
   prs_error e;
@@ -208,10 +157,7 @@ static void test_guard(void) {
 }
 
 int main(void) {
-  prs_params pp;
-  prs_params_default(&pp);
-  prs_error e;
-  if (prs_model_init(&M, &pp, &e)) return fprintf(stderr, "%s\n", e.msg), 1;
+  sim_fixture_init();
   RUN(test_default_explicit);
   RUN(test_guard);
   RUN(test_open_loop_vs_rk4);

@@ -1,17 +1,18 @@
 /* test_sim_plant.c — the plant of Fig. 4 (three actuators + manipulator).
  *
  * Truths: conservation of prs_energy (T + V of the mechanism) plus the
- * actuators' energy with no damping and no control; a fine RK4 integration,
- * written here, of the coupled equations (J2 iR^2 + M(s)) sdd = iR spring -
- * h(s, sd) and (60); the static equilibrium of the reset; and the two
- * couplings agreeing on a slow motion (they differ in how the manipulator's
- * force enters, so agreement at 0.5 Hz is a physical, not a coded, fact). */
+ * actuators' energy with no damping and no control; a fine RK4 integration
+ * of the coupled equations (J2 iR^2 + M(s)) sdd = iR spring - h(s, sd) and
+ * (60) (coupled_rk4.h, written from the equations); the static equilibrium
+ * of the reset; and the two couplings agreeing on a slow motion (they
+ * differ in how the manipulator's force enters, so agreement at 0.5 Hz is
+ * a physical, not a coded, fact). */
 #include "check.h"
 #include "prs_sim.h"
 #include "sim_fixture.h"
+#include "coupled_rk4.h"
 
 #include <string.h>
-
 
 static void zero_damping(prs_actuator_params a[3]) {
   for (int i = 0; i < 3; i++) {
@@ -74,46 +75,6 @@ static void test_energy_coupled(void) {
   CHECK(drift[1] < drift[0] / 2.5, "drift %.3g -> %.3g when halving h", drift[0], drift[1]);
 }
 
-/* the coupled equations by RK4, from scratch */
-typedef struct {
-  double th1[3], w1[3], s[3], sd[3];
-} cstate;
-
-static void coupled_rhs(const prs_actuator_params *a, const cstate *x, const double tm[3], cstate *d, prs_state *st) {
-  prs_error e;
-  prs_state_update(&M, st, x->s, x->sd, NULL, &e);
-  double Mm[3][3], hv[3], z[3] = {0, 0, 0};
-  prs_mass(&M, st, Mm);
-  prs_inverse_dynamics(&M, st, z, NULL, hv, NULL);
-  double rhs[3];
-  for (int i = 0; i < 3; i++) {
-    double spring = a[i].kt * (x->th1[i] - a[i].iR * x->s[i]) + a[i].ct * (x->w1[i] - a[i].iR * x->sd[i]);
-    d->th1[i] = x->w1[i];
-    d->w1[i] = (tm[i] - a[i].c1 * x->w1[i] - spring) / a[i].J1;
-    d->s[i] = x->sd[i];
-    rhs[i] = a[i].iR * spring - hv[i];
-    Mm[i][i] += a[i].J2 * a[i].iR * a[i].iR;
-  }
-  /* Gaussian elimination, 3x3 */
-  for (int c = 0; c < 3; c++)
-    for (int r = c + 1; r < 3; r++) {
-      double f = Mm[r][c] / Mm[c][c];
-      for (int k = c; k < 3; k++) Mm[r][k] -= f * Mm[c][k];
-      rhs[r] -= f * rhs[c];
-    }
-  for (int r = 2; r >= 0; r--) {
-    double v = rhs[r];
-    for (int k = r + 1; k < 3; k++) v -= Mm[r][k] * d->sd[k];
-    d->sd[r] = v / Mm[r][r];
-  }
-}
-
-static void axpy(cstate *o, const cstate *x, double k, const cstate *d) {
-  const double *xv = (const double *)x, *dv = (const double *)d;
-  double *ov = (double *)o;
-  for (int i = 0; i < 12; i++) ov[i] = xv[i] + k * dv[i];
-}
-
 static void test_against_rk4(void) {
   prs_plant pl;
   static prs_plant_ws w;
@@ -121,7 +82,7 @@ static void test_against_rk4(void) {
   double s0[3] = {M.s_home + 0.4e-3, M.s_home, M.s_home - 0.2e-3}, tau0[3];
   CHECK(prs_plant_init(&pl, &M, A, PRS_COUPLED, 0.5e-3, NULL, &e) == PRS_OK, "%s", e.msg);
   CHECK(prs_plant_reset(&pl, &w, s0, tau0, &e) == PRS_OK, "%s", e.msg);
-  cstate x;
+  rk4_state x;
   for (int i = 0; i < 3; i++) {
     x.th1[i] = w.x[i][PRS_TH1];
     x.w1[i] = 0;
@@ -135,19 +96,7 @@ static void test_against_rk4(void) {
     double t = k * 0.5e-3, tm[3];
     for (int i = 0; i < 3; i++) tm[i] = 0.02 * sin(2 * 3.14159265358979 * (5 + 3 * i) * t) * (k < 40);
     prs_plant_step(&pl, &w, tm, &e);
-    double hh = 0.5e-3 / 50;
-    for (int j = 0; j < 50; j++) {
-      cstate k1, k2, k3, k4, y;
-      coupled_rhs(A, &x, tm, &k1, &st);
-      axpy(&y, &x, hh / 2, &k1);
-      coupled_rhs(A, &y, tm, &k2, &st);
-      axpy(&y, &x, hh / 2, &k2);
-      coupled_rhs(A, &y, tm, &k3, &st);
-      axpy(&y, &x, hh, &k3);
-      coupled_rhs(A, &y, tm, &k4, &st);
-      for (int i = 0; i < 12; i++)
-        ((double *)&x)[i] += hh / 6 * (((double *)&k1)[i] + 2 * ((double *)&k2)[i] + 2 * ((double *)&k3)[i] + ((double *)&k4)[i]);
-    }
+    rk4_coupled_advance(&M, A, &x, tm, 0.5e-3, 50, &st);
     for (int i = 0; i < 3; i++) worst = fmax(worst, fabs(w.s[i] - x.s[i]));
   }
   double moved = fabs(x.s[0] - s0[0]) + fabs(x.s[1] - s0[1]);
