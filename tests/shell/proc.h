@@ -1,5 +1,6 @@
 /* proc.h — running the real prsh binary from a test: on pipes (the script
- * runner) or on a pseudo-terminal (the prompt, as a user sees it).
+ * runner) or on a pseudo-terminal (the prompt, as a user sees it), with a
+ * private HOME that proc_begin makes at the start of main.
  *
  * Everything waits on output with a deadline instead of sleeping, because
  * CI is a loaded 2-core machine: a test that passes only when the machine
@@ -20,6 +21,8 @@
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
+
+#include "../tmpdir.h"
 
 #define PROC_TIMEOUT_MS 15000
 
@@ -245,6 +248,27 @@ static inline int pty_wait(pty_sess *s) {
   }
   close(s->fd);
   return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+}
+
+/* ---- main ---- */
+
+#define PROC_HOME_MAX 256
+
+/* main's start in a test of prsh: argv[1] is the prsh under test (*prsh),
+ * home a new private HOME /tmp/prsh_<name>_XXXXXX (tmpdir_remove at the
+ * end), envhome "HOME=<home>" for the children's environment. 0, or 2 for
+ * main to return (no prsh given, or no directory). */
+static inline int proc_begin(int argc, char **argv, const char *name, char **prsh, char home[PROC_HOME_MAX],
+                             char envhome[PROC_HOME_MAX + 8]) {
+  if (argc < 2) {
+    fprintf(stderr, "usage: test_%s <prsh>\n", name);
+    return 2;
+  }
+  *prsh = argv[1];
+  snprintf(home, PROC_HOME_MAX, "/tmp/prsh_%s_XXXXXX", name);
+  if (tmpdir_make(home)) return 2;
+  snprintf(envhome, PROC_HOME_MAX + 8, "HOME=%s", home);
+  return 0;
 }
 
 static inline void write_file(const char *path, const char *text) {

@@ -14,7 +14,7 @@
 
 static char *prsh;
 static char *g_term = "TERM=dumb"; /* the suite runs on dumb and on xterm */
-static char home[256], envhome[300], inputrc[300], envinputrc[320];
+static char home[PROC_HOME_MAX], envhome[PROC_HOME_MAX + 8], inputrc[300], envinputrc[320];
 
 static int start(pty_sess *s) {
   char *argv[] = {prsh, NULL};
@@ -253,14 +253,7 @@ static void test_inputrc(void) {
 }
 
 int main(int argc, char **argv) {
-  if (argc < 2) {
-    fprintf(stderr, "usage: test_pty <prsh>\n");
-    return 2;
-  }
-  prsh = argv[1];
-  snprintf(home, sizeof home, "/tmp/prsh_pty_XXXXXX");
-  if (!mkdtemp(home)) return 2;
-  snprintf(envhome, sizeof envhome, "HOME=%s", home);
+  if (proc_begin(argc, argv, "pty", &prsh, home, envhome)) return 2;
   snprintf(inputrc, sizeof inputrc, "%s/.inputrc", home);
   snprintf(envinputrc, sizeof envinputrc, "INPUTRC=%s", inputrc);
   write_file(inputrc, "");
@@ -276,10 +269,6 @@ int main(int argc, char **argv) {
     RUN(test_stop_continue);
     RUN(test_inputrc);
   }
-  char f[300];
-  snprintf(f, sizeof f, "%s/.prsh_history", home);
-  unlink(f);
-  unlink(inputrc);
-  rmdir(home);
+  tmpdir_remove(home);
   return CHECK_DONE();
 }

@@ -8,7 +8,7 @@
 #include "proc.h"
 
 static char *prsh;
-static char home[256], envhome[300];
+static char home[PROC_HOME_MAX], envhome[PROC_HOME_MAX + 8];
 static proc_result r;
 
 #define RUN_PRSH(in, ...)                                  \
@@ -199,14 +199,7 @@ static void test_garbage(void) {
 }
 
 int main(int argc, char **argv) {
-  if (argc < 2) {
-    fprintf(stderr, "usage: test_runner <prsh>\n");
-    return 2;
-  }
-  prsh = argv[1];
-  snprintf(home, sizeof home, "/tmp/prsh_runner_XXXXXX");
-  if (!mkdtemp(home)) return 2;
-  snprintf(envhome, sizeof envhome, "HOME=%s", home);
+  if (proc_begin(argc, argv, "runner", &prsh, home, envhome)) return 2;
   snprintf(script, sizeof script, "%s/args.lua", home);
   RUN(test_args);
   RUN(test_exit_codes);
@@ -216,10 +209,6 @@ int main(int argc, char **argv) {
   RUN(test_sigint);
   RUN(test_paths);
   RUN(test_garbage);
-  unlink(script);
-  char f[300];
-  snprintf(f, sizeof f, "%s/init.lua", home);
-  unlink(f);
-  rmdir(home);
+  tmpdir_remove(home);
   return CHECK_DONE();
 }

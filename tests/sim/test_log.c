@@ -6,6 +6,7 @@
  * linear interpolation must reproduce to rounding; pointer stability as the
  * witness that appending within the reserve does not reallocate. */
 #include "../check.h"
+#include "../tmpdir.h"
 #include "prs_log.h"
 #include "prs_log_schema.h"
 
@@ -17,20 +18,6 @@
 #include <unistd.h>
 
 static char tmpdir[] = "/tmp/prs_test_log_XXXXXX";
-
-static const char *tmpfile_path(const char *name) {
-  static char buf[256];
-  snprintf(buf, sizeof buf, "%s/%s", tmpdir, name);
-  return buf;
-}
-
-static void write_file(const char *path, const char *text, size_t n) {
-  FILE *f = fopen(path, "wb");
-  CHECK(f != NULL, "cannot write %s", path);
-  if (!f) return;
-  fwrite(text, 1, n, f);
-  fclose(f);
-}
 
 static int same_bits(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
 
@@ -65,7 +52,7 @@ static void test_roundtrip_bits(void) {
   prs_log *a = awkward_log();
   prs_error pe = {0};
   const char *err = pe.msg;
-  const char *path = tmpfile_path("rt.csv");
+  const char *path = tmpdir_path(tmpdir, "rt.csv");
   CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
   prs_log *b = prs_log_load_csv(path, &pe);
   CHECK(b != NULL, "load: %s", err);
@@ -93,7 +80,7 @@ static void test_roundtrip_bits(void) {
     CHECK(v && !strcmp(v, prs_log_get_meta(a, key)), "meta %s: '%s'", key, v ? v : "(missing)");
   }
   /* saving the loaded log gives the same file, byte for byte */
-  const char *path2 = tmpfile_path("rt2.csv");
+  const char *path2 = tmpdir_path(tmpdir, "rt2.csv");
   CHECK(prs_log_save_csv(b, path2, &pe) == 0, "save 2: %s", err);
   FILE *f1 = fopen(path, "rb"), *f2 = fopen(path2, "rb");
   int same = f1 && f2;
@@ -123,7 +110,7 @@ static void test_roundtrip_random_bits(void) {
   }
   prs_error pe = {0};
   const char *err = pe.msg;
-  const char *path = tmpfile_path("bits.csv");
+  const char *path = tmpdir_path(tmpdir, "bits.csv");
   CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
   prs_log *b = prs_log_load_csv(path, &pe);
   CHECK(b && prs_log_rows(b) == 5000, "load: %s", err);
@@ -147,7 +134,7 @@ static void test_locale(void) {
   prs_log_append(a, row);
   prs_error pe = {0};
   const char *err = pe.msg;
-  const char *path = tmpfile_path("loc.csv");
+  const char *path = tmpdir_path(tmpdir, "loc.csv");
   CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
   prs_log *b = prs_log_load_csv(path, &pe);
   CHECK(b && prs_log_col(b, 1)[0] == 1.25, "locale %s: %s", loc ? loc : "(none available)", b ? "value changed" : err);
@@ -157,8 +144,8 @@ static void test_locale(void) {
 }
 
 static void expect_error(const char *name, const char *text, size_t n, const char *want) {
-  const char *path = tmpfile_path(name);
-  write_file(path, text, n);
+  const char *path = tmpdir_path(tmpdir, name);
+  tmpdir_write(path, text, n);
   prs_error pe = {0};
   const char *err = pe.msg;
   prs_log *log = prs_log_load_csv(path, &pe);
@@ -192,7 +179,7 @@ static void test_malformed(void) {
   EXPECT_ERROR("version.csv", "# prsh-log 99, 2 header lines\nt\n0\n", "/version.csv:1:12: prsh-log format 99");
   prs_error pe = {0};
   const char *err = pe.msg;
-  CHECK(prs_log_load_csv(tmpfile_path("missing.csv"), &pe) == NULL && strstr(err, "cannot open"), "%s", err);
+  CHECK(prs_log_load_csv(tmpdir_path(tmpdir, "missing.csv"), &pe) == NULL && strstr(err, "cannot open"), "%s", err);
   CHECK(prs_log_load_csv(tmpdir, &pe) == NULL && strstr(err, "is a directory"), "%s", err);
 }
 
@@ -200,8 +187,8 @@ static void test_malformed(void) {
  * prsh comments, hex floats, comments among the data. */
 static void test_foreign(void) {
   const char text[] = "\xef\xbb\xbf\"t\",\"x\"\r\n0,1.5\r\n\r\n# a comment among the data\r\n0.001, -2 \r\n0x1p-3,nan\r\n";
-  const char *path = tmpfile_path("foreign.csv");
-  write_file(path, text, sizeof text - 1);
+  const char *path = tmpdir_path(tmpdir, "foreign.csv");
+  tmpdir_write(path, text, sizeof text - 1);
   prs_error pe = {0};
   const char *err = pe.msg;
   prs_log *log = prs_log_load_csv(path, &pe);
@@ -214,7 +201,7 @@ static void test_foreign(void) {
   prs_log_free(log);
   /* a header and no rows is a valid, empty log */
   const char hdr[] = "# units: s\nt\n";
-  write_file(path, hdr, sizeof hdr - 1);
+  tmpdir_write(path, hdr, sizeof hdr - 1);
   log = prs_log_load_csv(path, &pe);
   CHECK(log && prs_log_rows(log) == 0 && !strcmp(prs_log_unit(log, 0), "s"), "%s", err);
   prs_log_free(log);
@@ -239,7 +226,7 @@ static void test_rules(void) {
   prs_error pe = {0};
   const char *err = pe.msg;
   prs_log *empty = prs_log_new();
-  CHECK(prs_log_save_csv(empty, tmpfile_path("none.csv"), &pe) == -1, "saved a log without columns");
+  CHECK(prs_log_save_csv(empty, tmpdir_path(tmpdir, "none.csv"), &pe) == -1, "saved a log without columns");
   CHECK(prs_log_save_csv(log, "/nonexistent-dir/x.csv", &pe) == -1 && strstr(err, "/nonexistent-dir/x.csv"),
         "%s", err);
   prs_log_free(empty);
@@ -355,7 +342,7 @@ static void test_mutations(void) {
   prs_log *a = awkward_log();
   prs_error pe = {0};
   const char *err = pe.msg;
-  const char *path = tmpfile_path("mut.csv");
+  const char *path = tmpdir_path(tmpdir, "mut.csv");
   CHECK(prs_log_save_csv(a, path, &pe) == 0, "save: %s", err);
   prs_log_free(a);
   FILE *f = fopen(path, "rb");
@@ -381,7 +368,7 @@ static void test_mutations(void) {
       }
       if (m == 0) break;
     }
-    write_file(path, buf, m);
+    tmpdir_write(path, buf, m);
     prs_log *log = prs_log_load_csv(path, &pe);
     if (!log) {
       refused++;
@@ -438,10 +425,7 @@ static void test_schema(void) {
 }
 
 int main(void) {
-  if (!mkdtemp(tmpdir)) {
-    perror("mkdtemp");
-    return 1;
-  }
+  if (tmpdir_make(tmpdir)) return 1;
   RUN(test_roundtrip_bits);
   RUN(test_roundtrip_random_bits);
   RUN(test_locale);
@@ -454,8 +438,6 @@ int main(void) {
   RUN(test_select_copy);
   RUN(test_mutations);
   RUN(test_schema);
-  char cmd[300];
-  snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
-  if (system(cmd)) fprintf(stderr, "could not remove %s\n", tmpdir);
+  tmpdir_remove(tmpdir);
   return CHECK_DONE();
 }

@@ -11,6 +11,7 @@
  * minutes (200k metadata lines: > 120 s; 100k columns: 34 s). A hang fails
  * the test through alarm(), not through ctest's timeout. */
 #include "../check.h"
+#include "../tmpdir.h"
 #include "prs_log.h"
 #include "prs_profile.h"
 #include "prs_text_lines.h"
@@ -26,22 +27,6 @@
 #include <unistd.h>
 
 static char tmpdir[] = "/tmp/prs_test_log_bounds_XXXXXX";
-
-static const char *path_of(const char *name) {
-  static char buf[2][256];
-  static int k;
-  k ^= 1;
-  snprintf(buf[k], sizeof buf[k], "%s/%s", tmpdir, name);
-  return buf[k];
-}
-
-static void write_file(const char *path, const char *text, size_t n) {
-  FILE *f = fopen(path, "wb");
-  CHECK(f != NULL, "cannot write %s", path);
-  if (!f) return;
-  fwrite(text, 1, n, f);
-  fclose(f);
-}
 
 static double now(void) {
   struct timespec ts;
@@ -65,15 +50,15 @@ static void test_not_files(void) {
   refused_by_both("/dev/zero", "/dev/zero: is a character device");
   refused_by_both("/tmp", "/tmp: is a directory");
   refused_by_both("/proc/self/status", "/proc/self/status: is a kernel pseudo-file");
-  refused_by_both(path_of("absent.csv"), "No such file or directory");
+  refused_by_both(tmpdir_path(tmpdir, "absent.csv"), "No such file or directory");
   alarm(0);
 }
 
 static void test_nul(void) {
-  write_file(path_of("nul.csv"), "t,pz,psi,theta\n0,0.077,0,0\n1,0.0\00077,0,0\n", 40);
-  refused_by_both(path_of("nul.csv"), "nul.csv:3:6: NUL byte");
-  write_file(path_of("nul1.csv"), "\0t,pz,psi,theta\n", 16);
-  refused_by_both(path_of("nul1.csv"), "nul1.csv:1:1: NUL byte");
+  tmpdir_write(tmpdir_path(tmpdir, "nul.csv"), "t,pz,psi,theta\n0,0.077,0,0\n1,0.0\00077,0,0\n", 40);
+  refused_by_both(tmpdir_path(tmpdir, "nul.csv"), "nul.csv:3:6: NUL byte");
+  tmpdir_write(tmpdir_path(tmpdir, "nul1.csv"), "\0t,pz,psi,theta\n", 16);
+  refused_by_both(tmpdir_path(tmpdir, "nul1.csv"), "nul1.csv:1:1: NUL byte");
 }
 
 /* prs.profile.csv skipped these rows while prs.log.load refused them */
@@ -88,17 +73,17 @@ static void test_profile_refuses_what_log_refuses(void) {
       {"empty_name.csv", "t,,pz,psi,theta\n0,0,0.077,0,0\n", "empty_name.csv:1"},
   };
   for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
-    const char *p = path_of(bad[k].name);
+    const char *p = tmpdir_path(tmpdir, bad[k].name);
     size_t n = strlen(bad[k].text);
     if (strstr(bad[k].name, "nulrow")) n = 41;
-    write_file(p, bad[k].text, n);
+    tmpdir_write(p, bad[k].text, n);
     refused_by_both(p, bad[k].where);
   }
   /* and what both accept stays accepted: '#' comments and blank lines */
   const char *ok = "# a profile\nt,pz [m],psi,theta\n\n0,0.077,0,0\n# between rows\n \t\n1,0.0771,0,0\n";
-  write_file(path_of("ok.csv"), ok, strlen(ok));
+  tmpdir_write(tmpdir_path(tmpdir, "ok.csv"), ok, strlen(ok));
   prs_error e;
-  prs_profile *p = prs_profile_csv(path_of("ok.csv"), &e);
+  prs_profile *p = prs_profile_csv(tmpdir_path(tmpdir, "ok.csv"), &e);
   CHECK(p != NULL, "%s", e.msg);
   if (p) {
     CHECK_NEAR(prs_profile_duration(p), 1.0, 0);
@@ -108,7 +93,7 @@ static void test_profile_refuses_what_log_refuses(void) {
 
 /* A FIFO of zeros and of one endless line: the limits stop both. */
 static void fifo_case(const char *byte, const char *want) {
-  const char *fifo = path_of("fifo");
+  const char *fifo = tmpdir_path(tmpdir, "fifo");
   unlink(fifo);
   CHECK(mkfifo(fifo, 0600) == 0, "mkfifo: %s", strerror(errno));
   for (int which = 0; which < 2; which++) {
@@ -147,16 +132,16 @@ static void test_limits(void) {
   fifo_case("x", ":1: line longer than 16777216 bytes, the limit (raise it: prs.log.read_limits{max_line = n})");
   /* lowered limits: a line of 11 bytes over max_line 10, a file over max_size 40 */
   CHECK(prs_text_limits_set((prs_text_limits){10, 40}) == 0, "set");
-  write_file(path_of("long.csv"), "t,pz,psi,theta\n", 15);
-  refused_by_both(path_of("long.csv"), "long.csv:1: line longer than 10 bytes");
+  tmpdir_write(tmpdir_path(tmpdir, "long.csv"), "t,pz,psi,theta\n", 15);
+  refused_by_both(tmpdir_path(tmpdir, "long.csv"), "long.csv:1: line longer than 10 bytes");
   CHECK(prs_text_limits_set((prs_text_limits){100, 40}) == 0, "set");
   const char *big = "t,pz,psi,theta\n0,0.077,0,0\n1,0.077,0,0\n2,0.077,0,0\n";
-  write_file(path_of("big.csv"), big, strlen(big));
-  refused_by_both(path_of("big.csv"), "big.csv:4: the file is larger than 40 bytes, the limit");
+  tmpdir_write(tmpdir_path(tmpdir, "big.csv"), big, strlen(big));
+  refused_by_both(tmpdir_path(tmpdir, "big.csv"), "big.csv:4: the file is larger than 40 bytes, the limit");
   CHECK(prs_text_limits_set((prs_text_limits){0, 40}) == -1, "a zero limit is refused");
   CHECK(prs_text_limits_set(def) == 0, "restore");
   prs_error e;
-  prs_log *L = prs_log_load_csv(path_of("big.csv"), &e);
+  prs_log *L = prs_log_load_csv(tmpdir_path(tmpdir, "big.csv"), &e);
   CHECK(L && prs_log_rows(L) == 3, "%s", L ? "rows" : e.msg);
   prs_log_free(L);
   alarm(0);
@@ -165,20 +150,20 @@ static void test_limits(void) {
 static void test_linear(void) {
   alarm(120);
   /* 200,000 metadata lines */
-  FILE *f = fopen(path_of("meta.csv"), "w");
+  FILE *f = fopen(tmpdir_path(tmpdir, "meta.csv"), "w");
   for (int i = 0; i < 200000; i++) fprintf(f, "# meta k%d = v%d\n", i, i);
   fputs("t,x\n0,1\n", f);
   fclose(f);
   double t0 = now();
   prs_error e;
-  prs_log *L = prs_log_load_csv(path_of("meta.csv"), &e);
+  prs_log *L = prs_log_load_csv(tmpdir_path(tmpdir, "meta.csv"), &e);
   double dt = now() - t0;
   CHECK(L && prs_log_meta_count(L) >= 200000, "%s", L ? "count" : e.msg); /* + the schema stamp */
   CHECK(L && !strcmp(prs_log_get_meta(L, "k123456"), "v123456"), "lookup");
   CHECK(dt < 6, "200k metadata lines took %.2f s (linear: ~0.3 s)", dt);
   prs_log_free(L);
   /* 100,000 columns, three rows */
-  f = fopen(path_of("cols.csv"), "w");
+  f = fopen(tmpdir_path(tmpdir, "cols.csv"), "w");
   fputs("t", f);
   for (int c = 1; c < 100000; c++) fprintf(f, ",c%d", c);
   for (int r = 0; r < 3; r++) {
@@ -188,7 +173,7 @@ static void test_linear(void) {
   fputc('\n', f);
   fclose(f);
   t0 = now();
-  L = prs_log_load_csv(path_of("cols.csv"), &e);
+  L = prs_log_load_csv(tmpdir_path(tmpdir, "cols.csv"), &e);
   dt = now() - t0;
   CHECK(L && prs_log_cols(L) == 100000 && prs_log_rows(L) == 3, "%s", L ? "shape" : e.msg);
   CHECK(L && prs_log_find(L, "c99999") == 99999 && prs_log_col(L, 99999)[2] == 1.5, "last column");
@@ -200,7 +185,7 @@ static void test_linear(void) {
   prs_log_free(L);
   /* the profile reader takes a wide log too (it stopped at 64 columns) */
   t0 = now();
-  f = fopen(path_of("wide_profile.csv"), "w");
+  f = fopen(tmpdir_path(tmpdir, "wide_profile.csv"), "w");
   fputs("t,pz,psi,theta", f);
   for (int c = 0; c < 100000; c++) fprintf(f, ",c%d", c);
   for (int r = 0; r < 3; r++) {
@@ -209,7 +194,7 @@ static void test_linear(void) {
   }
   fputc('\n', f);
   fclose(f);
-  prs_profile *p = prs_profile_csv(path_of("wide_profile.csv"), &e);
+  prs_profile *p = prs_profile_csv(tmpdir_path(tmpdir, "wide_profile.csv"), &e);
   CHECK(p && prs_profile_duration(p) == 2, "%s", p ? "duration" : e.msg);
   prs_profile_free(p);
   CHECK(now() - t0 < 6, "wide profile took %.2f s", now() - t0);
@@ -243,10 +228,7 @@ static void test_reserve(void) {
 }
 
 int main(void) {
-  if (!mkdtemp(tmpdir)) {
-    perror("mkdtemp");
-    return 1;
-  }
+  if (tmpdir_make(tmpdir)) return 1;
   signal(SIGPIPE, SIG_IGN);
   RUN(test_not_files);
   RUN(test_nul);
@@ -254,8 +236,6 @@ int main(void) {
   RUN(test_limits);
   RUN(test_linear);
   RUN(test_reserve);
-  char cmd[300];
-  snprintf(cmd, sizeof cmd, "rm -rf %s", tmpdir);
-  if (system(cmd)) fprintf(stderr, "could not remove %s\n", tmpdir);
+  tmpdir_remove(tmpdir);
   return CHECK_DONE();
 }
