@@ -10,6 +10,9 @@ local function tmp(ext)
   return p .. ext
 end
 
+-- the files are read here, not with plot.lua's private read_all: the
+-- evidence is read apart from the code under test, and a file reader is no
+-- business of prs.plot's public (documented) functions
 local function slurp(path)
   local f = io.open(path, "rb")
   if not f then return nil end
