@@ -11,8 +11,13 @@
  * check (a virtual move sampled every 1 ms) is timed separately because a
  * sweep of many runs of one profile checks it once. Also: the linearised
  * bandwidth and the lifted frequency response per frequency.
- * Usage: sim_bench [filter], e.g. sim_bench "fig8 coupled" (the six modes of
- * one coupling), sim_bench "fig8 modes" (both couplings). */
+ * Usage: sim_bench [--once] [filter], e.g. sim_bench "fig8 coupled" (the
+ * modes of one coupling), sim_bench "fig8 modes" (both couplings); a filter
+ * that is one line's name exactly (sim_bench "fig8 coupled, metrics only")
+ * runs that line alone. --once runs each line once without a warm-up, for
+ * callgrind: `valgrind --tool=callgrind sim_bench --once "fig8 coupled,
+ * one log reused (into)"` counts one run's instructions (the into line
+ * then reuses nothing: its one run allocates its log). */
 #include "prs_sim.h"
 
 #include <malloc.h>
@@ -22,6 +27,9 @@
 #include <time.h>
 
 #define RUNS 15
+
+static int RUNS_N = RUNS, WARMUP = 1;
+static const char *ONLY; /* the filter, when it names one line */
 
 static prs_model M;
 static prs_actuator_params A[3];
@@ -61,6 +69,7 @@ enum { FAST = 1, METRICS = 2, INTO = 4, EVERY20 = 8 };
 
 static timing run_fig8(const char *name, prs_coupling c, int check, double log_dt, int mode, const prs_profile *p,
                        const timing *ref) {
+  if (ONLY && strcmp(name, ONLY)) return ref ? *ref : (timing){0, 0};
   prs_sim_opts o;
   prs_sim_opts_default(&o);
   o.coupling = c;
@@ -74,7 +83,7 @@ static timing run_fig8(const char *name, prs_coupling c, int check, double log_d
   double t[RUNS], tc[RUNS];
   prs_error e;
   prs_log *keep = NULL;
-  for (int r = -1; r < RUNS; r++) {
+  for (int r = -WARMUP; r < RUNS_N; r++) {
     prs_log *lg;
     o.into = (mode & INTO) ? keep : NULL;
     double t0 = now(), c0 = cpu();
@@ -88,17 +97,22 @@ static timing run_fig8(const char *name, prs_coupling c, int check, double log_d
     if (r >= 0) t[r] = dt, tc[r] = dc;
   }
   prs_log_free(keep);
-  timing m = {median(t, RUNS), median(tc, RUNS)};
+  timing m = {median(t, RUNS_N), median(tc, RUNS_N)};
   double simt = prs_profile_duration(p);
   printf("%-36s wall %7.2f ms = %5.0fx real time | cpu %7.2f ms = %5.0fx | %5.2f us/step", name, m.wall * 1e3,
          simt / m.wall, m.cpu * 1e3, simt / m.cpu, m.cpu / (simt / o.h) * 1e6);
-  if (ref) printf(" | %4.1fx faster (cpu)", ref->cpu / m.cpu);
+  if (ref && ref->cpu > 0) printf(" | %4.1fx faster (cpu)", ref->cpu / m.cpu);
   printf("\n");
   return m;
 }
 
 int main(int argc, char **argv) {
+  if (argc > 1 && !strcmp(argv[1], "--once")) {
+    RUNS_N = 1, WARMUP = 0;
+    argc--, argv++;
+  }
   const char *filter = argc > 1 ? argv[1] : "";
+  if (strchr(filter, ',') || strchr(filter, '(')) ONLY = filter; /* a line's name, not a group */
   prs_params pp;
   prs_params_default(&pp);
   prs_error e;
@@ -107,7 +121,7 @@ int main(int argc, char **argv) {
   prs_controller_params_default(&C);
   double amp[3] = {2e-3, 0, 0}, off[3] = {M.pz_home, 0, 0}, ph[3] = {0}, fr[3] = {0.5, 0.5, 0.5};
   prs_profile *p = prs_profile_sine(PRS_WORKSPACE, amp, off, ph, fr, 4.0, &e);
-  printf("sim_bench: Fig. 8 (4 s simulated, h = 0.5 ms, every column logged every step), median of %d runs\n", RUNS);
+  printf("sim_bench: Fig. 8 (4 s simulated, h = 0.5 ms, every column logged every step), median of %d runs\n", RUNS_N);
   /* today's figure (exact) beside the fast and metrics-only modes, each
    * with its speed-up over the exact run of the same coupling */
   const struct {
@@ -115,7 +129,7 @@ int main(int argc, char **argv) {
     prs_coupling c;
   } cps[] = {{"coupled", "fig8 coupled", PRS_COUPLED}, {"decoupled", "fig8 decoupled", PRS_DECOUPLED}};
   for (int k = 0; k < 2; k++) {
-    if (!strstr(cps[k].key, filter) && !strstr("fig8 modes", filter)) continue;
+    if (!ONLY && !strstr(cps[k].key, filter) && !strstr("fig8 modes", filter)) continue;
     char nm[80];
     snprintf(nm, sizeof nm, "fig8 %s (exact)", cps[k].name);
     timing ref = run_fig8(nm, cps[k].c, 0, 0, 0, p, NULL);
@@ -132,8 +146,8 @@ int main(int argc, char **argv) {
     snprintf(nm, sizeof nm, "fig8 %s, fast/20 + metrics only", cps[k].name);
     run_fig8(nm, cps[k].c, 0, 0, FAST | METRICS | EVERY20, p, &ref);
   }
-  if (strstr("fig8 coupled log1ms", filter)) run_fig8("fig8 coupled, log every 1 ms", PRS_COUPLED, 0, 1e-3, 0, p, NULL);
-  if (strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled + pre-run check", PRS_COUPLED, 1, 0, 0, p, NULL);
+  if (ONLY || strstr("fig8 coupled log1ms", filter)) run_fig8("fig8 coupled, log every 1 ms", PRS_COUPLED, 0, 1e-3, 0, p, NULL);
+  if (ONLY || strstr("fig8 coupled checked", filter)) run_fig8("fig8 coupled + pre-run check", PRS_COUPLED, 1, 0, 0, p, NULL);
   if (strstr("check", filter)) {
     prs_limits l;
     prs_limits_default(&l);
@@ -156,7 +170,7 @@ int main(int argc, char **argv) {
     }
     printf("%-34s %8.2f ms (3 DOF)\n", "bandwidth, linearised", median(t, RUNS) * 1e3);
   }
-  if (strstr("fig8 coupled reuse", filter)) {
+  if (ONLY ? !strcmp(ONLY, "fig8 coupled, memory kept") : strstr("fig8 coupled reuse", filter) != NULL) {
     /* Each log is 2.4 MB, pre-faulted by prs_log_reserve; glibc gives the
      * freed block back to the kernel, so every run faults it in again
      * (~560 page faults, slow on this VM). A process that runs many

@@ -41,3 +41,10 @@ set_tests_properties(sim_interrupt_long PROPERTIES TIMEOUT 120)
 add_test(NAME sim_plant_lua COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/plant.lua)
 # issue 14 item 4: the fast mode's error against the exact mode (the bounds doc/guide.md states), metrics-only runs, into = L
 add_test(NAME sim_fast_mode COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/fast_mode.lua)
+# the exact mode stays where it was (issue 14 item 4): the encoder pose is prs_fk of s_enc at every row, and
+# Fig. 8's log agrees with the reference of commit 6ff2805 to rounding (regenerate: test_sim_exact --write <csv>)
+add_executable(test_sim_exact test_sim_exact.c)
+target_link_libraries(test_sim_exact PRIVATE prs_sim)
+target_include_directories(test_sim_exact PRIVATE ${CMAKE_SOURCE_DIR}/tests)
+target_compile_definitions(test_sim_exact PRIVATE FIXTURE_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures")
+add_test(NAME sim_exact COMMAND test_sim_exact)
