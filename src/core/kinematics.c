@@ -493,3 +493,83 @@ static prs_status fk_general(const prs_model *m, const double s[3], const prs_po
   if (iters) *iters = it;
   return PRS_OK;
 }
+
+/* The direct kinematics near a computed state (prs_model.h). At st the
+ * loop-closure Jacobian J = df/dq of the symmetric solver satisfies
+ * J G = -D with G = dq/ds (the rows pz of Jplat, psi and theta of Jq) and
+ * D = diag(df_i/ds_i) = -diag(l_i . s_i0), so J^-1 = G diag(1 / l_i.s_i0):
+ * the state already holds the inverse Newton needs, up to the change of J
+ * between st->s and s (relative |s - st->s| / L, ~1e-4 for a belt's
+ * stretch). Each step then costs one residual, no Jacobian and no inverse,
+ * and contracts the error by that ratio: from the first-order guess
+ * (error ~|ds|^2 / L) two or three steps reach rounding. The stopping rule
+ * is stricter than Newton's (whose last step squares the error): a step
+ * below 1e-13 m / rad, after which the error left is that times the
+ * contraction, at rounding; a step that does not shrink at least tenfold,
+ * or no stop within 6 steps, hands over to prs_fk. */
+prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3], const prs_pose *guess,
+                       prs_pose *out, int *iters, prs_error *err) {
+  prs_pose g;
+  const prs_pose *gp = NULL;
+  int ok = st && st->valid;
+  if (ok) {
+    for (int i = 0; i < 3; i++) ok &= isfinite(s[i]);
+  }
+  if (ok) {
+    double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
+    g = st->pose;
+    for (int j = 0; j < 3; j++) {
+      g.px += st->Jplat[0][j] * ds[j];
+      g.py += st->Jplat[1][j] * ds[j];
+      g.pz += st->Jplat[2][j] * ds[j];
+      g.psi += st->Jq[0][j] * ds[j];
+      g.theta += st->Jq[1][j] * ds[j];
+      g.phi += st->Jq[2][j] * ds[j];
+    }
+    if (guess) g = *guess;
+    gp = &g;
+    ok = m->symmetric && isfinite(g.pz) && isfinite(g.psi) && isfinite(g.theta);
+  }
+  if (!ok) return prs_fk(m, s, gp, out, iters, err);
+  double c[3];
+  for (int i = 0; i < 3; i++) c[i] = 1.0 / v3_dot(st->l[i], m->s0[i]);
+  double pz = g.pz, psi = g.psi, theta = g.theta, prev = INFINITY, f[3], R[3][3], PB[3][3], CB[3][3];
+  trig_t t;
+  int it = 0, done = 0;
+  while (it < 6) {
+    orient(psi, theta, &t);
+    fk_residual(m, s, pz, &t, f, NULL, R, PB, CB);
+    double r[3] = {f[0] * c[0], f[1] * c[1], f[2] * c[2]}, dq[3];
+    dq[0] = st->Jplat[2][0] * r[0] + st->Jplat[2][1] * r[1] + st->Jplat[2][2] * r[2];
+    dq[1] = st->Jq[0][0] * r[0] + st->Jq[0][1] * r[1] + st->Jq[0][2] * r[2];
+    dq[2] = st->Jq[1][0] * r[0] + st->Jq[1][1] * r[1] + st->Jq[1][2] * r[2];
+    double step = prs_fmax(fabs(dq[0]), prs_fmax(fabs(dq[1]), fabs(dq[2])));
+    if (!(step <= 0.1 * prev)) break; /* not contracting (or NaN): Newton's turn */
+    pz -= dq[0];
+    psi -= dq[1];
+    theta -= dq[2];
+    it++;
+    prev = step;
+    if (step < 1e-13) {
+      done = 1;
+      break;
+    }
+  }
+  if (done) /* the assembly mode and the residual of the last evaluation, one step of < 1e-13 away */
+    for (int i = 0; i < 3; i++)
+      done &= CB[i][2] > 0 && v3_dot(CB[i], m->s0[i]) > 0 && fabs(f[i]) < 1e-12;
+  if (!done) {
+    prs_pose q = {0, 0, pz, psi, theta, 0}; /* prs_fk reads pz, psi, theta */
+    int n = 0;
+    prs_status rc = prs_fk(m, s, isfinite(pz) && isfinite(psi) && isfinite(theta) ? &q : gp, out, &n, err);
+    if (iters) *iters = it + n;
+    return rc;
+  }
+  orient(psi, theta, &t);
+  prs_pose q = {0, 0, pz, psi, theta, 0};
+  parasitic_xy(m->p.b, &t, &q.px, &q.py);
+  q.phi = atan2(t.sps * t.sth, t.cps + t.cth);
+  *out = q;
+  if (iters) *iters = it;
+  return PRS_OK;
+}

@@ -267,6 +267,19 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
 prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                                   const prs_pose *guess, unsigned parts, prs_error *err);
 
+/* Direct kinematics at sliders s near a computed state st (micrometres to
+ * a millimetre from st->s: the encoder's sliders beside the true ones, a
+ * belt's stretch away), prs_fk's result to rounding at a fraction of its
+ * cost: started from st's pose moved along its Jacobians, a chord
+ * iteration on them (no Jacobian evaluated: the loop-closure Jacobian's
+ * inverse is dq/ds diag(1 / l_i.s_i0) at st), stopped after a step below
+ * 1e-13 that contracted; anything else (no convergence, the general
+ * geometry, st not valid) is prs_fk from the best point reached. Same
+ * errors as prs_fk. iters (may be NULL): the chord steps taken (prs_fk's
+ * Newton steps added when it fell back). */
+prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3], const prs_pose *guess,
+                       prs_pose *out, int *iters, prs_error *err);
+
 /* External wrench on the platform: force f in platform axes (UVW) applied at
  * point D, PD = at (platform axes, relative to P). (34) */
 typedef struct {

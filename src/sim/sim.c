@@ -189,6 +189,18 @@ static int nonfinite(const double *row, const sim_cols *col) {
   return -1;
 }
 
+/* q += (dq/ds) d with the state's Jacobians */
+static void move_along(const prs_state *st, const double d[3], prs_pose *q) {
+  for (int j = 0; j < 3; j++) {
+    q->px += st->Jplat[0][j] * d[j];
+    q->py += st->Jplat[1][j] * d[j];
+    q->pz += st->Jplat[2][j] * d[j];
+    q->psi += st->Jq[0][j] * d[j];
+    q->theta += st->Jq[1][j] * d[j];
+    q->phi += st->Jq[2][j] * d[j];
+  }
+}
+
 /* the metrics' running sums, taken on the row a log would hold (finite:
  * after the divergence check); not fmax, which is a libm call per value */
 static inline void peak(double *m, double v) {
@@ -374,7 +386,13 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   double q_enc = o->encoder_counts > 0 ? (2 * M_PI) / o->encoder_counts : 0;
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
-  double row[64], enc_off[3] = {0, 0, 0};
+  double row[64];
+  /* the exact mode: encoder-minus-true pose and slider offsets at the
+   * previous row, the start of the next row's encoder kinematics */
+  int have_off = 0;
+  double off_ds[3] = {0, 0, 0};
+  prs_pose off_dq;
+  memset(&off_dq, 0, sizeof off_dq);
   /* the fast mode: encoder-minus-true pose and slider offsets at the last
    * direct kinematics of the encoder sliders (at an evaluation) */
   int have_enc = 0;
@@ -449,12 +467,15 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       }
       double *pt = row + col.pose, *pe = row + col.pose_enc;
       pt[0] = q->pz, pt[1] = q->psi, pt[2] = q->theta, pt[3] = q->px, pt[4] = q->py, pt[5] = q->phi;
-      /* what a rig would log: the FK of the encoder sliders. Started from
-       * the true pose plus the previous row's encoder-minus-true offset (the
-       * belt's stretch changes slowly), Newton stops after its first step.
-       * The fast mode takes the first order of it (the belt stretches by
-       * micrometres); a metrics-only run needs none. */
-      prs_pose qe, guess = *q;
+      /* what a rig would log: the FK of the encoder sliders, a belt's
+       * stretch beside the true ones. prs_fk_near iterates on the true
+       * state's Jacobians (no Jacobian of its own), started from the true
+       * pose plus the previous row's encoder-minus-true offset moved along
+       * them by the change of the stretch: three steps to rounding, prs_fk's
+       * result. The fast mode takes the first order of it between
+       * evaluations (the belt stretches by micrometres); a metrics-only run
+       * needs none. */
+      prs_pose qe;
       if (o->metrics_only) {
         qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
       } else if (every > 1 && w.since > 0 && have_enc) {
@@ -467,17 +488,24 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         qe.theta += q->theta - w.st.pose.theta + enc_dq.theta, qe.px += q->px - w.st.pose.px + enc_dq.px;
         qe.py += q->py - w.st.pose.py + enc_dq.py, qe.phi += q->phi - w.st.pose.phi + enc_dq.phi;
       } else {
-        guess.pz += enc_off[0], guess.psi += enc_off[1], guess.theta += enc_off[2];
-        if (prs_fk(m, s_enc, &guess, &qe, NULL, NULL)) {
-          qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
-          enc_off[0] = enc_off[1] = enc_off[2] = 0;
-        } else {
-          enc_off[0] = qe.pz - q->pz, enc_off[1] = qe.psi - q->psi, enc_off[2] = qe.theta - q->theta;
+        prs_pose g = *q;
+        if (have_off) {
+          double d[3];
+          for (int i = 0; i < 3; i++) d[i] = (s_enc[i] - w.s[i]) - off_ds[i];
+          g.pz += off_dq.pz, g.psi += off_dq.psi, g.theta += off_dq.theta;
+          g.px += off_dq.px, g.py += off_dq.py, g.phi += off_dq.phi;
+          move_along(&w.st, d, &g);
+        }
+        have_off = !prs_fk_near(m, &w.st, s_enc, have_off ? &g : NULL, &qe, NULL, NULL);
+        if (!have_off) qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
+        else {
+          for (int i = 0; i < 3; i++) off_ds[i] = s_enc[i] - w.s[i];
+          off_dq.pz = qe.pz - q->pz, off_dq.psi = qe.psi - q->psi, off_dq.theta = qe.theta - q->theta;
+          off_dq.px = qe.px - q->px, off_dq.py = qe.py - q->py, off_dq.phi = qe.phi - q->phi;
           if (every > 1) { /* the fast mode's offset, until the next evaluation */
             have_enc = 1;
-            for (int i = 0; i < 3; i++) enc_ds[i] = s_enc[i] - w.s[i];
-            enc_dq.pz = qe.pz - q->pz, enc_dq.psi = qe.psi - q->psi, enc_dq.theta = qe.theta - q->theta;
-            enc_dq.px = qe.px - q->px, enc_dq.py = qe.py - q->py, enc_dq.phi = qe.phi - q->phi;
+            memcpy(enc_ds, off_ds, sizeof enc_ds);
+            enc_dq = off_dq;
           }
         }
       }

@@ -100,9 +100,9 @@ static void test_reference(void) {
     double tol = fmax(1e-12 * scale, 1e-14);
     CHECK(d <= tol, "%s differs from the reference by %.3g (largest magnitude %.3g, tolerance %.3g)", name, d, scale,
           tol);
-    if (scale > 0 && d / scale > worst_rel) worst_rel = d / scale, worst_col = name;
+    if (d / tol > worst_rel) worst_rel = d / tol, worst_col = name;
   }
-  printf("exact log vs 6ff2805: worst column %s at %.2g of its magnitude\n", worst_col, worst_rel);
+  printf("exact log vs 6ff2805: worst column %s at %.2g of its tolerance\n", worst_col, worst_rel);
   prs_log_free(lg);
   prs_log_free(ref);
 }
