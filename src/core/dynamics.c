@@ -46,12 +46,11 @@ static void static_forces(const prs_model *m, const prs_state *st, double rev[3]
   for (int i = 0; i < 3; i++) {
     double da = ef * p->kr * (st->alpha[i] - m->alpha_rest[i]);
     for (int j = 0; j < 3; j++) rev[j] += st->Jalpha[i][j] * da;
+    double Kb[3] = {ef * p->ksf * st->beta[i][0], ef * p->ksf * st->beta[i][1], ef * p->kst * st->beta[i][2]};
+    add_AtX(3, (const double(*)[3])st->Jbeta[i], Kb, sph);
     for (int j = 0; j < 3; j++) grav[j] += p->Mb * p->g * st->Jbar[i][2][j];
   }
-  for (int j = 0; j < 3; j++) {
-    grav[j] += p->Mplat * p->g * st->Jplat[2][j];
-    sph[j] = ef * p->ksf * st->Jbeta_bend[j] + ef * p->kst * st->Jbeta_tors[j]; /* J_beta^T K beta */
-  }
+  for (int j = 0; j < 3; j++) grav[j] += p->Mplat * p->g * st->Jplat[2][j];
 }
 
 void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double sdd[3], const prs_wrench *ext,
@@ -62,12 +61,17 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
 
   for (int j = 0; j < 3; j++) t.sliders[j] = p->Mi * sdd[j];
+  /* sdd = 0 (the velocity and static forces h, what a plant step asks
+   * for): the accelerations are dJ sd alone, the products J 0 skipped (the
+   * same sums: x + 0 = x) */
+  const int acc = sdd[0] != 0 || sdd[1] != 0 || sdd[2] != 0; /* NaN != 0: NaN goes through */
 
   for (int i = 0; i < 3; i++) {
     double f[4];
     for (int r = 0; r < 4; r++) {
       double a = st->abar[i][r]; /* dJbar sd */
-      for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
+      if (acc)
+        for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
       f[r] = Mbi[r] * a;
     }
     add_AtX(4, (const double(*)[3])st->Jbar[i], f, t.bars);
@@ -77,10 +81,11 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   for (int k = 0; k < 3; k++) {
     ap[k] = st->aplat[k]; /* dJplat sd */
     aw[k] = st->aplat[3 + k];
-    for (int j = 0; j < 3; j++) {
-      ap[k] += st->Jplat[k][j] * sdd[j];
-      aw[k] += st->Jplat[3 + k][j] * sdd[j];
-    }
+    if (acc)
+      for (int j = 0; j < 3; j++) {
+        ap[k] += st->Jplat[k][j] * sdd[j];
+        aw[k] += st->Jplat[3 + k][j] * sdd[j];
+      }
     ap[k] *= p->Mplat;
   }
   add_AtX(3, (const double(*)[3])st->Jplat, ap, t.plat_trans);
@@ -136,16 +141,13 @@ void prs_mass(const prs_model *m, const prs_state *st, double M[3][3]) {
   for (int k = 0; k < 3; k++)
     for (int j = 0; j < 3; j++) JR[k][j] = st->Jplat[3 + k][j];
   m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, JRb); /* body angular velocity Jacobian */
-  /* the upper triangle, mirrored: M is symmetric by construction, and the
-   * sums below the diagonal would only repeat those above it (with their
-   * factors in the other order: a rounding apart) */
   for (int a = 0; a < 3; a++)
-    for (int b = a; b < 3; b++) {
+    for (int b = 0; b < 3; b++) {
       double v = a == b ? p->Mi : 0.0;
       for (int i = 0; i < 3; i++)
         for (int r = 0; r < 4; r++) v += st->Jbar[i][r][a] * Mbi[r] * st->Jbar[i][r][b];
       for (int k = 0; k < 3; k++) v += p->Mplat * st->Jplat[k][a] * st->Jplat[k][b] + JRb[k][a] * I[k] * JRb[k][b];
-      M[a][b] = M[b][a] = v;
+      M[a][b] = v;
     }
 }
 

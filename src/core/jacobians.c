@@ -53,9 +53,12 @@ static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
   }
 }
 
-static void fill_nan(double *x, int n) {
-  for (int k = 0; k < n; k++) x[k] = NAN;
-}
+/* NaN into the parts not computed: one block copy (the largest part is
+ * dJbar's 36), not a store per element */
+static const double nan_block[36] = {NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN,
+                                     NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN,
+                                     NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN};
+static void fill_nan(double *x, int n) { memcpy(x, nan_block, (size_t)n * sizeof(double)); }
 static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
                 const double Wi[3][3], double cps, double sps, double cph, double sph);
 
@@ -132,13 +135,14 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       Rim[k][2] = m->lm[i][k];
     }
     m3_mul((const double(*)[3])st->R, (const double(*)[3])Rim, Ri);
-    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])Ri, Rrel);
-    /* (A26); the flexures bend by a few degrees: the series of small.h */
+    /* the five entries of R_i0^T R_i that (A26) reads, as m3_tmul sums them */
+    for (int a = 0; a < 3; a++)
+      for (int b = a == 0 ? 0 : 2; b < 3; b++)
+        Rrel[a][b] = Ri0[i][0][a] * Ri[0][b] + Ri0[i][1][a] * Ri[1][b] + Ri0[i][2][a] * Ri[2][b];
+    st->beta[i][0] = atan2(-Rrel[1][2], Rrel[2][2]);             /* (A26) */
     double sn = prs_clamp1(Rrel[0][2]), rm = sqrt(Rrel[1][2] * Rrel[1][2] + Rrel[2][2] * Rrel[2][2]);
-    double cn = sqrt((1 - sn) * (1 + sn));
-    st->beta[i][0] = prs_atan2_small(-Rrel[1][2], Rrel[2][2]);
-    st->beta[i][1] = prs_atan2_small(sn, cn); /* asin(sn) */
-    st->beta[i][2] = prs_atan2_small(-Rrel[0][1], Rrel[0][0]);
+    st->beta[i][1] = asin(sn);
+    st->beta[i][2] = atan2(-Rrel[0][1], Rrel[0][0]);
     if (rm > 0) {
       cbm[i] = Rrel[2][2] / rm;
       sbm[i] = -Rrel[1][2] / rm;
@@ -147,7 +151,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       sbm[i] = 0;
     }
     sbn[i] = sn;
-    cbn[i] = cn;
+    cbn[i] = sqrt((1 - sn) * (1 + sn));
   }
 
   /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
@@ -181,12 +185,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       JR[k][j] = Jp[3 + k][j];
     }
 
-  /* --- per bar: dB/ds, dl/ds, J_alpha, J_bar, the spherical forces (J_wbar, J_beta) --- */
-  unsigned want = parts & PRS_STATE_ALL;
-  if (want & (PRS_STATE_DJBETA | PRS_STATE_DJQ)) want |= PRS_STATE_DJ;
-  if (want & PRS_STATE_DJBETA) want |= PRS_STATE_JBETA;
-  const int need_jbeta = (want & PRS_STATE_JBETA) != 0, need_dj = (want & PRS_STATE_DJ) != 0;
-  double jbb[3] = {0, 0, 0}, jbt[3] = {0, 0, 0};
+  /* --- per bar: dB/ds, dl/ds, J_alpha, J_wbar, J_beta, J_bar --- */
   double JB[3][3][3], Jl[3][3][3], Jwb[3][3][3], E[3][3][3], Ei[3][3][3], X[3][3][3];
   for (int i = 0; i < 3; i++) {
     double t[3][3], iL = 1.0 / m->Lb[i]; /* multiplications: 27 divisions cost ~40 ns */
@@ -205,45 +204,16 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       for (int k = 0; k < 3; k++) a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
       for (int j = 0; j < 3; j++) st->Jalpha[i][j] = a[0] * Jl[i][0][j] + a[1] * Jl[i][1][j] + a[2] * Jl[i][2][j];
     }
-    /* what the spherical flexures' forces J_beta^T K beta need, without
-     * J_beta: J_beta = E^-1 R_i0^T X with X = J_R - [l]x J_l, so J_beta^T b
-     * = X^T u with u = R_i0 E^-T b, and X^T u = J_R^T u - J_l^T (u x l);
-     * for b = (beta_m, beta_n, 0) (bending, ksf) and (0, 0, beta_l)
-     * (torsion, kst), so that the state holds no stiffness */
-    double cm = cbm[i], sm = sbm[i], cn = cbn[i], sn = sbn[i];
-    if (!(cn > 1e-14))
+    cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb[i]);
+    E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E[i]);
+    if (!m3_inv((const double(*)[3])E[i], Ei[i]))
       return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
                       st->beta[i][1] * 180 / M_PI);
-    {
-      double bm = st->beta[i][0], bn = st->beta[i][1], icn = 1.0 / cn;
-      double rb = -sn * bm * icn, rt = st->beta[i][2] * icn; /* E^-T b, rows 1-2 by the unit (cm, sm) */
-      double vb[3] = {bm, cm * bn - sm * rb, sm * bn + cm * rb}, vt[2] = {-sm * rt, cm * rt};
-      double ub[3], ut[3], ubl[3], utl[3];
-      for (int k = 0; k < 3; k++) {
-        ub[k] = vb[0] * m->m0[i][k] + vb[1] * st->n0[i][k] + vb[2] * st->l[i][k];
-        ut[k] = vt[0] * st->n0[i][k] + vt[1] * st->l[i][k];
-      }
-      v3_cross(ub, st->l[i], ubl);
-      v3_cross(ut, st->l[i], utl);
-      for (int j = 0; j < 3; j++) {
-        jbb[j] += (JR[0][j] * ub[0] + JR[1][j] * ub[1] + JR[2][j] * ub[2]) -
-                  (Jl[i][0][j] * ubl[0] + Jl[i][1][j] * ubl[1] + Jl[i][2][j] * ubl[2]);
-        jbt[j] += (JR[0][j] * ut[0] + JR[1][j] * ut[1] + JR[2][j] * ut[2]) -
-                  (Jl[i][0][j] * utl[0] + Jl[i][1][j] * utl[1] + Jl[i][2][j] * utl[2]);
-      }
-    }
-    if (need_jbeta) {
-      cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb[i]);
-      E_matrix(cm, sm, cn, sn, E[i]);
-      if (!m3_inv((const double(*)[3])E[i], Ei[i]))
-        return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
-                        st->beta[i][1] * 180 / M_PI);
-      for (int k = 0; k < 3; k++)
-        for (int j = 0; j < 3; j++) X[i][k][j] = JR[k][j] - Jwb[i][k][j];
-      double Y[3][3];
-      m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])X[i], Y);
-      m3_mul((const double(*)[3])Ei[i], (const double(*)[3])Y, st->Jbeta[i]);
-    }
+    for (int k = 0; k < 3; k++)
+      for (int j = 0; j < 3; j++) X[i][k][j] = JR[k][j] - Jwb[i][k][j];
+    double Y[3][3];
+    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])X[i], Y);
+    m3_mul((const double(*)[3])Ei[i], (const double(*)[3])Y, st->Jbeta[i]);
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) st->Jbar[i][k][j] = 0.5 * ((j == i ? m->s0[i][k] : 0.0) + JB[i][k][j]);
     for (int j = 0; j < 3; j++) st->Jbar[i][3][j] = st->Jalpha[i][j];
@@ -257,12 +227,9 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, RtJR);
   m3_mul((const double(*)[3])Wi, (const double(*)[3])RtJR, st->Jq);
 
-  memcpy(st->Jbeta_bend, jbb, sizeof jbb);
-  memcpy(st->Jbeta_tors, jbt, sizeof jbt);
-  if (!need_jbeta) fill_nan(&st->Jbeta[0][0][0], 27);
   st->valid = 1;
   st->rates = sd != NULL;
-  st->parts = want;
+  st->parts = parts & PRS_STATE_ALL ? (parts & PRS_STATE_ALL) | PRS_STATE_DJ : 0;
   if (!sd) {
     memset(st->dJplat, 0, sizeof st->dJplat);
     memset(st->dJalpha, 0, sizeof st->dJalpha);
@@ -290,15 +257,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     v3_cross(st->wp, st->PB[i], PBd[i]);
     m3_mulv((const double(*)[3])Jl[i], sd, ld[i]);
     st->alphad[i] = st->Jalpha[i][0] * sd[0] + st->Jalpha[i][1] * sd[1] + st->Jalpha[i][2] * sd[2];
-    /* beta_dot = J_beta sd = E^-1 R_i0^T (w - l x l_dot), without J_beta */
-    double wr[3], lx[3], y[3], cm = cbm[i], sm = sbm[i], cn = cbn[i], sn = sbn[i];
-    v3_cross(st->l[i], ld[i], lx);
-    v3_sub(st->wp, lx, wr);
-    m3_tmulv((const double(*)[3])Ri0[i], wr, y);
-    double z2 = (cm * y[2] - sm * y[1]) / cn;
-    st->betad[i][0] = y[0] - sn * z2;
-    st->betad[i][1] = cm * y[1] + sm * y[2];
-    st->betad[i][2] = z2;
+    m3_mulv((const double(*)[3])st->Jbeta[i], sd, st->betad[i]);
   }
 
   /* the velocity-product accelerations dJ sd, all the dynamics read of the
@@ -342,6 +301,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   }
 
   double dJR[3][3];
+  const int need_dj = (parts & PRS_STATE_ALL) != 0;
   if (need_dj) {
     /* dJ_plat = J_P^-1 (dJ_S - dJ_P J_plat) */
     double dJP[6][6];

@@ -168,7 +168,7 @@ static prs_status ik_general(const prs_model *m, prs_pose *q, double s[3], prs_e
   orient(q->psi, q->theta, &t);
   double px, py;
   parasitic_xy(m->p.b, &t, &px, &py);
-  double phi = prs_atan2_small(t.sph, t.cph) + m->home.phi;
+  double phi = atan2(t.sph, t.cph) + m->home.phi;
   px += m->home.px;
   py += m->home.py;
   double CB[3][3];

@@ -224,10 +224,6 @@ typedef struct {
    * dynamics read of the derivatives (zero without sd) */
   double aplat[6];
   double abar[3][4];
-  /* J_beta^T (beta_m, beta_n, 0) and J_beta^T (0, 0, beta_l) summed over
-   * the spherical joints: their flexures' forces on the sliders per unit
-   * ksf and kst, what the dynamics read of J_beta (computed without it) */
-  double Jbeta_bend[3], Jbeta_tors[3];
 
   int fk_iters;
   int valid;   /* set once a configuration has been computed (warm start) */
@@ -245,28 +241,25 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
 
 /* The optional parts of a state update. What the dynamics read
  * (prs_inverse_dynamics, prs_mass, prs_energy, prs_forward_dynamics: the
- * pose, passive coordinates, Jacobians but J_beta, rates, aplat, abar,
- * Jbeta_bend and Jbeta_tors) and the warm start of the next step (pose, Jplat, Jq) are always
- * computed; J_beta and the Jacobians' time derivatives, which only
- * prs_stiffness, the limit checks and the Lua state read, are optional:
+ * pose, passive coordinates, Jacobians, rates and aplat, abar) and the warm
+ * start of the next step (pose, Jplat, Jq) are always computed; the
+ * Jacobians' time derivatives, which only prs_stiffness and the Lua state
+ * read, are optional:
  *   PRS_STATE_DJ      dJplat, dJalpha, dJbar
- *   PRS_STATE_DJBETA  dJbeta (implies PRS_STATE_DJ and PRS_STATE_JBETA)
+ *   PRS_STATE_DJBETA  dJbeta (implies PRS_STATE_DJ)
  *   PRS_STATE_DJQ     dJq (implies PRS_STATE_DJ)
- *   PRS_STATE_JBETA   Jbeta
  * PRS_STATE_DYNAMICS (none of them) is what a simulation step needs. */
 #define PRS_STATE_DJBETA 1u
 #define PRS_STATE_DJQ 2u
 #define PRS_STATE_DJ 4u
-#define PRS_STATE_JBETA 8u
-#define PRS_STATE_ALL (PRS_STATE_DJ | PRS_STATE_DJBETA | PRS_STATE_DJQ | PRS_STATE_JBETA)
+#define PRS_STATE_ALL (PRS_STATE_DJ | PRS_STATE_DJBETA | PRS_STATE_DJQ)
 #define PRS_STATE_DYNAMICS 0u
 
 /* prs_state_update computing only the given parts beyond the dynamics'
  * (PRS_STATE_ALL: prs_state_update itself). Every field computed is
  * bit-identical to prs_state_update's; an optional part not computed is
- * NaN (so that a reader that needed it fails loudly), a derivative zero
- * when sd is NULL as every derivative; st->parts says which were (with the
- * parts they imply). The check of a huge sd
+ * NaN (so that a reader that needed it fails loudly), zero when sd is NULL
+ * as every derivative; st->parts says which were. The check of a huge sd
  * covers the derivatives computed: the matrices (linear in sd, |sd| ~ 1e305)
  * when any is asked for, as prs_state_update, else aplat and abar
  * (quadratic, |sd| ~ 1e154), whose overflow the dynamics would otherwise

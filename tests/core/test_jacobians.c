@@ -198,7 +198,6 @@ static void state_parts(const prs_model *m) {
     for (int q = 0; q < 36; q++) nan &= isnan((&light.dJbar[0][0][0])[q]);
     for (int q = 0; q < 27; q++) nan &= isnan((&light.dJbeta[0][0][0])[q]);
     for (int q = 0; q < 9; q++) nan &= isnan((&light.dJq[0][0])[q]);
-    for (int q = 0; q < 27; q++) nan &= isnan((&light.Jbeta[0][0][0])[q]);
     CHECK(nan, "the parts not computed are NaN");
     prs_state t = light;
     memcpy(t.dJplat, full.dJplat, sizeof t.dJplat);
@@ -206,7 +205,6 @@ static void state_parts(const prs_model *m) {
     memcpy(t.dJbar, full.dJbar, sizeof t.dJbar);
     memcpy(t.dJbeta, full.dJbeta, sizeof t.dJbeta);
     memcpy(t.dJq, full.dJq, sizeof t.dJq);
-    memcpy(t.Jbeta, full.Jbeta, sizeof t.Jbeta);
     t.parts = full.parts;
     /* the vectors the dynamics read are the matrices times sd */
     double worst = 0, big = 0;
@@ -222,22 +220,6 @@ static void state_parts(const prs_model *m) {
         big = fmax(big, fabs(v));
       }
     CHECK(worst <= 1e-12 * big, "state %d: aplat, abar differ from dJ sd by %.3g of %.3g", k, worst, big);
-    /* and the spherical flexures' vectors and beta_dot are J_beta's products */
-    worst = big = 0;
-    for (int j = 0; j < 3; j++) {
-      double vb = 0, vt = 0;
-      for (int i = 0; i < 3; i++) {
-        vb += full.Jbeta[i][0][j] * full.beta[i][0] + full.Jbeta[i][1][j] * full.beta[i][1];
-        vt += full.Jbeta[i][2][j] * full.beta[i][2];
-        double bd = full.Jbeta[i][j][0] * sd[0] + full.Jbeta[i][j][1] * sd[1] + full.Jbeta[i][j][2] * sd[2];
-        worst = fmax(worst, fabs(bd - full.betad[i][j]) / 0.05);
-      }
-      worst = fmax(worst, fmax(fabs(vb - full.Jbeta_bend[j]), fabs(vt - full.Jbeta_tors[j])));
-      for (int i = 0; i < 3; i++)
-        for (int r = 0; r < 3; r++) big = fmax(big, fabs(full.Jbeta[i][r][j]));
-    }
-    CHECK(worst <= 1e-13 * big, "state %d: Jbeta_bend, Jbeta_tors, betad differ from J_beta's by %.3g of %.3g", k,
-          worst, big);
     CHECK(!memcmp(&t, &full, sizeof t), "state %d: a computed field differs from the full update's", k);
     if (memcmp(&t, &full, sizeof t)) break; /* one report, not 200 */
     prs_wrench w = {{urand(-5, 5), urand(-5, 5), urand(-5, 5)}, {urand(-0.05, 0.05), urand(-0.05, 0.05), 0.01}};

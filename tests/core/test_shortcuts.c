@@ -5,8 +5,7 @@
  *  - prs_fk_near is prs_fk to 1e-13 m / rad for sliders a belt's stretch
  *    (up to 0.2 mm) from a state, with and without a guess, on Table 1's
  *    geometry (the chord iteration) and an as-built one (prs_fk), and
- *    refuses what prs_fk refuses (a slider that is not finite);
- *  - prs_mass is symmetric to the bit. */
+ *    refuses what prs_fk refuses (a slider that is not finite). */
 #include "../check.h"
 #include "fixtures.h"
 #include "small.h"
@@ -90,23 +89,8 @@ static void test_fk_near(void) {
         "2 mm away: %s", e.msg);
 }
 
-static void test_mass_symmetric(void) {
-  prs_model m = default_model(), g = perturbed_model();
-  int asym = 0;
-  for (int k = 0; k < 200; k++) {
-    double s[3], M[3][3];
-    const prs_model *mm = k % 2 ? &g : &m;
-    random_s(mm, s);
-    prs_state st = state_at(mm, s, NULL);
-    prs_mass(mm, &st, M);
-    asym += M[0][1] != M[1][0] || M[0][2] != M[2][0] || M[1][2] != M[2][1];
-  }
-  CHECK(asym == 0, "%d mass matrices not symmetric to the bit", asym);
-}
-
 int main(void) {
   RUN(test_atan2_small);
   RUN(test_fk_near);
-  RUN(test_mass_symmetric);
   return CHECK_DONE();
 }

@@ -88,6 +88,7 @@ static void test_reference(void) {
         "reference %d x %zu, log %d x %zu", prs_log_cols(ref), nr, prs_log_cols(lg), prs_log_rows(lg));
   double worst_rel = 0;
   const char *worst_col = "";
+  int same = 0;
   for (int c = 0; c < prs_log_cols(ref); c++) {
     const char *name = prs_log_name(ref, c);
     int cl = prs_log_find(lg, name);
@@ -101,8 +102,10 @@ static void test_reference(void) {
     CHECK(d <= tol, "%s differs from the reference by %.3g (largest magnitude %.3g, tolerance %.3g)", name, d, scale,
           tol);
     if (d / tol > worst_rel) worst_rel = d / tol, worst_col = name;
+    same += d == 0;
   }
-  printf("exact log vs 6ff2805: worst column %s at %.2g of its tolerance\n", worst_col, worst_rel);
+  printf("exact log vs 6ff2805: %d of %d columns the same to the bit; worst %s at %.2g of its tolerance\n", same,
+         prs_log_cols(ref), worst_col, worst_rel);
   prs_log_free(lg);
   prs_log_free(ref);
 }
