@@ -111,7 +111,7 @@ void prs_pose_complete(const prs_model *m, prs_pose *pose) {
 }
 
 /* B_i = OP + R PB_im for all i (PB_im has no z component). */
-static void spherical_points(const prs_model *m, double pz, const trig_t *t, double R[3][3], double PB[3][3],
+PRS_HOT_INLINE void spherical_points(const prs_model *m, double pz, const trig_t *t, double R[3][3], double PB[3][3],
                              double B[3][3]) {
   double px, py;
   rot_from(t, R);
@@ -247,7 +247,7 @@ prs_status prs_ik_pose(const prs_model *m, prs_pose *pose, double s[3], prs_erro
 /* Residual (scaled to metres) and, when J != NULL, its Jacobian
  * d f / d(pz, psi, theta). R, PB and CB receive the rotation, R PB_im and
  * C_i -> B_i. */
-static void fk_residual(const prs_model *m, const double s[3], double pz, const trig_t *t, double f[3],
+PRS_HOT_INLINE void fk_residual(const prs_model *m, const double s[3], double pz, const trig_t *t, double f[3],
                         double J[3][3], double R[3][3], double PB[3][3], double CB[3][3]) {
   double B[3][3], L = m->p.L;
   spherical_points(m, pz, t, R, PB, B);
