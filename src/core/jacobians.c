@@ -53,12 +53,9 @@ static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
   }
 }
 
-/* NaN into the parts not computed: one block copy (the largest part is
- * dJbar's 36), not a store per element */
-static const double nan_block[36] = {NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN,
-                                     NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN,
-                                     NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN, NAN};
-static void fill_nan(double *x, int n) { memcpy(x, nan_block, (size_t)n * sizeof(double)); }
+static void fill_nan(double *x, int n) {
+  for (int k = 0; k < n; k++) x[k] = NAN;
+}
 static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
                 const double Wi[3][3], double cps, double sps, double cph, double sph);
 
@@ -135,10 +132,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       Rim[k][2] = m->lm[i][k];
     }
     m3_mul((const double(*)[3])st->R, (const double(*)[3])Rim, Ri);
-    /* the five entries of R_i0^T R_i that (A26) reads, as m3_tmul sums them */
-    for (int a = 0; a < 3; a++)
-      for (int b = a == 0 ? 0 : 2; b < 3; b++)
-        Rrel[a][b] = Ri0[i][0][a] * Ri[0][b] + Ri0[i][1][a] * Ri[1][b] + Ri0[i][2][a] * Ri[2][b];
+    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])Ri, Rrel);
     st->beta[i][0] = atan2(-Rrel[1][2], Rrel[2][2]);             /* (A26) */
     double sn = prs_clamp1(Rrel[0][2]), rm = sqrt(Rrel[1][2] * Rrel[1][2] + Rrel[2][2] * Rrel[2][2]);
     st->beta[i][1] = asin(sn);

@@ -95,7 +95,7 @@ void prs_parasitic(const prs_model *m, double psi, double theta, double *phi, do
   orient(psi, theta, &t);
   double x, y;
   parasitic_xy(m->p.b, &t, &x, &y);
-  if (phi) *phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6); equals atan for cps + cth > 0 */
+  if (phi) *phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6); equals atan for cps + cth > 0 */
   if (px) *px = x;
   if (py) *py = y;
 }
@@ -352,7 +352,7 @@ prs_status prs_fk_frame_solve(const prs_model *m, const double s[3], const prs_p
                       i + 1, CB[i][2] > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
   prs_pose q = {0, 0, pz, psi, theta, 0};
   parasitic_xy(m->p.b, &t, &q.px, &q.py);
-  q.phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
+  q.phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
   *out = q;
   if (iters) *iters = it;
   fr->cps = t.cps;
@@ -568,7 +568,7 @@ prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3
   orient(psi, theta, &t);
   prs_pose q = {0, 0, pz, psi, theta, 0};
   parasitic_xy(m->p.b, &t, &q.px, &q.py);
-  q.phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
+  q.phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
   *out = q;
   if (iters) *iters = it;
   return PRS_OK;

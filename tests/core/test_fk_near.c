@@ -1,39 +1,14 @@
-/* test_shortcuts.c — the hot path's shortcuts (issue 14 item 4) against
- * what they replace:
- *  - prs_atan2_small (small.h) is libm's atan2 to 2 ulp, signs of zero
- *    included, and is atan2 itself outside its range;
- *  - prs_fk_near is prs_fk to 1e-13 m / rad for sliders a belt's stretch
- *    (up to 0.2 mm) from a state, with and without a guess, on Table 1's
- *    geometry (the chord iteration) and an as-built one (prs_fk), and
- *    refuses what prs_fk refuses (a slider that is not finite). */
+/* test_fk_near.c — prs_fk_near, the direct kinematics near a computed
+ * state (issue 14 item 4), against prs_fk: the same pose to 1e-13 m / rad
+ * for sliders a belt's stretch (up to 0.2 mm) from a state, with and
+ * without a guess, on Table 1's geometry (the chord iteration) and an
+ * as-built one (prs_fk from the first-order guess); prs_fk's answers
+ * without a valid state, for a slider that is not finite, and 2 mm away
+ * (where the chord stops contracting and prs_fk finishes). */
 #include "../check.h"
 #include "fixtures.h"
-#include "small.h"
 
 #include <string.h>
-
-static double ulps(double a, double b) {
-  if (a == b) return 0;
-  double u = nextafter(fabs(b), INFINITY) - fabs(b);
-  return fabs(a - b) / u;
-}
-
-static void test_atan2_small(void) {
-  double worst = 0;
-  for (int k = 0; k < 200000; k++) {
-    double x = urand(0.5, 2), y = urand(-0.125, 0.125) * x * (k % 3 ? 1 : urand(0, 1e-3));
-    worst = fmax(worst, ulps(prs_atan2_small(y, x), atan2(y, x)));
-  }
-  CHECK(worst <= 2, "prs_atan2_small is %.2f ulp from atan2", worst);
-  printf("  prs_atan2_small vs atan2 over |y/x| <= 1/8: %.2f ulp at worst\n", worst);
-  CHECK(signbit(prs_atan2_small(-0.0, 1)) && !signbit(prs_atan2_small(0.0, 1)), "signed zeros");
-  const double xs[][2] = {{1, 1}, {-0.01, -1}, {0.5, 0}, {1, -1}, {0.2, 1}, {NAN, 1}, {1, INFINITY}};
-  for (size_t k = 0; k < sizeof xs / sizeof xs[0]; k++) {
-    double a = prs_atan2_small(xs[k][0], xs[k][1]), b = atan2(xs[k][0], xs[k][1]);
-    CHECK(a == b || (isnan(a) && isnan(b)), "outside the range: atan2(%g, %g) = %.17g, not %.17g", xs[k][0], xs[k][1],
-          a, b);
-  }
-}
 
 static void fk_near_on(const prs_model *m, const char *what) {
   double worst = 0;
@@ -90,7 +65,6 @@ static void test_fk_near(void) {
 }
 
 int main(void) {
-  RUN(test_atan2_small);
   RUN(test_fk_near);
   return CHECK_DONE();
 }
