@@ -387,12 +387,12 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
   double row[64];
-  /* the exact mode: what the previous row's encoder pose had beyond the
-   * first order of the belt's stretch (qe - q - J (s_enc - s)), the start
-   * of the next row's encoder kinematics */
+  /* the exact mode: encoder-minus-true pose and slider offsets at the
+   * previous row, the start of the next row's encoder kinematics */
   int have_off = 0;
-  prs_pose off_r;
-  memset(&off_r, 0, sizeof off_r);
+  double off_ds[3] = {0, 0, 0};
+  prs_pose off_dq;
+  memset(&off_dq, 0, sizeof off_dq);
   /* the fast mode: encoder-minus-true pose and slider offsets at the last
    * direct kinematics of the encoder sliders (at an evaluation) */
   int have_enc = 0;
@@ -468,13 +468,13 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       double *pt = row + col.pose, *pe = row + col.pose_enc;
       pt[0] = q->pz, pt[1] = q->psi, pt[2] = q->theta, pt[3] = q->px, pt[4] = q->py, pt[5] = q->phi;
       /* what a rig would log: the FK of the encoder sliders, a belt's
-       * stretch (up to 0.2 mm) beside the true ones. prs_fk_near iterates
-       * on the true state's Jacobians (no Jacobian of its own), started
-       * from the true pose moved along them by the stretch plus what the
-       * previous row had beyond that first order: three chord steps to
-       * rounding, prs_fk's result (tests/sim/test_sim_exact.c). The fast
-       * mode takes the first order of it between evaluations; a
-       * metrics-only run needs none. */
+       * stretch beside the true ones. prs_fk_near iterates on the true
+       * state's Jacobians (no Jacobian of its own), started from the true
+       * pose plus the previous row's encoder-minus-true offset moved along
+       * them by the change of the stretch: three steps to rounding, prs_fk's
+       * result. The fast mode takes the first order of it between
+       * evaluations (the belt stretches by micrometres); a metrics-only run
+       * needs none. */
       prs_pose qe;
       if (o->metrics_only) {
         qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
@@ -488,26 +488,24 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
         qe.theta += q->theta - w.st.pose.theta + enc_dq.theta, qe.px += q->px - w.st.pose.px + enc_dq.px;
         qe.py += q->py - w.st.pose.py + enc_dq.py, qe.phi += q->phi - w.st.pose.phi + enc_dq.phi;
       } else {
-        double ds[3];
-        for (int i = 0; i < 3; i++) ds[i] = s_enc[i] - w.s[i];
         prs_pose g = *q;
-        move_along(&w.st, ds, &g); /* the first order of the stretch */
         if (have_off) {
-          g.pz += off_r.pz, g.psi += off_r.psi, g.theta += off_r.theta;
-          g.px += off_r.px, g.py += off_r.py, g.phi += off_r.phi;
+          double d[3];
+          for (int i = 0; i < 3; i++) d[i] = (s_enc[i] - w.s[i]) - off_ds[i];
+          g.pz += off_dq.pz, g.psi += off_dq.psi, g.theta += off_dq.theta;
+          g.px += off_dq.px, g.py += off_dq.py, g.phi += off_dq.phi;
+          move_along(&w.st, d, &g);
         }
-        have_off = !prs_fk_near(m, &w.st, s_enc, &g, &qe, NULL, NULL);
+        have_off = !prs_fk_near(m, &w.st, s_enc, have_off ? &g : NULL, &qe, NULL, NULL);
         if (!have_off) qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
         else {
-          prs_pose f = *q; /* the first order alone, for the next row */
-          move_along(&w.st, ds, &f);
-          off_r.pz = qe.pz - f.pz, off_r.psi = qe.psi - f.psi, off_r.theta = qe.theta - f.theta;
-          off_r.px = qe.px - f.px, off_r.py = qe.py - f.py, off_r.phi = qe.phi - f.phi;
+          for (int i = 0; i < 3; i++) off_ds[i] = s_enc[i] - w.s[i];
+          off_dq.pz = qe.pz - q->pz, off_dq.psi = qe.psi - q->psi, off_dq.theta = qe.theta - q->theta;
+          off_dq.px = qe.px - q->px, off_dq.py = qe.py - q->py, off_dq.phi = qe.phi - q->phi;
           if (every > 1) { /* the fast mode's offset, until the next evaluation */
             have_enc = 1;
-            memcpy(enc_ds, ds, sizeof enc_ds);
-            enc_dq.pz = qe.pz - q->pz, enc_dq.psi = qe.psi - q->psi, enc_dq.theta = qe.theta - q->theta;
-            enc_dq.px = qe.px - q->px, enc_dq.py = qe.py - q->py, enc_dq.phi = qe.phi - q->phi;
+            memcpy(enc_ds, off_ds, sizeof enc_ds);
+            enc_dq = off_dq;
           }
         }
       }
