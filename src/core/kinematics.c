@@ -22,6 +22,10 @@
  *    angle rates to the angular velocity (Ry e_x, e_y, R e_z), and each
  *    step eliminates the planarity block first (fk_step), which costs two
  *    3x3 inverses instead of a pivoting 6x6 LU.
+ * Near a computed state (prs_fk_near: the encoder's sliders a belt's
+ * stretch from the true ones), the symmetric FK is a chord iteration on
+ * the state's own Jacobians, which hold the inverse of the loop-closure
+ * Jacobian; see there.
  * Converged solutions are checked to be the assembly mode of the IK branch
  * (0 < alpha_i < 90 deg: every bar rises from its slider toward the
  * centre), because Newton can land on a mirror configuration from a poor
@@ -111,8 +115,8 @@ void prs_pose_complete(const prs_model *m, prs_pose *pose) {
 }
 
 /* B_i = OP + R PB_im for all i (PB_im has no z component). */
-PRS_HOT_INLINE void spherical_points(const prs_model *m, double pz, const trig_t *t, double R[3][3], double PB[3][3],
-                             double B[3][3]) {
+PRS_HOT_INLINE void spherical_points(const prs_model *m, double pz, const trig_t *t, double R[3][3],
+                                     double PB[3][3], double B[3][3]) {
   double px, py;
   rot_from(t, R);
   parasitic_xy(m->p.b, t, &px, &py);
@@ -248,7 +252,7 @@ prs_status prs_ik_pose(const prs_model *m, prs_pose *pose, double s[3], prs_erro
  * d f / d(pz, psi, theta). R, PB and CB receive the rotation, R PB_im and
  * C_i -> B_i. */
 PRS_HOT_INLINE void fk_residual(const prs_model *m, const double s[3], double pz, const trig_t *t, double f[3],
-                        double J[3][3], double R[3][3], double PB[3][3], double CB[3][3]) {
+                                double J[3][3], double R[3][3], double PB[3][3], double CB[3][3]) {
   double B[3][3], L = m->p.L;
   spherical_points(m, pz, t, R, PB, B);
   for (int i = 0; i < 3; i++) {
@@ -352,7 +356,7 @@ prs_status prs_fk_frame_solve(const prs_model *m, const double s[3], const prs_p
                       i + 1, CB[i][2] > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
   prs_pose q = {0, 0, pz, psi, theta, 0};
   parasitic_xy(m->p.b, &t, &q.px, &q.py);
-  q.phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
+  q.phi = atan2(t.sps * t.sth, t.cps + t.cth);
   *out = q;
   if (iters) *iters = it;
   fr->cps = t.cps;
@@ -516,17 +520,19 @@ prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3
     for (int i = 0; i < 3; i++) ok &= isfinite(s[i]);
   }
   if (ok) {
-    double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
-    g = st->pose;
-    for (int j = 0; j < 3; j++) {
-      g.px += st->Jplat[0][j] * ds[j];
-      g.py += st->Jplat[1][j] * ds[j];
-      g.pz += st->Jplat[2][j] * ds[j];
-      g.psi += st->Jq[0][j] * ds[j];
-      g.theta += st->Jq[1][j] * ds[j];
-      g.phi += st->Jq[2][j] * ds[j];
-    }
     if (guess) g = *guess;
+    else { /* st's pose moved along its Jacobians: the first order */
+      double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
+      g = st->pose;
+      for (int j = 0; j < 3; j++) {
+        g.px += st->Jplat[0][j] * ds[j];
+        g.py += st->Jplat[1][j] * ds[j];
+        g.pz += st->Jplat[2][j] * ds[j];
+        g.psi += st->Jq[0][j] * ds[j];
+        g.theta += st->Jq[1][j] * ds[j];
+        g.phi += st->Jq[2][j] * ds[j];
+      }
+    }
     gp = &g;
     ok = m->symmetric && isfinite(g.pz) && isfinite(g.psi) && isfinite(g.theta);
   }

@@ -270,7 +270,8 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
 /* Direct kinematics at sliders s near a computed state st (micrometres to
  * a millimetre from st->s: the encoder's sliders beside the true ones, a
  * belt's stretch away), prs_fk's result to rounding at a fraction of its
- * cost: started from st's pose moved along its Jacobians, a chord
+ * cost: started from guess, or (NULL) from st's pose moved along its
+ * Jacobians, a chord
  * iteration on them (no Jacobian evaluated: the loop-closure Jacobian's
  * inverse is dq/ds diag(1 / l_i.s_i0) at st), stopped after a step below
  * 1e-13 that contracted; anything else (no convergence, the general
