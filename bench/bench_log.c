@@ -7,6 +7,7 @@
  * (CLOCK_MONOTONIC) after a warm-up run.
  * Usage: bench_log [filter] */
 #include "prs_log.h"
+#include "bench_clock.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -22,16 +23,7 @@
 static volatile double sink;
 static char path[] = "/tmp/prs_bench_log_XXXXXX";
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
+static double now(void) { return bench_clock(CLOCK_MONOTONIC); }
 
 static prs_log *make(int reserve) {
   prs_log *log = prs_log_new();
@@ -126,8 +118,7 @@ static double median(bench_fn f) {
   double t[RUNS];
   f();
   for (int i = 0; i < RUNS; i++) t[i] = f();
-  qsort(t, RUNS, sizeof t[0], cmp);
-  return t[RUNS / 2];
+  return bench_median(t, RUNS);
 }
 
 int main(int argc, char **argv) {

@@ -9,6 +9,7 @@
  * over 15 runs after one warm-up, wall clock and process CPU time (the
  * machine is shared). Usage: calib_bench */
 #include "prs_kcal.h"
+#include "bench_clock.h"
 
 #include <math.h>
 #include <stdint.h>
@@ -20,19 +21,8 @@
 #define RUNS 15
 #define ROWS 50
 
-static double now(clockid_t id) {
-  struct timespec t;
-  clock_gettime(id, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
-static double median(double *t, int n) {
-  qsort(t, (size_t)n, sizeof t[0], cmp);
-  return t[n / 2];
-}
+#define now bench_clock
+#define median bench_median
 static uint64_t rs = 0x2545F4914F6CDD1Dull;
 static double urand(void) {
   rs ^= rs << 13, rs ^= rs >> 7, rs ^= rs << 17;

@@ -8,6 +8,7 @@
 #include "prs_cia402.h"
 #include "prs_drivesim.h"
 #include "prs_od.h"
+#include "bench_clock.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -17,19 +18,8 @@
 
 #define RUNS 9
 
-static double clk(clockid_t c) {
-  struct timespec t;
-  clock_gettime(c, &t);
-  return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
-}
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
-static double median(double *v, int n) {
-  qsort(v, (size_t)n, sizeof *v, cmp);
-  return v[n / 2];
-}
+#define clk bench_clock
+#define median bench_median
 
 static volatile uint64_t sink;
 

@@ -20,6 +20,7 @@
  * order warm start then leaves one Newton step per FK instead of two.
  * Usage: core_bench [--fig8] [--once | --once-general] [filter] */
 #include "prs_model.h"
+#include "bench_clock.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -36,16 +37,7 @@ static int CUR;
 static volatile double sink;
 static long fk_iters; /* Newton steps of the state updates of b_state */
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
+static double now(void) { return bench_clock(CLOCK_THREAD_CPUTIME_ID); }
 
 /* the plant's warm start (actuator.c evaluate) */
 static const prs_pose *predict(const prs_state *st, const double s[3], prs_pose *guess) {
@@ -170,8 +162,7 @@ static double median_ns(void (*f)(void)) {
     f();
     t[r] = (now() - t0) / NSTEP * 1e9;
   }
-  qsort(t, PASSES, sizeof t[0], cmp);
-  return t[PASSES / 2];
+  return bench_median(t, PASSES);
 }
 
 static void as_built(const prs_params *p, prs_geometry *g) {

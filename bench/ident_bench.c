@@ -8,6 +8,7 @@
  * Medians over repeated runs after a warm-up, wall clock and process CPU
  * (the machine is shared). Usage: ident_bench */
 #include "prs_ident.h"
+#include "bench_clock.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -15,19 +16,8 @@
 #include <string.h>
 #include <time.h>
 
-static double now(clockid_t id) {
-  struct timespec t;
-  clock_gettime(id, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
-static double median(double *t, int n) {
-  qsort(t, (size_t)n, sizeof t[0], cmp);
-  return t[n / 2];
-}
+#define now bench_clock
+#define median bench_median
 
 int main(void) {
   prs_params p;

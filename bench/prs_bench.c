@@ -11,6 +11,7 @@
  * (the closed forms) and on an as-built model with errors of realistic size
  * (0.1-0.5 mm, 0.1-0.5 deg, fixed seed: the general path, issue 12).
  * Usage: prs_bench [filter]   (runs the benchmarks whose name contains it) */
+#include "bench_clock.h"
 #include "prs_lua.h"
 #include "prs_model.h"
 
@@ -35,16 +36,7 @@ static double SD[NCFG][3], SDD[NCFG][3];
 static int CUR;
 static volatile double sink;
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
+static double now(void) { return bench_clock(CLOCK_THREAD_CPUTIME_ID); }
 
 typedef void (*bench_fn)(long n);
 
@@ -56,8 +48,7 @@ static double median_ns(bench_fn f, long n) {
     f(n);
     t[b] = (now() - t0) / n * 1e9;
   }
-  qsort(t, BATCHES, sizeof t[0], cmp);
-  return t[BATCHES / 2];
+  return bench_median(t, BATCHES);
 }
 
 static void b_ik(long n) {

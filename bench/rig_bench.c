@@ -11,21 +11,14 @@
  *     the process may not get SCHED_FIFO: read the figures with that in mind.
  * Usage: rig_bench [seconds]   (default 10) */
 #include "prs_rig.h"
+#include "bench_clock.h"
 
 #include <stdio.h>
 #include <stdlib.h>
 #include <time.h>
 
-static double wall(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
+static double wall(void) { return bench_clock(CLOCK_MONOTONIC); }
 
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
 
 static prs_model M;
 
@@ -70,9 +63,9 @@ int main(int argc, char **argv) {
   prs_rig_stats st;
   for (int i = 0; i < 5; i++)
     if (run_once(0, secs, &w[i], &st)) return 1;
-  qsort(w, 5, sizeof w[0], cmp);
+  double wm = bench_median(w, 5);
   printf("rig, virtual bus, lockstep: Fig. 8 for %.0f s at 5 ms: %.3f s wall (median of 5) = %.0fx real time (target >= 50x)\n",
-         secs, w[2], secs / w[2]);
+         secs, wm, secs / wm);
   double wr;
   if (run_once(1, secs, &wr, &st)) return 1;
   printf("rig, real-time pacing, %.0f s (%llu cycles, SCHED_FIFO %s, memory %slocked):\n", secs,

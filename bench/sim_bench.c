@@ -19,6 +19,7 @@
  * one log reused (into)"` counts one run's instructions (the into line
  * then reuses nothing: its one run allocates its log). */
 #include "prs_sim.h"
+#include "bench_clock.h"
 
 #include <malloc.h>
 #include <stdio.h>
@@ -35,29 +36,12 @@ static prs_model M;
 static prs_actuator_params A[3];
 static prs_controller_params C;
 
-static double now(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_MONOTONIC, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
+static double now(void) { return bench_clock(CLOCK_MONOTONIC); }
 
 /* CPU time of this process: on a shared, loaded machine the wall clock
  * also counts other people's processes; both are reported */
-static double cpu(void) {
-  struct timespec t;
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-static int cmp(const void *a, const void *b) {
-  double x = *(const double *)a, y = *(const double *)b;
-  return x < y ? -1 : x > y;
-}
-
-static double median(double *t, int n) {
-  qsort(t, (size_t)n, sizeof t[0], cmp);
-  return t[n / 2];
-}
+static double cpu(void) { return bench_clock(CLOCK_PROCESS_CPUTIME_ID); }
+#define median bench_median
 
 typedef struct {
   double wall, cpu; /* s, medians */
