@@ -91,26 +91,31 @@ prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const 
    * and let accelerating samples in; over 10 ms it is 2e-3 of that. A
    * sample is on a plateau when |a| <= tol there and everywhere within
    * +-2W, so that no difference straddles a ramp. */
-  size_t W = (size_t)lround(0.01 / dt);
-  if (W < 1) W = 1;
-  if (n < 8 * W + 8) return prs_fail(err, PRS_EINVAL, "%zu samples of %g s: at least %zu are needed", n, dt, 8 * W + 8);
-  double *buf = malloc(6 * n * sizeof(double));
+  double Wd = floor(0.01 / dt + 0.5);
+  if (!(Wd * 8 + 8 <= (double)n))
+    return prs_fail(err, PRS_EINVAL,
+                    "%zu samples at dt = %g s: at least %.6g are needed (the plateaus are judged over +-20 ms)", n, dt,
+                    fmax(Wd, 1) * 8 + 8);
+  size_t W = Wd < 1 ? 1 : (size_t)Wd;
+  double *buf = malloc(9 * n * sizeof(double));
   size_t *bad = malloc((n + 1) * sizeof *bad);
-  if (!buf || !bad) {
-    free(buf), free(bad);
+  unsigned char *good = malloc(3 * n);
+  if (!buf || !bad || !good) {
+    free(buf), free(bad), free(good);
     return prs_fail(err, PRS_ENOMEM, "out of memory for %zu samples", n);
   }
-  double *v[3], *acc = buf + 3 * n, *w = buf + 4 * n, *tf = buf + 5 * n;
+  double *v[3], *F[3], *acc = buf + 3 * n, *w = buf + 7 * n, *tf = buf + 8 * n;
   for (int i = 0; i < 3; i++) {
     v[i] = buf + i * n;
+    F[i] = buf + (4 + i) * n;
     for (size_t k = 0; k < n; k++)
       v[i][k] = k >= W && k + W < n ? (d->th[i][k + W] - d->th[i][k - W]) / (2 * W * dt) : NAN;
   }
   prs_status rc = PRS_OK;
-  prs_state st;
-  memset(&st, 0, sizeof st);
   size_t lo = 2 * W, hi = n - 2 * W; /* where v and a are defined */
-  for (int i = 0; i < 3 && !rc; i++) {
+  /* the plateau samples of each axis */
+  for (int i = 0; i < 3; i++) {
+    unsigned char *g = good + (size_t)i * n;
     double amax = 0;
     for (size_t k = lo; k < hi; k++) {
       acc[k] = (v[i][k + W] - v[i][k - W]) / (2 * W * dt);
@@ -124,30 +129,38 @@ prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const 
     double vmin = fmax(1e-3, 0.05 * vmax);
     bad[0] = 0; /* bad[k]: samples before k above tol (or undefined) */
     for (size_t k = 0; k < n; k++) bad[k + 1] = bad[k] + !(k >= lo && k < hi && fabs(acc[k]) <= tol);
+    memset(g, 0, n);
+    for (size_t k = lo + 2 * W; k + 2 * W < hi; k++) g[k] = bad[k + 2 * W + 1] == bad[k - 2 * W] && fabs(v[i][k]) > vmin;
+  }
+  /* the model's static and velocity forces, once per sample any axis uses */
+  prs_state st;
+  memset(&st, 0, sizeof st);
+  for (size_t k = lo; k < hi && !rc; k++) {
+    if (!(good[k] | good[n + k] | good[2 * n + k])) continue;
+    double s[3], sd[3], z[3] = {0, 0, 0}, f[3];
+    for (int a = 0; a < 3; a++) {
+      s[a] = d->th[a][k] / c->iR[a];
+      sd[a] = v[a][k] / c->iR[a];
+    }
+    if ((rc = prs_state_update(m, &st, s, sd, NULL, err))) {
+      prs_error_wrap(err, "sample %zu: ", k + 1);
+      break;
+    }
+    prs_inverse_dynamics(m, &st, z, NULL, f, NULL);
+    for (int a = 0; a < 3; a++) F[a][k] = f[a];
+  }
+  for (int i = 0; i < 3 && !rc; i++) {
+    const unsigned char *g = good + (size_t)i * n;
     size_t u = 0;
     int seg = 0, in = 0;
-    for (size_t k = lo + 2 * W; k + 2 * W < hi; k++) {
-      double wk = v[i][k];
-      int good = bad[k + 2 * W + 1] == bad[k - 2 * W] && fabs(wk) > vmin;
-      if (good && !in) seg++;
-      in = good;
-      if (!good) continue;
-      double s[3], sd[3], z[3] = {0, 0, 0};
-      for (int a = 0; a < 3; a++) {
-        s[a] = d->th[a][k] / c->iR[a];
-        sd[a] = v[a][k] / c->iR[a];
-      }
-      if ((rc = prs_state_update(m, &st, s, sd, NULL, err))) {
-        prs_error_wrap(err, "sample %zu: ", k + 1);
-        break;
-      }
-      double F[3];
-      prs_inverse_dynamics(m, &st, z, NULL, F, NULL);
-      w[u] = wk;
-      tf[u] = d->tau[i][k] - F[i] / c->iR[i];
+    for (size_t k = lo; k < hi; k++) {
+      if (g[k] && !in) seg++;
+      in = g[k];
+      if (!g[k]) continue;
+      w[u] = v[i][k];
+      tf[u] = d->tau[i][k] - F[i][k] / c->iR[i];
       u++;
     }
-    if (rc) break;
     r->plateaus[i] = seg;
     int pos = 0, neg = 0;
     for (size_t k = 0; k < u; k++) pos += w[k] > 0, neg += w[k] < 0;
@@ -194,5 +207,6 @@ prs_status prs_ident_friction(const prs_model *m, const prs_ident_cfg *c, const 
   }
   free(buf);
   free(bad);
+  free(good);
   return rc;
 }

@@ -80,4 +80,14 @@ do
   kit.fails("both directions", prs.ident.friction, m, log)
 end
 
+-- too short for the +-20 ms plateau test, and a step so small that the
+-- window's sample count does not fit an integer: refused, saying why
+do
+  local short = prs.sim(m, prs.profile.sine({ amp = { pz = 1 * mm }, freq = 1, duration = 0.05 }), { check = false })
+  kit.fails("at least 168 are needed", prs.ident.friction, m, short)
+  local L = prs.log.new({ columns = { "t", "motor_1", "motor_2", "motor_3", "torque_1", "torque_2", "torque_3" } })
+  for k = 0, 99 do L:append({ k * 1e-300, 0, 0, 0, 0, 0, 0 }) end
+  kit.fails("at dt = 1e-300 s", prs.ident.friction, m, L)
+end
+
 kit.done()
