@@ -14,8 +14,14 @@ end
 local bus = prs.can.open("socketcan:vcan0")
 bus:record(out .. "/prsh-record.log")
 bus:sdo_timing(1.0, 3) -- software emulation (and ASan builds): be patient, but not forever
-local found = bus:scan({timeout = 0.5})
-assert(#found == 3, "found " .. #found .. " drives")
+-- the simulator opens its socket before it has started its drives (under
+-- ASan in the VM its boot-ups came 1.7 s after the socket): scan again,
+-- as a master waits for boot-ups, for up to 20 s
+local found, t0 = {}, os.time()
+repeat
+  found = bus:scan({timeout = 0.5})
+until #found == 3 or os.time() - t0 > 20
+assert(#found == 3, "found " .. #found .. " drives in 20 s")
 for _, n in ipairs(found) do print(string.format("node %d 0x%08X %s", n.node, n.device_type, n.name)) end
 -- node 3 has been in fault since the simulator started (--inject 3:emcy:0x5530@0)
 local f3 = bus:error_field(3)
