@@ -153,8 +153,13 @@ static void test_errors_and_interrupt(void) {
   CHECK(pty_expect(s, "interrupted"), "Ctrl-C stops the printer");
   pty_send(s, "5 + 5\r");
   CHECK(pty_expect(s, "\n10\n"), "and the shell is intact");
-  /* Ctrl-C at the prompt clears the line */
+  /* Ctrl-C at the prompt clears the line. Typed as a person does: after
+   * the prompt, and Ctrl-C once the text shows. (Sent at once, under ASan
+   * the key came before the prompt, where a press is taken as the last
+   * result's, not this line's; CI failed on it once.) */
+  CHECK(pty_expect(s, "> "), "the prompt after the result");
   pty_send(s, "this is not lua");
+  CHECK(pty_expect(s, "this is not lua"), "the typed text shows");
   pty_send(s, "\x03");
   CHECK(pty_expect(s, "^C"), "^C shown");
   pty_send(s, "3 + 3\r");
