@@ -44,14 +44,7 @@ static const prs_pose *predict(const prs_state *st, const double s[3], prs_pose 
   if (!st->valid) return NULL;
   double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
   *guess = st->pose;
-  for (int j = 0; j < 3; j++) {
-    guess->px += st->Jplat[0][j] * ds[j];
-    guess->py += st->Jplat[1][j] * ds[j];
-    guess->pz += st->Jplat[2][j] * ds[j];
-    guess->psi += st->Jq[0][j] * ds[j];
-    guess->theta += st->Jq[1][j] * ds[j];
-    guess->phi += st->Jq[2][j] * ds[j];
-  }
+  prs_state_move(st, ds, guess);
   return guess;
 }
 

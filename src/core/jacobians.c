@@ -426,6 +426,17 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   return PRS_OK;
 }
 
+void prs_state_move(const prs_state *st, const double ds[3], prs_pose *q) {
+  for (int j = 0; j < 3; j++) {
+    q->px += st->Jplat[0][j] * ds[j];
+    q->py += st->Jplat[1][j] * ds[j];
+    q->pz += st->Jplat[2][j] * ds[j];
+    q->psi += st->Jq[0][j] * ds[j];
+    q->theta += st->Jq[1][j] * ds[j];
+    q->phi += st->Jq[2][j] * ds[j];
+  }
+}
+
 /* dJ_q = W^-1 (-dW J_q + dR^T J_R + R^T dJ_R), dR^T = -R^T [w]x */
 static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
                 const double Wi[3][3], double cps, double sps, double cph, double sph) {

@@ -524,14 +524,7 @@ prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3
     else { /* st's pose moved along its Jacobians: the first order */
       double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
       g = st->pose;
-      for (int j = 0; j < 3; j++) {
-        g.px += st->Jplat[0][j] * ds[j];
-        g.py += st->Jplat[1][j] * ds[j];
-        g.pz += st->Jplat[2][j] * ds[j];
-        g.psi += st->Jq[0][j] * ds[j];
-        g.theta += st->Jq[1][j] * ds[j];
-        g.phi += st->Jq[2][j] * ds[j];
-      }
+      prs_state_move(st, ds, &g);
     }
     gp = &g;
     ok = m->symmetric && isfinite(g.pz) && isfinite(g.psi) && isfinite(g.theta);

@@ -267,6 +267,12 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
 prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                                   const prs_pose *guess, unsigned parts, prs_error *err);
 
+/* The first order of the kinematics about st: q += [J_plat,T; J_q] ds, the
+ * pose ds of slider travel away moved along st's Jacobians (every warm
+ * start and between-evaluation pose of the plant, and prs_fk_near's first
+ * guess). st must be valid. */
+void prs_state_move(const prs_state *st, const double ds[3], prs_pose *q);
+
 /* Direct kinematics at sliders s near a computed state st (micrometres to
  * a millimetre from st->s: the encoder's sliders beside the true ones, a
  * belt's stretch away), prs_fk's result to rounding at a fraction of its

@@ -544,14 +544,7 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     const double *sp = pl->every > 1 ? w->st.s : w->s;
     double ds[3] = {s[0] - sp[0], s[1] - sp[1], s[2] - sp[2]};
     guess = w->st.pose;
-    for (int j = 0; j < 3; j++) {
-      guess.px += w->st.Jplat[0][j] * ds[j];
-      guess.py += w->st.Jplat[1][j] * ds[j];
-      guess.pz += w->st.Jplat[2][j] * ds[j];
-      guess.psi += w->st.Jq[0][j] * ds[j];
-      guess.theta += w->st.Jq[1][j] * ds[j];
-      guess.phi += w->st.Jq[2][j] * ds[j];
-    }
+    prs_state_move(&w->st, ds, &guess);
     g = &guess;
   }
   rc = prs_state_update_parts(m, &w->st, s, sd, g, PRS_STATE_DYNAMICS, err); /* what the step reads: ID, M, energy, the warm start */
@@ -669,14 +662,7 @@ void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out) 
   const prs_state *st = &w->st;
   double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};
   *out = st->pose;
-  for (int j = 0; j < 3; j++) {
-    out->px += st->Jplat[0][j] * ds[j];
-    out->py += st->Jplat[1][j] * ds[j];
-    out->pz += st->Jplat[2][j] * ds[j];
-    out->psi += st->Jq[0][j] * ds[j];
-    out->theta += st->Jq[1][j] * ds[j];
-    out->phi += st->Jq[2][j] * ds[j];
-  }
+  prs_state_move(st, ds, out);
 }
 
 void prs_plant_pose(const prs_plant_ws *w, prs_pose *out) {

@@ -189,18 +189,6 @@ static int nonfinite(const double *row, const sim_cols *col) {
   return -1;
 }
 
-/* q += (dq/ds) d with the state's Jacobians */
-static void move_along(const prs_state *st, const double d[3], prs_pose *q) {
-  for (int j = 0; j < 3; j++) {
-    q->px += st->Jplat[0][j] * d[j];
-    q->py += st->Jplat[1][j] * d[j];
-    q->pz += st->Jplat[2][j] * d[j];
-    q->psi += st->Jq[0][j] * d[j];
-    q->theta += st->Jq[1][j] * d[j];
-    q->phi += st->Jq[2][j] * d[j];
-  }
-}
-
 /* the metrics' running sums, taken on the row a log would hold (finite:
  * after the divergence check); not fmax, which is a libm call per value */
 static inline void peak(double *m, double v) {
@@ -494,7 +482,7 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
           for (int i = 0; i < 3; i++) d[i] = (s_enc[i] - w.s[i]) - off_ds[i];
           g.pz += off_dq.pz, g.psi += off_dq.psi, g.theta += off_dq.theta;
           g.px += off_dq.px, g.py += off_dq.py, g.phi += off_dq.phi;
-          move_along(&w.st, d, &g);
+          prs_state_move(&w.st, d, &g);
         }
         have_off = !prs_fk_near(m, &w.st, s_enc, have_off ? &g : NULL, &qe, NULL, NULL);
         if (!have_off) qe.pz = qe.psi = qe.theta = qe.px = qe.py = qe.phi = NAN;
