@@ -131,17 +131,15 @@ void prs_mass(const prs_model *m, const prs_state *st, double M[3][3]) {
   const prs_params *p = &m->p;
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
   const double I[3] = {p->Iu, p->Iv, p->Iw};
-  double JRb[3][3], JR[3][3];
-  for (int k = 0; k < 3; k++)
-    for (int j = 0; j < 3; j++) JR[k][j] = st->Jplat[3 + k][j];
-  m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, JRb); /* body angular velocity Jacobian */
+  /* one triangle, mirrored: M is symmetric by construction (J^T M J) */
   for (int a = 0; a < 3; a++)
-    for (int b = 0; b < 3; b++) {
+    for (int b = a; b < 3; b++) {
       double v = a == b ? p->Mi : 0.0;
       for (int i = 0; i < 3; i++)
         for (int r = 0; r < 4; r++) v += st->Jbar[i][r][a] * Mbi[r] * st->Jbar[i][r][b];
-      for (int k = 0; k < 3; k++) v += p->Mplat * st->Jplat[k][a] * st->Jplat[k][b] + JRb[k][a] * I[k] * JRb[k][b];
-      M[a][b] = v;
+      for (int k = 0; k < 3; k++)
+        v += p->Mplat * st->Jplat[k][a] * st->Jplat[k][b] + st->JRb[k][a] * I[k] * st->JRb[k][b];
+      M[a][b] = M[b][a] = v;
     }
 }
 

@@ -80,6 +80,9 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
                                   const prs_pose *guess, unsigned parts, prs_error *err) {
   prs_pose q;
   const prs_pose *g = guess ? guess : (st->valid ? &st->pose : NULL);
+  /* the parts left NaN by the last update with rates: a simulation asks
+   * for the same parts every step and need not write 99 NaNs again */
+  const unsigned nan_before = st->valid && st->rates ? ~st->parts & PRS_STATE_ALL : 0;
   int iters = 0;
   prs_fk_frame fr;
   prs_status rc = prs_fk_frame_solve(m, s, g, &q, &iters, &fr, err);
@@ -124,19 +127,23 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       Ri0[i][k][1] = st->n0[i][k];
       Ri0[i][k][2] = st->l[i][k];
     }
-    /* R_i = R [m_im n_im l_im] (A23); R_rel = R_i0^T R_i (A24) */
-    double Rim[3][3], Ri[3][3], Rrel[3][3];
-    for (int k = 0; k < 3; k++) {
-      Rim[k][0] = m->mm[i][k];
-      Rim[k][1] = m->nm[i][k];
-      Rim[k][2] = m->lm[i][k];
-    }
-    m3_mul((const double(*)[3])st->R, (const double(*)[3])Rim, Ri);
-    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])Ri, Rrel);
-    st->beta[i][0] = atan2(-Rrel[1][2], Rrel[2][2]);             /* (A26) */
+    /* R_i = R [m_im n_im l_im] (A23); R_rel = R_i0^T R_i (A24), of which
+     * (A26) reads the last column and the first row only */
+    double Rm[3], Rn[3], Rl[3], Rrel[3][3];
+    m3_mulv((const double(*)[3])st->R, m->mm[i], Rm);
+    m3_mulv((const double(*)[3])st->R, m->nm[i], Rn);
+    m3_mulv((const double(*)[3])st->R, m->lm[i], Rl);
+    Rrel[0][0] = v3_dot(m->m0[i], Rm);
+    Rrel[0][1] = v3_dot(m->m0[i], Rn);
+    Rrel[0][2] = v3_dot(m->m0[i], Rl);
+    Rrel[1][2] = v3_dot(st->n0[i], Rl);
+    Rrel[2][2] = v3_dot(st->l[i], Rl);
+    /* (A26); the flexures bend by a few degrees: small.h's series */
     double sn = prs_clamp1(Rrel[0][2]), rm = sqrt(Rrel[1][2] * Rrel[1][2] + Rrel[2][2] * Rrel[2][2]);
-    st->beta[i][1] = asin(sn);
-    st->beta[i][2] = atan2(-Rrel[0][1], Rrel[0][0]);
+    double cn = sqrt((1 - sn) * (1 + sn));
+    st->beta[i][0] = prs_atan2_small(-Rrel[1][2], Rrel[2][2]);
+    st->beta[i][1] = prs_atan2_small(sn, cn); /* asin(sn) */
+    st->beta[i][2] = prs_atan2_small(-Rrel[0][1], Rrel[0][0]);
     if (rm > 0) {
       cbm[i] = Rrel[2][2] / rm;
       sbm[i] = -Rrel[1][2] / rm;
@@ -145,7 +152,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       sbm[i] = 0;
     }
     sbn[i] = sn;
-    cbn[i] = sqrt((1 - sn) * (1 + sn));
+    cbn[i] = cn;
   }
 
   /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
@@ -180,7 +187,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     }
 
   /* --- per bar: dB/ds, dl/ds, J_alpha, J_wbar, J_beta, J_bar --- */
-  double JB[3][3][3], Jl[3][3][3], Jwb[3][3][3], E[3][3][3], Ei[3][3][3], X[3][3][3];
+  double JB[3][3][3], Jl[3][3][3];
   for (int i = 0; i < 3; i++) {
     double t[3][3], iL = 1.0 / m->Lb[i]; /* multiplications: 27 divisions cost ~40 ns */
     cross_mat(st->PB[i], (const double(*)[3])JR, t);
@@ -198,16 +205,26 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       for (int k = 0; k < 3; k++) a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
       for (int j = 0; j < 3; j++) st->Jalpha[i][j] = a[0] * Jl[i][0][j] + a[1] * Jl[i][1][j] + a[2] * Jl[i][2][j];
     }
-    cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb[i]);
-    E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E[i]);
-    if (!m3_inv((const double(*)[3])E[i], Ei[i]))
+    /* J_beta = E^-1 R_i0^T (J_R - [l]x J_l) without forming either
+     * matrix: R_i0^T [l]x v = ((m0 x l).v, (n0 x l).v, 0) for the columns
+     * m0, n0, l of R_i0, and E (25) is solved in closed form (its last two
+     * rows are a rotation by beta_m scaled by (1, cos beta_n)) */
+    double cn = cbn[i], cm = cbm[i], sm = sbm[i], snn = sbn[i];
+    if (!(fabs(cn) > 1e-14))
       return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
                       st->beta[i][1] * 180 / M_PI);
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) X[i][k][j] = JR[k][j] - Jwb[i][k][j];
-    double Y[3][3];
-    m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])X[i], Y);
-    m3_mul((const double(*)[3])Ei[i], (const double(*)[3])Y, st->Jbeta[i]);
+    double ml[3], nl[3], icn = 1.0 / cn;
+    v3_cross(m->m0[i], st->l[i], ml);
+    v3_cross(st->n0[i], st->l[i], nl);
+    for (int j = 0; j < 3; j++) {
+      double jr[3] = {JR[0][j], JR[1][j], JR[2][j]}, jl[3] = {Jl[i][0][j], Jl[i][1][j], Jl[i][2][j]};
+      double y0 = v3_dot(m->m0[i], jr) - v3_dot(ml, jl), y1 = v3_dot(st->n0[i], jr) - v3_dot(nl, jl);
+      double y2 = v3_dot(st->l[i], jr);
+      double x2 = (cm * y2 - sm * y1) * icn;
+      st->Jbeta[i][0][j] = y0 - snn * x2;
+      st->Jbeta[i][1][j] = cm * y1 + sm * y2;
+      st->Jbeta[i][2][j] = x2;
+    }
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) st->Jbar[i][k][j] = 0.5 * ((j == i ? m->s0[i][k] : 0.0) + JB[i][k][j]);
     for (int j = 0; j < 3; j++) st->Jbar[i][3][j] = st->Jalpha[i][j];
@@ -215,11 +232,19 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
 
   /* --- J_q = W^-1 R^T J_plat,R (40, 41) --- */
   double cps = fr.cps, sps = fr.sps, cph = fr.cph, sph = fr.sph;
-  double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3], RtJR[3][3];
-  if (!m3_inv((const double(*)[3])W, Wi))
+  /* W x = y in closed form: its first two rows are a rotation by phi
+   * scaled by (1, cos psi) */
+  if (!(fabs(cps) > 1e-14))
     return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
-  m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, RtJR);
-  m3_mul((const double(*)[3])Wi, (const double(*)[3])RtJR, st->Jq);
+  m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, st->JRb);
+  double icps = 1.0 / cps;
+  for (int j = 0; j < 3; j++) {
+    double y0 = st->JRb[0][j], y1 = st->JRb[1][j], y2 = st->JRb[2][j];
+    double x1 = (sph * y0 + cph * y1) * icps;
+    st->Jq[0][j] = cph * y0 - sph * y1;
+    st->Jq[1][j] = x1;
+    st->Jq[2][j] = y2 + sps * x1;
+  }
 
   st->valid = 1;
   st->rates = sd != NULL;
@@ -371,7 +396,15 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       cross_mat(st->l[i], (const double(*)[3])dJl, t2);
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
-      /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX) */
+      /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX), X = J_R - J_wbar */
+      double E[3][3], Ei[3][3], Jwb[3][3], X[3][3];
+      E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E);
+      if (!m3_inv((const double(*)[3])E, Ei))
+        return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
+                        st->beta[i][1] * 180 / M_PI);
+      cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb);
+      for (int k = 0; k < 3; k++)
+        for (int j = 0; j < 3; j++) X[k][j] = JR[k][j] - Jwb[k][j];
       double bmd = st->betad[i][0], bnd = st->betad[i][1];
       double cm = cbm[i], sm = sbm[i], cn = cbn[i], sn = sbn[i];
       double dE[3][3] = {{0, 0, cn * bnd},
@@ -389,20 +422,25 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) dX[k][j] = dJR[k][j] - dJwb[k][j];
       m3_mul((const double(*)[3])dE, (const double(*)[3])st->Jbeta[i], A1);
-      m3_tmul((const double(*)[3])dRi0, (const double(*)[3])X[i], A2);
+      m3_tmul((const double(*)[3])dRi0, (const double(*)[3])X, A2);
       m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])dX, A3);
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
-      m3_mul((const double(*)[3])Ei[i], (const double(*)[3])S, st->dJbeta[i]);
+      m3_mul((const double(*)[3])Ei, (const double(*)[3])S, st->dJbeta[i]);
     }
-  } else {
+  } else if (!(nan_before & PRS_STATE_DJ)) {
     fill_nan(&st->dJplat[0][0], 18);
     fill_nan(&st->dJalpha[0][0], 9);
     fill_nan(&st->dJbar[0][0][0], 36);
   }
-  if (!(parts & PRS_STATE_DJBETA)) fill_nan(&st->dJbeta[0][0][0], 27);
-  if (parts & PRS_STATE_DJQ) djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, (const double(*)[3])Wi, cps, sps, cph, sph);
-  else fill_nan(&st->dJq[0][0], 9);
+  if (!(parts & PRS_STATE_DJBETA) && !(nan_before & PRS_STATE_DJBETA)) fill_nan(&st->dJbeta[0][0][0], 27);
+  if (parts & PRS_STATE_DJQ) {
+    double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3];
+    if (!m3_inv((const double(*)[3])W, Wi))
+      return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
+    djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, (const double(*)[3])Wi, cps, sps, cph, sph);
+  }
+  else if (!(nan_before & PRS_STATE_DJQ)) fill_nan(&st->dJq[0][0], 9);
   /* every derivative is quadratic in sd: a huge sd overflows them all.
    * Independent compares (no chain of dependent additions: that cost 80 ns) */
   int bad = 0;

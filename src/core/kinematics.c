@@ -356,7 +356,7 @@ prs_status prs_fk_frame_solve(const prs_model *m, const double s[3], const prs_p
                       i + 1, CB[i][2] > 0 ? "away from the centre" : "downward", s[0] * 1e3, s[1] * 1e3, s[2] * 1e3);
   prs_pose q = {0, 0, pz, psi, theta, 0};
   parasitic_xy(m->p.b, &t, &q.px, &q.py);
-  q.phi = atan2(t.sps * t.sth, t.cps + t.cth);
+  q.phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
   *out = q;
   if (iters) *iters = it;
   fr->cps = t.cps;
@@ -567,7 +567,7 @@ prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3
   orient(psi, theta, &t);
   prs_pose q = {0, 0, pz, psi, theta, 0};
   parasitic_xy(m->p.b, &t, &q.px, &q.py);
-  q.phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
+  q.phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */ /* (A6): phi is second order in the tilts */
   *out = q;
   if (iters) *iters = it;
   return PRS_OK;

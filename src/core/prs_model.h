@@ -214,6 +214,7 @@ typedef struct {
   double Jbar[3][4][3], dJbar[3][4][3]; /* (v_Gi, alpha_dot_i) = Jbar_i sd (20) */
   double Jbeta[3][3][3], dJbeta[3][3][3]; /* beta_dot_j = Jbeta_j sd   (28) */
   double Jq[3][3], dJq[3][3]; /* (psi,theta,phi)_dot = Jq sd            (41) */
+  double JRb[3][3]; /* R^T J_plat,R: the angular velocity in UVW per sd (40) */
 
   /* rates at sd */
   double vp[3], wp[3];  /* platform twist, world */

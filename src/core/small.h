@@ -28,6 +28,28 @@ static inline double prs_fmin(double a, double b) { return (a <= b || b != b) ? 
 /* fmin(1, fmax(-1, x)) exactly, NaN included (-1) */
 static inline double prs_clamp1(double x) { return prs_fmin(1.0, prs_fmax(-1.0, x)); }
 
+/* atan2(y, x) for the small angles of the hot path (the flexures'
+ * deflections, phi of (A6): a few degrees), within 2 ulp of libm's: for x >
+ * 0 and |y| <= x / 8 the series t - t^3/3 + ... + t^17/17 of t = y / x,
+ * whose first term left out is below 2^-58 of the result, so that the
+ * result carries the rounding of t and of the last addition only (~20
+ * instructions instead of ~130 for the libm call); libm's atan2 elsewhere.
+ * Tested against atan2 in tests/core/test_shortcuts.c. */
+static inline double prs_atan2_small(double y, double x) {
+  if (!(x > 0 && fabs(y) <= 0.125 * x)) return atan2(y, x);
+  double t = y / x, u = t * t;
+  if (t == 0) return t; /* atan2(-0, x) = -0 */
+  double p = 1.0 / 17;
+  p = p * u - 1.0 / 15;
+  p = p * u + 1.0 / 13;
+  p = p * u - 1.0 / 11;
+  p = p * u + 1.0 / 9;
+  p = p * u - 1.0 / 7;
+  p = p * u + 1.0 / 5;
+  p = p * u - 1.0 / 3;
+  return t + t * u * p;
+}
+
 static inline void v3_copy(const double a[3], double o[3]) { o[0] = a[0]; o[1] = a[1]; o[2] = a[2]; }
 static inline double v3_dot(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 static inline void v3_cross(const double a[3], const double b[3], double o[3]) {

@@ -1,4 +1,4 @@
-foreach(t kinematics jacobians dynamics geometry fk_near) # fk_near: prs_fk_near against prs_fk (issue 14)
+foreach(t kinematics jacobians dynamics geometry fk_near shortcuts) # fk_near, shortcuts: the hot path's against what they replace (issue 14)
   add_executable(test_core_${t} test_${t}.c)
   target_link_libraries(test_core_${t} PRIVATE prs_core)
   add_test(NAME core_${t} COMMAND test_core_${t})
