@@ -61,12 +61,15 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
 
   for (int j = 0; j < 3; j++) t.sliders[j] = p->Mi * sdd[j];
+  /* sdd = 0 is the plant's every step (h(s, sd)): J sdd adds nothing */
+  const int acc = sdd[0] != 0 || sdd[1] != 0 || sdd[2] != 0;
 
   for (int i = 0; i < 3; i++) {
     double f[4];
     for (int r = 0; r < 4; r++) {
       double a = st->abar[i][r]; /* dJbar sd */
-      for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
+      if (acc)
+        for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
       f[r] = Mbi[r] * a;
     }
     add_AtX(4, (const double(*)[3])st->Jbar[i], f, t.bars);
@@ -76,10 +79,11 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   for (int k = 0; k < 3; k++) {
     ap[k] = st->aplat[k]; /* dJplat sd */
     aw[k] = st->aplat[3 + k];
-    for (int j = 0; j < 3; j++) {
-      ap[k] += st->Jplat[k][j] * sdd[j];
-      aw[k] += st->Jplat[3 + k][j] * sdd[j];
-    }
+    if (acc)
+      for (int j = 0; j < 3; j++) {
+        ap[k] += st->Jplat[k][j] * sdd[j];
+        aw[k] += st->Jplat[3 + k][j] * sdd[j];
+      }
     ap[k] *= p->Mplat;
   }
   add_AtX(3, (const double(*)[3])st->Jplat, ap, t.plat_trans);
@@ -131,14 +135,23 @@ void prs_mass(const prs_model *m, const prs_state *st, double M[3][3]) {
   const prs_params *p = &m->p;
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
   const double I[3] = {p->Iu, p->Iv, p->Iw};
-  /* one triangle, mirrored: M is symmetric by construction (J^T M J) */
+  /* one triangle, mirrored: M is symmetric by construction (J^T M J);
+   * the left factors J m once (the products as the sums take them) */
+  double bm[3][4][3], pm[3][3], rm[3][3];
+  for (int a = 0; a < 3; a++) {
+    for (int i = 0; i < 3; i++)
+      for (int r = 0; r < 4; r++) bm[i][r][a] = st->Jbar[i][r][a] * Mbi[r];
+    for (int k = 0; k < 3; k++) {
+      pm[k][a] = p->Mplat * st->Jplat[k][a];
+      rm[k][a] = st->JRb[k][a] * I[k];
+    }
+  }
   for (int a = 0; a < 3; a++)
     for (int b = a; b < 3; b++) {
       double v = a == b ? p->Mi : 0.0;
       for (int i = 0; i < 3; i++)
-        for (int r = 0; r < 4; r++) v += st->Jbar[i][r][a] * Mbi[r] * st->Jbar[i][r][b];
-      for (int k = 0; k < 3; k++)
-        v += p->Mplat * st->Jplat[k][a] * st->Jplat[k][b] + st->JRb[k][a] * I[k] * st->JRb[k][b];
+        for (int r = 0; r < 4; r++) v += bm[i][r][a] * st->Jbar[i][r][b];
+      for (int k = 0; k < 3; k++) v += pm[k][a] * st->Jplat[k][b] + rm[k][a] * st->JRb[k][b];
       M[a][b] = M[b][a] = v;
     }
 }

@@ -98,6 +98,8 @@ static void rest_symmetric(prs_model *m) {
     v3_copy(l, m->lm[i]);
     v3_copy(n, m->nm[i]);
     m->alpha_rest[i] = p->alpha0;
+    m->alpha_rest_cs[i][0] = cos(p->alpha0);
+    m->alpha_rest_cs[i][1] = sin(p->alpha0);
   }
   m->pz_home = p->L * sin(p->alpha0);
   prs_pose h = {0, 0, m->pz_home, 0, 0, 0};
@@ -130,6 +132,8 @@ static prs_status rest_general(prs_model *m, prs_error *err) {
     if (!(m->alpha_rest[i] > 0 && m->alpha_rest[i] < M_PI / 2))
       return prs_fail(err, PRS_EINVAL, "geometry: bar %d's rest angle is %g deg, outside (0, 90) deg", i + 1,
                       m->alpha_rest[i] * 180 / M_PI);
+    m->alpha_rest_cs[i][0] = cos(m->alpha_rest[i]);
+    m->alpha_rest_cs[i][1] = sin(m->alpha_rest[i]);
   }
   m->home = q;
   m->pz_home = q.pz;

@@ -66,6 +66,69 @@ static void E_matrix(double cm, double sm, double cn, double sn, double E[3][3])
   E[2][0] = 0; E[2][1] = sm; E[2][2] = cm * cn;
 }
 
+/* J_P x = r, J_P = [A B; C D] in 3x3 blocks (rows l_i, PB_i x l_i | m0_i,
+ * PB_i x m0_i): by the Schur complement S = D - C A^-1 B of the bars'
+ * directions A, which no configuration of the workspace makes singular
+ * (three bars at 120 deg rising toward the centre), in straight-line 3x3
+ * algebra: a third of the instructions of the 6x6 LU with its pivot
+ * search. Where A or S is near singular, the LU with partial pivoting. */
+typedef struct {
+  int lu; /* the fallback: JP holds the LU factors */
+  int piv[6];
+  double JP[6][6];
+  double Ai[3][3], B[3][3], P[3][3], Si[3][3]; /* A^-1, B, C A^-1, S^-1 */
+} jp_fact;
+
+static int jp_factor(const double JP[6][6], jp_fact *f) {
+  double A[3][3], C[3][3], D[3][3], PB[3][3], S[3][3];
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) {
+      A[r][c] = JP[r][c];
+      f->B[r][c] = JP[r][3 + c];
+      C[r][c] = JP[3 + r][c];
+      D[r][c] = JP[3 + r][3 + c];
+    }
+  f->lu = 0;
+  if (m3_inv((const double(*)[3])A, f->Ai)) {
+    m3_mul((const double(*)[3])C, (const double(*)[3])f->Ai, f->P);
+    m3_mul((const double(*)[3])f->P, (const double(*)[3])f->B, PB);
+    for (int r = 0; r < 3; r++)
+      for (int c = 0; c < 3; c++) S[r][c] = D[r][c] - PB[r][c];
+    if (m3_inv((const double(*)[3])S, f->Si)) return 1;
+  }
+  f->lu = 1;
+  memcpy(f->JP, JP, sizeof f->JP);
+  return m6_lu(f->JP, f->piv);
+}
+
+static void jp_solve1(const jp_fact *f, double x[6]) {
+  if (f->lu) {
+    m6_lu_solve1((const double(*)[6])f->JP, f->piv, x);
+    return;
+  }
+  double t[3], w[3], u[3], v[3];
+  m3_mulv((const double(*)[3])f->P, x, t);
+  for (int k = 0; k < 3; k++) t[k] = x[3 + k] - t[k];
+  m3_mulv((const double(*)[3])f->Si, t, w);
+  m3_mulv((const double(*)[3])f->B, w, u);
+  for (int k = 0; k < 3; k++) u[k] = x[k] - u[k];
+  m3_mulv((const double(*)[3])f->Ai, u, v);
+  for (int k = 0; k < 3; k++) x[k] = v[k], x[3 + k] = w[k];
+}
+
+static void jp_solve3(const jp_fact *f, double X[6][3]) {
+  if (f->lu) {
+    m6_lu_solve3((const double(*)[6])f->JP, f->piv, X);
+    return;
+  }
+  for (int j = 0; j < 3; j++) {
+    double x[6];
+    for (int r = 0; r < 6; r++) x[r] = X[r][j];
+    jp_solve1(f, x);
+    for (int r = 0; r < 6; r++) X[r][j] = x[r];
+  }
+}
+
 prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                             const prs_pose *guess, prs_error *err) {
   return prs_state_update_parts(m, st, s, sd, guess, PRS_STATE_ALL, err);
@@ -110,14 +173,17 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     v3_add(OP, st->PB[i], st->B[i]);
     v3_scale(fr.CB[i], 1.0 / m->Lb[i], st->l[i]);
     v3_cross(st->l[i], m->m0[i], st->n0[i]);
+    /* alpha as the rest angle plus the flexure's small bending, measured
+     * from the rest direction (cr, sr): small.h's series instead of acos */
+    const double cr = m->alpha_rest_cs[i][0], sr = m->alpha_rest_cs[i][1];
     if (m->symmetric) { /* (A18); sin from cos: alpha is far from 0 and 180 deg */
-      double c = prs_clamp1(v3_dot(st->l[i], m->s0[i]));
-      st->alpha[i] = acos(c);
+      double c = prs_clamp1(v3_dot(st->l[i], m->s0[i])), sa = sqrt((1 - c) * (1 + c));
+      st->alpha[i] = m->alpha_rest[i] + prs_atan2_small(sa * cr - c * sr, c * cr + sa * sr);
       cal[i] = c;
-      sal[i] = sqrt((1 - c) * (1 + c));
+      sal[i] = sa;
     } else {
       double y = v3_dot(st->l[i], m->up[i]), x = v3_dot(st->l[i], m->sp[i]), r = sqrt(x * x + y * y);
-      st->alpha[i] = atan2(y, x);
+      st->alpha[i] = m->alpha_rest[i] + prs_atan2_small(y * cr - x * sr, x * cr + y * sr);
       cal[i] = x / r; /* r ~ 1: l_i is a unit vector in the bar's plane */
       sal[i] = y / r;
     }
@@ -157,7 +223,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
 
   /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
   double JP[6][6];
-  int piv[6];
+  jp_fact jf;
   for (int i = 0; i < 3; i++) {
     double c1[3], c2[3];
     v3_cross(st->PB[i], st->l[i], c1);
@@ -174,10 +240,10 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     Jp[i][i] = v3_dot(m->s0[i], st->l[i]);
     Jp[3 + i][i] = m->ms[i];
   }
-  if (!m6_lu(JP, piv))
+  if (!jp_factor((const double(*)[6])JP, &jf))
     return prs_fail(err, PRS_ESINGULAR, "platform Jacobian J_P is singular at s = (%g, %g, %g) mm", s[0] * 1e3,
                     s[1] * 1e3, s[2] * 1e3);
-  m6_lu_solve3((const double(*)[6])JP, piv, Jp);
+  jp_solve3(&jf, Jp);
   memcpy(st->Jplat, Jp, sizeof Jp);
   double JT[3][3], JR[3][3];
   for (int k = 0; k < 3; k++)
@@ -296,7 +362,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       a[i] = v3_dot(m->s0[i], ld[i]) * sd[i] - (v3_dot(ld[i], st->vp) + v3_dot(c1, st->wp));
       a[3 + i] = -v3_dot(c2, st->wp);
     }
-    m6_lu_solve1((const double(*)[6])JP, piv, a);
+    jp_solve1(&jf, a);
     memcpy(st->aplat, a, sizeof a);
     for (int i = 0; i < 3; i++) {
       double t1[3], t2[3], aB[3], iL = 1.0 / m->Lb[i];
@@ -350,7 +416,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
         for (int k = 3; k < 6; k++) acc -= dJP[r][k] * Jp[k][j];
         rhs[r][j] = acc;
       }
-    m6_lu_solve3((const double(*)[6])JP, piv, rhs);
+    jp_solve3(&jf, rhs);
     memcpy(st->dJplat, rhs, sizeof rhs);
     double dJT[3][3];
     for (int k = 0; k < 3; k++)

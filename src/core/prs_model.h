@@ -154,6 +154,7 @@ typedef struct {
   double nm[3][3];  /*   assembly configuration in platform axes, so beta = 0 */
   double lm[3][3];  /*   there (m_im, n_im, l_im of A22 generalised) */
   double alpha_rest[3]; /* rad: revolute angles at the assembly configuration */
+  double alpha_rest_cs[3][2]; /* their cosines and sines (the state update measures alpha from them) */
   prs_pose home;    /* the assembly configuration's pose (FK at g.s_rest) */
   double pz_home;   /* home.pz (L sin(alpha0) when symmetric) */
   double s_home;    /* Table 1's home slider position a - b - L cos(alpha0) */

@@ -87,9 +87,11 @@ static void add(sink *k, prs_limit_kind kind, int axis, double t, double value, 
 }
 
 /* cond(J) for the 6x3 J_plat (angular rows scaled by b) from the
- * eigenvalues of the symmetric 3x3 J^T J in closed form (trigonometric
- * solution): no allocation, ~20x cheaper than an SVD, and accurate to
- * ~1e-10 relative for the condition numbers that matter here (< 1e4). */
+ * eigenvalues of the symmetric 3x3 J^T J by cyclic Jacobi rotations: no
+ * allocation, a few hundred flops, and accurate to rounding relative to
+ * the largest eigenvalue whatever their spacing. (The closed trigonometric
+ * solution this replaces lost half the digits where two eigenvalues meet,
+ * as they do at home by the symmetry: 1e-8 relative there.) */
 static double cond_plat(const prs_model *m, const prs_state *st) {
   double A[3][3] = {{0}};
   for (int r = 0; r < 6; r++) {
@@ -97,23 +99,34 @@ static double cond_plat(const prs_model *m, const prs_state *st) {
     for (int i = 0; i < 3; i++)
       for (int j = 0; j < 3; j++) A[i][j] += sc * sc * st->Jplat[r][i] * st->Jplat[r][j];
   }
-  double p1 = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2];
-  double q = (A[0][0] + A[1][1] + A[2][2]) / 3, l1, l3;
-  double p2 = (A[0][0] - q) * (A[0][0] - q) + (A[1][1] - q) * (A[1][1] - q) + (A[2][2] - q) * (A[2][2] - q) + 2 * p1;
-  double pp = sqrt(p2 / 6);
-  if (!(pp > 1e-300 * fabs(q))) {
-    l1 = l3 = q; /* a multiple of the identity */
-  } else {
-    double B[3][3];
-    for (int i = 0; i < 3; i++)
-      for (int j = 0; j < 3; j++) B[i][j] = (A[i][j] - (i == j ? q : 0)) / pp;
-    double r = (B[0][0] * (B[1][1] * B[2][2] - B[1][2] * B[2][1]) - B[0][1] * (B[1][0] * B[2][2] - B[1][2] * B[2][0]) +
-                B[0][2] * (B[1][0] * B[2][1] - B[1][1] * B[2][0])) / 2;
-    double phi = r <= -1 ? M_PI / 3 : (r >= 1 ? 0 : acos(r) / 3);
-    l1 = q + 2 * pp * cos(phi);
-    l3 = q + 2 * pp * cos(phi + 2 * M_PI / 3);
+  for (int sweep = 0; sweep < 32; sweep++) {
+    double off = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2];
+    double diag = A[0][0] * A[0][0] + A[1][1] * A[1][1] + A[2][2] * A[2][2];
+    if (!(off > 1e-34 * diag)) break; /* converged (or not finite: the test below says so) */
+    for (int p = 0; p < 2; p++)
+      for (int q = p + 1; q < 3; q++) {
+        double apq = A[p][q];
+        if (apq == 0) continue;
+        /* the rotation in the (p, q) plane that zeroes A[p][q] */
+        double th = (A[q][q] - A[p][p]) / (2 * apq);
+        double t = (th >= 0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1));
+        double c = 1 / sqrt(t * t + 1), sn = t * c;
+        for (int k = 0; k < 3; k++) { /* columns p, q */
+          double akp = A[k][p], akq = A[k][q];
+          A[k][p] = c * akp - sn * akq;
+          A[k][q] = sn * akp + c * akq;
+        }
+        for (int k = 0; k < 3; k++) { /* rows p, q */
+          double apk = A[p][k], aqk = A[q][k];
+          A[p][k] = c * apk - sn * aqk;
+          A[q][k] = sn * apk + c * aqk;
+        }
+        A[p][q] = A[q][p] = 0;
+      }
   }
-  if (!(l3 > 0) || !isfinite(l1)) return INFINITY;
+  if (!isfinite(A[0][0] + A[1][1] + A[2][2])) return INFINITY;
+  double l1 = fmax(A[0][0], fmax(A[1][1], A[2][2])), l3 = fmin(A[0][0], fmin(A[1][1], A[2][2]));
+  if (!(l3 > 0)) return INFINITY;
   return sqrt(l1 / l3);
 }
 
