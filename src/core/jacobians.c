@@ -253,14 +253,15 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     }
 
   /* --- per bar: dB/ds, dl/ds, J_alpha, J_wbar, J_beta, J_bar --- */
-  double JB[3][3][3], Jl[3][3][3];
+  double Jl[3][3][3];
   for (int i = 0; i < 3; i++) {
     double t[3][3], iL = 1.0 / m->Lb[i]; /* multiplications: 27 divisions cost ~40 ns */
     cross_mat(st->PB[i], (const double(*)[3])JR, t);
     for (int k = 0; k < 3; k++)
       for (int j = 0; j < 3; j++) {
-        JB[i][k][j] = JT[k][j] - t[k][j];
-        Jl[i][k][j] = (JB[i][k][j] - (j == i ? m->s0[i][k] : 0.0)) * iL;
+        double jb = JT[k][j] - t[k][j], e = j == i ? m->s0[i][k] : 0.0; /* dB/ds; dC/ds */
+        Jl[i][k][j] = (jb - e) * iL;
+        st->Jbar[i][k][j] = 0.5 * (e + jb);
       }
     double sa = sal[i], isa = 1.0 / sa;
     if (m->symmetric)
@@ -291,8 +292,6 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       st->Jbeta[i][1][j] = cm * y1 + sm * y2;
       st->Jbeta[i][2][j] = x2;
     }
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) st->Jbar[i][k][j] = 0.5 * ((j == i ? m->s0[i][k] : 0.0) + JB[i][k][j]);
     for (int j = 0; j < 3; j++) st->Jbar[i][3][j] = st->Jalpha[i][j];
   }
 
