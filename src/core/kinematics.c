@@ -99,7 +99,7 @@ void prs_parasitic(const prs_model *m, double psi, double theta, double *phi, do
   orient(psi, theta, &t);
   double x, y;
   parasitic_xy(m->p.b, &t, &x, &y);
-  if (phi) *phi = atan2(t.sps * t.sth, t.cps + t.cth); /* (A6); equals atan for cps + cth > 0 */
+  if (phi) *phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6), as the FK computes it; equals atan for cps + cth > 0 */
   if (px) *px = x;
   if (py) *py = y;
 }
@@ -567,7 +567,7 @@ prs_status prs_fk_near(const prs_model *m, const prs_state *st, const double s[3
   orient(psi, theta, &t);
   prs_pose q = {0, 0, pz, psi, theta, 0};
   parasitic_xy(m->p.b, &t, &q.px, &q.py);
-  q.phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */ /* (A6): phi is second order in the tilts */
+  q.phi = prs_atan2_small(t.sps * t.sth, t.cps + t.cth); /* (A6): phi is second order in the tilts */
   *out = q;
   if (iters) *iters = it;
   return PRS_OK;
