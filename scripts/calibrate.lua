@@ -34,7 +34,8 @@
 --       (virtual: what the hidden machine gets wrong: geometry, scale or
 --       geometry,scale), scale_error=0.005 (hidden=scale: up to that on each
 --       axis's transmission ratio i_R, the plant's), enc_sigma=1e-6 (m, the
---       belt-corrected encoders' scatter), poses=cmm.csv (real bus)
+--       belt-corrected encoders' scatter), poses=cmm.csv (real bus), cpr=4096
+--       (the encoders' increments per motor turn)
 --
 -- The measuring step is one function, measure(config, k) -> row, so that the
 -- routine is the same whoever measures: the CSV implementation below returns
@@ -187,7 +188,11 @@ elseif mode == "rig" then
   local sigma = {px = noise, py = noise, pz = noise, psi = 5 * noise, theta = 5 * noise, phi = 5 * noise}
   local measured = {}
   for _, c in ipairs(columns or COLS) do measured[c] = true end
+  -- cpr: the encoders' increments per motor turn, which the rig converts
+  -- with; on the virtual bus the simulated drives count with it too (they
+  -- are the machine: src/rig/rig_virtual.c)
   local ropts = {bus = bus, model = m, counts_per_rev = opts.cpr}
+  if virtual and opts.cpr then ropts.sim = {counts_per_rev = opts.cpr} end
   local hidden, hidden_scale = {}, {1, 1, 1}
   if virtual then
     local what = tostring(opts.hidden or "geometry")
@@ -404,7 +409,8 @@ elseif mode == "rig" then
     print(("  over the %d estimated parameters: RMS %.2f, largest %.2f (%s); %d combinations not identifiable"):format(
       nz, zrms, worst, wname, #r.null))
     rig:close()
-    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, zrms = zrms, sg = sg, before = before, after = after,
+    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, zrms = zrms, sg = sg, enc_sigma = sig_s,
+            before = before, after = after,
             sigma = sigma, cal = cal, out = out}
   end
   rig:close()

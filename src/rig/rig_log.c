@@ -8,7 +8,13 @@
  * p:sample): a rig measures its motors, so its slider and pose are the
  * encoder's, s_enc_i and pz_enc .. phi_enc (the direct kinematics of
  * motor_i / i_R); a simulation logs the same columns beside its true s_i
- * and pz, so the two compare like with like. */
+ * and pz, so the two compare like with like.
+ *
+ * Encoder resolution in the metadata: drive.counts_per_rev is the rig's
+ * conversion (counts per motor turn; drive<i>.counts_per_rev per axis when
+ * the axes differ, as after prs.calib.rig_options), and on the virtual bus
+ * drivesim.counts_per_rev is what the simulated drives count, the
+ * machine's. On a real bus only the drive knows the latter. */
 #include "prs_log_schema.h"
 #include "rig_internal.h"
 
@@ -68,8 +74,24 @@ prs_log *rig_log_new(const prs_rig *r, const prs_profile *p) {
     snprintf(buf, sizeof buf, "%.17g", r->iR);
     prs_log_set_meta(lg, key, buf);
   }
-  snprintf(buf, sizeof buf, "%.17g", r->cfg.units[0].counts_per_rev);
-  prs_log_set_meta(lg, "drive.counts_per_rev", buf);
+  /* the counts per motor turn the rig converts with: one key when the axes
+   * agree, one per axis when they do not (a calibration's scales applied) */
+  const prs_402_units *u = r->cfg.units;
+  if (u[0].counts_per_rev == u[1].counts_per_rev && u[0].counts_per_rev == u[2].counts_per_rev) {
+    snprintf(buf, sizeof buf, "%.17g", u[0].counts_per_rev);
+    prs_log_set_meta(lg, "drive.counts_per_rev", buf);
+  } else {
+    for (int ax = 0; ax < 3; ax++) {
+      char key[32];
+      snprintf(key, sizeof key, "drive%d.counts_per_rev", ax + 1);
+      snprintf(buf, sizeof buf, "%.17g", u[ax].counts_per_rev);
+      prs_log_set_meta(lg, key, buf);
+    }
+  }
+  if (r->bus.sim) { /* what the simulated drives count: the machine's encoders */
+    snprintf(buf, sizeof buf, "%.17g", r->cfg.sim.counts_per_rev);
+    prs_log_set_meta(lg, "drivesim.counts_per_rev", buf);
+  }
   snprintf(buf, sizeof buf, "%.17g", r->cfg.units[0].rated_torque);
   prs_log_set_meta(lg, "drive.rated_torque", buf);
   prs_profile_describe(p, buf, sizeof buf);

@@ -20,6 +20,19 @@
  * if their encoders were absolute and zeroed at home. A real machine is
  * homed by rig:home.
  *
+ * Encoder counts. The simulated drives are the machine: they count their
+ * encoders with the drive simulator's own resolution (c->sim.counts_per_rev,
+ * prs.rig.open{sim = {counts_per_rev = }}, default 4096 increments per
+ * motor turn, one value for the three drives as prs_dsim_config holds it),
+ * as a real drive counts with the encoder it has. The rig's units
+ * (c->units[i].counts_per_rev) are the host's conversion of those counts,
+ * which a calibration's encoder scales change per axis
+ * (prs.calib.rig_options: counts_per_rev_i / scale_i). So here, as on a
+ * real bus, a conversion that differs from the drives' resolution reads
+ * the sliders scaled by the ratio; the drives never follow the rig's
+ * belief (they once counted with axis 1's conversion, which made an
+ * applied scale1 rescale every axis's counts).
+ *
  * The host's heartbeat. On a real bus a thread of its own produces it
  * (rig_heartbeat.c). The virtual bus is single-threaded (its clock moves
  * only inside a wait), so no thread may send on it; instead the heartbeat
@@ -139,7 +152,6 @@ prs_status rig_bus_open(rig_bus *b, const prs_rig_cfg *c, const prs_model *m, pr
   for (int i = 0; i < 3; i++) sc.nodes[i] = c->nodes[i];
   sc.model = m;
   if (c->has_plant) sc.plant_desc = &c->plant; /* copied by the simulator */
-  sc.counts_per_rev = c->units[0].counts_per_rev; /* the drives count as the rig converts */
   if (!(v->sim = prs_dsim_new(&sc, v->t_sim, &ce)) || prs_dsim_attach_vbus(v->sim, &ce)) {
     prs_error_wrap(&ce, "drive simulator: ");
     goto fail;

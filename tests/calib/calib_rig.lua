@@ -80,42 +80,71 @@ for _, c in ipairs{"px", "py", "pz", "psi", "theta", "phi"} do
   check(rs.after[c] < 3 * rs.sg[c], ("scales: %s after %.3g above 3 sigma %.3g"):format(c, rs.after[c], rs.sg[c]))
 end
 
--- 4. an encoder scale applied where the rig turns counts into s
--- (prs.calib.rig_options): a rig that believes the wrong resolution on axes
--- 2 and 3 (-1.1 %, +0.8 %) misreads the plant's sliders; with the scales
--- applied it reads them. (The error is the rig's belief here, not the
--- machine's as in 2 and 3: the simulated drives count with axis 1's
--- counts_per_rev, so this is how a misread axis 2 and 3 is made; it is
--- what rig_options corrects either way.)
-local r2 = {hidden_scale = {1, 0.989, 1.008}, report = {values = {scale1 = 1, scale2 = 0.989, scale3 = 1.008}}}
--- applied: the rig with prs.calib.rig_options reads the plant's sliders; without, it does not
+-- 4. the identified scales applied where the rig turns counts into s
+-- (prs.calib.rig_options), on the machine of 3: its transmission is off on
+-- every axis, scale1 included. The simulated drives count their encoders
+-- as the machine does (sim.counts_per_rev, src/rig/rig_virtual.c), the
+-- rig's counts_per_rev_i / scale_i is only the host's conversion, so with
+-- the scales applied the rig reads the plant's true sliders to within what
+-- the calibration states, per axis: slider = offset_i + scale_i x the
+-- belt-corrected encoder (doc/calibration.md), which in the applied rig's
+-- own units is offset_i + s_enc_i - scale_i x the belt's stretch. Without
+-- them it misreads by the 0.6-0.7 % of the hidden transmission.
 local m = prs.model()
-local function slider_error(o)
+local act = prs.sim.params().actuator
+local cbelt = 1 / (act.kt * act.iR) -- m of belt stretch per N m of motor torque, in the nominal transmission
+local plant_act = {}
+for i = 1, 3 do plant_act[i] = {iR = act.iR / rs.hidden_scale[i]} end
+local plant = prs.plant{model = m, actuators = plant_act} -- the machine calibrate.lua's part 3 hid
+local rv, sd, rho = rs.report.values, rs.report.std, {}
+for _, c in ipairs(rs.report.correlations) do rho[c.a .. "/" .. c.b], rho[c.b .. "/" .. c.a] = c.rho, c.rho end
+-- the calibration's uncertainty of a slider it reads at encoder value e:
+-- the encoders' own scatter (enc_sigma) and offset_i + scale_i e's
+local function sigma(i, e)
+  local so, sk = sd["offset" .. i], sd["scale" .. i]
+  local r = rho["offset" .. i .. "/scale" .. i] or 0
+  return math.sqrt(rs.enc_sigma ^ 2 + so ^ 2 + (e * sk) ^ 2 + 2 * e * r * so * sk)
+end
+local poses = {{pz = m:home().pz + 2 * mm, psi = 1.5 * deg, theta = -1 * deg},
+               {pz = m:home().pz - 2 * mm, psi = -1 * deg, theta = 1.5 * deg},
+               {pz = m:home().pz + 1 * mm, psi = -1.5 * deg, theta = -1.5 * deg}}
+-- the largest |read - true| / sigma over the poses and axes, and the largest error (m)
+local function slider_error(o, applied)
   local rig = prs.rig.open(o)
   rig:enable()
-  local pose = {pz = m:home().pz + 2 * mm, psi = 1.5 * deg, theta = -1 * deg}
-  rig:move_to(pose, {time = 0.5})
-  local lg = rig:move_to(pose, {time = 0.5})
-  local truth = m:ik(rig:measure()) -- the plant is the nominal geometry here
-  local worst = 0
-  for i = 2, 3 do
-    local n, a, t, w = lg:rows(), 0, 0, 0
-    for k = n // 2, n do a, t, w = a + lg:at(k, "s_enc_" .. i), t + lg:at(k, "torque_" .. i), w + 1 end
-    local act = prs.sim.params().actuator
-    local s = a / w - t / w / (act.kt * act.iR)
-    worst = math.max(worst, math.abs(s - truth[i]))
+  local worst_z, worst = 0, 0
+  for _, pose in ipairs(poses) do
+    rig:move_to(pose, {time = 0.5})
+    local lg = rig:move_to(pose, {time = 0.5})
+    local truth = m:ik(rig:measure()) -- the plant's geometry is the model's here
+    local n = lg:rows()
+    for i = 1, 3 do
+      local a, t, w = 0, 0, 0
+      for k = n // 2, n do a, t, w = a + lg:at(k, "s_enc_" .. i), t + lg:at(k, "torque_" .. i), w + 1 end
+      local k = applied and rv["scale" .. i] or 1
+      local e = a / w - k * t / w * cbelt
+      local s = (applied and rv["offset" .. i] or 0) + e
+      local z = math.abs(s - truth[i]) / sigma(i, e / k)
+      if applied then
+        print(("  axis %d at %+.3f mm: read %+.3f um from the plant's slider, %.2f sigma (%.2f um)"):format(i, truth[i] / mm,
+          (s - truth[i]) * 1e6, z, sigma(i, e / k) * 1e6))
+      end
+      worst_z, worst = math.max(worst_z, z), math.max(worst, math.abs(s - truth[i]))
+    end
   end
   rig:close()
-  return worst
+  return worst_z, worst
 end
-local cpr = {4096, 4096 * r2.hidden_scale[2], 4096 * r2.hidden_scale[3]}
-local e0 = slider_error{model = m, counts_per_rev = cpr}
-local opts = prs.calib.rig_options(r2.report, {model = m, counts_per_rev = cpr})
-local e1 = slider_error(opts)
-print(("slider error at a pose 2 mm up: %.2f um before applying the scales, %.2f um after"):format(e0 * 1e6, e1 * 1e6))
-check(e0 > 10e-6, "the hidden scale shows before")
--- what remains: the homing zeroed a loaded belt (-3 um on every axis) and the
--- belt term is not scaled (1 % of ~200 um)
-check(e1 < 8e-6 and e1 < e0 / 3, "the applied scale corrects the rig's sliders")
+local z0, e0 = slider_error({model = m, plant = plant}, false)
+local z1, e1 = slider_error(prs.calib.rig_options(rs.report, {model = m, plant = plant}), true)
+print(("slider error: %.2f um (%.1f sigma) before applying the scales, %.2f um (%.2f sigma) after"):format(e0 * 1e6, z0, e1 * 1e6, z1))
+check(z0 > 10, "the hidden transmission shows before the scales are applied")
+check(z1 < 3, ("with the scales applied the rig reads the plant's sliders to %.2f sigma"):format(z1))
+-- the file says the same: rig_options from the saved calibration
+local o = prs.calib.rig_options(out, {model = m, plant = plant})
+local o2 = prs.calib.rig_options(rs.report, {model = m, plant = plant})
+for i = 1, 3 do
+  check(math.abs(o.counts_per_rev[i] / o2.counts_per_rev[i] - 1) < 1e-5, "the saved file applies the report's scales")
+end
 os.remove(out)
 kit.done()

@@ -98,6 +98,46 @@ check(err and err:find("EMCY from node 3", 1, true), "the earlier fault stops th
 check(log and log:col("t")[#log] < 0.4, "at its time: " .. (log and log:col("t")[#log] or -1))
 rig:close()
 
+-- the simulated drives are the machine: they count with their own encoder
+-- resolution (sim.counts_per_rev), whatever the rig converts with
+-- (counts_per_rev, the host's units, which a calibration changes per
+-- axis). A rig converting axis i with k_i times the drives' counts per turn
+-- reads the motor's travel 1/k_i of what it is, so between two poses its
+-- slider truly travels k_i times what the rig reads (less the change of the
+-- belt's stretch, corrected with the torque).
+do
+  local sim_cpr, k = 8192, {0.99, 1, 1.01}
+  local r2 = prs.rig.open{model = m, sim = {counts_per_rev = sim_cpr}, counts_per_rev = {sim_cpr * k[1], sim_cpr * k[2], sim_cpr * k[3]}}
+  r2:enable()
+  local act = prs.sim.params().actuator
+  local cbelt = 1 / (act.kt * act.iR)
+  local function at(pose) -- the true sliders, and the rig's belt-corrected reading at the end of a hold
+    r2:move_to(pose, {time = 0.5})
+    local lg2 = r2:move_to(pose, {time = 0.5})
+    local n, read = #lg2, {}
+    for i = 1, 3 do
+      local a, t, w = 0, 0, 0
+      for q = n - 19, n do a, t, w = a + lg2:at(q, "s_enc_" .. i), t + lg2:at(q, "torque_" .. i), w + 1 end
+      read[i] = {enc = a / w, tau = t / w}
+    end
+    return m:ik(r2:measure()), read, lg2
+  end
+  local t1, r1 = at{pz = home.pz - 2 * mm}
+  local t2, rr, lg2 = at{pz = home.pz + 2 * mm}
+  for i = 1, 3 do
+    local want = k[i] * (rr[i].enc - r1[i].enc) - (rr[i].tau - r1[i].tau) * cbelt
+    check(math.abs(t2[i] - t1[i] - want) < 2e-6, ("axis %d converted with %g of the drives' %d counts/turn: its slider "
+      .. "travelled %.2f um, expected %.2f um"):format(i, k[i], sim_cpr, (t2[i] - t1[i]) * 1e6, want * 1e6))
+  end
+  -- the log says which is which: the rig's conversion per axis, the drives' own
+  check(lg2.meta["drive.counts_per_rev"] == nil and tonumber(lg2.meta["drive1.counts_per_rev"]) == sim_cpr * k[1]
+        and tonumber(lg2.meta["drive3.counts_per_rev"]) == sim_cpr * k[3], "the rig's conversion per axis in the log")
+  check(tonumber(lg2.meta["drivesim.counts_per_rev"]) == sim_cpr, "the simulated drives' resolution in the log")
+  r2:close()
+  check(tonumber(log.meta["drive.counts_per_rev"]) == 4096 and tonumber(log.meta["drivesim.counts_per_rev"]) == 4096
+        and log.meta["drive1.counts_per_rev"] == nil, "one conversion for the three axes: one key")
+end
+
 -- a CAN error keeps its code and is told once
 rig = prs.rig.open{sdo_timeout = 0.05}
 rig:inject(1, "no_sdo")
