@@ -28,12 +28,13 @@
 --       folds=5, validate=other.csv (a second data set the fit has not seen),
 --       seed=1 (rehearse, rig)
 --   rig only: held=10 (held-out configurations for the validation, measured
---       after the fit's), move=0.5 and settle=0.5 (s per move and hold), belt=torque|none
+--       after the fit's), move=0.5 and settle=1 (s per move and hold), window=0.25
+--       (s: the encoders are averaged over the hold's last window), belt=torque|none
 --       (the encoder correction for the belt's stretch, below), noise=1e-6
 --       (the virtual instrument's sigma, m; 5x that in rad), hidden=geometry
 --       (virtual: what the hidden machine gets wrong: geometry, scale or
 --       geometry,scale), scale_error=0.005 (hidden=scale: up to that on each
---       axis's transmission ratio i_R, the plant's), enc_sigma=1e-6 (m, the
+--       axis's transmission ratio i_R, the plant's), enc_sigma=0.33e-6 (m, the
 --       belt-corrected encoders' scatter), poses=cmm.csv (real bus), cpr=4096
 --       (the encoders' increments per motor turn)
 --
@@ -51,9 +52,11 @@ if not mode then
   os.exit(2)
 end
 local opts = {n = 30, free = "geometry", folds = 5, seed = 1}
-local args = dofile((debug.getinfo(1, "S").source:match("^@(.*/)") or "./") .. "lib/script_args.lua")
+local here = debug.getinfo(1, "S").source:match("^@(.*/)") or "./"
+local args = dofile(here .. "lib/script_args.lua")
+local rig_settle = dofile(here .. "lib/rig_settle.lua")
 local pos = args.keys("calibrate.lua", arg, 2, opts, {enc_sigma = 1, cpr = 1, columns = 1, validate = 1, held = 1, move = 1,
-  settle = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1})
+  settle = 1, window = 1, belt = 1, noise = 1, hidden = 1, scale_error = 1, poses = 1})
 local columns
 if opts.columns then
   columns = {}
@@ -179,7 +182,10 @@ elseif mode == "rig" then
   -- the encoders as they are.
   local bus, out = pos[1] or "virtual", pos[2] or os.tmpname()
   local virtual = bus == "virtual"
-  local held, tmove, tsettle = opts.held or 10, opts.move or 0.5, opts.settle or 0.5
+  local held, tmove, tsettle, twindow = opts.held or 10, opts.move or 0.5, opts.settle or 1, opts.window or 0.25
+  if not (type(twindow) == "number" and type(tsettle) == "number" and twindow > 0 and twindow <= tsettle) then
+    error(("calibrate.lua: window = %s s must be in (0, settle = %s s]"):format(tostring(twindow), tostring(tsettle)))
+  end
   local belt = opts.belt or "torque"
   if belt ~= "torque" and belt ~= "none" then error("calibrate.lua: belt must be torque or none") end
   local act = prs.sim.params().actuator
@@ -193,10 +199,11 @@ elseif mode == "rig" then
   -- are the machine: src/rig/rig_virtual.c)
   local ropts = {bus = bus, model = m, counts_per_rev = opts.cpr}
   if virtual and opts.cpr then ropts.sim = {counts_per_rev = opts.cpr} end
-  local hidden, hidden_scale = {}, {1, 1, 1}
+  local hidden, hidden_scale, plant_model = {}, {1, 1, 1}, nil
   if virtual then
     local what = tostring(opts.hidden or "geometry")
-    local plant_model, scaled = m, false
+    local scaled = false
+    plant_model = m
     for w in what:gmatch("[^,]+") do
       if w == "geometry" then
         hidden = hidden_errors(opts.seed)
@@ -244,17 +251,13 @@ elseif mode == "rig" then
     end
     poses = opts.poses
   end
+  -- The encoders at a configuration: a hold of settle s at it, averaged
+  -- over its last window s, the instrument reading at its end (lib/
+  -- rig_settle.lua says why), corrected for the belt's stretch.
   local function settle_read(pose)
-    local lg = rig:move_to(pose, {time = tsettle}) -- the hold: same pose
-    local n = lg:rows()
+    local r = rig_settle.read(rig, pose, {settle = tsettle, window = twindow})
     local s = {}
-    for i = 1, 3 do
-      local a, t, w = 0, 0, 0
-      for r = math.max(1, n // 2), n do
-        a, t, w = a + lg:at(r, "s_enc_" .. i), t + lg:at(r, "torque_" .. i), w + 1
-      end
-      s[i] = a / w - (belt == "torque" and t / w * iR / kbelt or 0)
-    end
+    for i = 1, 3 do s[i] = r.enc[i] - (belt == "torque" and r.tau[i] * iR / kbelt or 0) end
     return s
   end
   -- Where the rig settles (within an increment or two of the command) is
@@ -289,7 +292,7 @@ elseif mode == "rig" then
     end
     return pose -- left to the rig's own check
   end
-  local k_meas = 0
+  local k_meas, plant_read = 0, {}
   local function rig_measure(config)
     local ok, why = m:check(config.pose)
     if ok == false then
@@ -308,6 +311,9 @@ elseif mode == "rig" then
     else
       local p = rig:measure{sigma = sigma, seed = opts.seed * 100000 + k_meas}
       for _, c in ipairs(COLS) do if measured[c] then row[c] = p[c] end end
+      -- the truth the routine never uses: the plant's sliders, to say how
+      -- well the encoders read them (enc_sigma's measure)
+      plant_read[#plant_read + 1] = {read = s, plant = plant_model:ik(rig:measure())}
     end
     return row
   end
@@ -339,20 +345,20 @@ elseif mode == "rig" then
   -- the time taken only on a terminal: what the script prints otherwise is
   -- a pure function of its inputs (the doc session compares it)
   if prs.opt.tty(2) then io.stderr:write(("(%.1f s of CPU)\n"):format(os.clock() - t0)) end
-  -- the encoders' own uncertainty enters every measured column: the belt
-  -- correction reads the torque in steps of 1/1000 of the rated torque
-  -- (0.177 mN m: 1.1 um of belt stretch) and the drive's loop holds within
-  -- a few increments; on the simulated rig the corrected slider scatters
-  -- by 1.0 um RMS about the plant's (enc_sigma, m; measured over 40
-  -- designed configurations x 3 axes, against the plant's true sliders,
-  -- after removing the -3 um offset the homing leaves: 1.01 um). With
-  -- 0.6 um the scales identified with the geometry fixed came out 3-5
-  -- standard deviations off. Through the
-  -- kinematics (df/ds, RMS over the configurations) that is ~20 urad on
-  -- the angles, more than the instrument's noise. The identification
-  -- weighs each column by the combined sigma, so that its standard
-  -- deviations stay honest.
-  local sig_s = opts.enc_sigma or 1.0e-6
+  -- the encoders' own uncertainty enters every measured column: the rig
+  -- reads whole increments (1.2 um of slider at 4096 per turn) and the
+  -- belt correction the torque in steps of 1/1000 of the rated torque
+  -- (0.177 mN m: 1.1 um of belt stretch), and the drive's loop dithers
+  -- about the set-point by an increment; on the simulated rig the
+  -- corrected slider, read as lib/rig_settle.lua reads it, scatters by
+  -- 0.30-0.34 um RMS about the plant's (enc_sigma, m; measured over 40
+  -- configurations x 3 axes, seeds 1-5, against the plant's true sliders,
+  -- about a straight line per axis; the script prints it on the virtual
+  -- bus). Through the kinematics (df/ds, RMS over the configurations) that
+  -- is ~6 urad on the angles, as much as the instrument's noise. The
+  -- identification weighs each column by the combined sigma, so that its
+  -- standard deviations stay honest.
+  local sig_s = opts.enc_sigma or 0.33e-6
   local sg, acc = {}, {}
   for _, c in ipairs(COLS) do acc[c] = 0 end
   for _, c in ipairs(configs) do
@@ -408,8 +414,22 @@ elseif mode == "rig" then
     local zrms = math.sqrt(z2 / math.max(nz, 1))
     print(("  over the %d estimated parameters: RMS %.2f, largest %.2f (%s); %d combinations not identifiable"):format(
       nz, zrms, worst, wname, #r.null))
+    -- the encoders against the plant's true sliders, about a straight line
+    -- per axis (the offset and transmission a calibration takes out)
+    local ss, nn = 0, 0
+    for i = 1, 3 do
+      local mx, my, n = 0, 0, #plant_read
+      for _, q in ipairs(plant_read) do mx, my = mx + q.read[i] / n, my + q.plant[i] / n end
+      local sxx, sxy = 0, 0
+      for _, q in ipairs(plant_read) do sxx, sxy = sxx + (q.read[i] - mx) ^ 2, sxy + (q.read[i] - mx) * (q.plant[i] - my) end
+      local b = sxy / sxx
+      for _, q in ipairs(plant_read) do ss, nn = ss + (q.plant[i] - my - b * (q.read[i] - mx)) ^ 2, nn + 1 end
+    end
+    local enc_rms = math.sqrt(ss / math.max(nn - 6, 1))
+    print(("the encoders against the plant's true sliders: %.2f um RMS over %d configurations x 3 axes (enc_sigma %.2f um)"):format(
+      enc_rms * 1e6, #plant_read, sig_s * 1e6))
     rig:close()
-    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, zrms = zrms, sg = sg, enc_sigma = sig_s,
+    return {report = r, hidden = hidden, hidden_scale = hidden_scale, worst = worst, zrms = zrms, sg = sg, enc_sigma = sig_s, enc_rms = enc_rms,
             before = before, after = after,
             sigma = sigma, cal = cal, out = out}
   end

@@ -63,16 +63,41 @@ end
 
 -- 3. the scales with the geometry fixed (free=offset,scale; the plant's
 -- geometry is Table 1's): the 0.5-1 % transmission errors are found to
--- about 1e-4 (the standard deviation: 91-95 ppm, from the encoders' 1 um
--- after the belt correction); each within 3 standard deviations and 300 ppm
--- of the truth it was never given
+-- about 5e-5 (the standard deviation: 47-50 ppm, from the encoders' 0.33 um
+-- after the belt correction and the instrument's noise); each within 3
+-- standard deviations and 150 ppm of the truth it was never given
 local rs = run("rig", "virtual", out, "seed=1", "n=30", "held=10", "hidden=scale", "free=offset,scale", "scale_error=0.01")
 check(rs.report.rank == 6, "offsets and scales identifiable with the geometry fixed")
 for i, sc in ipairs(scales(rs)) do
   print(("scale%d: hidden %+.0f ppm, recovered %+.0f +- %.0f ppm"):format(i, sc.truth * 1e6, sc.est * 1e6, sc.std * 1e6))
-  check(sc.std < 150e-6, ("scale%d: std %.3g, not ~1e-4"):format(i, sc.std))
-  check(math.abs(sc.est - sc.truth) < 3 * sc.std and math.abs(sc.est - sc.truth) < 300e-6,
+  check(sc.std < 60e-6, ("scale%d: std %.3g, not ~5e-5"):format(i, sc.std))
+  check(math.abs(sc.est - sc.truth) < 3 * sc.std and math.abs(sc.est - sc.truth) < 150e-6,
     ("scale%d: %.6f against the hidden %.6f (std %.2g)"):format(i, sc.est, sc.truth, sc.std))
+end
+-- no systematic left: over seeds 1-5 (15 scales) the mean of recovered -
+-- hidden is within 50 ppm of 0 and the normalised errors have an RMS below
+-- 1.5 (measured: +24 ppm, 0.84). The encoders read during the hold, before
+-- the instrument (a second move_to averaged over its second half: the
+-- sliders still moving), gave +84 ppm with the encoders' 1 um, +0.9 sigma
+-- each (doc/calibration.md).
+do
+  local sum, z2, n, other = 0, 0, 0, os.tmpname() -- out keeps seed 1's calibration for 4.
+  for seed = 1, 5 do
+    local rr = seed == 1 and rs or run("rig", "virtual", other, "seed=" .. seed, "n=30", "held=10", "hidden=scale",
+      "free=offset,scale", "scale_error=0.01")
+    for _, sc in ipairs(scales(rr)) do sum, z2, n = sum + (sc.est - sc.truth), z2 + ((sc.est - sc.truth) / sc.std) ^ 2, n + 1 end
+  end
+  os.remove(other)
+  print(("scales over seeds 1-5: recovered - hidden %+.1f ppm on average, normalised RMS %.2f"):format(sum / n * 1e6,
+    math.sqrt(z2 / n)))
+  check(math.abs(sum / n) < 50e-6, ("the scales are %+.1f ppm off on average over 5 seeds: a systematic"):format(sum / n * 1e6))
+  check(math.sqrt(z2 / n) < 1.5, ("the scales' normalised errors have an RMS of %.2f"):format(math.sqrt(z2 / n)))
+end
+-- enc_sigma is what the encoders do: the script measures the belt-corrected
+-- encoders against the plant's true sliders (which the fit never sees)
+for name, rr in pairs{geometry = r, ["geometry and scales"] = rj, scales = rs} do
+  check(rr.enc_rms > 0.7 * rr.enc_sigma and rr.enc_rms < 1.4 * rr.enc_sigma, ("%s: the encoders read the plant's sliders to "
+    .. "%.2f um RMS, enc_sigma says %.2f um"):format(name, rr.enc_rms * 1e6, rr.enc_sigma * 1e6))
 end
 for _, c in ipairs{"px", "py", "pz", "psi", "theta", "phi"} do
   check(rs.before[c] > 3 * rs.sg[c] or c == "px" or c == "py" or c == "phi",
@@ -91,6 +116,7 @@ end
 -- own units is offset_i + s_enc_i - scale_i x the belt's stretch. Without
 -- them it misreads by the 0.6-0.7 % of the hidden transmission.
 local m = prs.model()
+local rig_settle = dofile(script:match("^(.*/)") .. "lib/rig_settle.lua") -- the encoders read as calibrate.lua reads them
 local act = prs.sim.params().actuator
 local cbelt = 1 / (act.kt * act.iR) -- m of belt stretch per N m of motor torque, in the nominal transmission
 local plant_act = {}
@@ -115,14 +141,11 @@ local function slider_error(o, applied)
   local worst_z, worst = 0, 0
   for _, pose in ipairs(poses) do
     rig:move_to(pose, {time = 0.5})
-    local lg = rig:move_to(pose, {time = 0.5})
+    local rd = rig_settle.read(rig, pose)
     local truth = m:ik(rig:measure()) -- the plant's geometry is the model's here
-    local n = lg:rows()
     for i = 1, 3 do
-      local a, t, w = 0, 0, 0
-      for k = n // 2, n do a, t, w = a + lg:at(k, "s_enc_" .. i), t + lg:at(k, "torque_" .. i), w + 1 end
       local k = applied and rv["scale" .. i] or 1
-      local e = a / w - k * t / w * cbelt
+      local e = rd.enc[i] - k * rd.tau[i] * cbelt
       local s = (applied and rv["offset" .. i] or 0) + e
       local z = math.abs(s - truth[i]) / sigma(i, e / k)
       if applied then
