@@ -656,7 +656,9 @@ static const prs_lua_fn methods[] = {
      "timeout in s."},
     {"move_to", l_move_to, "rig:move_to(pose, {time = 1}) -> log [, err, kind]",
      "Minimum-jerk (quintic) move from the measured pose to pose {pz=, psi=, theta=} (m, rad) in time s, checked "
-     "with the model first; time up to max_duration (default 600 s, a prs.rig.open option). Ctrl-C stops it.\n"
+     "with the model first; time up to max_duration (default 600 s, a prs.rig.open option). Ctrl-C stops it. It "
+     "starts from the measured pose, so a move_to the pose the rig already holds is no hold: it moves again from "
+     "a following error away; to hold, rig:run(prs.profile.dwell{at = pose, duration = T}).\n"
      "  rig:move_to{pz = 78*mm, psi = 0.2*deg}"},
     {"run", l_run, "rig:run(profile [, {record = {names}}]) -> log [, err, kind]",
      "Samples the profile once at the SYNC period (a prs.profile.fn is called once per sample), checks every "
