@@ -656,7 +656,9 @@ static const prs_lua_fn methods[] = {
      "timeout in s."},
     {"move_to", l_move_to, "rig:move_to(pose, {time = 1}) -> log [, err, kind]",
      "Minimum-jerk (quintic) move from the measured pose to pose {pz=, psi=, theta=} (m, rad) in time s, checked "
-     "with the model first; time up to max_duration (default 600 s, a prs.rig.open option). Ctrl-C stops it.\n"
+     "with the model first; time up to max_duration (default 600 s, a prs.rig.open option). Ctrl-C stops it. It "
+     "starts from the measured pose, so a move_to the pose the rig already holds is no hold: it moves again from "
+     "a following error away; to hold, rig:run(prs.profile.dwell{at = pose, duration = T}).\n"
      "  rig:move_to{pz = 78*mm, psi = 0.2*deg}"},
     {"run", l_run, "rig:run(profile [, {record = {names}}]) -> log [, err, kind]",
      "Samples the profile once at the SYNC period (a prs.profile.fn is called once per sample), checks every "
@@ -719,7 +721,10 @@ static const prs_lua_fn funcs[] = {
      "Opens the machine. Without bus (or bus = \"virtual\") the drive simulator is attached on the virtual bus "
      "(sim = {coulomb=, kt_neg=, torque_noise=, stroke=, quantise=, h=, ...}: prs.drivesim.attach's names); the "
      "real bus is named explicitly (\"socketcan:can0\"). Drive position 0 is the model's home pose (offset = the "
-     "encoder's offset from it, rad). Refuses a period whose bus load exceeds 70%. The drives' own protection "
+     "encoder's offset from it, rad). counts_per_rev, sign, offset and rated_torque (one number or one per axis) are "
+     "the host's conversion of the drives' counts, which a calibration's encoder scales change "
+     "(prs.calib.rig_options); on the virtual bus the simulated drives are the machine and count with their own "
+     "sim = {counts_per_rev = 4096}, whatever the rig converts with. Refuses a period whose bus load exceeds 70%. The drives' own protection "
      "(rig:enable): the host heartbeats as node host_node every host_hb_ms; each drive stops by itself "
      "(stop_option: 0 none, 1 fault, 2 disable voltage, 3 quick stop) drive_hb_timeout_ms after the host's last "
      "heartbeat, and after rpdo_timeout_ms without a setpoint (0: not configured). A quick stop is confirmed "
