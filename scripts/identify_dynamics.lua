@@ -100,7 +100,10 @@ local function run_on_rig(p, what)
   local start = m:fk{e0.s1, e0.s2, e0.s3}
   local _, err = rig:move_to(start, {time = 1})
   if err then error(("identify_dynamics.lua: move to the start of the %s excitation: %s"):format(what, err)) end
-  rig:move_to(start, {time = 0.5}) -- at rest
+  -- at rest before the excitation: a hold of the start, not a second
+  -- move_to (that is a quintic from where the encoders stand)
+  local _, derr = rig:run(prs.profile.dwell{space = "joint", at = {e0.s1, e0.s2, e0.s3}, duration = 0.5})
+  if derr then error(("identify_dynamics.lua: the hold before the %s excitation: %s"):format(what, derr)) end
   local lg, rerr = rig:run(p)
   if rerr then
     rig:disable()
