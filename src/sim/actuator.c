@@ -177,18 +177,48 @@ prs_status prs_coupling_parse(const char *name, prs_coupling *out, prs_error *er
 
 /* ---- plant ----------------------------------------------------------- */
 
-/* x = A^-1 b for a 3x3 (symmetric positive definite here) by Cramer. */
-static int solve3(const double (*A)[3], const double *b, double *x) {
-  double c00 = A[1][1] * A[2][2] - A[1][2] * A[2][1];
-  double c01 = A[1][2] * A[2][0] - A[1][0] * A[2][2];
-  double c02 = A[1][0] * A[2][1] - A[1][1] * A[2][0];
-  double det = A[0][0] * c00 + A[0][1] * c01 + A[0][2] * c02;
-  if (!(fabs(det) > 0) || !isfinite(det)) return -1;
-  double inv[3][3] = {{c00, A[0][2] * A[2][1] - A[0][1] * A[2][2], A[0][1] * A[1][2] - A[0][2] * A[1][1]},
-                      {c01, A[0][0] * A[2][2] - A[0][2] * A[2][0], A[0][2] * A[1][0] - A[0][0] * A[1][2]},
-                      {c02, A[0][1] * A[2][0] - A[0][0] * A[2][1], A[0][0] * A[1][1] - A[0][1] * A[1][0]}};
-  for (int i = 0; i < 3; i++) x[i] = (inv[i][0] * b[0] + inv[i][1] * b[1] + inv[i][2] * b[2]) / det;
+/* A 3x3 (symmetric positive definite here) by Cramer: adj(A) and det(A),
+ * A^-1 = adj / det; -1 when singular. One adjugate serves both a solve and
+ * the inverse (the coupled step needs both of M every step). */
+static int adj3(const double (*A)[3], double adj[3][3], double *det) {
+  adj[0][0] = A[1][1] * A[2][2] - A[1][2] * A[2][1];
+  adj[1][0] = A[1][2] * A[2][0] - A[1][0] * A[2][2];
+  adj[2][0] = A[1][0] * A[2][1] - A[1][1] * A[2][0];
+  double d = A[0][0] * adj[0][0] + A[0][1] * adj[1][0] + A[0][2] * adj[2][0];
+  if (!(fabs(d) > 0) || !isfinite(d)) return -1;
+  adj[0][1] = A[0][2] * A[2][1] - A[0][1] * A[2][2];
+  adj[0][2] = A[0][1] * A[1][2] - A[0][2] * A[1][1];
+  adj[1][1] = A[0][0] * A[2][2] - A[0][2] * A[2][0];
+  adj[1][2] = A[0][2] * A[1][0] - A[0][0] * A[1][2];
+  adj[2][1] = A[0][1] * A[2][0] - A[0][0] * A[2][1];
+  adj[2][2] = A[0][0] * A[1][1] - A[0][1] * A[1][0];
+  *det = d;
   return 0;
+}
+
+/* x = A^-1 b = adj b / det */
+static void adj3_solve(const double (*adj)[3], double det, const double *b, double *x) {
+  for (int i = 0; i < 3; i++) x[i] = (adj[i][0] * b[0] + adj[i][1] * b[1] + adj[i][2] * b[2]) / det;
+}
+
+/* A^-1 = adj / det, entry by entry: the columns of adj3_solve for the unit
+ * vectors, to the bit */
+static void adj3_inverse(const double (*adj)[3], double det, double inv[3][3]) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) inv[i][j] = adj[i][j] / det;
+}
+
+static int solve3(const double (*A)[3], const double *b, double *x) {
+  double adj[3][3], det;
+  if (adj3(A, adj, &det)) return -1;
+  adj3_solve((const double(*)[3])adj, det, b, x);
+  return 0;
+}
+
+/* A^-1 (left unset when singular) */
+static void inverse3(const double (*A)[3], double inv[3][3]) {
+  double adj[3][3], det;
+  if (!adj3(A, adj, &det)) adj3_inverse((const double(*)[3])adj, det, inv);
 }
 
 /* The coupled plant's LTI part, continuous: 12 states, 6 inputs (tau_m, q). */
@@ -196,12 +226,7 @@ static void coupled_ss(const prs_plant *pl, double A[12][12], double B[12][6]) {
   memset(A, 0, 144 * sizeof(double));
   memset(B, 0, 72 * sizeof(double));
   double Mi[3][3]; /* Mbar^-1 */
-  for (int c = 0; c < 3; c++) {
-    double e[3] = {0, 0, 0}, col[3];
-    e[c] = 1;
-    solve3(pl->Mbar, e, col);
-    for (int r = 0; r < 3; r++) Mi[r][c] = col[r];
-  }
+  inverse3(pl->Mbar, Mi);
   for (int i = 0; i < 3; i++) {
     const prs_actuator_params *a = &pl->act[i];
     A[i][3 + i] = 1;                                  /* dth1' = w1 */
@@ -466,15 +491,8 @@ static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double
 /* coupled, exact mode: D = Mbar M^-1 - I and mu = |D| at the evaluation
  * (M with the J2 iR^2 diagonal), the scheme for the next step, or the
  * error when neither is stable at this mismatch ("Stability" above) */
-static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const double (*M)[3], const double f[3],
+static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const double (*Mi)[3], const double f[3],
                                  prs_error *err) {
-  double Mi[3][3];
-  for (int c = 0; c < 3; c++) {
-    double e[3] = {0, 0, 0}, col[3];
-    e[c] = 1;
-    solve3(M, e, col);
-    for (int r = 0; r < 3; r++) Mi[r][c] = col[r];
-  }
   double mu = 0;
   for (int i = 0; i < 3; i++) {
     double row = 0;
@@ -485,7 +503,7 @@ static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const dou
       w->Dm[i][j] = d;
       row += fabs(d);
     }
-    mu = fmax(mu, row);
+    if (row > mu) mu = row; /* fmax(mu, row) without the libm call (a NaN row is skipped, as by fmax) */
     w->fb[i] = f[i];
   }
   w->mu = mu;
@@ -562,9 +580,15 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
       f[i] = trans_force(a, w->x[i]);
       rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
-    if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
+    double adj[3][3], det, Mi[3][3]; /* one adjugate of M for sdd and M^-1 */
+    if (adj3((const double(*)[3])M, adj, &det))
+      return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
+    adj3_solve((const double(*)[3])adj, det, rhs, sdd);
     coupled_remainder(pl, w, s, f, sdd);
-    if (!hold && (rc = coupled_scheme(pl, w, M, f, err))) return rc;
+    if (!hold) {
+      adj3_inverse((const double(*)[3])adj, det, Mi);
+      if ((rc = coupled_scheme(pl, w, (const double(*)[3])Mi, f, err))) return rc;
+    }
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
     prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
@@ -650,12 +674,7 @@ static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error 
 
 void prs_plant_set_every(prs_plant *pl, int n) {
   pl->every = n > 1 ? n : 1;
-  for (int c = 0; c < 3; c++) {
-    double e[3] = {0, 0, 0}, col[3];
-    e[c] = 1;
-    solve3(pl->Mbar, e, col);
-    for (int r = 0; r < 3; r++) pl->Mbar_inv[r][c] = col[r];
-  }
+  inverse3(pl->Mbar, pl->Mbar_inv);
 }
 
 void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out) {
