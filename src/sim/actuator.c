@@ -368,7 +368,13 @@ static double stable_level(const prs_plant *pl, int implicit) {
 static prs_status coupled_discretise(prs_plant *pl, prs_error *err) {
   double A[12][12], B[12][6];
   coupled_ss(pl, A, B);
-  return zoh(12, 6, &A[0][0], &B[0][0], pl->h, &pl->Ad[0][0], &pl->Bd[0][0], err);
+  prs_status rc = zoh(12, 6, &A[0][0], &B[0][0], pl->h, &pl->Ad[0][0], &pl->Bd[0][0], err);
+  /* the step's operator [Ad Bd] by columns, for prs_plant_step */
+  for (int r = 0; r < 12; r++) {
+    for (int c = 0; c < 12; c++) pl->ABt[c][r] = pl->Ad[r][c];
+    for (int c = 0; c < 6; c++) pl->ABt[12 + c][r] = pl->Bd[r][c];
+  }
+  return rc;
 }
 
 /* at init: the levels of both schemes, the step to advise beyond them */
@@ -421,7 +427,10 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
   pl->m = m;
   pl->coupling = c;
   pl->h = h;
-  for (int i = 0; i < 3; i++) pl->s_ref[i] = s_ref ? s_ref[i] : m->s_home;
+  for (int i = 0; i < 3; i++) {
+    pl->s_ref[i] = s_ref ? s_ref[i] : m->s_home;
+    pl->th_ref[i] = act[i].iR * pl->s_ref[i];
+  }
   prs_state st;
   memset(&st, 0, sizeof st);
   prs_status rc = prs_state_update(m, &st, pl->s_ref, NULL, NULL, err);
@@ -742,6 +751,33 @@ static void implicit_belt(const prs_plant *pl, const double (*D)[3], double zn[1
   for (int r = 0; r < 12; r++) zn[r] += pl->Bd[r][3] * v[0] + pl->Bd[r][4] * v[1] + pl->Bd[r][5] * v[2];
 }
 
+/* zn = [Ad Bd] v, the coupled step's 12 x 18 product: each row is summed
+ * over c = 0..17 in order (0 + a_r0 v0 + a_r1 v1 + ...) as a dot product
+ * would, to the bit, but column by column, so that the 12 rows are
+ * independent lanes, two to a vector (the compiler left the plain loop
+ * scalar: half the instructions of the step were this product) */
+#if defined(__GNUC__)
+typedef double v2d __attribute__((vector_size(16)));
+static void step_product(const double (*ABt)[12], const double v[18], double zn[12]) {
+  v2d acc[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
+  for (int c = 0; c < 18; c++) {
+    v2d vc = {v[c], v[c]};
+    for (int j = 0; j < 6; j++) {
+      v2d a;
+      memcpy(&a, &ABt[c][2 * j], sizeof a);
+      acc[j] += a * vc;
+    }
+  }
+  memcpy(zn, acc, sizeof acc);
+}
+#else
+static void step_product(const double (*ABt)[12], const double v[18], double zn[12]) {
+  for (int r = 0; r < 12; r++) zn[r] = 0;
+  for (int c = 0; c < 18; c++)
+    for (int r = 0; r < 12; r++) zn[r] += ABt[c][r] * v[c];
+}
+#endif
+
 prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err) {
   for (int i = 0; i < 3; i++) {
     if (!isfinite(tau_m[i])) return prs_fail(err, PRS_EINVAL, "motor torque %d = %g is not finite", i + 1, tau_m[i]);
@@ -755,10 +791,12 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
       prs_actuator_step(&pl->disc[i], w->x[i], tau_m[i], tau);
     }
   } else {
-    double z[12], u[6], zn[12];
+    /* v = (z, u): z = (dth1, w1, ds, sd) about s_ref, u = (tau_m, q) */
+    double v[18], zn[12];
+    double *z = v, *u = v + 12;
     for (int i = 0; i < 3; i++) {
       const prs_actuator_params *a = &pl->act[i];
-      z[i] = w->x[i][PRS_TH1] - a->iR * pl->s_ref[i];
+      z[i] = w->x[i][PRS_TH1] - pl->th_ref[i];
       z[3 + i] = w->x[i][PRS_W1];
       z[6 + i] = w->x[i][PRS_TH2] / a->iR - pl->s_ref[i];
       z[9 + i] = w->x[i][PRS_W2] / a->iR;
@@ -771,16 +809,11 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
         for (int j = 0; j < 3; j++) Dh[i][j] = 1.5 * w->Dm[i][j] - 0.5 * w->Dm_prev[i][j];
         u[3 + i] += 0.5 * (Dh[i][0] * w->fb[0] + Dh[i][1] * w->fb[1] + Dh[i][2] * w->fb[2]);
       }
-    for (int r = 0; r < 12; r++) {
-      double acc = 0;
-      for (int c = 0; c < 12; c++) acc += pl->Ad[r][c] * z[c];
-      for (int c = 0; c < 6; c++) acc += pl->Bd[r][c] * u[c];
-      zn[r] = acc;
-    }
+    step_product(pl->ABt, v, zn);
     if (w->implicit) implicit_belt(pl, Dh, zn);
     for (int i = 0; i < 3; i++) {
       const prs_actuator_params *a = &pl->act[i];
-      w->x[i][PRS_TH1] = zn[i] + a->iR * pl->s_ref[i];
+      w->x[i][PRS_TH1] = zn[i] + pl->th_ref[i];
       w->x[i][PRS_W1] = zn[3 + i];
       w->x[i][PRS_TH2] = a->iR * (zn[6 + i] + pl->s_ref[i]);
       w->x[i][PRS_W2] = a->iR * zn[9 + i];
