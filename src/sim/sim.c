@@ -178,12 +178,17 @@ static prs_status reserve(prs_log *lg, size_t rows, const prs_sim_opts *o, prs_e
 /* the first logged value that is not finite (the encoder pose may be NaN by
  * design, when its FK fails), -1 if none */
 static int nonfinite(const double *row, const sim_cols *col) {
-  /* the common case in one branch-free pass (x - x is 0 when x is finite,
-   * NaN otherwise): a third of a fast step's own work was this search */
-  double acc = 0;
-  for (int k = 0; k < col->pose_enc; k++) acc += row[k] - row[k];
-  for (int k = col->pose_enc + 6; k < col->n; k++) acc += row[k] - row[k];
-  if (acc == 0) return -1;
+  /* the common case in one branch-free pass: the sum of the values is
+   * finite when each one is (an Inf or a NaN makes it Inf or NaN), one
+   * addition per value, in two sums that pipeline; a sum that is not (a
+   * value that is not, or an overflow of finite ones) takes the search.
+   * A third of a fast step's own work was this check. */
+  double a0 = 0, a1 = 0;
+  int k = 0, pe = col->pose_enc;
+  for (; k + 1 < pe; k += 2) a0 += row[k], a1 += row[k + 1];
+  if (k < pe) a0 += row[k];
+  for (k = pe + 6; k < col->n; k++) a1 += row[k];
+  if (isfinite(a0 + a1)) return -1;
   for (int k = 0; k < col->n; k++)
     if (!isfinite(row[k]) && !(k >= col->pose_enc && k < col->pose_enc + 6)) return k;
   return -1;
