@@ -105,6 +105,7 @@ prs_status prs_plant_desc_validate(const prs_plant_desc *d, prs_error *err) {
 }
 
 static int friction_on(const prs_friction *f) { return f->coulomb != 0 || f->stribeck != 0 || f->viscous != 0; }
+static int belt_nonlinear(const prs_plant_effects *fx) { return fx->backlash > 0 || fx->kt_k2 != 0; }
 
 int prs_plant_desc_has_effects(const prs_plant_desc *d) {
   for (int i = 0; i < 3; i++) {
@@ -141,6 +142,10 @@ prs_status prs_plant_model_init(prs_plant_model *pm, const prs_plant_desc *d, pr
       pm->lag_a[i] = exp(-wh);
       pm->lag_m[i] = -expm1(-wh) / wh;
     }
+    /* no effect in prs_plant_model_step's loop: its torque and slider
+     * force are the command and 0, as the loop would compute them */
+    pm->plain[i] = !(fx->tau_max > 0) && !(pm->lag_a[i] > 0) && !friction_on(&fx->motor) && !(fx->stroke > 0) &&
+                   !belt_nonlinear(fx) && !friction_on(&fx->slider);
     /* friction is explicit: refuse a slope the step cannot carry */
     double jm = a->J1, ms = a->J2 * a->iR * a->iR + pm->core[0].Mref_diag[i];
     double km = h * prs_friction_slope0(&fx->motor) / jm, ks = h * prs_friction_slope0(&fx->slider) / ms;
@@ -158,7 +163,6 @@ prs_status prs_plant_model_init(prs_plant_model *pm, const prs_plant_desc *d, pr
   return PRS_OK;
 }
 
-static int belt_nonlinear(const prs_plant_effects *fx) { return fx->backlash > 0 || fx->kt_k2 != 0; }
 
 prs_status prs_plant_model_reset(const prs_plant_model *pm, prs_plant_ws *w, const double s0[3], double tau0[3],
                                  prs_error *err) {
@@ -200,6 +204,11 @@ prs_status prs_plant_model_step(const prs_plant_model *pm, prs_plant_ws *w, cons
   const prs_plant *core = &pm->core[pm->ncores > 1 ? dirbits : 0];
   double tau[3];
   for (int i = 0; i < 3; i++) {
+    if (pm->plain[i]) {
+      tau[i] = w->tau_drive[i] = tau_cmd[i];
+      w->f_ext[i] = 0;
+      continue;
+    }
     const prs_plant_effects *fx = &d->fx[i];
     const prs_actuator_params *a = &core->act[i];
     double tc = tau_cmd[i];

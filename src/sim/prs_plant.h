@@ -136,6 +136,7 @@ typedef struct {
   prs_plant core[8];
   double lag_a[3];     /* exp(-2 pi f_c h) per axis (0 when ideal) */
   double lag_m[3];     /* (1 - lag_a) / (2 pi f_c h): the lag's mean over a step */
+  int plain[3];        /* axis with no effect on its torque or slider: the torque passes */
 } prs_plant_model;
 
 /* Built once: validates d, discretises the cores (coupling c, step h,
