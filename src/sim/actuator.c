@@ -441,7 +441,8 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
   if (rc) return rc;
   for (int i = 0; i < 3; i++) {
     for (int j = 0; j < 3; j++) pl->Mbar[i][j] = M[i][j];
-    pl->Mbar[i][i] += act[i].J2 * act[i].iR * act[i].iR;
+    pl->J2r[i] = act[i].J2 * act[i].iR * act[i].iR;
+    pl->Mbar[i][i] += pl->J2r[i];
     pl->Mref_diag[i] = M[i][i];
   }
   if (c == PRS_DECOUPLED) {
@@ -475,9 +476,12 @@ static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, doub
   for (int i = 0; i < 3; i++) {
     s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
     sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
+  }
+  /* finite when the sum is (else the axis that is not, or an overflow) */
+  if (isfinite(s[0] + s[1] + s[2] + sd[0] + sd[1] + sd[2])) return PRS_OK;
+  for (int i = 0; i < 3; i++)
     if (!isfinite(s[i]) || !isfinite(sd[i]))
       return prs_fail(err, PRS_EINVAL, "axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
-  }
   return PRS_OK;
 }
 
@@ -493,7 +497,7 @@ static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double
     w->q_prev[i] = w->q[i];
     w->q[i] = mb - lin - w->f_ext[i];
     w->sdd[i] = sdd[i];
-    w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
+    w->F[i] = f[i] + w->f_ext[i] - pl->J2r[i] * sdd[i];
   }
 }
 
@@ -585,7 +589,7 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     prs_mass(m, &w->st, M);
     for (int i = 0; i < 3; i++) {
       const prs_actuator_params *a = &pl->act[i];
-      M[i][i] += a->J2 * a->iR * a->iR;
+      M[i][i] += pl->J2r[i];
       f[i] = trans_force(a, w->x[i]);
       rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
@@ -657,9 +661,8 @@ static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error 
       for (int j = 0; j < 3; j++) rhs[i] -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
     }
     for (int i = 0; i < 3; i++) {
-      const prs_actuator_params *a = &pl->act[i];
       w->sdd[i] = pl->Mbar_inv[i][0] * rhs[0] + pl->Mbar_inv[i][1] * rhs[1] + pl->Mbar_inv[i][2] * rhs[2];
-      w->F[i] = f[i] + w->f_ext[i] - a->J2 * a->iR * a->iR * w->sdd[i];
+      w->F[i] = f[i] + w->f_ext[i] - pl->J2r[i] * w->sdd[i];
     }
   } else {
     /* the disturbance holds the other axes' inertia, M_ij sdd_j, which

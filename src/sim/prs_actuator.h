@@ -104,6 +104,7 @@ typedef struct {
   double Mbar[3][3];           /* kg: M(s_ref) + diag(J2 iR^2) */
   double Kref[3][3];           /* N/m: prs_stiffness at s_ref */
   double Mref_diag[3];         /* kg: diagonal of M(s_ref) */
+  double J2r[3];               /* kg: J2 iR^2, the transmission's inertia at the slider */
   /* decoupled: per axis (60) with J2 + M_ii(s_ref)/iR^2 and a spring
    * K_ii(s_ref)/iR^2 to ground, exact ZOH (see actuator.c for why) */
   prs_actuator_disc disc[3];
