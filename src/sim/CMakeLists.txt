@@ -13,3 +13,9 @@ add_library(prs_sim STATIC
 target_include_directories(prs_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(prs_sim PUBLIC prs_core ${MATH_LIB})
 set_target_properties(prs_sim PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# The per-step hot path of a simulation (the plant's step and evaluation,
+# the effects, the loops, the time loop): -O3 as in src/core, so that the
+# default build (RelWithDebInfo, -O2) steps as fast as Release; and
+# -fno-math-errno as there. Neither changes a result: C11 (-std=c11) keeps
+# -ffp-contract=off, and errno is never read here.
+set_source_files_properties(actuator.c plant.c controller.c sim.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
