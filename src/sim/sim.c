@@ -180,15 +180,15 @@ static prs_status reserve(prs_log *lg, size_t rows, const prs_sim_opts *o, prs_e
 static int nonfinite(const double *row, const sim_cols *col) {
   /* the common case in one branch-free pass: the sum of the values is
    * finite when each one is (an Inf or a NaN makes it Inf or NaN), one
-   * addition per value, in two sums that pipeline; a sum that is not (a
+   * addition per value, in four sums that pipeline; a sum that is not (a
    * value that is not, or an overflow of finite ones) takes the search.
    * A third of a fast step's own work was this check. */
-  double a0 = 0, a1 = 0;
+  double a0 = 0, a1 = 0, a2 = 0, a3 = 0;
   int k = 0, pe = col->pose_enc;
-  for (; k + 1 < pe; k += 2) a0 += row[k], a1 += row[k + 1];
-  if (k < pe) a0 += row[k];
+  for (; k + 3 < pe; k += 4) a0 += row[k], a1 += row[k + 1], a2 += row[k + 2], a3 += row[k + 3];
+  for (; k < pe; k++) a0 += row[k];
   for (k = pe + 6; k < col->n; k++) a1 += row[k];
-  if (isfinite(a0 + a1)) return -1;
+  if (isfinite((a0 + a1) + (a2 + a3))) return -1;
   for (int k = 0; k < col->n; k++)
     if (!isfinite(row[k]) && !(k >= col->pose_enc && k < col->pose_enc + 6)) return k;
   return -1;
@@ -380,6 +380,10 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
   double s_prev[3] = {s_cmd[0], s_cmd[1], s_cmd[2]}, th_meas[3];
   double dt_vel = c->T_vel > 0 ? c->T_vel : o->h;
   double row[64];
+  /* the row's constants in locals: a store into row could otherwise be a
+   * store into *o, *c or act for the compiler, which reloads them */
+  const double kT = c->kT, noise = o->current_noise, iR[3] = {act[0].iR, act[1].iR, act[2].iR};
+  const int timing = o->cia402_timing;
   /* the exact mode: encoder-minus-true pose and slider offsets at the
    * previous row, the start of the next row's encoder kinematics */
   int have_off = 0;
@@ -417,10 +421,9 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       if (o->progress) o->progress(o->progress_ud, t, t_end);
       if ((rc = command(m, p, t, s_cmd, pose_cmd, &st_cmd, err))) goto fail;
       for (int i = 0; i < 3; i++) {
-        double iR = act[i].iR;
         if (o->control) {
           double in_force = cs[i].w_cmd;
-          prs_ctl_position(c, &cs[i], iR * s_cmd[i], iR * (s_cmd[i] - s_prev[i]) / c->T_pos, th_meas[i]);
+          prs_ctl_position(c, &cs[i], iR[i] * s_cmd[i], iR[i] * (s_cmd[i] - s_prev[i]) / c->T_pos, th_meas[i]);
           if (o->cia402_timing) { /* sent now, applied at the next SYNC */
             w_rpdo[i] = cs[i].w_cmd;
             cs[i].w_cmd = in_force;
@@ -438,17 +441,17 @@ prs_status prs_sim_run(const prs_model *m, const prs_actuator_params act[3], con
       double s_enc[3];
       row[col.t] = t;
       for (int i = 0; i < 3; i++) {
-        s_enc[i] = th_meas[i] / act[i].iR;
+        s_enc[i] = th_meas[i] / iR[i];
         row[col.s_cmd + i] = s_cmd[i];
-        row[col.motor_cmd + i] = act[i].iR * s_cmd[i];
+        row[col.motor_cmd + i] = iR[i] * s_cmd[i];
         row[col.s + i] = w.s[i];
         row[col.load + i] = w.x[i][PRS_TH2];
         row[col.force + i] = w.F[i];
         row[col.s_enc + i] = s_enc[i];
         row[col.motor + i] = th_meas[i];
         row[col.motor_vel + i] = w.x[i][PRS_W1];
-        double tq = o->cia402_timing ? tau_fb[i] : tau[i];
-        row[col.current + i] = tq / c->kT + (o->current_noise > 0 ? o->current_noise * gauss(&rng) : 0);
+        double tq = timing ? tau_fb[i] : tau[i];
+        row[col.current + i] = tq / kT + (noise > 0 ? noise * gauss(&rng) : 0);
         row[col.torque + i] = tq;
         row[col.pose_cmd + i] = pose_cmd[i];
       }
