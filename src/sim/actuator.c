@@ -197,7 +197,7 @@ static int adj3(const double (*A)[3], double adj[3][3], double *det) {
 }
 
 /* x = A^-1 b = adj b / det */
-static void adj3_solve(const double (*adj)[3], double det, const double *b, double *x) {
+static void adj3_solve(const double (*adj)[3], double det, const double *b, double *restrict x) {
   for (int i = 0; i < 3; i++) x[i] = (adj[i][0] * b[0] + adj[i][1] * b[1] + adj[i][2] * b[2]) / det;
 }
 
@@ -470,9 +470,10 @@ static double trans_force(const prs_actuator_params *a, const double x[4]) {
   return a->iR * (a->kt * (x[PRS_TH1] - x[PRS_TH2]) + a->ct * (x[PRS_W1] - x[PRS_W2]));
 }
 
-/* the reached slider motion from the axes' (th2, w2) */
-static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, double s[3], double sd[3],
-                                prs_error *err) {
+/* the reached slider motion from the axes' (th2, w2); s and sd are not in
+ * *w (restrict: -O3 otherwise tests at run time whether they overlap) */
+static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, double s[restrict 3],
+                                double sd[restrict 3], prs_error *err) {
   for (int i = 0; i < 3; i++) {
     s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
     sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
@@ -487,7 +488,7 @@ static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, doub
 
 /* coupled: the remainder q outside the LTI model for the reached sdd, and
  * the slider force F, from the transmission forces f */
-static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double s[3], const double f[3],
+static void coupled_remainder(const prs_plant *pl, prs_plant_ws *restrict w, const double s[3], const double f[3],
                               const double sdd[3]) {
   for (int i = 0; i < 3; i++) {
     double lin = f[i];
