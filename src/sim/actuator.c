@@ -758,11 +758,38 @@ static void implicit_belt(const prs_plant *pl, const double (*D)[3], double zn[1
 /* zn = [Ad Bd] v, the coupled step's 12 x 18 product: each row is summed
  * over c = 0..17 in order (0 + a_r0 v0 + a_r1 v1 + ...) as a dot product
  * would, to the bit, but column by column, so that the 12 rows are
- * independent lanes, two to a vector (the compiler left the plain loop
- * scalar: half the instructions of the step were this product) */
+ * independent lanes of vectors (the compiler left the plain loop scalar:
+ * half the instructions of the step were this product). Four lanes where
+ * the CPU has AVX (chosen at run time; no FMA, so every lane rounds as the
+ * two-lane code does), else two. */
 #if defined(__GNUC__)
 typedef double v2d __attribute__((vector_size(16)));
+#if defined(__x86_64__)
+typedef double v4d __attribute__((vector_size(32)));
+__attribute__((target("avx"))) static void step_product_avx(const double (*ABt)[12], const double v[18],
+                                                           double zn[12]) {
+  v4d z0 = {0, 0, 0, 0}, z1 = z0, z2 = z0, a0, a1, a2; /* rows 0-3, 4-7, 8-11, in registers */
+  for (int c = 0; c < 18; c++) {
+    v4d vc = {v[c], v[c], v[c], v[c]};
+    memcpy(&a0, &ABt[c][0], sizeof a0);
+    memcpy(&a1, &ABt[c][4], sizeof a1);
+    memcpy(&a2, &ABt[c][8], sizeof a2);
+    z0 += a0 * vc;
+    z1 += a1 * vc;
+    z2 += a2 * vc;
+  }
+  memcpy(zn, &z0, sizeof z0);
+  memcpy(zn + 4, &z1, sizeof z1);
+  memcpy(zn + 8, &z2, sizeof z2);
+}
+#endif
 static void step_product(const double (*ABt)[12], const double v[18], double zn[12]) {
+#if defined(__x86_64__)
+  if (__builtin_cpu_supports("avx")) {
+    step_product_avx(ABt, v, zn);
+    return;
+  }
+#endif
   v2d acc[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
   for (int c = 0; c < 18; c++) {
     v2d vc = {v[c], v[c]};
