@@ -112,7 +112,7 @@ typedef struct {
   double Ad[12][12], Bd[12][6];
   /* the same operator by columns, ABt[c][r] = [Ad Bd][r][c], which the step
    * multiplies; th_ref = iR s_ref, the motor angle at the reference (rad) */
-  _Alignas(16) double ABt[18][12];
+  double ABt[18][12];
   double th_ref[3];
   /* The fast mode (prs_plant_set_every): the manipulator's kinematics and
    * dynamics are evaluated every `every` steps (0 or 1 = every step, the
