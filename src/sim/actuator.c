@@ -177,18 +177,48 @@ prs_status prs_coupling_parse(const char *name, prs_coupling *out, prs_error *er
 
 /* ---- plant ----------------------------------------------------------- */
 
-/* x = A^-1 b for a 3x3 (symmetric positive definite here) by Cramer. */
-static int solve3(const double (*A)[3], const double *b, double *x) {
-  double c00 = A[1][1] * A[2][2] - A[1][2] * A[2][1];
-  double c01 = A[1][2] * A[2][0] - A[1][0] * A[2][2];
-  double c02 = A[1][0] * A[2][1] - A[1][1] * A[2][0];
-  double det = A[0][0] * c00 + A[0][1] * c01 + A[0][2] * c02;
-  if (!(fabs(det) > 0) || !isfinite(det)) return -1;
-  double inv[3][3] = {{c00, A[0][2] * A[2][1] - A[0][1] * A[2][2], A[0][1] * A[1][2] - A[0][2] * A[1][1]},
-                      {c01, A[0][0] * A[2][2] - A[0][2] * A[2][0], A[0][2] * A[1][0] - A[0][0] * A[1][2]},
-                      {c02, A[0][1] * A[2][0] - A[0][0] * A[2][1], A[0][0] * A[1][1] - A[0][1] * A[1][0]}};
-  for (int i = 0; i < 3; i++) x[i] = (inv[i][0] * b[0] + inv[i][1] * b[1] + inv[i][2] * b[2]) / det;
+/* A 3x3 (symmetric positive definite here) by Cramer: adj(A) and det(A),
+ * A^-1 = adj / det; -1 when singular. One adjugate serves both a solve and
+ * the inverse (the coupled step needs both of M every step). */
+static int adj3(const double (*A)[3], double adj[3][3], double *det) {
+  adj[0][0] = A[1][1] * A[2][2] - A[1][2] * A[2][1];
+  adj[1][0] = A[1][2] * A[2][0] - A[1][0] * A[2][2];
+  adj[2][0] = A[1][0] * A[2][1] - A[1][1] * A[2][0];
+  double d = A[0][0] * adj[0][0] + A[0][1] * adj[1][0] + A[0][2] * adj[2][0];
+  if (!(fabs(d) > 0) || !isfinite(d)) return -1;
+  adj[0][1] = A[0][2] * A[2][1] - A[0][1] * A[2][2];
+  adj[0][2] = A[0][1] * A[1][2] - A[0][2] * A[1][1];
+  adj[1][1] = A[0][0] * A[2][2] - A[0][2] * A[2][0];
+  adj[1][2] = A[0][2] * A[1][0] - A[0][0] * A[1][2];
+  adj[2][1] = A[0][1] * A[2][0] - A[0][0] * A[2][1];
+  adj[2][2] = A[0][0] * A[1][1] - A[0][1] * A[1][0];
+  *det = d;
   return 0;
+}
+
+/* x = A^-1 b = adj b / det */
+static void adj3_solve(const double (*adj)[3], double det, const double *b, double *restrict x) {
+  for (int i = 0; i < 3; i++) x[i] = (adj[i][0] * b[0] + adj[i][1] * b[1] + adj[i][2] * b[2]) / det;
+}
+
+/* A^-1 = adj / det, entry by entry: the columns of adj3_solve for the unit
+ * vectors, to the bit */
+static void adj3_inverse(const double (*adj)[3], double det, double inv[3][3]) {
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) inv[i][j] = adj[i][j] / det;
+}
+
+static int solve3(const double (*A)[3], const double *b, double *x) {
+  double adj[3][3], det;
+  if (adj3(A, adj, &det)) return -1;
+  adj3_solve((const double(*)[3])adj, det, b, x);
+  return 0;
+}
+
+/* A^-1 (left unset when singular) */
+static void inverse3(const double (*A)[3], double inv[3][3]) {
+  double adj[3][3], det;
+  if (!adj3(A, adj, &det)) adj3_inverse((const double(*)[3])adj, det, inv);
 }
 
 /* The coupled plant's LTI part, continuous: 12 states, 6 inputs (tau_m, q). */
@@ -196,12 +226,7 @@ static void coupled_ss(const prs_plant *pl, double A[12][12], double B[12][6]) {
   memset(A, 0, 144 * sizeof(double));
   memset(B, 0, 72 * sizeof(double));
   double Mi[3][3]; /* Mbar^-1 */
-  for (int c = 0; c < 3; c++) {
-    double e[3] = {0, 0, 0}, col[3];
-    e[c] = 1;
-    solve3(pl->Mbar, e, col);
-    for (int r = 0; r < 3; r++) Mi[r][c] = col[r];
-  }
+  inverse3(pl->Mbar, Mi);
   for (int i = 0; i < 3; i++) {
     const prs_actuator_params *a = &pl->act[i];
     A[i][3 + i] = 1;                                  /* dth1' = w1 */
@@ -343,7 +368,13 @@ static double stable_level(const prs_plant *pl, int implicit) {
 static prs_status coupled_discretise(prs_plant *pl, prs_error *err) {
   double A[12][12], B[12][6];
   coupled_ss(pl, A, B);
-  return zoh(12, 6, &A[0][0], &B[0][0], pl->h, &pl->Ad[0][0], &pl->Bd[0][0], err);
+  prs_status rc = zoh(12, 6, &A[0][0], &B[0][0], pl->h, &pl->Ad[0][0], &pl->Bd[0][0], err);
+  /* the step's operator [Ad Bd] by columns, for prs_plant_step */
+  for (int r = 0; r < 12; r++) {
+    for (int c = 0; c < 12; c++) pl->ABt[c][r] = pl->Ad[r][c];
+    for (int c = 0; c < 6; c++) pl->ABt[12 + c][r] = pl->Bd[r][c];
+  }
+  return rc;
 }
 
 /* at init: the levels of both schemes, the step to advise beyond them */
@@ -396,7 +427,10 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
   pl->m = m;
   pl->coupling = c;
   pl->h = h;
-  for (int i = 0; i < 3; i++) pl->s_ref[i] = s_ref ? s_ref[i] : m->s_home;
+  for (int i = 0; i < 3; i++) {
+    pl->s_ref[i] = s_ref ? s_ref[i] : m->s_home;
+    pl->th_ref[i] = act[i].iR * pl->s_ref[i];
+  }
   prs_state st;
   memset(&st, 0, sizeof st);
   prs_status rc = prs_state_update(m, &st, pl->s_ref, NULL, NULL, err);
@@ -407,7 +441,8 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
   if (rc) return rc;
   for (int i = 0; i < 3; i++) {
     for (int j = 0; j < 3; j++) pl->Mbar[i][j] = M[i][j];
-    pl->Mbar[i][i] += act[i].J2 * act[i].iR * act[i].iR;
+    pl->J2r[i] = act[i].J2 * act[i].iR * act[i].iR;
+    pl->Mbar[i][i] += pl->J2r[i];
     pl->Mref_diag[i] = M[i][i];
   }
   if (c == PRS_DECOUPLED) {
@@ -435,21 +470,25 @@ static double trans_force(const prs_actuator_params *a, const double x[4]) {
   return a->iR * (a->kt * (x[PRS_TH1] - x[PRS_TH2]) + a->ct * (x[PRS_W1] - x[PRS_W2]));
 }
 
-/* the reached slider motion from the axes' (th2, w2) */
-static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, double s[3], double sd[3],
-                                prs_error *err) {
+/* the reached slider motion from the axes' (th2, w2); s and sd are not in
+ * *w (restrict: -O3 otherwise tests at run time whether they overlap) */
+static prs_status slider_motion(const prs_plant *pl, const prs_plant_ws *w, double s[restrict 3],
+                                double sd[restrict 3], prs_error *err) {
   for (int i = 0; i < 3; i++) {
     s[i] = w->x[i][PRS_TH2] / pl->act[i].iR;
     sd[i] = w->x[i][PRS_W2] / pl->act[i].iR;
+  }
+  /* finite when the sum is (else the axis that is not, or an overflow) */
+  if (isfinite(s[0] + s[1] + s[2] + sd[0] + sd[1] + sd[2])) return PRS_OK;
+  for (int i = 0; i < 3; i++)
     if (!isfinite(s[i]) || !isfinite(sd[i]))
       return prs_fail(err, PRS_EINVAL, "axis %d diverged (s = %g m, sd = %g m/s)", i + 1, s[i], sd[i]);
-  }
   return PRS_OK;
 }
 
 /* coupled: the remainder q outside the LTI model for the reached sdd, and
  * the slider force F, from the transmission forces f */
-static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double s[3], const double f[3],
+static void coupled_remainder(const prs_plant *pl, prs_plant_ws *restrict w, const double s[3], const double f[3],
                               const double sdd[3]) {
   for (int i = 0; i < 3; i++) {
     double lin = f[i];
@@ -459,22 +498,15 @@ static void coupled_remainder(const prs_plant *pl, prs_plant_ws *w, const double
     w->q_prev[i] = w->q[i];
     w->q[i] = mb - lin - w->f_ext[i];
     w->sdd[i] = sdd[i];
-    w->F[i] = f[i] + w->f_ext[i] - pl->act[i].J2 * pl->act[i].iR * pl->act[i].iR * sdd[i];
+    w->F[i] = f[i] + w->f_ext[i] - pl->J2r[i] * sdd[i];
   }
 }
 
 /* coupled, exact mode: D = Mbar M^-1 - I and mu = |D| at the evaluation
  * (M with the J2 iR^2 diagonal), the scheme for the next step, or the
  * error when neither is stable at this mismatch ("Stability" above) */
-static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const double (*M)[3], const double f[3],
+static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const double (*Mi)[3], const double f[3],
                                  prs_error *err) {
-  double Mi[3][3];
-  for (int c = 0; c < 3; c++) {
-    double e[3] = {0, 0, 0}, col[3];
-    e[c] = 1;
-    solve3(M, e, col);
-    for (int r = 0; r < 3; r++) Mi[r][c] = col[r];
-  }
   double mu = 0;
   for (int i = 0; i < 3; i++) {
     double row = 0;
@@ -485,7 +517,7 @@ static prs_status coupled_scheme(const prs_plant *pl, prs_plant_ws *w, const dou
       w->Dm[i][j] = d;
       row += fabs(d);
     }
-    mu = fmax(mu, row);
+    if (row > mu) mu = row; /* fmax(mu, row) without the libm call (a NaN row is skipped, as by fmax) */
     w->fb[i] = f[i];
   }
   w->mu = mu;
@@ -558,13 +590,19 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     prs_mass(m, &w->st, M);
     for (int i = 0; i < 3; i++) {
       const prs_actuator_params *a = &pl->act[i];
-      M[i][i] += a->J2 * a->iR * a->iR;
+      M[i][i] += pl->J2r[i];
       f[i] = trans_force(a, w->x[i]);
       rhs[i] = f[i] + w->f_ext[i] - hv[i];
     }
-    if (solve3(M, rhs, sdd)) return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
+    double adj[3][3], det, Mi[3][3]; /* one adjugate of M for sdd and M^-1 */
+    if (adj3((const double(*)[3])M, adj, &det))
+      return prs_fail(err, PRS_ESINGULAR, "singular mass matrix at s = (%g, %g, %g) m", s[0], s[1], s[2]);
+    adj3_solve((const double(*)[3])adj, det, rhs, sdd);
     coupled_remainder(pl, w, s, f, sdd);
-    if (!hold && (rc = coupled_scheme(pl, w, M, f, err))) return rc;
+    if (!hold) {
+      adj3_inverse((const double(*)[3])adj, det, Mi);
+      if ((rc = coupled_scheme(pl, w, (const double(*)[3])Mi, f, err))) return rc;
+    }
   } else {
     for (int i = 0; i < 3; i++) w->sdd[i] = w->have_prev ? (sd[i] - w->sd[i]) / pl->h : 0.0;
     prs_inverse_dynamics(m, &w->st, w->sdd, NULL, w->F, NULL);
@@ -624,9 +662,8 @@ static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error 
       for (int j = 0; j < 3; j++) rhs[i] -= pl->Kref[i][j] * (s[j] - pl->s_ref[j]);
     }
     for (int i = 0; i < 3; i++) {
-      const prs_actuator_params *a = &pl->act[i];
       w->sdd[i] = pl->Mbar_inv[i][0] * rhs[0] + pl->Mbar_inv[i][1] * rhs[1] + pl->Mbar_inv[i][2] * rhs[2];
-      w->F[i] = f[i] + w->f_ext[i] - a->J2 * a->iR * a->iR * w->sdd[i];
+      w->F[i] = f[i] + w->f_ext[i] - pl->J2r[i] * w->sdd[i];
     }
   } else {
     /* the disturbance holds the other axes' inertia, M_ij sdd_j, which
@@ -650,12 +687,7 @@ static prs_status evaluate_held(const prs_plant *pl, prs_plant_ws *w, prs_error 
 
 void prs_plant_set_every(prs_plant *pl, int n) {
   pl->every = n > 1 ? n : 1;
-  for (int c = 0; c < 3; c++) {
-    double e[3] = {0, 0, 0}, col[3];
-    e[c] = 1;
-    solve3(pl->Mbar, e, col);
-    for (int r = 0; r < 3; r++) pl->Mbar_inv[r][c] = col[r];
-  }
+  inverse3(pl->Mbar, pl->Mbar_inv);
 }
 
 void prs_plant_pose_at(const prs_plant_ws *w, const double s[3], prs_pose *out) {
@@ -723,6 +755,60 @@ static void implicit_belt(const prs_plant *pl, const double (*D)[3], double zn[1
   for (int r = 0; r < 12; r++) zn[r] += pl->Bd[r][3] * v[0] + pl->Bd[r][4] * v[1] + pl->Bd[r][5] * v[2];
 }
 
+/* zn = [Ad Bd] v, the coupled step's 12 x 18 product: each row is summed
+ * over c = 0..17 in order (0 + a_r0 v0 + a_r1 v1 + ...) as a dot product
+ * would, to the bit, but column by column, so that the 12 rows are
+ * independent lanes of vectors (the compiler left the plain loop scalar:
+ * half the instructions of the step were this product). Four lanes where
+ * the CPU has AVX (chosen at run time; no FMA, so every lane rounds as the
+ * two-lane code does), else two. */
+#if defined(__GNUC__)
+typedef double v2d __attribute__((vector_size(16)));
+#if defined(__x86_64__)
+typedef double v4d __attribute__((vector_size(32)));
+__attribute__((target("avx"))) static void step_product_avx(const double (*ABt)[12], const double v[18],
+                                                           double zn[12]) {
+  v4d z0 = {0, 0, 0, 0}, z1 = z0, z2 = z0, a0, a1, a2; /* rows 0-3, 4-7, 8-11, in registers */
+  for (int c = 0; c < 18; c++) {
+    v4d vc = {v[c], v[c], v[c], v[c]};
+    memcpy(&a0, &ABt[c][0], sizeof a0);
+    memcpy(&a1, &ABt[c][4], sizeof a1);
+    memcpy(&a2, &ABt[c][8], sizeof a2);
+    z0 += a0 * vc;
+    z1 += a1 * vc;
+    z2 += a2 * vc;
+  }
+  memcpy(zn, &z0, sizeof z0);
+  memcpy(zn + 4, &z1, sizeof z1);
+  memcpy(zn + 8, &z2, sizeof z2);
+}
+#endif
+static void step_product(const double (*ABt)[12], const double v[18], double zn[12]) {
+#if defined(__x86_64__)
+  if (__builtin_cpu_supports("avx")) {
+    step_product_avx(ABt, v, zn);
+    return;
+  }
+#endif
+  v2d acc[6] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}, {0, 0}};
+  for (int c = 0; c < 18; c++) {
+    v2d vc = {v[c], v[c]};
+    for (int j = 0; j < 6; j++) {
+      v2d a;
+      memcpy(&a, &ABt[c][2 * j], sizeof a);
+      acc[j] += a * vc;
+    }
+  }
+  memcpy(zn, acc, sizeof acc);
+}
+#else
+static void step_product(const double (*ABt)[12], const double v[18], double zn[12]) {
+  for (int r = 0; r < 12; r++) zn[r] = 0;
+  for (int c = 0; c < 18; c++)
+    for (int r = 0; r < 12; r++) zn[r] += ABt[c][r] * v[c];
+}
+#endif
+
 prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau_m[3], prs_error *err) {
   for (int i = 0; i < 3; i++) {
     if (!isfinite(tau_m[i])) return prs_fail(err, PRS_EINVAL, "motor torque %d = %g is not finite", i + 1, tau_m[i]);
@@ -736,10 +822,12 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
       prs_actuator_step(&pl->disc[i], w->x[i], tau_m[i], tau);
     }
   } else {
-    double z[12], u[6], zn[12];
+    /* v = (z, u): z = (dth1, w1, ds, sd) about s_ref, u = (tau_m, q) */
+    double v[18], zn[12];
+    double *z = v, *u = v + 12;
     for (int i = 0; i < 3; i++) {
       const prs_actuator_params *a = &pl->act[i];
-      z[i] = w->x[i][PRS_TH1] - a->iR * pl->s_ref[i];
+      z[i] = w->x[i][PRS_TH1] - pl->th_ref[i];
       z[3 + i] = w->x[i][PRS_W1];
       z[6 + i] = w->x[i][PRS_TH2] / a->iR - pl->s_ref[i];
       z[9 + i] = w->x[i][PRS_W2] / a->iR;
@@ -752,16 +840,11 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
         for (int j = 0; j < 3; j++) Dh[i][j] = 1.5 * w->Dm[i][j] - 0.5 * w->Dm_prev[i][j];
         u[3 + i] += 0.5 * (Dh[i][0] * w->fb[0] + Dh[i][1] * w->fb[1] + Dh[i][2] * w->fb[2]);
       }
-    for (int r = 0; r < 12; r++) {
-      double acc = 0;
-      for (int c = 0; c < 12; c++) acc += pl->Ad[r][c] * z[c];
-      for (int c = 0; c < 6; c++) acc += pl->Bd[r][c] * u[c];
-      zn[r] = acc;
-    }
+    step_product(pl->ABt, v, zn);
     if (w->implicit) implicit_belt(pl, Dh, zn);
     for (int i = 0; i < 3; i++) {
       const prs_actuator_params *a = &pl->act[i];
-      w->x[i][PRS_TH1] = zn[i] + a->iR * pl->s_ref[i];
+      w->x[i][PRS_TH1] = zn[i] + pl->th_ref[i];
       w->x[i][PRS_W1] = zn[3 + i];
       w->x[i][PRS_TH2] = a->iR * (zn[6 + i] + pl->s_ref[i]);
       w->x[i][PRS_W2] = a->iR * zn[9 + i];

@@ -104,11 +104,16 @@ typedef struct {
   double Mbar[3][3];           /* kg: M(s_ref) + diag(J2 iR^2) */
   double Kref[3][3];           /* N/m: prs_stiffness at s_ref */
   double Mref_diag[3];         /* kg: diagonal of M(s_ref) */
+  double J2r[3];               /* kg: J2 iR^2, the transmission's inertia at the slider */
   /* decoupled: per axis (60) with J2 + M_ii(s_ref)/iR^2 and a spring
    * K_ii(s_ref)/iR^2 to ground, exact ZOH (see actuator.c for why) */
   prs_actuator_disc disc[3];
   /* coupled: the 12-state LTI part (dth1, w1, ds, sd), inputs (tau_m, q) */
   double Ad[12][12], Bd[12][6];
+  /* the same operator by columns, ABt[c][r] = [Ad Bd][r][c], which the step
+   * multiplies; th_ref = iR s_ref, the motor angle at the reference (rad) */
+  double ABt[18][12];
+  double th_ref[3];
   /* The fast mode (prs_plant_set_every): the manipulator's kinematics and
    * dynamics are evaluated every `every` steps (0 or 1 = every step, the
    * exact plant); see actuator.c, "Fast mode", for what is held between. */
