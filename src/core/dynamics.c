@@ -61,15 +61,12 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
 
   for (int j = 0; j < 3; j++) t.sliders[j] = p->Mi * sdd[j];
-  /* sdd = 0 is the plant's every step (h(s, sd)): J sdd adds nothing */
-  const int acc = sdd[0] != 0 || sdd[1] != 0 || sdd[2] != 0;
 
   for (int i = 0; i < 3; i++) {
     double f[4];
     for (int r = 0; r < 4; r++) {
       double a = st->abar[i][r]; /* dJbar sd */
-      if (acc)
-        for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
+      for (int j = 0; j < 3; j++) a += st->Jbar[i][r][j] * sdd[j];
       f[r] = Mbi[r] * a;
     }
     add_AtX(4, (const double(*)[3])st->Jbar[i], f, t.bars);
@@ -79,11 +76,10 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   for (int k = 0; k < 3; k++) {
     ap[k] = st->aplat[k]; /* dJplat sd */
     aw[k] = st->aplat[3 + k];
-    if (acc)
-      for (int j = 0; j < 3; j++) {
-        ap[k] += st->Jplat[k][j] * sdd[j];
-        aw[k] += st->Jplat[3 + k][j] * sdd[j];
-      }
+    for (int j = 0; j < 3; j++) {
+      ap[k] += st->Jplat[k][j] * sdd[j];
+      aw[k] += st->Jplat[3 + k][j] * sdd[j];
+    }
     ap[k] *= p->Mplat;
   }
   add_AtX(3, (const double(*)[3])st->Jplat, ap, t.plat_trans);
