@@ -6,7 +6,8 @@
 #
 # The base commit is checked out (detached) in a worktree under
 # build-release/compare-<commit> and built there (Release, sim_bench only;
-# kept for the next run). Then ROUNDS times, alternately, base and current
+# kept for the next run). Then ROUNDS times, alternately (and each side
+# first in every other round), base and current
 # sim_bench "fig8 coupled" (each line itself a median of 15 runs): the
 # figure printed for each line is the median over the rounds of its CPU
 # time, beside the base's same line and the base's exact fully logged run
@@ -34,9 +35,14 @@ trap 'rm -rf "$tmp"' EXIT INT TERM
 # one "name<TAB>cpu ms" line per benchmark line
 lines() { "$1" "fig8 coupled" | sed -n 's/^\(fig8 [^|]*[^ |]\) *wall .*| cpu *\([0-9.]*\) ms.*/\1\t\2/p'; }
 r=0
-while [ "$r" -lt "$rounds" ]; do
-  lines "$wt/build/bench/sim_bench" >>"$tmp/base"
-  lines "$root/build-release/bench/sim_bench" >>"$tmp/now"
+while [ "$r" -lt "$rounds" ]; do # which side goes first alternates too
+  if [ $((r % 2)) -eq 0 ]; then
+    lines "$wt/build/bench/sim_bench" >>"$tmp/base"
+    lines "$root/build-release/bench/sim_bench" >>"$tmp/now"
+  else
+    lines "$root/build-release/bench/sim_bench" >>"$tmp/now"
+    lines "$wt/build/bench/sim_bench" >>"$tmp/base"
+  fi
   r=$((r + 1))
 done
 median() { sort -n | awk '{ v[NR] = $1 } END { if (NR) print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
