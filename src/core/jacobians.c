@@ -462,7 +462,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
       /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX), X = J_R - J_wbar */
-      double E[3][3], Ei[3][3], Jwb[3][3], X[3][3];
+      double E[3][3], Ei[3][3] = {{0}}, Jwb[3][3], X[3][3];
       E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E);
       if (!m3_inv((const double(*)[3])E, Ei))
         return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
@@ -500,7 +500,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   }
   if (!(parts & PRS_STATE_DJBETA) && !(nan_before & PRS_STATE_DJBETA)) fill_nan(&st->dJbeta[0][0][0], 27);
   if (parts & PRS_STATE_DJQ) {
-    double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3];
+    double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3] = {{0}};
     if (!m3_inv((const double(*)[3])W, Wi))
       return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
     djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, (const double(*)[3])Wi, cps, sps, cph, sph);
