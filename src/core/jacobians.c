@@ -89,12 +89,19 @@ static int jp_factor(const double JP[6][6], jp_fact *f) {
       D[r][c] = JP[3 + r][3 + c];
     }
   f->lu = 0;
-  if (m3_inv((const double(*)[3])A, f->Ai)) {
+  /* the blocks only where both are well conditioned: A's rows are unit
+   * vectors (det 0.92 at Table 1's home; 0.05 is bars 20 deg from
+   * coplanar), S is scaled by its largest entry; pivoting elsewhere */
+  if (fabs(m3_det((const double(*)[3])A)) > 0.05 && m3_inv((const double(*)[3])A, f->Ai)) {
     m3_mul((const double(*)[3])C, (const double(*)[3])f->Ai, f->P);
     m3_mul((const double(*)[3])f->P, (const double(*)[3])f->B, PB);
+    double ns = 0;
     for (int r = 0; r < 3; r++)
-      for (int c = 0; c < 3; c++) S[r][c] = D[r][c] - PB[r][c];
-    if (m3_inv((const double(*)[3])S, f->Si)) return 1;
+      for (int c = 0; c < 3; c++) {
+        S[r][c] = D[r][c] - PB[r][c];
+        ns = prs_fmax(ns, fabs(S[r][c]));
+      }
+    if (fabs(m3_det((const double(*)[3])S)) > 1e-3 * ns * ns * ns && m3_inv((const double(*)[3])S, f->Si)) return 1;
   }
   f->lu = 1;
   memcpy(f->JP, JP, sizeof f->JP);
