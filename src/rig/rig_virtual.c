@@ -152,6 +152,20 @@ prs_status rig_bus_open(rig_bus *b, const prs_rig_cfg *c, const prs_model *m, pr
   for (int i = 0; i < 3; i++) sc.nodes[i] = c->nodes[i];
   sc.model = m;
   if (c->has_plant) sc.plant_desc = &c->plant; /* copied by the simulator */
+  /* a conversion far from what the drives count is a configuration
+   * mistake, not an encoder scale (a calibration's are per mille): refused
+   * before anything is built, not read as a machine twice as large */
+  for (int i = 0; i < 3; i++) {
+    double k = c->units[i].counts_per_rev / sc.counts_per_rev;
+    if (!(k > 0.9 && k < 1.1)) {
+      virt_close(v);
+      return prs_fail(err, PRS_EINVAL,
+                      "axis %d: the rig converts with counts_per_rev = %g but the simulated drives count %g "
+                      "increments per motor turn (a factor %.4g; only a calibration's encoder scale, within 10 %%, "
+                      "may part them): for a machine of that resolution set sim = {counts_per_rev = %g} as well",
+                      i + 1, c->units[i].counts_per_rev, sc.counts_per_rev, k, c->units[i].counts_per_rev);
+    }
+  }
   if (!(v->sim = prs_dsim_new(&sc, v->t_sim, &ce)) || prs_dsim_attach_vbus(v->sim, &ce)) {
     prs_error_wrap(&ce, "drive simulator: ");
     goto fail;

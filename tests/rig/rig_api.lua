@@ -105,6 +105,13 @@ rig:close()
 -- reads the motor's travel 1/k_i of what it is, so between two poses its
 -- slider truly travels k_i times what the rig reads (less the change of the
 -- belt's stretch, corrected with the torque).
+-- A conversion far from what the drives count is a mistake, not a scale:
+-- refused before anything opens, naming the axis and the fix.
+do
+  local ok, e = pcall(prs.rig.open, {model = m, counts_per_rev = {4096, 8192, 4096}})
+  check(not ok and tostring(e):find("axis 2", 1, true) and tostring(e):find("sim = {counts_per_rev = 8192}", 1, true),
+        "a 2x conversion on the virtual bus refused: " .. tostring(e))
+end
 do
   local sim_cpr, k = 8192, {0.99, 1, 1.01}
   local r2 = prs.rig.open{model = m, sim = {counts_per_rev = sim_cpr}, counts_per_rev = {sim_cpr * k[1], sim_cpr * k[2], sim_cpr * k[3]}}
