@@ -580,6 +580,18 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
     g = &guess;
   }
   rc = prs_state_update_parts(m, &w->st, s, sd, g, PRS_STATE_DYNAMICS, err); /* what the step reads: ID, M, energy, the warm start */
+  if (rc && pl->coupling == PRS_DECOUPLED && w->have_prev) {
+    /* the decoupled scheme's known limit: its per-axis models take the
+     * mechanism's forces one step late, which a stiff belt makes grow
+     * (file comment); where the mechanism is lost, say so and what steps it */
+    double jump = 0;
+    for (int i = 0; i < 3; i++) jump = fmax(jump, fabs(s[i] - w->s[i]));
+    if (jump > 1e-3) /* 1 mm in a step: 2 m/s at 0.5 ms, no motion of this machine */
+      return prs_error_wrap(err, "the decoupled plant diverged (the sliders moved %.3g mm in the last step of %g s; its "
+                          "per-axis models take the manipulator's forces one step late, which a stiff belt, kt = %g "
+                          "N m/rad, makes unstable: coupling = \"coupled\" steps it, or a smaller h): ",
+                          jump * 1e3, pl->h, pl->act[0].kt);
+  }
   if (rc) return rc;
   static const double zero[3] = {0, 0, 0};
   double hv[3];

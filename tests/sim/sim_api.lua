@@ -153,4 +153,19 @@ for _, n in ipairs{"prs.sim.run", "prs.sim.bandwidth", "prs.sim.freqresp", "prs.
 end
 check(prs.sim.describe():find("ASSUMED"), "kt marked assumed in help")
 
+-- the decoupled scheme with a stiff belt (kt = 10 N m/rad) diverges: an
+-- error that says so and what steps it, not the direct kinematics' alone;
+-- the coupled plant and the smaller step it names agree on the torque
+do
+  local p8 = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4}
+  local act = prs.sim.params().actuator
+  act.kt = 10
+  local ok, e = pcall(prs.sim, m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled"})
+  check(not ok and tostring(e):find("the decoupled plant diverged", 1, true)
+        and tostring(e):find('coupling = "coupled"', 1, true), "decoupled, stiff belt: " .. tostring(e))
+  local c = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true})
+  local d = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled", h = 5e-5})
+  near(d.torque_rms_1, c.torque_rms_1, 1e-4 * c.torque_rms_1, "decoupled at h = 0.05 ms agrees with coupled")
+end
+
 kit.done()
