@@ -3,8 +3,9 @@
  *
  * Everything is computed once into a prs_state and read many times by the
  * dynamics. J_plat follows the paper: J_P pdot = J_S sdot (4, 8, 9), solved
- * with a 6x6 LU; its derivative reuses the same factors, J_P dJplat = dJ_S -
- * dJ_P Jplat, so no second derivative of the parasitic motions is needed.
+ * by J_P's 3x3 blocks (jp_factor); its derivative reuses the same factors,
+ * J_P dJplat = dJ_S - dJ_P Jplat, so no second derivative of the parasitic
+ * motions is needed.
  * The other Jacobians are built from J_plat by exact chain rules:
  *   dB_i/ds   = J_plat,T - [PB_i]x J_plat,R
  *   dl_i0/ds  = (dB_i/ds - s_i0 e_i^T) / L
@@ -56,14 +57,34 @@ static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
 static void fill_nan(double *x, int n) {
   for (int k = 0; k < n; k++) x[k] = NAN;
 }
-static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
-                const double Wi[3][3], double cps, double sps, double cph, double sph);
+static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3], double cps,
+                double sps, double cph, double sph);
 
-/* E of (25) from the cosines and sines of beta_m, beta_n */
-static void E_matrix(double cm, double sm, double cn, double sn, double E[3][3]) {
-  E[0][0] = 1; E[0][1] = 0;  E[0][2] = sn;
-  E[1][0] = 0; E[1][1] = cm; E[1][2] = -sm * cn;
-  E[2][0] = 0; E[2][1] = sm; E[2][2] = cm * cn;
+/* X = E^-1 Y for E of (25) from the cosines and sines of beta_m, beta_n,
+ *   E = [1 0 sn; 0 cm -sm cn; 0 sm cm cn],
+ * in closed form: its last two rows are a rotation by beta_m scaled by
+ * (1, cos beta_n). cn != 0 is the caller's check (gimbal lock). */
+static void e_solve(double cm, double sm, double cn, double sn, const double Y[3][3], double X[3][3]) {
+  double icn = 1.0 / cn;
+  for (int j = 0; j < 3; j++) {
+    double y0 = Y[0][j], y1 = Y[1][j], y2 = Y[2][j], x2 = (cm * y2 - sm * y1) * icn;
+    X[0][j] = y0 - sn * x2;
+    X[1][j] = cm * y1 + sm * y2;
+    X[2][j] = x2;
+  }
+}
+
+/* X = W^-1 Y for W of (40), W = [cph sph cps 0; -sph cph cps 0; 0 -sps 1],
+ * in closed form: its first two rows are a rotation by phi scaled by
+ * (1, cos psi). cps != 0 is the caller's check. */
+static void w_solve(double cps, double sps, double cph, double sph, const double Y[3][3], double X[3][3]) {
+  double icps = 1.0 / cps;
+  for (int j = 0; j < 3; j++) {
+    double y0 = Y[0][j], y1 = Y[1][j], y2 = Y[2][j], x1 = (sph * y0 + cph * y1) * icps;
+    X[0][j] = cph * y0 - sph * y1;
+    X[1][j] = x1;
+    X[2][j] = y2 + sps * x1;
+  }
 }
 
 /* J_P x = r, J_P = [A B; C D] in 3x3 blocks (rows l_i, PB_i x l_i | m0_i,
@@ -92,7 +113,8 @@ static int jp_factor(const double JP[6][6], jp_fact *f) {
   /* the blocks only where both are well conditioned: A's rows are unit
    * vectors (det 0.92 at Table 1's home; 0.05 is bars 20 deg from
    * coplanar), S is scaled by its largest entry; pivoting elsewhere */
-  if (fabs(m3_det((const double(*)[3])A)) > 0.05 && m3_inv((const double(*)[3])A, f->Ai)) {
+  double det;
+  if (m3_inv_det((const double(*)[3])A, f->Ai, &det) && fabs(det) > 0.05) {
     m3_mul((const double(*)[3])C, (const double(*)[3])f->Ai, f->P);
     m3_mul((const double(*)[3])f->P, (const double(*)[3])f->B, PB);
     double ns = 0;
@@ -101,7 +123,7 @@ static int jp_factor(const double JP[6][6], jp_fact *f) {
         S[r][c] = D[r][c] - PB[r][c];
         ns = prs_fmax(ns, fabs(S[r][c]));
       }
-    if (fabs(m3_det((const double(*)[3])S)) > 1e-3 * ns * ns * ns && m3_inv((const double(*)[3])S, f->Si)) return 1;
+    if (m3_inv_det((const double(*)[3])S, f->Si, &det) && fabs(det) > 1e-3 * ns * ns * ns) return 1;
   }
   f->lu = 1;
   memcpy(f->JP, JP, sizeof f->JP);
@@ -259,7 +281,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       JR[k][j] = Jp[3 + k][j];
     }
 
-  /* --- per bar: dB/ds, dl/ds, J_alpha, J_wbar, J_beta, J_bar --- */
+  /* --- per bar: dB/ds, dl/ds, J_alpha, J_beta, J_bar --- */
   double Jl[3][3][3];
   for (int i = 0; i < 3; i++) {
     double t[3][3], iL = 1.0 / m->Lb[i]; /* multiplications: 27 divisions cost ~40 ns */
@@ -279,44 +301,31 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       for (int k = 0; k < 3; k++) a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
       for (int j = 0; j < 3; j++) st->Jalpha[i][j] = a[0] * Jl[i][0][j] + a[1] * Jl[i][1][j] + a[2] * Jl[i][2][j];
     }
-    /* J_beta = E^-1 R_i0^T (J_R - [l]x J_l) without forming either
-     * matrix: R_i0^T [l]x v = ((m0 x l).v, (n0 x l).v, 0) for the columns
-     * m0, n0, l of R_i0, and E (25) is solved in closed form (its last two
-     * rows are a rotation by beta_m scaled by (1, cos beta_n)) */
-    double cn = cbn[i], cm = cbm[i], sm = sbm[i], snn = sbn[i];
-    if (!(fabs(cn) > 1e-14))
+    /* J_beta = E^-1 R_i0^T (J_R - [l]x J_l) without forming [l]x J_l:
+     * R_i0^T [l]x v = ((m0 x l).v, (n0 x l).v, 0) for the columns m0, n0,
+     * l of R_i0; E by e_solve */
+    if (!(fabs(cbn[i]) > 1e-14))
       return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
                       st->beta[i][1] * 180 / M_PI);
-    double ml[3], nl[3], icn = 1.0 / cn;
+    double ml[3], nl[3], Y[3][3];
     v3_cross(m->m0[i], st->l[i], ml);
     v3_cross(st->n0[i], st->l[i], nl);
     for (int j = 0; j < 3; j++) {
       double jr[3] = {JR[0][j], JR[1][j], JR[2][j]}, jl[3] = {Jl[i][0][j], Jl[i][1][j], Jl[i][2][j]};
-      double y0 = v3_dot(m->m0[i], jr) - v3_dot(ml, jl), y1 = v3_dot(st->n0[i], jr) - v3_dot(nl, jl);
-      double y2 = v3_dot(st->l[i], jr);
-      double x2 = (cm * y2 - sm * y1) * icn;
-      st->Jbeta[i][0][j] = y0 - snn * x2;
-      st->Jbeta[i][1][j] = cm * y1 + sm * y2;
-      st->Jbeta[i][2][j] = x2;
+      Y[0][j] = v3_dot(m->m0[i], jr) - v3_dot(ml, jl);
+      Y[1][j] = v3_dot(st->n0[i], jr) - v3_dot(nl, jl);
+      Y[2][j] = v3_dot(st->l[i], jr);
     }
+    e_solve(cbm[i], sbm[i], cbn[i], sbn[i], (const double(*)[3])Y, st->Jbeta[i]);
     for (int j = 0; j < 3; j++) st->Jbar[i][3][j] = st->Jalpha[i][j];
   }
 
   /* --- J_q = W^-1 R^T J_plat,R (40, 41) --- */
   double cps = fr.cps, sps = fr.sps, cph = fr.cph, sph = fr.sph;
-  /* W x = y in closed form: its first two rows are a rotation by phi
-   * scaled by (1, cos psi) */
   if (!(fabs(cps) > 1e-14))
     return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
   m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, st->JRb);
-  double icps = 1.0 / cps;
-  for (int j = 0; j < 3; j++) {
-    double y0 = st->JRb[0][j], y1 = st->JRb[1][j], y2 = st->JRb[2][j];
-    double x1 = (sph * y0 + cph * y1) * icps;
-    st->Jq[0][j] = cph * y0 - sph * y1;
-    st->Jq[1][j] = x1;
-    st->Jq[2][j] = y2 + sps * x1;
-  }
+  w_solve(cps, sps, cph, sph, (const double(*)[3])st->JRb, st->Jq);
 
   st->valid = 1;
   st->rates = sd != NULL;
@@ -469,11 +478,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) dJwb[k][j] = t1[k][j] + t2[k][j];
       /* dJ_beta = E^-1 (-dE J_beta + dR_i0^T X + R_i0^T dX), X = J_R - J_wbar */
-      double E[3][3], Ei[3][3] = {{0}}, Jwb[3][3], X[3][3];
-      E_matrix(cbm[i], sbm[i], cbn[i], sbn[i], E);
-      if (!m3_inv((const double(*)[3])E, Ei))
-        return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
-                        st->beta[i][1] * 180 / M_PI);
+      double Jwb[3][3], X[3][3];
       cross_mat(st->l[i], (const double(*)[3])Jl[i], Jwb);
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) X[k][j] = JR[k][j] - Jwb[k][j];
@@ -498,7 +503,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])dX, A3);
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
-      m3_mul((const double(*)[3])Ei, (const double(*)[3])S, st->dJbeta[i]);
+      e_solve(cm, sm, cn, sn, (const double(*)[3])S, st->dJbeta[i]);
     }
   } else if (!(nan_before & PRS_STATE_DJ)) {
     fill_nan(&st->dJplat[0][0], 18);
@@ -506,12 +511,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     fill_nan(&st->dJbar[0][0][0], 36);
   }
   if (!(parts & PRS_STATE_DJBETA) && !(nan_before & PRS_STATE_DJBETA)) fill_nan(&st->dJbeta[0][0][0], 27);
-  if (parts & PRS_STATE_DJQ) {
-    double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3] = {{0}};
-    if (!m3_inv((const double(*)[3])W, Wi))
-      return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
-    djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, (const double(*)[3])Wi, cps, sps, cph, sph);
-  }
+  if (parts & PRS_STATE_DJQ) djq(st, sd, (const double(*)[3])JR, (const double(*)[3])dJR, cps, sps, cph, sph);
   else if (!(nan_before & PRS_STATE_DJQ)) fill_nan(&st->dJq[0][0], 9);
   /* every derivative is quadratic in sd: a huge sd overflows them all.
    * Independent compares (no chain of dependent additions: that cost 80 ns) */
@@ -548,8 +548,8 @@ void prs_state_move(const prs_state *st, const double ds[3], prs_pose *q) {
 }
 
 /* dJ_q = W^-1 (-dW J_q + dR^T J_R + R^T dJ_R), dR^T = -R^T [w]x */
-static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3],
-                const double Wi[3][3], double cps, double sps, double cph, double sph) {
+static void djq(prs_state *st, const double sd[3], const double JR[3][3], const double dJR[3][3], double cps,
+                double sps, double cph, double sph) {
   double qd[3];
   m3_mulv((const double(*)[3])st->Jq, sd, qd);
   double psd = qd[0], phd = qd[2];
@@ -563,5 +563,5 @@ static void djq(prs_state *st, const double sd[3], const double JR[3][3], const 
   m3_tmul((const double(*)[3])st->R, dJR, A3);
   for (int k = 0; k < 3; k++)
     for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] - A2[k][j] + A3[k][j];
-  m3_mul(Wi, (const double(*)[3])S, st->dJq);
+  w_solve(cps, sps, cph, sph, (const double(*)[3])S, st->dJq);
 }

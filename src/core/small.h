@@ -94,9 +94,10 @@ static inline double m3_det(const double A[3][3]) {
          A[0][2] * (A[1][0] * A[2][1] - A[1][1] * A[2][0]);
 }
 /* Inverse by the adjugate; returns 0 when |det| is below tiny relative to the
- * norm (singular). */
-static inline int m3_inv(const double A[3][3], double O[3][3]) {
+ * norm (singular). m3_inv_det also gives det (for a caller's own bound). */
+static inline int m3_inv_det(const double A[3][3], double O[3][3], double *det) {
   double d = m3_det(A);
+  *det = d;
   double nrm = 0;
   for (int i = 0; i < 3; i++)
     for (int j = 0; j < 3; j++) nrm = prs_fmax(nrm, fabs(A[i][j]));
@@ -112,6 +113,10 @@ static inline int m3_inv(const double A[3][3], double O[3][3]) {
   O[2][1] = (A[0][1] * A[2][0] - A[0][0] * A[2][1]) * id;
   O[2][2] = (A[0][0] * A[1][1] - A[0][1] * A[1][0]) * id;
   return 1;
+}
+static inline int m3_inv(const double A[3][3], double O[3][3]) {
+  double d;
+  return m3_inv_det(A, O, &d);
 }
 
 /* In-place LU with partial pivoting of a 6x6; returns 0 when singular. */

@@ -52,7 +52,7 @@ static void closed_forms_on(const prs_model *m, const char *what) {
       for (int j = 0; j < 3; j++) JR[r][j] = st.Jplat[3 + r][j];
     for (int i = 0; i < 3; i++) {
       /* J_l = (dB/ds - s0 e_i^T) / L, dB/ds = J_T - [PB]x J_R */
-      double Jl[3][3], X[3][3], Ri0[3][3], Y[3][3], E[3][3], Ei[3][3], Jb[3][3];
+      double Jl[3][3], X[3][3], Ri0[3][3], Y[3][3], E[3][3], Ei[3][3] = {{0}}, Jb[3][3];
       for (int j = 0; j < 3; j++) {
         double c[3] = {JR[0][j], JR[1][j], JR[2][j]}, x[3];
         v3_cross(st.PB[i], c, x);
@@ -81,7 +81,7 @@ static void closed_forms_on(const prs_model *m, const char *what) {
       }
     }
     double cps = cos(st.pose.psi), sps = sin(st.pose.psi), cph = cos(st.pose.phi), sph = sin(st.pose.phi);
-    double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3], RtJR[3][3], Jq[3][3];
+    double W[3][3] = {{cph, sph * cps, 0}, {-sph, cph * cps, 0}, {0, -sps, 1}}, Wi[3][3] = {{0}}, RtJR[3][3], Jq[3][3];
     CHECK(m3_inv((const double(*)[3])W, Wi), "W invertible");
     m3_tmul((const double(*)[3])st.R, (const double(*)[3])JR, RtJR);
     m3_mul((const double(*)[3])Wi, (const double(*)[3])RtJR, Jq);
