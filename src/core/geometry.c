@@ -98,8 +98,6 @@ static void rest_symmetric(prs_model *m) {
     v3_copy(l, m->lm[i]);
     v3_copy(n, m->nm[i]);
     m->alpha_rest[i] = p->alpha0;
-    m->alpha_rest_cs[i][0] = cos(p->alpha0);
-    m->alpha_rest_cs[i][1] = sin(p->alpha0);
   }
   m->pz_home = p->L * sin(p->alpha0);
   prs_pose h = {0, 0, m->pz_home, 0, 0, 0};
@@ -132,8 +130,6 @@ static prs_status rest_general(prs_model *m, prs_error *err) {
     if (!(m->alpha_rest[i] > 0 && m->alpha_rest[i] < M_PI / 2))
       return prs_fail(err, PRS_EINVAL, "geometry: bar %d's rest angle is %g deg, outside (0, 90) deg", i + 1,
                       m->alpha_rest[i] * 180 / M_PI);
-    m->alpha_rest_cs[i][0] = cos(m->alpha_rest[i]);
-    m->alpha_rest_cs[i][1] = sin(m->alpha_rest[i]);
   }
   m->home = q;
   m->pz_home = q.pz;
@@ -173,11 +169,13 @@ prs_status prs_model_init_geometry(prs_model *m, const prs_params *p, const prs_
     v3_scale(sp, m->symmetric ? 1.0 : 1.0 / sqrt(v3_dot(sp, sp)), m->sp[i]);
     v3_cross(m->sp[i], m->m0[i], m->up[i]);
   }
-  if (m->symmetric) {
-    rest_symmetric(m);
-    return PRS_OK;
+  if (m->symmetric) rest_symmetric(m);
+  else if ((st = rest_general(m, err))) return st;
+  for (int i = 0; i < 3; i++) { /* the state update measures alpha from them */
+    m->alpha_rest_cs[i][0] = cos(m->alpha_rest[i]);
+    m->alpha_rest_cs[i][1] = sin(m->alpha_rest[i]);
   }
-  return rest_general(m, err);
+  return PRS_OK;
 }
 
 prs_status prs_model_init(prs_model *m, const prs_params *p, prs_error *err) {
