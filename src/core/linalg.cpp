@@ -64,6 +64,15 @@ extern "C" int prs_la_svd(int m, int n, const double *A, double *sv, char *msg, 
   }
 }
 
+extern "C" int prs_la_symeig3(const double A[9], double lambda[3]) {
+  Eigen::Matrix3d M = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(A);
+  if (!M.allFinite()) return -1;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(M, Eigen::EigenvaluesOnly);
+  if (es.info() != Eigen::Success) return -1;
+  for (int i = 0; i < 3; i++) lambda[i] = es.eigenvalues()(i);
+  return 0;
+}
+
 extern "C" int prs_la_gsymeig(int n, const double *K, const double *M, double *lambda, double *V,
                               char *msg, size_t msglen) {
   try {

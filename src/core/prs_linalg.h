@@ -26,6 +26,12 @@ int prs_la_lstsq(int m, int n, int k, const double *A, const double *b,
 int prs_la_svd(int m, int n, const double *A, double *sv, char *msg,
                size_t msglen);
 
+/* Eigenvalues (ascending) of a symmetric 3x3 A (row-major; the upper
+ * triangle is read), by Eigen's fixed-size iterative solver: no
+ * allocation, accurate to rounding of the largest whatever their spacing.
+ * Returns -1 when A is not finite. */
+int prs_la_symeig3(const double A[9], double lambda[3]);
+
 /* Generalised symmetric-definite eigenproblem K v = lambda M v (n x n).
  * lambda ascending; V columns (row-major n x n), M-orthonormal. */
 int prs_la_gsymeig(int n, const double *K, const double *M, double *lambda,

@@ -9,6 +9,7 @@
  * from the machine (FEM fatigue limits of the flexures, the slider's
  * mechanical travel). Messages use mm and deg because people read them. */
 #include "prs_check.h"
+#include "prs_linalg.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -87,47 +88,20 @@ static void add(sink *k, prs_limit_kind kind, int axis, double t, double value, 
 }
 
 /* cond(J) for the 6x3 J_plat (angular rows scaled by b) from the
- * eigenvalues of the symmetric 3x3 J^T J by cyclic Jacobi rotations: no
- * allocation, a few hundred flops, and accurate to rounding relative to
- * the largest eigenvalue whatever their spacing. (The closed trigonometric
- * solution this replaces lost half the digits where two eigenvalues meet,
- * as they do at home by the symmetry: 1e-8 relative there.) */
+ * eigenvalues of the symmetric 3x3 J^T J (prs_la_symeig3, Eigen's
+ * iterative solver: no allocation, accurate to rounding of the largest
+ * whatever their spacing; the trigonometric closed form used before lost
+ * half the digits where two eigenvalues meet, as they do at home by the
+ * symmetry: 1e-8 relative there). */
 static double cond_plat(const prs_model *m, const prs_state *st) {
-  double A[3][3] = {{0}};
+  double A[9] = {0}, lam[3];
   for (int r = 0; r < 6; r++) {
     double sc = r >= 3 ? m->p.b : 1.0;
     for (int i = 0; i < 3; i++)
-      for (int j = 0; j < 3; j++) A[i][j] += sc * sc * st->Jplat[r][i] * st->Jplat[r][j];
+      for (int j = 0; j < 3; j++) A[3 * i + j] += sc * sc * st->Jplat[r][i] * st->Jplat[r][j];
   }
-  for (int sweep = 0; sweep < 32; sweep++) {
-    double off = A[0][1] * A[0][1] + A[0][2] * A[0][2] + A[1][2] * A[1][2];
-    double diag = A[0][0] * A[0][0] + A[1][1] * A[1][1] + A[2][2] * A[2][2];
-    if (!(off > 1e-34 * diag)) break; /* converged (or not finite: the test below says so) */
-    for (int p = 0; p < 2; p++)
-      for (int q = p + 1; q < 3; q++) {
-        double apq = A[p][q];
-        if (apq == 0) continue;
-        /* the rotation in the (p, q) plane that zeroes A[p][q] */
-        double th = (A[q][q] - A[p][p]) / (2 * apq);
-        double t = (th >= 0 ? 1.0 : -1.0) / (fabs(th) + sqrt(th * th + 1));
-        double c = 1 / sqrt(t * t + 1), sn = t * c;
-        for (int k = 0; k < 3; k++) { /* columns p, q */
-          double akp = A[k][p], akq = A[k][q];
-          A[k][p] = c * akp - sn * akq;
-          A[k][q] = sn * akp + c * akq;
-        }
-        for (int k = 0; k < 3; k++) { /* rows p, q */
-          double apk = A[p][k], aqk = A[q][k];
-          A[p][k] = c * apk - sn * aqk;
-          A[q][k] = sn * apk + c * aqk;
-        }
-        A[p][q] = A[q][p] = 0;
-      }
-  }
-  if (!isfinite(A[0][0] + A[1][1] + A[2][2])) return INFINITY;
-  double l1 = fmax(A[0][0], fmax(A[1][1], A[2][2])), l3 = fmin(A[0][0], fmin(A[1][1], A[2][2]));
-  if (!(l3 > 0)) return INFINITY;
-  return sqrt(l1 / l3);
+  if (prs_la_symeig3(A, lam) || !(lam[0] > 0)) return INFINITY;
+  return sqrt(lam[2] / lam[0]);
 }
 
 /* the pose-level checks of slider positions s; st is a warm workspace */
