@@ -16,10 +16,12 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 
 typedef struct {
   char *name, *unit;
   double *d;
+  int own; /* d is its own allocation (else a part of the log's slab) */
 } log_col;
 
 /* A name -> index table (open addressing, linear probing; slot = index + 1,
@@ -35,6 +37,7 @@ struct prs_log {
   log_col *cols;
   int ncols, capcols;
   size_t rows, cap;
+  double *slab; /* every column's rows in one block (grow), or NULL */
   char **mkey, **mval;
   size_t nmeta, capmeta;
   name_index colx, metax;
@@ -106,8 +109,9 @@ void prs_log_free(prs_log *log) {
   for (int c = 0; c < log->ncols; c++) {
     free(log->cols[c].name);
     free(log->cols[c].unit);
-    free(log->cols[c].d);
+    if (log->cols[c].own) free(log->cols[c].d);
   }
+  free(log->slab);
   free(log->cols);
   for (size_t k = 0; k < log->nmeta; k++) {
     free(log->mkey[k]);
@@ -159,7 +163,7 @@ int prs_log_add_column(prs_log *log, const char *name, const char *unit) {
     log->cols = n;
     log->capcols = nc;
   }
-  log_col col = {dupstr(name), dupstr(unit ? unit : ""), NULL};
+  log_col col = {dupstr(name), dupstr(unit ? unit : ""), NULL, 1};
   size_t touch = prefault_rows(log->ncols + 1);
   if (log->cap && (col.d = malloc(sizeof(double) * log->cap))) /* pre-faulted, as in reserve */
     memset(col.d, 0, sizeof(double) * (log->cap < touch ? log->cap : touch));
@@ -202,26 +206,82 @@ int prs_log_rename_column(prs_log *log, int c, const char *name) {
   return 0;
 }
 
+/* One block for all columns, from 2 MiB up to the pre-faulted size: it is
+ * aligned to 2 MiB and advised as transparent huge pages, so that a Fig. 8
+ * log (46 columns of 8001 rows, 2.9 MB) takes a few page faults instead of
+ * 720 of 4 KiB, and a row's stores, one per column, a few TLB entries
+ * instead of one each. Measured here (bench/sim_bench, the fresh log of
+ * "fig8 coupled (exact)" against "memory kept"): those faults were 40 % of
+ * a fully logged Fig. 8 run. Each
+ * column starts 64 bytes past a multiple of the cache-line size times a
+ * power of two, so that a row's stores do not all fall in one cache set.
+ * The advice is only advice: without huge pages the block is ordinary
+ * memory. Smaller logs, and reserves beyond the pre-faulted size (address
+ * space the kernel maps as rows arrive), keep one allocation per column. */
+#define SLAB_ALIGN ((size_t)2 << 20)
+static size_t slab_stride(size_t rows) { return (rows + 7) / 8 * 8 + 8; } /* doubles */
+
+static int grow_slab(prs_log *log, size_t rows, int prefault) {
+  size_t stride = slab_stride(rows), bytes = sizeof(double) * stride * (size_t)log->ncols;
+  /* the whole 2 MiB pages inside take huge pages, a tail ordinary ones,
+   * which fault at ~25 us each here (a 0.5 MB tail: 2.4 ms of a Fig. 8
+   * run): rounded up to whole huge pages where that adds at most half the
+   * size (a log of 2.1 MB must not hold 4) */
+  size_t alloc = (bytes + SLAB_ALIGN - 1) / SLAB_ALIGN * SLAB_ALIGN;
+  if (alloc - bytes > bytes / 2) alloc = (bytes + 4095) / 4096 * 4096;
+  void *p;
+  if (posix_memalign(&p, SLAB_ALIGN, alloc)) return -1;
+#ifdef MADV_HUGEPAGE
+  (void)madvise(p, alloc, MADV_HUGEPAGE); /* advice: refused (EINVAL without THP) is fine */
+#endif
+  double *slab = p;
+  for (int c = 0; c < log->ncols; c++) {
+    double *n = slab + stride * (size_t)c;
+    if (log->rows) memcpy(n, log->cols[c].d, sizeof(double) * log->rows);
+    if (prefault) memset(n + log->rows, 0, sizeof(double) * (rows - log->rows)); /* see grow */
+  }
+  for (int c = 0; c < log->ncols; c++) {
+    if (log->cols[c].own) free(log->cols[c].d);
+    log->cols[c].d = slab + stride * (size_t)c;
+    log->cols[c].own = 0;
+  }
+  free(log->slab);
+  log->slab = slab;
+  log->cap = rows;
+  return 0;
+}
+
 /* Room for rows; prefault: touch the new memory (reserve), or not (append's
  * own growth, which allocates anyway and would only pay twice). */
 static int grow(prs_log *log, size_t rows, int prefault) {
   if (!log) return -1;
   if (rows <= log->cap) return 0;
   if (rows > PRS_LOG_ROWS_MAX) return -1;
+  if (log->ncols > 1) {
+    size_t stride = slab_stride(rows);
+    if (stride <= PRS_LOG_PREFAULT_MAX / sizeof(double) / (size_t)log->ncols &&
+        sizeof(double) * stride * (size_t)log->ncols >= SLAB_ALIGN)
+      return grow_slab(log, rows, prefault);
+  }
   size_t touch = prefault ? prefault_rows(log->ncols) : 0;
   /* grow every column; a failure leaves the columns already grown larger,
    * which is harmless because cap is only raised when all succeeded */
   for (int c = 0; c < log->ncols; c++) {
-    double *n = realloc(log->cols[c].d, sizeof(double) * rows);
-    if (!n) return -1;
+    log_col *col = &log->cols[c];
+    double *n = col->own ? realloc(col->d, sizeof(double) * rows) : malloc(sizeof(double) * rows);
+    if (!n) return -1; /* the slab stays while a column is in it */
+    if (!col->own && log->rows) memcpy(n, col->d, sizeof(double) * log->rows);
+    col->own = 1;
     /* touch the new memory now: a fresh mapping faults on first write (20 us
      * a page measured on this machine), which must happen here and not in
      * the real-time loop that appends. Only the first PRS_LOG_PREFAULT_MAX
      * bytes of the log are touched: a large reserve is address space the
      * kernel maps page by page as rows arrive, not gigabytes written now. */
     if (touch > log->cap) memset(n + log->cap, 0, sizeof(double) * ((rows < touch ? rows : touch) - log->cap));
-    log->cols[c].d = n;
+    col->d = n;
   }
+  free(log->slab); /* every column has left it */
+  log->slab = NULL;
   log->cap = rows;
   return 0;
 }

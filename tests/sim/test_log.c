@@ -248,6 +248,58 @@ static void test_reserve_no_realloc(void) {
   prs_log_free(log);
 }
 
+/* The storage's three forms keep every value: one allocation per column
+ * (small logs), one slab for all columns (2 MiB up to the pre-faulted
+ * size, log.c), and per column again for a reserve beyond that; appends
+ * cross from the first to the second, a reserve from the second to the
+ * third. The values are a known function of (row, column). */
+static double cell(size_t r, int c) { return (double)r * 4 + c + 0.25; }
+static int cells_ok(const prs_log *log, int nc) {
+  for (int c = 0; c < nc; c++) {
+    const double *d = prs_log_col(log, c);
+    for (size_t r = 0; r < prs_log_rows(log); r++)
+      if (d[r] != cell(r, c)) return 0;
+  }
+  return 1;
+}
+static void test_storage_forms(void) {
+  prs_log *log = prs_log_new();
+  const int nc = 3;
+  for (int c = 0; c < nc; c++) {
+    char name[8];
+    snprintf(name, sizeof name, "c%d", c);
+    CHECK(prs_log_add_column(log, name, "") == c, "add %s", name);
+  }
+  size_t n = 0;
+  for (; n < 300000; n++) { /* 3 columns x 300000 rows: 7 MB, a slab from 2 MiB on */
+    double row[3] = {cell(n, 0), cell(n, 1), cell(n, 2)};
+    if (prs_log_append(log, row)) break;
+  }
+  CHECK(n == 300000 && cells_ok(log, nc), "appends through the slab lost a value (%zu rows)", n);
+  /* past the pre-faulted size: per column again, the slab's rows copied */
+  size_t big = PRS_LOG_PREFAULT_MAX / sizeof(double) / (size_t)nc + 1000;
+  CHECK(prs_log_reserve(log, big) == 0, "reserve %zu rows", big);
+  CHECK(prs_log_rows(log) == n && cells_ok(log, nc), "the reserve beyond the slab lost a value");
+  for (int k = 0; k < 1000; k++, n++) {
+    double row[3] = {cell(n, 0), cell(n, 1), cell(n, 2)};
+    CHECK(prs_log_append(log, row) == 0, "append after the reserve");
+  }
+  CHECK(cells_ok(log, nc), "appends after the reserve lost a value");
+  /* a column added after a reserve on an empty log, then a slab */
+  prs_log *w = prs_log_new();
+  prs_log_add_column(w, "a", "");
+  CHECK(prs_log_reserve(w, 1000) == 0, "reserve");
+  prs_log_add_column(w, "b", "");
+  prs_log_add_column(w, "c", "");
+  for (size_t r = 0; r < 200000; r++) {
+    double row[3] = {cell(r, 0), cell(r, 1), cell(r, 2)};
+    prs_log_append(w, row);
+  }
+  CHECK(prs_log_rows(w) == 200000 && cells_ok(w, nc), "columns added after a reserve, then a slab");
+  prs_log_free(w);
+  prs_log_free(log);
+}
+
 static prs_log *linear_log(size_t n, double dt) {
   prs_log *log = prs_log_new();
   prs_log_add_column(log, "t", "s");
@@ -433,6 +485,7 @@ int main(void) {
   RUN(test_foreign);
   RUN(test_rules);
   RUN(test_reserve_no_realloc);
+  RUN(test_storage_forms);
   RUN(test_slice);
   RUN(test_resample);
   RUN(test_select_copy);

@@ -227,9 +227,44 @@ static void test_reserve(void) {
   alarm(0);
 }
 
+/* A Fig. 8 log (46 columns of 8001 rows, 2.9 MB) is one block advised as
+ * huge pages (log.c): its reserve takes a few page faults, where one
+ * allocation per column took 720 of 4 KiB (8 ms of a 20 ms run). Where
+ * the kernel has no transparent huge pages, or under AddressSanitizer, the
+ * count is only printed. */
+static void test_reserve_huge(void) {
+  char mode[128] = "";
+  FILE *f = fopen("/sys/kernel/mm/transparent_hugepage/enabled", "r");
+  if (f) {
+    if (!fgets(mode, sizeof mode, f)) mode[0] = 0;
+    fclose(f);
+  }
+  int thp = strstr(mode, "[always]") || strstr(mode, "[madvise]");
+  prs_log *L = prs_log_new();
+  for (int c = 0; c < 46; c++) {
+    char name[8];
+    snprintf(name, sizeof name, "c%d", c);
+    prs_log_add_column(L, name, "");
+  }
+  struct rusage r0, r1;
+  getrusage(RUSAGE_SELF, &r0);
+  CHECK(prs_log_reserve(L, 8001) == 0, "reserve");
+  getrusage(RUSAGE_SELF, &r1);
+  long faults = r1.ru_minflt - r0.ru_minflt;
+  printf("  reserve of 46 x 8001: %ld page faults (transparent huge pages: %s)\n", faults, thp ? "yes" : "no");
+  /* 720 and more with 4 KiB pages. AddressSanitizer's allocator maps its
+   * own memory (no huge pages there): counted, not bounded */
+#if defined(__SANITIZE_ADDRESS__)
+  thp = 0;
+#endif
+  if (thp) CHECK(faults < 300, "a 2.9 MB reserve took %ld page faults", faults);
+  prs_log_free(L);
+}
+
 int main(void) {
   if (tmpdir_make(tmpdir)) return 1;
   signal(SIGPIPE, SIG_IGN);
+  RUN(test_reserve_huge); /* first: a fresh process, no freed memory to reuse */
   RUN(test_not_files);
   RUN(test_nul);
   RUN(test_profile_refuses_what_log_refuses);
