@@ -13,7 +13,11 @@
 # time, beside the base's same line and the base's exact fully logged run
 # (the issue's reference). Alternating spreads the machine's load over
 # both sides alike; on a shared machine read the ratios, not the times.
-# Usage: sim_compare.sh [base-commit] (default 6ff2805; ROUNDS=5)
+# Both sides run pinned to one CPU (taskset; CPU=k, default the last
+# online one): the two vCPUs of this machine ran the same binary up to
+# 20 % apart (which one is slower changed over the day), and an unpinned
+# run lands on either, which made every figure bimodal.
+# Usage: sim_compare.sh [base-commit] (default 6ff2805; ROUNDS=5, CPU=k)
 set -eu
 here=$(cd "$(dirname "$0")" && pwd)
 root=$(dirname "$here")
@@ -33,7 +37,10 @@ cmake --build "$root/build-release" -j2 --target sim_bench >/dev/null
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT INT TERM
 # one "name<TAB>cpu ms" line per benchmark line
-lines() { "$1" "fig8 coupled" | sed -n 's/^\(fig8 [^|]*[^ |]\) *wall .*| cpu *\([0-9.]*\) ms.*/\1\t\2/p'; }
+cpu=${CPU:-$(($(getconf _NPROCESSORS_ONLN) - 1))}
+case $cpu in '' | *[!0-9]*) echo "sim_compare: CPU=$cpu is not a CPU number" >&2; exit 2 ;; esac
+pin() { if command -v taskset >/dev/null 2>&1; then taskset -c "$cpu" "$@"; else "$@"; fi; }
+lines() { pin "$1" "fig8 coupled" | sed -n 's/^\(fig8 [^|]*[^ |]\) *wall .*| cpu *\([0-9.]*\) ms.*/\1\t\2/p'; }
 r=0
 while [ "$r" -lt "$rounds" ]; do # which side goes first alternates too
   if [ $((r % 2)) -eq 0 ]; then
@@ -48,7 +55,7 @@ done
 median() { sort -n | awk '{ v[NR] = $1 } END { if (NR) print (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2 }'; }
 of() { awk -F '\t' -v n="$2" '$1 == n { print $2 }' "$tmp/$1" | median; }
 ref=$(of base "fig8 coupled (exact)")
-printf 'sim_compare: Fig. 8 coupled, 4 s at h = 0.5 ms, CPU ms (median of %d alternate rounds), load %s\n' "$rounds" "$(cut -d' ' -f1 /proc/loadavg)"
+printf 'sim_compare: Fig. 8 coupled, 4 s at h = 0.5 ms, CPU ms (median of %d alternate rounds, on CPU %s), load %s\n' "$rounds" "$cpu" "$(cut -d' ' -f1 /proc/loadavg)"
 printf '%-38s %10s %10s %9s %12s %14s\n' "line" "$short" "now" "speed-up" "vs exact@$short" "x real time"
 cut -f1 "$tmp/now" | awk '!seen[$0]++' | while IFS= read -r name; do
   b=$(of base "$name") n=$(of now "$name")

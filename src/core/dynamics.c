@@ -113,6 +113,38 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   if (terms) *terms = t;
 }
 
+/* prs_inverse_dynamics at sdd = 0, ext = NULL, term for term in the same
+ * order: each J sdd added to a velocity product there is a sum of zeros,
+ * and x + 0 is x, so the forces are the same bits (a -0 sum aside, which
+ * no sum of forces can tell). Its products by zero are 54 multiply-adds of
+ * the simulation's every step. */
+void prs_bias(const prs_model *m, const prs_state *st, double h[3]) {
+  const prs_params *p = &m->p;
+  const double Mbi[4] = {p->Mb, p->Mb, p->Mb, p->IbG};
+  double bars[3] = {0, 0, 0}, trans[3] = {0, 0, 0}, rot[3] = {0, 0, 0}, rev[3], sph[3], grav[3];
+  for (int i = 0; i < 3; i++) {
+    double f[4];
+    for (int r = 0; r < 4; r++) f[r] = Mbi[r] * st->abar[i][r];
+    add_AtX(4, (const double(*)[3])st->Jbar[i], f, bars);
+  }
+  double ap[3], aw[3];
+  for (int k = 0; k < 3; k++) {
+    ap[k] = p->Mplat * st->aplat[k];
+    aw[k] = st->aplat[3 + k];
+  }
+  add_AtX(3, (const double(*)[3])st->Jplat, ap, trans);
+  const double I[3] = {p->Iu, p->Iv, p->Iw};
+  double dwb[3], Iw[3], gyro[3], tb[3], tw[3];
+  m3_tmulv((const double(*)[3])st->R, aw, dwb);
+  for (int k = 0; k < 3; k++) Iw[k] = I[k] * st->wb[k];
+  v3_cross(st->wb, Iw, gyro);
+  for (int k = 0; k < 3; k++) tb[k] = I[k] * dwb[k] + gyro[k];
+  m3_mulv((const double(*)[3])st->R, tb, tw);
+  add_AtX(3, (const double(*)[3])&st->Jplat[3], tw, rot);
+  static_forces(m, st, rev, sph, grav);
+  for (int j = 0; j < 3; j++) h[j] = bars[j] + trans[j] + rot[j] + rev[j] + sph[j] + grav[j];
+}
+
 prs_status prs_id_check(const prs_state *st, const double sdd[3], const prs_wrench *ext, const double F[3],
                         prs_error *err) {
   if (isfinite(F[0]) && isfinite(F[1]) && isfinite(F[2])) return PRS_OK;

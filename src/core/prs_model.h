@@ -318,6 +318,12 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st,
                           const double sdd[3], const prs_wrench *ext,
                           double F[3], prs_id_terms *terms);
 
+/* h(s, sd) of (59): the slider forces at sdd = 0 without a wrench (the
+ * velocity-product, elastic and gravity forces), what a simulation step
+ * reads beside M(s). Bit-identical to prs_inverse_dynamics(m, st, zero,
+ * NULL, h, NULL), without its products by the zero sdd. */
+void prs_bias(const prs_model *m, const prs_state *st, double h[3]);
+
 /* PRS_EINVAL naming the inputs (s, sd, sdd, wrench) when F is not finite. */
 prs_status prs_id_check(const prs_state *st, const double sdd[3], const prs_wrench *ext, const double F[3],
                         prs_error *err);

@@ -593,9 +593,8 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
                           jump * 1e3, pl->h, pl->act[0].kt);
   }
   if (rc) return rc;
-  static const double zero[3] = {0, 0, 0};
   double hv[3];
-  prs_inverse_dynamics(m, &w->st, zero, NULL, hv, NULL);
+  prs_bias(m, &w->st, hv); /* h(s, sd) */
   int hold = pl->every > 1;
   if (pl->coupling == PRS_COUPLED) {
     double M[3][3], f[3], rhs[3], sdd[3];

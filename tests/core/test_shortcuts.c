@@ -5,7 +5,8 @@
  *  - J_beta from E's closed-form solve is E^-1 R_i0^T (J_R - [l]x J_l) by
  *    the adjugate (the definition, jacobians.c), and beta_dot = J_beta sd;
  *  - J_q from W's closed-form solve is W^-1 R^T J_R (41), JRb = R^T J_R;
- *  - prs_mass is symmetric to the bit;
+ *  - prs_mass is symmetric to the bit; prs_bias is the inverse dynamics at
+ *    sdd = 0 to the bit;
  *  - the parts a light update leaves out stay NaN over a sequence of
  *    updates (the update skips rewriting NaNs it wrote before), after a
  *    full update and after one without rates (zeros) included.
@@ -42,7 +43,7 @@ static void test_atan2_small(void) {
 /* the closed forms against the definitions, on one model */
 static void closed_forms_on(const prs_model *m, const char *what) {
   double wb = 0, wq = 0, wd = 0, big_b = 0, big_q = 0;
-  int asym = 0;
+  int asym = 0, hbits = 0;
   for (int k = 0; k < 500; k++) {
     double s[3], sd[3] = {urand(-0.05, 0.05), urand(-0.05, 0.05), urand(-0.05, 0.05)};
     random_s(m, s);
@@ -90,7 +91,11 @@ static void closed_forms_on(const prs_model *m, const char *what) {
         wq = fmax(wq, fmax(fabs(Jq[r][j] - st.Jq[r][j]), fabs(RtJR[r][j] - st.JRb[r][j])));
         big_q = fmax(big_q, fabs(Jq[r][j]));
       }
-    double M[3][3];
+    double M[3][3], h1[3], h2[3];
+    static const double zero[3] = {0, 0, 0};
+    prs_bias(m, &st, h1);
+    prs_inverse_dynamics(m, &st, zero, NULL, h2, NULL);
+    hbits += memcmp(h1, h2, sizeof h1) != 0;
     prs_mass(m, &st, M);
     asym += M[0][1] != M[1][0] || M[0][2] != M[2][0] || M[1][2] != M[2][1];
   }
@@ -98,6 +103,7 @@ static void closed_forms_on(const prs_model *m, const char *what) {
   CHECK(wd <= 1e-12 * big_b, "%s: beta_dot is %.3g from J_beta sd", what, wd);
   CHECK(wq <= 1e-12 * big_q, "%s: J_q or JRb is %.3g from its definition (largest %.3g)", what, wq, big_q);
   CHECK(asym == 0, "%s: %d mass matrices not symmetric to the bit", what, asym);
+  CHECK(hbits == 0, "%s: prs_bias differs from the inverse dynamics at sdd = 0 in %d states", what, hbits);
   printf("  %s: J_beta %.2g, J_q %.2g from their definitions (largest %.3g, %.3g)\n", what, wb, wq, big_b, big_q);
 }
 
