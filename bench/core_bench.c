@@ -1,5 +1,5 @@
 /* core_bench.c — ns per call of the model's per-step work in a simulation:
- * what the plant step (src/sim/actuator.c evaluate) does every 0.5 ms.
+ * what the plant step (src/sim/plant_core.c evaluate) does every 0.5 ms.
  *
  * The inputs are a Fig. 8-like trajectory sampled at h = 0.5 ms (pz sine
  * 2 mm at 0.5 Hz, plus a 0.5 deg tilt at 3 Hz so that psi, theta and phi
@@ -39,7 +39,7 @@ static long fk_iters; /* Newton steps of the state updates of b_state */
 
 static double now(void) { return bench_clock(CLOCK_THREAD_CPUTIME_ID); }
 
-/* the plant's warm start (actuator.c evaluate) */
+/* the plant's warm start (plant_core.c evaluate) */
 static const prs_pose *predict(const prs_state *st, const double s[3], prs_pose *guess) {
   if (!st->valid) return NULL;
   double ds[3] = {s[0] - st->s[0], s[1] - st->s[1], s[2] - st->s[2]};

@@ -2,7 +2,7 @@
 # the coupled/decoupled plant and time loop (Fig. 4), profiles and checks,
 # frequency response, and the shared log type with its schema.
 add_library(prs_sim STATIC
-  actuator.c controller.c  # (60) and Fig. 6
+  actuator.c plant_core.c controller.c  # (60), Fig. 4 and Fig. 6
   plant.c plant_effects.c  # the simulated machine: one plant with its effects
   sim.c                    # the time loop of Fig. 4
   profile.c profile_csv.c  # set-point profiles; CSV replay
@@ -18,4 +18,4 @@ set_target_properties(prs_sim PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # default build (RelWithDebInfo, -O2) steps as fast as Release; and
 # -fno-math-errno as there. Neither changes a result: C11 (-std=c11) keeps
 # -ffp-contract=off, and errno is never read here.
-set_source_files_properties(actuator.c plant.c controller.c sim.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
+set_source_files_properties(actuator.c plant_core.c plant.c controller.c sim.c PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")

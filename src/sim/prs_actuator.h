@@ -23,7 +23,7 @@
  *                  computed by the inverse dynamics (59) of the previous
  *                  step's reached motion (each axis keeping its own
  *                  constant inertia and stiffness in its model, for
- *                  stability — see actuator.c);
+ *                  stability — see plant_core.c);
  *   PRS_COUPLED    the manipulator's M(s) joins the load inertia and all
  *                  forces are taken at the current state (no lag).
  *
@@ -89,6 +89,12 @@ prs_status prs_actuator_discretise(prs_actuator_disc *d, const prs_actuator_para
                                    prs_error *err);
 void prs_actuator_step(const prs_actuator_disc *d, double x[4], double tau_m, double tau);
 
+/* Exact ZOH of x' = A x + B u (n states, k inputs, row-major, n + k <= 24):
+ * expm([[A B], [0 0]] h) = [[Ad Bd], [0 I]]; the actuator's and the coupled
+ * plant's discretisation. */
+prs_status prs_zoh(int n, int k, const double *A, const double *B, double h, double *Ad, double *Bd,
+                   prs_error *err);
+
 /* ---- the plant: three actuators + the manipulator ---------------------- */
 
 typedef enum { PRS_DECOUPLED = 0, PRS_COUPLED = 1 } prs_coupling;
@@ -106,7 +112,7 @@ typedef struct {
   double Mref_diag[3];         /* kg: diagonal of M(s_ref) */
   double J2r[3];               /* kg: J2 iR^2, the transmission's inertia at the slider */
   /* decoupled: per axis (60) with J2 + M_ii(s_ref)/iR^2 and a spring
-   * K_ii(s_ref)/iR^2 to ground, exact ZOH (see actuator.c for why) */
+   * K_ii(s_ref)/iR^2 to ground, exact ZOH (see plant_core.c for why) */
   prs_actuator_disc disc[3];
   /* coupled: the 12-state LTI part (dth1, w1, ds, sd), inputs (tau_m, q) */
   double Ad[12][12], Bd[12][6];
@@ -116,12 +122,12 @@ typedef struct {
   double th_ref[3];
   /* The fast mode (prs_plant_set_every): the manipulator's kinematics and
    * dynamics are evaluated every `every` steps (0 or 1 = every step, the
-   * exact plant); see actuator.c, "Fast mode", for what is held between. */
+   * exact plant); see plant_core.c, "Fast mode", for what is held between. */
   int every;
   double Mbar_inv[3][3]; /* fast mode: Mbar^-1 (set by prs_plant_set_every) */
   /* coupled, exact mode: the remainder q carries (Mbar M(s)^-1 - I) times
    * the belt force, which the explicit extrapolation makes unstable for a
-   * stiff belt (actuator.c, "Stability"). The step was analysed at init:
+   * stiff belt (plant_core.c, "Stability"). The step was analysed at init:
    * with the mass mismatch mu = |Mbar M(s)^-1 - I| (max row sum) up to
    * mu_explicit the explicit remainder adds no growth; up to mu_implicit
    * the step with the belt part taken implicitly (trapezoid) is stable;
@@ -187,7 +193,7 @@ prs_status prs_plant_step(const prs_plant *pl, prs_plant_ws *w, const double tau
  * inverse dynamics) only every n steps (n <= 1: every step, the exact
  * plant). Between two evaluations the step keeps the LTI core exact and
  * extrapolates the remainder q along the line through the last two
- * evaluations (actuator.c, "Fast mode"). Set it after prs_plant_init,
+ * evaluations (plant_core.c, "Fast mode"). Set it after prs_plant_init,
  * before reset. */
 void prs_plant_set_every(prs_plant *pl, int n);
 
