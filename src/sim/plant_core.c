@@ -282,6 +282,104 @@ static prs_status coupled_stability(prs_plant *pl, prs_error *err) {
   return PRS_OK;
 }
 
+/* ---- Stability of the decoupled step ------------------------------------
+ *
+ * The decoupled scheme feeds the cross-axis inertia and stiffness of (59)
+ * back one step late (sdd by finite difference, the remainder extrapolated),
+ * which a stiff belt makes grow (kt = 10 N m/rad diverges at h = 0.5 ms and
+ * at 0.1 ms). Linearised about s_ref at rest, with the remainder
+ *   q_i = sum_{j != i} M_ij (sd_j,k - sd_j,k-1) / h + K_ij ds_j,
+ * the step is linear in (x of the three axes, sd_k-1, q_k-1), 18 states:
+ *   x'    = Ad x + Bt (1.5 q_k - 0.5 q_k-1),  q_k = Qx x + Qs sd_k-1,
+ *   sd_k  = S x.
+ * At init its spectral radius is compared with the exact equations'
+ * slowest decay (true_rate): a mode that grows where the machine does not
+ * (by more than 10 % of that rate + 0.05/s) refuses the plant before it
+ * steps, naming the belt mode and a step, h / 2^k, at which it holds. */
+static int decoupled_radius(const prs_plant *pl, const prs_actuator_disc disc[3], double h, double *rho) {
+  enum { N = 18 };
+  double A[N * N], re[N], im[N], Qx[3][12], Qs[3][3];
+  memset(A, 0, sizeof A);
+  memset(Qx, 0, sizeof Qx);
+  memset(Qs, 0, sizeof Qs);
+  for (int i = 0; i < 3; i++)
+    for (int j = 0; j < 3; j++) {
+      if (i == j) continue;
+      const double M = pl->Mbar[i][j], iR = pl->act[j].iR; /* off the diagonal: M(s_ref) */
+      Qx[i][4 * j + 2] = pl->Kref[i][j] / iR;
+      Qx[i][4 * j + 3] = M / (h * iR);
+      Qs[i][j] = -M / h;
+    }
+  for (int i = 0; i < 3; i++) /* x rows of axis i: Ad_i x_i + Bd_i[:,1] tau_i, tau_i = (1.5 q_k - 0.5 q_k-1)_i / iR */
+    for (int r = 0; r < 4; r++) {
+      double *row = A + (4 * i + r) * N, bt = disc[i].Bd[r][1] / pl->act[i].iR;
+      for (int c = 0; c < 4; c++) row[4 * i + c] = disc[i].Ad[r][c];
+      for (int c = 0; c < 12; c++) row[c] += 1.5 * bt * Qx[i][c];
+      for (int c = 0; c < 3; c++) row[12 + c] = 1.5 * bt * Qs[i][c];
+      row[15 + i] = -0.5 * bt;
+    }
+  for (int j = 0; j < 3; j++) {
+    A[(12 + j) * N + 4 * j + 3] = 1 / pl->act[j].iR; /* sd_k, the next step's previous */
+    for (int c = 0; c < 12; c++) A[(15 + j) * N + c] = Qx[j][c];
+    for (int c = 0; c < 3; c++) A[(15 + j) * N + 12 + c] = Qs[j][c];
+  }
+  if (prs_la_eig(N, A, re, im, NULL, 0)) return -1;
+  double r = 0;
+  for (int i = 0; i < N; i++) r = fmax(r, hypot(re[i], im[i]));
+  *rho = r;
+  return 0;
+}
+
+/* the per-axis models at step h (prs_plant_init's, also for a trial h) */
+static prs_status decoupled_discretise(const prs_plant *pl, double h, prs_actuator_disc disc[3], prs_error *err) {
+  for (int i = 0; i < 3; i++) {
+    /* (60) with J2 + M_ii/iR^2 and a spring K_ii/iR^2 from th2 to ground */
+    const prs_actuator_params *a = &pl->act[i];
+    double J2l = pl->Mref_diag[i] / (a->iR * a->iR), A[4][4], B[4][2];
+    prs_actuator_ss(a, J2l, A, B);
+    A[3][2] -= pl->Kref[i][i] / (a->iR * a->iR) / (a->J2 + J2l);
+    disc[i].p = *a;
+    disc[i].J2_load = J2l;
+    disc[i].h = h;
+    prs_status rc = prs_zoh(4, 2, &A[0][0], &B[0][0], h, &disc[i].Ad[0][0], &disc[i].Bd[0][0], err);
+    if (rc) return rc;
+  }
+  return PRS_OK;
+}
+
+/* growth per second of the decoupled step beyond the machine's own, or NAN
+ * when the eigenvalues fail */
+static double decoupled_excess(const prs_plant *pl, const prs_actuator_disc disc[3], double h, double sigma) {
+  double rho;
+  if (decoupled_radius(pl, disc, h, &rho)) return NAN;
+  return log(rho) / h - (fmax(sigma, 0) + 0.1 * fabs(sigma) + 0.05);
+}
+
+static prs_status decoupled_stability(prs_plant *pl, prs_error *err) {
+  double sigma, fb = 0;
+  if (true_rate(pl, 0, &sigma)) return PRS_OK; /* no reference: the run's own divergence check remains */
+  double ex = decoupled_excess(pl, pl->disc, pl->h, sigma);
+  if (!(ex > 0)) return PRS_OK; /* holds (or unknown: NAN) */
+  for (int i = 0; i < 3; i++)
+    fb = fmax(fb, sqrt(pl->act[i].kt * pl->act[i].iR * pl->act[i].iR / pl->Mbar[i][i]) / (2 * M_PI));
+  double hint = 0, rho = exp((ex + fmax(sigma, 0) + 0.1 * fabs(sigma) + 0.05) * pl->h);
+  for (int k = 1; k <= 8 && !hint; k++) {
+    prs_actuator_disc d[3];
+    double h = pl->h / (1 << k);
+    prs_status rc = decoupled_discretise(pl, h, d, err);
+    if (rc) return rc;
+    if (decoupled_excess(pl, d, h, sigma) <= 0) hint = h;
+  }
+  char use[96];
+  if (hint > 0) snprintf(use, sizeof use, "coupling = \"coupled\" steps it, or h <= %g s", hint);
+  else snprintf(use, sizeof use, "coupling = \"coupled\" steps it (no step down to h/256 does)");
+  return prs_fail(err, PRS_ELIMIT,
+                  "the decoupled plant's step h = %g s is not stable for this machine: its per-axis models take the "
+                  "manipulator's cross-axis forces one step late, which with the belt mode at ~%.0f Hz (kt = %g N "
+                  "m/rad) grows by a factor %.4g per step where the machine does not grow; %s",
+                  pl->h, fb, pl->act[0].kt, rho, use);
+}
+
 prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_params act[3], prs_coupling c,
                           double h, const double s_ref[3], prs_error *err) {
   memset(pl, 0, sizeof *pl);
@@ -319,18 +417,8 @@ prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_
     pl->Mref_diag[i] = M[i][i];
   }
   if (c == PRS_DECOUPLED) {
-    for (int i = 0; i < 3; i++) {
-      /* (60) with J2 + M_ii/iR^2 and a spring K_ii/iR^2 from th2 to ground */
-      const prs_actuator_params *a = &act[i];
-      double J2l = M[i][i] / (a->iR * a->iR), A[4][4], B[4][2];
-      prs_actuator_ss(a, J2l, A, B);
-      A[3][2] -= pl->Kref[i][i] / (a->iR * a->iR) / (a->J2 + J2l);
-      pl->disc[i].p = *a;
-      pl->disc[i].J2_load = J2l;
-      pl->disc[i].h = h;
-      rc = prs_zoh(4, 2, &A[0][0], &B[0][0], h, &pl->disc[i].Ad[0][0], &pl->disc[i].Bd[0][0], err);
-      if (rc) return rc;
-    }
+    if ((rc = decoupled_discretise(pl, h, pl->disc, err))) return rc;
+    if ((rc = decoupled_stability(pl, err))) return rc;
   } else {
     if ((rc = coupled_discretise(pl, err))) return rc;
     if ((rc = coupled_stability(pl, err))) return rc;
@@ -455,8 +543,9 @@ static prs_status evaluate(const prs_plant *pl, prs_plant_ws *w, prs_error *err)
   rc = prs_state_update_parts(m, &w->st, s, sd, g, PRS_STATE_DYNAMICS, err); /* what the step reads: ID, M, energy, the warm start */
   if (rc && pl->coupling == PRS_DECOUPLED && w->have_prev) {
     /* the decoupled scheme's known limit: its per-axis models take the
-     * mechanism's forces one step late, which a stiff belt makes grow
-     * (file comment); where the mechanism is lost, say so and what steps it */
+     * mechanism's forces one step late, which a stiff belt makes grow. The
+     * init check ("Stability of the decoupled step") refuses what grows at
+     * s_ref; where the mechanism is lost anyway, say so and what steps it */
     double jump = 0;
     for (int i = 0; i < 3; i++) jump = fmax(jump, fabs(s[i] - w->s[i]));
     if (jump > 1e-3) /* 1 mm in a step: 2 m/s at 0.5 ms, no motion of this machine */

@@ -170,7 +170,10 @@ typedef struct {
 } prs_plant_ws;
 
 /* s_ref: the reference slider position (the decoupled coupling's constant
- * inertia is taken there; NULL = home). */
+ * inertia is taken there; NULL = home). The decoupled coupling fails with
+ * PRS_ELIMIT, naming a step that holds, where its step linearised at s_ref
+ * grows while the machine does not (a stiff belt); the coupled one checks
+ * its mismatch at each step instead (prs_plant_step). */
 prs_status prs_plant_init(prs_plant *pl, const prs_model *m, const prs_actuator_params act[3], prs_coupling c,
                           double h, const double s_ref[3], prs_error *err);
 

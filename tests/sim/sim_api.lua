@@ -160,12 +160,26 @@ do
   local p8 = prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = 4}
   local act = prs.sim.params().actuator
   act.kt = 10
+  -- refused at init (no "t = " of a step: before the first), with the fix;
+  -- without the check this run diverged at t = 1.16 s
   local ok, e = pcall(prs.sim, m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled"})
-  check(not ok and tostring(e):find("the decoupled plant diverged", 1, true)
-        and tostring(e):find('coupling = "coupled"', 1, true), "decoupled, stiff belt: " .. tostring(e))
+  e = tostring(e)
+  check(not ok and e:find("decoupled plant's step h = 0.0005 s is not stable", 1, true) and not e:find(": t = %d")
+        and e:find('coupling = "coupled"', 1, true), "decoupled, stiff belt: " .. e)
+  local hint = tonumber(e:match("h <= ([%d.e%-]+) s"))
+  check(hint and hint < 1e-4, "a step is advised: " .. e)
   local c = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true})
-  local d = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled", h = 5e-5})
-  near(d.torque_rms_1, c.torque_rms_1, 1e-4 * c.torque_rms_1, "decoupled at h = 0.05 ms agrees with coupled")
+  local d = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled", h = hint})
+  near(d.torque_rms_1, c.torque_rms_1, 1e-4 * c.torque_rms_1, "decoupled at the advised h agrees with coupled")
+  -- the silently wrong case: kt = 1.5 ran to the end 734 % off in torque RMS
+  act.kt = 1.5
+  ok, e = pcall(prs.sim, m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled"})
+  check(not ok and tostring(e):find("not stable", 1, true), "decoupled, kt = 1.5: " .. tostring(e))
+  -- not every stiff belt: kt = 100 holds at 0.5 ms and agrees with coupled
+  act.kt = 100
+  c = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true})
+  d = prs.sim(m, p8, {actuator = act, check = false, metrics_only = true, coupling = "decoupled"})
+  near(d.torque_rms_1, c.torque_rms_1, 1e-4 * c.torque_rms_1, "decoupled, kt = 100 at 0.5 ms, agrees with coupled")
 end
 
 kit.done()
