@@ -209,15 +209,14 @@ int prs_log_rename_column(prs_log *log, int c, const char *name) {
 /* One block for all columns, from 2 MiB up to the pre-faulted size: it is
  * aligned to 2 MiB and advised as transparent huge pages, so that a Fig. 8
  * log (46 columns of 8001 rows, 2.9 MB) takes a few page faults instead of
- * 720 of 4 KiB, and a row's stores, one per column, a few TLB entries
- * instead of one each. Measured here (bench/sim_bench, the fresh log of
- * "fig8 coupled (exact)" against "memory kept"): those faults were 40 % of
- * a fully logged Fig. 8 run. Each
- * column starts 64 bytes past a multiple of the cache-line size times a
- * power of two, so that a row's stores do not all fall in one cache set.
- * The advice is only advice: without huge pages the block is ordinary
- * memory. Smaller logs, and reserves beyond the pre-faulted size (address
- * space the kernel maps as rows arrive), keep one allocation per column. */
+ * 720 of 4 KiB. Measured here (bench/sim_bench, the fresh log of "fig8
+ * coupled (exact)" against "memory kept"): those faults were 40 % of a
+ * fully logged Fig. 8 run. The columns are a whole number of cache lines
+ * apart plus one (slab_stride), so that a row's stores, one per column, do
+ * not all fall in one cache set when the rows make a power of two. The
+ * advice is only advice: without huge pages the block is ordinary memory.
+ * Smaller logs, and reserves beyond the pre-faulted size (address space
+ * the kernel maps as rows arrive), keep one allocation per column. */
 #define SLAB_ALIGN ((size_t)2 << 20)
 static size_t slab_stride(size_t rows) { return (rows + 7) / 8 * 8 + 8; } /* doubles */
 
