@@ -2,7 +2,7 @@
 # the coupled/decoupled plant and time loop (Fig. 4), profiles and checks,
 # frequency response, and the shared log type with its schema.
 add_library(prs_sim STATIC
-  actuator.c plant_core.c controller.c  # (60), Fig. 4 and Fig. 6
+  actuator.c plant_core.c plant_stability.c controller.c  # (60), Fig. 4 (its step checked at init), Fig. 6
   plant.c plant_effects.c  # the simulated machine: one plant with its effects
   sim.c                    # the time loop of Fig. 4
   profile.c profile_csv.c  # set-point profiles; CSV replay

@@ -23,7 +23,7 @@
  *                  computed by the inverse dynamics (59) of the previous
  *                  step's reached motion (each axis keeping its own
  *                  constant inertia and stiffness in its model, for
- *                  stability — see plant_core.c);
+ *                  stability — see plant_core.c, plant_stability.c);
  *   PRS_COUPLED    the manipulator's M(s) joins the load inertia and all
  *                  forces are taken at the current state (no lag).
  *
@@ -127,7 +127,7 @@ typedef struct {
   double Mbar_inv[3][3]; /* fast mode: Mbar^-1 (set by prs_plant_set_every) */
   /* coupled, exact mode: the remainder q carries (Mbar M(s)^-1 - I) times
    * the belt force, which the explicit extrapolation makes unstable for a
-   * stiff belt (plant_core.c, "Stability"). The step was analysed at init:
+   * stiff belt (plant_stability.c, "Stability"). The step was analysed at init:
    * with the mass mismatch mu = |Mbar M(s)^-1 - I| (max row sum) up to
    * mu_explicit the explicit remainder adds no growth; up to mu_implicit
    * the step with the belt part taken implicitly (trapezoid) is stable;
