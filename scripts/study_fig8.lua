@@ -21,19 +21,16 @@ local S = prs.sweep.study{
            err_rms = "m", err_max = "m", i_peak = "A", torque_peak = "N m"},
   run = function(p, seed)
     local L = prs.sim.run(m, fig8, {controller = p.controller, seed = seed, check = false})
-    local pz, pzc = L:col("pz"), L:col("pz_cmd")
-    local e2, emax = 0, 0
-    for k = 1, #L do
-      local e = pz[k] - pzc[k]
-      e2, emax = e2 + e * e, math.max(emax, math.abs(e))
-    end
+    -- whole columns at once (prs.mat in C), not a Lua loop over 8001 rows
+    local e = L:col("pz") - L:col("pz_cmd")
     local ipk, qpk = 0, 0
     for j = 1, 3 do
-      local i, q = L:col("current_" .. j), L:col("torque_" .. j)
-      for k = 1, #L do ipk, qpk = math.max(ipk, math.abs(i[k])), math.max(qpk, math.abs(q[k])) end
+      ipk = math.max(ipk, L:col("current_" .. j):maxabs())
+      qpk = math.max(qpk, L:col("torque_" .. j):maxabs())
     end
     local bw = prs.sim.bandwidth(m, {controller = p.controller})
-    return {err_rms = math.sqrt(e2 / #L), err_max = emax, i_peak = ipk, torque_peak = qpk, bw_pz = bw.pz, bw_psi = bw.psi}
+    return {err_rms = e:norm() / math.sqrt(#L), err_max = e:maxabs(), i_peak = ipk, torque_peak = qpk, bw_pz = bw.pz,
+            bw_psi = bw.psi}
   end}
 
 if arg and arg[1] == "--plot" then

@@ -355,6 +355,19 @@ static int l_norm(lua_State *L) {
   return 1;
 }
 
+/* max |a_ij|, NaN when an entry is: a peak that hides a NaN would lie */
+static int l_maxabs(lua_State *L) {
+  prs_mat *m = prs_mat_check(L, 1);
+  double v = 0;
+  for (int i = 0; i < m->rows * m->cols; i++) {
+    double a = fabs(m->d[i]);
+    if (!(a <= v)) v = a; /* a NaN entry compares false: it becomes the result */
+    if (v != v) break;
+  }
+  lua_pushnumber(L, v);
+  return 1;
+}
+
 static int l_cond(lua_State *L) {
   prs_mat *m = prs_mat_check(L, 1);
   int k = m->rows < m->cols ? m->rows : m->cols;
@@ -381,6 +394,8 @@ static const prs_lua_fn methods[] = {
     {"rows", l_rows, "A:rows() -> n", "Number of rows."},
     {"cols", l_cols, "A:cols() -> n", "Number of columns."},
     {"norm", l_norm, "A:norm() -> number", "Frobenius norm (Euclidean for vectors)."},
+    {"maxabs", l_maxabs, "A:maxabs() -> number",
+     "Largest absolute entry (a column's peak: log:col(\"torque_1\"):maxabs()); NaN when an entry is NaN."},
     {"cond", l_cond, "A:cond() -> number", "2-norm condition number from the singular values (inf when singular)."},
     {NULL, NULL, NULL, NULL}};
 

@@ -188,5 +188,10 @@ fails("shapes 2x2 and 3x1 differ", function() return A + prs.mat{1, 2, 3} end)
 fails("inner dimensions differ", function() return A * prs.mat{1, 2, 3} end)
 fails("singular", function() return prs.mat{{1, 2}, {2, 4}}:inv() end)
 fails("m:at(i, j)", function() return A[1] end)
+-- maxabs: the peak |a_ij| wherever it is, and a NaN is not hidden
+check(prs.mat{{1, -7}, {3, 2}}:maxabs() == 7 and prs.mat{0, 0, 0}:maxabs() == 0, "maxabs")
+local nanm = prs.mat{1, 0 / 0, 5}
+check(nanm:maxabs() ~= nanm:maxabs(), "maxabs of a NaN entry is NaN")
+check(prs.mat{0 / 0, 1, 2}:maxabs() ~= prs.mat{0 / 0, 1, 2}:maxabs(), "maxabs: NaN first")
 
 kit.done()
