@@ -64,10 +64,7 @@ local function evaluate(c, fig8_duration, bw_method)
   r.settle = late / STEP
   local F = prs.sim.run(m, prs.profile.sine{amp = {pz = 2*mm}, freq = 0.5, duration = fig8_duration}, {controller = c})
   r.i_peak = 0
-  for j = 1, 3 do
-    local col = F:col("current_" .. j)
-    for k = 1, #F do r.i_peak = math.max(r.i_peak, math.abs(col[k])) end
-  end
+  for j = 1, 3 do r.i_peak = math.max(r.i_peak, F:col("current_" .. j):maxabs()) end
   local pzF, pzc, e2 = F:col("pz"), F:col("pz_cmd"), 0
   for k = 1, #F do e2 = e2 + (pzF[k] - pzc[k])^2 end
   r.err_rms = math.sqrt(e2 / #F)
