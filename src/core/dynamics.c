@@ -53,6 +53,20 @@ static void static_forces(const prs_model *m, const prs_state *st, double rev[3]
   for (int j = 0; j < 3; j++) grav[j] += p->Mplat * p->g * st->Jplat[2][j];
 }
 
+/* The platform's rotation for the world angular acceleration aw: Euler in
+ * UVW, mapped back to world, then through J_plat,R^T, added to o (the
+ * inverse dynamics' and prs_bias's, the same operations) */
+static void plat_rotation(const prs_params *p, const prs_state *st, const double aw[3], double o[3]) {
+  const double I[3] = {p->Iu, p->Iv, p->Iw};
+  double dwb[3], Iw[3], gyro[3], tb[3], tw[3];
+  m3_tmulv((const double(*)[3])st->R, aw, dwb);
+  for (int k = 0; k < 3; k++) Iw[k] = I[k] * st->wb[k];
+  v3_cross(st->wb, Iw, gyro);
+  for (int k = 0; k < 3; k++) tb[k] = I[k] * dwb[k] + gyro[k];
+  m3_mulv((const double(*)[3])st->R, tb, tw);
+  add_AtX(3, (const double(*)[3])&st->Jplat[3], tw, o);
+}
+
 void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double sdd[3], const prs_wrench *ext,
                           double F[3], prs_id_terms *terms) {
   const prs_params *p = &m->p;
@@ -84,15 +98,7 @@ void prs_inverse_dynamics(const prs_model *m, const prs_state *st, const double 
   }
   add_AtX(3, (const double(*)[3])st->Jplat, ap, t.plat_trans);
 
-  /* Euler in UVW, mapped back to world, then through J_plat,R^T */
-  const double I[3] = {p->Iu, p->Iv, p->Iw};
-  double dwb[3], Iw[3], gyro[3], tb[3], tw[3];
-  m3_tmulv((const double(*)[3])st->R, aw, dwb);
-  for (int k = 0; k < 3; k++) Iw[k] = I[k] * st->wb[k];
-  v3_cross(st->wb, Iw, gyro);
-  for (int k = 0; k < 3; k++) tb[k] = I[k] * dwb[k] + gyro[k];
-  m3_mulv((const double(*)[3])st->R, tb, tw);
-  add_AtX(3, (const double(*)[3])&st->Jplat[3], tw, t.plat_rot);
+  plat_rotation(p, st, aw, t.plat_rot);
 
   static_forces(m, st, t.revolute, t.spherical, t.gravity);
 
@@ -133,14 +139,7 @@ void prs_bias(const prs_model *m, const prs_state *st, double h[3]) {
     aw[k] = st->aplat[3 + k];
   }
   add_AtX(3, (const double(*)[3])st->Jplat, ap, trans);
-  const double I[3] = {p->Iu, p->Iv, p->Iw};
-  double dwb[3], Iw[3], gyro[3], tb[3], tw[3];
-  m3_tmulv((const double(*)[3])st->R, aw, dwb);
-  for (int k = 0; k < 3; k++) Iw[k] = I[k] * st->wb[k];
-  v3_cross(st->wb, Iw, gyro);
-  for (int k = 0; k < 3; k++) tb[k] = I[k] * dwb[k] + gyro[k];
-  m3_mulv((const double(*)[3])st->R, tb, tw);
-  add_AtX(3, (const double(*)[3])&st->Jplat[3], tw, rot);
+  plat_rotation(p, st, aw, rot);
   static_forces(m, st, rev, sph, grav);
   for (int j = 0; j < 3; j++) h[j] = bars[j] + trans[j] + rot[j] + rev[j] + sph[j] + grav[j];
 }
