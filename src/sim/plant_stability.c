@@ -44,6 +44,17 @@
 static const double mu_levels[] = {PRS_PLANT_MU_MAX, 0.1, 0.05, 0.02, 0.01, 0.005};
 #define NLEVELS (int)(sizeof mu_levels / sizeof mu_levels[0])
 
+/* the belt mode's estimate (Hz): the stiffest axis's kt iR^2 on its
+ * diagonal inertia, as both errors name it */
+static double belt_mode(const prs_plant *pl) {
+  double fb = 0;
+  for (int i = 0; i < 3; i++) {
+    const prs_actuator_params *a = &pl->act[i];
+    fb = fmax(fb, sqrt(a->kt * a->iR * a->iR / pl->Mbar[i][i]) / (2 * M_PI));
+  }
+  return fb;
+}
+
 /* the belt forces f = Cb z in the coupled coordinates (3 x 12) */
 static void belt_rows(const prs_plant *pl, double Cb[3][12]) {
   memset(Cb, 0, 36 * sizeof(double));
@@ -134,12 +145,7 @@ prs_status prs_plant_coupled_stability(prs_plant *pl, prs_error *err) {
       for (int c = 0; c < 12; c++) g += Cb[i][c] * pl->Bd[c][3 + j];
       pl->Gb[i][j] = g;
     }
-  double fb = 0;
-  for (int i = 0; i < 3; i++) {
-    const prs_actuator_params *a = &pl->act[i];
-    fb = fmax(fb, sqrt(a->kt * a->iR * a->iR / pl->Mbar[i][i]) / (2 * M_PI));
-  }
-  pl->f_belt = fb;
+  pl->f_belt = belt_mode(pl);
   pl->mu_explicit = stable_level(pl, 0);
   pl->mu_implicit = pl->mu_explicit < mu_levels[0] ? fmax(stable_level(pl, 1), pl->mu_explicit) : mu_levels[0];
   pl->h_hint = 0;
@@ -204,28 +210,29 @@ static int decoupled_radius(const prs_plant *pl, const prs_actuator_disc disc[3]
   return 0;
 }
 
-/* growth per second of the decoupled step beyond the machine's own, or NAN
- * when the eigenvalues fail */
-static double decoupled_excess(const prs_plant *pl, const prs_actuator_disc disc[3], double h, double sigma) {
-  double rho;
-  if (decoupled_radius(pl, disc, h, &rho)) return NAN;
-  return log(rho) / h - (fmax(sigma, 0) + 0.1 * fabs(sigma) + 0.05);
+/* growth per second of the decoupled step beyond the machine's own (a
+ * growth up to 10 % of its rate + 0.05/s is let pass), or NAN when the
+ * eigenvalues fail; *rho (may be NULL) the step's spectral radius */
+static double decoupled_excess(const prs_plant *pl, const prs_actuator_disc disc[3], double h, double sigma,
+                               double *rho) {
+  double r;
+  if (decoupled_radius(pl, disc, h, &r)) return NAN;
+  if (rho) *rho = r;
+  return log(r) / h - (fmax(sigma, 0) + 0.1 * fabs(sigma) + 0.05);
 }
 
 prs_status prs_plant_decoupled_stability(prs_plant *pl, prs_error *err) {
-  double sigma, fb = 0;
+  double sigma;
   if (true_rate(pl, 0, &sigma)) return PRS_OK; /* no reference: the run's own divergence check remains */
-  double ex = decoupled_excess(pl, pl->disc, pl->h, sigma);
+  double rho, ex = decoupled_excess(pl, pl->disc, pl->h, sigma, &rho);
   if (!(ex > 0)) return PRS_OK; /* holds (or unknown: NAN) */
-  for (int i = 0; i < 3; i++)
-    fb = fmax(fb, sqrt(pl->act[i].kt * pl->act[i].iR * pl->act[i].iR / pl->Mbar[i][i]) / (2 * M_PI));
-  double hint = 0, rho = exp((ex + fmax(sigma, 0) + 0.1 * fabs(sigma) + 0.05) * pl->h);
+  double hint = 0;
   for (int k = 1; k <= 8 && !hint; k++) {
     prs_actuator_disc d[3];
     double h = pl->h / (1 << k);
     prs_status rc = prs_plant_decoupled_discretise(pl, h, d, err);
     if (rc) return rc;
-    if (decoupled_excess(pl, d, h, sigma) <= 0) hint = h;
+    if (decoupled_excess(pl, d, h, sigma, NULL) <= 0) hint = h;
   }
   char use[96];
   if (hint > 0) snprintf(use, sizeof use, "coupling = \"coupled\" steps it, or h <= %g s", hint);
@@ -234,5 +241,5 @@ prs_status prs_plant_decoupled_stability(prs_plant *pl, prs_error *err) {
                   "the decoupled plant's step h = %g s is not stable for this machine: its per-axis models take the "
                   "manipulator's cross-axis forces one step late, which with the belt mode at ~%.0f Hz (kt = %g N "
                   "m/rad) grows by a factor %.4g per step where the machine does not grow; %s",
-                  pl->h, fb, pl->act[0].kt, rho, use);
+                  pl->h, belt_mode(pl), pl->act[0].kt, rho, use);
 }
