@@ -39,9 +39,12 @@
  * bench/core_bench.c measures it as the plant calls it. */
 #include "kinematics.h"
 #include "prs_model.h"
+#include "rows.h"
 #include "small.h"
 
 #include <math.h>
+
+int prs_rows_no_avx;
 
 /* O = [a]x B for B 3x3 (columns crossed with a) */
 static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
@@ -158,6 +161,42 @@ static void jp_solve3(const jp_fact *f, double X[6][3]) {
   }
 }
 
+/* jp_solve1 on the three columns of X at once, X by rows (the same
+ * operations per lane: the same bits) */
+static inline void jp_solve_rows(const jp_fact *f, prs_row X[6]) {
+  if (f->lu) {
+    double Xc[6][3];
+    for (int r = 0; r < 6; r++) row_store(Xc[r], X[r]);
+    m6_lu_solve3((const double(*)[6])f->JP, f->piv, Xc);
+    for (int r = 0; r < 6; r++) X[r] = row_load(Xc[r]);
+    return;
+  }
+  prs_row t[3], w[3], u[3], v[3];
+  for (int k = 0; k < 3; k++) t[k] = X[3 + k] - rows_comb(f->P[k], X);
+  for (int k = 0; k < 3; k++) w[k] = rows_comb(f->Si[k], t);
+  for (int k = 0; k < 3; k++) u[k] = X[k] - rows_comb(f->B[k], w);
+  for (int k = 0; k < 3; k++) v[k] = rows_comb(f->Ai[k], u);
+  for (int k = 0; k < 3; k++) X[k] = v[k], X[3 + k] = w[k];
+}
+
+/* e_solve by rows */
+static inline void e_solve_rows(double cm, double sm, double cn, double sn, const prs_row Y[3], prs_row X[3]) {
+  double icn = 1.0 / cn;
+  prs_row x2 = (cm * Y[2] - sm * Y[1]) * icn;
+  X[0] = Y[0] - sn * x2;
+  X[1] = cm * Y[1] + sm * Y[2];
+  X[2] = x2;
+}
+
+/* w_solve by rows */
+static inline void w_solve_rows(double cps, double sps, double cph, double sph, const prs_row Y[3], prs_row X[3]) {
+  double icps = 1.0 / cps;
+  prs_row x1 = (sph * Y[0] + cph * Y[1]) * icps;
+  X[0] = cph * Y[0] - sph * Y[1];
+  X[1] = x1;
+  X[2] = Y[2] + sps * x1;
+}
+
 prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                             const prs_pose *guess, prs_error *err) {
   return prs_state_update_parts(m, st, s, sd, guess, PRS_STATE_ALL, err);
@@ -168,8 +207,8 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
  * those of the pose from the direct kinematics: a transcendental call is
  * made only where the angle itself is needed (the flexures' elastic terms),
  * 30 calls fewer per update than cos(acos(x)) and the like. */
-prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
-                                  const prs_pose *guess, unsigned parts, prs_error *err) {
+PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
+                                       const prs_pose *guess, unsigned parts, prs_error *err) {
   prs_pose q;
   const prs_pose *g = guess ? guess : (st->valid ? &st->pose : NULL);
   /* the parts left NaN by the last update with rates: a simulation asks
@@ -251,6 +290,8 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   }
 
   /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
+  /* The Jacobians by rows (rows.h): each row's three columns in one
+   * vector, the column-by-column scalar operations lane by lane */
   double JP[6][6];
   jp_fact jf;
   for (int i = 0; i < 3; i++) {
@@ -264,68 +305,71 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
       JP[3 + i][3 + k] = c2[k];
     }
   }
-  double Jp[6][3] = {{0}};
+  prs_row Jp4[6];
   for (int i = 0; i < 3; i++) {
-    Jp[i][i] = v3_dot(m->s0[i], st->l[i]);
-    Jp[3 + i][i] = m->ms[i];
+    Jp4[i] = row_unit(i, v3_dot(m->s0[i], st->l[i]));
+    Jp4[3 + i] = row_unit(i, m->ms[i]);
   }
   if (!jp_factor((const double(*)[6])JP, &jf))
     return prs_fail(err, PRS_ESINGULAR, "platform Jacobian J_P is singular at s = (%g, %g, %g) mm", s[0] * 1e3,
                     s[1] * 1e3, s[2] * 1e3);
-  jp_solve3(&jf, Jp);
-  memcpy(st->Jplat, Jp, sizeof Jp);
-  double JT[3][3], JR[3][3];
-  for (int k = 0; k < 3; k++)
-    for (int j = 0; j < 3; j++) {
-      JT[k][j] = Jp[k][j];
-      JR[k][j] = Jp[3 + k][j];
-    }
+  jp_solve_rows(&jf, Jp4);
+  for (int r = 0; r < 6; r++) row_store(st->Jplat[r], Jp4[r]);
+  const double(*Jp)[3] = (const double(*)[3])st->Jplat;
+  const prs_row *JT4 = Jp4, *JR4 = Jp4 + 3;
 
   /* --- per bar: dB/ds, dl/ds, J_alpha, J_beta, J_bar --- */
-  double Jl[3][3][3];
+  prs_row Jl4[3][3];
   for (int i = 0; i < 3; i++) {
-    double t[3][3], iL = 1.0 / m->Lb[i]; /* multiplications: 27 divisions cost ~40 ns */
-    cross_mat(st->PB[i], (const double(*)[3])JR, t);
-    for (int k = 0; k < 3; k++)
-      for (int j = 0; j < 3; j++) {
-        double jb = JT[k][j] - t[k][j], e = j == i ? m->s0[i][k] : 0.0; /* dB/ds; dC/ds */
-        Jl[i][k][j] = (jb - e) * iL;
-        st->Jbar[i][k][j] = 0.5 * (e + jb);
-      }
+    prs_row t[3];
+    double iL = 1.0 / m->Lb[i]; /* multiplications: 27 divisions cost ~40 ns */
+    rows_cross(st->PB[i], JR4, t);
+    for (int k = 0; k < 3; k++) {
+      prs_row jb = JT4[k] - t[k], e = row_unit(i, m->s0[i][k]); /* dB/ds; dC/ds */
+      Jl4[i][k] = (jb - e) * iL;
+      row_store(st->Jbar[i][k], 0.5 * (e + jb));
+    }
     double sa = sal[i], isa = 1.0 / sa;
-    if (m->symmetric)
-      for (int j = 0; j < 3; j++)
-        st->Jalpha[i][j] = -(m->s0[i][0] * Jl[i][0][j] + m->s0[i][1] * Jl[i][1][j] + m->s0[i][2] * Jl[i][2][j]) * isa;
+    prs_row ja;
+    if (m->symmetric) ja = -rows_comb(m->s0[i], Jl4[i]) * isa;
     else {
       double ca = cal[i], a[3];
       for (int k = 0; k < 3; k++) a[k] = ca * m->up[i][k] - sa * m->sp[i][k];
-      for (int j = 0; j < 3; j++) st->Jalpha[i][j] = a[0] * Jl[i][0][j] + a[1] * Jl[i][1][j] + a[2] * Jl[i][2][j];
+      ja = rows_comb(a, Jl4[i]);
     }
+    row_store(st->Jalpha[i], ja);
+    row_store(st->Jbar[i][3], ja);
     /* J_beta = E^-1 R_i0^T (J_R - [l]x J_l) without forming [l]x J_l:
      * R_i0^T [l]x v = ((m0 x l).v, (n0 x l).v, 0) for the columns m0, n0,
      * l of R_i0; E by e_solve */
     if (!(fabs(cbn[i]) > 1e-14))
       return prs_fail(err, PRS_ESINGULAR, "spherical joint %d at gimbal lock (beta_n = %g deg)", i + 1,
                       st->beta[i][1] * 180 / M_PI);
-    double ml[3], nl[3], Y[3][3];
+    double ml[3], nl[3];
     v3_cross(m->m0[i], st->l[i], ml);
     v3_cross(st->n0[i], st->l[i], nl);
-    for (int j = 0; j < 3; j++) {
-      double jr[3] = {JR[0][j], JR[1][j], JR[2][j]}, jl[3] = {Jl[i][0][j], Jl[i][1][j], Jl[i][2][j]};
-      Y[0][j] = v3_dot(m->m0[i], jr) - v3_dot(ml, jl);
-      Y[1][j] = v3_dot(st->n0[i], jr) - v3_dot(nl, jl);
-      Y[2][j] = v3_dot(st->l[i], jr);
-    }
-    e_solve(cbm[i], sbm[i], cbn[i], sbn[i], (const double(*)[3])Y, st->Jbeta[i]);
-    for (int j = 0; j < 3; j++) st->Jbar[i][3][j] = st->Jalpha[i][j];
+    prs_row Y[3], X[3];
+    Y[0] = rows_comb(m->m0[i], JR4) - rows_comb(ml, Jl4[i]);
+    Y[1] = rows_comb(st->n0[i], JR4) - rows_comb(nl, Jl4[i]);
+    Y[2] = rows_comb(st->l[i], JR4);
+    e_solve_rows(cbm[i], sbm[i], cbn[i], sbn[i], Y, X);
+    for (int k = 0; k < 3; k++) row_store(st->Jbeta[i][k], X[k]);
   }
 
   /* --- J_q = W^-1 R^T J_plat,R (40, 41) --- */
   double cps = fr.cps, sps = fr.sps, cph = fr.cph, sph = fr.sph;
   if (!(fabs(cps) > 1e-14))
     return prs_fail(err, PRS_ESINGULAR, "orientation angles singular (psi = %g deg)", q.psi * 180 / M_PI);
-  m3_tmul((const double(*)[3])st->R, (const double(*)[3])JR, st->JRb);
-  w_solve(cps, sps, cph, sph, (const double(*)[3])st->JRb, st->Jq);
+  {
+    prs_row Rb[3], Jq4[3];
+    for (int k = 0; k < 3; k++) {
+      const double rk[3] = {st->R[0][k], st->R[1][k], st->R[2][k]};
+      Rb[k] = rows_comb(rk, JR4);
+      row_store(st->JRb[k], Rb[k]);
+    }
+    w_solve_rows(cps, sps, cph, sph, Rb, Jq4);
+    for (int k = 0; k < 3; k++) row_store(st->Jq[k], Jq4[k]);
+  }
 
   st->valid = 1;
   st->rates = sd != NULL;
@@ -355,7 +399,7 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
   double PBd[3][3], ld[3][3];
   for (int i = 0; i < 3; i++) {
     v3_cross(st->wp, st->PB[i], PBd[i]);
-    m3_mulv((const double(*)[3])Jl[i], sd, ld[i]);
+    for (int k = 0; k < 3; k++) ld[i][k] = row_dot(Jl4[i][k], sd);
     st->alphad[i] = st->Jalpha[i][0] * sd[0] + st->Jalpha[i][1] * sd[1] + st->Jalpha[i][2] * sd[2];
     m3_mulv((const double(*)[3])st->Jbeta[i], sd, st->betad[i]);
   }
@@ -400,9 +444,13 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
     }
   }
 
-  double dJR[3][3];
+  double dJR[3][3], JR[3][3];
   const int need_dj = (parts & PRS_STATE_ALL) != 0;
   if (need_dj) {
+    double Jl[3][3][3];
+    for (int i = 0; i < 3; i++)
+      for (int k = 0; k < 3; k++) row_store(Jl[i][k], Jl4[i][k]);
+    for (int k = 0; k < 3; k++) row_store(JR[k], JR4[k]);
     /* dJ_plat = J_P^-1 (dJ_S - dJ_P J_plat) */
     double dJP[6][6];
     for (int i = 0; i < 3; i++) {
@@ -534,6 +582,17 @@ prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const doubl
                     sd[1], sd[2]);
   }
   return PRS_OK;
+}
+
+PRS_ROWS_DISPATCH(prs_status, update, state_update,
+                  (const prs_model *m, prs_state *st, const double s[3], const double sd[3], const prs_pose *guess,
+                   unsigned parts, prs_error *err),
+                  (m, st, s, sd, guess, parts, err))
+
+prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
+                                  const prs_pose *guess, unsigned parts, prs_error *err) {
+  if (update_use_avx()) return update_avx(m, st, s, sd, guess, parts, err);
+  return update_sse2(m, st, s, sd, guess, parts, err);
 }
 
 void prs_state_move(const prs_state *st, const double ds[3], prs_pose *q) {

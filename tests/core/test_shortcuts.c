@@ -7,12 +7,15 @@
  *  - J_q from W's closed-form solve is W^-1 R^T J_R (41), JRb = R^T J_R;
  *  - prs_mass is symmetric to the bit; prs_bias is the inverse dynamics at
  *    sdd = 0 to the bit;
+ *  - the state update's two copies (rows.h: AVX and SSE2) and the
+ *    dynamics' give the same bits, full and light updates, both models;
  *  - the parts a light update leaves out stay NaN over a sequence of
  *    updates (the update skips rewriting NaNs it wrote before), after a
  *    full update and after one without rates (zeros) included.
  * Finite differences of every Jacobian are in test_jacobians.c. */
 #include "../check.h"
 #include "fixtures.h"
+#include "rows.h"
 #include "small.h"
 
 #include <string.h>
@@ -138,6 +141,43 @@ static void test_nan_parts(void) {
   }
 }
 
+/* both copies of the hot path, over random states: every bit of the state
+ * and of the dynamics read from it */
+static void copies_on(const prs_model *m, const char *what) {
+  int diff = 0;
+  for (int k = 0; k < 1000; k++) {
+    double s[3], sd[3] = {urand(-0.05, 0.05), urand(-0.05, 0.05), urand(-0.05, 0.05)};
+    random_s(m, s);
+    unsigned parts = k % 2 ? PRS_STATE_ALL : PRS_STATE_DYNAMICS;
+    prs_state st[2];
+    double M[2][3][3], h[2][3], F[2][3];
+    const double sdd[3] = {urand(-1, 1), urand(-1, 1), urand(-1, 1)};
+    for (int c = 0; c < 2; c++) {
+      prs_error e;
+      memset(&st[c], 0, sizeof st[c]);
+      prs_rows_no_avx = c;
+      CHECK(prs_state_update_parts(m, &st[c], s, sd, NULL, parts, &e) == PRS_OK, "%s: update: %s", what, e.msg);
+      prs_mass(m, &st[c], M[c]);
+      prs_bias(m, &st[c], h[c]);
+      prs_inverse_dynamics(m, &st[c], sdd, NULL, F[c], NULL);
+    }
+    prs_rows_no_avx = 0;
+    diff += memcmp(&st[0], &st[1], sizeof st[0]) != 0 || memcmp(M[0], M[1], sizeof M[0]) != 0 ||
+            memcmp(h[0], h[1], sizeof h[0]) != 0 || memcmp(F[0], F[1], sizeof F[0]) != 0;
+  }
+  CHECK(diff == 0, "%s: the AVX and SSE2 copies differ in %d of 1000 states", what, diff);
+#if defined(__x86_64__)
+  printf("  %s: AVX and SSE2 copies identical over 1000 states%s\n", what,
+         __builtin_cpu_supports("avx") ? "" : " (no AVX here: SSE2 twice)");
+#endif
+}
+
+static void test_copies(void) {
+  prs_model m = default_model(), g = perturbed_model();
+  copies_on(&m, "Table 1");
+  copies_on(&g, "as built");
+}
+
 static void test_closed_forms(void) {
   prs_model m = default_model(), g = perturbed_model();
   closed_forms_on(&m, "Table 1");
@@ -147,6 +187,7 @@ static void test_closed_forms(void) {
 int main(void) {
   RUN(test_atan2_small);
   RUN(test_closed_forms);
+  RUN(test_copies);
   RUN(test_nan_parts);
   return CHECK_DONE();
 }

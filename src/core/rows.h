@@ -1,0 +1,92 @@
+/* rows.h — a Jacobian's row as one vector: the three columns (one per
+ * slider) of a row in the lanes of a 4-double vector, for the hot path.
+ *
+ * Why. Every Jacobian here is n x 3 and nearly everything done to one is
+ * the same operation on its three columns: a cross product of a column, a
+ * column scaled and summed. Written column by column that is three scalar
+ * sequences (GCC left the 3-loops scalar, -mavx2 or not); written row by
+ * row it is one sequence of vector operations, each lane doing exactly the
+ * scalar code's operations in the scalar code's order. No FMA is enabled
+ * (not even under the AVX target below: "avx" does not imply "fma", and
+ * -std=c11 keeps -ffp-contract=off), so every lane rounds as the column's
+ * scalar code did: the results are the same bits, which the tests check.
+ *
+ * Lane 3 is padding, kept zero by the loads; nothing reads it.
+ *
+ * Where the CPU has AVX a row is one 256-bit register, otherwise two SSE2
+ * halves (GCC lowers the generic vector). A hot function is written once as
+ * a PRS_HOT_INLINE body and instantiated twice with PRS_ROWS_DISPATCH, the
+ * AVX copy chosen at run time; both copies compute the same bits. Private
+ * to src/core; GCC and Clang (vector extensions). */
+#ifndef PRS_ROWS_H
+#define PRS_ROWS_H
+
+#include <string.h>
+
+#if !defined(__GNUC__)
+#error "rows.h needs the GCC/Clang vector extensions"
+#endif
+
+/* the helpers below are inlined: no vector crosses a call, so the ABI
+ * note GCC gives for a 32-byte vector without AVX does not apply */
+#pragma GCC diagnostic ignored "-Wpsabi"
+
+typedef double prs_row __attribute__((vector_size(32)));
+
+/* (p0, p1, p2, 0) from three doubles anywhere in memory */
+static inline prs_row row_load(const double *p) {
+  prs_row r = {p[0], p[1], p[2], 0.0};
+  return r;
+}
+/* the three lanes to p[0..2] (p[3] untouched) */
+static inline void row_store(double *p, prs_row r) {
+  p[0] = r[0];
+  p[1] = r[1];
+  p[2] = r[2];
+}
+static inline prs_row row_set1(double x) {
+  prs_row r = {x, x, x, 0.0};
+  return r;
+}
+/* x in lane j, zero elsewhere */
+static inline prs_row row_unit(int j, double x) {
+  prs_row r = {0.0, 0.0, 0.0, 0.0};
+  r[j] = x;
+  return r;
+}
+/* the scalar code's dot of a row with x: r0 x0 + r1 x1 + r2 x2, in order */
+static inline double row_dot(prs_row r, const double x[3]) { return r[0] * x[0] + r[1] * x[1] + r[2] * x[2]; }
+
+/* O = [a]x B by rows, B's columns crossed with a (cross_mat's operations) */
+static inline void rows_cross(const double a[3], const prs_row B[3], prs_row O[3]) {
+  prs_row x = a[1] * B[2] - a[2] * B[1], y = a[2] * B[0] - a[0] * B[2], z = a[0] * B[1] - a[1] * B[0];
+  O[0] = x;
+  O[1] = y;
+  O[2] = z;
+}
+/* o = a0 B0 + a1 B1 + a2 B2: row i of A B for A's row a (m3_mul's order) */
+static inline prs_row rows_comb(const double a[3], const prs_row B[3]) { return a[0] * B[0] + a[1] * B[1] + a[2] * B[2]; }
+
+/* Set nonzero, the AVX copies are not used (tests compare the two copies'
+ * bits; defined in jacobians.c) */
+extern int prs_rows_no_avx;
+
+/* Instantiates a PRS_HOT_INLINE body twice, as name_avx (target "avx") and
+ * name_sse2, and defines name_use_avx(), the run-time choice (a load and a
+ * bit test of what the CPU has, as libgcc detected it at start-up). Usage:
+ *   PRS_HOT_INLINE int body(args) { ... }
+ *   PRS_ROWS_DISPATCH(int, update, body, (const T *a, int b), (a, b))
+ * then call update_avx or update_sse2 as update_use_avx() says. */
+#if defined(__x86_64__) || defined(__i386__)
+#define PRS_ROWS_DISPATCH(ret, name, body, params, args)                           \
+  __attribute__((target("avx"))) static ret name##_avx params { return body args; } \
+  static ret name##_sse2 params { return body args; }                               \
+  static inline int name##_use_avx(void) { return !prs_rows_no_avx && __builtin_cpu_supports("avx"); }
+#else
+#define PRS_ROWS_DISPATCH(ret, name, body, params, args) \
+  static ret name##_sse2 params { return body args; }    \
+  static ret name##_avx params { return body args; }     \
+  static inline int name##_use_avx(void) { return 0; }
+#endif
+
+#endif
