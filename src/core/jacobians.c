@@ -43,8 +43,18 @@
 #include "small.h"
 
 #include <math.h>
+#include <stdlib.h>
 
+/* rows.h's switch. PRS_NO_AVX=1 in the environment sets it at start-up:
+ * valgrind 3.19 (Debian 12) stops at an AVX instruction GCC emits here
+ * ("unhandled instruction bytes"), so a memcheck or callgrind run sets it */
 int prs_rows_no_avx;
+#if defined(__GNUC__)
+__attribute__((constructor)) static void rows_from_env(void) {
+  const char *e = getenv("PRS_NO_AVX");
+  prs_rows_no_avx = e && *e && strcmp(e, "0") != 0;
+}
+#endif
 
 /* O = [a]x B for B 3x3 (columns crossed with a) */
 static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {
@@ -163,7 +173,7 @@ static void jp_solve3(const jp_fact *f, double X[6][3]) {
 
 /* jp_solve1 on the three columns of X at once, X by rows (the same
  * operations per lane: the same bits) */
-static inline void jp_solve_rows(const jp_fact *f, prs_row X[6]) {
+PRS_ROW_INLINE void jp_solve_rows(const jp_fact *f, prs_row X[6]) {
   if (f->lu) {
     double Xc[6][3];
     for (int r = 0; r < 6; r++) row_store(Xc[r], X[r]);
@@ -180,7 +190,7 @@ static inline void jp_solve_rows(const jp_fact *f, prs_row X[6]) {
 }
 
 /* e_solve by rows */
-static inline void e_solve_rows(double cm, double sm, double cn, double sn, const prs_row Y[3], prs_row X[3]) {
+PRS_ROW_INLINE void e_solve_rows(double cm, double sm, double cn, double sn, const prs_row Y[3], prs_row X[3]) {
   double icn = 1.0 / cn;
   prs_row x2 = (cm * Y[2] - sm * Y[1]) * icn;
   X[0] = Y[0] - sn * x2;
@@ -189,7 +199,7 @@ static inline void e_solve_rows(double cm, double sm, double cn, double sn, cons
 }
 
 /* w_solve by rows */
-static inline void w_solve_rows(double cps, double sps, double cph, double sph, const prs_row Y[3], prs_row X[3]) {
+PRS_ROW_INLINE void w_solve_rows(double cps, double sps, double cph, double sph, const prs_row Y[3], prs_row X[3]) {
   double icps = 1.0 / cps;
   prs_row x1 = (sph * Y[0] + cph * Y[1]) * icps;
   X[0] = cph * Y[0] - sph * Y[1];
@@ -584,10 +594,10 @@ PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const 
   return PRS_OK;
 }
 
-PRS_ROWS_DISPATCH(prs_status, update, state_update,
+PRS_ROWS_DISPATCH(prs_status, update,
                   (const prs_model *m, prs_state *st, const double s[3], const double sd[3], const prs_pose *guess,
                    unsigned parts, prs_error *err),
-                  (m, st, s, sd, guess, parts, err))
+                  return state_update(m, st, s, sd, guess, parts, err);)
 
 prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                                   const prs_pose *guess, unsigned parts, prs_error *err) {

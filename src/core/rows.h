@@ -33,59 +33,68 @@
 
 typedef double prs_row __attribute__((vector_size(32)));
 
+/* always inlined: a row passed to a call goes through memory without AVX */
+#define PRS_ROW_INLINE static inline __attribute__((always_inline))
+
 /* (p0, p1, p2, 0) from three doubles anywhere in memory */
-static inline prs_row row_load(const double *p) {
-  prs_row r = {p[0], p[1], p[2], 0.0};
-  return r;
+typedef double prs_half __attribute__((vector_size(16)));
+PRS_ROW_INLINE prs_row row_load(const double *p) {
+  /* as two halves: {p0, p1, p2, 0} in one initialiser made GCC build the
+   * upper half on the stack without AVX (a store-forwarding stall per row) */
+  prs_half lo, hi = {p[2], 0.0};
+  memcpy(&lo, p, sizeof lo);
+  return __builtin_shufflevector(lo, hi, 0, 1, 2, 3);
 }
 /* the three lanes to p[0..2] (p[3] untouched) */
-static inline void row_store(double *p, prs_row r) {
+PRS_ROW_INLINE void row_store(double *p, prs_row r) {
   p[0] = r[0];
   p[1] = r[1];
   p[2] = r[2];
 }
-static inline prs_row row_set1(double x) {
-  prs_row r = {x, x, x, 0.0};
-  return r;
-}
-/* x in lane j, zero elsewhere */
-static inline prs_row row_unit(int j, double x) {
-  prs_row r = {0.0, 0.0, 0.0, 0.0};
-  r[j] = x;
-  return r;
+typedef long long prs_rowi __attribute__((vector_size(32)));
+/* x in lane j, +0 elsewhere, by a mask: r[j] = x on a vector made GCC
+ * store the lane and load the row back (a stall of the store forwarding,
+ * 14 % of a state update) */
+PRS_ROW_INLINE prs_row row_unit(int j, double x) {
+  static const prs_rowi mask[3] = {{-1, 0, 0, 0}, {0, -1, 0, 0}, {0, 0, -1, 0}};
+  prs_row v = {x, x, x, x};
+  return (prs_row)((prs_rowi)v & mask[j]);
 }
 /* the scalar code's dot of a row with x: r0 x0 + r1 x1 + r2 x2, in order */
-static inline double row_dot(prs_row r, const double x[3]) { return r[0] * x[0] + r[1] * x[1] + r[2] * x[2]; }
+PRS_ROW_INLINE double row_dot(prs_row r, const double x[3]) { return r[0] * x[0] + r[1] * x[1] + r[2] * x[2]; }
 
 /* O = [a]x B by rows, B's columns crossed with a (cross_mat's operations) */
-static inline void rows_cross(const double a[3], const prs_row B[3], prs_row O[3]) {
+PRS_ROW_INLINE void rows_cross(const double a[3], const prs_row B[3], prs_row O[3]) {
   prs_row x = a[1] * B[2] - a[2] * B[1], y = a[2] * B[0] - a[0] * B[2], z = a[0] * B[1] - a[1] * B[0];
   O[0] = x;
   O[1] = y;
   O[2] = z;
 }
 /* o = a0 B0 + a1 B1 + a2 B2: row i of A B for A's row a (m3_mul's order) */
-static inline prs_row rows_comb(const double a[3], const prs_row B[3]) { return a[0] * B[0] + a[1] * B[1] + a[2] * B[2]; }
+PRS_ROW_INLINE prs_row rows_comb(const double a[3], const prs_row B[3]) { return a[0] * B[0] + a[1] * B[1] + a[2] * B[2]; }
 
-/* Set nonzero, the AVX copies are not used (tests compare the two copies'
- * bits; defined in jacobians.c) */
+/* Set nonzero, the AVX copies are not used: tests compare the two copies'
+ * bits, and PRS_NO_AVX=1 sets it for valgrind, which does not decode all
+ * of AVX (defined in jacobians.c) */
 extern int prs_rows_no_avx;
 
-/* Instantiates a PRS_HOT_INLINE body twice, as name_avx (target "avx") and
- * name_sse2, and defines name_use_avx(), the run-time choice (a load and a
- * bit test of what the CPU has, as libgcc detected it at start-up). Usage:
- *   PRS_HOT_INLINE int body(args) { ... }
- *   PRS_ROWS_DISPATCH(int, update, body, (const T *a, int b), (a, b))
- * then call update_avx or update_sse2 as update_use_avx() says. */
+/* Instantiates a function twice, as name_avx (target "avx") and
+ * name_sse2, each the statement stmt calling a PRS_HOT_INLINE body (so the
+ * body is compiled once per target), and defines name_use_avx(), the
+ * run-time choice (a load and a bit test of what the CPU has, as libgcc
+ * detected it at start-up). Usage:
+ *   PRS_HOT_INLINE int body(const T *a, int b) { ... }
+ *   PRS_ROWS_DISPATCH(int, f, (const T *a, int b), return body(a, b);)
+ * then call f_avx or f_sse2 as f_use_avx() says. */
 #if defined(__x86_64__) || defined(__i386__)
-#define PRS_ROWS_DISPATCH(ret, name, body, params, args)                           \
-  __attribute__((target("avx"))) static ret name##_avx params { return body args; } \
-  static ret name##_sse2 params { return body args; }                               \
+#define PRS_ROWS_DISPATCH(ret, name, params, stmt)                \
+  __attribute__((target("avx"))) static ret name##_avx params { stmt } \
+  static ret name##_sse2 params { stmt }                               \
   static inline int name##_use_avx(void) { return !prs_rows_no_avx && __builtin_cpu_supports("avx"); }
 #else
-#define PRS_ROWS_DISPATCH(ret, name, body, params, args) \
-  static ret name##_sse2 params { return body args; }    \
-  static ret name##_avx params { return body args; }     \
+#define PRS_ROWS_DISPATCH(ret, name, params, stmt) \
+  static ret name##_sse2 params { stmt }           \
+  static ret name##_avx params { stmt }            \
   static inline int name##_use_avx(void) { return 0; }
 #endif
 
