@@ -218,7 +218,7 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
  * made only where the angle itself is needed (the flexures' elastic terms),
  * 30 calls fewer per update than cos(acos(x)) and the like. */
 PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
-                                       const prs_pose *guess, unsigned parts, prs_error *err) {
+                                       const prs_pose *guess, unsigned parts, const int wide, prs_error *err) {
   prs_pose q;
   const prs_pose *g = guess ? guess : (st->valid ? &st->pose : NULL);
   /* the parts left NaN by the last update with rates: a simulation asks
@@ -244,7 +244,6 @@ PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const 
   const double OP[3] = {q.px, q.py, q.pz};
 
   /* --- position level: points, bar frames, passive coordinates --- */
-  double Ri0[3][3][3]; /* columns m0, n0, l */
   double sal[3], cal[3];                  /* sin, cos alpha_i */
   double cbm[3], sbm[3], cbn[3], sbn[3];  /* cos, sin beta_m, beta_n */
   for (int i = 0; i < 3; i++) {
@@ -254,40 +253,67 @@ PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const 
     /* alpha as the rest angle plus the flexure's small bending, measured
      * from the rest direction (cr, sr): small.h's series instead of acos */
     const double cr = m->alpha_rest_cs[i][0], sr = m->alpha_rest_cs[i][1];
+    double ay, ax; /* alpha's bending as atan2(ay, ax) */
     if (m->symmetric) { /* (A18); sin from cos: alpha is far from 0 and 180 deg */
       double c = prs_clamp1(v3_dot(st->l[i], m->s0[i])), sa = sqrt((1 - c) * (1 + c));
-      st->alpha[i] = m->alpha_rest[i] + prs_atan2_small(sa * cr - c * sr, c * cr + sa * sr);
+      ay = sa * cr - c * sr;
+      ax = c * cr + sa * sr;
       cal[i] = c;
       sal[i] = sa;
     } else {
       double y = v3_dot(st->l[i], m->up[i]), x = v3_dot(st->l[i], m->sp[i]), r = sqrt(x * x + y * y);
-      st->alpha[i] = m->alpha_rest[i] + prs_atan2_small(y * cr - x * sr, x * cr + y * sr);
+      ay = y * cr - x * sr;
+      ax = x * cr + y * sr;
       cal[i] = x / r; /* r ~ 1: l_i is a unit vector in the bar's plane */
       sal[i] = y / r;
     }
     st->zG[i] = 0.5 * (st->B[i][2] + m->OA[i][2] + s[i] * m->s0[i][2]);
-    for (int k = 0; k < 3; k++) {
-      Ri0[i][k][0] = m->m0[i][k];
-      Ri0[i][k][1] = st->n0[i][k];
-      Ri0[i][k][2] = st->l[i][k];
-    }
     /* R_i = R [m_im n_im l_im] (A23); R_rel = R_i0^T R_i (A24), of which
-     * (A26) reads the last column and the first row only */
-    double Rm[3], Rn[3], Rl[3], Rrel[3][3];
-    m3_mulv((const double(*)[3])st->R, m->mm[i], Rm);
-    m3_mulv((const double(*)[3])st->R, m->nm[i], Rn);
-    m3_mulv((const double(*)[3])st->R, m->lm[i], Rl);
-    Rrel[0][0] = v3_dot(m->m0[i], Rm);
-    Rrel[0][1] = v3_dot(m->m0[i], Rn);
-    Rrel[0][2] = v3_dot(m->m0[i], Rl);
-    Rrel[1][2] = v3_dot(st->n0[i], Rl);
-    Rrel[2][2] = v3_dot(st->l[i], Rl);
-    /* (A26); the flexures bend by a few degrees: small.h's series */
+     * (A26) reads the last column and the first row only: by rows, row k
+     * of R [m_im n_im l_im] is R's row k times the rows (m_im,j n_im,j
+     * l_im,j), so lane 0 is (R m_im)_k as m3_mulv sums it */
+    double Rrel[3][3], ang[4];
+    if (wide) {
+      prs_row Mr[3], RM[3];
+      for (int j = 0; j < 3; j++) {
+        const double mj[3] = {m->mm[i][j], m->nm[i][j], m->lm[i][j]};
+        Mr[j] = row_load(mj);
+      }
+      for (int k = 0; k < 3; k++) RM[k] = rows_comb(st->R[k], Mr);
+      prs_row r0 = rows_comb(m->m0[i], RM); /* R_rel's first row */
+      Rrel[0][0] = r0[0];
+      Rrel[0][1] = r0[1];
+      Rrel[0][2] = r0[2];
+      Rrel[1][2] = rows_comb(st->n0[i], RM)[2];
+      Rrel[2][2] = rows_comb(st->l[i], RM)[2];
+    } else {
+      double Rm[3], Rn[3], Rl[3];
+      m3_mulv((const double(*)[3])st->R, m->mm[i], Rm);
+      m3_mulv((const double(*)[3])st->R, m->nm[i], Rn);
+      m3_mulv((const double(*)[3])st->R, m->lm[i], Rl);
+      Rrel[0][0] = v3_dot(m->m0[i], Rm);
+      Rrel[0][1] = v3_dot(m->m0[i], Rn);
+      Rrel[0][2] = v3_dot(m->m0[i], Rl);
+      Rrel[1][2] = v3_dot(st->n0[i], Rl);
+      Rrel[2][2] = v3_dot(st->l[i], Rl);
+    }
+    /* (A26); the flexures bend by a few degrees: small.h's series, the
+     * bar's four angles in one row */
     double sn = prs_clamp1(Rrel[0][2]), rm = sqrt(Rrel[1][2] * Rrel[1][2] + Rrel[2][2] * Rrel[2][2]);
     double cn = sqrt((1 - sn) * (1 + sn));
-    st->beta[i][0] = prs_atan2_small(-Rrel[1][2], Rrel[2][2]);
-    st->beta[i][1] = prs_atan2_small(sn, cn); /* asin(sn) */
-    st->beta[i][2] = prs_atan2_small(-Rrel[0][1], Rrel[0][0]);
+    if (wide) {
+      prs_row a = row_atan2_small((prs_row){ay, -Rrel[1][2], sn, -Rrel[0][1]}, (prs_row){ax, Rrel[2][2], cn, Rrel[0][0]});
+      for (int k = 0; k < 4; k++) ang[k] = a[k];
+    } else {
+      ang[0] = prs_atan2_small(ay, ax);
+      ang[1] = prs_atan2_small(-Rrel[1][2], Rrel[2][2]);
+      ang[2] = prs_atan2_small(sn, cn);
+      ang[3] = prs_atan2_small(-Rrel[0][1], Rrel[0][0]);
+    }
+    st->alpha[i] = m->alpha_rest[i] + ang[0];
+    st->beta[i][0] = ang[1];
+    st->beta[i][1] = ang[2]; /* asin(sn) */
+    st->beta[i][2] = ang[3];
     if (rm > 0) {
       cbm[i] = Rrel[2][2] / rm;
       sbm[i] = -Rrel[1][2] / rm;
@@ -553,12 +579,17 @@ PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const 
         dRi0[k][1] = nd[k];
         dRi0[k][2] = ld[i][k];
       }
-      double dX[3][3], A1[3][3], A2[3][3], A3[3][3], S[3][3];
+      double dX[3][3], A1[3][3], A2[3][3], A3[3][3], S[3][3], Ri0[3][3]; /* R_i0: columns m0, n0, l */
+      for (int k = 0; k < 3; k++) {
+        Ri0[k][0] = m->m0[i][k];
+        Ri0[k][1] = st->n0[i][k];
+        Ri0[k][2] = st->l[i][k];
+      }
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) dX[k][j] = dJR[k][j] - dJwb[k][j];
       m3_mul((const double(*)[3])dE, (const double(*)[3])st->Jbeta[i], A1);
       m3_tmul((const double(*)[3])dRi0, (const double(*)[3])X, A2);
-      m3_tmul((const double(*)[3])Ri0[i], (const double(*)[3])dX, A3);
+      m3_tmul((const double(*)[3])Ri0, (const double(*)[3])dX, A3);
       for (int k = 0; k < 3; k++)
         for (int j = 0; j < 3; j++) S[k][j] = -A1[k][j] + A2[k][j] + A3[k][j];
       e_solve(cm, sm, cn, sn, (const double(*)[3])S, st->dJbeta[i]);
@@ -597,7 +628,7 @@ PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const 
 PRS_ROWS_DISPATCH(prs_status, update,
                   (const prs_model *m, prs_state *st, const double s[3], const double sd[3], const prs_pose *guess,
                    unsigned parts, prs_error *err),
-                  return state_update(m, st, s, sd, guess, parts, err);)
+                  return state_update(m, st, s, sd, guess, parts, prs_wide, err);)
 
 prs_status prs_state_update_parts(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                                   const prs_pose *guess, unsigned parts, prs_error *err) {

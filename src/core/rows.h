@@ -21,6 +21,8 @@
 #ifndef PRS_ROWS_H
 #define PRS_ROWS_H
 
+#include "small.h"
+
 #include <string.h>
 
 #if !defined(__GNUC__)
@@ -60,6 +62,32 @@ PRS_ROW_INLINE prs_row row_unit(int j, double x) {
   prs_row v = {x, x, x, x};
   return (prs_row)((prs_rowi)v & mask[j]);
 }
+/* prs_atan2_small (small.h) lane by lane: where every lane is in the
+ * series' range, the series on the row (the scalar operations, the same
+ * bits), else small.h's function lane by lane (libm where it is not) */
+PRS_ROW_INLINE prs_row row_atan2_small(prs_row y, prs_row x) {
+  const prs_rowi absmask = {0x7fffffffffffffffLL, 0x7fffffffffffffffLL, 0x7fffffffffffffffLL, 0x7fffffffffffffffLL};
+  prs_row ay = (prs_row)((prs_rowi)y & absmask);
+  prs_rowi ok = (prs_rowi)(x > 0) & (prs_rowi)(ay <= 0.125 * x);
+  if (!(ok[0] & ok[1] & ok[2] & ok[3])) {
+    prs_row r;
+    for (int k = 0; k < 4; k++) r[k] = prs_atan2_small(y[k], x[k]);
+    return r;
+  }
+  prs_row t = y / x, u = t * t;
+  prs_row p = {1.0 / 17, 1.0 / 17, 1.0 / 17, 1.0 / 17};
+  p = p * u - 1.0 / 15;
+  p = p * u + 1.0 / 13;
+  p = p * u - 1.0 / 11;
+  p = p * u + 1.0 / 9;
+  p = p * u - 1.0 / 7;
+  p = p * u + 1.0 / 5;
+  p = p * u - 1.0 / 3;
+  prs_row r = t + t * u * p;
+  prs_rowi zero = (prs_rowi)(t == 0); /* atan2(-0, x) = -0: t itself */
+  return (prs_row)(((prs_rowi)t & zero) | ((prs_rowi)r & ~zero));
+}
+
 /* the scalar code's dot of a row with x: r0 x0 + r1 x1 + r2 x2, in order */
 PRS_ROW_INLINE double row_dot(prs_row r, const double x[3]) { return r[0] * x[0] + r[1] * x[1] + r[2] * x[2]; }
 
@@ -82,19 +110,35 @@ extern int prs_rows_no_avx;
  * name_sse2, each the statement stmt calling a PRS_HOT_INLINE body (so the
  * body is compiled once per target), and defines name_use_avx(), the
  * run-time choice (a load and a bit test of what the CPU has, as libgcc
- * detected it at start-up). Usage:
- *   PRS_HOT_INLINE int body(const T *a, int b) { ... }
- *   PRS_ROWS_DISPATCH(int, f, (const T *a, int b), return body(a, b);)
+ * detected it at start-up). In stmt, prs_wide is the constant 1 in the AVX
+ * copy and 0 in the other: a body given it chooses at compile time between
+ * a row form and the scalar form where the row form lowers badly without
+ * AVX (GCC builds a 4-lane vector from scalars on the stack there), both
+ * the same bits. Usage:
+ *   PRS_HOT_INLINE int body(const T *a, int wide) { ... }
+ *   PRS_ROWS_DISPATCH(int, f, (const T *a), return body(a, prs_wide);)
  * then call f_avx or f_sse2 as f_use_avx() says. */
 #if defined(__x86_64__) || defined(__i386__)
-#define PRS_ROWS_DISPATCH(ret, name, params, stmt)                \
-  __attribute__((target("avx"))) static ret name##_avx params { stmt } \
-  static ret name##_sse2 params { stmt }                               \
+#define PRS_ROWS_DISPATCH(ret, name, params, stmt)                                         \
+  __attribute__((target("avx"))) static ret name##_avx params {                            \
+    const int prs_wide = 1;                                                                \
+    stmt                                                                                   \
+  }                                                                                        \
+  static ret name##_sse2 params {                                                          \
+    const int prs_wide = 0;                                                                \
+    stmt                                                                                   \
+  }                                                                                        \
   static inline int name##_use_avx(void) { return !prs_rows_no_avx && __builtin_cpu_supports("avx"); }
 #else
 #define PRS_ROWS_DISPATCH(ret, name, params, stmt) \
-  static ret name##_sse2 params { stmt }           \
-  static ret name##_avx params { stmt }            \
+  static ret name##_sse2 params {                  \
+    const int prs_wide = 0;                        \
+    stmt                                           \
+  }                                                \
+  static ret name##_avx params {                   \
+    const int prs_wide = 0;                        \
+    stmt                                           \
+  }                                                \
   static inline int name##_use_avx(void) { return 0; }
 #endif
 
