@@ -113,33 +113,40 @@ typedef struct {
   double Ai[3][3], B[3][3], P[3][3], Si[3][3]; /* A^-1, B, C A^-1, S^-1 */
 } jp_fact;
 
-static int jp_factor(const double JP[6][6], jp_fact *f) {
-  double A[3][3], C[3][3], D[3][3], PB[3][3], S[3][3];
-  for (int r = 0; r < 3; r++)
-    for (int c = 0; c < 3; c++) {
-      A[r][c] = JP[r][c];
-      f->B[r][c] = JP[r][3 + c];
-      C[r][c] = JP[3 + r][c];
-      D[r][c] = JP[3 + r][3 + c];
-    }
+/* The factors from the blocks: rows l_i, PB_i x l_i, m0_i, PB_i x m0_i.
+ * The products C A^-1 and (C A^-1) B by rows (m3_mul's sums lane by
+ * lane: the same bits). */
+PRS_HOT_INLINE int jp_factor(const double A[3][3], const double B[3][3], const double C[3][3], const double D[3][3],
+                             jp_fact *f) {
+  memcpy(f->B, B, sizeof f->B);
   f->lu = 0;
   /* the blocks only where both are well conditioned: A's rows are unit
    * vectors (det 0.92 at Table 1's home; 0.05 is bars 20 deg from
    * coplanar), S is scaled by its largest entry; pivoting elsewhere */
   double det;
-  if (m3_inv_det((const double(*)[3])A, f->Ai, &det) && fabs(det) > 0.05) {
-    m3_mul((const double(*)[3])C, (const double(*)[3])f->Ai, f->P);
-    m3_mul((const double(*)[3])f->P, (const double(*)[3])f->B, PB);
-    double ns = 0;
-    for (int r = 0; r < 3; r++)
-      for (int c = 0; c < 3; c++) {
-        S[r][c] = D[r][c] - PB[r][c];
-        ns = prs_fmax(ns, fabs(S[r][c]));
-      }
+  if (m3_inv_det(A, f->Ai, &det) && fabs(det) > 0.05) {
+    prs_row Ai[3], P[3], Br[3];
+    for (int r = 0; r < 3; r++) Ai[r] = row_load(f->Ai[r]), Br[r] = row_load(B[r]);
+    for (int r = 0; r < 3; r++) {
+      P[r] = rows_comb(C[r], Ai);
+      row_store(f->P[r], P[r]);
+    }
+    double S[3][3], ns = 0;
+    for (int r = 0; r < 3; r++) {
+      prs_row Sr = row_load(D[r]) - rows_comb(f->P[r], Br);
+      row_store(S[r], Sr);
+    }
+    for (int r = 0; r < 3; r++) ns = prs_fmax(ns, prs_fmax(prs_fmax(fabs(S[r][0]), fabs(S[r][1])), fabs(S[r][2])));
     if (m3_inv_det((const double(*)[3])S, f->Si, &det) && fabs(det) > 1e-3 * ns * ns * ns) return 1;
   }
   f->lu = 1;
-  memcpy(f->JP, JP, sizeof f->JP);
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) {
+      f->JP[r][c] = A[r][c];
+      f->JP[r][3 + c] = B[r][c];
+      f->JP[3 + r][c] = C[r][c];
+      f->JP[3 + r][3 + c] = D[r][c];
+    }
   return m6_lu(f->JP, f->piv);
 }
 
@@ -328,25 +335,20 @@ PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const 
   /* --- J_plat = J_P^-1 J_S (4, 8, 9, 10) --- */
   /* The Jacobians by rows (rows.h): each row's three columns in one
    * vector, the column-by-column scalar operations lane by lane */
-  double JP[6][6];
+  double JA[3][3], JB[3][3], JC[3][3], JD[3][3]; /* J_P's blocks: rows l_i, PB_i x l_i | m0_i, PB_i x m0_i */
   jp_fact jf;
   for (int i = 0; i < 3; i++) {
-    double c1[3], c2[3];
-    v3_cross(st->PB[i], st->l[i], c1);
-    v3_cross(st->PB[i], m->m0[i], c2);
-    for (int k = 0; k < 3; k++) {
-      JP[i][k] = st->l[i][k];
-      JP[i][3 + k] = c1[k];
-      JP[3 + i][k] = m->m0[i][k];
-      JP[3 + i][3 + k] = c2[k];
-    }
+    v3_copy(st->l[i], JA[i]);
+    v3_cross(st->PB[i], st->l[i], JB[i]);
+    v3_copy(m->m0[i], JC[i]);
+    v3_cross(st->PB[i], m->m0[i], JD[i]);
   }
   prs_row Jp4[6];
   for (int i = 0; i < 3; i++) {
     Jp4[i] = row_unit(i, v3_dot(m->s0[i], st->l[i]));
     Jp4[3 + i] = row_unit(i, m->ms[i]);
   }
-  if (!jp_factor((const double(*)[6])JP, &jf))
+  if (!jp_factor((const double(*)[3])JA, (const double(*)[3])JB, (const double(*)[3])JC, (const double(*)[3])JD, &jf))
     return prs_fail(err, PRS_ESINGULAR, "platform Jacobian J_P is singular at s = (%g, %g, %g) mm", s[0] * 1e3,
                     s[1] * 1e3, s[2] * 1e3);
   jp_solve_rows(&jf, Jp4);

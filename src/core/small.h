@@ -98,9 +98,11 @@ static inline double m3_det(const double A[3][3]) {
 static inline int m3_inv_det(const double A[3][3], double O[3][3], double *det) {
   double d = m3_det(A);
   *det = d;
-  double nrm = 0;
-  for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 3; j++) nrm = prs_fmax(nrm, fabs(A[i][j]));
+  /* the largest |entry| (NaNs ignored, as by fmax) by a tree, not a chain
+   * of nine dependent maxima: the same value whatever the order */
+  double r[3];
+  for (int i = 0; i < 3; i++) r[i] = prs_fmax(prs_fmax(fabs(A[i][0]), fabs(A[i][1])), fabs(A[i][2]));
+  double nrm = prs_fmax(0.0, prs_fmax(prs_fmax(r[0], r[1]), r[2]));
   if (!(fabs(d) > 1e-300) || !(fabs(d) > 1e-14 * nrm * nrm * nrm)) return 0;
   double id = 1.0 / d;
   O[0][0] = (A[1][1] * A[2][2] - A[1][2] * A[2][1]) * id;
