@@ -15,7 +15,9 @@ set_tests_properties(study_ctrl_c PROPERTIES TIMEOUT 60)
 # Debian's. It runs in both builds; RUN_SERIAL because it owns two ports.
 add_test(NAME study_slurm COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/test_slurm.sh $<TARGET_FILE:prsh> ${CMAKE_SOURCE_DIR})
 set_tests_properties(study_slurm PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 180 RUN_SERIAL ON)
-add_test(NAME study_tune_gains COMMAND prsh ${CMAKE_SOURCE_DIR}/scripts/tune_gains.lua --check)
+# the tuner with --check, its output compared with doc/studies.md's block (the time aside)
+add_test(NAME study_tune_gains COMMAND prsh ${CMAKE_CURRENT_SOURCE_DIR}/tune_gains_doc.lua $<TARGET_FILE:prsh>
+  ${CMAKE_SOURCE_DIR}/scripts/tune_gains.lua ${CMAKE_SOURCE_DIR}/doc/studies.md)
 set_tests_properties(study_tune_gains PROPERTIES TIMEOUT 300)
 # doc/studies.md's sessions run and print what the page shows (tests/doc's runner)
 add_test(NAME study_doc_sessions
