@@ -35,7 +35,11 @@
  * cosines, kinematics.h); the other sines and cosines come from the vectors
  * (no sin(acos(x))); the dynamics read the derivatives only as the vectors
  * dJ sd (aplat, abar), computed directly; prs_state_update_parts leaves out
- * the derivative matrices, which only the stiffness and the Lua state read.
+ * the derivative matrices, which only the stiffness and the Lua state read;
+ * the Jacobians are computed by rows (rows.h: a row's three columns in one
+ * vector, the same operations lane by lane, so the same bits), in an AVX
+ * copy of the update chosen at run time and an SSE2 one (wide = 0: the
+ * scalar forms where rows lower badly without AVX).
  * bench/core_bench.c measures it as the plant calls it. */
 #include "kinematics.h"
 #include "prs_model.h"
@@ -224,6 +228,8 @@ prs_status prs_state_update(const prs_model *m, prs_state *st, const double s[3]
  * those of the pose from the direct kinematics: a transcendental call is
  * made only where the angle itself is needed (the flexures' elastic terms),
  * 30 calls fewer per update than cos(acos(x)) and the like. */
+/* the update; wide: the AVX copy (rows where they pay), or not (a
+ * compile-time constant of PRS_ROWS_DISPATCH) */
 PRS_HOT_INLINE prs_status state_update(const prs_model *m, prs_state *st, const double s[3], const double sd[3],
                                        const prs_pose *guess, unsigned parts, const int wide, prs_error *err) {
   prs_pose q;

@@ -11,7 +11,8 @@
  * -std=c11 keeps -ffp-contract=off), so every lane rounds as the column's
  * scalar code did: the results are the same bits, which the tests check.
  *
- * Lane 3 is padding, kept zero by the loads; nothing reads it.
+ * Lane 3 of a Jacobian's row is padding, kept zero by the loads and
+ * read by nothing (a row of four angles, row_atan2_small, uses it).
  *
  * Where the CPU has AVX a row is one 256-bit register, otherwise two SSE2
  * halves (GCC lowers the generic vector). A hot function is written once as
