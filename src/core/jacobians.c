@@ -49,14 +49,16 @@
 #include <math.h>
 #include <stdlib.h>
 
-/* rows.h's switch. PRS_NO_AVX=1 in the environment sets it at start-up:
- * valgrind 3.19 (Debian 12) stops at an AVX instruction GCC emits here
- * ("unhandled instruction bytes"), so a memcheck or callgrind run sets it */
+/* rows.h's switch, set at start-up: valgrind 3.19 (Debian 12) stops at an
+ * AVX instruction GCC emits here ("unhandled instruction bytes"), so under
+ * valgrind (its preloaded vgpreload_*.so) the SSE2 copy runs, the same
+ * bits; PRS_NO_AVX=1 or 0 in the environment decides instead */
 int prs_rows_no_avx;
 #if defined(__GNUC__)
 __attribute__((constructor)) static void rows_from_env(void) {
-  const char *e = getenv("PRS_NO_AVX");
-  prs_rows_no_avx = e && *e && strcmp(e, "0") != 0;
+  const char *e = getenv("PRS_NO_AVX"), *pre = getenv("LD_PRELOAD");
+  if (e && *e) prs_rows_no_avx = strcmp(e, "0") != 0;
+  else prs_rows_no_avx = pre && strstr(pre, "vgpreload_") != NULL;
 }
 #endif
 

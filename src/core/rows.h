@@ -103,8 +103,8 @@ PRS_ROW_INLINE void rows_cross(const double a[3], const prs_row B[3], prs_row O[
 PRS_ROW_INLINE prs_row rows_comb(const double a[3], const prs_row B[3]) { return a[0] * B[0] + a[1] * B[1] + a[2] * B[2]; }
 
 /* Set nonzero, the AVX copies are not used: tests compare the two copies'
- * bits, and PRS_NO_AVX=1 sets it for valgrind, which does not decode all
- * of AVX (defined in jacobians.c) */
+ * bits, and start-up sets it under valgrind, which does not decode all of
+ * AVX, or as PRS_NO_AVX says (defined in jacobians.c) */
 extern int prs_rows_no_avx;
 
 /* Instantiates a function twice, as name_avx (target "avx") and
