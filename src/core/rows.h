@@ -77,13 +77,7 @@ PRS_ROW_INLINE prs_row row_atan2_small(prs_row y, prs_row x) {
   }
   prs_row t = y / x, u = t * t;
   prs_row p = {1.0 / 17, 1.0 / 17, 1.0 / 17, 1.0 / 17};
-  p = p * u - 1.0 / 15;
-  p = p * u + 1.0 / 13;
-  p = p * u - 1.0 / 11;
-  p = p * u + 1.0 / 9;
-  p = p * u - 1.0 / 7;
-  p = p * u + 1.0 / 5;
-  p = p * u - 1.0 / 3;
+  PRS_ATAN_SERIES(p, u);
   prs_row r = t + t * u * p;
   prs_rowi zero = (prs_rowi)(t == 0); /* atan2(-0, x) = -0: t itself */
   return (prs_row)(((prs_rowi)t & zero) | ((prs_rowi)r & ~zero));

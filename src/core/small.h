@@ -35,18 +35,25 @@ static inline double prs_clamp1(double x) { return prs_fmin(1.0, prs_fmax(-1.0, 
  * result carries the rounding of t and of the last addition only (~20
  * instructions instead of ~130 for the libm call); libm's atan2 elsewhere.
  * Tested against atan2 in tests/core/test_shortcuts.c. */
+/* the series' Horner steps from p = 1/17, for a double or a rows.h row
+ * alike: one text, so that the scalar and the lane-wise series stay the
+ * same operations (the same bits) */
+#define PRS_ATAN_SERIES(p, u)                                                              \
+  do {                                                                                     \
+    p = p * u - 1.0 / 15;                                                                  \
+    p = p * u + 1.0 / 13;                                                                  \
+    p = p * u - 1.0 / 11;                                                                  \
+    p = p * u + 1.0 / 9;                                                                   \
+    p = p * u - 1.0 / 7;                                                                   \
+    p = p * u + 1.0 / 5;                                                                   \
+    p = p * u - 1.0 / 3;                                                                   \
+  } while (0)
 static inline double prs_atan2_small(double y, double x) {
   if (!(x > 0 && fabs(y) <= 0.125 * x)) return atan2(y, x);
   double t = y / x, u = t * t;
   if (t == 0) return t; /* atan2(-0, x) = -0 */
   double p = 1.0 / 17;
-  p = p * u - 1.0 / 15;
-  p = p * u + 1.0 / 13;
-  p = p * u - 1.0 / 11;
-  p = p * u + 1.0 / 9;
-  p = p * u - 1.0 / 7;
-  p = p * u + 1.0 / 5;
-  p = p * u - 1.0 / 3;
+  PRS_ATAN_SERIES(p, u);
   return t + t * u * p;
 }
 

@@ -1,7 +1,8 @@
 /* test_shortcuts.c — the hot path's shortcuts (issue 14 item 4) against
  * what they replace, each computed here the long way:
  *  - prs_atan2_small (small.h) is libm's atan2 to 2 ulp, signs of zero
- *    included, and is atan2 itself outside its range;
+ *    included, and is atan2 itself outside its range; rows.h's lane-wise
+ *    row_atan2_small gives its bits in every lane;
  *  - J_beta from E's closed-form solve is E^-1 R_i0^T (J_R - [l]x J_l) by
  *    the adjugate (the definition, jacobians.c), and beta_dot = J_beta sd;
  *  - J_q from W's closed-form solve is W^-1 R^T J_R (41), JRb = R^T J_R;
@@ -41,6 +42,32 @@ static void test_atan2_small(void) {
     CHECK(a == b || (isnan(a) && isnan(b)), "outside the range: atan2(%g, %g) = %.17g, not %.17g", xs[k][0], xs[k][1],
           a, b);
   }
+}
+
+/* rows.h's lane-wise series: the bits of prs_atan2_small in every lane,
+ * rows all in range, rows with a lane out of it (the lane-by-lane path),
+ * and the special values */
+static void test_atan2_rows(void) {
+  const double sp[][2] = {{-0.0, 1}, {0.0, 1}, {NAN, 1}, {1, INFINITY}, {0.5, 0}, {-0.01, -1}, {0.2, 1}, {1e-300, 1}};
+  int bad = 0;
+  for (int k = 0; k < 40000; k++) {
+    prs_row y, x;
+    for (int l = 0; l < 4; l++) {
+      x[l] = urand(0.5, 2);
+      y[l] = urand(-0.125, 0.125) * x[l] * (k % 5 ? 1 : urand(0, 1e-3));
+      if (k % 7 == 0 && l == k % 4) y[l] = 0.3 * x[l]; /* out of the series' range */
+      if (k % 11 == 0 && l == (k / 11) % 4) {
+        const double *v = sp[(k / 11) % (sizeof sp / sizeof sp[0])];
+        y[l] = v[0], x[l] = v[1];
+      }
+    }
+    prs_row r = row_atan2_small(y, x);
+    for (int l = 0; l < 4; l++) {
+      double a = prs_atan2_small(y[l], x[l]);
+      bad += !(memcmp(&a, &r[l], sizeof a) == 0 || (isnan(a) && isnan(r[l])));
+    }
+  }
+  CHECK(bad == 0, "row_atan2_small differs from prs_atan2_small in %d lanes of 160000", bad);
 }
 
 /* the closed forms against the definitions, on one model */
@@ -186,6 +213,7 @@ static void test_closed_forms(void) {
 
 int main(void) {
   RUN(test_atan2_small);
+  RUN(test_atan2_rows);
   RUN(test_closed_forms);
   RUN(test_copies);
   RUN(test_nan_parts);
