@@ -28,13 +28,6 @@ static inline double prs_fmin(double a, double b) { return (a <= b || b != b) ? 
 /* fmin(1, fmax(-1, x)) exactly, NaN included (-1) */
 static inline double prs_clamp1(double x) { return prs_fmin(1.0, prs_fmax(-1.0, x)); }
 
-/* atan2(y, x) for the small angles of the hot path (the flexures'
- * deflections, phi of (A6): a few degrees), within 2 ulp of libm's: for x >
- * 0 and |y| <= x / 8 the series t - t^3/3 + ... + t^17/17 of t = y / x,
- * whose first term left out is below 2^-58 of the result, so that the
- * result carries the rounding of t and of the last addition only (~20
- * instructions instead of ~130 for the libm call); libm's atan2 elsewhere.
- * Tested against atan2 in tests/core/test_shortcuts.c. */
 /* the series' Horner steps from p = 1/17, for a double or a rows.h row
  * alike: one text, so that the scalar and the lane-wise series stay the
  * same operations (the same bits) */
@@ -48,6 +41,14 @@ static inline double prs_clamp1(double x) { return prs_fmin(1.0, prs_fmax(-1.0, 
     p = p * u + 1.0 / 5;                                                                   \
     p = p * u - 1.0 / 3;                                                                   \
   } while (0)
+
+/* atan2(y, x) for the small angles of the hot path (the flexures'
+ * deflections, phi of (A6): a few degrees), within 2 ulp of libm's: for x >
+ * 0 and |y| <= x / 8 the series t - t^3/3 + ... + t^17/17 of t = y / x,
+ * whose first term left out is below 2^-58 of the result, so that the
+ * result carries the rounding of t and of the last addition only (~20
+ * instructions instead of ~130 for the libm call); libm's atan2 elsewhere.
+ * Tested against atan2 in tests/core/test_shortcuts.c. */
 static inline double prs_atan2_small(double y, double x) {
   if (!(x > 0 && fabs(y) <= 0.125 * x)) return atan2(y, x);
   double t = y / x, u = t * t;

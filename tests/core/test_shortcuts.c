@@ -171,7 +171,7 @@ static void test_nan_parts(void) {
 /* both copies of the hot path, over random states: every bit of the state
  * and of the dynamics read from it */
 static void copies_on(const prs_model *m, const char *what) {
-  int diff = 0;
+  int diff = 0, was = prs_rows_no_avx;
   for (int k = 0; k < 1000; k++) {
     double s[3], sd[3] = {urand(-0.05, 0.05), urand(-0.05, 0.05), urand(-0.05, 0.05)};
     random_s(m, s);
@@ -188,7 +188,7 @@ static void copies_on(const prs_model *m, const char *what) {
       prs_bias(m, &st[c], h[c]);
       prs_inverse_dynamics(m, &st[c], sdd, NULL, F[c], NULL);
     }
-    prs_rows_no_avx = 0;
+    prs_rows_no_avx = was;
     diff += memcmp(&st[0], &st[1], sizeof st[0]) != 0 || memcmp(M[0], M[1], sizeof M[0]) != 0 ||
             memcmp(h[0], h[1], sizeof h[0]) != 0 || memcmp(F[0], F[1], sizeof F[0]) != 0;
   }
