@@ -99,11 +99,18 @@ check(math.abs(tl[#tl] - (#el - 1) * 0.02) < 1e-9, ("the kept samples are the ru
 local txt = io.open(emcy_txt):read("a")
 check(txt:find("EMCY from node 2", 1, true) and txt:find("overcurrent", 1, true), "the stop names the EMCY: " .. txt)
 
--- and the simulation scores the measured motor angles (same control, same profile)
+-- and the simulation scores the measured motor angles (same control, same
+-- profile): the fit after one common delay, which the emulated guest's
+-- stalls at the start of the run may cause but which stays within two
+-- position periods (40 ms); a larger delay, or a misfit after it, fails
 local ct = io.open(compare_txt):read("a")
+local delay = tonumber(ct:match("\ndelay (%S+)"))
+check(delay and math.abs(delay) <= 0.040 and ct:match("\naligned true"),
+      ("the measured motion is aligned with the simulation within two 20 ms periods: delay %s s"):format(tostring(delay)))
 for i = 1, 3 do
-  local fit = tonumber(ct:match("fit_motor_" .. i .. " (%S+)"))
-  check(fit and fit > 90, ("prs.compare fit of motor_%d, simulation vs the VM's rig: %s %%"):format(i, tostring(fit)))
+  local fit, raw = tonumber(ct:match("\nfit_motor_" .. i .. " (%S+)")), tonumber(ct:match("raw_fit_motor_" .. i .. " (%S+)"))
+  check(fit and fit > 90, ("prs.compare fit of motor_%d, simulation vs the VM's rig, after the delay: %s %% (raw %s %%)"):format(
+    i, tostring(fit), tostring(raw)))
 end
 
 kit.done()

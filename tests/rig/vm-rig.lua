@@ -32,10 +32,14 @@ if err then error("fig8 run: " .. err) end
 -- simulated versus measured: the simulation with the same control (k_V,
 -- a 20 ms position loop), scored by prs.compare
 local sim = prs.sim.run(m, p, {controller = {kV = 15, T_pos = 20 * ms}})
-local c = prs.compare(sim, log, {channels = {"motor_1", "motor_2", "motor_3"}})
+-- aligned: the emulated guest can stall a cycle or two at the run's start,
+-- which delays the whole measured motion (a CI run: 29 ms, raw fit 87 %);
+-- the host checks the fit after that one common delay and bounds the delay
+local c = prs.compare(sim, log, {channels = {"motor_1", "motor_2", "motor_3"}, align = true})
 local cf = assert(io.open(out .. "/compare.txt", "w"))
 cf:write(tostring(c), "\n")
-for i = 1, 3 do cf:write(("fit_motor_%d %.3f\n"):format(i, c.channels[i].fit)) end
+for i = 1, 3 do cf:write(("fit_motor_%d %.3f\nraw_fit_motor_%d %.3f\n"):format(i, c.channels[i].fit, i, c.channels[i].fit_raw)) end
+cf:write(("delay %.6f\naligned %s\n"):format(c.delay, tostring(c.aligned)))
 cf:close()
 print(c)
 local st = rig:stats()
