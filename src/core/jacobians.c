@@ -54,13 +54,11 @@
  * valgrind (its preloaded vgpreload_*.so) the SSE2 copy runs, the same
  * bits; PRS_NO_AVX=1 or 0 in the environment decides instead */
 int prs_rows_no_avx;
-#if defined(__GNUC__)
-__attribute__((constructor)) static void rows_from_env(void) {
+__attribute__((constructor)) static void rows_from_env(void) { /* rows.h needs GCC or Clang anyway */
   const char *e = getenv("PRS_NO_AVX"), *pre = getenv("LD_PRELOAD");
   if (e && *e) prs_rows_no_avx = strcmp(e, "0") != 0;
   else prs_rows_no_avx = pre && strstr(pre, "vgpreload_") != NULL;
 }
-#endif
 
 /* O = [a]x B for B 3x3 (columns crossed with a) */
 static void cross_mat(const double a[3], const double B[3][3], double O[3][3]) {

@@ -114,27 +114,23 @@ extern int prs_rows_no_avx;
  *   PRS_ROWS_DISPATCH(int, f, (const T *a), return body(a, prs_wide);)
  * then call f_avx or f_sse2 as f_use_avx() says. */
 #if defined(__x86_64__) || defined(__i386__)
-#define PRS_ROWS_DISPATCH(ret, name, params, stmt)                                         \
-  __attribute__((target("avx"))) static ret name##_avx params {                            \
-    const int prs_wide = 1;                                                                \
-    stmt                                                                                   \
-  }                                                                                        \
-  static ret name##_sse2 params {                                                          \
-    const int prs_wide = 0;                                                                \
-    stmt                                                                                   \
-  }                                                                                        \
-  static inline int name##_use_avx(void) { return !prs_rows_no_avx && __builtin_cpu_supports("avx"); }
-#else
-#define PRS_ROWS_DISPATCH(ret, name, params, stmt) \
-  static ret name##_sse2 params {                  \
-    const int prs_wide = 0;                        \
-    stmt                                           \
-  }                                                \
-  static ret name##_avx params {                   \
-    const int prs_wide = 0;                        \
-    stmt                                           \
-  }                                                \
-  static inline int name##_use_avx(void) { return 0; }
+#define PRS_ROWS_AVX_TARGET __attribute__((target("avx")))
+#define PRS_ROWS_AVX_WIDE 1
+#define PRS_ROWS_AVX_HERE() (!prs_rows_no_avx && __builtin_cpu_supports("avx"))
+#else /* no AVX target: both copies are the generic one */
+#define PRS_ROWS_AVX_TARGET
+#define PRS_ROWS_AVX_WIDE 0
+#define PRS_ROWS_AVX_HERE() 0
 #endif
+#define PRS_ROWS_DISPATCH(ret, name, params, stmt)   \
+  PRS_ROWS_AVX_TARGET static ret name##_avx params { \
+    const int prs_wide = PRS_ROWS_AVX_WIDE;          \
+    stmt                                             \
+  }                                                  \
+  static ret name##_sse2 params {                    \
+    const int prs_wide = 0;                          \
+    stmt                                             \
+  }                                                  \
+  static inline int name##_use_avx(void) { return PRS_ROWS_AVX_HERE(); }
 
 #endif
